@@ -1,0 +1,59 @@
+cmake_minimum_required(VERSION 3.18)
+project(copulacov VERSION 0.1.0 LANGUAGES CXX)
+
+# Opt-in parts (the core library and the scenario loader are always built).
+option(COPULACOV_BUILD_TESTS "Build the GoogleTest suite and register pytest with ctest" OFF)
+option(COPULACOV_BUILD_PYTHON "Build the copulacov._core Python extension (pybind11)" OFF)
+option(COPULACOV_BUILD_NODES "Build the LCM executables (needs LCM)" OFF)
+option(COPULACOV_BUILD_BENCHMARKS "Build the Google Benchmark micro-benchmarks" OFF)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+
+add_library(copulacov_warnings INTERFACE)
+target_compile_options(copulacov_warnings INTERFACE
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion>)
+
+add_subdirectory(cpp/core)
+add_subdirectory(cpp/scenario)
+
+if(COPULACOV_BUILD_PYTHON)
+  add_subdirectory(python/bindings)
+endif()
+if(COPULACOV_BUILD_NODES)
+  add_subdirectory(cpp/nodes)
+endif()
+if(COPULACOV_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(COPULACOV_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()
+
+# Exported targets: find_package(copulacov) gives copulacov::core and copulacov::scenario.
+if(NOT SKBUILD)
+  include(GNUInstallDirs)
+  include(CMakePackageConfigHelpers)
+  install(TARGETS copulacov_core copulacov_scenario copulacov_warnings EXPORT copulacovTargets
+          ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(DIRECTORY cpp/core/include/ cpp/scenario/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(EXPORT copulacovTargets NAMESPACE copulacov:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/copulacov)
+  file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/copulacovConfig.cmake.in
+       "@PACKAGE_INIT@\ninclude(CMakeFindDependencyMacro)\nfind_dependency(Eigen3)\nfind_dependency(tomlplusplus)\ninclude(\${CMAKE_CURRENT_LIST_DIR}/copulacovTargets.cmake)\n")
+  configure_package_config_file(${CMAKE_CURRENT_BINARY_DIR}/copulacovConfig.cmake.in
+                                ${CMAKE_CURRENT_BINARY_DIR}/copulacovConfig.cmake
+                                INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/copulacov)
+  write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/copulacovConfigVersion.cmake
+                                   COMPATIBILITY SameMajorVersion)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/copulacovConfig.cmake
+                ${CMAKE_CURRENT_BINARY_DIR}/copulacovConfigVersion.cmake
+          DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/copulacov)
+endif()

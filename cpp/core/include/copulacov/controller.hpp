@@ -1,0 +1,68 @@
+#pragma once
+/// @file
+/// One robot's controller: objective values, the goal gradient (46) and the unicycle law (47)–(49).
+
+#include <array>
+#include <vector>
+
+#include "copulacov/copula.hpp"
+#include "copulacov/coverage_grid.hpp"
+#include "copulacov/scenario.hpp"
+
+namespace copulacov {
+
+/// A unicycle pose (17): position in metres, heading in [0, 2π).
+struct Pose {
+  Vector2d position_m{0.0, 0.0};
+  double heading_rad = 0.0;
+};
+
+/// Wraps an angle to [0, 2π).
+double wrap_to_two_pi(double angle);
+
+/// Heading reference φ of (49): the direction of the gradient line, in [0, π].
+double heading_reference(const Vector2d& goal_gradient);
+
+/// Heading error E for (48) under the chosen option (SPEC §3).
+double heading_error(double heading_rad, double reference_rad, HeadingError option);
+
+/// Explicit Euler step of the unicycle (17); the heading stays in [0, 2π).
+Pose unicycle_step(const Pose& pose, double u1_mps, double u2_radps, double dt_s);
+
+/// Everything the controller computed at one instant (recorded by the simulator, published by nodes).
+struct ControlOutput {
+  double u1_mps = 0.0;    ///< translational input (47)
+  double u2_radps = 0.0;  ///< angular input (48)
+  /// Objective values in the paper's order (avoidance, proximity, coverage, global); NaN if unused.
+  std::array<double, kNumObjectiveKinds> values{};
+  double goal = 0.0;           ///< ρ_i (43)
+  double copula_value = 1.0;   ///< C1(w)
+  Vector2d goal_gradient{0.0, 0.0};  ///< ∂ρ_i/∂x_i (46)
+  AttributeVector weights;     ///< c_k = ∂ρ/∂v_k, in the robot's objective order
+  NearestUncovered nearest;    ///< x̃*_i (Algorithm 1)
+  double coverage_error = 0.0;             ///< e_i(t) of (29), raw
+  double coverage_error_normalized = 0.0;  ///< e_i(t)/e_i(0)
+};
+
+class RobotController {
+ public:
+  /// Throws InputError for an unsolvable copula (16) or an objective list that does not match U.
+  RobotController(const RobotConfig& robot, const DomainConfig& domain, const ControllerOptions& options);
+
+  /// The controller of robot `self` at pose `pose`, given every robot's position (SPEC [R4]), the
+  /// obstacles and the robot's own map Q_i.
+  ControlOutput compute(int self, const Pose& pose, const std::vector<Vector2d>& robot_positions,
+                        const std::vector<ObstacleConfig>& obstacles, const CoverageMap& own_map) const;
+
+  const UtilityCopula& copula() const { return copula_; }
+  const RobotConfig& config() const { return robot_; }
+
+ private:
+  RobotConfig robot_;
+  DomainConfig domain_;
+  ControllerOptions options_;
+  UtilityCopula copula_;
+  double initial_error_;  // e_i(0), the normalised scale of (29)
+};
+
+}  // namespace copulacov

@@ -1,0 +1,89 @@
+#pragma once
+/// @file
+/// Archimedean generators and the Class-1 multiattribute utility copula (SPEC §1, eqs. 12–16, 39–44).
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "copulacov/types.hpp"
+
+namespace copulacov {
+
+/// An Archimedean generator in the paper's multiplicative form: the Sklar copula is
+/// C(u) = ψ⁻¹(∏ ψ(u_i)) with ψ: [0,1] → [0,1] increasing, ψ(0) = 0, ψ(1) = 1 (eq. 15 for Frank).
+class ArchimedeanGenerator {
+ public:
+  virtual ~ArchimedeanGenerator() = default;
+  virtual double psi(double w) const = 0;
+  virtual double psi_derivative(double w) const = 0;
+  virtual double psi_inverse(double z) const = 0;
+  virtual double psi_inverse_derivative(double z) const = 0;
+  /// ψ⁻¹(z1) − ψ⁻¹(z0), accurate when z1 ≈ z0 (used for C(u) − C(l), SPEC §1).
+  virtual double psi_inverse_difference(double z1, double z0) const {
+    return psi_inverse(z1) - psi_inverse(z0);
+  }
+  virtual std::string family() const = 0;
+  virtual double parameter() const = 0;
+};
+
+/// Frank / exponential generator (15): ψ(w) = (1 − e^{−δw}) / (1 − e^{−δ}), δ ≠ 0
+/// (δ > 0 for three or more attributes).
+std::shared_ptr<const ArchimedeanGenerator> make_frank_generator(double delta);
+/// Clayton: ψ(w) = exp(−(w^{−θ} − 1)/θ), θ > 0.
+std::shared_ptr<const ArchimedeanGenerator> make_clayton_generator(double theta);
+/// Gumbel–Hougaard: ψ(w) = exp(−(−ln w)^θ), θ ≥ 1.
+std::shared_ptr<const ArchimedeanGenerator> make_gumbel_generator(double theta);
+/// Ali–Mikhail–Haq: ψ(w) = w / (1 − θ(1 − w)), 0 ≤ θ < 1.
+std::shared_ptr<const ArchimedeanGenerator> make_amh_generator(double theta);
+/// Generator by family name ("frank", "clayton", "gumbel", "amh"); throws InputError for an
+/// unknown family or a parameter outside the family's range for `dimension` attributes.
+std::shared_ptr<const ArchimedeanGenerator> make_generator(const std::string& family, double parameter,
+                                                           int dimension);
+/// The family names make_generator accepts.
+const std::vector<std::string>& generator_families();
+
+/// Class-1 multiattribute utility copula (12)–(14): C1(w) = a·C(l + (1 − l)∘w) + b with
+/// a = 1/(1 − C(l)), b = 1 − a, and a, l fixed by indifference probabilities U through (16).
+class UtilityCopula {
+ public:
+  /// Solves (16) for a and l (SPEC [R1]); throws InputError when no solution exists
+  /// (some U_i outside [0, 1), or Σ U_i ≥ n − 1).
+  UtilityCopula(const AttributeVector& indifference, std::shared_ptr<const ArchimedeanGenerator> generator);
+
+  int dimension() const { return static_cast<int>(indifference_.size()); }
+  double a() const { return a_; }
+  double b() const { return 1.0 - a_; }
+  const AttributeVector& l() const { return l_; }
+  const AttributeVector& indifference() const { return indifference_; }
+  const ArchimedeanGenerator& generator() const { return *generator_; }
+
+  /// Sklar copula C(u) = ψ⁻¹(∏ ψ(u_i)).
+  double sklar(const AttributeVector& u) const;
+  /// C1(w), evaluated as a·(C(u) − C(l)) to avoid the cancellation of a·C(u) + b (SPEC §1).
+  double operator()(const AttributeVector& w) const;
+  /// ∂C1/∂w_k for every k.
+  AttributeVector gradient(const AttributeVector& w) const;
+  /// Goal function (43): ρ = −ln C1(e^{−v}) (with w = e^{−v}, eq. 39).
+  double goal(const AttributeVector& v) const;
+  /// Goal and its weights c_k = ∂ρ/∂v_k = a(1 − l_k)·C_{,k}(u)·e^{−v_k} / C1 of (46), in one pass.
+  double goal_and_weights(const AttributeVector& v, AttributeVector* weights) const;
+  AttributeVector goal_weights(const AttributeVector& v) const;
+  /// Per-objective bounds (42) for the current value c1 = C1: ε_j = −ln[(c1 − U_j)/(1 − U_j)],
+  /// +∞ (vacuous) where c1 ≤ U_j.
+  AttributeVector objective_bounds(double c1) const;
+  /// The goal level (44) that guarantees every v_j ≤ ε_j: ε = min_j −ln(1 − a(1 − l_j)(1 − e^{−ε_j})).
+  double epsilon(const AttributeVector& eps_per_objective) const;
+
+ private:
+  // Product ∏ ψ(l_i + (1 − l_i) w_i) and the per-attribute ψ values.
+  double generator_product(const AttributeVector& w, AttributeVector* psi_values) const;
+
+  AttributeVector indifference_;
+  std::shared_ptr<const ArchimedeanGenerator> generator_;
+  double a_ = 1.0;
+  AttributeVector l_;
+  double product_at_l_ = 0.0;  // ∏ ψ(l_i)
+};
+
+}  // namespace copulacov

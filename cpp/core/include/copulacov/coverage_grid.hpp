@@ -1,0 +1,152 @@
+#pragma once
+/// @file
+/// The coverage grid (SPEC §2, eqs. 27–36, Algorithm 1): geometry, cumulative sensing Q, coverage error,
+/// coverage direction and the nearest-uncovered search.
+
+#include <cmath>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "copulacov/objectives.hpp"
+#include "copulacov/types.hpp"
+
+namespace copulacov {
+
+/// A Q map: values indexed (i, j), i along x, column-major (cell index i + j·nx).
+using GridValues = Eigen::MatrixXd;
+
+/// Geometry of the grid of points p̃: point (i, j) is at origin + (i, j)·spacing, 0 ≤ i < nx, 0 ≤ j < ny.
+struct GridGeometry {
+  Vector2d origin{0.0, 0.0};
+  double spacing = 0.1;
+  int nx = 1;
+  int ny = 1;
+
+  int cells() const { return nx * ny; }
+  int index(int i, int j) const { return i + j * nx; }
+  bool contains(int i, int j) const { return i >= 0 && j >= 0 && i < nx && j < ny; }
+  Vector2d point(int i, int j) const { return origin + spacing * Vector2d(i, j); }
+  /// Cell area h² (the quadrature weight of (29) and (35)).
+  double cell_area() const { return spacing * spacing; }
+  /// Indices of the grid point nearest to `position` (may lie outside the grid).
+  Eigen::Vector2i nearest_cell(const Vector2d& position) const {
+    const Vector2d q = (position - origin) / spacing;
+    return {static_cast<int>(std::lround(q.x())), static_cast<int>(std::lround(q.y()))};
+  }
+
+  /// Calls f(cell_index, distance_sq) for every grid point strictly closer than `radius` to `position`.
+  /// Sensing, copying and coverage-direction sums all use this one enumeration, so they agree on the
+  /// support of S (27) exactly.
+  template <class F>
+  void for_each_in_disk(const Vector2d& position, double radius, F&& f) const {
+    const double r2 = radius * radius;
+    const double gx = (position.x() - origin.x()) / spacing;
+    const double gy = (position.y() - origin.y()) / spacing;
+    const double rc = radius / spacing;
+    const int j_lo = std::max(0, static_cast<int>(std::ceil(gy - rc)));
+    const int j_hi = std::min(ny - 1, static_cast<int>(std::floor(gy + rc)));
+    const int i_lo = std::max(0, static_cast<int>(std::ceil(gx - rc)));
+    const int i_hi = std::min(nx - 1, static_cast<int>(std::floor(gx + rc)));
+    for (int j = j_lo; j <= j_hi; ++j) {
+      const double dy = origin.y() + spacing * j - position.y();
+      const double dy2 = dy * dy;
+      if (dy2 >= r2) continue;
+      const int row = j * nx;
+      for (int i = i_lo; i <= i_hi; ++i) {
+        const double dx = origin.x() + spacing * i - position.x();
+        const double d2 = dx * dx + dy2;
+        if (d2 < r2) f(row + i, d2);
+      }
+    }
+  }
+};
+
+/// How the nearest uncovered point is searched (SPEC [R9], option `nearest_uncovered`).
+enum class NearestUncoveredMethod {
+  kDiamond,    ///< Algorithm 1: L1 rings around the robot's cell, the paper's order.
+  kEuclidean,  ///< the exact Euclidean-nearest uncovered grid point within d_max.
+};
+
+/// Counts of uncovered cells (Q < C*) per 8×8 block, so a search skips covered regions. Purely an
+/// accelerator: searches return the same cell with or without it.
+class UncoveredBlocks {
+ public:
+  static constexpr int kShift = 3;  // 8×8 cells per block
+  UncoveredBlocks() = default;
+  UncoveredBlocks(const GridGeometry& grid, const GridValues& values, double c_star);
+  int block_of(int cell) const;
+  void add(int cell, int delta) {
+    counts_[block_of(cell)] += delta;
+    total_ += delta;
+  }
+  int total() const { return total_; }
+  int blocks_x() const { return bx_; }
+  int blocks_y() const { return by_; }
+  int count(int bx, int by) const { return counts_[bx + by * bx_]; }
+
+ private:
+  int nx_ = 0;
+  int bx_ = 0;
+  int by_ = 0;
+  int total_ = 0;
+  std::vector<int> counts_;
+};
+
+struct NearestUncovered {
+  Vector2d point{0.0, 0.0};  ///< the point x̃*_i (the centroid when none was found)
+  bool found = false;        ///< false when no uncovered point lies within d_max
+  Eigen::Vector2i cell{-1, -1};
+};
+
+/// Nearest uncovered point x̃*_i (SPEC [R9]). Diamond: scans L1 rings d = 1..⌊d_max/h⌋ around the cell
+/// nearest `position` in the paper's order and returns the first grid point with Q < C*; Euclidean: the
+/// uncovered grid point of least Euclidean distance ≤ d_max from `position` (ties: lowest cell index).
+/// Returns `centroid` when there is none. `blocks` must describe `values` (or be null).
+NearestUncovered find_nearest_uncovered(const GridGeometry& grid, const GridValues& values, double c_star,
+                                        const Vector2d& position, double d_max, const Vector2d& centroid,
+                                        NearestUncoveredMethod method, const UncoveredBlocks* blocks = nullptr);
+
+/// Adds dt·S(p̃) (27) of a robot at `position` to Q, left rectangle rule (28).
+void add_sensing(const GridGeometry& grid, GridValues& values, const Vector2d& position, double peak,
+                 double sensing_radius, double dt);
+
+/// Coverage error (29): e = Σ h(C* − Q(p̃))·h², φ ≡ 1.
+double coverage_error(const GridGeometry& grid, const GridValues& values, double c_star);
+/// Error of an empty map, e(0) = n_cells·C*³·h² (102.01 for the paper's grid): the scale of
+/// the `normalized` coverage option (SPEC [R7]).
+double initial_coverage_error(const GridGeometry& grid, double c_star);
+
+/// Coverage direction a_i (35)–(36), SPEC [R6]: 2 Σ h′(C* − Q)·S′(p)·(x_i − p̃)·h² over the sensing disk.
+/// Points from the robot towards under-covered points.
+Vector2d coverage_direction(const GridGeometry& grid, const GridValues& values, double c_star,
+                            const Vector2d& position, double peak, double sensing_radius);
+
+/// One robot's map Q_i with its coverage error and uncovered-cell index kept up to date cell by cell.
+class CoverageMap {
+ public:
+  CoverageMap() = default;
+  CoverageMap(const GridGeometry& grid, double c_star);
+
+  const GridGeometry& grid() const { return grid_; }
+  double c_star() const { return c_star_; }
+  const GridValues& values() const { return values_; }
+  double value(int cell) const { return values_.data()[cell]; }
+  /// Sets one cell, updating the error and the uncovered index.
+  void set(int cell, double value);
+  /// Coverage error (29) of this map.
+  double error() const;
+  int uncovered_cells() const { return blocks_.total(); }
+  const UncoveredBlocks& blocks() const { return blocks_; }
+
+ private:
+  GridGeometry grid_;
+  double c_star_ = 1.0;
+  GridValues values_;
+  UncoveredBlocks blocks_;
+  // Σ h(C* − Q) with Neumaier compensation (multiply by h² on read).
+  double penalty_sum_ = 0.0;
+  double penalty_compensation_ = 0.0;
+};
+
+}  // namespace copulacov

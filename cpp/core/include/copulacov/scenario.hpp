@@ -1,0 +1,105 @@
+#pragma once
+/// @file
+/// Plain configuration structs of a scenario (SPEC §6). Filled by the TOML loader (copulacov::scenario)
+/// or by hand; every field has the unit in its name where a reader could doubt it.
+
+#include <string>
+#include <vector>
+
+#include "copulacov/coverage_grid.hpp"
+#include "copulacov/types.hpp"
+
+namespace copulacov {
+
+/// Heading error of (48), SPEC §3 option `heading_error`.
+enum class HeadingError {
+  kWrap,      ///< E = θ − φ wrapped to (−π, π]
+  kHalfTurn,  ///< E wrapped modulo π to (−π/2, π/2]: turn to the nearer of φ and φ + π
+  kLiteral,   ///< E = θ − φ unwrapped
+};
+
+/// Scale of the coverage objective v_i3, SPEC [R7] option `coverage_scaling`.
+enum class CoverageScaling {
+  kNormalized,  ///< v_i3 = e_i(t)/e_i(0) ∈ [0, 1]
+  kRaw,         ///< v_i3 = e_i(t)
+};
+
+/// Which robots merge maps, SPEC §4 option `map_sharing`.
+enum class MapSharing {
+  kComponent,  ///< every connected component of the link graph merges
+  kGlobal,     ///< everybody merges, only while the whole link graph is connected
+  kAll,        ///< everybody merges at every step
+  kNone,       ///< no map exchange
+};
+
+/// The coverage domain D and its grid (eqs. 27–29, Algorithm 1).
+struct DomainConfig {
+  Vector2d min_m{0.0, 0.0};   ///< lower-left corner (also grid point (0, 0))
+  Vector2d max_m{10.0, 10.0};  ///< upper-right corner
+  GridGeometry grid;           ///< grid points covering [min_m, max_m]
+  double c_star = 1.0;         ///< satisfactory coverage level C*
+  double d_max_m = 14.142135623730951;  ///< search radius of Algorithm 1 and scale of (37)
+  Vector2d centroid_m{5.0, 5.0};        ///< fallback target of Algorithm 1
+};
+
+/// One robot: its start pose, objectives, copula and physical parameters.
+struct RobotConfig {
+  std::string name;
+  Vector2d position_m{0.0, 0.0};
+  double heading_rad = 0.0;
+  /// Objectives used, in the order of `indifference` (any subset of the four, SPEC symbols j).
+  std::vector<Objective> objectives{Objective::kAvoidance, Objective::kProximity, Objective::kCoverage,
+                                    Objective::kGlobalCoverage};
+  std::vector<double> indifference{0.3, 0.65, 0.01, 0.01};  ///< U_j of (16)
+  std::string copula_family = "frank";
+  double copula_parameter = 1.0;     ///< Frank δ (15), or the other family's parameter
+  double speed_gain_mps = 1.0;       ///< k of (47)
+  double turn_gain_radps = 1.0;      ///< k_θ of (48)
+  double sensing_radius_m = 1.0;     ///< R̃_i of (27)
+  double sensing_peak = 1.0;         ///< M_i of (27)
+  double avoidance_radius_m = 0.1;   ///< r for robot–robot pairs (18)
+  double detection_radius_m = 0.6;   ///< R for robot–robot pairs (18)
+  double communication_radius_m = 8.0;  ///< R̂_i: proximity (23) and map-exchange range (§4)
+  Matrix2d weight_matrix = Matrix2d::Identity();  ///< P for robot–robot pairs (SPEC [R2])
+};
+
+/// A point obstacle with its avoidance and detection radii and P-weighted norm.
+struct ObstacleConfig {
+  Vector2d position_m{0.0, 0.0};
+  double avoidance_radius_m = 0.1;
+  double detection_radius_m = 0.6;
+  Matrix2d weight_matrix = Matrix2d::Identity();
+};
+
+/// Options shared by every robot's controller (SPEC §2–3).
+struct ControllerOptions {
+  HeadingError heading_error = HeadingError::kWrap;
+  CoverageScaling coverage_scaling = CoverageScaling::kNormalized;
+  NearestUncoveredMethod nearest_uncovered = NearestUncoveredMethod::kDiamond;
+};
+
+/// The in-process simulation (SPEC §3 [R8], §5).
+struct SimulationConfig {
+  double dt_s = 0.1;               ///< Euler step and control period
+  double t_max_s = 500.0;          ///< time limit (the paper caps at 500 s)
+  bool stop_at_full_coverage = true;
+  MapSharing map_sharing = MapSharing::kComponent;
+};
+
+struct Scenario {
+  std::string name;
+  std::string description;
+  std::string source;  ///< file it was read from, for messages
+  DomainConfig domain;
+  std::vector<RobotConfig> robots;
+  std::vector<ObstacleConfig> obstacles;
+  ControllerOptions controller;
+  SimulationConfig simulation;
+};
+
+/// Link radius of a robot pair: both must be in range of each other (SPEC §4).
+inline double link_radius(const RobotConfig& a, const RobotConfig& b) {
+  return std::min(a.communication_radius_m, b.communication_radius_m);
+}
+
+}  // namespace copulacov

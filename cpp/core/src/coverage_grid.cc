@@ -1,0 +1,214 @@
+#include "copulacov/coverage_grid.hpp"
+
+#include <algorithm>
+#include <limits>
+
+namespace copulacov {
+namespace {
+
+int ring_count(double d_max, double spacing) {
+  // ⌊d_max/h⌋, tolerant of d_max given as a multiple of h in decimal.
+  return static_cast<int>(std::floor(d_max / spacing * (1.0 + 1e-12)));
+}
+
+}  // namespace
+
+UncoveredBlocks::UncoveredBlocks(const GridGeometry& grid, const GridValues& values, double c_star)
+    : nx_(grid.nx),
+      bx_(((grid.nx - 1) >> kShift) + 1),
+      by_(((grid.ny - 1) >> kShift) + 1),
+      counts_(static_cast<size_t>(bx_) * by_, 0) {
+  for (int cell = 0; cell < grid.cells(); ++cell) {
+    if (values.data()[cell] < c_star) add(cell, 1);
+  }
+}
+
+int UncoveredBlocks::block_of(int cell) const {
+  const int i = cell % nx_;
+  const int j = cell / nx_;
+  return (i >> kShift) + (j >> kShift) * bx_;
+}
+
+namespace {
+
+// Diamond search (Algorithm 1, SPEC [R9]). Rings that cannot hold an uncovered cell (by the block
+// index) are skipped; the ring order itself is the paper's.
+NearestUncovered diamond_search(const GridGeometry& grid, const GridValues& values, double c_star,
+                                const Vector2d& position, double d_max, const Vector2d& centroid,
+                                const UncoveredBlocks* blocks) {
+  NearestUncovered result;
+  result.point = centroid;
+  const Eigen::Vector2i start = grid.nearest_cell(position);
+  const int x = start.x();
+  const int y = start.y();
+  const int max_ring = ring_count(d_max, grid.spacing);
+  int first_ring = 1;
+  if (blocks) {
+    if (blocks->total() == 0) return result;
+    // Least L1 distance from the start cell to any block holding an uncovered cell.
+    int least = std::numeric_limits<int>::max();
+    const int size = 1 << UncoveredBlocks::kShift;
+    for (int by = 0; by < blocks->blocks_y(); ++by) {
+      const int y0 = by * size;
+      const int y1 = std::min(grid.ny - 1, y0 + size - 1);
+      const int dy = std::max({0, y0 - y, y - y1});
+      if (dy >= least) continue;
+      for (int bx = 0; bx < blocks->blocks_x(); ++bx) {
+        if (blocks->count(bx, by) == 0) continue;
+        const int x0 = bx * size;
+        const int x1 = std::min(grid.nx - 1, x0 + size - 1);
+        const int dx = std::max({0, x0 - x, x - x1});
+        least = std::min(least, dx + dy);
+      }
+    }
+    first_ring = std::max(1, least);
+  }
+  const double* q = values.data();
+  auto uncovered = [&](int i, int j) {
+    if (!grid.contains(i, j) || !(q[grid.index(i, j)] < c_star)) return false;
+    result.point = grid.point(i, j);
+    result.found = true;
+    result.cell = {i, j};
+    return true;
+  };
+  for (int d = first_ring; d <= max_ring; ++d) {
+    for (int idx = 0; idx <= d; ++idx) {
+      if (uncovered(x - d + idx, y - idx)) return result;
+      if (uncovered(x + d - idx, y + idx)) return result;
+    }
+    for (int idx = 1; idx <= d - 1; ++idx) {
+      if (uncovered(x - idx, y + d - idx)) return result;
+      if (uncovered(x + d - idx, y - idx)) return result;
+    }
+  }
+  return result;
+}
+
+// Exact Euclidean-nearest uncovered point: visit blocks in order of their least possible distance and
+// stop once no unvisited block can hold a nearer (or equally near, lower-index) point.
+NearestUncovered euclidean_search(const GridGeometry& grid, const GridValues& values, double c_star,
+                                  const Vector2d& position, double d_max, const Vector2d& centroid,
+                                  const UncoveredBlocks* blocks) {
+  NearestUncovered result;
+  result.point = centroid;
+  const double* q = values.data();
+  const double limit_sq = d_max * d_max;
+  double best_sq = std::numeric_limits<double>::infinity();
+  int best_cell = -1;
+  auto consider = [&](int i, int j) {
+    const int cell = grid.index(i, j);
+    if (!(q[cell] < c_star)) return;
+    const double d2 = (grid.point(i, j) - position).squaredNorm();
+    if (d2 > limit_sq) return;
+    if (d2 < best_sq || (d2 == best_sq && cell < best_cell)) {
+      best_sq = d2;
+      best_cell = cell;
+    }
+  };
+  if (!blocks) {
+    for (int j = 0; j < grid.ny; ++j)
+      for (int i = 0; i < grid.nx; ++i) consider(i, j);
+  } else {
+    const int size = 1 << UncoveredBlocks::kShift;
+    std::vector<std::pair<double, int>> order;
+    for (int by = 0; by < blocks->blocks_y(); ++by) {
+      for (int bx = 0; bx < blocks->blocks_x(); ++bx) {
+        if (blocks->count(bx, by) == 0) continue;
+        const Vector2d lo = grid.point(bx * size, by * size);
+        const Vector2d hi = grid.point(std::min(grid.nx - 1, bx * size + size - 1),
+                                       std::min(grid.ny - 1, by * size + size - 1));
+        const Vector2d gap = (lo - position).cwiseMax(position - hi).cwiseMax(Vector2d::Zero());
+        const double lower_sq = gap.squaredNorm();
+        if (lower_sq <= limit_sq) order.emplace_back(lower_sq, bx + by * blocks->blocks_x());
+      }
+    }
+    std::sort(order.begin(), order.end());
+    for (const auto& [lower_sq, block] : order) {
+      // A slack of a few ulps keeps ties between the bound and a point's distance safe.
+      if (lower_sq > best_sq * (1.0 + 1e-12)) break;
+      const int bx = block % blocks->blocks_x();
+      const int by = block / blocks->blocks_x();
+      for (int j = by * size; j < std::min(grid.ny, by * size + size); ++j)
+        for (int i = bx * size; i < std::min(grid.nx, bx * size + size); ++i) consider(i, j);
+    }
+  }
+  if (best_cell >= 0) {
+    result.found = true;
+    result.cell = {best_cell % grid.nx, best_cell / grid.nx};
+    result.point = grid.point(result.cell.x(), result.cell.y());
+  }
+  return result;
+}
+
+}  // namespace
+
+NearestUncovered find_nearest_uncovered(const GridGeometry& grid, const GridValues& values, double c_star,
+                                        const Vector2d& position, double d_max, const Vector2d& centroid,
+                                        NearestUncoveredMethod method, const UncoveredBlocks* blocks) {
+  if (method == NearestUncoveredMethod::kEuclidean) {
+    return euclidean_search(grid, values, c_star, position, d_max, centroid, blocks);
+  }
+  return diamond_search(grid, values, c_star, position, d_max, centroid, blocks);
+}
+
+void add_sensing(const GridGeometry& grid, GridValues& values, const Vector2d& position, double peak,
+                 double sensing_radius, double dt) {
+  double* q = values.data();
+  grid.for_each_in_disk(position, sensing_radius,
+                        [&](int cell, double d2) { q[cell] += dt * sensing(d2, peak, sensing_radius); });
+}
+
+double coverage_error(const GridGeometry& grid, const GridValues& values, double c_star) {
+  double sum = 0.0;
+  for (int cell = 0; cell < grid.cells(); ++cell) sum += coverage_penalty(c_star - values.data()[cell]);
+  return sum * grid.cell_area();
+}
+
+double initial_coverage_error(const GridGeometry& grid, double c_star) {
+  return grid.cells() * coverage_penalty(c_star) * grid.cell_area();
+}
+
+Vector2d coverage_direction(const GridGeometry& grid, const GridValues& values, double c_star,
+                            const Vector2d& position, double peak, double sensing_radius) {
+  Vector2d sum = Vector2d::Zero();
+  const double* q = values.data();
+  grid.for_each_in_disk(position, sensing_radius, [&](int cell, double d2) {
+    const double weight = coverage_penalty_derivative(c_star - q[cell]);
+    if (weight == 0.0) return;
+    const Vector2d p = grid.point(cell % grid.nx, cell / grid.nx);
+    sum += (weight * sensing_derivative(d2, peak, sensing_radius)) * (position - p);
+  });
+  return 2.0 * grid.cell_area() * sum;
+}
+
+CoverageMap::CoverageMap(const GridGeometry& grid, double c_star)
+    : grid_(grid), c_star_(c_star), values_(GridValues::Zero(grid.nx, grid.ny)), blocks_(grid, values_, c_star) {
+  penalty_sum_ = grid.cells() * coverage_penalty(c_star);
+}
+
+void CoverageMap::set(int cell, double value) {
+  double& slot = values_.data()[cell];
+  const double old = slot;
+  if (old == value) return;
+  slot = value;
+  const bool was_uncovered = old < c_star_;
+  const bool is_uncovered = value < c_star_;
+  if (was_uncovered != is_uncovered) blocks_.add(cell, is_uncovered ? 1 : -1);
+  const double change = coverage_penalty(c_star_ - value) - coverage_penalty(c_star_ - old);
+  if (change == 0.0) return;
+  // Neumaier summation keeps the running error exact to a few ulps over millions of updates.
+  const double t = penalty_sum_ + change;
+  if (std::abs(penalty_sum_) >= std::abs(change)) {
+    penalty_compensation_ += (penalty_sum_ - t) + change;
+  } else {
+    penalty_compensation_ += (change - t) + penalty_sum_;
+  }
+  penalty_sum_ = t;
+}
+
+double CoverageMap::error() const {
+  if (blocks_.total() == 0) return 0.0;  // every h(C* − Q) term is exactly zero
+  return std::max(0.0, penalty_sum_ + penalty_compensation_) * grid_.cell_area();
+}
+
+}  // namespace copulacov

@@ -1,0 +1,188 @@
+#include "copulacov/simulator.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "copulacov/objectives.hpp"
+
+namespace copulacov {
+namespace {
+
+std::vector<SensorModel> sensors_of(const Scenario& scenario) {
+  std::vector<SensorModel> sensors;
+  for (const RobotConfig& r : scenario.robots) sensors.push_back({r.sensing_peak, r.sensing_radius_m});
+  return sensors;
+}
+
+// Least value of ‖d0 + τ·delta‖_P over τ ∈ [0, 1]: the closest approach along one straight Euler segment.
+double closest_approach(const Vector2d& d0, const Vector2d& delta, const Matrix2d& P) {
+  const double dd = weighted_norm_sq(delta, P);
+  double tau = 0.0;
+  if (dd > 0.0) tau = std::clamp(-d0.dot(P * delta) / dd, 0.0, 1.0);
+  const Vector2d d = d0 + tau * delta;
+  return std::sqrt(std::max(0.0, weighted_norm_sq(d, P)));
+}
+
+}  // namespace
+
+Simulator::Simulator(const Scenario& scenario)
+    : scenario_(scenario),
+      maps_(scenario.domain.grid, scenario.domain.c_star, sensors_of(scenario)),
+      min_robot_distance_m_(std::numeric_limits<double>::infinity()),
+      min_obstacle_distance_m_(std::numeric_limits<double>::infinity()) {
+  const size_t n = scenario_.robots.size();
+  controllers_.reserve(n);
+  for (const RobotConfig& robot : scenario_.robots) {
+    controllers_.emplace_back(robot, scenario_.domain, scenario_.controller);
+    poses_.push_back({robot.position_m, wrap_to_two_pi(robot.heading_rad)});
+  }
+  positions_.resize(n);
+  for (size_t i = 0; i < n; ++i) positions_[i] = poses_[i].position_m;
+  inside_.assign(n * (n + scenario_.obstacles.size()), 0);
+  check_segments(poses_, poses_);  // the initial state
+  neighbours_ = link_neighbours();
+  evaluate_controls();
+}
+
+std::vector<std::vector<int>> Simulator::link_neighbours() const {
+  const int n = static_cast<int>(positions_.size());
+  std::vector<std::vector<int>> neighbours(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    for (int j = i + 1; j < n; ++j) {
+      const double range = link_radius(scenario_.robots[static_cast<size_t>(i)], scenario_.robots[static_cast<size_t>(j)]);
+      if ((positions_[static_cast<size_t>(i)] - positions_[static_cast<size_t>(j)]).squaredNorm() <= range * range) {
+        neighbours[static_cast<size_t>(i)].push_back(j);
+        neighbours[static_cast<size_t>(j)].push_back(i);
+      }
+    }
+  }
+  return neighbours;
+}
+
+void Simulator::evaluate_controls() {
+  outputs_.resize(poses_.size());
+  for (size_t i = 0; i < poses_.size(); ++i) {
+    outputs_[i] = controllers_[i].compute(static_cast<int>(i), poses_[i], positions_, scenario_.obstacles,
+                                          maps_.robot_map(static_cast<int>(i)));
+  }
+}
+
+void Simulator::check_segments(const std::vector<Pose>& before, const std::vector<Pose>& after) {
+  const size_t n = before.size();
+  const size_t k_count = scenario_.obstacles.size();
+  const size_t stride = n + k_count;
+  const double t = time_s();
+  auto mark = [&](size_t i, size_t other, bool is_obstacle, double distance, double radius) {
+    const size_t slot = i * stride + (is_obstacle ? n + other : other);
+    const bool inside = distance <= radius;
+    if (inside && !inside_[slot]) {
+      entries_.push_back({t, static_cast<int>(i), static_cast<int>(other), is_obstacle, distance});
+    }
+    inside_[slot] = inside;
+  };
+  for (size_t i = 0; i < n; ++i) {
+    const Vector2d move_i = after[i].position_m - before[i].position_m;
+    for (size_t j = i + 1; j < n; ++j) {
+      const Vector2d d0 = before[i].position_m - before[j].position_m;
+      const Vector2d delta = move_i - (after[j].position_m - before[j].position_m);
+      const double d = closest_approach(d0, delta, Matrix2d::Identity());
+      min_robot_distance_m_ = std::min(min_robot_distance_m_, d);
+      const double r = std::max(scenario_.robots[i].avoidance_radius_m, scenario_.robots[j].avoidance_radius_m);
+      mark(i, j, false, d, r);
+    }
+    for (size_t k = 0; k < k_count; ++k) {
+      const ObstacleConfig& o = scenario_.obstacles[k];
+      const double d = closest_approach(before[i].position_m - o.position_m, move_i, o.weight_matrix);
+      min_obstacle_distance_m_ = std::min(min_obstacle_distance_m_, d);
+      mark(i, k, true, d, o.avoidance_radius_m);
+    }
+  }
+}
+
+void Simulator::step() {
+  const double dt = scenario_.simulation.dt_s;
+  // [R8]: controls (already evaluated at t), coverage with positions at t, motion, sharing at t + dt.
+  maps_.sense(positions_, dt);
+  const std::vector<Pose> before = poses_;
+  for (size_t i = 0; i < poses_.size(); ++i) {
+    poses_[i] = unicycle_step(poses_[i], outputs_[i].u1_mps, outputs_[i].u2_radps, dt);
+    positions_[i] = poses_[i].position_m;
+  }
+  check_segments(before, poses_);
+  ++steps_;
+  if (coverage_time_s_ < 0.0 && fully_covered()) coverage_time_s_ = time_s();
+  neighbours_ = link_neighbours();
+  maps_.share(sharing_groups(neighbours_, scenario_.simulation.map_sharing));
+  evaluate_controls();
+}
+
+void Simulator::record_sample(SimulationRecord& rec) const {
+  const size_t n = poses_.size();
+  rec.t.push_back(time_s());
+  for (size_t i = 0; i < n; ++i) {
+    const Pose& p = poses_[i];
+    const ControlOutput& o = outputs_[i];
+    rec.poses.insert(rec.poses.end(), {p.position_m.x(), p.position_m.y(), p.heading_rad});
+    rec.controls.insert(rec.controls.end(), {o.u1_mps, o.u2_radps});
+    rec.values.insert(rec.values.end(), o.values.begin(), o.values.end());
+    rec.goal.push_back(o.goal);
+    rec.nearest_uncovered.insert(rec.nearest_uncovered.end(), {o.nearest.point.x(), o.nearest.point.y()});
+    rec.coverage_error.push_back(o.coverage_error_normalized);
+  }
+  const CoverageMap& u = maps_.union_map();
+  rec.covered_fraction.push_back(1.0 - static_cast<double>(u.uncovered_cells()) / u.grid().cells());
+  bool all_within = true;
+  for (size_t i = 0; i < n; ++i) {
+    for (size_t j = i + 1; j < n; ++j) {
+      const double d = (positions_[i] - positions_[j]).norm();
+      rec.robot_distances.push_back(d);
+      all_within = all_within && d <= link_radius(scenario_.robots[i], scenario_.robots[j]);
+    }
+    for (const ObstacleConfig& o : scenario_.obstacles) {
+      rec.obstacle_distances.push_back(std::sqrt(weighted_norm_sq(positions_[i] - o.position_m, o.weight_matrix)));
+    }
+  }
+  rec.connected.push_back(connected_components(neighbours_).size() <= 1);
+  rec.all_within_range.push_back(all_within);
+  rec.samples += 1;
+}
+
+SimulationRecord Simulator::run(double t_max_s) {
+  SimulationRecord rec;
+  rec.robots = static_cast<int>(poses_.size());
+  rec.obstacles = static_cast<int>(scenario_.obstacles.size());
+  const double dt = scenario_.simulation.dt_s;
+  const auto max_steps = static_cast<std::int64_t>(std::floor(t_max_s / dt + 1e-9));
+  const size_t expected = static_cast<size_t>(std::max<std::int64_t>(0, max_steps - steps_)) + 1;
+  const size_t n = poses_.size();
+  rec.t.reserve(expected);
+  rec.poses.reserve(expected * n * 3);
+  rec.controls.reserve(expected * n * 2);
+  rec.values.reserve(expected * n * kNumObjectiveKinds);
+  record_sample(rec);
+  while (steps_ < max_steps && !(scenario_.simulation.stop_at_full_coverage && fully_covered())) {
+    step();
+    record_sample(rec);
+  }
+  rec.entries = entries_;
+  for (size_t i = 0; i < n; ++i) rec.final_maps.push_back(maps_.robot_map(static_cast<int>(i)).values());
+  rec.final_union = maps_.union_map().values();
+  rec.coverage_time_s = coverage_time_s_;
+  rec.covered_fraction_final = rec.covered_fraction.back();
+  auto share = [&](const std::vector<std::uint8_t>& flags) {
+    return static_cast<double>(std::count(flags.begin(), flags.end(), 1)) / static_cast<double>(flags.size());
+  };
+  rec.proximity_fraction = share(rec.all_within_range);
+  rec.connected_fraction = share(rec.connected);
+  rec.collisions = static_cast<int>(entries_.size());
+  rec.min_robot_distance_m = min_robot_distance_m_;
+  rec.min_obstacle_distance_m = min_obstacle_distance_m_;
+  rec.simulated_s = time_s();
+  rec.steps = steps_;
+  return rec;
+}
+
+SimulationRecord simulate(const Scenario& scenario, double t_max_s) { return Simulator(scenario).run(t_max_s); }
+
+}  // namespace copulacov

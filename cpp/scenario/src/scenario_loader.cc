@@ -1,0 +1,647 @@
+#include "copulacov/scenario_loader.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <set>
+#include <sstream>
+
+#include <Eigen/Eigenvalues>
+#include <toml++/toml.h>
+
+#include "copulacov/controller.hpp"
+#include "copulacov/errors.hpp"
+#include "copulacov/objectives.hpp"
+
+namespace copulacov {
+namespace {
+
+std::string render(const toml::node& node) {
+  std::ostringstream os;
+  node.visit([&](const auto& n) { os << n; });
+  std::string s = os.str();
+  if (s.size() > 80) s = s.substr(0, 77) + "...";
+  return s;
+}
+
+std::string render_number(double x) {
+  std::ostringstream os;
+  os.precision(10);
+  os << x;
+  return os.str();
+}
+
+/// Where a value came from, for messages.
+struct Context {
+  std::string source;
+  std::set<std::string> overridden;  // paths set with --set
+
+  [[noreturn]] void fail(const std::string& path, const toml::node* node, const std::string& why) const {
+    std::string where = source;
+    if (overridden.count(path)) {
+      where += " (--set " + path + ")";
+    } else if (node && node->source().begin.line > 0) {
+      where += ":" + std::to_string(node->source().begin.line);
+    }
+    std::string what = path;
+    if (node) what += " = " + render(*node);
+    throw InputError(where + ": " + what + ": " + why);
+  }
+};
+
+/// Bounds on a number, with the phrase that explains them.
+struct Bounds {
+  double lo = -std::numeric_limits<double>::infinity();
+  double hi = std::numeric_limits<double>::infinity();
+  bool lo_open = false;
+  bool hi_open = false;
+  bool check(double x) const {
+    if (!std::isfinite(x)) return false;
+    if (lo_open ? !(x > lo) : !(x >= lo)) return false;
+    if (hi_open ? !(x < hi) : !(x <= hi)) return false;
+    return true;
+  }
+  std::string describe() const {
+    const bool has_lo = std::isfinite(lo);
+    const bool has_hi = std::isfinite(hi);
+    if (has_lo && has_hi) {
+      return std::string("must be in ") + (lo_open ? "(" : "[") + render_number(lo) + ", " + render_number(hi) +
+             (hi_open ? ")" : "]");
+    }
+    if (has_lo) return std::string("must be ") + (lo_open ? "> " : ">= ") + render_number(lo);
+    if (has_hi) return std::string("must be ") + (hi_open ? "< " : "<= ") + render_number(hi);
+    return "must be a finite number";
+  }
+};
+const Bounds kAny{};
+const Bounds kPositive{0.0, std::numeric_limits<double>::infinity(), true, false};
+const Bounds kNonNegative{0.0, std::numeric_limits<double>::infinity(), false, false};
+
+/// Reads the keys of one table (optionally with a table of defaults behind it), checking type and range;
+/// `finish()` rejects keys that were never asked for, naming the keys the table takes.
+class TableReader {
+ public:
+  TableReader(const Context& ctx, const toml::table* table, std::string path,
+              const toml::table* defaults = nullptr, std::string defaults_path = {})
+      : ctx_(ctx), table_(table), path_(std::move(path)), defaults_(defaults), defaults_path_(std::move(defaults_path)) {}
+
+  std::string key_path(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
+
+  /// The node for `key` and the path to name it by (the defaults table's path if it came from there).
+  std::pair<const toml::node*, std::string> find(const std::string& key) {
+    known_.push_back(key);
+    if (table_) {
+      if (const toml::node* n = table_->get(key)) return {n, key_path(key)};
+    }
+    if (defaults_) {
+      if (const toml::node* n = defaults_->get(key)) {
+        return {n, defaults_path_.empty() ? key : defaults_path_ + "." + key};
+      }
+    }
+    return {nullptr, key_path(key)};
+  }
+
+  double number(const std::string& key, const Bounds& bounds, std::optional<double> fallback) {
+    auto [node, path] = find(key);
+    if (!node) return required(path, fallback);
+    return to_number(*node, path, bounds);
+  }
+
+  std::optional<double> optional_number(const std::string& key, const Bounds& bounds) {
+    auto [node, path] = find(key);
+    if (!node) return std::nullopt;
+    return to_number(*node, path, bounds);
+  }
+
+  bool boolean(const std::string& key, bool fallback) {
+    auto [node, path] = find(key);
+    if (!node) return fallback;
+    if (!node->is_boolean()) ctx_.fail(path, node, "expected true or false");
+    return *node->value<bool>();
+  }
+
+  std::string string(const std::string& key, const std::string& fallback) {
+    auto [node, path] = find(key);
+    if (!node) return fallback;
+    if (!node->is_string()) ctx_.fail(path, node, "expected a string");
+    return *node->value<std::string>();
+  }
+
+  template <class E>
+  E choice(const std::string& key, const std::vector<std::pair<std::string, E>>& options, E fallback) {
+    auto [node, path] = find(key);
+    if (!node) return fallback;
+    std::string names;
+    for (const auto& [name, value] : options) names += (names.empty() ? "" : ", ") + name;
+    if (!node->is_string()) ctx_.fail(path, node, "expected one of " + names);
+    const std::string s = *node->value<std::string>();
+    for (const auto& [name, value] : options) {
+      if (name == s) return value;
+    }
+    ctx_.fail(path, node, "unknown; choose one of " + names);
+  }
+
+  Vector2d vector2(const std::string& key, std::optional<Vector2d> fallback, const Bounds& bounds = kAny) {
+    auto [node, path] = find(key);
+    if (!node) {
+      if (!fallback) ctx_.fail(path, nullptr, "missing (an array of 2 numbers)");
+      return *fallback;
+    }
+    const std::vector<double> v = numbers(*node, path, bounds, 2);
+    return {v[0], v[1]};
+  }
+
+  std::optional<std::vector<long long>> optional_integers(const std::string& key, size_t count, long long minimum) {
+    auto [node, path] = find(key);
+    if (!node) return std::nullopt;
+    const toml::array* arr = node->as_array();
+    const std::string expected = "expected an array of " + std::to_string(count) + " integers >= " +
+                                 std::to_string(minimum);
+    if (!arr || arr->size() != count) ctx_.fail(path, node, expected);
+    std::vector<long long> out;
+    for (const toml::node& item : *arr) {
+      if (!item.is_integer() || *item.value<long long>() < minimum) ctx_.fail(path, node, expected);
+      out.push_back(*item.value<long long>());
+    }
+    return out;
+  }
+
+  /// A symmetric positive-definite 2×2 matrix [[a, b], [b, c]].
+  Matrix2d weight_matrix(const std::string& key, const Matrix2d& fallback) {
+    auto [node, path] = find(key);
+    if (!node) return fallback;
+    const char* expected = "expected a symmetric positive-definite 2x2 matrix [[a, b], [b, c]]";
+    const toml::array* rows = node->as_array();
+    if (!rows || rows->size() != 2) ctx_.fail(path, node, expected);
+    Matrix2d P;
+    for (int r = 0; r < 2; ++r) {
+      const toml::node& row = *rows->get(static_cast<size_t>(r));
+      const toml::array* cols = row.as_array();
+      if (!cols || cols->size() != 2) ctx_.fail(path, node, expected);
+      for (int c = 0; c < 2; ++c) {
+        const auto x = cols->get(static_cast<size_t>(c))->value<double>();
+        if (!x || !std::isfinite(*x)) ctx_.fail(path, node, expected);
+        P(r, c) = *x;
+      }
+    }
+    if (P(0, 1) != P(1, 0) || !(P(0, 0) > 0.0) || !(P.determinant() > 0.0)) ctx_.fail(path, node, expected);
+    return P;
+  }
+
+  std::vector<std::string> strings(const std::string& key, const std::vector<std::string>& fallback) {
+    auto [node, path] = find(key);
+    if (!node) return fallback;
+    const toml::array* arr = node->as_array();
+    if (!arr) ctx_.fail(path, node, "expected an array of strings");
+    std::vector<std::string> out;
+    for (const toml::node& item : *arr) {
+      if (!item.is_string()) ctx_.fail(path, node, "expected an array of strings");
+      out.push_back(*item.value<std::string>());
+    }
+    return out;
+  }
+
+  std::vector<double> number_list(const std::string& key, const std::vector<double>& fallback, const Bounds& bounds) {
+    auto [node, path] = find(key);
+    if (!node) return fallback;
+    return numbers(*node, path, bounds, 0);
+  }
+
+  /// Rejects every key of the table (and of its defaults) that no read asked for.
+  void finish() const {
+    check_unknown(table_, path_);
+    check_unknown(defaults_, defaults_path_);
+  }
+
+  const toml::node* node_of(const std::string& key) const {
+    if (table_ && table_->get(key)) return table_->get(key);
+    return defaults_ ? defaults_->get(key) : nullptr;
+  }
+
+ private:
+  double required(const std::string& path, std::optional<double> fallback) const {
+    if (!fallback) ctx_.fail(path, nullptr, "missing (a number)");
+    return *fallback;
+  }
+
+  double to_number(const toml::node& node, const std::string& path, const Bounds& bounds) const {
+    if (!node.is_number()) ctx_.fail(path, &node, "expected a number");
+    const double x = *node.value<double>();
+    if (!bounds.check(x)) ctx_.fail(path, &node, bounds.describe());
+    return x;
+  }
+
+  std::vector<double> numbers(const toml::node& node, const std::string& path, const Bounds& bounds,
+                              size_t count) const {
+    const toml::array* arr = node.as_array();
+    const std::string expected =
+        count ? "expected an array of " + std::to_string(count) + " numbers" : "expected an array of numbers";
+    if (!arr || (count && arr->size() != count)) ctx_.fail(path, &node, expected);
+    std::vector<double> out;
+    for (const toml::node& item : *arr) {
+      if (!item.is_number()) ctx_.fail(path, &node, expected);
+      const double x = *item.value<double>();
+      if (!bounds.check(x)) ctx_.fail(path, &node, "every entry " + bounds.describe());
+      out.push_back(x);
+    }
+    return out;
+  }
+
+  void check_unknown(const toml::table* table, const std::string& path) const {
+    if (!table) return;
+    for (auto&& [key, node] : *table) {
+      const std::string k(key.str());
+      if (std::find(known_.begin(), known_.end(), k) != known_.end()) continue;
+      std::string keys;
+      for (const std::string& known : known_) keys += (keys.empty() ? "" : ", ") + known;
+      const std::string name = path.empty() ? "the top level" : "[" + path + "]";
+      ctx_.fail(path.empty() ? k : path + "." + k, &node, "unknown key; " + name + " takes: " + keys);
+    }
+  }
+
+  const Context& ctx_;
+  const toml::table* table_;
+  std::string path_;
+  const toml::table* defaults_;
+  std::string defaults_path_;
+  std::vector<std::string> known_;
+};
+
+const toml::table* subtable(const Context& ctx, const toml::table& root, const std::string& key) {
+  const toml::node* node = root.get(key);
+  if (!node) return nullptr;
+  if (!node->is_table()) ctx.fail(key, node, "expected a table [" + key + "]");
+  return node->as_table();
+}
+
+const std::vector<std::pair<std::string, Objective>>& objective_names() {
+  static const std::vector<std::pair<std::string, Objective>> names{
+      {"avoidance", Objective::kAvoidance},
+      {"proximity", Objective::kProximity},
+      {"coverage", Objective::kCoverage},
+      {"global_coverage", Objective::kGlobalCoverage}};
+  return names;
+}
+
+DomainConfig read_domain(const Context& ctx, const toml::table& root) {
+  TableReader r(ctx, subtable(ctx, root, "domain"), "domain");
+  DomainConfig d;
+  d.min_m = r.vector2("min_m", std::nullopt);
+  d.max_m = r.vector2("max_m", std::nullopt);
+  if (!(d.max_m.x() > d.min_m.x() && d.max_m.y() > d.min_m.y())) {
+    ctx.fail("domain.max_m", r.node_of("max_m"), "must be above and right of domain.min_m");
+  }
+  const Vector2d size = d.max_m - d.min_m;
+  const auto points = r.optional_integers("grid_points", 2, 2);
+  const auto spacing = r.optional_number("spacing_m", kPositive);
+  if (points.has_value() == spacing.has_value()) {
+    ctx.fail("domain", nullptr, "give exactly one of grid_points = [nx, ny] and spacing_m");
+  }
+  long long nx = 0;
+  long long ny = 0;
+  double h = 0.0;
+  if (points) {
+    nx = (*points)[0];
+    ny = (*points)[1];
+    h = size.x() / static_cast<double>(nx - 1);
+    const double hy = size.y() / static_cast<double>(ny - 1);
+    if (std::abs(h - hy) > 1e-9 * h) {
+      ctx.fail("domain.grid_points", r.node_of("grid_points"),
+               "gives spacing " + render_number(h) + " m in x but " + render_number(hy) +
+                   " m in y; the grid needs square cells");
+    }
+  } else {
+    h = *spacing;
+    const double fx = size.x() / h;
+    const double fy = size.y() / h;
+    if (std::abs(fx - std::round(fx)) > 1e-6 || std::abs(fy - std::round(fy)) > 1e-6) {
+      ctx.fail("domain.spacing_m", r.node_of("spacing_m"), "does not divide the domain size evenly");
+    }
+    nx = std::llround(fx) + 1;
+    ny = std::llround(fy) + 1;
+    if (nx < 2 || ny < 2) ctx.fail("domain.spacing_m", r.node_of("spacing_m"), "leaves fewer than 2 grid points per side");
+  }
+  if (static_cast<double>(nx) * static_cast<double>(ny) > 2.0e9) {
+    ctx.fail(points ? "domain.grid_points" : "domain.spacing_m", r.node_of(points ? "grid_points" : "spacing_m"),
+             "gives " + render_number(static_cast<double>(nx) * static_cast<double>(ny)) +
+                 " grid points; at most 2e9 are supported");
+  }
+  d.grid.origin = d.min_m;
+  d.grid.spacing = h;
+  d.grid.nx = static_cast<int>(nx);
+  d.grid.ny = static_cast<int>(ny);
+  d.c_star = r.number("c_star", kPositive, 1.0);
+  d.d_max_m = r.number("d_max_m", kPositive, size.norm());
+  d.centroid_m = r.vector2("centroid_m", Vector2d(0.5 * (d.min_m + d.max_m)));
+  r.finish();
+  return d;
+}
+
+std::string join_indices(const std::string& array, size_t i) { return array + "[" + std::to_string(i) + "]"; }
+
+RobotConfig read_robot(const Context& ctx, const toml::table* table, const std::string& path,
+                       const toml::table* defaults, size_t index) {
+  TableReader r(ctx, table, path, defaults, "robot_defaults");
+  RobotConfig robot;
+  robot.name = r.string("name", "robot" + std::to_string(index + 1));
+  robot.position_m = r.vector2("position_m", std::nullopt);
+  robot.heading_rad = r.number("heading_rad", kAny, std::nullopt);
+  const auto [objectives_node, objectives_path] = r.find("objectives");
+  std::vector<std::string> names;
+  if (objectives_node) {
+    names = r.strings("objectives", {});
+  } else {
+    names = {"avoidance", "proximity", "coverage", "global_coverage"};
+  }
+  robot.objectives.clear();
+  std::string choices;
+  for (const auto& [name, value] : objective_names()) choices += (choices.empty() ? "" : ", ") + name;
+  for (const std::string& name : names) {
+    auto it = std::find_if(objective_names().begin(), objective_names().end(),
+                           [&](const auto& p) { return p.first == name; });
+    if (it == objective_names().end()) {
+      ctx.fail(objectives_path, objectives_node, "unknown objective '" + name + "'; choose from " + choices);
+    }
+    if (std::find(robot.objectives.begin(), robot.objectives.end(), it->second) != robot.objectives.end()) {
+      ctx.fail(objectives_path, objectives_node, "objective '" + name + "' is listed twice");
+    }
+    robot.objectives.push_back(it->second);
+  }
+  if (robot.objectives.empty()) ctx.fail(objectives_path, objectives_node, "needs at least one objective");
+  const auto [u_node, u_path] = r.find("indifference");
+  robot.indifference = r.number_list("indifference", {}, Bounds{0.0, 1.0, false, true});
+  if (!u_node) ctx.fail(u_path, nullptr, "missing (one indifference probability per objective)");
+  if (robot.indifference.size() != robot.objectives.size()) {
+    ctx.fail(u_path, u_node,
+             "has " + std::to_string(robot.indifference.size()) + " entries for " +
+                 std::to_string(robot.objectives.size()) + " objectives");
+  }
+  std::vector<std::pair<std::string, std::string>> families;
+  for (const std::string& f : generator_families()) families.emplace_back(f, f);
+  robot.copula_family = r.choice<std::string>("copula", families, "frank");
+  robot.copula_parameter = r.number("delta", kAny, 1.0);
+  robot.speed_gain_mps = r.number("speed_gain_mps", kPositive, 1.0);
+  robot.turn_gain_radps = r.number("turn_gain_radps", kPositive, 1.0);
+  robot.sensing_radius_m = r.number("sensing_radius_m", kPositive, 1.0);
+  robot.sensing_peak = r.number("sensing_peak", kPositive, 1.0);
+  robot.avoidance_radius_m = r.number("avoidance_radius_m", kPositive, std::nullopt);
+  robot.detection_radius_m = r.number("detection_radius_m", kPositive, std::nullopt);
+  if (!(robot.detection_radius_m > robot.avoidance_radius_m)) {
+    const auto [node, p] = r.find("detection_radius_m");
+    ctx.fail(p, node, "must be greater than avoidance_radius_m = " + render_number(robot.avoidance_radius_m));
+  }
+  robot.communication_radius_m = r.number("communication_radius_m", kPositive, std::nullopt);
+  robot.weight_matrix = r.weight_matrix("weight_matrix", Matrix2d::Identity());
+  r.finish();
+  // The copula must exist for these indifference probabilities (16) and this parameter.
+  try {
+    UtilityCopula(Eigen::Map<const Eigen::VectorXd>(robot.indifference.data(),
+                                                    static_cast<Eigen::Index>(robot.indifference.size())),
+                  make_generator(robot.copula_family, robot.copula_parameter,
+                                 static_cast<int>(robot.objectives.size())));
+  } catch (const InputError& e) {
+    const bool about_parameter = std::string(e.what()).find("parameter") != std::string::npos;
+    const auto [node, p] = r.find(about_parameter ? "delta" : "indifference");
+    ctx.fail(p, node, e.what());
+  }
+  return robot;
+}
+
+ObstacleConfig read_obstacle(const Context& ctx, const toml::table* table, const std::string& path,
+                             const toml::table* defaults) {
+  TableReader r(ctx, table, path, defaults, "obstacle_defaults");
+  ObstacleConfig o;
+  o.position_m = r.vector2("position_m", std::nullopt);
+  o.avoidance_radius_m = r.number("avoidance_radius_m", kPositive, std::nullopt);
+  o.detection_radius_m = r.number("detection_radius_m", kPositive, std::nullopt);
+  if (!(o.detection_radius_m > o.avoidance_radius_m)) {
+    const auto [node, p] = r.find("detection_radius_m");
+    ctx.fail(p, node, "must be greater than avoidance_radius_m = " + render_number(o.avoidance_radius_m));
+  }
+  o.weight_matrix = r.weight_matrix("weight_matrix", Matrix2d::Identity());
+  r.finish();
+  return o;
+}
+
+// The tables of an array of tables, checked.
+std::vector<const toml::table*> table_array(const Context& ctx, const toml::table& root, const std::string& key) {
+  std::vector<const toml::table*> out;
+  const toml::node* node = root.get(key);
+  if (!node) return out;
+  const toml::array* arr = node->as_array();
+  if (!arr) ctx.fail(key, node, "expected an array of tables [[" + key + "]]");
+  for (size_t i = 0; i < arr->size(); ++i) {
+    const toml::table* t = arr->get(i)->as_table();
+    if (!t) ctx.fail(join_indices(key, i), arr->get(i), "expected a table");
+    out.push_back(t);
+  }
+  return out;
+}
+
+double physical_memory_bytes() {
+  const long pages = sysconf(_SC_PHYS_PAGES);
+  const long page = sysconf(_SC_PAGESIZE);
+  return pages > 0 && page > 0 ? static_cast<double>(pages) * static_cast<double>(page) : 0.0;
+}
+
+Scenario read_scenario(const Context& ctx, const toml::table& root) {
+  Scenario s;
+  s.source = ctx.source;
+  TableReader top(ctx, &root, "");
+  s.name = top.string("name", "");
+  s.description = top.string("description", "");
+  // Sub-tables are read by their own readers; the top-level reader only needs to know their names.
+  for (const char* table : {"domain", "simulation", "controller", "robot_defaults", "robots", "obstacle_defaults",
+                            "obstacles"}) {
+    top.find(table);
+  }
+  top.finish();
+
+  s.domain = read_domain(ctx, root);
+
+  {
+    TableReader r(ctx, subtable(ctx, root, "simulation"), "simulation");
+    s.simulation.dt_s = r.number("dt_s", kPositive, 0.1);
+    s.simulation.t_max_s = r.number("t_max_s", kPositive, 500.0);
+    s.simulation.stop_at_full_coverage = r.boolean("stop_at_full_coverage", true);
+    s.simulation.map_sharing = r.choice<MapSharing>(
+        "map_sharing",
+        {{"component", MapSharing::kComponent}, {"global", MapSharing::kGlobal}, {"all", MapSharing::kAll},
+         {"none", MapSharing::kNone}},
+        MapSharing::kComponent);
+    r.finish();
+  }
+  {
+    TableReader r(ctx, subtable(ctx, root, "controller"), "controller");
+    s.controller.heading_error = r.choice<HeadingError>(
+        "heading_error",
+        {{"wrap", HeadingError::kWrap}, {"half_turn", HeadingError::kHalfTurn}, {"literal", HeadingError::kLiteral}},
+        HeadingError::kWrap);
+    s.controller.coverage_scaling = r.choice<CoverageScaling>(
+        "coverage_scaling", {{"normalized", CoverageScaling::kNormalized}, {"raw", CoverageScaling::kRaw}},
+        CoverageScaling::kNormalized);
+    s.controller.nearest_uncovered = r.choice<NearestUncoveredMethod>(
+        "nearest_uncovered",
+        {{"diamond", NearestUncoveredMethod::kDiamond}, {"euclidean", NearestUncoveredMethod::kEuclidean}},
+        NearestUncoveredMethod::kDiamond);
+    r.finish();
+  }
+
+  const toml::table* robot_defaults = subtable(ctx, root, "robot_defaults");
+  const auto robot_tables = table_array(ctx, root, "robots");
+  if (robot_tables.empty()) ctx.fail("robots", root.get("robots"), "the scenario needs at least one [[robots]] entry");
+  for (size_t i = 0; i < robot_tables.size(); ++i) {
+    s.robots.push_back(read_robot(ctx, robot_tables[i], join_indices("robots", i), robot_defaults, i));
+  }
+  const toml::table* obstacle_defaults = subtable(ctx, root, "obstacle_defaults");
+  const auto obstacle_tables = table_array(ctx, root, "obstacles");
+  for (size_t k = 0; k < obstacle_tables.size(); ++k) {
+    s.obstacles.push_back(read_obstacle(ctx, obstacle_tables[k], join_indices("obstacles", k), obstacle_defaults));
+  }
+
+  // Cross-checks: unique names, nobody starts inside an avoidance region, the maps fit in memory.
+  for (size_t i = 0; i < s.robots.size(); ++i) {
+    const std::string path = join_indices("robots", i);
+    for (size_t j = 0; j < i; ++j) {
+      if (s.robots[i].name == s.robots[j].name) {
+        ctx.fail(path + ".name", robot_tables[i]->get("name"), "robots[" + std::to_string(j) + "] has this name too");
+      }
+      const double d = (s.robots[i].position_m - s.robots[j].position_m).norm();
+      const double r = std::max(s.robots[i].avoidance_radius_m, s.robots[j].avoidance_radius_m);
+      if (d <= r) {
+        ctx.fail(path + ".position_m", robot_tables[i]->get("position_m"),
+                 "starts inside the avoidance region of robots[" + std::to_string(j) + "] (distance " +
+                     render_number(d) + " m <= r = " + render_number(r) + " m)");
+      }
+    }
+    for (size_t k = 0; k < s.obstacles.size(); ++k) {
+      const ObstacleConfig& o = s.obstacles[k];
+      const double d = std::sqrt(weighted_norm_sq(s.robots[i].position_m - o.position_m, o.weight_matrix));
+      if (d <= o.avoidance_radius_m) {
+        ctx.fail(path + ".position_m", robot_tables[i]->get("position_m"),
+                 "starts inside the avoidance region of obstacles[" + std::to_string(k) + "] (P-distance " +
+                     render_number(d) + " m <= r = " + render_number(o.avoidance_radius_m) + " m)");
+      }
+    }
+  }
+  const double need = coverage_memory_bytes(static_cast<int>(s.robots.size()), s.domain.grid.cells());
+  const double have = physical_memory_bytes();
+  if (have > 0.0 && need > 0.8 * have) {
+    const toml::table* domain = root.get("domain")->as_table();
+    const std::string leaf = domain->get("grid_points") ? "grid_points" : "spacing_m";
+    const std::string key = "domain." + leaf;
+    const toml::node* node = domain->get(leaf);
+    ctx.fail(key, node,
+             "the coverage maps of " + std::to_string(s.robots.size()) + " robots on " +
+                 std::to_string(s.domain.grid.nx) + " x " + std::to_string(s.domain.grid.ny) + " points need " +
+                 render_number(need / (1 << 30)) + " GiB, more than 80% of this machine's " +
+                 render_number(have / (1 << 30)) + " GiB");
+  }
+  return s;
+}
+
+// --set key=value: navigate (creating tables as needed) and assign.
+void apply_override(Context& ctx, toml::table& root, const std::string& assignment) {
+  const auto eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0) {
+    throw InputError("--set " + assignment + ": expected key=value, e.g. simulation.dt_s=0.05");
+  }
+  const std::string key = assignment.substr(0, eq);
+  const std::string text = assignment.substr(eq + 1);
+  // Split "a.b[2].c" (or "a.b.2.c") into segments.
+  std::vector<std::string> segments;
+  std::string current;
+  for (char c : key) {
+    if (c == '.' || c == '[' || c == ']') {
+      if (!current.empty()) segments.push_back(current);
+      current.clear();
+    } else {
+      current += c;
+    }
+  }
+  if (!current.empty()) segments.push_back(current);
+  if (segments.empty()) throw InputError("--set " + assignment + ": empty key");
+  toml::node* value_node = nullptr;
+  toml::table parsed;
+  try {
+    parsed = toml::parse("v = " + text);
+    value_node = parsed.get("v");
+  } catch (const toml::parse_error&) {
+    parsed = toml::table{};
+    parsed.insert("v", text);  // a bare word is a string
+    value_node = parsed.get("v");
+  }
+  toml::table* table = &root;
+  std::string path;
+  for (size_t s = 0; s + 1 < segments.size(); ++s) {
+    const std::string& seg = segments[s];
+    const bool next_is_index = std::all_of(segments[s + 1].begin(), segments[s + 1].end(), ::isdigit);
+    path += (path.empty() ? "" : ".") + seg;
+    toml::node* node = table->get(seg);
+    if (next_is_index) {
+      toml::array* arr = node ? node->as_array() : nullptr;
+      if (!arr) throw InputError("--set " + assignment + ": " + path + " is not an array in " + ctx.source);
+      const size_t index = std::stoul(segments[s + 1]);
+      if (index >= arr->size()) {
+        throw InputError("--set " + assignment + ": " + path + " has " + std::to_string(arr->size()) +
+                         " entries in " + ctx.source);
+      }
+      table = arr->get(index)->as_table();
+      if (!table) throw InputError("--set " + assignment + ": " + path + "[" + segments[s + 1] + "] is not a table");
+      path += "[" + segments[s + 1] + "]";
+      ++s;
+      if (s + 1 >= segments.size()) throw InputError("--set " + assignment + ": name a key inside " + path);
+      continue;
+    }
+    if (!node) {
+      table->insert(seg, toml::table{});
+      node = table->get(seg);
+    }
+    table = node->as_table();
+    if (!table) throw InputError("--set " + assignment + ": " + path + " is not a table");
+  }
+  const std::string& last = segments.back();
+  path += (path.empty() ? "" : ".") + last;
+  value_node->visit([&](auto&& v) { table->insert_or_assign(last, v); });
+  ctx.overridden.insert(path);
+}
+
+Scenario parse_with_overrides(toml::table root, Context& ctx, const std::vector<std::string>& overrides) {
+  for (const std::string& o : overrides) apply_override(ctx, root, o);
+  return read_scenario(ctx, root);
+}
+
+}  // namespace
+
+double coverage_memory_bytes(int robots, long long cells) {
+  const double n = robots;
+  return (n * n + 2.0 * n + 1.0) * static_cast<double>(cells) * sizeof(double);
+}
+
+Scenario parse_scenario(const std::string& text, const std::string& source_name,
+                        const std::vector<std::string>& overrides) {
+  Context ctx;
+  ctx.source = source_name;
+  toml::table root;
+  try {
+    root = toml::parse(text, source_name);
+  } catch (const toml::parse_error& e) {
+    throw InputError(source_name + ":" + std::to_string(e.source().begin.line) + ": not valid TOML: " +
+                     std::string(e.description()));
+  }
+  return parse_with_overrides(std::move(root), ctx, overrides);
+}
+
+Scenario load_scenario_file(const std::string& path, const std::vector<std::string>& overrides) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot read the scenario file (does it exist?)");
+  std::ostringstream buffer;
+  buffer << in.rdbuf();
+  return parse_scenario(buffer.str(), path, overrides);
+}
+
+}  // namespace copulacov

@@ -1,0 +1,97 @@
+// Bindings of scenarios: the TOML loader and read-only views of the config structs.
+#include <pybind11/eigen.h>
+#include <pybind11/stl.h>
+
+#include "bindings.hpp"
+#include "copulacov/scenario.hpp"
+#include "copulacov/scenario_loader.hpp"
+
+namespace py = pybind11;
+
+namespace copulacov::python {
+namespace {
+
+std::string objective_name(Objective o) {
+  switch (o) {
+    case Objective::kAvoidance: return "avoidance";
+    case Objective::kProximity: return "proximity";
+    case Objective::kCoverage: return "coverage";
+    case Objective::kGlobalCoverage: return "global_coverage";
+  }
+  return "?";
+}
+
+}  // namespace
+
+void bind_scenario(py::module_& m) {
+  py::class_<RobotConfig>(m, "RobotConfig", "One robot of a scenario (read-only).")
+      .def_readonly("name", &RobotConfig::name)
+      .def_readonly("position_m", &RobotConfig::position_m)
+      .def_readonly("heading_rad", &RobotConfig::heading_rad)
+      .def_property_readonly("objectives",
+                             [](const RobotConfig& r) {
+                               std::vector<std::string> names;
+                               for (Objective o : r.objectives) names.push_back(objective_name(o));
+                               return names;
+                             })
+      .def_readonly("indifference", &RobotConfig::indifference)
+      .def_readonly("copula", &RobotConfig::copula_family)
+      .def_readonly("delta", &RobotConfig::copula_parameter)
+      .def_readonly("speed_gain_mps", &RobotConfig::speed_gain_mps)
+      .def_readonly("turn_gain_radps", &RobotConfig::turn_gain_radps)
+      .def_readonly("sensing_radius_m", &RobotConfig::sensing_radius_m)
+      .def_readonly("sensing_peak", &RobotConfig::sensing_peak)
+      .def_readonly("avoidance_radius_m", &RobotConfig::avoidance_radius_m)
+      .def_readonly("detection_radius_m", &RobotConfig::detection_radius_m)
+      .def_readonly("communication_radius_m", &RobotConfig::communication_radius_m)
+      .def_readonly("weight_matrix", &RobotConfig::weight_matrix);
+  py::class_<ObstacleConfig>(m, "ObstacleConfig", "One point obstacle (read-only).")
+      .def_readonly("position_m", &ObstacleConfig::position_m)
+      .def_readonly("avoidance_radius_m", &ObstacleConfig::avoidance_radius_m)
+      .def_readonly("detection_radius_m", &ObstacleConfig::detection_radius_m)
+      .def_readonly("weight_matrix", &ObstacleConfig::weight_matrix);
+  py::class_<DomainConfig>(m, "DomainConfig", "The coverage domain and its grid (read-only).")
+      .def_readonly("min_m", &DomainConfig::min_m)
+      .def_readonly("max_m", &DomainConfig::max_m)
+      .def_property_readonly("grid_origin", [](const DomainConfig& d) { return d.grid.origin; })
+      .def_property_readonly("grid_spacing", [](const DomainConfig& d) { return d.grid.spacing; })
+      .def_property_readonly("grid_shape", [](const DomainConfig& d) { return py::make_tuple(d.grid.nx, d.grid.ny); })
+      .def_readonly("c_star", &DomainConfig::c_star)
+      .def_readonly("d_max_m", &DomainConfig::d_max_m)
+      .def_readonly("centroid_m", &DomainConfig::centroid_m);
+  py::class_<Scenario>(m, "Scenario", "A validated scenario; make one with copulacov.load_scenario.")
+      .def_readonly("name", &Scenario::name)
+      .def_readonly("description", &Scenario::description)
+      .def_readonly("source", &Scenario::source)
+      .def_readonly("domain", &Scenario::domain)
+      .def_readonly("robots", &Scenario::robots)
+      .def_readonly("obstacles", &Scenario::obstacles)
+      .def_property_readonly("dt_s", [](const Scenario& s) { return s.simulation.dt_s; })
+      .def_property_readonly("t_max_s", [](const Scenario& s) { return s.simulation.t_max_s; })
+      .def_property_readonly("stop_at_full_coverage", [](const Scenario& s) { return s.simulation.stop_at_full_coverage; })
+      .def_property_readonly("map_sharing",
+                             [](const Scenario& s) {
+                               const char* names[] = {"component", "global", "all", "none"};
+                               return std::string(names[static_cast<int>(s.simulation.map_sharing)]);
+                             })
+      .def_property_readonly("heading_error",
+                             [](const Scenario& s) {
+                               const char* names[] = {"wrap", "half_turn", "literal"};
+                               return std::string(names[static_cast<int>(s.controller.heading_error)]);
+                             })
+      .def_property_readonly("coverage_scaling",
+                             [](const Scenario& s) {
+                               return std::string(s.controller.coverage_scaling == CoverageScaling::kRaw ? "raw"
+                                                                                                        : "normalized");
+                             })
+      .def_property_readonly("nearest_uncovered", [](const Scenario& s) {
+        return std::string(s.controller.nearest_uncovered == NearestUncoveredMethod::kEuclidean ? "euclidean"
+                                                                                                : "diamond");
+      });
+  m.def("load_scenario_file", &load_scenario_file, py::arg("path"), py::arg("overrides") = std::vector<std::string>{},
+        "Reads and validates a TOML scenario; overrides are 'key=value' strings. Raises ScenarioError.");
+  m.def("parse_scenario", &parse_scenario, py::arg("text"), py::arg("source_name"),
+        py::arg("overrides") = std::vector<std::string>{}, "Like load_scenario_file, for TOML text.");
+}
+
+}  // namespace copulacov::python

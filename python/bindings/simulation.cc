@@ -1,0 +1,116 @@
+// Bindings of the in-process simulator (SPEC §3 [R8], §5).
+#include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
+#include <pybind11/stl.h>
+
+#include "bindings.hpp"
+#include "copulacov/simulator.hpp"
+
+namespace py = pybind11;
+
+namespace copulacov::python {
+namespace {
+
+template <class T>
+py::array_t<T> to_array(const std::vector<T>& data, std::vector<py::ssize_t> shape) {
+  py::array_t<T> out(shape);
+  std::copy(data.begin(), data.end(), out.mutable_data());
+  return out;
+}
+
+py::dict record_arrays(const SimulationRecord& rec) {
+  const py::ssize_t s = rec.samples;
+  const py::ssize_t n = rec.robots;
+  const py::ssize_t k = rec.obstacles;
+  const py::ssize_t pairs = n * (n - 1) / 2;
+  py::dict d;
+  d["t"] = to_array(rec.t, {s});
+  d["poses"] = to_array(rec.poses, {s, n, 3});
+  d["controls"] = to_array(rec.controls, {s, n, 2});
+  d["values"] = to_array(rec.values, {s, n, kNumObjectiveKinds});
+  d["goal"] = to_array(rec.goal, {s, n});
+  d["nearest_uncovered"] = to_array(rec.nearest_uncovered, {s, n, 2});
+  d["coverage_error"] = to_array(rec.coverage_error, {s, n});
+  d["covered_fraction"] = to_array(rec.covered_fraction, {s});
+  d["robot_distances"] = to_array(rec.robot_distances, {s, pairs});
+  d["obstacle_distances"] = to_array(rec.obstacle_distances, {s, n, k});
+  py::array_t<bool> connected(s);
+  py::array_t<bool> within(s);
+  for (py::ssize_t i = 0; i < s; ++i) {
+    connected.mutable_data()[i] = rec.connected[static_cast<size_t>(i)] != 0;
+    within.mutable_data()[i] = rec.all_within_range[static_cast<size_t>(i)] != 0;
+  }
+  d["connected"] = connected;
+  d["all_within_range"] = within;
+  py::array_t<int> robot_pairs({pairs, py::ssize_t{2}});
+  int* p = robot_pairs.mutable_data();
+  for (int i = 0; i < n; ++i)
+    for (int j = i + 1; j < n; ++j) {
+      *p++ = i;
+      *p++ = j;
+    }
+  d["robot_pairs"] = robot_pairs;
+  const py::ssize_t e = static_cast<py::ssize_t>(rec.entries.size());
+  py::array_t<double> et(e), ed(e);
+  py::array_t<int> er(e), eo(e);
+  py::array_t<bool> eis(e);
+  for (py::ssize_t i = 0; i < e; ++i) {
+    const AvoidanceEntry& entry = rec.entries[static_cast<size_t>(i)];
+    et.mutable_data()[i] = entry.time_s;
+    ed.mutable_data()[i] = entry.distance_m;
+    er.mutable_data()[i] = entry.robot;
+    eo.mutable_data()[i] = entry.other;
+    eis.mutable_data()[i] = entry.is_obstacle;
+  }
+  d["entries_time"] = et;
+  d["entries_robot"] = er;
+  d["entries_other"] = eo;
+  d["entries_is_obstacle"] = eis;
+  d["entries_distance"] = ed;
+  if (!rec.final_maps.empty()) {
+    const py::ssize_t nx = rec.final_maps.front().rows();
+    const py::ssize_t ny = rec.final_maps.front().cols();
+    py::array_t<double> maps({n, nx, ny});
+    auto mm = maps.mutable_unchecked<3>();
+    for (py::ssize_t r = 0; r < n; ++r)
+      for (py::ssize_t i = 0; i < nx; ++i)
+        for (py::ssize_t j = 0; j < ny; ++j) mm(r, i, j) = rec.final_maps[static_cast<size_t>(r)](i, j);
+    d["maps"] = maps;
+  }
+  d["union_map"] = py::cast(rec.final_union);
+  return d;
+}
+
+py::dict record_metrics(const SimulationRecord& rec) {
+  py::dict m;
+  m["coverage_time_s"] = rec.coverage_time_s >= 0.0 ? py::cast(rec.coverage_time_s) : py::none();
+  m["covered_fraction"] = rec.covered_fraction_final;
+  m["proximity_fraction"] = rec.proximity_fraction;
+  m["connected_fraction"] = rec.connected_fraction;
+  m["collisions"] = rec.collisions;
+  m["min_robot_distance"] = std::isfinite(rec.min_robot_distance_m) ? py::cast(rec.min_robot_distance_m) : py::none();
+  m["min_obstacle_distance"] =
+      std::isfinite(rec.min_obstacle_distance_m) ? py::cast(rec.min_obstacle_distance_m) : py::none();
+  m["simulated_s"] = rec.simulated_s;
+  m["steps"] = rec.steps;
+  return m;
+}
+
+}  // namespace
+
+void bind_simulation(py::module_& m) {
+  m.def(
+      "simulate_record",
+      [](const Scenario& scenario, double t_max_s) {
+        SimulationRecord rec;
+        {
+          py::gil_scoped_release release;  // the whole loop runs in C++
+          rec = simulate(scenario, t_max_s);
+        }
+        return py::make_tuple(record_arrays(rec), record_metrics(rec));
+      },
+      py::arg("scenario"), py::arg("t_max_s"),
+      "Runs the closed loop in C++ and returns (arrays, metrics) as dicts; use copulacov.simulate.");
+}
+
+}  // namespace copulacov::python

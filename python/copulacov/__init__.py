@@ -1,0 +1,39 @@
+"""copulacov: multi-objective multi-robot coverage control with multiattribute utility copulas.
+
+Reference implementation of Valicka, Rekoske, Stipanović and Abbas (2014). The mathematics lives in the C++
+core (``copulacov._core``); this package adds scenarios, runs, plots and the command line.
+"""
+
+from copulacov._core import (
+    CoverageGrid,
+    ScenarioError,
+    UtilityCopula,
+    avoidance_gradient,
+    avoidance_value,
+    global_coverage_gradient,
+    global_coverage_value,
+    proximity_gradient,
+    proximity_value,
+    sensing,
+)
+from copulacov.scenario import Scenario, load_scenario
+from copulacov.simulation import Result, simulate
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "CoverageGrid",
+    "Result",
+    "Scenario",
+    "ScenarioError",
+    "UtilityCopula",
+    "avoidance_gradient",
+    "avoidance_value",
+    "global_coverage_gradient",
+    "global_coverage_value",
+    "load_scenario",
+    "proximity_gradient",
+    "proximity_value",
+    "sensing",
+    "simulate",
+]

@@ -1,0 +1,5 @@
+import sys
+
+from copulacov.cli import main
+
+sys.exit(main())

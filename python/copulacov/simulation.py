@@ -1,0 +1,155 @@
+"""Running a scenario in process: the closed loop runs in C++; this module packages its record."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from copulacov._core import Scenario, UtilityCopula, simulate_record
+
+__all__ = ["Result", "simulate", "scenario_arrays", "copula_summary"]
+
+
+def scenario_arrays(scenario: Scenario) -> dict[str, np.ndarray]:
+    """The scenario's geometry and radii as arrays (the static part of ``run.npz``)."""
+    d = scenario.domain
+    robots = scenario.robots
+    obstacles = scenario.obstacles
+    return {
+        "grid_origin": np.asarray(d.grid_origin, dtype=float),
+        "grid_spacing": np.asarray(d.grid_spacing, dtype=float),
+        "c_star": np.asarray(d.c_star, dtype=float),
+        "domain_min": np.asarray(d.min_m, dtype=float),
+        "domain_max": np.asarray(d.max_m, dtype=float),
+        "obstacles": np.asarray([o.position_m for o in obstacles], dtype=float).reshape(-1, 2),
+        "obstacle_avoidance_radius": np.asarray([o.avoidance_radius_m for o in obstacles], dtype=float),
+        "obstacle_detection_radius": np.asarray([o.detection_radius_m for o in obstacles], dtype=float),
+        "avoidance_radius": np.asarray([r.avoidance_radius_m for r in robots], dtype=float),
+        "detection_radius": np.asarray([r.detection_radius_m for r in robots], dtype=float),
+        "communication_radius": np.asarray([r.communication_radius_m for r in robots], dtype=float),
+        "sensing_radius": np.asarray([r.sensing_radius_m for r in robots], dtype=float),
+        "robot_names": np.asarray([r.name for r in robots]),
+    }
+
+
+def copula_summary(scenario: Scenario) -> list[dict[str, Any]]:
+    """Each robot's objectives and copula parameters (eqs. 14–16) for ``summary.json``."""
+    out = []
+    for r in scenario.robots:
+        c = UtilityCopula(r.indifference, r.delta, r.copula)
+        out.append(
+            {
+                "name": r.name,
+                "objectives": list(r.objectives),
+                "indifference": list(r.indifference),
+                "copula": r.copula,
+                "delta": r.delta,
+                "a": c.a,
+                "b": c.b,
+                "l": [float(x) for x in c.l],
+            }
+        )
+    return out
+
+
+def _json_ready(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, np.generic):
+        return _json_ready(value.item())
+    return value
+
+
+class Result:
+    """One run: the recorded arrays (see docs/run_format.md), a summary and ``save``.
+
+    Every array is also an attribute: ``result.t``, ``result.poses``, ``result.goal``, ``result.values``,
+    ``result.covered_fraction``, ``result.maps``, …
+    """
+
+    def __init__(self, scenario: Scenario, arrays: dict[str, np.ndarray], summary: dict[str, Any]):
+        self.scenario = scenario
+        self.arrays = arrays
+        self.summary = summary
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        arrays = self.__dict__.get("arrays", {})
+        if name in arrays:
+            return arrays[name]
+        raise AttributeError(f"Result has no attribute or array {name!r}")
+
+    def __repr__(self) -> str:
+        s = self.summary
+        return (
+            f"Result({s.get('scenario')!r}, coverage_time_s={s.get('coverage_time_s')}, "
+            f"covered_fraction={s.get('covered_fraction'):.4f}, steps={s.get('steps')})"
+        )
+
+    def save(self, directory: str | os.PathLike, plots: bool = False, title: str | None = None) -> list[Path]:
+        """Writes ``summary.json``, ``run.npz`` (and the figures when ``plots``) into ``directory``.
+
+        Files are written into a temporary folder first and moved into place only once all are complete, so
+        an interrupted save never leaves a half-written output.
+        """
+        out = Path(directory)
+        out.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=".partial-", dir=out))
+        try:
+            (staging / "summary.json").write_text(json.dumps(_json_ready(self.summary), indent=2) + "\n")
+            np.savez_compressed(staging / "run.npz", **self.arrays)
+            if plots:
+                from copulacov.plots import plot_run
+
+                plot_run(self.arrays, staging, title=title or self.summary.get("scenario"))
+            written = []
+            for f in sorted(staging.iterdir()):
+                os.replace(f, out / f.name)
+                written.append(out / f.name)
+            return written
+        finally:
+            shutil.rmtree(staging, ignore_errors=True)
+
+
+def simulate(scenario: Scenario, t_max: float | None = None) -> Result:
+    """Runs ``scenario`` in process until full coverage (if it stops there) or ``t_max`` seconds
+    (default: the scenario's ``simulation.t_max_s``). The closed loop runs entirely in C++."""
+    horizon = scenario.t_max_s if t_max is None else float(t_max)
+    if not (horizon > 0 and math.isfinite(horizon)):
+        from copulacov._core import ScenarioError
+
+        raise ScenarioError(f"t_max = {t_max}: must be a positive number of seconds")
+    start = time.perf_counter()
+    arrays, metrics = simulate_record(scenario, horizon)
+    wall = time.perf_counter() - start
+    arrays.update(scenario_arrays(scenario))
+    cov = metrics["coverage_time_s"]
+    arrays["coverage_time_s"] = np.asarray(np.nan if cov is None else cov)
+    summary: dict[str, Any] = {
+        "scenario": scenario.name,
+        "source": scenario.source,
+        **metrics,
+        "wall_s": wall,
+        "realtime_factor": metrics["simulated_s"] / wall if wall > 0 else None,
+        "options": {
+            "dt_s": scenario.dt_s,
+            "t_max_s": horizon,
+            "map_sharing": scenario.map_sharing,
+            "heading_error": scenario.heading_error,
+            "coverage_scaling": scenario.coverage_scaling,
+            "nearest_uncovered": scenario.nearest_uncovered,
+        },
+        "robots": copula_summary(scenario),
+    }
+    return Result(scenario, arrays, summary)
