@@ -155,7 +155,7 @@ void add_sensing(const GridGeometry& grid, GridValues& values, const Vector2d& p
                  double sensing_radius, double dt) {
   double* q = values.data();
   grid.for_each_in_disk(position, sensing_radius,
-                        [&](int cell, double d2) { q[cell] += dt * sensing(d2, peak, sensing_radius); });
+                        [&](int cell, double d2, double, double) { q[cell] += dt * sensing(d2, peak, sensing_radius); });
 }
 
 double coverage_error(const GridGeometry& grid, const GridValues& values, double c_star) {
@@ -172,11 +172,12 @@ Vector2d coverage_direction(const GridGeometry& grid, const GridValues& values, 
                             const Vector2d& position, double peak, double sensing_radius) {
   Vector2d sum = Vector2d::Zero();
   const double* q = values.data();
-  grid.for_each_in_disk(position, sensing_radius, [&](int cell, double d2) {
+  grid.for_each_in_disk(position, sensing_radius, [&](int cell, double d2, double dx, double dy) {
     const double weight = coverage_penalty_derivative(c_star - q[cell]);
     if (weight == 0.0) return;
-    const Vector2d p = grid.point(cell % grid.nx, cell / grid.nx);
-    sum += (weight * sensing_derivative(d2, peak, sensing_radius)) * (position - p);
+    // (x_i − p̃) = −(dx, dy)
+    const double scale = weight * sensing_derivative(d2, peak, sensing_radius);
+    sum -= scale * Vector2d(dx, dy);
   });
   return 2.0 * grid.cell_area() * sum;
 }
@@ -184,26 +185,6 @@ Vector2d coverage_direction(const GridGeometry& grid, const GridValues& values, 
 CoverageMap::CoverageMap(const GridGeometry& grid, double c_star)
     : grid_(grid), c_star_(c_star), values_(GridValues::Zero(grid.nx, grid.ny)), blocks_(grid, values_, c_star) {
   penalty_sum_ = grid.cells() * coverage_penalty(c_star);
-}
-
-void CoverageMap::set(int cell, double value) {
-  double& slot = values_.data()[cell];
-  const double old = slot;
-  if (old == value) return;
-  slot = value;
-  const bool was_uncovered = old < c_star_;
-  const bool is_uncovered = value < c_star_;
-  if (was_uncovered != is_uncovered) blocks_.add(cell, is_uncovered ? 1 : -1);
-  const double change = coverage_penalty(c_star_ - value) - coverage_penalty(c_star_ - old);
-  if (change == 0.0) return;
-  // Neumaier summation keeps the running error exact to a few ulps over millions of updates.
-  const double t = penalty_sum_ + change;
-  if (std::abs(penalty_sum_) >= std::abs(change)) {
-    penalty_compensation_ += (penalty_sum_ - t) + change;
-  } else {
-    penalty_compensation_ += (change - t) + penalty_sum_;
-  }
-  penalty_sum_ = t;
 }
 
 double CoverageMap::error() const {

@@ -130,8 +130,7 @@ void Simulator::record_sample(SimulationRecord& rec) const {
     rec.nearest_uncovered.insert(rec.nearest_uncovered.end(), {o.nearest.point.x(), o.nearest.point.y()});
     rec.coverage_error.push_back(o.coverage_error_normalized);
   }
-  const CoverageMap& u = maps_.union_map();
-  rec.covered_fraction.push_back(1.0 - static_cast<double>(u.uncovered_cells()) / u.grid().cells());
+  rec.covered_fraction.push_back(1.0 - static_cast<double>(maps_.union_uncovered_cells()) / maps_.grid().cells());
   bool all_within = true;
   for (size_t i = 0; i < n; ++i) {
     for (size_t j = i + 1; j < n; ++j) {
@@ -167,7 +166,7 @@ SimulationRecord Simulator::run(double t_max_s) {
   }
   rec.entries = entries_;
   for (size_t i = 0; i < n; ++i) rec.final_maps.push_back(maps_.robot_map(static_cast<int>(i)).values());
-  rec.final_union = maps_.union_map().values();
+  rec.final_union = maps_.union_values();
   rec.coverage_time_s = coverage_time_s_;
   rec.covered_fraction_final = rec.covered_fraction.back();
   auto share = [&](const std::vector<std::uint8_t>& flags) {

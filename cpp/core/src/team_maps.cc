@@ -55,68 +55,104 @@ std::vector<std::vector<int>> sharing_groups(const std::vector<std::vector<int>>
   return groups;
 }
 
-TeamMaps::TeamMaps(const GridGeometry& grid, double c_star, std::vector<SensorModel> sensors)
-    : grid_(grid), c_star_(c_star), sensors_(std::move(sensors)), union_(grid, c_star) {
-  const size_t n = sensors_.size();
-  layers_.assign(n * n, GridValues::Zero(grid.nx, grid.ny));
-  versions_.assign(n * n, 0);
-  maps_.assign(n, CoverageMap(grid, c_star));
-  sensed_at_.resize(n);
+RobotMaps::RobotMaps(const GridGeometry& grid, double c_star, int robots, int self)
+    : self_(self),
+      layers_(static_cast<size_t>(robots), GridValues::Zero(grid.nx, grid.ny)),
+      versions_(static_cast<size_t>(robots), 0),
+      map_(grid, c_star) {
+  rebind();
 }
 
-void TeamMaps::refresh_cell(int i, int cell) {
-  double q = 0.0;
-  for (int k = 0; k < robots(); ++k) q += layers_[slot(i, k)].data()[cell];
-  maps_[static_cast<size_t>(i)].set(cell, q);
+RobotMaps::RobotMaps(const RobotMaps& other)
+    : self_(other.self_), layers_(other.layers_), versions_(other.versions_), map_(other.map_) {
+  rebind();
+}
+
+RobotMaps& RobotMaps::operator=(const RobotMaps& other) {
+  self_ = other.self_;
+  layers_ = other.layers_;
+  versions_ = other.versions_;
+  map_ = other.map_;
+  rebind();
+  return *this;
+}
+
+void RobotMaps::rebind() {
+  layer_data_.clear();
+  for (GridValues& layer : layers_) layer_data_.push_back(layer.data());
+}
+
+void RobotMaps::add_own_sensing(const Vector2d& position, const SensorModel& sensor, double dt_s) {
+  double* own = layer_data_[static_cast<size_t>(self_)];
+  const double r2 = sensor.radius_m * sensor.radius_m;
+  const double scale = dt_s * sensor.peak / (r2 * r2);  // dt·S = dt·(M/R̃⁴)(R̃² − p)², eq. (27)
+  map_.grid().for_each_in_disk(position, sensor.radius_m, [&](int cell, double d2, double, double) {
+    const double m = r2 - d2;
+    own[cell] += scale * m * m;
+    refresh_cell(cell);
+  });
+  versions_[static_cast<size_t>(self_)] += 1;
+}
+
+void RobotMaps::set_layer(int k, const GridValues& values) {
+  layers_[static_cast<size_t>(k)] = values;
+  rebind();
+  for (int cell = 0; cell < map_.grid().cells(); ++cell) refresh_cell(cell);
+}
+
+TeamMaps::TeamMaps(const GridGeometry& grid, double c_star, std::vector<SensorModel> sensors)
+    : grid_(grid),
+      c_star_(c_star),
+      sensors_(std::move(sensors)),
+      union_(GridValues::Zero(grid.nx, grid.ny)),
+      union_uncovered_(grid.cells()) {
+  const int n = robots();
+  robots_.reserve(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) robots_.emplace_back(grid, c_star, n, i);
+  sensed_at_.resize(static_cast<size_t>(n));
 }
 
 void TeamMaps::sense(const std::vector<Vector2d>& positions, double dt_s) {
   const int n = robots();
   for (int k = 0; k < n; ++k) {
-    const SensorModel& sensor = sensors_[static_cast<size_t>(k)];
-    double* own = layers_[slot(k, k)].data();
-    grid_.for_each_in_disk(positions[static_cast<size_t>(k)], sensor.radius_m, [&](int cell, double d2) {
-      own[cell] += dt_s * sensing(d2, sensor.peak, sensor.radius_m);
-      refresh_cell(k, cell);
-    });
+    robots_[static_cast<size_t>(k)].add_own_sensing(positions[static_cast<size_t>(k)], sensors_[static_cast<size_t>(k)], dt_s);
     sensed_at_[static_cast<size_t>(k)].push_back(positions[static_cast<size_t>(k)]);
-    versions_[slot(k, k)] += 1;
   }
-  // The union is summed over own layers in robot order, like Q_i, once every own layer is updated.
+  // The union is summed over own layers in robot order, once every own layer is updated.
+  double* u = union_.data();
+  std::vector<const double*> own(static_cast<size_t>(n));
+  for (int m = 0; m < n; ++m) own[static_cast<size_t>(m)] = robots_[static_cast<size_t>(m)].layer(m).data();
   for (int k = 0; k < n; ++k) {
     grid_.for_each_in_disk(positions[static_cast<size_t>(k)], sensors_[static_cast<size_t>(k)].radius_m,
-                           [&](int cell, double) {
+                           [&](int cell, double, double, double) {
                              double q = 0.0;
-                             for (int m = 0; m < n; ++m) q += layers_[slot(m, m)].data()[cell];
-                             union_.set(cell, q);
+                             for (const double* layer : own) q += layer[cell];
+                             if (u[cell] < c_star_ && !(q < c_star_)) --union_uncovered_;
+                             u[cell] = q;
                            });
   }
   ++steps_;
 }
 
 void TeamMaps::advance_layer(int i, int k, int source, std::int64_t target) {
-  const std::int64_t from = versions_[slot(i, k)];
-  GridValues& destination = layers_[slot(i, k)];
-  const GridValues& origin = layers_[slot(source, k)];
+  RobotMaps& destination = robots_[static_cast<size_t>(i)];
+  const std::int64_t from = destination.version(k);
+  const GridValues& origin = robots_[static_cast<size_t>(source)].layer(k);
   const SensorModel& sensor = sensors_[static_cast<size_t>(k)];
   const double disk_cells = 4.0 * (sensor.radius_m / grid_.spacing + 1.0) * (sensor.radius_m / grid_.spacing + 1.0);
   if (static_cast<double>(target - from) * disk_cells >= static_cast<double>(grid_.cells())) {
-    destination = origin;  // a long gap: copying everything is cheaper than replaying the steps
-    for (int cell = 0; cell < grid_.cells(); ++cell) refresh_cell(i, cell);
+    destination.set_layer(k, origin);  // a long gap: copying everything is cheaper than replaying the steps
   } else {
-    double* out = destination.data();
     const double* in = origin.data();
     const auto& sensed = sensed_at_[static_cast<size_t>(k)];
     for (std::int64_t s = from; s < target; ++s) {
-      grid_.for_each_in_disk(sensed[static_cast<size_t>(s)], sensor.radius_m, [&](int cell, double) {
-        if (out[cell] != in[cell]) {
-          out[cell] = in[cell];
-          refresh_cell(i, cell);
-        }
-      });
+      // Cells robot k did not sense in between are equal in both copies, so the disk's enumeration
+      // may be generous; set_layer_cell skips equal cells.
+      grid_.for_each_in_disk(sensed[static_cast<size_t>(s)], sensor.radius_m,
+                             [&](int cell, double, double, double) { destination.set_layer_cell(k, cell, in[cell]); });
     }
   }
-  versions_[slot(i, k)] = target;
+  destination.set_version(k, target);
 }
 
 void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
@@ -125,11 +161,11 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
       // The freshest copy of layer k in the group (robot k's own when k is in the group).
       int source = group.front();
       for (int i : group) {
-        if (versions_[slot(i, k)] > versions_[slot(source, k)]) source = i;
+        if (version(i, k) > version(source, k)) source = i;
       }
-      const std::int64_t target = versions_[slot(source, k)];
+      const std::int64_t target = version(source, k);
       for (int i : group) {
-        if (versions_[slot(i, k)] < target) advance_layer(i, k, source, target);
+        if (version(i, k) < target) advance_layer(i, k, source, target);
       }
     }
   }

@@ -3,6 +3,7 @@
 /// The coverage grid (SPEC §2, eqs. 27–36, Algorithm 1): geometry, cumulative sensing Q, coverage error,
 /// coverage direction and the nearest-uncovered search.
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -35,9 +36,9 @@ struct GridGeometry {
     return {static_cast<int>(std::lround(q.x())), static_cast<int>(std::lround(q.y()))};
   }
 
-  /// Calls f(cell_index, distance_sq) for every grid point strictly closer than `radius` to `position`.
-  /// Sensing, copying and coverage-direction sums all use this one enumeration, so they agree on the
-  /// support of S (27) exactly.
+  /// Calls f(cell_index, distance_sq, dx, dy) for every grid point p̃ strictly closer than `radius` to
+  /// `position`, with (dx, dy) = p̃ − position. Sensing, copying and coverage-direction sums all use this one
+  /// enumeration, so they agree on the support of S (27) exactly.
   template <class F>
   void for_each_in_disk(const Vector2d& position, double radius, F&& f) const {
     const double r2 = radius * radius;
@@ -46,17 +47,19 @@ struct GridGeometry {
     const double rc = radius / spacing;
     const int j_lo = std::max(0, static_cast<int>(std::ceil(gy - rc)));
     const int j_hi = std::min(ny - 1, static_cast<int>(std::floor(gy + rc)));
-    const int i_lo = std::max(0, static_cast<int>(std::ceil(gx - rc)));
-    const int i_hi = std::min(nx - 1, static_cast<int>(std::floor(gx + rc)));
     for (int j = j_lo; j <= j_hi; ++j) {
       const double dy = origin.y() + spacing * j - position.y();
       const double dy2 = dy * dy;
       if (dy2 >= r2) continue;
+      // The row's span, widened by one cell against rounding; the exact test below decides.
+      const double half = std::sqrt(r2 - dy2) / spacing;
+      const int i_lo = std::max(0, static_cast<int>(std::ceil(gx - half)) - 1);
+      const int i_hi = std::min(nx - 1, static_cast<int>(std::floor(gx + half)) + 1);
       const int row = j * nx;
       for (int i = i_lo; i <= i_hi; ++i) {
         const double dx = origin.x() + spacing * i - position.x();
         const double d2 = dx * dx + dy2;
-        if (d2 < r2) f(row + i, d2);
+        if (d2 < r2) f(row + i, d2, dx, dy);
       }
     }
   }
@@ -133,7 +136,26 @@ class CoverageMap {
   const GridValues& values() const { return values_; }
   double value(int cell) const { return values_.data()[cell]; }
   /// Sets one cell, updating the error and the uncovered index.
-  void set(int cell, double value);
+  void set(int cell, double value) {
+    double& slot = values_.data()[cell];
+    const double old = slot;
+    slot = value;
+    // Covered before and after (the common case: coverage only grows): error and index are unchanged.
+    if ((old >= c_star_ && value >= c_star_) || old == value) return;
+    const bool was_uncovered = old < c_star_;
+    const bool is_uncovered = value < c_star_;
+    if (was_uncovered != is_uncovered) blocks_.add(cell, is_uncovered ? 1 : -1);
+    const double change = coverage_penalty(c_star_ - value) - coverage_penalty(c_star_ - old);
+    if (change == 0.0) return;
+    // Neumaier summation keeps the running error exact to a few ulps over millions of updates.
+    const double t = penalty_sum_ + change;
+    if (std::abs(penalty_sum_) >= std::abs(change)) {
+      penalty_compensation_ += (penalty_sum_ - t) + change;
+    } else {
+      penalty_compensation_ += (change - t) + penalty_sum_;
+    }
+    penalty_sum_ = t;
+  }
   /// Coverage error (29) of this map.
   double error() const;
   int uncovered_cells() const { return blocks_.total(); }

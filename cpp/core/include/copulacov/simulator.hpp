@@ -70,7 +70,7 @@ class Simulator {
   const std::vector<Pose>& poses() const { return poses_; }
   const TeamMaps& maps() const { return maps_; }
   const RobotController& controller(int i) const { return controllers_[static_cast<size_t>(i)]; }
-  bool fully_covered() const { return maps_.union_map().uncovered_cells() == 0; }
+  bool fully_covered() const { return maps_.union_uncovered_cells() == 0; }
 
  private:
   void evaluate_controls();

@@ -1,0 +1,10 @@
+# One ctest runs everything: the GoogleTest suite and the pytest suite.
+add_subdirectory(cpp)
+
+find_package(Python 3.9 COMPONENTS Interpreter)
+if(Python_Interpreter_FOUND)
+  add_test(NAME pytest
+           COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(pytest PROPERTIES TIMEOUT 1800)
+endif()
