@@ -124,7 +124,7 @@ ControlOutput RobotController::compute(int self, const Pose& pose, const std::ve
         break;
       case Objective::kCoverage: {  // (29), (35)–(36): b_3 = −a_i
         const Vector2d a = coverage_direction(own_map.grid(), own_map.values(), own_map.c_star(), x,
-                                              robot_.sensing_peak, robot_.sensing_radius_m);
+                                              robot_.sensing_peak, robot_.sensing_radius_m, &own_map.blocks());
         if (options_.coverage_scaling == CoverageScaling::kNormalized) {
           value = out.coverage_error_normalized;
           gradient = -a / initial_error_;

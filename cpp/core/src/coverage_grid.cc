@@ -23,6 +23,18 @@ UncoveredBlocks::UncoveredBlocks(const GridGeometry& grid, const GridValues& val
   }
 }
 
+bool UncoveredBlocks::any_uncovered(int i_lo, int i_hi, int j_lo, int j_hi) const {
+  if (total_ == 0) return false;
+  const int bx_lo = std::max(0, i_lo) >> kShift;
+  const int bx_hi = std::min(bx_ - 1, std::max(0, i_hi) >> kShift);
+  const int by_lo = std::max(0, j_lo) >> kShift;
+  const int by_hi = std::min(by_ - 1, std::max(0, j_hi) >> kShift);
+  for (int by = by_lo; by <= by_hi; ++by)
+    for (int bx = bx_lo; bx <= bx_hi; ++bx)
+      if (count(bx, by) > 0) return true;
+  return false;
+}
+
 int UncoveredBlocks::block_of(int cell) const {
   const int i = cell % nx_;
   const int j = cell / nx_;
@@ -169,8 +181,15 @@ double initial_coverage_error(const GridGeometry& grid, double c_star) {
 }
 
 Vector2d coverage_direction(const GridGeometry& grid, const GridValues& values, double c_star,
-                            const Vector2d& position, double peak, double sensing_radius) {
+                            const Vector2d& position, double peak, double sensing_radius,
+                            const UncoveredBlocks* blocks) {
   Vector2d sum = Vector2d::Zero();
+  if (blocks) {
+    // h′(C* − Q) = 0 on covered cells: a disk without uncovered cells contributes nothing.
+    const Eigen::Vector2i lo = grid.nearest_cell(position - Vector2d::Constant(sensing_radius));
+    const Eigen::Vector2i hi = grid.nearest_cell(position + Vector2d::Constant(sensing_radius));
+    if (!blocks->any_uncovered(lo.x() - 1, hi.x() + 1, lo.y() - 1, hi.y() + 1)) return sum;
+  }
   const double* q = values.data();
   grid.for_each_in_disk(position, sensing_radius, [&](int cell, double d2, double dx, double dy) {
     const double weight = coverage_penalty_derivative(c_star - q[cell]);
@@ -184,12 +203,13 @@ Vector2d coverage_direction(const GridGeometry& grid, const GridValues& values, 
 
 CoverageMap::CoverageMap(const GridGeometry& grid, double c_star)
     : grid_(grid), c_star_(c_star), values_(GridValues::Zero(grid.nx, grid.ny)), blocks_(grid, values_, c_star) {
-  penalty_sum_ = grid.cells() * coverage_penalty(c_star);
+  inverse_c_star_ = 1.0 / c_star;
+  penalty_sum_ = static_cast<Int128>(penalty_fixed(0.0)) * grid.cells();
 }
 
 double CoverageMap::error() const {
   if (blocks_.total() == 0) return 0.0;  // every h(C* − Q) term is exactly zero
-  return std::max(0.0, penalty_sum_ + penalty_compensation_) * grid_.cell_area();
+  return static_cast<double>(penalty_sum_) * 0x1p-62 * coverage_penalty(c_star_) * grid_.cell_area();
 }
 
 }  // namespace copulacov

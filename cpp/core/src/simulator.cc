@@ -111,9 +111,9 @@ void Simulator::step() {
   }
   check_segments(before, poses_);
   ++steps_;
-  if (coverage_time_s_ < 0.0 && fully_covered()) coverage_time_s_ = time_s();
   neighbours_ = link_neighbours();
-  maps_.share(sharing_groups(neighbours_, scenario_.simulation.map_sharing));
+  maps_.share(sharing_groups(neighbours_, scenario_.simulation.map_sharing));  // also applies the sensing
+  if (coverage_time_s_ < 0.0 && fully_covered()) coverage_time_s_ = time_s();
   evaluate_controls();
 }
 

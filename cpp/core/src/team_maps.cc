@@ -55,21 +55,19 @@ std::vector<std::vector<int>> sharing_groups(const std::vector<std::vector<int>>
   return groups;
 }
 
-RobotMaps::RobotMaps(const GridGeometry& grid, double c_star, int robots, int self)
-    : self_(self),
-      layers_(static_cast<size_t>(robots), GridValues::Zero(grid.nx, grid.ny)),
+RobotMaps::RobotMaps(const GridGeometry& grid, double c_star, int robots)
+    : layers_(static_cast<size_t>(robots), GridValues::Zero(grid.nx, grid.ny)),
       versions_(static_cast<size_t>(robots), 0),
       map_(grid, c_star) {
   rebind();
 }
 
 RobotMaps::RobotMaps(const RobotMaps& other)
-    : self_(other.self_), layers_(other.layers_), versions_(other.versions_), map_(other.map_) {
+    : layers_(other.layers_), versions_(other.versions_), map_(other.map_) {
   rebind();
 }
 
 RobotMaps& RobotMaps::operator=(const RobotMaps& other) {
-  self_ = other.self_;
   layers_ = other.layers_;
   versions_ = other.versions_;
   map_ = other.map_;
@@ -82,8 +80,8 @@ void RobotMaps::rebind() {
   for (GridValues& layer : layers_) layer_data_.push_back(layer.data());
 }
 
-void RobotMaps::add_own_sensing(const Vector2d& position, const SensorModel& sensor, double dt_s) {
-  double* own = layer_data_[static_cast<size_t>(self_)];
+void RobotMaps::add_sensing(int k, const Vector2d& position, const SensorModel& sensor, double dt_s) {
+  double* own = layer_data_[static_cast<size_t>(k)];
   const double r2 = sensor.radius_m * sensor.radius_m;
   const double scale = dt_s * sensor.peak / (r2 * r2);  // dt·S = dt·(M/R̃⁴)(R̃² − p)², eq. (27)
   map_.grid().for_each_in_disk(position, sensor.radius_m, [&](int cell, double d2, double, double) {
@@ -91,7 +89,7 @@ void RobotMaps::add_own_sensing(const Vector2d& position, const SensorModel& sen
     own[cell] += scale * m * m;
     refresh_cell(cell);
   });
-  versions_[static_cast<size_t>(self_)] += 1;
+  versions_[static_cast<size_t>(k)] += 1;
 }
 
 void RobotMaps::set_layer(int k, const GridValues& values) {
@@ -107,23 +105,26 @@ TeamMaps::TeamMaps(const GridGeometry& grid, double c_star, std::vector<SensorMo
       union_(GridValues::Zero(grid.nx, grid.ny)),
       union_uncovered_(grid.cells()) {
   const int n = robots();
-  robots_.reserve(static_cast<size_t>(n));
-  for (int i = 0; i < n; ++i) robots_.emplace_back(grid, c_star, n, i);
+  for (int i = 0; i < n; ++i) views_.push_back(std::make_shared<RobotMaps>(grid, c_star, n));
   sensed_at_.resize(static_cast<size_t>(n));
 }
 
 void TeamMaps::sense(const std::vector<Vector2d>& positions, double dt_s) {
+  if (!pending_.empty()) share({});
+  pending_ = positions;
+  pending_dt_s_ = dt_s;
+  for (int k = 0; k < robots(); ++k) sensed_at_[static_cast<size_t>(k)].push_back(positions[static_cast<size_t>(k)]);
+  ++steps_;
+}
+
+void TeamMaps::update_union() {
+  // Σ_k own_k in robot order over the cells the last step sensed.
   const int n = robots();
-  for (int k = 0; k < n; ++k) {
-    robots_[static_cast<size_t>(k)].add_own_sensing(positions[static_cast<size_t>(k)], sensors_[static_cast<size_t>(k)], dt_s);
-    sensed_at_[static_cast<size_t>(k)].push_back(positions[static_cast<size_t>(k)]);
-  }
-  // The union is summed over own layers in robot order, once every own layer is updated.
-  double* u = union_.data();
   std::vector<const double*> own(static_cast<size_t>(n));
-  for (int m = 0; m < n; ++m) own[static_cast<size_t>(m)] = robots_[static_cast<size_t>(m)].layer(m).data();
+  for (int m = 0; m < n; ++m) own[static_cast<size_t>(m)] = view(m).layer(m).data();
+  double* u = union_.data();
   for (int k = 0; k < n; ++k) {
-    grid_.for_each_in_disk(positions[static_cast<size_t>(k)], sensors_[static_cast<size_t>(k)].radius_m,
+    grid_.for_each_in_disk(pending_[static_cast<size_t>(k)], sensors_[static_cast<size_t>(k)].radius_m,
                            [&](int cell, double, double, double) {
                              double q = 0.0;
                              for (const double* layer : own) q += layer[cell];
@@ -131,13 +132,12 @@ void TeamMaps::sense(const std::vector<Vector2d>& positions, double dt_s) {
                              u[cell] = q;
                            });
   }
-  ++steps_;
 }
 
-void TeamMaps::advance_layer(int i, int k, int source, std::int64_t target) {
-  RobotMaps& destination = robots_[static_cast<size_t>(i)];
+void TeamMaps::advance_layer(RobotMaps& destination, const RobotMaps& source, int k) {
   const std::int64_t from = destination.version(k);
-  const GridValues& origin = robots_[static_cast<size_t>(source)].layer(k);
+  const std::int64_t target = source.version(k);
+  const GridValues& origin = source.layer(k);
   const SensorModel& sensor = sensors_[static_cast<size_t>(k)];
   const double disk_cells = 4.0 * (sensor.radius_m / grid_.spacing + 1.0) * (sensor.radius_m / grid_.spacing + 1.0);
   if (static_cast<double>(target - from) * disk_cells >= static_cast<double>(grid_.cells())) {
@@ -146,8 +146,7 @@ void TeamMaps::advance_layer(int i, int k, int source, std::int64_t target) {
     const double* in = origin.data();
     const auto& sensed = sensed_at_[static_cast<size_t>(k)];
     for (std::int64_t s = from; s < target; ++s) {
-      // Cells robot k did not sense in between are equal in both copies, so the disk's enumeration
-      // may be generous; set_layer_cell skips equal cells.
+      // Cells robot k did not sense in between are equal in both copies; set_layer_cell skips them.
       grid_.for_each_in_disk(sensed[static_cast<size_t>(s)], sensor.radius_m,
                              [&](int cell, double, double, double) { destination.set_layer_cell(k, cell, in[cell]); });
     }
@@ -156,16 +155,52 @@ void TeamMaps::advance_layer(int i, int k, int source, std::int64_t target) {
 }
 
 void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
-  for (const auto& group : groups) {
-    for (int k = 0; k < robots(); ++k) {
-      // The freshest copy of layer k in the group (robot k's own when k is in the group).
-      int source = group.front();
-      for (int i : group) {
-        if (version(i, k) > version(source, k)) source = i;
+  const int n = robots();
+  // The group of every robot this step (robots in no group are alone).
+  std::vector<int> group_of(static_cast<size_t>(n), -1);
+  for (size_t g = 0; g < groups.size(); ++g) {
+    for (int i : groups[g]) group_of[static_cast<size_t>(i)] = static_cast<int>(g);
+  }
+  auto same_group = [&](int i, int j) {
+    return i == j || (group_of[static_cast<size_t>(i)] >= 0 && group_of[static_cast<size_t>(i)] == group_of[static_cast<size_t>(j)]);
+  };
+  // 1. Split every shared view along the new groups, then add each robot's pending sensing to its view.
+  //    Members of a view that stay in one group keep sharing it.
+  std::vector<std::shared_ptr<RobotMaps>> next(views_);
+  for (int i = 0; i < n; ++i) {
+    if (next[static_cast<size_t>(i)] != views_[static_cast<size_t>(i)]) continue;  // already re-homed
+    const std::shared_ptr<RobotMaps>& old = views_[static_cast<size_t>(i)];
+    // Robots sharing `old` that leave i's group get their own copy (grouped with their new partners).
+    for (int j = i + 1; j < n; ++j) {
+      if (views_[static_cast<size_t>(j)] != old || same_group(i, j) || next[static_cast<size_t>(j)] != old) continue;
+      auto copy = std::make_shared<RobotMaps>(*old);
+      for (int m = j; m < n; ++m) {
+        if (views_[static_cast<size_t>(m)] == old && next[static_cast<size_t>(m)] == old && same_group(j, m)) {
+          next[static_cast<size_t>(m)] = copy;
+        }
       }
-      const std::int64_t target = version(source, k);
-      for (int i : group) {
-        if (version(i, k) < target) advance_layer(i, k, source, target);
+    }
+  }
+  views_ = std::move(next);
+  if (!pending_.empty()) {
+    for (int k = 0; k < n; ++k) {
+      views_[static_cast<size_t>(k)]->add_sensing(k, pending_[static_cast<size_t>(k)], sensors_[static_cast<size_t>(k)],
+                                                 pending_dt_s_);
+    }
+    update_union();
+    pending_.clear();
+  }
+  // 2. Merge the distinct views within each group into one, which every member then shares.
+  for (const auto& group : groups) {
+    std::shared_ptr<RobotMaps> base = views_[static_cast<size_t>(group.front())];
+    for (int i : group) {
+      const std::shared_ptr<RobotMaps> other = views_[static_cast<size_t>(i)];
+      if (other == base) continue;
+      for (int k = 0; k < n; ++k) {
+        if (other->version(k) > base->version(k)) advance_layer(*base, *other, k);
+      }
+      for (int m = 0; m < n; ++m) {
+        if (views_[static_cast<size_t>(m)] == other) views_[static_cast<size_t>(m)] = base;
       }
     }
   }

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <vector>
 
 #include <Eigen/Core>
@@ -87,6 +88,8 @@ class UncoveredBlocks {
   int blocks_x() const { return bx_; }
   int blocks_y() const { return by_; }
   int count(int bx, int by) const { return counts_[bx + by * bx_]; }
+  /// Whether any cell (i, j) with i_lo ≤ i ≤ i_hi, j_lo ≤ j ≤ j_hi (clipped to the grid) may be uncovered.
+  bool any_uncovered(int i_lo, int i_hi, int j_lo, int j_hi) const;
 
  private:
   int nx_ = 0;
@@ -122,8 +125,10 @@ double initial_coverage_error(const GridGeometry& grid, double c_star);
 
 /// Coverage direction a_i (35)–(36), SPEC [R6]: 2 Σ h′(C* − Q)·S′(p)·(x_i − p̃)·h² over the sensing disk.
 /// Points from the robot towards under-covered points.
+/// `blocks`, if given, must describe `values`; it lets a disk with no uncovered cell return zero at once.
 Vector2d coverage_direction(const GridGeometry& grid, const GridValues& values, double c_star,
-                            const Vector2d& position, double peak, double sensing_radius);
+                            const Vector2d& position, double peak, double sensing_radius,
+                            const UncoveredBlocks* blocks = nullptr);
 
 /// One robot's map Q_i with its coverage error and uncovered-cell index kept up to date cell by cell.
 class CoverageMap {
@@ -145,16 +150,7 @@ class CoverageMap {
     const bool was_uncovered = old < c_star_;
     const bool is_uncovered = value < c_star_;
     if (was_uncovered != is_uncovered) blocks_.add(cell, is_uncovered ? 1 : -1);
-    const double change = coverage_penalty(c_star_ - value) - coverage_penalty(c_star_ - old);
-    if (change == 0.0) return;
-    // Neumaier summation keeps the running error exact to a few ulps over millions of updates.
-    const double t = penalty_sum_ + change;
-    if (std::abs(penalty_sum_) >= std::abs(change)) {
-      penalty_compensation_ += (penalty_sum_ - t) + change;
-    } else {
-      penalty_compensation_ += (change - t) + penalty_sum_;
-    }
-    penalty_sum_ = t;
+    penalty_sum_ += penalty_fixed(value) - penalty_fixed(old);
   }
   /// Coverage error (29) of this map.
   double error() const;
@@ -166,9 +162,16 @@ class CoverageMap {
   double c_star_ = 1.0;
   GridValues values_;
   UncoveredBlocks blocks_;
-  // Σ h(C* − Q) with Neumaier compensation (multiply by h² on read).
-  double penalty_sum_ = 0.0;
-  double penalty_compensation_ = 0.0;
+  // h(C* − Q)/C*³ of one cell in fixed point (units of 2⁻⁶²). Integer sums are exact and associative, so
+  // the running error is a pure function of the map's values, whatever order the cells were updated in
+  // (the simulator and a robot node that receives the same cells agree to the last bit).
+  std::int64_t penalty_fixed(double value) const {
+    const double r = (c_star_ - value) * inverse_c_star_;
+    return r > 0.0 ? static_cast<std::int64_t>(r * r * r * 0x1p62) : 0;
+  }
+  double inverse_c_star_ = 1.0;
+  __extension__ using Int128 = __int128;
+  Int128 penalty_sum_ = 0;
 };
 
 }  // namespace copulacov
