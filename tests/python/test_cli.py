@@ -1,0 +1,66 @@
+"""The command line as a user meets it: results on success, one line and exit code 2 on a mistake."""
+
+import json
+
+import pytest
+
+from conftest import SMALL_SCENARIO
+
+
+def test_run_writes_summary_arrays_and_figures(run_cli, small_scenario_path, tmp_path):
+    out = tmp_path / "out"
+    proc = run_cli("run", small_scenario_path, "--out", out, "--t-max", "8", "--set", "robots[0].heading_rad=1.0")
+    assert proc.returncode == 0, proc.stderr
+    names = {p.name for p in out.iterdir()}
+    assert {"summary.json", "run.npz", "trajectories.png", "distances.png", "coverage_error.png",
+            "coverage_map.png", "goal.png"} <= names
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["simulated_s"] == pytest.approx(8.0)
+    assert summary["overrides"] == ["robots[0].heading_rad=1.0"]
+    assert "coverage time" in proc.stdout and str(out) in proc.stdout
+
+
+def test_no_plots(run_cli, small_scenario_path, tmp_path):
+    out = tmp_path / "out"
+    proc = run_cli("run", small_scenario_path, "--out", out, "--t-max", "2", "--no-plots")
+    assert proc.returncode == 0, proc.stderr
+    assert {p.name for p in out.iterdir()} == {"summary.json", "run.npz"}
+
+
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (["run", "{bad}"], "robot_defaults.avoidance_radius_m"),
+        (["run", "{missing}"], "cannot read"),
+        (["run", "{small}", "--set", "simulation.bogus=1"], "unknown key"),
+        (["run", "{small}", "--set", "robots[9].heading_rad=1"], "robots has 3 entries"),
+        (["run", "{small}", "--t-max", "-5"], "--t-max"),
+        (["run", "{small}", "--t-max", "soon"], "--t-max"),
+        (["fly"], "invalid choice"),
+    ],
+)
+def test_mistakes_exit_2_with_one_line_and_no_output(run_cli, tmp_path, args, fragment):
+    small = tmp_path / "small.toml"
+    small.write_text(SMALL_SCENARIO)
+    bad = tmp_path / "bad.toml"
+    bad.write_text(SMALL_SCENARIO.replace("avoidance_radius_m = 0.1\ndetection_radius_m = 0.6",
+                                          "avoidance_radius_m = -1\ndetection_radius_m = 0.6", 1))
+    out = tmp_path / "out"
+    paths = {"small": small, "bad": bad, "missing": tmp_path / "nope.toml"}
+    argv = [a.format(**paths) for a in args]
+    proc = run_cli(*argv, *(["--out", out] if argv[0] == "run" else []))
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    assert fragment in proc.stderr
+    error_lines = [line for line in proc.stderr.splitlines() if "error" in line]
+    assert len(error_lines) == 1
+    assert not out.exists()
+
+
+def test_out_pointing_at_a_file_is_a_user_error(run_cli, small_scenario_path, tmp_path):
+    target = tmp_path / "file.txt"
+    target.write_text("keep me")
+    proc = run_cli("run", small_scenario_path, "--out", target, "--t-max", "1")
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    assert target.read_text() == "keep me"
