@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# Sets up everything (tools/setup.sh --dev) and runs every test: the GoogleTest suite and pytest, both
+# through one ctest. Idempotent; the builds are incremental.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+./tools/setup.sh --dev
+build=build/tests
+cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCOPULACOV_BUILD_TESTS=ON \
+  -DPython_EXECUTABLE="$PWD/.venv/bin/python" >/dev/null
+cmake --build "$build"
+ctest --test-dir "$build" --output-on-failure -j "$(nproc)"
