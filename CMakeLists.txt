@@ -18,6 +18,7 @@ endif()
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
 add_library(copulacov_warnings INTERFACE)
+set_target_properties(copulacov_warnings PROPERTIES EXPORT_NAME warnings)
 target_compile_options(copulacov_warnings INTERFACE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion>)
 

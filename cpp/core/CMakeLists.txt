@@ -11,3 +11,4 @@ target_include_directories(copulacov_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_link_libraries(copulacov_core PUBLIC Eigen3::Eigen PRIVATE copulacov_warnings)
 target_compile_features(copulacov_core PUBLIC cxx_std_17)
+set_target_properties(copulacov_core PROPERTIES EXPORT_NAME core)

@@ -5,3 +5,4 @@ add_library(copulacov::scenario ALIAS copulacov_scenario)
 target_include_directories(copulacov_scenario PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_link_libraries(copulacov_scenario PUBLIC copulacov_core PRIVATE tomlplusplus::tomlplusplus copulacov_warnings)
+set_target_properties(copulacov_scenario PROPERTIES EXPORT_NAME scenario)
