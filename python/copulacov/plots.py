@@ -14,14 +14,15 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import matplotlib
+import matplotlib.ticker
 import numpy as np
 from matplotlib import patheffects
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.colors import Colormap
+from matplotlib.colors import Colormap, TwoSlopeNorm
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.patches import Circle, Rectangle
+from matplotlib.patches import Ellipse, Rectangle
 
 __all__ = ["FIGURE_FILES", "REQUIRED_KEYS", "plot_run"]
 
@@ -98,6 +99,7 @@ class _Run:
     obstacles: np.ndarray  # (K, 2)
     obstacle_avoidance_radius: np.ndarray  # (K,)
     obstacle_detection_radius: np.ndarray  # (K,)
+    obstacle_weight_matrix: np.ndarray  # (K, 2, 2), P of the robot–obstacle norm
     avoidance_radius: np.ndarray  # (N,)
     detection_radius: np.ndarray  # (N,)
     communication_radius: np.ndarray  # (N,)
@@ -236,6 +238,11 @@ def _parse(run: Mapping[str, np.ndarray]) -> _Run:
         obstacles=obstacles,
         obstacle_avoidance_radius=checked["obstacle_avoidance_radius"],
         obstacle_detection_radius=checked["obstacle_detection_radius"],
+        obstacle_weight_matrix=(
+            np.asarray(run["obstacle_weight_matrix"], dtype=float).reshape(k, 2, 2)
+            if "obstacle_weight_matrix" in run
+            else np.broadcast_to(np.eye(2), (k, 2, 2))
+        ),
         avoidance_radius=checked["avoidance_radius"],
         detection_radius=checked["detection_radius"],
         communication_radius=checked["communication_radius"],
@@ -362,8 +369,16 @@ def _mark_coverage_time(ax: Axes, r: _Run, label: bool) -> None:
         )
 
 
+def _weighted_circle(centre: tuple[float, float], radius: float, P: np.ndarray, **kwargs: object) -> Ellipse:
+    """The set {x : ‖x − centre‖_P = radius}, an ellipse with semi-axes radius/√λ along P's eigenvectors."""
+    eigenvalues, vectors = np.linalg.eigh(P)
+    semi = radius / np.sqrt(eigenvalues)
+    angle = math.degrees(math.atan2(vectors[1, 0], vectors[0, 0]))
+    return Ellipse(centre, 2 * semi[0], 2 * semi[1], angle=angle, **kwargs)
+
+
 def _draw_obstacles(ax: Axes, r: _Run, labels: bool, on_dark: bool = False) -> None:
-    """Obstacles as filled dots with avoidance (solid) and detection (dashed) circles."""
+    """Obstacles as filled dots with their P-weighted avoidance (solid) and detection (dashed) regions."""
     if r.n_obstacles == 0:
         return
     halo = [patheffects.withStroke(linewidth=3.0, foreground="white")] if on_dark else None
@@ -372,9 +387,10 @@ def _draw_obstacles(ax: Axes, r: _Run, labels: bool, on_dark: bool = False) -> N
         ra, rd = r.obstacle_avoidance_radius[k], r.obstacle_detection_radius[k]
         if math.isfinite(ra) and ra > 0:
             ax.add_patch(
-                Circle(
+                _weighted_circle(
                     (x, y),
                     ra,
+                    r.obstacle_weight_matrix[k],
                     fill=False,
                     ec=_AVOID_COLOUR,
                     lw=1.5,
@@ -385,9 +401,10 @@ def _draw_obstacles(ax: Axes, r: _Run, labels: bool, on_dark: bool = False) -> N
             )
         if math.isfinite(rd) and rd > 0:
             ax.add_patch(
-                Circle(
+                _weighted_circle(
                     (x, y),
                     rd,
+                    r.obstacle_weight_matrix[k],
                     fill=False,
                     ec=_DETECT_COLOUR,
                     lw=1.2,
@@ -696,11 +713,12 @@ def _fig_coverage_error(r: _Run, colours: Sequence[tuple], title: str | None) ->
 
 
 def _coverage_cmap() -> Colormap:
-    return matplotlib.colormaps["viridis"].with_extremes(over="white", bad="0.6")
+    # Red → yellow below C* (under-covered), yellow → green above it.
+    return matplotlib.colormaps["RdYlGn"].with_extremes(bad="0.6")
 
 
 def _fig_coverage_map(r: _Run, colours: Sequence[tuple], title: str | None) -> Figure:
-    """Fig. 6: final union coverage Q over the domain (clipped at C*), final robot poses and obstacles."""
+    """Fig. 6: final union coverage Q over the domain with the C* contour, final robot poses and obstacles."""
     legend_cols = 4 if r.n_robots <= 7 else 5
     legend_rows = math.ceil((r.n_robots + 5) / legend_cols)
     fig = _new_figure(8.2 if r.n_robots <= 7 else 9.0, 6.4 + 0.22 * legend_rows)
@@ -711,27 +729,30 @@ def _fig_coverage_map(r: _Run, colours: Sequence[tuple], title: str | None) -> F
     extent = (x0 - h / 2, x0 + (nx - 0.5) * h, y0 - h / 2, y0 + (ny - 0.5) * h)
     c_star = r.c_star
     qmax = _finite_max(q)
-    vmax = c_star if math.isfinite(c_star) and c_star > 0 else (qmax if qmax > 0 else 1.0)
+    level = c_star if math.isfinite(c_star) and c_star > 0 else (qmax if qmax > 0 else 1.0)
+    vmax = max(level, qmax) if math.isfinite(qmax) else level
     # union_map[i, j] is at origin + (i, j)·h with i along x: transpose so rows are y, origin lower.
     im = ax.imshow(
         q.T,
         origin="lower",
         extent=extent,
         cmap=_coverage_cmap(),
-        vmin=0.0,
-        vmax=vmax,
+        norm=TwoSlopeNorm(vmin=0.0, vcenter=level, vmax=max(vmax, level * 1.001)),
         interpolation="nearest",
         aspect="equal",
     )
-    cbar = fig.colorbar(im, ax=ax, extend="max", shrink=0.9, pad=0.02)
-    cbar.set_label(f"coverage Q   (white: $Q \\geq C^* = {_fmt(vmax)}$)")
+    cbar = fig.colorbar(im, ax=ax, shrink=0.9, pad=0.02)
+    cbar.set_label("coverage Q")
+    upper = matplotlib.ticker.MaxNLocator(4).tick_values(level, max(vmax, level * 1.001))
+    cbar.set_ticks([0.0, 0.5 * level, level] + [t for t in upper if level * 1.2 < t <= vmax])
+    cbar.ax.axhline(level, color="k", lw=1.2)
     qmin = _finite_min(q)
     handles: list = []
-    if nx >= 2 and ny >= 2 and math.isfinite(qmin) and qmin < vmax < qmax:
+    if nx >= 2 and ny >= 2 and math.isfinite(qmin) and qmin < level < qmax:
         xs = x0 + h * np.arange(nx)
         ys = y0 + h * np.arange(ny)
-        ax.contour(xs, ys, q.T, levels=[vmax], colors="k", linewidths=1.0)
-        handles.append(Line2D([], [], color="k", lw=1.0, label="$Q = C^*$"))
+        ax.contour(xs, ys, q.T, levels=[level], colors="k", linewidths=1.0)
+        handles.append(Line2D([], [], color="k", lw=1.0, label=f"$Q = C^* = {_fmt(level)}$"))
     _draw_domain(ax, r, on_dark=True)
     _draw_obstacles(ax, r, labels=True, on_dark=True)
     for i in range(r.n_robots):

@@ -32,6 +32,7 @@ def scenario_arrays(scenario: Scenario) -> dict[str, np.ndarray]:
         "obstacles": np.asarray([o.position_m for o in obstacles], dtype=float).reshape(-1, 2),
         "obstacle_avoidance_radius": np.asarray([o.avoidance_radius_m for o in obstacles], dtype=float),
         "obstacle_detection_radius": np.asarray([o.detection_radius_m for o in obstacles], dtype=float),
+        "obstacle_weight_matrix": np.asarray([o.weight_matrix for o in obstacles], dtype=float).reshape(-1, 2, 2),
         "avoidance_radius": np.asarray([r.avoidance_radius_m for r in robots], dtype=float),
         "detection_radius": np.asarray([r.detection_radius_m for r in robots], dtype=float),
         "communication_radius": np.asarray([r.communication_radius_m for r in robots], dtype=float),
