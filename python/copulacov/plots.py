@@ -384,34 +384,25 @@ def _draw_obstacles(ax: Axes, r: _Run, labels: bool, on_dark: bool = False) -> N
     halo = [patheffects.withStroke(linewidth=3.0, foreground="white")] if on_dark else None
     for k, (x, y) in enumerate(r.obstacles):
         first = labels and k == 0
-        ra, rd = r.obstacle_avoidance_radius[k], r.obstacle_detection_radius[k]
-        if math.isfinite(ra) and ra > 0:
+        regions = (
+            (r.obstacle_avoidance_radius[k], _AVOID_COLOUR, 1.5, "-", "obstacle avoidance r"),
+            (r.obstacle_detection_radius[k], _DETECT_COLOUR, 1.2, "--", "obstacle detection R"),
+        )
+        for radius, colour, width, style, name in regions:
+            if not (math.isfinite(radius) and radius > 0):
+                continue
             ax.add_patch(
                 _weighted_circle(
                     (x, y),
-                    ra,
+                    radius,
                     r.obstacle_weight_matrix[k],
                     fill=False,
-                    ec=_AVOID_COLOUR,
-                    lw=1.5,
+                    ec=colour,
+                    lw=width,
+                    ls=style,
                     zorder=3,
                     path_effects=halo,
-                    label=f"obstacle avoidance r = {_fmt(ra)} m" if first else None,
-                )
-            )
-        if math.isfinite(rd) and rd > 0:
-            ax.add_patch(
-                _weighted_circle(
-                    (x, y),
-                    rd,
-                    r.obstacle_weight_matrix[k],
-                    fill=False,
-                    ec=_DETECT_COLOUR,
-                    lw=1.2,
-                    ls="--",
-                    zorder=3,
-                    path_effects=halo,
-                    label=f"obstacle detection R = {_fmt(rd)} m" if first else None,
+                    label=f"{name} = {_fmt(radius)} m" if first else None,
                 )
             )
     ax.plot(

@@ -17,17 +17,24 @@ std::string format_number(double x) {
   return os.str();
 }
 
-// Frank (15). With c = 1 − e^{−δ}: ψ(w) = (1 − e^{−δw})/c, ψ⁻¹(z) = −ln(1 − z c)/δ.
+// Frank (15). With c = 1 − e^{−δ}: ψ(w) = (1 − e^{−δw})/c, so φ(w) = −ln((1 − e^{−δw})/c) and
+// φ⁻¹(s) = −ln(1 − e^{−s} c)/δ.
 class FrankGenerator final : public ArchimedeanGenerator {
  public:
   explicit FrankGenerator(double delta) : delta_(delta), c_(-std::expm1(-delta)) {}
-  double psi(double w) const override { return -std::expm1(-delta_ * w) / c_; }
-  double psi_derivative(double w) const override { return delta_ * std::exp(-delta_ * w) / c_; }
-  double psi_inverse(double z) const override { return -std::log1p(-z * c_) / delta_; }
-  double psi_inverse_derivative(double z) const override { return c_ / (delta_ * (1.0 - z * c_)); }
-  double psi_inverse_difference(double z1, double z0) const override {
-    // −(1/δ)·ln((1 − z1 c)/(1 − z0 c)) written with log1p of the small relative change.
-    return -std::log1p((z0 - z1) * c_ / (1.0 - z0 * c_)) / delta_;
+  double phi(double w) const override { return -std::log(-std::expm1(-delta_ * w) / c_); }
+  double phi_derivative(double w) const override { return -delta_ / std::expm1(delta_ * w); }
+  double phi_inverse(double s) const override { return -std::log1p(-std::exp(-s) * c_) / delta_; }
+  double phi_inverse_derivative(double s) const override {
+    const double z = std::exp(-s);
+    return -z * c_ / (delta_ * (1.0 - z * c_));
+  }
+  double phi_inverse_difference(double s1, double s0) const override {
+    if (!std::isfinite(s0)) return phi_inverse(s1);
+    // −(1/δ)·ln((1 − z1 c)/(1 − z0 c)) with z = e^{−s}, written with log1p of the small relative change.
+    const double z0 = std::exp(-s0);
+    const double z0_minus_z1 = -z0 * std::expm1(s0 - s1);
+    return -std::log1p(z0_minus_z1 * c_ / (1.0 - z0 * c_)) / delta_;
   }
   std::string family() const override { return "frank"; }
   double parameter() const override { return delta_; }
@@ -37,26 +44,14 @@ class FrankGenerator final : public ArchimedeanGenerator {
   double c_;
 };
 
-// Clayton in multiplicative form: ψ = exp(−φ) with additive generator φ(w) = (w^{−θ} − 1)/θ.
+// Clayton: φ(w) = (w^{−θ} − 1)/θ.
 class ClaytonGenerator final : public ArchimedeanGenerator {
  public:
   explicit ClaytonGenerator(double theta) : theta_(theta) {}
-  double psi(double w) const override {
-    if (w <= 0.0) return 0.0;
-    return std::exp(-(std::pow(w, -theta_) - 1.0) / theta_);
-  }
-  double psi_derivative(double w) const override {
-    if (w <= 0.0) return 0.0;
-    return psi(w) * std::pow(w, -theta_ - 1.0);
-  }
-  double psi_inverse(double z) const override {
-    if (z <= 0.0) return 0.0;
-    return std::pow(1.0 - theta_ * std::log(z), -1.0 / theta_);
-  }
-  double psi_inverse_derivative(double z) const override {
-    if (z <= 0.0) return 0.0;
-    return std::pow(1.0 - theta_ * std::log(z), -1.0 / theta_ - 1.0) / z;
-  }
+  double phi(double w) const override { return (std::pow(w, -theta_) - 1.0) / theta_; }
+  double phi_derivative(double w) const override { return -std::pow(w, -theta_ - 1.0); }
+  double phi_inverse(double s) const override { return std::pow(1.0 + theta_ * s, -1.0 / theta_); }
+  double phi_inverse_derivative(double s) const override { return -std::pow(1.0 + theta_ * s, -1.0 / theta_ - 1.0); }
   std::string family() const override { return "clayton"; }
   double parameter() const override { return theta_; }
 
@@ -64,27 +59,18 @@ class ClaytonGenerator final : public ArchimedeanGenerator {
   double theta_;
 };
 
-// Gumbel–Hougaard: ψ(w) = exp(−(−ln w)^θ).
+// Gumbel–Hougaard: φ(w) = (−ln w)^θ.
 class GumbelGenerator final : public ArchimedeanGenerator {
  public:
   explicit GumbelGenerator(double theta) : theta_(theta) {}
-  double psi(double w) const override {
-    if (w <= 0.0) return 0.0;
-    return std::exp(-std::pow(-std::log(w), theta_));
+  double phi(double w) const override { return std::pow(-std::log(w), theta_); }
+  double phi_derivative(double w) const override {
+    if (w >= 1.0) return theta_ == 1.0 ? -1.0 : 0.0;
+    return -theta_ * std::pow(-std::log(w), theta_ - 1.0) / w;
   }
-  double psi_derivative(double w) const override {
-    if (w <= 0.0) return 0.0;
-    if (w >= 1.0) return theta_ == 1.0 ? 1.0 : 0.0;  // limit of θ(−ln w)^{θ−1}/w at w = 1
-    return psi(w) * theta_ * std::pow(-std::log(w), theta_ - 1.0) / w;
-  }
-  double psi_inverse(double z) const override {
-    if (z <= 0.0) return 0.0;
-    return std::exp(-std::pow(-std::log(z), 1.0 / theta_));
-  }
-  double psi_inverse_derivative(double z) const override {
-    if (z <= 0.0) return 0.0;
-    if (z >= 1.0) return theta_ == 1.0 ? 1.0 : std::numeric_limits<double>::infinity();
-    return psi_inverse(z) * std::pow(-std::log(z), 1.0 / theta_ - 1.0) / (theta_ * z);
+  double phi_inverse(double s) const override { return std::exp(-std::pow(s, 1.0 / theta_)); }
+  double phi_inverse_derivative(double s) const override {
+    return -phi_inverse(s) * std::pow(s, 1.0 / theta_ - 1.0) / theta_;
   }
   std::string family() const override { return "gumbel"; }
   double parameter() const override { return theta_; }
@@ -93,19 +79,20 @@ class GumbelGenerator final : public ArchimedeanGenerator {
   double theta_;
 };
 
-// Ali–Mikhail–Haq: ψ(w) = w / (1 − θ(1 − w)).
+// Ali–Mikhail–Haq: ψ(w) = w / (1 − θ(1 − w)), φ(w) = ln(1 − θ(1 − w)) − ln w.
 class AmhGenerator final : public ArchimedeanGenerator {
  public:
   explicit AmhGenerator(double theta) : theta_(theta) {}
-  double psi(double w) const override { return w / (1.0 - theta_ * (1.0 - w)); }
-  double psi_derivative(double w) const override {
-    const double d = 1.0 - theta_ * (1.0 - w);
-    return (1.0 - theta_) / (d * d);
+  double phi(double w) const override { return std::log1p(-theta_ * (1.0 - w)) - std::log(w); }
+  double phi_derivative(double w) const override { return theta_ / (1.0 - theta_ * (1.0 - w)) - 1.0 / w; }
+  double phi_inverse(double s) const override {
+    const double z = std::exp(-s);
+    return z * (1.0 - theta_) / (1.0 - theta_ * z);
   }
-  double psi_inverse(double z) const override { return z * (1.0 - theta_) / (1.0 - theta_ * z); }
-  double psi_inverse_derivative(double z) const override {
+  double phi_inverse_derivative(double s) const override {
+    const double z = std::exp(-s);
     const double d = 1.0 - theta_ * z;
-    return (1.0 - theta_) / (d * d);
+    return -z * (1.0 - theta_) / (d * d);
   }
   std::string family() const override { return "amh"; }
   double parameter() const override { return theta_; }
@@ -189,7 +176,7 @@ UtilityCopula::UtilityCopula(const AttributeVector& indifference,
     }
     l_[0] = 0.0;
     a_ = 1.0;
-    product_at_l_ = 0.0;
+    sum_at_l_ = generator_->phi(0.0);
     return;
   }
   if (!(sum < n - 1.0)) {
@@ -197,7 +184,7 @@ UtilityCopula::UtilityCopula(const AttributeVector& indifference,
                      ": equation (16) has a solution only when the sum is < n - 1 = " + std::to_string(n - 1));
   }
   // SPEC [R1]: with t = 1/a and l_i = 1 − (1 − U_i) t, solve f(t) = (1 − C(l(t)))/t − 1 = 0 on (0, 1].
-  // f(1) = −C(U) ≤ 0 and f(0+) = n − 1 − ΣU > 0.
+  // f(1) = −C(U) ≤ 0 and, for Frank, f(0+) = n − 1 − ΣU > 0.
   AttributeVector l(n);
   auto set_l = [&](double t) {
     for (int i = 0; i < n; ++i) l[i] = 1.0 - (1.0 - indifference_[i]) * t;
@@ -213,7 +200,11 @@ UtilityCopula::UtilityCopula(const AttributeVector& indifference,
     while (f(lo) <= 0.0) {
       hi = lo;
       lo *= 0.5;
-      if (++halvings > 1000) throw InputError("equation (16): no root found for these indifference probabilities");
+      if (++halvings > 60) {
+        throw InputError("indifference probabilities: equation (16) has no solution for them with the " +
+                         generator_->family() + " copula (parameter " + format_number(generator_->parameter()) +
+                         ")");
+      }
     }
     for (int iter = 0; iter < 200; ++iter) {
       const double mid = 0.5 * (lo + hi);
@@ -223,52 +214,54 @@ UtilityCopula::UtilityCopula(const AttributeVector& indifference,
   }
   set_l(hi);
   l_ = l;
-  product_at_l_ = 1.0;
-  for (int i = 0; i < n; ++i) product_at_l_ *= generator_->psi(l_[i]);
-  a_ = 1.0 / (1.0 - generator_->psi_inverse(product_at_l_));  // (14)
+  sum_at_l_ = 0.0;
+  for (int i = 0; i < n; ++i) sum_at_l_ += generator_->phi(l_[i]);
+  a_ = 1.0 / (1.0 - generator_->phi_inverse(sum_at_l_));  // (14)
 }
 
 double UtilityCopula::sklar(const AttributeVector& u) const {
-  double product = 1.0;
-  for (int i = 0; i < u.size(); ++i) product *= generator_->psi(u[i]);
-  return generator_->psi_inverse(product);
+  double s = 0.0;
+  for (int i = 0; i < u.size(); ++i) s += generator_->phi(u[i]);
+  return generator_->phi_inverse(s);
 }
 
-double UtilityCopula::generator_product(const AttributeVector& w, AttributeVector* psi_values) const {
+double UtilityCopula::generator_sum(const AttributeVector& w, AttributeVector* u) const {
   const int n = dimension();
-  double product = 1.0;
+  double s = 0.0;
   for (int i = 0; i < n; ++i) {
-    const double u = l_[i] + (1.0 - l_[i]) * w[i];
-    const double p = generator_->psi(u);
-    if (psi_values) (*psi_values)[i] = p;
-    product *= p;
+    (*u)[i] = l_[i] + (1.0 - l_[i]) * w[i];
+    s += generator_->phi((*u)[i]);
   }
-  return product;
+  return s;
+}
+
+double UtilityCopula::sklar_partial(const AttributeVector& u, double s, int k) const {
+  // ∂C/∂u_k = (φ⁻¹)′(Σ φ)·φ′(u_k).
+  if (s == 0.0) return 1.0;  // every u_i = 1: C(u_k, 1, …, 1) = u_k
+  if (std::isfinite(s)) return generator_->phi_inverse_derivative(s) * generator_->phi_derivative(u[k]);
+  // Some u_i = 0, so C = 0. Only u_k = 0 itself can leave a slope: the limit C(ε, u_−k)/ε.
+  if (u[k] != 0.0) return 0.0;
+  double rest = 0.0;
+  for (int i = 0; i < u.size(); ++i) {
+    if (i != k) rest += generator_->phi(u[i]);
+  }
+  if (!std::isfinite(rest)) return 0.0;
+  const double eps = 1e-12;
+  return generator_->phi_inverse(rest + generator_->phi(eps)) / eps;
 }
 
 double UtilityCopula::operator()(const AttributeVector& w) const {
-  const double product = generator_product(w, nullptr);
-  return a_ * generator_->psi_inverse_difference(product, product_at_l_);
+  AttributeVector u(dimension());
+  const double s = generator_sum(w, &u);
+  return a_ * generator_->phi_inverse_difference(s, sum_at_l_);
 }
 
 AttributeVector UtilityCopula::gradient(const AttributeVector& w) const {
   const int n = dimension();
-  AttributeVector psi_values(n);
-  const double product = generator_product(w, &psi_values);
-  const double outer = generator_->psi_inverse_derivative(product);
-  // Products of all ψ values but one, without dividing (a ψ value may be 0).
+  AttributeVector u(n);
+  const double s = generator_sum(w, &u);
   AttributeVector grad(n);
-  double prefix = 1.0;
-  for (int k = 0; k < n; ++k) {
-    grad[k] = prefix;
-    prefix *= psi_values[k];
-  }
-  double suffix = 1.0;
-  for (int k = n - 1; k >= 0; --k) {
-    const double u = l_[k] + (1.0 - l_[k]) * w[k];
-    grad[k] *= suffix * outer * generator_->psi_derivative(u) * a_ * (1.0 - l_[k]);
-    suffix *= psi_values[k];
-  }
+  for (int k = 0; k < n; ++k) grad[k] = a_ * (1.0 - l_[k]) * sklar_partial(u, s, k);
   return grad;
 }
 

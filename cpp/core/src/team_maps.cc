@@ -109,6 +109,28 @@ TeamMaps::TeamMaps(const GridGeometry& grid, double c_star, std::vector<SensorMo
   sensed_at_.resize(static_cast<size_t>(n));
 }
 
+TeamMaps::TeamMaps(const TeamMaps& other)
+    : grid_(other.grid_),
+      c_star_(other.c_star_),
+      sensors_(other.sensors_),
+      union_(other.union_),
+      union_uncovered_(other.union_uncovered_),
+      sensed_at_(other.sensed_at_),
+      pending_(other.pending_),
+      pending_dt_s_(other.pending_dt_s_),
+      steps_(other.steps_) {
+  for (size_t i = 0; i < other.views_.size(); ++i) {
+    size_t first = 0;
+    while (other.views_[first] != other.views_[i]) ++first;  // robots that share a view keep sharing it
+    views_.push_back(first < i ? views_[first] : std::make_shared<RobotMaps>(*other.views_[i]));
+  }
+}
+
+TeamMaps& TeamMaps::operator=(const TeamMaps& other) {
+  if (this != &other) *this = TeamMaps(other);
+  return *this;
+}
+
 void TeamMaps::sense(const std::vector<Vector2d>& positions, double dt_s) {
   if (!pending_.empty()) share({});
   pending_ = positions;

@@ -2,6 +2,7 @@
 /// @file
 /// Archimedean generators and the Class-1 multiattribute utility copula (SPEC §1, eqs. 12–16, 39–44).
 
+#include <cmath>
 #include <memory>
 #include <string>
 #include <vector>
@@ -10,19 +11,24 @@
 
 namespace copulacov {
 
-/// An Archimedean generator in the paper's multiplicative form: the Sklar copula is
-/// C(u) = ψ⁻¹(∏ ψ(u_i)) with ψ: [0,1] → [0,1] increasing, ψ(0) = 0, ψ(1) = 1 (eq. 15 for Frank).
+/// An Archimedean generator. The paper writes the Sklar copula in multiplicative form,
+/// C(u) = ψ⁻¹(∏ ψ(u_i)) (eq. 15 for Frank); the generator works with its logarithm φ = −ln ψ, so that
+/// C(u) = φ⁻¹(Σ φ(u_i)) never underflows a product (Clayton's ψ is below 1e−300 for small arguments).
 class ArchimedeanGenerator {
  public:
   virtual ~ArchimedeanGenerator() = default;
-  virtual double psi(double w) const = 0;
-  virtual double psi_derivative(double w) const = 0;
-  virtual double psi_inverse(double z) const = 0;
-  virtual double psi_inverse_derivative(double z) const = 0;
-  /// ψ⁻¹(z1) − ψ⁻¹(z0), accurate when z1 ≈ z0 (used for C(u) − C(l), SPEC §1).
-  virtual double psi_inverse_difference(double z1, double z0) const {
-    return psi_inverse(z1) - psi_inverse(z0);
-  }
+  /// φ(w) = −ln ψ(w): decreasing, φ(1) = 0, +∞ at w = 0 for strict generators.
+  virtual double phi(double w) const = 0;
+  /// dφ/dw ≤ 0.
+  virtual double phi_derivative(double w) const = 0;
+  /// φ⁻¹(s) for s ∈ [0, ∞].
+  virtual double phi_inverse(double s) const = 0;
+  /// dφ⁻¹/ds ≤ 0.
+  virtual double phi_inverse_derivative(double s) const = 0;
+  /// φ⁻¹(s1) − φ⁻¹(s0), accurate when s1 ≈ s0 (used for C(u) − C(l), SPEC §1).
+  virtual double phi_inverse_difference(double s1, double s0) const { return phi_inverse(s1) - phi_inverse(s0); }
+  /// The paper's ψ(w) = e^{−φ(w)} (eq. 15 for Frank).
+  double psi(double w) const { return std::exp(-phi(w)); }
   virtual std::string family() const = 0;
   virtual double parameter() const = 0;
 };
@@ -58,7 +64,7 @@ class UtilityCopula {
   const AttributeVector& indifference() const { return indifference_; }
   const ArchimedeanGenerator& generator() const { return *generator_; }
 
-  /// Sklar copula C(u) = ψ⁻¹(∏ ψ(u_i)).
+  /// Sklar copula C(u) = ψ⁻¹(∏ ψ(u_i)) = φ⁻¹(Σ φ(u_i)).
   double sklar(const AttributeVector& u) const;
   /// C1(w), evaluated as a·(C(u) − C(l)) to avoid the cancellation of a·C(u) + b (SPEC §1).
   double operator()(const AttributeVector& w) const;
@@ -76,14 +82,16 @@ class UtilityCopula {
   double epsilon(const AttributeVector& eps_per_objective) const;
 
  private:
-  // Product ∏ ψ(l_i + (1 − l_i) w_i) and the per-attribute ψ values.
-  double generator_product(const AttributeVector& w, AttributeVector* psi_values) const;
+  // u = l + (1 − l)∘w and Σ φ(u_i).
+  double generator_sum(const AttributeVector& w, AttributeVector* u) const;
+  // ∂C/∂u_k of the Sklar part at u, with s = Σ φ(u_i).
+  double sklar_partial(const AttributeVector& u, double s, int k) const;
 
   AttributeVector indifference_;
   std::shared_ptr<const ArchimedeanGenerator> generator_;
   double a_ = 1.0;
   AttributeVector l_;
-  double product_at_l_ = 0.0;  // ∏ ψ(l_i)
+  double sum_at_l_ = 0.0;  // Σ φ(l_i)
 };
 
 }  // namespace copulacov

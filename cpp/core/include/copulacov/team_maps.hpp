@@ -80,6 +80,11 @@ class RobotMaps {
 class TeamMaps {
  public:
   TeamMaps(const GridGeometry& grid, double c_star, std::vector<SensorModel> sensors);
+  /// Copies are independent of the original (the shared views are duplicated, their sharing kept).
+  TeamMaps(const TeamMaps& other);
+  TeamMaps& operator=(const TeamMaps& other);
+  TeamMaps(TeamMaps&&) = default;
+  TeamMaps& operator=(TeamMaps&&) = default;
 
   int robots() const { return static_cast<int>(sensors_.size()); }
   const GridGeometry& grid() const { return grid_; }

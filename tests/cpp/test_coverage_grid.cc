@@ -1,0 +1,421 @@
+// Coverage grid (SPEC §2, eqs. 27–36, Algorithm 1 [R9]): sensing, coverage error, coverage direction,
+// nearest-uncovered searches (against brute-force implementations written here) and CoverageMap.
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <random>
+#include <set>
+#include <utility>
+#include <vector>
+
+#include "copulacov/coverage_grid.hpp"
+#include "copulacov/objectives.hpp"
+#include "test_helpers.hpp"
+
+namespace copulacov {
+namespace {
+
+using testing::uniform;
+using testing::uniform_int;
+
+GridGeometry make_grid(Vector2d origin, double spacing, int nx, int ny) {
+  GridGeometry g;
+  g.origin = origin;
+  g.spacing = spacing;
+  g.nx = nx;
+  g.ny = ny;
+  return g;
+}
+
+GridGeometry paper_grid() { return make_grid({0.0, 0.0}, 0.1, 101, 101); }
+
+// S (27), written out.
+double sensing_reference(double p, double M, double radius) {
+  const double m = std::max(0.0, radius * radius - p);
+  return M / std::pow(radius, 4) * m * m;
+}
+
+// ---- Reference nearest-uncovered searches. ----
+using Offset = std::pair<int, int>;
+
+// Ring order of SPEC [R9] for L1 radius d.
+std::vector<Offset> ring_offsets(int d) {
+  std::vector<Offset> ring;
+  for (int idx = 0; idx <= d; ++idx) {
+    ring.emplace_back(-d + idx, -idx);
+    ring.emplace_back(d - idx, idx);
+  }
+  for (int idx = 1; idx <= d - 1; ++idx) {
+    ring.emplace_back(-idx, d - idx);
+    ring.emplace_back(d - idx, -idx);
+  }
+  return ring;
+}
+
+Eigen::Vector2i start_cell(const GridGeometry& g, const Vector2d& position) {
+  return {static_cast<int>(std::lround((position.x() - g.origin.x()) / g.spacing)),
+          static_cast<int>(std::lround((position.y() - g.origin.y()) / g.spacing))};
+}
+
+NearestUncovered diamond_reference(const GridGeometry& g, const GridValues& q, double c_star, const Vector2d& pos,
+                                   double d_max, const Vector2d& centroid) {
+  NearestUncovered out;
+  out.point = centroid;
+  const Eigen::Vector2i s = start_cell(g, pos);
+  const int rings = static_cast<int>(std::floor(d_max / g.spacing));
+  for (int d = 1; d <= rings; ++d) {
+    for (const auto& [dx, dy] : ring_offsets(d)) {
+      const int i = s.x() + dx;
+      const int j = s.y() + dy;
+      if (i < 0 || j < 0 || i >= g.nx || j >= g.ny || !(q(i, j) < c_star)) continue;
+      out.found = true;
+      out.cell = {i, j};
+      out.point = g.origin + g.spacing * Vector2d(i, j);
+      return out;
+    }
+  }
+  return out;
+}
+
+NearestUncovered euclidean_reference(const GridGeometry& g, const GridValues& q, double c_star, const Vector2d& pos,
+                                     double d_max, const Vector2d& centroid) {
+  NearestUncovered out;
+  out.point = centroid;
+  double best = std::numeric_limits<double>::infinity();
+  for (int j = 0; j < g.ny; ++j) {
+    for (int i = 0; i < g.nx; ++i) {  // increasing cell index i + j·nx: strict < keeps the lowest on ties
+      if (!(q(i, j) < c_star)) continue;
+      const double d2 = (g.point(i, j) - pos).squaredNorm();
+      if (d2 <= d_max * d_max && d2 < best) {
+        best = d2;
+        out.found = true;
+        out.cell = {i, j};
+        out.point = g.point(i, j);
+      }
+    }
+  }
+  return out;
+}
+
+void expect_same(const NearestUncovered& got, const NearestUncovered& want, const char* what) {
+  EXPECT_EQ(got.found, want.found) << what;
+  if (want.found) {
+    EXPECT_EQ(got.cell, want.cell) << what;
+    EXPECT_NEAR((got.point - want.point).norm(), 0.0, 1e-12) << what;
+  } else {
+    EXPECT_EQ(got.point, want.point) << what << ": the centroid";
+  }
+}
+
+// A random map: each cell uncovered (Q < C*) with probability `density`; covered cells sit at or above
+// C*, uncovered ones at or just below it, so the strict Q < C* test is exercised.
+GridValues random_map(std::mt19937& rng, const GridGeometry& g, double c_star, double density) {
+  GridValues q(g.nx, g.ny);
+  for (int c = 0; c < g.cells(); ++c) {
+    const bool uncovered = uniform(rng, 0.0, 1.0) < density;
+    const int kind = uniform_int(rng, 0, 2);
+    if (uncovered) {
+      q.data()[c] = kind == 0 ? std::nextafter(c_star, 0.0) : uniform(rng, 0.0, c_star * 0.999);
+    } else {
+      q.data()[c] = kind == 0 ? c_star : uniform(rng, c_star, 2.0 * c_star);
+    }
+  }
+  return q;
+}
+
+TEST(CoverageGrid, InitialErrorOfPaperGrid) {
+  const GridGeometry g = paper_grid();
+  // SPEC §2: e(0) = 101² · 1³ · 0.1² = 102.01.
+  EXPECT_NEAR(initial_coverage_error(g, 1.0), 102.01, 1e-9);
+  EXPECT_NEAR(coverage_error(g, GridValues::Zero(101, 101), 1.0), 102.01, 1e-9);
+  EXPECT_NEAR(CoverageMap(g, 1.0).error(), 102.01, 1e-9);
+  EXPECT_EQ(CoverageMap(g, 1.0).uncovered_cells(), 101 * 101);
+  // e = Σ max{0, C* − Q}³ h² for a non-trivial map.
+  std::mt19937 rng(8);
+  GridValues q(101, 101);
+  double expected = 0.0;
+  for (int c = 0; c < g.cells(); ++c) {
+    q.data()[c] = uniform(rng, 0.0, 1.5);
+    expected += std::pow(std::max(0.0, 1.0 - q.data()[c]), 3) * 0.01;
+  }
+  EXPECT_NEAR(coverage_error(g, q, 1.0), expected, 1e-10 * expected);
+}
+
+TEST(CoverageGrid, AddSensingAddsDtTimesSWithinRadiusOnly) {
+  std::mt19937 rng(9);
+  for (int trial = 0; trial < 40; ++trial) {
+    const GridGeometry g = make_grid({uniform(rng, -2, 2), uniform(rng, -2, 2)}, uniform(rng, 0.03, 0.2),
+                                     uniform_int(rng, 10, 60), uniform_int(rng, 10, 60));
+    const double M = uniform(rng, 0.5, 2.0);
+    const double radius = uniform(rng, 0.2, 1.2);
+    const double dt = uniform(rng, 0.01, 0.2);
+    // Anywhere near or on the grid, including beyond its edges.
+    const Vector2d pos = g.origin + Vector2d(uniform(rng, -1.0, g.nx * g.spacing + 1.0),
+                                             uniform(rng, -1.0, g.ny * g.spacing + 1.0));
+    GridValues q(g.nx, g.ny);
+    for (int c = 0; c < g.cells(); ++c) q.data()[c] = uniform(rng, 0.0, 1.0);
+    const GridValues before = q;
+    add_sensing(g, q, pos, M, radius, dt);
+    for (int j = 0; j < g.ny; ++j) {
+      for (int i = 0; i < g.nx; ++i) {
+        const double p = (g.point(i, j) - pos).squaredNorm();
+        if (p >= radius * radius) {
+          EXPECT_EQ(q(i, j), before(i, j)) << "outside the sensing radius, cell " << i << "," << j;
+        } else {
+          EXPECT_NEAR(q(i, j) - before(i, j), dt * sensing_reference(p, M, radius), 1e-14);
+        }
+      }
+    }
+  }
+  // A few points of (27) on the paper grid (R̃ = 1, M = 1), robot on grid point (50, 50).
+  const GridGeometry g = paper_grid();
+  GridValues q = GridValues::Zero(101, 101);
+  add_sensing(g, q, {5.0, 5.0}, 1.0, 1.0, 0.1);
+  EXPECT_NEAR(q(50, 50), 0.1, 1e-15);             // S(0) = M
+  EXPECT_NEAR(q(55, 50), 0.1 * 0.5625, 1e-15);    // p = 0.25: (1 − 0.25)² = 0.5625
+  EXPECT_NEAR(q(53, 54), 0.1 * 0.5625, 1e-15);    // p = 0.09 + 0.16
+  EXPECT_NEAR(q(56, 58), 0.0, 1e-15);             // p = 0.36 + 0.64 = 1: on the rim, S = 0
+  EXPECT_EQ(q(60, 50), 0.0);
+  EXPECT_EQ(q(50, 61), 0.0);
+}
+
+// F(x) = Σ h′(C* − Q(p̃))·S(‖x − p̃‖²)·h²: minus the coverage error rate de/dt for a robot at x (SPEC [R6]).
+double error_decrease_rate(const GridGeometry& g, const GridValues& q, double c_star, const Vector2d& x, double M,
+                           double radius) {
+  double sum = 0.0;
+  for (int j = 0; j < g.ny; ++j) {
+    for (int i = 0; i < g.nx; ++i) {
+      const double z = std::max(0.0, c_star - q(i, j));
+      sum += 3.0 * z * z * sensing_reference((g.point(i, j) - x).squaredNorm(), M, radius) * g.cell_area();
+    }
+  }
+  return sum;
+}
+
+TEST(CoverageGrid, CoverageDirectionIsGradientOfErrorDecreaseRate) {
+  std::mt19937 rng(10);
+  for (int trial = 0; trial < 30; ++trial) {
+    const GridGeometry g = make_grid({0.0, 0.0}, uniform(rng, 0.05, 0.15), 40, 40);
+    const double c_star = uniform(rng, 0.5, 2.0);
+    const double M = uniform(rng, 0.5, 2.0);
+    const double radius = uniform(rng, 0.4, 1.2);
+    GridValues q(g.nx, g.ny);
+    for (int c = 0; c < g.cells(); ++c) q.data()[c] = uniform(rng, 0.0, 1.5 * c_star);
+    const Vector2d x(uniform(rng, 0.5, 39 * g.spacing - 0.5), uniform(rng, 0.5, 39 * g.spacing - 0.5));
+    const Vector2d a = coverage_direction(g, q, c_star, x, M, radius);
+    // −∂(de/dt)/∂x by central differences of the brute-force rate.
+    const Vector2d fd = testing::central_gradient(
+        [&](const Vector2d& p) { return error_decrease_rate(g, q, c_star, p, M, radius); }, x, 1e-6);
+    EXPECT_NEAR((a - fd).norm(), 0.0, 1e-6 * (1.0 + fd.norm())) << "trial " << trial;
+  }
+}
+
+TEST(CoverageGrid, CoverageDirectionPointsTowardsUncoveredRegion) {
+  const GridGeometry g = paper_grid();
+  // Left half (x < 5) covered, right half empty; robot on the boundary.
+  GridValues q = GridValues::Zero(101, 101);
+  for (int j = 0; j < 101; ++j)
+    for (int i = 0; i < 50; ++i) q(i, j) = 1.0;
+  const Vector2d a = coverage_direction(g, q, 1.0, {4.97, 5.0}, 1.0, 1.0);
+  EXPECT_GT(a.x(), 0.0);
+  EXPECT_LT(std::abs(a.y()), 1e-9 * a.x());
+  // A single uncovered spot: a points from the robot at it.
+  GridValues spot = GridValues::Constant(101, 101, 1.0);
+  spot(62, 47) = 0.0;
+  const Vector2d x(6.0, 5.0);
+  const Vector2d b = coverage_direction(g, spot, 1.0, x, 1.0, 1.0);
+  const Vector2d towards = g.point(62, 47) - x;
+  EXPECT_NEAR(b.normalized().dot(towards.normalized()), 1.0, 1e-12);
+  // Fully covered: zero.
+  EXPECT_EQ(coverage_direction(g, GridValues::Constant(101, 101, 1.0), 1.0, x, 1.0, 1.0), Vector2d::Zero());
+}
+
+TEST(CoverageGrid, DiamondRingOrderIsTheSpecs) {
+  // SPEC [R9] prints rings 1 and 2 explicitly.
+  const std::vector<Offset> ring1{{-1, 0}, {1, 0}, {0, -1}, {0, 1}};
+  const std::vector<Offset> ring2{{-2, 0}, {2, 0}, {-1, -1}, {1, 1}, {0, -2}, {0, 2}, {-1, 1}, {1, -1}};
+  EXPECT_EQ(ring_offsets(1), ring1);
+  EXPECT_EQ(ring_offsets(2), ring2);
+  for (int d = 1; d <= 6; ++d) {  // each ring visits its 4d cells once
+    const auto ring = ring_offsets(d);
+    EXPECT_EQ(ring.size(), static_cast<size_t>(4 * d));
+    EXPECT_EQ(std::set<Offset>(ring.begin(), ring.end()).size(), ring.size());
+    for (const auto& [dx, dy] : ring) EXPECT_EQ(std::abs(dx) + std::abs(dy), d);
+  }
+
+  const GridGeometry g = make_grid({0.0, 0.0}, 0.1, 41, 41);
+  const Vector2d robot(2.02, 1.98);  // nearest cell (20, 20)
+  const Vector2d centroid(2.0, 2.0);
+  auto check_ring = [&](const std::vector<Offset>& ring, int d) {
+    // Uncover ring cells k.. (and everything beyond ring d, and the robot's own cell): ring[k] must win.
+    for (size_t k = 0; k < ring.size(); ++k) {
+      GridValues q = GridValues::Constant(41, 41, 1.0);
+      for (int j = 0; j < 41; ++j)
+        for (int i = 0; i < 41; ++i)
+          if (std::abs(i - 20) + std::abs(j - 20) > d) q(i, j) = 0.0;
+      q(20, 20) = 0.0;
+      for (size_t m = k; m < ring.size(); ++m) q(20 + ring[m].first, 20 + ring[m].second) = 0.5;
+      const UncoveredBlocks blocks(g, q, 1.0);
+      for (const UncoveredBlocks* b : {static_cast<const UncoveredBlocks*>(nullptr), &blocks}) {
+        const NearestUncovered got =
+            find_nearest_uncovered(g, q, 1.0, robot, 4.05, centroid, NearestUncoveredMethod::kDiamond, b);
+        ASSERT_TRUE(got.found) << "ring " << d << " k=" << k;
+        EXPECT_EQ(got.cell, Eigen::Vector2i(20 + ring[k].first, 20 + ring[k].second))
+            << "ring " << d << ": expected offset (" << ring[k].first << ", " << ring[k].second << ")"
+            << (b ? " with blocks" : "");
+        EXPECT_NEAR((got.point - g.point(got.cell.x(), got.cell.y())).norm(), 0.0, 1e-15);
+      }
+    }
+  };
+  check_ring(ring1, 1);
+  check_ring(ring2, 2);
+  for (int d : {3, 4, 7}) check_ring(ring_offsets(d), d);
+}
+
+TEST(CoverageGrid, DiamondSkipsOwnCellAndReturnsCentroidBeyondDmax) {
+  const GridGeometry g = make_grid({0.0, 0.0}, 0.1, 41, 41);
+  const Vector2d centroid(2.0, 2.0);
+  GridValues q = GridValues::Constant(41, 41, 1.0);
+  q(20, 20) = 0.0;  // only the robot's own cell is uncovered: rings start at d = 1
+  NearestUncovered got = find_nearest_uncovered(g, q, 1.0, {2.0, 2.0}, 4.05, centroid, NearestUncoveredMethod::kDiamond);
+  EXPECT_FALSE(got.found);
+  EXPECT_EQ(got.point, centroid);
+  // An uncovered cell at L1 distance 10 cells: found with d_max = 1.05 m, not with d_max = 0.95 m.
+  q = GridValues::Constant(41, 41, 1.0);
+  q(26, 24) = 0.0;
+  got = find_nearest_uncovered(g, q, 1.0, {2.0, 2.0}, 1.05, centroid, NearestUncoveredMethod::kDiamond);
+  EXPECT_TRUE(got.found);
+  EXPECT_EQ(got.cell, Eigen::Vector2i(26, 24));
+  got = find_nearest_uncovered(g, q, 1.0, {2.0, 2.0}, 0.95, centroid, NearestUncoveredMethod::kDiamond);
+  EXPECT_FALSE(got.found);
+  EXPECT_EQ(got.point, centroid);
+  // Nothing uncovered at all, with and without the block index.
+  q = GridValues::Constant(41, 41, 1.0);
+  const UncoveredBlocks blocks(g, q, 1.0);
+  for (auto method : {NearestUncoveredMethod::kDiamond, NearestUncoveredMethod::kEuclidean}) {
+    got = find_nearest_uncovered(g, q, 1.0, {1.0, 3.0}, 10.0, centroid, method, &blocks);
+    EXPECT_FALSE(got.found);
+    EXPECT_EQ(got.point, centroid);
+  }
+}
+
+TEST(CoverageGrid, DiamondMatchesBruteForceRingScanOnRandomMaps) {
+  std::mt19937 rng(12);
+  for (int trial = 0; trial < 400; ++trial) {
+    const double h = uniform(rng, 0.05, 0.3);
+    const GridGeometry g = make_grid({uniform(rng, -3, 3), uniform(rng, -3, 3)}, h, uniform_int(rng, 3, 45),
+                                     uniform_int(rng, 3, 45));
+    const double c_star = uniform(rng, 0.5, 2.0);
+    const double density = std::vector<double>{0.0005, 0.005, 0.05, 0.3, 0.9}[static_cast<size_t>(trial % 5)];
+    const GridValues q = random_map(rng, g, c_star, density);
+    const UncoveredBlocks blocks(g, q, c_star);
+    const Vector2d centroid = g.origin + 0.5 * h * Vector2d(g.nx - 1, g.ny - 1);
+    // Half-integer ring counts keep ⌊d_max/h⌋ unambiguous.
+    const double d_max = (uniform_int(rng, 1, 60) + 0.5) * h;
+    for (int s = 0; s < 5; ++s) {
+      const double margin = 8.0 * h;  // robot positions also outside the grid
+      const Vector2d pos = g.origin + Vector2d(uniform(rng, -margin, (g.nx - 1) * h + margin),
+                                               uniform(rng, -margin, (g.ny - 1) * h + margin));
+      SCOPED_TRACE(::testing::Message() << "trial " << trial << " pos " << pos.transpose());
+      const NearestUncovered want = diamond_reference(g, q, c_star, pos, d_max, centroid);
+      expect_same(find_nearest_uncovered(g, q, c_star, pos, d_max, centroid, NearestUncoveredMethod::kDiamond),
+                  want, "diamond");
+      expect_same(
+          find_nearest_uncovered(g, q, c_star, pos, d_max, centroid, NearestUncoveredMethod::kDiamond, &blocks),
+          want, "diamond with blocks");
+    }
+  }
+}
+
+TEST(CoverageGrid, EuclideanMatchesBruteForceNearestOnRandomMaps) {
+  std::mt19937 rng(13);
+  for (int trial = 0; trial < 400; ++trial) {
+    // Every other trial: a dyadic grid and quarter-cell positions, so exact distance ties occur.
+    const bool dyadic = trial % 2 == 0;
+    const double h = dyadic ? 0.5 : uniform(rng, 0.05, 0.3);
+    const Vector2d origin = dyadic ? Vector2d(uniform_int(rng, -4, 4), uniform_int(rng, -4, 4))
+                                   : Vector2d(uniform(rng, -3, 3), uniform(rng, -3, 3));
+    const GridGeometry g = make_grid(origin, h, uniform_int(rng, 3, 45), uniform_int(rng, 3, 45));
+    const double c_star = 1.0;
+    const double density = std::vector<double>{0.0005, 0.005, 0.05, 0.3, 0.9}[static_cast<size_t>(trial % 5)];
+    const GridValues q = random_map(rng, g, c_star, density);
+    const UncoveredBlocks blocks(g, q, c_star);
+    const Vector2d centroid = g.origin + 0.5 * h * Vector2d(g.nx - 1, g.ny - 1);
+    const double d_max = uniform(rng, 0.5, 1.5) * h * std::max(g.nx, g.ny);
+    for (int s = 0; s < 5; ++s) {
+      Vector2d pos;
+      if (dyadic) {
+        pos = g.origin + 0.25 * h * Vector2d(uniform_int(rng, -20, 4 * g.nx + 20), uniform_int(rng, -20, 4 * g.ny + 20));
+      } else {
+        pos = g.origin + Vector2d(uniform(rng, -1.0, g.nx * h + 1.0), uniform(rng, -1.0, g.ny * h + 1.0));
+      }
+      SCOPED_TRACE(::testing::Message() << "trial " << trial << " pos " << pos.transpose());
+      const NearestUncovered want = euclidean_reference(g, q, c_star, pos, d_max, centroid);
+      expect_same(find_nearest_uncovered(g, q, c_star, pos, d_max, centroid, NearestUncoveredMethod::kEuclidean),
+                  want, "euclidean");
+      expect_same(
+          find_nearest_uncovered(g, q, c_star, pos, d_max, centroid, NearestUncoveredMethod::kEuclidean, &blocks),
+          want, "euclidean with blocks");
+    }
+  }
+}
+
+TEST(CoverageGrid, EuclideanTieTakesLowestCellIndex) {
+  const GridGeometry g = make_grid({0.0, 0.0}, 0.5, 9, 9);
+  GridValues q = GridValues::Constant(9, 9, 1.0);
+  // Four cells at distance 0.5 around (2, 2) = cell (4, 4); the lowest index is (4, 3) = 4 + 3·9.
+  q(3, 4) = q(5, 4) = q(4, 3) = q(4, 5) = 0.0;
+  const UncoveredBlocks blocks(g, q, 1.0);
+  for (const UncoveredBlocks* b : {static_cast<const UncoveredBlocks*>(nullptr), &blocks}) {
+    const NearestUncovered got =
+        find_nearest_uncovered(g, q, 1.0, {2.0, 2.0}, 10.0, {2.0, 2.0}, NearestUncoveredMethod::kEuclidean, b);
+    EXPECT_TRUE(got.found);
+    EXPECT_EQ(got.cell, Eigen::Vector2i(4, 3));
+  }
+}
+
+TEST(CoverageGrid, CoverageMapTracksErrorAndUncoveredCells) {
+  std::mt19937 rng(14);
+  for (int trial = 0; trial < 20; ++trial) {
+    const GridGeometry g = make_grid({0.0, 0.0}, uniform(rng, 0.02, 0.2), uniform_int(rng, 5, 70),
+                                     uniform_int(rng, 5, 70));
+    const double c_star = uniform(rng, 0.5, 2.0);
+    CoverageMap dut(g, c_star);
+    GridValues mirror = GridValues::Zero(g.nx, g.ny);
+    const int updates = uniform_int(rng, 1, 5 * g.cells());
+    for (int u = 0; u < updates; ++u) {
+      const int cell = uniform_int(rng, 0, g.cells() - 1);
+      double value = 0.0;
+      switch (uniform_int(rng, 0, 4)) {
+        case 0: value = c_star; break;                                 // exactly covered
+        case 1: value = std::nextafter(c_star, 0.0); break;            // just uncovered
+        case 2: value = mirror.data()[cell] + uniform(rng, 0.0, 0.3); break;  // coverage grows
+        case 3: value = uniform(rng, 0.0, c_star); break;              // anything, also decreasing
+        default: value = uniform(rng, c_star, 2.0 * c_star); break;
+      }
+      if (uniform_int(rng, 0, 2) == 0) value = mirror.data()[cell];    // no change
+      dut.set(cell, value);
+      mirror.data()[cell] = value;
+      if (u % 97 == 0 || u == updates - 1) {
+        const double want = coverage_error(g, mirror, c_star);
+        const double scale = initial_coverage_error(g, c_star);
+        ASSERT_NEAR(dut.error(), want, 1e-9 * want + 1e-15 * scale) << "trial " << trial << " update " << u;
+        int uncovered = 0;
+        for (int c = 0; c < g.cells(); ++c) uncovered += mirror.data()[c] < c_star;
+        ASSERT_EQ(dut.uncovered_cells(), uncovered) << "trial " << trial << " update " << u;
+        ASSERT_EQ(dut.blocks().total(), uncovered);
+      }
+    }
+    EXPECT_EQ(dut.values(), mirror);
+    // Cover everything: the error is exactly zero.
+    for (int c = 0; c < g.cells(); ++c) dut.set(c, c_star + uniform(rng, 0.0, 1.0));
+    EXPECT_EQ(dut.error(), 0.0);
+    EXPECT_EQ(dut.uncovered_cells(), 0);
+  }
+}
+
+}  // namespace
+}  // namespace copulacov

@@ -1,0 +1,262 @@
+// Scenario loader: the shipped scenarios match SPEC §6; bad scenarios raise one InputError naming the
+// source and the offending key; --set style overrides.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <initializer_list>
+#include <string>
+#include <vector>
+
+#include "copulacov/errors.hpp"
+#include "copulacov/scenario_loader.hpp"
+#include "test_helpers.hpp"
+
+namespace copulacov {
+namespace {
+
+using testing::kPi;
+
+std::string scenario_path(const std::string& file) { return std::string(COPULACOV_SOURCE_DIR) + "/scenarios/" + file; }
+
+Matrix2d diag(double a, double b) {
+  Matrix2d P = Matrix2d::Zero();
+  P(0, 0) = a;
+  P(1, 1) = b;
+  return P;
+}
+
+TEST(ScenarioLoader, PaperSimulationMatchesSpec) {
+  const Scenario s = load_scenario_file(scenario_path("paper_simulation.toml"));
+  EXPECT_EQ(s.source, scenario_path("paper_simulation.toml"));
+  EXPECT_EQ(s.domain.grid.nx, 101);
+  EXPECT_EQ(s.domain.grid.ny, 101);
+  EXPECT_NEAR(s.domain.grid.spacing, 0.1, 1e-12);
+  EXPECT_EQ(s.domain.grid.origin, Vector2d(0.0, 0.0));
+  EXPECT_EQ(s.domain.c_star, 1.0);
+  EXPECT_NEAR(s.domain.d_max_m, 10.0 * std::sqrt(2.0), 1e-12);
+  EXPECT_EQ(s.domain.centroid_m, Vector2d(5.0, 5.0));
+  EXPECT_NEAR(s.simulation.dt_s, 0.1, 1e-15);
+  EXPECT_EQ(s.simulation.t_max_s, 500.0);
+  EXPECT_EQ(s.simulation.map_sharing, MapSharing::kComponent);
+  EXPECT_EQ(s.controller.heading_error, HeadingError::kWrap);
+  EXPECT_EQ(s.controller.coverage_scaling, CoverageScaling::kNormalized);
+  EXPECT_EQ(s.controller.nearest_uncovered, NearestUncoveredMethod::kDiamond);
+  ASSERT_EQ(s.robots.size(), 3u);
+  const std::vector<Vector2d> starts{{8.0, 10.0}, {10.0, 8.0}, {10.0, 10.0}};
+  for (size_t i = 0; i < 3; ++i) {
+    const RobotConfig& r = s.robots[i];
+    EXPECT_EQ(r.position_m, starts[i]);
+    EXPECT_NEAR(r.heading_rad, 3.0 * kPi / 4.0, 1e-15);
+    EXPECT_EQ(r.indifference, (std::vector<double>{0.3, 0.65, 0.01, 0.01}));
+    EXPECT_EQ(r.objectives, (std::vector<Objective>{Objective::kAvoidance, Objective::kProximity,
+                                                    Objective::kCoverage, Objective::kGlobalCoverage}));
+    EXPECT_EQ(r.copula_family, "frank");
+    EXPECT_EQ(r.copula_parameter, 1.0);
+    EXPECT_EQ(r.speed_gain_mps, 1.0);
+    EXPECT_EQ(r.turn_gain_radps, 1.0);
+    EXPECT_EQ(r.sensing_radius_m, 1.0);
+    EXPECT_EQ(r.sensing_peak, 1.0);
+    EXPECT_EQ(r.avoidance_radius_m, 0.1);
+    EXPECT_EQ(r.detection_radius_m, 0.6);
+    EXPECT_EQ(r.communication_radius_m, 8.0);
+    EXPECT_EQ(r.weight_matrix, Matrix2d::Identity());
+  }
+  ASSERT_EQ(s.obstacles.size(), 2u);
+  EXPECT_EQ(s.obstacles[0].position_m, Vector2d(3.0, 5.0));
+  EXPECT_EQ(s.obstacles[1].position_m, Vector2d(7.0, 2.0));
+  for (const ObstacleConfig& o : s.obstacles) {
+    EXPECT_EQ(o.weight_matrix, diag(1.0, 0.5));
+    EXPECT_EQ(o.avoidance_radius_m, 0.1);
+    EXPECT_EQ(o.detection_radius_m, 0.6);
+  }
+}
+
+TEST(ScenarioLoader, ExperimentsMatchSpec) {
+  const Scenario e1 = load_scenario_file(scenario_path("experiment1.toml"));
+  const Scenario e2 = load_scenario_file(scenario_path("experiment2.toml"));
+  for (const Scenario* s : {&e1, &e2}) {
+    EXPECT_EQ(s->domain.grid.nx, 160);
+    EXPECT_EQ(s->domain.grid.ny, 160);
+    EXPECT_NEAR(s->domain.grid.spacing, 4.5 / 159.0, 1e-12);
+    EXPECT_EQ(s->domain.grid.origin, Vector2d(0.25, 0.25));
+    EXPECT_NEAR(s->domain.d_max_m, 6.364, 1e-12);
+    EXPECT_EQ(s->domain.centroid_m, Vector2d(2.5, 2.5));
+    for (const RobotConfig& r : s->robots) {
+      EXPECT_EQ(r.indifference, (std::vector<double>{0.01, 0.97, 0.001, 0.01}));
+      EXPECT_EQ(r.speed_gain_mps, 0.7);
+      EXPECT_EQ(r.turn_gain_radps, 1.0);
+      EXPECT_EQ(r.sensing_radius_m, 0.65);
+      EXPECT_EQ(r.avoidance_radius_m, 0.25);
+      EXPECT_EQ(r.detection_radius_m, 0.65);
+      EXPECT_EQ(r.communication_radius_m, 3.0);
+      EXPECT_EQ(r.copula_parameter, 1.0);
+    }
+    ASSERT_EQ(s->obstacles.size(), 2u);  // Experiment 2 takes Experiment 1's obstacle positions (SPEC §6)
+    EXPECT_EQ(s->obstacles[0].position_m, Vector2d(2.0, 3.25));
+    EXPECT_EQ(s->obstacles[1].position_m, Vector2d(1.5, 1.25));
+    for (const ObstacleConfig& o : s->obstacles) {
+      EXPECT_EQ(o.avoidance_radius_m, 0.25);
+      EXPECT_EQ(o.detection_radius_m, 0.5);
+      EXPECT_EQ(o.weight_matrix, Matrix2d::Identity());
+    }
+  }
+  ASSERT_EQ(e1.robots.size(), 3u);
+  const std::vector<Vector2d> starts1{{2.0, 4.5}, {3.0, 4.25}, {3.5, 4.5}};
+  for (size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(e1.robots[i].position_m, starts1[i]);
+    EXPECT_NEAR(e1.robots[i].heading_rad, 3.0 * kPi / 4.0, 1e-15);
+  }
+  ASSERT_EQ(e2.robots.size(), 4u);
+  const std::vector<Vector2d> starts2{{1.25, 4.5}, {2.5, 4.25}, {4.0, 3.0}, {4.0, 2.0}};
+  const std::vector<double> headings2{3.0 * kPi / 4.0, 3.0 * kPi / 4.0, kPi, kPi};
+  for (size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(e2.robots[i].position_m, starts2[i]);
+    EXPECT_NEAR(e2.robots[i].heading_rad, headings2[i], 1e-15);
+  }
+}
+
+// ---- A small valid scenario and variations of it. ----
+const std::string kSource = "unit_test_scenario.toml";
+
+const std::string kBase = R"(name = "base"
+[simulation]
+dt_s = 0.1
+t_max_s = 10.0
+[domain]
+min_m = [0.0, 0.0]
+max_m = [4.0, 4.0]
+grid_points = [41, 41]
+[robot_defaults]
+objectives = ["avoidance", "proximity", "coverage", "global_coverage"]
+indifference = [0.3, 0.65, 0.01, 0.01]
+delta = 1.0
+avoidance_radius_m = 0.1
+detection_radius_m = 0.6
+communication_radius_m = 8.0
+[[robots]]
+name = "a"
+position_m = [1.0, 1.0]
+heading_rad = 0.0
+[[robots]]
+name = "b"
+position_m = [3.0, 3.0]
+heading_rad = 1.0
+[obstacle_defaults]
+avoidance_radius_m = 0.1
+detection_radius_m = 0.6
+[[obstacles]]
+position_m = [2.0, 1.0]
+weight_matrix = [[1.0, 0.0], [0.0, 0.5]]
+)";
+
+// kBase with one piece of text replaced (which must be there).
+std::string with(const std::string& from, const std::string& to, std::string text = kBase) {
+  const size_t at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << "test setup: '" << from << "' not in the scenario";
+  if (at != std::string::npos) text.replace(at, from.size(), to);
+  return text;
+}
+
+std::string error_of(const std::string& text, const std::vector<std::string>& overrides = {}) {
+  try {
+    parse_scenario(text, kSource, overrides);
+  } catch (const InputError& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    return std::string("WRONG EXCEPTION TYPE: ") + e.what();
+  }
+  return "NO ERROR";
+}
+
+void expect_error(const std::string& text, std::initializer_list<const char*> fragments,
+                  const std::vector<std::string>& overrides = {}) {
+  const std::string message = error_of(text, overrides);
+  EXPECT_NE(message.find(kSource), std::string::npos) << "no source name in: " << message;
+  for (const char* fragment : fragments) {
+    EXPECT_NE(message.find(fragment), std::string::npos) << "'" << fragment << "' missing from: " << message;
+  }
+}
+
+TEST(ScenarioLoader, BaseScenarioLoadsWithDefaults) {
+  const Scenario s = parse_scenario(kBase, kSource);
+  EXPECT_EQ(s.source, kSource);
+  EXPECT_EQ(s.name, "base");
+  EXPECT_NEAR(s.domain.grid.spacing, 0.1, 1e-12);
+  EXPECT_NEAR(s.domain.d_max_m, 4.0 * std::sqrt(2.0), 1e-12);  // default: the diagonal
+  EXPECT_EQ(s.domain.centroid_m, Vector2d(2.0, 2.0));           // default: the centre
+  ASSERT_EQ(s.robots.size(), 2u);
+  EXPECT_EQ(s.robots[1].name, "b");
+  EXPECT_EQ(s.robots[1].heading_rad, 1.0);
+  EXPECT_EQ(s.robots[0].indifference, (std::vector<double>{0.3, 0.65, 0.01, 0.01}));
+  ASSERT_EQ(s.obstacles.size(), 1u);
+  EXPECT_EQ(s.obstacles[0].weight_matrix, diag(1.0, 0.5));
+  EXPECT_EQ(s.obstacles[0].avoidance_radius_m, 0.1);
+  // An obstacle at Euclidean distance 0.13 but P-distance √0.5·0.13 ≈ 0.092 < r only in y, fine in x.
+  EXPECT_NO_THROW(parse_scenario(with("position_m = [2.0, 1.0]", "position_m = [1.13, 1.0]"), kSource));
+}
+
+TEST(ScenarioLoader, BadScenariosNameSourceAndKey) {
+  // Unknown key: named, and the table's known keys listed.
+  expect_error(with("dt_s = 0.1", "dt_s = 0.1\nspeed = 2.0"), {"simulation.speed", "dt_s", "t_max_s", "map_sharing"});
+  expect_error(with("heading_rad = 0.0", "heading_rad = 0.0\nhedaing = 1.0"), {"hedaing", "heading_rad", "position_m"});
+  // Wrong types.
+  expect_error(with("dt_s = 0.1", "dt_s = \"fast\""), {"simulation.dt_s"});
+  expect_error(with("position_m = [1.0, 1.0]", "position_m = \"here\""), {"robots[0].position_m"});
+  expect_error(with("grid_points = [41, 41]", "grid_points = [41.5, 41]"), {"domain.grid_points"});
+  // Negative radius.
+  expect_error(with("heading_rad = 0.0", "heading_rad = 0.0\nsensing_radius_m = -1.0"), {"robots[0].sensing_radius_m"});
+  expect_error(with("[obstacle_defaults]\navoidance_radius_m = 0.1", "[obstacle_defaults]\navoidance_radius_m = -0.1"),
+               {"avoidance_radius_m"});
+  // Detection radius not above the avoidance radius.
+  expect_error(with("detection_radius_m = 0.6\ncommunication", "detection_radius_m = 0.1\ncommunication"),
+               {"detection_radius_m"});
+  // δ = 0, and δ < 0 with four objectives.
+  expect_error(with("delta = 1.0", "delta = 0.0"), {"delta"});
+  expect_error(with("delta = 1.0", "delta = -1.0"), {"delta"});
+  // No robots.
+  expect_error(kBase.substr(0, kBase.find("[[robots]]")) + kBase.substr(kBase.find("[obstacle_defaults]")),
+               {"robots"});
+  // dt ≤ 0.
+  expect_error(with("dt_s = 0.1", "dt_s = 0.0"), {"simulation.dt_s"});
+  expect_error(with("dt_s = 0.1", "dt_s = -0.1"), {"simulation.dt_s"});
+  // Unsolvable indifference probabilities (Σ U ≥ n − 1).
+  expect_error(with("indifference = [0.3, 0.65, 0.01, 0.01]", "indifference = [0.9, 0.9, 0.9, 0.9]"),
+               {"indifference"});
+  expect_error(with("indifference = [0.3, 0.65, 0.01, 0.01]", "indifference = [0.5, 0.5]\nobjectives = [\"coverage\", \"proximity\"]",
+                    with("objectives = [\"avoidance\", \"proximity\", \"coverage\", \"global_coverage\"]\n", "")),
+               {"indifference"});
+  // Starting inside another robot's avoidance region.
+  expect_error(with("position_m = [3.0, 3.0]", "position_m = [1.05, 1.0]"), {"robots[1].position_m"});
+  // Starting inside an obstacle's P-weighted avoidance region (Euclidean 0.13 > r, P-distance 0.092 < r).
+  expect_error(with("position_m = [2.0, 1.0]", "position_m = [1.0, 1.13]"), {"robots[0].position_m", "obstacles[0]"});
+  // A grid too large for memory.
+  expect_error(with("grid_points = [41, 41]", "grid_points = [200000, 200000]"), {"domain.grid_points"});
+  // Not TOML at all.
+  expect_error("this is = = not toml", {});
+}
+
+TEST(ScenarioLoader, OverridesTakeEffect) {
+  const Scenario s = load_scenario_file(scenario_path("paper_simulation.toml"),
+                                        {"simulation.dt_s=0.05", "robots[1].heading_rad=1.5"});
+  EXPECT_EQ(s.simulation.dt_s, 0.05);
+  EXPECT_EQ(s.robots[1].heading_rad, 1.5);
+  EXPECT_NEAR(s.robots[0].heading_rad, 3.0 * kPi / 4.0, 1e-15);
+  EXPECT_NEAR(s.robots[2].heading_rad, 3.0 * kPi / 4.0, 1e-15);
+  // Bare words are strings.
+  EXPECT_EQ(parse_scenario(kBase, kSource, {"controller.heading_error=half_turn"}).controller.heading_error,
+            HeadingError::kHalfTurn);
+  EXPECT_EQ(parse_scenario(kBase, kSource, {"simulation.map_sharing=none"}).simulation.map_sharing, MapSharing::kNone);
+}
+
+TEST(ScenarioLoader, BadOverridesThrow) {
+  EXPECT_THROW(load_scenario_file(scenario_path("paper_simulation.toml"), {"robots[9].heading_rad=1.0"}), InputError);
+  expect_error(kBase, {"robots"}, {"robots[9].heading_rad=1.0"});
+  expect_error(kBase, {"simulation.dt_s"}, {"simulation.dt_s=-1"});
+  expect_error(kBase, {"simulation.bogus"}, {"simulation.bogus=1"});
+  EXPECT_THROW(parse_scenario(kBase, kSource, {"no_equals_sign"}), InputError);
+  EXPECT_THROW(load_scenario_file(scenario_path("does_not_exist.toml")), InputError);
+}
+
+}  // namespace
+}  // namespace copulacov

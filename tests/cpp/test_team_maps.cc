@@ -1,0 +1,367 @@
+// Team maps and map fusion (SPEC §4 [R11]): Q_i = Σ_k L[i,k], merging as element-wise max of copies, checked
+// against an independent model that keeps every robot's own layer per step (accumulated with add_sensing)
+// and, per robot i and layer k, the number of robot k's steps robot i has heard of.
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <numeric>
+#include <random>
+#include <vector>
+
+#include "copulacov/coverage_grid.hpp"
+#include "copulacov/team_maps.hpp"
+#include "test_helpers.hpp"
+
+namespace copulacov {
+namespace {
+
+using testing::uniform;
+using testing::uniform_int;
+using Groups = std::vector<std::vector<int>>;
+
+GridGeometry test_grid() {
+  GridGeometry g;
+  g.origin = {0.0, 0.0};
+  g.spacing = 0.1;
+  g.nx = 30;
+  g.ny = 28;
+  return g;
+}
+
+const std::vector<SensorModel> kSensors{{1.0, 0.3}, {1.5, 0.45}, {0.7, 0.25}, {1.0, 0.6}};
+constexpr double kCStar = 1.0;
+constexpr double kDt = 0.1;
+
+// Independent model: snapshots[k][s] = robot k's own cumulative sensing after s steps; heard[i][k] = s.
+class Model {
+ public:
+  Model(const GridGeometry& grid, int n)
+      : grid_(grid), snapshots_(static_cast<size_t>(n), {GridValues::Zero(grid.nx, grid.ny)}),
+        heard_(static_cast<size_t>(n), std::vector<std::int64_t>(static_cast<size_t>(n), 0)) {}
+
+  void sense(const std::vector<Vector2d>& positions) {
+    for (size_t k = 0; k < snapshots_.size(); ++k) {
+      GridValues next = snapshots_[k].back();
+      add_sensing(grid_, next, positions[k], kSensors[k].peak, kSensors[k].radius_m, kDt);
+      snapshots_[k].push_back(next);
+      heard_[k][k] = static_cast<std::int64_t>(snapshots_[k].size()) - 1;
+    }
+  }
+  void share(const Groups& groups) {
+    for (const auto& group : groups) {
+      for (size_t k = 0; k < snapshots_.size(); ++k) {
+        std::int64_t freshest = 0;
+        for (int i : group) freshest = std::max(freshest, heard_[static_cast<size_t>(i)][k]);
+        for (int i : group) heard_[static_cast<size_t>(i)][k] = freshest;
+      }
+    }
+  }
+  const GridValues& layer(int i, int k) const {
+    return snapshots_[static_cast<size_t>(k)][static_cast<size_t>(heard_[static_cast<size_t>(i)][static_cast<size_t>(k)])];
+  }
+  std::int64_t heard(int i, int k) const { return heard_[static_cast<size_t>(i)][static_cast<size_t>(k)]; }
+  GridValues map(int i) const {
+    GridValues q = GridValues::Zero(grid_.nx, grid_.ny);
+    for (int k = 0; k < robots(); ++k) q += layer(i, k);
+    return q;
+  }
+  GridValues own(int k) const { return snapshots_[static_cast<size_t>(k)].back(); }
+  GridValues union_values() const {
+    GridValues q = GridValues::Zero(grid_.nx, grid_.ny);
+    for (int k = 0; k < robots(); ++k) q += own(k);
+    return q;
+  }
+  int robots() const { return static_cast<int>(snapshots_.size()); }
+
+ private:
+  GridGeometry grid_;
+  std::vector<std::vector<GridValues>> snapshots_;
+  std::vector<std::vector<std::int64_t>> heard_;
+};
+
+double max_abs_diff(const GridValues& a, const GridValues& b) { return (a - b).cwiseAbs().maxCoeff(); }
+
+int count_uncovered(const GridValues& q) {
+  int n = 0;
+  for (Eigen::Index c = 0; c < q.size(); ++c) n += q.data()[c] < kCStar;
+  return n;
+}
+
+// Robots wander over the grid (and a little beyond its edges).
+class Walkers {
+ public:
+  explicit Walkers(std::mt19937& rng) : rng_(rng) {
+    for (int k = 0; k < 4; ++k) positions_.emplace_back(uniform(rng, 0.0, 3.0), uniform(rng, 0.0, 2.8));
+  }
+  const std::vector<Vector2d>& step() {
+    for (auto& p : positions_) {
+      p += Vector2d(uniform(rng_, -0.12, 0.12), uniform(rng_, -0.12, 0.12));
+      p = p.cwiseMax(Vector2d(-0.4, -0.4)).cwiseMin(Vector2d(3.3, 3.1));
+    }
+    return positions_;
+  }
+
+ private:
+  std::mt19937& rng_;
+  std::vector<Vector2d> positions_;
+};
+
+// A random partition of the robots into groups of two or more.
+Groups random_groups(std::mt19937& rng, int n) {
+  std::vector<int> order(static_cast<size_t>(n));
+  std::iota(order.begin(), order.end(), 0);
+  std::shuffle(order.begin(), order.end(), rng);
+  Groups groups;
+  size_t at = 0;
+  while (at < order.size()) {
+    const size_t size = static_cast<size_t>(uniform_int(rng, 1, n));
+    std::vector<int> group(order.begin() + static_cast<long>(at),
+                           order.begin() + static_cast<long>(std::min(order.size(), at + size)));
+    at += size;
+    if (group.size() >= 2) groups.push_back(group);
+  }
+  return groups;
+}
+
+void expect_matches_model(const TeamMaps& dut, const Model& model, const char* when) {
+  const int n = model.robots();
+  for (int i = 0; i < n; ++i) {
+    GridValues sum = GridValues::Zero(dut.grid().nx, dut.grid().ny);
+    for (int k = 0; k < n; ++k) {
+      EXPECT_EQ(dut.version(i, k), model.heard(i, k)) << when << ": version of L[" << i << "," << k << "]";
+      EXPECT_LT(max_abs_diff(dut.layer(i, k), model.layer(i, k)), 1e-12) << when << ": L[" << i << "," << k << "]";
+      sum += dut.layer(i, k);
+    }
+    const CoverageMap& q = dut.robot_map(i);
+    EXPECT_LT(max_abs_diff(q.values(), sum), 1e-12) << when << ": Q_" << i << " = Σ_k L[i,k]";
+    EXPECT_LT(max_abs_diff(q.values(), model.map(i)), 1e-12) << when << ": Q_" << i;
+    const double e = coverage_error(dut.grid(), q.values(), kCStar);
+    EXPECT_NEAR(q.error(), e, 1e-9 * e + 1e-15) << when << ": error of Q_" << i;
+    EXPECT_EQ(q.uncovered_cells(), count_uncovered(q.values())) << when;
+  }
+  EXPECT_LT(max_abs_diff(dut.union_values(), model.union_values()), 1e-12) << when << ": union";
+  EXPECT_EQ(dut.union_uncovered_cells(), count_uncovered(dut.union_values())) << when;
+}
+
+TEST(TeamMaps, RandomSharingMatchesFreshestCopyModel) {
+  for (unsigned seed : {31u, 32u, 33u}) {
+    std::mt19937 rng(seed);
+    TeamMaps dut(test_grid(), kCStar, kSensors);
+    Model model(test_grid(), 4);
+    Walkers walkers(rng);
+    for (int step = 0; step < 120; ++step) {
+      const auto& positions = walkers.step();
+      dut.sense(positions, kDt);
+      model.sense(positions);
+      // Long isolations (robot 3 alone for steps 20–69) as well as frequent regrouping.
+      const int calls = uniform_int(rng, 0, 3);
+      if (calls == 0) dut.share({});
+      for (int c = 0; c < calls; ++c) {
+        Groups groups = random_groups(rng, 4);
+        if (step >= 20 && step < 70) {
+          for (auto& g : groups) g.erase(std::remove(g.begin(), g.end(), 3), g.end());
+          groups.erase(std::remove_if(groups.begin(), groups.end(), [](const auto& g) { return g.size() < 2; }),
+                       groups.end());
+        }
+        dut.share(groups);
+        model.share(groups);
+      }
+      EXPECT_EQ(dut.steps(), step + 1);
+      expect_matches_model(dut, model, ("seed " + std::to_string(seed) + " step " + std::to_string(step)).c_str());
+      if (::testing::Test::HasFailure()) return;
+    }
+  }
+}
+
+TEST(TeamMaps, OneGroupGivesEveryRobotTheUnion) {
+  std::mt19937 rng(34);
+  TeamMaps dut(test_grid(), kCStar, kSensors);
+  Model model(test_grid(), 4);
+  Walkers walkers(rng);
+  for (int step = 0; step < 60; ++step) {
+    const auto& positions = walkers.step();
+    dut.sense(positions, kDt);
+    model.sense(positions);
+    dut.share({{0, 1, 2, 3}});
+    const GridValues expected = model.union_values();  // Σ of own layers, accumulated independently
+    EXPECT_LT(max_abs_diff(dut.union_values(), expected), 1e-12);
+    for (int i = 0; i < 4; ++i) {
+      EXPECT_LT(max_abs_diff(dut.robot_map(i).values(), expected), 1e-12) << "robot " << i << " step " << step;
+      EXPECT_EQ(dut.robot_map(i).values(), dut.union_values());  // the same sum of the same layers
+      EXPECT_EQ(dut.robot_map(i).uncovered_cells(), dut.union_uncovered_cells());
+    }
+  }
+}
+
+TEST(TeamMaps, NoSharingLeavesOwnSensingOnly) {
+  std::mt19937 rng(35);
+  TeamMaps dut(test_grid(), kCStar, kSensors);
+  Model model(test_grid(), 4);
+  Walkers walkers(rng);
+  for (int step = 0; step < 60; ++step) {
+    const auto& positions = walkers.step();
+    dut.sense(positions, kDt);
+    model.sense(positions);
+    dut.share(sharing_groups({{1, 2, 3}, {0, 2, 3}, {0, 1, 3}, {0, 1, 2}}, MapSharing::kNone));
+  }
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_LT(max_abs_diff(dut.robot_map(i).values(), model.own(i)), 1e-12) << "robot " << i;
+    for (int k = 0; k < 4; ++k) {
+      if (k != i) {
+        EXPECT_EQ(dut.layer(i, k), GridValues::Zero(test_grid().nx, test_grid().ny));
+      }
+    }
+  }
+  EXPECT_LT(max_abs_diff(dut.union_values(), model.union_values()), 1e-12);
+}
+
+// Everything one TeamMaps holds, for exact comparisons.
+struct Snapshot {
+  std::vector<GridValues> layers;
+  std::vector<GridValues> maps;
+  std::vector<std::int64_t> versions;
+  bool operator==(const Snapshot& o) const { return layers == o.layers && maps == o.maps && versions == o.versions; }
+};
+
+Snapshot snapshot(const TeamMaps& t) {
+  Snapshot s;
+  for (int i = 0; i < t.robots(); ++i) {
+    s.maps.push_back(t.robot_map(i).values());
+    for (int k = 0; k < t.robots(); ++k) {
+      s.layers.push_back(t.layer(i, k));
+      s.versions.push_back(t.version(i, k));
+    }
+  }
+  return s;
+}
+
+TEST(TeamMaps, MergingIsIdempotentAndOrderIndependent) {
+  std::mt19937 rng(36);
+  // Four teams with identical sensing; per step they merge the same information in different ways.
+  std::vector<TeamMaps> teams;
+  for (int t = 0; t < 4; ++t) teams.emplace_back(test_grid(), kCStar, kSensors);
+  Walkers walkers(rng);
+  for (int step = 0; step < 50; ++step) {
+    const auto& positions = walkers.step();
+    for (auto& t : teams) t.sense(positions, kDt);
+    std::vector<Groups> calls[4];  // the share() calls of each team this step
+    if (step % 7 == 3) {  // now and then nobody talks
+      for (auto& c : calls) c = {{}};
+    } else if (step % 2 == 0) {  // two disjoint pairs, listed in either order or one after the other
+      calls[0] = {{{0, 1}, {2, 3}}};
+      calls[1] = {{{3, 2}, {1, 0}}};
+      calls[2] = {{{2, 3}}, {{1, 0}}};
+      calls[3] = {{{0, 1}, {2, 3}}, {{0, 1}, {2, 3}}};  // twice: idempotent
+    } else {  // everybody, as one group or as gossip sequences with the same closure
+      calls[0] = {{{0, 1, 2, 3}}};
+      calls[1] = {{{3, 1, 0, 2}}};
+      calls[2] = {{{3, 1}, {2, 0}}, {{0, 3}}, {{1, 2}}};
+      calls[3] = {{{0, 1}}, {{1, 2}}, {{2, 3}}, {{3, 0}}, {{0, 1}}, {{0, 1, 2, 3}}, {{2, 1, 3, 0}}};
+    }
+    for (int t = 0; t < 4; ++t) {
+      for (const Groups& g : calls[t]) teams[static_cast<size_t>(t)].share(g);
+    }
+    const Snapshot reference = snapshot(teams[0]);
+    for (size_t t = 1; t < teams.size(); ++t) {
+      EXPECT_TRUE(snapshot(teams[t]) == reference) << "team " << t << " differs at step " << step;
+    }
+    // Sharing the same groups again right away changes nothing.
+    for (const Groups& g : calls[0]) teams[0].share(g);
+    EXPECT_TRUE(snapshot(teams[0]) == reference) << "second share changed team 0 at step " << step;
+    for (int i = 0; i < 4; ++i) {
+      EXPECT_NEAR(teams[1].robot_map(i).error(), teams[0].robot_map(i).error(), 1e-12 * teams[0].robot_map(i).error());
+    }
+  }
+}
+
+TEST(TeamMaps, CopiesAreIndependent) {
+  std::mt19937 rng(38);
+  TeamMaps original(test_grid(), kCStar, kSensors);
+  Walkers walkers(rng);
+  for (int step = 0; step < 5; ++step) {
+    original.sense(walkers.step(), kDt);
+    original.share({{0, 1, 2, 3}});
+  }
+  const Snapshot before = snapshot(original);
+  TeamMaps copy = original;
+  EXPECT_TRUE(snapshot(copy) == before);
+  for (int step = 0; step < 5; ++step) {
+    copy.sense(walkers.step(), kDt);
+    copy.share({{0, 1}});
+  }
+  EXPECT_TRUE(snapshot(original) == before) << "changing a copy of TeamMaps changed the original";
+  EXPECT_EQ(original.steps(), 5);
+}
+
+TEST(TeamMaps, ReconnectionAfterDisconnectionCatchesUp) {
+  std::mt19937 rng(37);
+  TeamMaps connected(test_grid(), kCStar, kSensors);
+  TeamMaps long_gap(test_grid(), kCStar, kSensors);    // silent for 79 steps (whole-layer copies)
+  TeamMaps short_gaps(test_grid(), kCStar, kSensors);  // talks every third step (incremental copies)
+  Walkers walkers(rng);
+  const Groups everybody{{0, 1, 2, 3}};
+  for (int step = 0; step < 80; ++step) {
+    const auto& positions = walkers.step();
+    for (TeamMaps* t : {&connected, &long_gap, &short_gaps}) t->sense(positions, kDt);
+    connected.share(everybody);
+    long_gap.share(step == 79 ? everybody : Groups{});
+    short_gaps.share(step % 3 == 2 || step == 79 ? everybody : Groups{});
+    if (step == 40) {  // halfway the silent team only knows its own sensing
+      for (int i = 0; i < 4; ++i) {
+        for (int k = 0; k < 4; ++k) {
+          if (k != i) {
+            EXPECT_EQ(long_gap.version(i, k), 0);
+          }
+        }
+        EXPECT_EQ(long_gap.version(i, i), 41);
+      }
+    }
+  }
+  const Snapshot want = snapshot(connected);
+  EXPECT_TRUE(snapshot(long_gap) == want);
+  EXPECT_TRUE(snapshot(short_gaps) == want);
+  for (int i = 0; i < 4; ++i) {
+    for (int k = 0; k < 4; ++k) EXPECT_EQ(connected.version(i, k), 80);
+    EXPECT_EQ(long_gap.robot_map(i).uncovered_cells(), connected.robot_map(i).uncovered_cells());
+  }
+}
+
+Groups sorted(Groups groups) {
+  for (auto& g : groups) std::sort(g.begin(), g.end());
+  std::sort(groups.begin(), groups.end());
+  return groups;
+}
+
+TEST(TeamMaps, SharingGroupsAndConnectedComponents) {
+  // Components {0, 1}, {2}, {3, 4, 5} (a path 3–4–5).
+  const Groups split{{1}, {0}, {}, {4}, {3, 5}, {4}};
+  EXPECT_EQ(sorted(connected_components(split)), sorted({{0, 1}, {2}, {3, 4, 5}}));
+  EXPECT_EQ(sorted(sharing_groups(split, MapSharing::kComponent)), sorted({{0, 1}, {3, 4, 5}}));
+  EXPECT_TRUE(sharing_groups(split, MapSharing::kGlobal).empty());
+  EXPECT_EQ(sorted(sharing_groups(split, MapSharing::kAll)), Groups({{0, 1, 2, 3, 4, 5}}));
+  EXPECT_TRUE(sharing_groups(split, MapSharing::kNone).empty());
+
+  // Connected (a star around 2).
+  const Groups star{{2}, {2}, {0, 1, 3}, {2}};
+  EXPECT_EQ(sorted(connected_components(star)), Groups({{0, 1, 2, 3}}));
+  for (MapSharing option : {MapSharing::kComponent, MapSharing::kGlobal, MapSharing::kAll}) {
+    EXPECT_EQ(sorted(sharing_groups(star, option)), Groups({{0, 1, 2, 3}})) << static_cast<int>(option);
+  }
+  EXPECT_TRUE(sharing_groups(star, MapSharing::kNone).empty());
+
+  // No links: only singletons, so nothing to share except under `all`.
+  const Groups isolated{{}, {}, {}};
+  EXPECT_EQ(sorted(connected_components(isolated)), sorted({{0}, {1}, {2}}));
+  EXPECT_TRUE(sharing_groups(isolated, MapSharing::kComponent).empty());
+  EXPECT_TRUE(sharing_groups(isolated, MapSharing::kGlobal).empty());
+  EXPECT_EQ(sharing_groups(isolated, MapSharing::kAll), Groups({{0, 1, 2}}));
+  // One robot and no robots.
+  EXPECT_EQ(connected_components(Groups(1)), Groups({{0}}));
+  EXPECT_TRUE(sharing_groups(Groups(1), MapSharing::kAll).empty());
+  EXPECT_TRUE(connected_components(Groups{}).empty());
+}
+
+}  // namespace
+}  // namespace copulacov
