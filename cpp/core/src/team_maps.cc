@@ -148,12 +148,19 @@ void TeamMaps::update_union() {
   for (int k = 0; k < n; ++k) {
     grid_.for_each_in_disk(pending_[static_cast<size_t>(k)], sensors_[static_cast<size_t>(k)].radius_m,
                            [&](int cell, double, double, double) {
+                             if (!(u[cell] < c_star_)) return;  // covered stays covered
                              double q = 0.0;
                              for (const double* layer : own) q += layer[cell];
-                             if (u[cell] < c_star_ && !(q < c_star_)) --union_uncovered_;
+                             if (!(q < c_star_)) --union_uncovered_;
                              u[cell] = q;
                            });
   }
+}
+
+GridValues TeamMaps::union_values() const {
+  GridValues total = GridValues::Zero(grid_.nx, grid_.ny);
+  for (int k = 0; k < robots(); ++k) total += view(k).layer(k);  // in robot order, like update_union
+  return total;
 }
 
 void TeamMaps::advance_layer(RobotMaps& destination, const RobotMaps& source, int k) {

@@ -99,8 +99,8 @@ class TeamMaps {
   const RobotMaps& view(int i) const { return *views_[static_cast<size_t>(i)]; }
   /// Robots i and j currently share one view (they merged and have not separated since).
   bool same_view(int i, int j) const { return views_[static_cast<size_t>(i)] == views_[static_cast<size_t>(j)]; }
-  /// The true union coverage Σ_k own_k (SPEC §5), summed in robot order.
-  const GridValues& union_values() const { return union_; }
+  /// The true union coverage Σ_k own_k (SPEC §5), summed in robot order (computed on each call).
+  GridValues union_values() const;
   int union_uncovered_cells() const { return union_uncovered_; }
   /// L[i,k].
   const GridValues& layer(int i, int k) const { return view(i).layer(k); }
@@ -117,7 +117,7 @@ class TeamMaps {
   double c_star_;
   std::vector<SensorModel> sensors_;
   std::vector<std::shared_ptr<RobotMaps>> views_;  // robot → its view (shared within a merged group)
-  GridValues union_;
+  GridValues union_;  // Σ_k own_k, kept exact only while a cell is below C* (enough to count covered cells)
   int union_uncovered_ = 0;
   std::vector<std::vector<Vector2d>> sensed_at_;  // sensed_at_[k][s]: robot k's position at its step s
   std::vector<Vector2d> pending_;                 // positions of the sense() not yet applied
