@@ -5,7 +5,8 @@ add_library(copulacov_core
   src/coverage_grid.cc
   src/controller.cc
   src/team_maps.cc
-  src/simulator.cc)
+  src/simulator.cc
+  src/robot_agent.cc)
 add_library(copulacov::core ALIAS copulacov_core)
 target_include_directories(copulacov_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)

@@ -1,0 +1,196 @@
+#include "copulacov/robot_agent.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <string>
+
+#include "copulacov/errors.hpp"
+
+namespace copulacov {
+namespace {
+
+std::vector<SensorModel> sensors_of(const Scenario& scenario) {
+  std::vector<SensorModel> sensors;
+  for (const RobotConfig& r : scenario.robots) sensors.push_back({r.sensing_peak, r.sensing_radius_m});
+  return sensors;
+}
+
+const RobotConfig& checked_robot(const Scenario& scenario, int self) {
+  if (self < 0 || self >= static_cast<int>(scenario.robots.size())) {
+    throw InputError("robot " + std::to_string(self) + ": the scenario has robots 0 to " +
+                     std::to_string(static_cast<int>(scenario.robots.size()) - 1));
+  }
+  return scenario.robots[static_cast<size_t>(self)];
+}
+
+// Longest shortest path (in hops) between members of `group` over `neighbours`.
+int diameter(const std::vector<int>& group, const std::vector<std::vector<int>>& neighbours) {
+  int longest = 0;
+  std::vector<int> depth(neighbours.size());
+  for (int start : group) {
+    std::fill(depth.begin(), depth.end(), -1);
+    std::deque<int> queue{start};
+    depth[static_cast<size_t>(start)] = 0;
+    while (!queue.empty()) {
+      const int u = queue.front();
+      queue.pop_front();
+      longest = std::max(longest, depth[static_cast<size_t>(u)]);
+      for (int w : neighbours[static_cast<size_t>(u)]) {
+        if (depth[static_cast<size_t>(w)] < 0) {
+          depth[static_cast<size_t>(w)] = depth[static_cast<size_t>(u)] + 1;
+          queue.push_back(w);
+        }
+      }
+    }
+  }
+  return longest;
+}
+
+}  // namespace
+
+RobotAgent::RobotAgent(const Scenario& scenario, int self)
+    : scenario_(scenario),
+      self_(self),
+      controller_(checked_robot(scenario, self), scenario.domain, scenario.controller),
+      maps_(scenario.domain.grid, scenario.domain.c_star, static_cast<int>(scenario.robots.size())),
+      sensors_(sensors_of(scenario)) {
+  const size_t n = scenario.robots.size();
+  cell_versions_.assign(n, std::vector<std::int64_t>(static_cast<size_t>(scenario.domain.grid.cells()), 0));
+  peer_versions_.assign(n, std::vector<std::int64_t>(n, 0));
+}
+
+std::vector<std::int64_t> RobotAgent::versions() const {
+  std::vector<std::int64_t> v;
+  for (int k = 0; k < maps_.robots(); ++k) v.push_back(maps_.version(k));
+  return v;
+}
+
+ControlOutput RobotAgent::control(const std::vector<Pose>& poses) const {
+  std::vector<Vector2d> positions;
+  positions.reserve(poses.size());
+  for (const Pose& p : poses) positions.push_back(p.position_m);
+  return controller_.compute(self_, poses[static_cast<size_t>(self_)], positions, scenario_.obstacles, maps_.map());
+}
+
+void RobotAgent::sense(const Vector2d& position, double dt_s) {
+  maps_.add_sensing(self_, position, sensors_[static_cast<size_t>(self_)], dt_s);
+  const std::int64_t version = maps_.version(self_);
+  std::vector<std::int64_t>& stamp = cell_versions_[static_cast<size_t>(self_)];
+  scenario_.domain.grid.for_each_in_disk(position, sensors_[static_cast<size_t>(self_)].radius_m,
+                                         [&](int cell, double, double, double) { stamp[static_cast<size_t>(cell)] = version; });
+}
+
+SharingView RobotAgent::sharing(const std::vector<Vector2d>& positions) const {
+  const int n = static_cast<int>(scenario_.robots.size());
+  std::vector<std::vector<int>> links(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    for (int j = i + 1; j < n; ++j) {
+      const double range = link_radius(scenario_.robots[static_cast<size_t>(i)], scenario_.robots[static_cast<size_t>(j)]);
+      if ((positions[static_cast<size_t>(i)] - positions[static_cast<size_t>(j)]).squaredNorm() <= range * range) {
+        links[static_cast<size_t>(i)].push_back(j);
+        links[static_cast<size_t>(j)].push_back(i);
+      }
+    }
+  }
+  SharingView view;
+  view.group = {self_};
+  for (const auto& group : sharing_groups(links, scenario_.simulation.map_sharing)) {
+    if (std::find(group.begin(), group.end(), self_) != group.end()) view.group = group;
+  }
+  if (view.group.size() < 2) return view;
+  if (scenario_.simulation.map_sharing == MapSharing::kComponent) {
+    view.neighbours = links[static_cast<size_t>(self_)];
+    view.rounds = diameter(view.group, links);
+  } else {
+    // `all` and `global` merge the whole team at once.
+    for (int m : view.group) {
+      if (m != self_) view.neighbours.push_back(m);
+    }
+    view.rounds = 1;
+  }
+  return view;
+}
+
+MapSync RobotAgent::make_sync(const std::vector<int>& neighbours, std::int64_t step, int round) const {
+  MapSync message;
+  message.sender = self_;
+  message.step = step;
+  message.round = round;
+  message.grid_nx = scenario_.domain.grid.nx;
+  message.grid_ny = scenario_.domain.grid.ny;
+  message.versions = versions();
+  const int n = maps_.robots();
+  for (int k = 0; k < n; ++k) {
+    if (neighbours.empty()) break;
+    // The oldest copy of layer k among the neighbours (their digests are lower bounds of what they hold).
+    std::int64_t need = maps_.version(k);
+    for (int m : neighbours) need = std::min(need, peer_versions_[static_cast<size_t>(m)][static_cast<size_t>(k)]);
+    if (need >= maps_.version(k)) continue;
+    MapSync::Layer layer;
+    layer.id = k;
+    layer.version = maps_.version(k);
+    const std::vector<std::int64_t>& stamp = cell_versions_[static_cast<size_t>(k)];
+    const double* values = maps_.layer(k).data();
+    for (size_t cell = 0; cell < stamp.size(); ++cell) {
+      if (stamp[cell] > need) {
+        layer.cells.push_back(static_cast<int>(cell));
+        layer.values.push_back(values[cell]);
+      }
+    }
+    message.layers.push_back(std::move(layer));
+  }
+  return message;
+}
+
+int RobotAgent::merge(const MapSync& message) {
+  const int n = maps_.robots();
+  const int cells = scenario_.domain.grid.cells();
+  auto reject = [&](const std::string& why) {
+    throw InputError("map sync from robot " + std::to_string(message.sender) + ": " + why);
+  };
+  // Validate everything before touching the maps.
+  if (message.sender < 0 || message.sender >= n) reject("unknown sender id");
+  if (message.grid_nx != scenario_.domain.grid.nx || message.grid_ny != scenario_.domain.grid.ny) {
+    reject("grid " + std::to_string(message.grid_nx) + " x " + std::to_string(message.grid_ny) +
+           " differs from the scenario's");
+  }
+  if (static_cast<int>(message.versions.size()) != n) reject("digest has " + std::to_string(message.versions.size()) + " versions");
+  for (std::int64_t v : message.versions) {
+    if (v < 0) reject("negative version");
+  }
+  for (const MapSync::Layer& layer : message.layers) {
+    if (layer.id < 0 || layer.id >= n) reject("unknown layer id " + std::to_string(layer.id));
+    if (layer.version < 0) reject("negative layer version");
+    if (layer.cells.size() != layer.values.size()) reject("cell and value counts differ");
+    for (size_t i = 0; i < layer.cells.size(); ++i) {
+      if (layer.cells[i] < 0 || layer.cells[i] >= cells) reject("cell index " + std::to_string(layer.cells[i]) + " outside the grid");
+      if (!std::isfinite(layer.values[i]) || layer.values[i] < 0.0) reject("coverage value is not a finite number >= 0");
+    }
+  }
+  std::vector<std::int64_t>& digest = peer_versions_[static_cast<size_t>(message.sender)];
+  if (message.versions[static_cast<size_t>(message.sender)] < digest[static_cast<size_t>(message.sender)]) {
+    digest = message.versions;  // the sender's own layer went back: it restarted and lost its maps
+  } else {
+    for (int k = 0; k < n; ++k) {
+      digest[static_cast<size_t>(k)] = std::max(digest[static_cast<size_t>(k)], message.versions[static_cast<size_t>(k)]);
+    }
+  }
+  int changed = 0;
+  for (const MapSync::Layer& layer : message.layers) {
+    const double* values = maps_.layer(layer.id).data();
+    std::vector<std::int64_t>& stamp = cell_versions_[static_cast<size_t>(layer.id)];
+    for (size_t i = 0; i < layer.cells.size(); ++i) {
+      const int cell = layer.cells[i];
+      if (layer.values[i] > values[cell]) {  // element-wise maximum: the freshest copy (SPEC [R11])
+        maps_.set_layer_cell(layer.id, cell, layer.values[i]);
+        stamp[static_cast<size_t>(cell)] = layer.version;
+        ++changed;
+      }
+    }
+    if (layer.version > maps_.version(layer.id)) maps_.set_version(layer.id, layer.version);
+  }
+  return changed;
+}
+
+}  // namespace copulacov

@@ -1,0 +1,156 @@
+// The distributed robot (RobotAgent) against the in-process simulator: with lockstep relay rounds and no
+// loss, a team of agents exchanging MapSync messages must take exactly the simulator's steps.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "copulacov/errors.hpp"
+#include "copulacov/robot_agent.hpp"
+#include "copulacov/scenario_loader.hpp"
+#include "copulacov/simulator.hpp"
+
+namespace copulacov {
+namespace {
+
+Scenario load(const std::string& name, std::vector<std::string> overrides = {}) {
+  return load_scenario_file(std::string(COPULACOV_SOURCE_DIR) + "/scenarios/" + name, overrides);
+}
+
+// Runs agents the way the lockstep nodes do: control and own sensing at t, motion, then the relay rounds
+// of map sync over the link graph at t + dt. `drop` loses that share of messages (then extra rounds repair).
+std::vector<std::vector<Pose>> run_agents(const Scenario& scenario, int steps, double drop = 0.0, int extra_rounds = 0,
+                                          std::vector<RobotAgent>* out = nullptr, int* most_rounds = nullptr) {
+  const int n = static_cast<int>(scenario.robots.size());
+  std::vector<RobotAgent> agents;
+  std::vector<Pose> poses;
+  for (int i = 0; i < n; ++i) {
+    agents.emplace_back(scenario, i);
+    poses.push_back({scenario.robots[static_cast<size_t>(i)].position_m,
+                     wrap_to_two_pi(scenario.robots[static_cast<size_t>(i)].heading_rad)});
+  }
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> coin(0.0, 1.0);
+  std::vector<std::vector<Pose>> trajectory{poses};
+  for (int s = 0; s < steps; ++s) {
+    std::vector<ControlOutput> outputs;
+    for (int i = 0; i < n; ++i) outputs.push_back(agents[static_cast<size_t>(i)].control(poses));
+    for (int i = 0; i < n; ++i) agents[static_cast<size_t>(i)].sense(poses[static_cast<size_t>(i)].position_m, scenario.simulation.dt_s);
+    for (int i = 0; i < n; ++i) {
+      poses[static_cast<size_t>(i)] = unicycle_step(poses[static_cast<size_t>(i)], outputs[static_cast<size_t>(i)].u1_mps,
+                                                   outputs[static_cast<size_t>(i)].u2_radps, scenario.simulation.dt_s);
+    }
+    std::vector<Vector2d> positions;
+    for (const Pose& p : poses) positions.push_back(p.position_m);
+    std::vector<SharingView> views;
+    int rounds = 0;
+    for (int i = 0; i < n; ++i) {
+      views.push_back(agents[static_cast<size_t>(i)].sharing(positions));
+      rounds = std::max(rounds, views.back().rounds);
+    }
+    if (most_rounds) *most_rounds = std::max(*most_rounds, rounds);
+    for (int r = 1; r <= rounds + extra_rounds; ++r) {
+      std::vector<MapSync> messages;
+      for (int i = 0; i < n; ++i) messages.push_back(agents[static_cast<size_t>(i)].make_sync(views[static_cast<size_t>(i)].neighbours, s, r));
+      for (int i = 0; i < n; ++i) {
+        for (int j : views[static_cast<size_t>(i)].neighbours) {
+          if (drop > 0.0 && coin(rng) < drop) continue;
+          agents[static_cast<size_t>(i)].merge(messages[static_cast<size_t>(j)]);
+        }
+      }
+    }
+    trajectory.push_back(poses);
+  }
+  if (out) *out = agents;
+  return trajectory;
+}
+
+// Returns the most relay rounds any step needed.
+int expect_same_trajectory(const Scenario& scenario, int steps) {
+  Simulator dut(scenario);
+  std::vector<std::vector<Pose>> expected{dut.poses()};
+  for (int s = 0; s < steps; ++s) {
+    dut.step();
+    expected.push_back(dut.poses());
+  }
+  int most_rounds = 0;
+  const auto got = run_agents(scenario, steps, 0.0, 0, nullptr, &most_rounds);
+  for (int s = 0; s <= steps; ++s) {
+    for (size_t i = 0; i < got[static_cast<size_t>(s)].size(); ++i) {
+      const Pose& a = got[static_cast<size_t>(s)][i];
+      const Pose& b = expected[static_cast<size_t>(s)][i];
+      EXPECT_TRUE(a.position_m == b.position_m && a.heading_rad == b.heading_rad) << "step " << s << " robot " << i;
+      if (!(a.position_m == b.position_m && a.heading_rad == b.heading_rad)) return most_rounds;
+    }
+  }
+  return most_rounds;
+}
+
+TEST(RobotAgent, LockstepAgentsReproduceTheSimulatorExactly) {
+  expect_same_trajectory(load("paper_simulation.toml"), 1500);
+}
+
+TEST(RobotAgent, MultiHopRelayReproducesTheSimulator) {
+  // A short communication radius makes chains: merges need several relay rounds.
+  EXPECT_GE(expect_same_trajectory(load("experiment2.toml", {"robot_defaults.communication_radius_m=1.6"}), 1500), 2);
+}
+
+TEST(RobotAgent, OtherSharingOptionsReproduceTheSimulator) {
+  for (const char* option : {"all", "global", "none"}) {
+    SCOPED_TRACE(option);
+    expect_same_trajectory(load("paper_simulation.toml", {std::string("simulation.map_sharing=") + option}), 400);
+  }
+}
+
+TEST(RobotAgent, LostMessagesAreRepairedByLaterRounds) {
+  const Scenario scenario = load("paper_simulation.toml", {"simulation.map_sharing=all"});
+  std::vector<RobotAgent> agents;
+  run_agents(scenario, 300, /*drop=*/0.3, /*extra_rounds=*/8, &agents);
+  // Everybody ends with everybody's layers (the team stays in one group here).
+  for (const RobotAgent& a : agents) {
+    for (const RobotAgent& b : agents) {
+      for (int k = 0; k < a.maps().robots(); ++k) {
+        EXPECT_EQ(a.maps().layer(k), b.maps().layer(k));
+      }
+    }
+  }
+}
+
+TEST(RobotAgent, MalformedMessagesAreRejectedWithoutChangingTheMaps) {
+  const Scenario scenario = load("paper_simulation.toml");
+  RobotAgent dut(scenario, 0);
+  RobotAgent peer(scenario, 1);
+  peer.sense({5.0, 5.0}, 0.1);
+  const MapSync good = peer.make_sync({0}, -1, -1);
+  ASSERT_EQ(good.layers.size(), 1u);
+  auto mutate = [&](auto change) {
+    MapSync m = good;
+    change(m);
+    EXPECT_THROW(dut.merge(m), InputError);
+    EXPECT_EQ(dut.maps().map().uncovered_cells(), scenario.domain.grid.cells());
+  };
+  mutate([](MapSync& m) { m.sender = 7; });
+  mutate([](MapSync& m) { m.grid_nx = 5; });
+  mutate([](MapSync& m) { m.versions.pop_back(); });
+  mutate([](MapSync& m) { m.layers[0].id = -1; });
+  mutate([](MapSync& m) { m.layers[0].cells.back() = 1 << 30; });
+  mutate([](MapSync& m) { m.layers[0].values.back() = std::nan(""); });
+  mutate([](MapSync& m) { m.layers[0].values.pop_back(); });
+  EXPECT_GT(dut.merge(good), 0);
+  EXPECT_EQ(dut.maps().layer(1), peer.maps().layer(1));
+  EXPECT_EQ(dut.merge(good), 0);  // idempotent
+}
+
+TEST(RobotAgent, RestartedRobotRecoversItsLayerFromPeers) {
+  const Scenario scenario = load("paper_simulation.toml", {"simulation.map_sharing=all"});
+  RobotAgent original(scenario, 0);
+  RobotAgent peer(scenario, 1);
+  for (int s = 0; s < 20; ++s) original.sense({5.0 + 0.1 * s, 5.0}, 0.1);
+  peer.merge(original.make_sync({1}, -1, -1));
+  RobotAgent restarted(scenario, 0);  // a new process: empty maps
+  peer.merge(restarted.make_sync({1}, -1, -1));  // its digest shows the loss
+  restarted.merge(peer.make_sync({0}, -1, -1));
+  EXPECT_EQ(restarted.maps().layer(0), original.maps().layer(0));
+}
+
+}  // namespace
+}  // namespace copulacov
