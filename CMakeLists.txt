@@ -29,6 +29,26 @@ if(COPULACOV_BUILD_PYTHON)
   add_subdirectory(python/bindings)
 endif()
 if(COPULACOV_BUILD_NODES)
+  # LCM from the PyPI `lcm` wheel: its site-packages holds lib/lcm/cmake/lcmConfig.cmake.
+  find_package(lcm 1.4 QUIET CONFIG)
+  if(NOT lcm_FOUND)
+    find_package(Python 3.9 COMPONENTS Interpreter)
+    execute_process(
+      COMMAND ${Python_EXECUTABLE} -c "import lcm, os; print(os.path.dirname(os.path.dirname(lcm.__file__)))"
+      OUTPUT_VARIABLE COPULACOV_LCM_PREFIX OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+    find_package(lcm 1.4 CONFIG PATHS ${COPULACOV_LCM_PREFIX})
+  endif()
+  if(NOT lcm_FOUND)
+    message(FATAL_ERROR "COPULACOV_BUILD_NODES needs LCM: pip install lcm==1.5.3 (or set CMAKE_PREFIX_PATH to its "
+                        "site-packages), or configure with -DCOPULACOV_BUILD_NODES=OFF")
+  endif()
+  # liblcm.a links against GLib (lcm-static names the target GLib2::glib).
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(GLIB2 REQUIRED IMPORTED_TARGET GLOBAL glib-2.0)
+  if(NOT TARGET GLib2::glib)
+    add_library(GLib2::glib ALIAS PkgConfig::GLIB2)
+  endif()
+  add_subdirectory(msgs_lcm)
   add_subdirectory(cpp/nodes)
 endif()
 if(COPULACOV_BUILD_TESTS)

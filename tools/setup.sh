@@ -15,7 +15,7 @@ for arg in "$@"; do
   esac
 done
 
-packages=(g++ make cmake ninja-build pkg-config libeigen3-dev libtomlplusplus-dev)
+packages=(g++ make cmake ninja-build pkg-config libeigen3-dev libtomlplusplus-dev libcli11-dev libglib2.0-dev iproute2)
 if [[ $dev == 1 ]]; then
   packages+=(libgtest-dev libgmock-dev libbenchmark-dev)
 fi
@@ -43,7 +43,7 @@ if [[ ! -x .venv/bin/python ]]; then
   "$python" -m venv .venv
 fi
 pip=(.venv/bin/python -m pip install --quiet --disable-pip-version-check)
-requirements=(scikit-build-core pybind11 numpy matplotlib)
+requirements=(scikit-build-core pybind11 numpy matplotlib lcm==1.5.3)
 if [[ $dev == 1 ]]; then
   requirements+=(pytest hypothesis)
 fi

@@ -4,12 +4,16 @@
 #include <pybind11/stl.h>
 
 #include "bindings.hpp"
+#include "copulacov/errors.hpp"
 #include "copulacov/simulator.hpp"
 
 namespace py = pybind11;
 
 namespace copulacov::python {
 namespace {
+
+using Array2 = py::array_t<double, py::array::c_style | py::array::forcecast>;
+using Array3 = Array2;
 
 template <class T>
 py::array_t<T> to_array(const std::vector<T>& data, std::vector<py::ssize_t> shape) {
@@ -111,6 +115,49 @@ void bind_simulation(py::module_& m) {
       },
       py::arg("scenario"), py::arg("t_max_s"),
       "Runs the closed loop in C++ and returns (arrays, metrics) as dicts; use copulacov.simulate.");
+  m.def(
+      "evaluate_record",
+      [](const Scenario& scenario, const Array3& poses, const Array3& controls, const Array3& values, const Array2& goal,
+         const Array3& nearest, const Array2& coverage_error) {
+        const py::ssize_t s = poses.shape(0);
+        const py::ssize_t n = static_cast<py::ssize_t>(scenario.robots.size());
+        auto check = [&](const py::array& a, std::vector<py::ssize_t> shape, const char* name) {
+          bool ok = a.ndim() == static_cast<py::ssize_t>(shape.size());
+          for (size_t d = 0; ok && d < shape.size(); ++d) ok = a.shape(static_cast<py::ssize_t>(d)) == shape[d];
+          if (!ok) throw InputError(std::string("evaluate_record: ") + name + " has the wrong shape");
+        };
+        check(poses, {s, n, 3}, "poses");
+        check(controls, {s, n, 2}, "controls");
+        check(values, {s, n, kNumObjectiveKinds}, "values");
+        check(goal, {s, n}, "goal");
+        check(nearest, {s, n, 2}, "nearest_uncovered");
+        check(coverage_error, {s, n}, "coverage_error");
+        std::vector<std::vector<Pose>> p(static_cast<size_t>(s));
+        std::vector<std::vector<ControlOutput>> o(static_cast<size_t>(s));
+        for (py::ssize_t k = 0; k < s; ++k) {
+          for (py::ssize_t i = 0; i < n; ++i) {
+            p[static_cast<size_t>(k)].push_back({Vector2d(*poses.data(k, i, 0), *poses.data(k, i, 1)), *poses.data(k, i, 2)});
+            ControlOutput out;
+            out.u1_mps = *controls.data(k, i, 0);
+            out.u2_radps = *controls.data(k, i, 1);
+            for (int j = 0; j < kNumObjectiveKinds; ++j) out.values[static_cast<size_t>(j)] = *values.data(k, i, j);
+            out.goal = *goal.data(k, i);
+            out.nearest.point = Vector2d(*nearest.data(k, i, 0), *nearest.data(k, i, 1));
+            out.coverage_error_normalized = *coverage_error.data(k, i);
+            o[static_cast<size_t>(k)].push_back(out);
+          }
+        }
+        SimulationRecord rec;
+        {
+          py::gil_scoped_release release;
+          rec = evaluate_run(scenario, p, o);
+        }
+        return py::make_tuple(record_arrays(rec), record_metrics(rec));
+      },
+      py::arg("scenario"), py::arg("poses"), py::arg("controls"), py::arg("values"), py::arg("goal"),
+      py::arg("nearest_uncovered"), py::arg("coverage_error"),
+      "Rebuilds (arrays, metrics) of a run from its samples (e.g. a distributed run's log), with the union "
+      "coverage, distances and collision checks computed exactly as copulacov.simulate computes them.");
 }
 
 }  // namespace copulacov::python

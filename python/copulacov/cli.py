@@ -69,6 +69,67 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _print_result(label: str, result, out: Path, written) -> None:
+    print(label)
+    print(_format_summary(result.summary))
+    extra = result.summary.get("map_sync_bytes_per_s_per_robot")
+    if extra:
+        print("map sync           " + ", ".join(f"{b / 1024:.1f}" for b in extra) + " KiB/s per robot")
+    print(f"wrote {len(written)} files to {out}/: " + ", ".join(sorted(p.name for p in written)))
+
+
+def cmd_launch(args: argparse.Namespace) -> int:
+    from copulacov.launch import LaunchError, launch
+    from copulacov.nodes import in_isolated_namespace, isolated_command
+    from copulacov.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario, args.set or [])  # a bad scenario fails here, before anything starts
+    if args.isolated and not in_isolated_namespace():
+        import os
+        import subprocess
+
+        argv = [sys.executable, "-m", "copulacov", *sys.argv[1:]] if args.argv is None else args.argv
+        env = dict(os.environ, COPULACOV_ISOLATED="1")
+        try:
+            return subprocess.call(isolated_command(argv), env=env)
+        except FileNotFoundError as e:
+            raise UserError(f"--isolated: {e}") from None
+    out = Path(args.out) if args.out else Path("results") / ((scenario.name or Path(args.scenario).stem) + "-" + args.mode)
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out {out}: exists and is not a directory")
+    try:
+        result = launch(
+            args.scenario, out, mode=args.mode, t_max=args.t_max, overrides=args.set or [], lcm_url=args.lcm_url,
+            plots=not args.no_plots,
+        )
+    except LaunchError as e:
+        print(f"copulacov: launch failed: {e}", file=sys.stderr)
+        return 1
+    except FileNotFoundError as e:
+        raise UserError(str(e)) from None
+    written = [p for p in out.iterdir() if p.is_file()]
+    _print_result(f"{scenario.name} ({args.mode}): {scenario.source}", result, out, written)
+    return 0
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from copulacov.replay import replay
+    from copulacov.scenario import load_scenario
+
+    log = Path(args.log)
+    if not log.is_file():
+        raise UserError(f"{log}: no such log file")
+    scenario = load_scenario(args.scenario, args.set or []) if args.scenario else None
+    result = replay(log, scenario=scenario)
+    out = Path(args.out) if args.out else log.with_suffix("").parent / (log.stem + "-replay")
+    try:
+        written = result.save(out, plots=not args.no_plots)
+    except OSError as e:
+        raise UserError(f"--out {out}: cannot write there ({e.strerror or e})") from None
+    _print_result(f"replay of {log}", result, out, written)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="copulacov",
@@ -93,6 +154,34 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", metavar="DIR", help="output folder (default: results/<scenario name>)")
     run.add_argument("--no-plots", action="store_true", help="skip the figures")
     run.set_defaults(handler=cmd_run)
+
+    la = sub.add_parser(
+        "launch",
+        help="run the distributed system: motion-capture simulator, one process per robot, LCM logger",
+        description="Start copulacov-mocap-sim, one copulacov-robot per robot and lcm-logger; wait for full "
+        "coverage or the time limit; stop everything; write summary.json, run.npz, the figures and run.lcmlog.",
+    )
+    la.add_argument("scenario", help="scenario TOML file")
+    la.add_argument("--mode", choices=["realtime", "lockstep"], default="realtime",
+                    help="realtime: wall-clock rates, as on the testbed; lockstep: the simulator waits for every "
+                    "robot each step (reproduces `copulacov run` exactly)")
+    la.add_argument("--isolated", action="store_true",
+                    help="run everything inside a private network namespace so no LCM traffic leaves the machine")
+    la.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario value (repeatable)")
+    la.add_argument("--t-max", type=_positive_seconds, metavar="S", help="time limit in seconds")
+    la.add_argument("--out", metavar="DIR", help="output folder (default: results/<scenario>-<mode>)")
+    la.add_argument("--lcm-url", metavar="URL", help="LCM provider URL, e.g. udpm://239.255.76.67:7667?ttl=1")
+    la.add_argument("--no-plots", action="store_true", help="skip the figures")
+    la.set_defaults(handler=cmd_launch, argv=None)
+
+    rp = sub.add_parser("replay", help="rebuild summary, arrays and figures from a run.lcmlog",
+                        description="Rebuild summary.json, run.npz and the figures from an LCM log of `copulacov launch`.")
+    rp.add_argument("log", help="LCM log file (run.lcmlog)")
+    rp.add_argument("--scenario", help="scenario file (default: the one recorded in the log)")
+    rp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario value (repeatable)")
+    rp.add_argument("--out", metavar="DIR", help="output folder (default: <log name>-replay next to the log)")
+    rp.add_argument("--no-plots", action="store_true", help="skip the figures")
+    rp.set_defaults(handler=cmd_replay)
     return parser
 
 

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "copulacov/errors.hpp"
 #include "copulacov/objectives.hpp"
 
 namespace copulacov {
@@ -26,32 +27,23 @@ double closest_approach(const Vector2d& d0, const Vector2d& delta, const Matrix2
 
 }  // namespace
 
-Simulator::Simulator(const Scenario& scenario)
+RunRecorder::RunRecorder(const Scenario& scenario)
     : scenario_(scenario),
-      maps_(scenario.domain.grid, scenario.domain.c_star, sensors_of(scenario)),
       min_robot_distance_m_(std::numeric_limits<double>::infinity()),
       min_obstacle_distance_m_(std::numeric_limits<double>::infinity()) {
   const size_t n = scenario_.robots.size();
-  controllers_.reserve(n);
-  for (const RobotConfig& robot : scenario_.robots) {
-    controllers_.emplace_back(robot, scenario_.domain, scenario_.controller);
-    poses_.push_back({robot.position_m, wrap_to_two_pi(robot.heading_rad)});
-  }
-  positions_.resize(n);
-  for (size_t i = 0; i < n; ++i) positions_[i] = poses_[i].position_m;
+  record_.robots = static_cast<int>(n);
+  record_.obstacles = static_cast<int>(scenario_.obstacles.size());
   inside_.assign(n * (n + scenario_.obstacles.size()), 0);
-  check_segments(poses_, poses_);  // the initial state
-  neighbours_ = link_neighbours();
-  evaluate_controls();
 }
 
-std::vector<std::vector<int>> Simulator::link_neighbours() const {
-  const int n = static_cast<int>(positions_.size());
+std::vector<std::vector<int>> RunRecorder::links(const std::vector<Vector2d>& positions) const {
+  const int n = static_cast<int>(positions.size());
   std::vector<std::vector<int>> neighbours(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i) {
     for (int j = i + 1; j < n; ++j) {
       const double range = link_radius(scenario_.robots[static_cast<size_t>(i)], scenario_.robots[static_cast<size_t>(j)]);
-      if ((positions_[static_cast<size_t>(i)] - positions_[static_cast<size_t>(j)]).squaredNorm() <= range * range) {
+      if ((positions[static_cast<size_t>(i)] - positions[static_cast<size_t>(j)]).squaredNorm() <= range * range) {
         neighbours[static_cast<size_t>(i)].push_back(j);
         neighbours[static_cast<size_t>(j)].push_back(i);
       }
@@ -60,24 +52,15 @@ std::vector<std::vector<int>> Simulator::link_neighbours() const {
   return neighbours;
 }
 
-void Simulator::evaluate_controls() {
-  outputs_.resize(poses_.size());
-  for (size_t i = 0; i < poses_.size(); ++i) {
-    outputs_[i] = controllers_[i].compute(static_cast<int>(i), poses_[i], positions_, scenario_.obstacles,
-                                          maps_.robot_map(static_cast<int>(i)));
-  }
-}
-
-void Simulator::check_segments(const std::vector<Pose>& before, const std::vector<Pose>& after) {
+void RunRecorder::check(double t, const std::vector<Pose>& before, const std::vector<Pose>& after) {
   const size_t n = before.size();
   const size_t k_count = scenario_.obstacles.size();
   const size_t stride = n + k_count;
-  const double t = time_s();
   auto mark = [&](size_t i, size_t other, bool is_obstacle, double distance, double radius) {
     const size_t slot = i * stride + (is_obstacle ? n + other : other);
     const bool inside = distance <= radius;
     if (inside && !inside_[slot]) {
-      entries_.push_back({t, static_cast<int>(i), static_cast<int>(other), is_obstacle, distance});
+      record_.entries.push_back({t, static_cast<int>(i), static_cast<int>(other), is_obstacle, distance});
     }
     inside_[slot] = inside;
   };
@@ -100,6 +83,93 @@ void Simulator::check_segments(const std::vector<Pose>& before, const std::vecto
   }
 }
 
+void RunRecorder::step(double t, const std::vector<Pose>& before, const std::vector<Pose>& after) {
+  check(t, before, after);
+}
+
+void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::vector<ControlOutput>& outputs,
+                         double covered_fraction) {
+  if (!started_) {
+    check(t, poses, poses);  // the initial state
+    started_ = true;
+  }
+  SimulationRecord& rec = record_;
+  const size_t n = poses.size();
+  std::vector<Vector2d> positions;
+  for (const Pose& p : poses) positions.push_back(p.position_m);
+  rec.t.push_back(t);
+  for (size_t i = 0; i < n; ++i) {
+    const Pose& p = poses[i];
+    const ControlOutput& o = outputs[i];
+    rec.poses.insert(rec.poses.end(), {p.position_m.x(), p.position_m.y(), p.heading_rad});
+    rec.controls.insert(rec.controls.end(), {o.u1_mps, o.u2_radps});
+    rec.values.insert(rec.values.end(), o.values.begin(), o.values.end());
+    rec.goal.push_back(o.goal);
+    rec.nearest_uncovered.insert(rec.nearest_uncovered.end(), {o.nearest.point.x(), o.nearest.point.y()});
+    rec.coverage_error.push_back(o.coverage_error_normalized);
+  }
+  rec.covered_fraction.push_back(covered_fraction);
+  bool all_within = true;
+  for (size_t i = 0; i < n; ++i) {
+    for (size_t j = i + 1; j < n; ++j) {
+      const double d = (positions[i] - positions[j]).norm();
+      rec.robot_distances.push_back(d);
+      all_within = all_within && d <= link_radius(scenario_.robots[i], scenario_.robots[j]);
+    }
+    for (const ObstacleConfig& o : scenario_.obstacles) {
+      rec.obstacle_distances.push_back(std::sqrt(weighted_norm_sq(positions[i] - o.position_m, o.weight_matrix)));
+    }
+  }
+  rec.connected.push_back(connected_components(links(positions)).size() <= 1);
+  rec.all_within_range.push_back(all_within);
+  rec.samples += 1;
+}
+
+SimulationRecord RunRecorder::finish(double coverage_time_s, std::int64_t steps, double simulated_s,
+                                     std::vector<GridValues> final_maps, GridValues final_union) {
+  SimulationRecord rec = std::move(record_);
+  rec.final_maps = std::move(final_maps);
+  rec.final_union = std::move(final_union);
+  rec.coverage_time_s = coverage_time_s;
+  rec.covered_fraction_final = rec.covered_fraction.empty() ? 0.0 : rec.covered_fraction.back();
+  auto share = [](const std::vector<std::uint8_t>& flags) {
+    return flags.empty() ? 0.0
+                         : static_cast<double>(std::count(flags.begin(), flags.end(), 1)) / static_cast<double>(flags.size());
+  };
+  rec.proximity_fraction = share(rec.all_within_range);
+  rec.connected_fraction = share(rec.connected);
+  rec.collisions = static_cast<int>(rec.entries.size());
+  rec.min_robot_distance_m = min_robot_distance_m_;
+  rec.min_obstacle_distance_m = min_obstacle_distance_m_;
+  rec.simulated_s = simulated_s;
+  rec.steps = steps;
+  record_ = SimulationRecord{};
+  return rec;
+}
+
+Simulator::Simulator(const Scenario& scenario)
+    : scenario_(scenario),
+      maps_(scenario.domain.grid, scenario.domain.c_star, sensors_of(scenario)),
+      recorder_(scenario) {
+  const size_t n = scenario_.robots.size();
+  controllers_.reserve(n);
+  for (const RobotConfig& robot : scenario_.robots) {
+    controllers_.emplace_back(robot, scenario_.domain, scenario_.controller);
+    poses_.push_back({robot.position_m, wrap_to_two_pi(robot.heading_rad)});
+  }
+  positions_.resize(n);
+  for (size_t i = 0; i < n; ++i) positions_[i] = poses_[i].position_m;
+  evaluate_controls();
+}
+
+void Simulator::evaluate_controls() {
+  outputs_.resize(poses_.size());
+  for (size_t i = 0; i < poses_.size(); ++i) {
+    outputs_[i] = controllers_[i].compute(static_cast<int>(i), poses_[i], positions_, scenario_.obstacles,
+                                          maps_.robot_map(static_cast<int>(i)));
+  }
+}
+
 void Simulator::step() {
   const double dt = scenario_.simulation.dt_s;
   // [R8]: controls (already evaluated at t), coverage with positions at t, motion, sharing at t + dt.
@@ -109,79 +179,57 @@ void Simulator::step() {
     poses_[i] = unicycle_step(poses_[i], outputs_[i].u1_mps, outputs_[i].u2_radps, dt);
     positions_[i] = poses_[i].position_m;
   }
-  check_segments(before, poses_);
+  recorder_.step(time_s(), before, poses_);
   ++steps_;
-  neighbours_ = link_neighbours();
-  maps_.share(sharing_groups(neighbours_, scenario_.simulation.map_sharing));  // also applies the sensing
+  maps_.share(sharing_groups(recorder_.links(positions_), scenario_.simulation.map_sharing));  // applies the sensing
   if (coverage_time_s_ < 0.0 && fully_covered()) coverage_time_s_ = time_s();
   evaluate_controls();
 }
 
-void Simulator::record_sample(SimulationRecord& rec) const {
-  const size_t n = poses_.size();
-  rec.t.push_back(time_s());
-  for (size_t i = 0; i < n; ++i) {
-    const Pose& p = poses_[i];
-    const ControlOutput& o = outputs_[i];
-    rec.poses.insert(rec.poses.end(), {p.position_m.x(), p.position_m.y(), p.heading_rad});
-    rec.controls.insert(rec.controls.end(), {o.u1_mps, o.u2_radps});
-    rec.values.insert(rec.values.end(), o.values.begin(), o.values.end());
-    rec.goal.push_back(o.goal);
-    rec.nearest_uncovered.insert(rec.nearest_uncovered.end(), {o.nearest.point.x(), o.nearest.point.y()});
-    rec.coverage_error.push_back(o.coverage_error_normalized);
-  }
-  rec.covered_fraction.push_back(1.0 - static_cast<double>(maps_.union_uncovered_cells()) / maps_.grid().cells());
-  bool all_within = true;
-  for (size_t i = 0; i < n; ++i) {
-    for (size_t j = i + 1; j < n; ++j) {
-      const double d = (positions_[i] - positions_[j]).norm();
-      rec.robot_distances.push_back(d);
-      all_within = all_within && d <= link_radius(scenario_.robots[i], scenario_.robots[j]);
-    }
-    for (const ObstacleConfig& o : scenario_.obstacles) {
-      rec.obstacle_distances.push_back(std::sqrt(weighted_norm_sq(positions_[i] - o.position_m, o.weight_matrix)));
-    }
-  }
-  rec.connected.push_back(connected_components(neighbours_).size() <= 1);
-  rec.all_within_range.push_back(all_within);
-  rec.samples += 1;
-}
-
 SimulationRecord Simulator::run(double t_max_s) {
-  SimulationRecord rec;
-  rec.robots = static_cast<int>(poses_.size());
-  rec.obstacles = static_cast<int>(scenario_.obstacles.size());
   const double dt = scenario_.simulation.dt_s;
   const auto max_steps = static_cast<std::int64_t>(std::floor(t_max_s / dt + 1e-9));
-  const size_t expected = static_cast<size_t>(std::max<std::int64_t>(0, max_steps - steps_)) + 1;
-  const size_t n = poses_.size();
-  rec.t.reserve(expected);
-  rec.poses.reserve(expected * n * 3);
-  rec.controls.reserve(expected * n * 2);
-  rec.values.reserve(expected * n * kNumObjectiveKinds);
-  record_sample(rec);
+  recorder_.sample(time_s(), poses_, outputs_, covered_fraction());
   while (steps_ < max_steps && !(scenario_.simulation.stop_at_full_coverage && fully_covered())) {
     step();
-    record_sample(rec);
+    recorder_.sample(time_s(), poses_, outputs_, covered_fraction());
   }
-  rec.entries = entries_;
-  for (size_t i = 0; i < n; ++i) rec.final_maps.push_back(maps_.robot_map(static_cast<int>(i)).values());
-  rec.final_union = maps_.union_values();
-  rec.coverage_time_s = coverage_time_s_;
-  rec.covered_fraction_final = rec.covered_fraction.back();
-  auto share = [&](const std::vector<std::uint8_t>& flags) {
-    return static_cast<double>(std::count(flags.begin(), flags.end(), 1)) / static_cast<double>(flags.size());
-  };
-  rec.proximity_fraction = share(rec.all_within_range);
-  rec.connected_fraction = share(rec.connected);
-  rec.collisions = static_cast<int>(entries_.size());
-  rec.min_robot_distance_m = min_robot_distance_m_;
-  rec.min_obstacle_distance_m = min_obstacle_distance_m_;
-  rec.simulated_s = time_s();
-  rec.steps = steps_;
-  return rec;
+  std::vector<GridValues> final_maps;
+  for (size_t i = 0; i < poses_.size(); ++i) final_maps.push_back(maps_.robot_map(static_cast<int>(i)).values());
+  return recorder_.finish(coverage_time_s_, steps_, time_s(), std::move(final_maps), maps_.union_values());
 }
 
 SimulationRecord simulate(const Scenario& scenario, double t_max_s) { return Simulator(scenario).run(t_max_s); }
+
+SimulationRecord evaluate_run(const Scenario& scenario, const std::vector<std::vector<Pose>>& poses,
+                              const std::vector<std::vector<ControlOutput>>& outputs) {
+  if (poses.empty() || poses.size() != outputs.size()) {
+    throw InputError("evaluate_run: need one set of controller outputs per sample and at least one sample");
+  }
+  const size_t n = scenario.robots.size();
+  for (size_t s = 0; s < poses.size(); ++s) {
+    if (poses[s].size() != n || outputs[s].size() != n) {
+      throw InputError("evaluate_run: sample " + std::to_string(s) + " does not have " + std::to_string(n) + " robots");
+    }
+  }
+  const double dt = scenario.simulation.dt_s;
+  RunRecorder recorder(scenario);
+  TeamMaps world(scenario.domain.grid, scenario.domain.c_star, sensors_of(scenario));  // the union only
+  double coverage_time = -1.0;
+  auto covered = [&] { return 1.0 - static_cast<double>(world.union_uncovered_cells()) / world.grid().cells(); };
+  const auto steps = static_cast<std::int64_t>(poses.size()) - 1;
+  for (std::int64_t s = 0; s <= steps; ++s) {
+    const double t = static_cast<double>(s) * dt;
+    recorder.sample(t, poses[static_cast<size_t>(s)], outputs[static_cast<size_t>(s)], covered());
+    if (s == steps) break;
+    std::vector<Vector2d> positions;
+    for (const Pose& p : poses[static_cast<size_t>(s)]) positions.push_back(p.position_m);
+    world.sense(positions, dt);
+    world.share({});
+    recorder.step(t, poses[static_cast<size_t>(s)], poses[static_cast<size_t>(s + 1)]);
+    if (coverage_time < 0.0 && world.union_uncovered_cells() == 0) coverage_time = static_cast<double>(s + 1) * dt;
+  }
+  return recorder.finish(coverage_time, steps, static_cast<double>(steps) * dt, {}, world.union_values());
+}
 
 }  // namespace copulacov

@@ -55,6 +55,34 @@ struct SimulationRecord {
   std::int64_t steps = 0;
 };
 
+/// Builds the SimulationRecord of a run from its samples: the simulator feeds it, and so does a replay of a
+/// distributed run's log, so both report the same metrics by construction (SPEC §5).
+class RunRecorder {
+ public:
+  explicit RunRecorder(const Scenario& scenario);
+  /// Sample at time t (in order): poses, each robot's controller output and the union's covered share.
+  void sample(double t_s, const std::vector<Pose>& poses, const std::vector<ControlOutput>& outputs,
+              double covered_fraction);
+  /// The step from `before` (at t_s) to `after`: avoidance-region entries and closest approaches along the
+  /// straight Euler segments (SPEC §5 [R3]).
+  void step(double t_s, const std::vector<Pose>& before, const std::vector<Pose>& after);
+  /// The record with its metrics; `coverage_time_s` < 0 when full coverage was not reached.
+  SimulationRecord finish(double coverage_time_s, std::int64_t steps, double simulated_s,
+                          std::vector<GridValues> final_maps, GridValues final_union);
+  /// Link adjacency (‖x_i − x_j‖ ≤ R̂_ij) of these positions.
+  std::vector<std::vector<int>> links(const std::vector<Vector2d>& positions) const;
+
+ private:
+  void check(double t_s, const std::vector<Pose>& before, const std::vector<Pose>& after);
+
+  Scenario scenario_;
+  SimulationRecord record_;
+  std::vector<std::uint8_t> inside_;  // per (robot, other): inside an avoidance region at the last check
+  double min_robot_distance_m_;
+  double min_obstacle_distance_m_;
+  bool started_ = false;
+};
+
 /// Runs a scenario. Build once, then `run()`; or `step()` for stepwise use.
 class Simulator {
  public:
@@ -70,30 +98,33 @@ class Simulator {
   const std::vector<Pose>& poses() const { return poses_; }
   const TeamMaps& maps() const { return maps_; }
   const RobotController& controller(int i) const { return controllers_[static_cast<size_t>(i)]; }
+  const std::vector<ControlOutput>& outputs() const { return outputs_; }
   bool fully_covered() const { return maps_.union_uncovered_cells() == 0; }
+  double covered_fraction() const {
+    return 1.0 - static_cast<double>(maps_.union_uncovered_cells()) / maps_.grid().cells();
+  }
 
  private:
   void evaluate_controls();
-  void record_sample(SimulationRecord& rec) const;
-  void check_segments(const std::vector<Pose>& before, const std::vector<Pose>& after);
-  std::vector<std::vector<int>> link_neighbours() const;
 
   Scenario scenario_;
   std::vector<RobotController> controllers_;
   TeamMaps maps_;
+  RunRecorder recorder_;
   std::vector<Pose> poses_;
   std::vector<Vector2d> positions_;
   std::vector<ControlOutput> outputs_;  // controls at the current time
-  std::vector<std::vector<int>> neighbours_;
-  std::vector<std::uint8_t> inside_;    // per (robot, other) pair: inside an avoidance region last step
-  std::vector<AvoidanceEntry> entries_;
-  double min_robot_distance_m_;
-  double min_obstacle_distance_m_;
   double coverage_time_s_ = -1.0;
   std::int64_t steps_ = 0;
 };
 
 /// Convenience: build and run.
 SimulationRecord simulate(const Scenario& scenario, double t_max_s);
+
+/// The record of a run given its samples (e.g. decoded from a distributed run's log): poses and each
+/// robot's controller output per sample, k = 0..S−1 at t = k·dt. The union coverage is rebuilt from the
+/// poses exactly as the simulator builds it, so a lockstep run reproduces `simulate` to the bit.
+SimulationRecord evaluate_run(const Scenario& scenario, const std::vector<std::vector<Pose>>& poses,
+                              const std::vector<std::vector<ControlOutput>>& outputs);
 
 }  // namespace copulacov

@@ -1,0 +1,121 @@
+#include "lcm_io.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+
+#include "copulacov/errors.hpp"
+
+namespace copulacov::nodes {
+
+void Rejections::reject(const std::string& kind, const std::string& why) {
+  ++total_;
+  if (counts_[kind]++ == 0) {
+    std::fprintf(stderr, "%s: ignoring %s (%s); further ones are counted silently\n", node_.c_str(), kind.c_str(),
+                 why.c_str());
+  }
+}
+
+Frame to_frame(const copulacov_msgs::mocap_poses_t& msg, int robots) {
+  if (msg.num_robots < 0 || static_cast<size_t>(msg.num_robots) != msg.robot_id.size()) {
+    throw InputError("poses: inconsistent array sizes");
+  }
+  Frame frame;
+  frame.utime = msg.utime;
+  frame.step = msg.step;
+  frame.last = msg.last_frame != 0;
+  frame.poses.assign(static_cast<size_t>(robots), Pose{});
+  frame.tracked.assign(static_cast<size_t>(robots), false);
+  std::vector<bool> seen(static_cast<size_t>(robots), false);
+  for (int i = 0; i < msg.num_robots; ++i) {
+    const int id = msg.robot_id[static_cast<size_t>(i)];
+    if (id < 0 || id >= robots) throw InputError("poses: unknown robot id " + std::to_string(id));
+    if (seen[static_cast<size_t>(id)]) throw InputError("poses: robot id " + std::to_string(id) + " twice");
+    seen[static_cast<size_t>(id)] = true;
+    const double x = msg.x_m[static_cast<size_t>(i)];
+    const double y = msg.y_m[static_cast<size_t>(i)];
+    const double theta = msg.theta_rad[static_cast<size_t>(i)];
+    const bool tracked = msg.tracked[static_cast<size_t>(i)] != 0;
+    if (tracked && !(std::isfinite(x) && std::isfinite(y) && std::isfinite(theta))) {
+      throw InputError("poses: robot " + std::to_string(id) + " has a non-finite pose");
+    }
+    frame.poses[static_cast<size_t>(id)] = {Vector2d(x, y), tracked ? wrap_to_two_pi(theta) : 0.0};
+    frame.tracked[static_cast<size_t>(id)] = tracked;
+  }
+  return frame;
+}
+
+copulacov_msgs::mocap_poses_t to_message(const Frame& frame) {
+  copulacov_msgs::mocap_poses_t msg;
+  msg.utime = frame.utime;
+  msg.step = frame.step;
+  msg.last_frame = frame.last ? 1 : 0;
+  msg.num_robots = static_cast<int32_t>(frame.poses.size());
+  for (size_t i = 0; i < frame.poses.size(); ++i) {
+    msg.robot_id.push_back(static_cast<int32_t>(i));
+    msg.x_m.push_back(frame.poses[i].position_m.x());
+    msg.y_m.push_back(frame.poses[i].position_m.y());
+    msg.theta_rad.push_back(frame.poses[i].heading_rad);
+    msg.tracked.push_back(frame.tracked[i] ? 1 : 0);
+  }
+  return msg;
+}
+
+MapSync to_map_sync(const copulacov_msgs::map_sync_t& msg) {
+  MapSync sync;
+  sync.sender = msg.sender_id;
+  sync.step = msg.step;
+  sync.round = msg.round;
+  sync.grid_nx = msg.grid_nx;
+  sync.grid_ny = msg.grid_ny;
+  sync.versions.assign(msg.versions.begin(), msg.versions.end());
+  std::int64_t offset = 0;
+  for (int i = 0; i < msg.num_layers; ++i) {
+    const std::int64_t count = msg.layer_cells[static_cast<size_t>(i)];
+    if (count < 0 || offset + count > msg.num_cells) throw InputError("map sync: layer cell counts exceed num_cells");
+    MapSync::Layer layer;
+    layer.id = msg.layer_id[static_cast<size_t>(i)];
+    layer.version = msg.layer_version[static_cast<size_t>(i)];
+    layer.cells.assign(msg.cell.begin() + offset, msg.cell.begin() + offset + count);
+    layer.values.assign(msg.value.begin() + offset, msg.value.begin() + offset + count);
+    sync.layers.push_back(std::move(layer));
+    offset += count;
+  }
+  if (offset != msg.num_cells) throw InputError("map sync: layer cell counts do not add up to num_cells");
+  return sync;
+}
+
+copulacov_msgs::map_sync_t to_message(const MapSync& sync, std::int64_t utime) {
+  copulacov_msgs::map_sync_t msg;
+  msg.utime = utime;
+  msg.sender_id = sync.sender;
+  msg.step = sync.step;
+  msg.round = sync.round;
+  msg.grid_nx = sync.grid_nx;
+  msg.grid_ny = sync.grid_ny;
+  msg.num_robots = static_cast<int32_t>(sync.versions.size());
+  msg.versions.assign(sync.versions.begin(), sync.versions.end());
+  msg.num_layers = static_cast<int32_t>(sync.layers.size());
+  msg.num_cells = 0;
+  for (const MapSync::Layer& layer : sync.layers) {
+    msg.layer_id.push_back(layer.id);
+    msg.layer_version.push_back(layer.version);
+    msg.layer_cells.push_back(static_cast<int32_t>(layer.cells.size()));
+    msg.cell.insert(msg.cell.end(), layer.cells.begin(), layer.cells.end());
+    msg.value.insert(msg.value.end(), layer.values.begin(), layer.values.end());
+    msg.num_cells += static_cast<int32_t>(layer.cells.size());
+  }
+  return msg;
+}
+
+void check_command(const copulacov_msgs::velocity_command_t& msg, int robots) {
+  if (msg.robot_id < 0 || msg.robot_id >= robots) throw InputError("command: unknown robot id " + std::to_string(msg.robot_id));
+  if (!std::isfinite(msg.u1_mps) || !std::isfinite(msg.u2_radps)) throw InputError("command: non-finite speeds");
+}
+
+std::int64_t wall_utime() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+}  // namespace copulacov::nodes

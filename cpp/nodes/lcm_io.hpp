@@ -1,0 +1,72 @@
+#pragma once
+// Conversions between LCM messages (copulacov_msgs) and the core's structs, with the checks every node applies
+// to network input: a malformed message is counted, reported once per kind, and ignored.
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <lcm/lcm-cpp.hpp>
+
+#include "copulacov/controller.hpp"
+#include "copulacov/robot_agent.hpp"
+#include "copulacov_msgs/map_sync_t.hpp"
+#include "copulacov_msgs/mocap_poses_t.hpp"
+#include "copulacov_msgs/robot_status_t.hpp"
+#include "copulacov_msgs/velocity_command_t.hpp"
+
+namespace copulacov::nodes {
+
+inline const std::string kMocapChannel = "COPULACOV_MOCAP";
+inline const std::string kMapChannel = "COPULACOV_MAP";
+inline std::string command_channel(int robot) { return "COPULACOV_CMD_" + std::to_string(robot); }
+inline std::string status_channel(int robot) { return "COPULACOV_STATUS_" + std::to_string(robot); }
+
+/// Counts rejected input by kind and reports each kind once on stderr.
+class Rejections {
+ public:
+  explicit Rejections(std::string node) : node_(std::move(node)) {}
+  void reject(const std::string& kind, const std::string& why);
+  std::int64_t total() const { return total_; }
+  const std::map<std::string, std::int64_t>& counts() const { return counts_; }
+
+ private:
+  std::string node_;
+  std::map<std::string, std::int64_t> counts_;
+  std::int64_t total_ = 0;
+};
+
+/// Decodes a raw buffer into `msg`; false (and a rejection) when the bytes are not a valid message.
+template <class Message>
+bool decode(const lcm::ReceiveBuffer* buffer, const std::string& channel, Message& msg, Rejections& rejections) {
+  if (msg.decode(buffer->data, 0, static_cast<int>(buffer->data_size)) < 0) {
+    rejections.reject("undecodable bytes on " + channel, std::to_string(buffer->data_size) + " bytes");
+    return false;
+  }
+  return true;
+}
+
+/// A motion-capture frame as the core sees it.
+struct Frame {
+  std::int64_t utime = 0;
+  std::int64_t step = 0;
+  bool last = false;
+  std::vector<Pose> poses;       // by robot id
+  std::vector<bool> tracked;     // by robot id
+};
+
+/// Checks a poses message against the scenario's robot count; throws InputError naming the problem.
+Frame to_frame(const copulacov_msgs::mocap_poses_t& msg, int robots);
+copulacov_msgs::mocap_poses_t to_message(const Frame& frame);
+
+MapSync to_map_sync(const copulacov_msgs::map_sync_t& msg);  // throws InputError on inconsistent sizes
+copulacov_msgs::map_sync_t to_message(const MapSync& sync, std::int64_t utime);
+
+/// Checks a command (finite, known robot id, within |u1| ≤ k, |u2| ≤ k_θ + tolerance is not enforced here).
+void check_command(const copulacov_msgs::velocity_command_t& msg, int robots);
+
+/// Wall-clock microseconds since the epoch.
+std::int64_t wall_utime();
+
+}  // namespace copulacov::nodes

@@ -1,0 +1,331 @@
+// copulacov-robot: one robot's controller as its own process (the paper's per-robot processor).
+//
+// Reads   COPULACOV_MOCAP     mocap_poses_t     every robot's pose (100 Hz from motion capture or the simulator)
+//         COPULACOV_MAP       map_sync_t        map digests and cells from robots within communication range
+// Writes  COPULACOV_CMD_<id>  velocity_command_t  u1, u2 at the scenario's control rate (1/dt)
+//         COPULACOV_STATUS_<id> robot_status_t  objective values, goal, bounds, nearest uncovered point
+//         COPULACOV_MAP       map_sync_t        every sync period (real time) or relay round (lockstep)
+//
+// Real time: a timer at the control rate; with no pose for --stale-timeout-s the robot commands zero speed.
+// Lockstep: the robot answers each frame of the simulator after the map relay rounds of that step.
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <map>
+#include <optional>
+#include <set>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+
+#include "copulacov/errors.hpp"
+#include "copulacov/robot_agent.hpp"
+#include "copulacov/scenario_loader.hpp"
+#include "lcm_io.hpp"
+
+namespace copulacov::nodes {
+namespace {
+
+std::atomic<bool> g_stop{false};
+void on_signal(int) { g_stop = true; }
+
+using Clock = std::chrono::steady_clock;
+
+struct Options {
+  std::string scenario;
+  int robot = 0;
+  std::string lcm_url;
+  std::string mode = "realtime";
+  double stale_timeout_s = 0.2;
+  double sync_period_s = 0.1;
+  double round_timeout_s = 30.0;
+  std::vector<std::string> overrides;
+};
+
+class RobotNode {
+ public:
+  RobotNode(const Options& options, const Scenario& scenario)
+      : options_(options),
+        scenario_(scenario),
+        agent_(scenario, options.robot),
+        lcm_(options.lcm_url),
+        rejections_("copulacov-robot[" + std::to_string(options.robot) + "]") {
+    if (!lcm_.good()) throw InputError("--lcm-url " + options.lcm_url + ": LCM could not start");
+    lcm_.subscribe(kMocapChannel, &RobotNode::on_poses, this);
+    lcm_.subscribe(kMapChannel, &RobotNode::on_map, this);
+  }
+
+  int run() { return options_.mode == "lockstep" ? run_lockstep() : run_realtime(); }
+
+ private:
+  int robots() const { return static_cast<int>(scenario_.robots.size()); }
+  int self() const { return options_.robot; }
+
+  void on_poses(const lcm::ReceiveBuffer* buffer, const std::string& channel) {
+    copulacov_msgs::mocap_poses_t msg;
+    if (!decode(buffer, channel, msg, rejections_)) return;
+    try {
+      Frame frame = to_frame(msg, robots());
+      last_pose_time_ = Clock::now();
+      if (options_.mode == "lockstep") {
+        if (frame.step < next_frame_) {
+          // The simulator repeats a frame until everybody answered: our answer was lost or late, send it again.
+          if (last_command_ && last_command_->step == frame.step) lcm_.publish(command_channel(self()), &*last_command_);
+          return;
+        }
+        frames_.emplace(frame.step, std::move(frame));
+      } else {
+        latest_ = std::move(frame);
+      }
+    } catch (const InputError& e) {
+      rejections_.reject("malformed mocap_poses_t", e.what());
+    }
+  }
+
+  void on_map(const lcm::ReceiveBuffer* buffer, const std::string& channel) {
+    copulacov_msgs::map_sync_t msg;
+    if (!decode(buffer, channel, msg, rejections_)) return;
+    if (msg.sender_id == self()) return;
+    try {
+      MapSync sync = to_map_sync(msg);
+      if (sync.sender < 0 || sync.sender >= robots()) throw InputError("unknown sender id " + std::to_string(sync.sender));
+      if (options_.mode == "lockstep") {
+        pending_syncs_[{sync.step, sync.round}].push_back(std::move(sync));
+        return;
+      }
+      // Real time: merge only what a robot within range sent (positions from the latest frame).
+      if (!latest_) return;
+      const SharingView view = agent_.sharing(positions(*latest_));
+      if (std::find(view.neighbours.begin(), view.neighbours.end(), sync.sender) == view.neighbours.end()) return;
+      heard_[sync.sender] = Clock::now();
+      agent_.merge(sync);
+    } catch (const InputError& e) {
+      rejections_.reject("malformed map_sync_t", e.what());
+    }
+  }
+
+  static std::vector<Vector2d> positions(const Frame& frame) {
+    std::vector<Vector2d> p;
+    for (const Pose& pose : frame.poses) p.push_back(pose.position_m);
+    return p;
+  }
+
+  void publish_sync(const std::vector<int>& neighbours, std::int64_t step, int round) {
+    const copulacov_msgs::map_sync_t msg = to_message(agent_.make_sync(neighbours, step, round), wall_utime());
+    map_bytes_sent_ += msg.getEncodedSize();
+    lcm_.publish(kMapChannel, &msg);
+  }
+
+  void publish_control(const Frame& frame, const ControlOutput& out, bool active) {
+    copulacov_msgs::velocity_command_t cmd;
+    cmd.utime = frame.utime;
+    cmd.step = frame.step;
+    cmd.robot_id = self();
+    cmd.u1_mps = active ? out.u1_mps : 0.0;
+    cmd.u2_radps = active ? out.u2_radps : 0.0;
+    lcm_.publish(command_channel(self()), &cmd);
+    last_command_ = cmd;
+
+    copulacov_msgs::robot_status_t status;
+    status.utime = frame.utime;
+    status.step = frame.step;
+    status.robot_id = self();
+    status.active = active ? 1 : 0;
+    const Pose& pose = frame.poses[static_cast<size_t>(self())];
+    status.x_m = pose.position_m.x();
+    status.y_m = pose.position_m.y();
+    status.theta_rad = pose.heading_rad;
+    status.u1_mps = cmd.u1_mps;
+    status.u2_radps = cmd.u2_radps;
+    for (int j = 0; j < 4; ++j) status.values[j] = out.values[static_cast<size_t>(j)];
+    status.goal = out.goal;
+    status.copula_value = out.copula_value;
+    // Bounds (42) at the current C1, in the paper's objective order, and the goal level (44) they imply.
+    const UtilityCopula& copula = agent_.controller().copula();
+    const AttributeVector bounds = copula.objective_bounds(out.copula_value);
+    for (int j = 0; j < 4; ++j) status.objective_bounds[j] = std::numeric_limits<double>::quiet_NaN();
+    const auto& objectives = scenario_.robots[static_cast<size_t>(self())].objectives;
+    bool finite = true;
+    for (size_t k = 0; k < objectives.size(); ++k) {
+      status.objective_bounds[static_cast<int>(objectives[k])] = bounds[static_cast<Eigen::Index>(k)];
+      finite = finite && std::isfinite(bounds[static_cast<Eigen::Index>(k)]);
+    }
+    status.epsilon = finite ? copula.epsilon(bounds) : std::numeric_limits<double>::infinity();
+    status.nearest_x_m = out.nearest.point.x();
+    status.nearest_y_m = out.nearest.point.y();
+    status.coverage_error = out.coverage_error_normalized;
+    const CoverageMap& map = agent_.maps().map();
+    status.covered_fraction = 1.0 - static_cast<double>(map.uncovered_cells()) / map.grid().cells();
+    status.map_bytes_sent = map_bytes_sent_;
+    status.rejected_messages = rejections_.total();
+    lcm_.publish(status_channel(self()), &status);
+  }
+
+  // Lockstep: frame k → relay rounds over the link graph of frame k (k ≥ 1) → control → own sensing at x(k).
+  int run_lockstep() {
+    std::int64_t& next = next_frame_;
+    while (!g_stop) {
+      auto it = frames_.find(next);
+      if (it == frames_.end()) {
+        lcm_.handleTimeout(100);
+        continue;
+      }
+      const Frame frame = it->second;
+      frames_.erase(frames_.begin(), std::next(it));
+      if (!frame.tracked[static_cast<size_t>(self())]) {
+        std::fprintf(stderr, "copulacov-robot[%d]: lockstep frame %lld does not track this robot\n", self(),
+                     static_cast<long long>(frame.step));
+        return 1;
+      }
+      if (frame.step > 0) {
+        const SharingView view = agent_.sharing(positions(frame));
+        for (int round = 1; round <= view.rounds; ++round) {
+          publish_sync(view.neighbours, frame.step, round);
+          if (!await_round(view.neighbours, frame.step, round)) return 1;
+        }
+      }
+      pending_syncs_.erase(pending_syncs_.begin(), pending_syncs_.lower_bound({frame.step + 1, -1}));
+      const ControlOutput out = agent_.control(frame.poses);
+      publish_control(frame, out, true);
+      agent_.sense(frame.poses[static_cast<size_t>(self())].position_m, scenario_.simulation.dt_s);
+      if (frame.last) return 0;
+      ++next;
+    }
+    return 0;
+  }
+
+  bool await_round(const std::vector<int>& neighbours, std::int64_t step, int round) {
+    const auto deadline = Clock::now() + std::chrono::duration<double>(options_.round_timeout_s);
+    std::set<int> missing(neighbours.begin(), neighbours.end());
+    while (!g_stop) {
+      auto& inbox = pending_syncs_[{step, round}];
+      for (const MapSync& sync : inbox) {
+        if (missing.erase(sync.sender)) {
+          try {
+            agent_.merge(sync);
+          } catch (const InputError& e) {
+            rejections_.reject("malformed map_sync_t", e.what());
+          }
+        }
+      }
+      inbox.clear();
+      if (missing.empty()) return true;
+      if (Clock::now() > deadline) {
+        std::fprintf(stderr, "copulacov-robot[%d]: step %lld round %d: no map sync from robot %d within %.0f s\n",
+                     self(), static_cast<long long>(step), round, *missing.begin(), options_.round_timeout_s);
+        return false;
+      }
+      lcm_.handleTimeout(50);
+    }
+    return false;
+  }
+
+  int run_realtime() {
+    const auto period = std::chrono::duration<double>(scenario_.simulation.dt_s);
+    const auto sync_period = std::chrono::duration<double>(options_.sync_period_s);
+    auto next_tick = Clock::now();
+    auto next_sync = Clock::now();
+    while (!g_stop) {
+      const auto now = Clock::now();
+      if (now >= next_tick) {
+        next_tick += std::chrono::duration_cast<Clock::duration>(period);
+        if (next_tick < now) next_tick = now;  // fell behind: skip, do not burst
+        tick();
+      }
+      if (now >= next_sync) {
+        next_sync = now + std::chrono::duration_cast<Clock::duration>(sync_period);
+        sync();
+      }
+      const auto wake = std::min(next_tick, next_sync);
+      const int wait_ms = static_cast<int>(std::max<long long>(
+          0, std::chrono::duration_cast<std::chrono::milliseconds>(wake - Clock::now()).count()));
+      lcm_.handleTimeout(std::max(1, wait_ms));
+    }
+    // Leave the robot standing still.
+    if (latest_) publish_control(*latest_, ControlOutput{}, false);
+    return 0;
+  }
+
+  void tick() {
+    if (!latest_) return;
+    const bool fresh = Clock::now() - last_pose_time_ <= std::chrono::duration<double>(options_.stale_timeout_s);
+    const bool tracked = latest_->tracked[static_cast<size_t>(self())];
+    if (!fresh || !tracked) {
+      publish_control(*latest_, last_output_, false);  // stale poses: stop until they return
+      return;
+    }
+    last_output_ = agent_.control(latest_->poses);
+    publish_control(*latest_, last_output_, true);
+    agent_.sense(latest_->poses[static_cast<size_t>(self())].position_m, scenario_.simulation.dt_s);
+    if (latest_->last) g_stop = true;
+  }
+
+  void sync() {
+    std::vector<int> alive;
+    if (latest_) {
+      const auto now = Clock::now();
+      for (int m : agent_.sharing(positions(*latest_)).neighbours) {
+        auto it = heard_.find(m);
+        if (it != heard_.end() && now - it->second < std::chrono::seconds(2)) alive.push_back(m);
+      }
+    }
+    publish_sync(alive, -1, -1);  // with nobody alive nearby: our digest only, so they can answer
+  }
+
+  Options options_;
+  Scenario scenario_;
+  RobotAgent agent_;
+  lcm::LCM lcm_;
+  Rejections rejections_;
+  std::map<std::int64_t, Frame> frames_;                                   // lockstep
+  std::map<std::pair<std::int64_t, int>, std::vector<MapSync>> pending_syncs_;  // lockstep, by (step, round)
+  std::optional<Frame> latest_;                                            // real time
+  Clock::time_point last_pose_time_{};
+  std::map<int, Clock::time_point> heard_;
+  ControlOutput last_output_;
+  std::int64_t map_bytes_sent_ = 0;
+  std::int64_t next_frame_ = 0;  // lockstep: the frame to answer next
+  std::optional<copulacov_msgs::velocity_command_t> last_command_;
+};
+
+}  // namespace
+}  // namespace copulacov::nodes
+
+int main(int argc, char** argv) {
+  using namespace copulacov::nodes;
+  Options options;
+  CLI::App app{"copulacov-robot: one robot's multi-objective coverage controller over LCM"};
+  app.add_option("--scenario", options.scenario, "scenario TOML file")->required()->check(CLI::ExistingFile);
+  app.add_option("--robot", options.robot, "robot index in the scenario (0-based)")->required();
+  app.add_option("--lcm-url", options.lcm_url, "LCM provider URL (default: LCM's own, or $LCM_DEFAULT_URL)");
+  app.add_option("--mode", options.mode, "realtime (wall-clock rates) or lockstep (answer each simulator frame)")
+      ->check(CLI::IsMember({"realtime", "lockstep"}));
+  app.add_option("--stale-timeout-s", options.stale_timeout_s, "stop when the newest pose is older than this")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--sync-period-s", options.sync_period_s, "real time: map synchronisation period")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--round-timeout-s", options.round_timeout_s, "lockstep: give up waiting for a neighbour after this")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--set", options.overrides, "override a scenario value, KEY=VALUE (repeatable)");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? 0 : 2;
+  }
+  try {
+    const copulacov::Scenario scenario = copulacov::load_scenario_file(options.scenario, options.overrides);
+    if (options.robot < 0 || options.robot >= static_cast<int>(scenario.robots.size())) {
+      throw copulacov::InputError("--robot " + std::to_string(options.robot) + ": the scenario has robots 0 to " +
+                                  std::to_string(scenario.robots.size() - 1));
+    }
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+    RobotNode node(options, scenario);
+    return node.run();
+  } catch (const copulacov::InputError& e) {
+    std::fprintf(stderr, "copulacov-robot: error: %s\n", e.what());
+    return 2;
+  }
+}

@@ -1,0 +1,178 @@
+"""Running the distributed system on this machine: the motion-capture simulator, one robot process per robot
+and an LCM logger, then the same outputs as ``copulacov run`` rebuilt from the log."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from copulacov.nodes import lcm_tool, node_executable
+from copulacov.replay import SCENARIO_CHANNEL, replay
+from copulacov.scenario import load_scenario
+from copulacov.simulation import Result
+
+__all__ = ["LaunchError", "launch"]
+
+
+class LaunchError(RuntimeError):
+    """A process of the distributed run failed; the message says which and why."""
+
+
+@dataclass
+class _Process:
+    name: str
+    argv: list[str]
+    stderr_path: Path
+    popen: subprocess.Popen | None = field(default=None, repr=False)
+
+    def start(self, env: dict[str, str]) -> None:
+        self._stderr = open(self.stderr_path, "w")
+        self.popen = subprocess.Popen(self.argv, stdout=subprocess.DEVNULL, stderr=self._stderr, env=env)
+
+    def exit_code(self) -> int | None:
+        return None if self.popen is None else self.popen.poll()
+
+    def describe_exit(self) -> str:
+        code = self.exit_code()
+        how = f"was killed by signal {-code}" if code is not None and code < 0 else f"exited with code {code}"
+        self._stderr.flush()
+        tail = [line for line in self.stderr_path.read_text(errors="replace").splitlines() if line.strip()][-3:]
+        return f"{self.name} {how}" + (": " + " | ".join(tail) if tail else "")
+
+    def stop(self, sig: int = signal.SIGTERM, wait_s: float = 3.0) -> None:
+        if self.popen is None or self.popen.poll() is not None:
+            return
+        self.popen.send_signal(sig)
+        try:
+            self.popen.wait(wait_s)
+        except subprocess.TimeoutExpired:
+            self.popen.kill()
+            self.popen.wait()
+
+    def close(self) -> None:
+        if hasattr(self, "_stderr"):
+            self._stderr.close()
+
+
+def _publish_scenario(lcm_url: str | None, text: str, source: str, overrides: list[str], mode: str) -> None:
+    import lcm
+
+    lc = lcm.LCM(lcm_url) if lcm_url else lcm.LCM()
+    payload = json.dumps({"text": text, "source": source, "overrides": overrides, "mode": mode}).encode()
+    lc.publish(SCENARIO_CHANNEL, payload)
+
+
+def launch(
+    scenario_path: str | os.PathLike,
+    out: str | os.PathLike,
+    *,
+    mode: str = "realtime",
+    t_max: float | None = None,
+    overrides: list[str] | None = None,
+    lcm_url: str | None = None,
+    plots: bool = True,
+    sim_args: list[str] | None = None,
+    robot_args: list[str] | None = None,
+) -> Result:
+    """Starts the logger, the robots and the motion-capture simulator; waits for full coverage or the time
+    limit; stops everything; writes ``summary.json``, ``run.npz``, the figures and ``run.lcmlog`` into ``out``.
+
+    Raises :class:`copulacov.ScenarioError` for a bad scenario (before anything starts) and
+    :class:`LaunchError` when a process fails (naming it, with its last words).
+    """
+    if mode not in ("realtime", "lockstep"):
+        raise ValueError(f"mode {mode!r}: choose realtime or lockstep")
+    overrides = list(overrides or [])
+    scenario = load_scenario(scenario_path, overrides)  # reject a bad scenario before anything runs
+    text = Path(scenario_path).read_text()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=".partial-", dir=out))
+    env = dict(os.environ)
+    if lcm_url:
+        env["LCM_DEFAULT_URL"] = lcm_url
+    common = ["--scenario", str(scenario_path), "--mode", mode]
+    for o in overrides:
+        common += ["--set", o]
+    log_path = staging / "run.lcmlog"
+    logger = _Process("lcm-logger", [lcm_tool("lcm-logger"), "-q", str(log_path)], staging / "lcm-logger.stderr")
+    robots = [
+        _Process(
+            f"robot {i} (copulacov-robot --robot {i})",
+            [node_executable("copulacov-robot"), *common, "--robot", str(i), *(robot_args or [])],
+            staging / f"robot{i}.stderr",
+        )
+        for i in range(len(scenario.robots))
+    ]
+    sim_argv = [node_executable("copulacov-mocap-sim"), *common, *(sim_args or [])]
+    if t_max is not None:
+        sim_argv += ["--t-max", repr(float(t_max))]
+    sim = _Process("motion-capture simulator (copulacov-mocap-sim)", sim_argv, staging / "mocap-sim.stderr")
+    everything = [logger, *robots, sim]
+    start = time.perf_counter()
+    failure: str | None = None
+    try:
+        logger.start(env)
+        deadline = time.monotonic() + 5.0
+        while not log_path.exists() and time.monotonic() < deadline and logger.exit_code() is None:
+            time.sleep(0.02)
+        time.sleep(0.2)
+        _publish_scenario(lcm_url, text, str(scenario_path), overrides, mode)
+        for r in robots:
+            r.start(env)
+        time.sleep(0.2)
+        sim.start(env)
+        while True:
+            code = sim.exit_code()
+            if code is not None:
+                if code != 0:
+                    failure = sim.describe_exit()
+                break
+            dead = [p for p in (logger, *robots) if p.exit_code() is not None and p.exit_code() != 0]
+            if dead or logger.exit_code() is not None:
+                failure = "; ".join(p.describe_exit() for p in (dead or [logger]))
+                break
+            time.sleep(0.05)
+        wall = time.perf_counter() - start
+        # Robots stop by themselves after the last frame; give them a moment, then ask.
+        settle = time.monotonic() + 3.0
+        while time.monotonic() < settle and any(r.exit_code() is None for r in robots):
+            time.sleep(0.05)
+        if failure is None:
+            late = [r for r in robots if r.exit_code() not in (None, 0)]
+            if late:
+                failure = "; ".join(r.describe_exit() for r in late)
+    except KeyboardInterrupt:
+        for p in reversed(everything):
+            p.stop(signal.SIGINT)
+        raise
+    finally:
+        for r in robots:
+            r.stop()
+        sim.stop()
+        logger.stop(signal.SIGINT)
+        for p in everything:
+            p.close()
+    if failure:
+        kept = out / "failed-run"
+        shutil.rmtree(kept, ignore_errors=True)
+        os.replace(staging, kept)
+        raise LaunchError(f"{failure} (logs in {kept})")
+    try:
+        result = replay(log_path, scenario=scenario, wall_s=wall)
+        result.summary["mode"] = mode
+        result.summary["overrides"] = overrides
+        result.save(staging / "results", plots=plots)
+        for f in sorted((staging / "results").iterdir()):
+            os.replace(f, out / f.name)
+        os.replace(log_path, out / "run.lcmlog")
+        return result
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)

@@ -1,0 +1,59 @@
+"""Locating the LCM executables and tools that `pip install .` and the `lcm` wheel install."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import sys
+from pathlib import Path
+
+__all__ = ["node_executable", "lcm_tool", "isolated_command", "in_isolated_namespace"]
+
+ISOLATED_ENV = "COPULACOV_ISOLATED"
+
+
+def node_executable(name: str) -> str:
+    """Path of a copulacov node (``copulacov-robot``, ``copulacov-mocap-sim``).
+
+    Looks in $COPULACOV_NODE_DIR (a development build), next to this Python, then on PATH.
+    """
+    candidates = []
+    if os.environ.get("COPULACOV_NODE_DIR"):
+        candidates.append(Path(os.environ["COPULACOV_NODE_DIR"]) / name)
+    candidates.append(Path(sys.executable).parent / name)
+    for c in candidates:
+        if c.is_file() and os.access(c, os.X_OK):
+            return str(c)
+    found = shutil.which(name)
+    if found:
+        return found
+    raise FileNotFoundError(f"{name} not found: install copulacov with `pip install .` (it builds the nodes)")
+
+
+def lcm_tool(name: str) -> str:
+    """Path of a tool of the PyPI ``lcm`` wheel (``lcm-logger``, ``lcm-logplayer``)."""
+    import lcm
+
+    path = Path(lcm.__file__).resolve().parent.parent / "bin" / name
+    if path.is_file():
+        return str(path)
+    found = shutil.which(name)
+    if found:
+        return found
+    raise FileNotFoundError(f"{name} not found (it comes with the lcm wheel: pip install lcm==1.5.3)")
+
+
+def in_isolated_namespace() -> bool:
+    return os.environ.get(ISOLATED_ENV) == "1"
+
+
+def isolated_command(argv: list[str]) -> list[str]:
+    """``argv`` wrapped to run in a private network namespace whose loopback carries LCM's multicast, so that
+    nothing leaves the machine (root: ``unshare -n``; other users: ``unshare -rn``)."""
+    unshare = shutil.which("unshare")
+    ip = shutil.which("ip") or "/usr/sbin/ip"
+    if not unshare:
+        raise FileNotFoundError("unshare not found (Debian package util-linux)")
+    flags = "-n" if os.geteuid() == 0 else "-rn"
+    inner = f"{ip} link set lo up && {ip} route add 224.0.0.0/4 dev lo && exec \"$@\""
+    return [unshare, flags, "sh", "-c", inner, "sh", *argv]

@@ -1,0 +1,151 @@
+"""Rebuilding a run's arrays, summary and figures from an LCM log of the distributed system."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from copulacov._core import ScenarioError, evaluate_record
+from copulacov.scenario import load_scenario
+from copulacov.simulation import Result, copula_summary, scenario_arrays
+
+__all__ = ["SCENARIO_CHANNEL", "replay"]
+
+# The launcher publishes the scenario (text, source and overrides, JSON) so that a log is self-contained.
+SCENARIO_CHANNEL = "COPULACOV_SCENARIO"
+
+
+def _read_events(path: Path):
+    import lcm
+
+    try:
+        log = lcm.EventLog(str(path), "r")
+    except (OSError, ValueError) as e:
+        raise ScenarioError(f"{path}: cannot read the LCM log ({e})") from None
+    yield from log
+
+
+def _scenario_from_log(path: Path):
+    import tempfile
+
+    for event in _read_events(path):
+        if event.channel == SCENARIO_CHANNEL:
+            info = json.loads(event.data.decode())
+            with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as f:
+                f.write(info["text"])
+                name = f.name
+            try:
+                scenario = load_scenario(name, info.get("overrides", []))
+            finally:
+                os.unlink(name)
+            return scenario, info
+    raise ScenarioError(f"{path}: the log holds no {SCENARIO_CHANNEL} message; pass the scenario with --scenario")
+
+
+def replay(log_path: str | os.PathLike, scenario=None, wall_s: float | None = None) -> Result:
+    """Reads a log written by ``copulacov launch`` and returns the same kind of Result as ``simulate``.
+
+    Samples are the simulator's frames: in lockstep mode one per control step (so a lockstep run gives
+    exactly the arrays of ``copulacov run``); in real time the frames nearest to each multiple of dt, each
+    robot's controller values taken from its latest status at that time.
+    """
+    from copulacov_msgs import mocap_poses_t, robot_status_t
+
+    path = Path(log_path)
+    info: dict[str, Any] = {}
+    if scenario is None:
+        scenario, info = _scenario_from_log(path)
+    n = len(scenario.robots)
+    frames: list[tuple[int, int, np.ndarray]] = []  # (utime, step, poses (N, 3))
+    statuses: list[list[tuple[int, int, Any]]] = [[] for _ in range(n)]  # per robot: (utime, step, status)
+    for event in _read_events(path):
+        if event.channel == "COPULACOV_MOCAP":
+            try:
+                m = mocap_poses_t.decode(event.data)
+            except Exception:
+                continue
+            if m.num_robots != n:
+                continue
+            poses = np.full((n, 3), np.nan)
+            for k, rid in enumerate(m.robot_id):
+                if 0 <= rid < n:
+                    poses[rid] = (m.x_m[k], m.y_m[k], m.theta_rad[k])
+            frames.append((m.utime, m.step, poses))
+        elif event.channel.startswith("COPULACOV_STATUS_"):
+            try:
+                st = robot_status_t.decode(event.data)
+            except Exception:
+                continue
+            if 0 <= st.robot_id < n:
+                statuses[st.robot_id].append((st.utime, st.step, st))
+    if not frames:
+        raise ScenarioError(f"{path}: the log holds no motion-capture frames")
+    lockstep = info.get("mode", "lockstep" if all(f[1] == i for i, f in enumerate(frames[: min(5, len(frames))])) else "realtime") == "lockstep"
+    dt = scenario.dt_s
+    if lockstep:
+        by_step: dict[int, np.ndarray] = {}
+        for utime, step, poses in frames:
+            by_step.setdefault(step, poses)
+        last = max(by_step)
+        steps = [s for s in range(last + 1) if s in by_step]
+        status_at = [{st[1]: st[2] for st in statuses[i]} for i in range(n)]
+        steps = [s for s in steps if all(s in status_at[i] for i in range(n))]
+        sample_poses = np.array([by_step[s] for s in steps])
+        sample_status = [[status_at[i][s] for i in range(n)] for s in steps]
+    else:
+        t0 = frames[0][0]
+        times = np.array([f[0] for f in frames], dtype=float)
+        horizon = (times[-1] - t0) / 1e6
+        grid = np.arange(0.0, horizon + 1e-9, dt)
+        idx = np.searchsorted(times, t0 + grid * 1e6).clip(0, len(frames) - 1)
+        sample_poses = np.array([frames[k][2] for k in idx])
+        sample_status = []
+        pointers = [0] * n
+        for k in idx:
+            row = []
+            for i in range(n):
+                seq = statuses[i]
+                while pointers[i] + 1 < len(seq) and seq[pointers[i] + 1][0] <= frames[k][0]:
+                    pointers[i] += 1
+                row.append(seq[pointers[i]][2] if seq else None)
+            sample_status.append(row)
+        keep = [j for j, row in enumerate(sample_status) if all(r is not None for r in row)]
+        sample_poses = sample_poses[keep]
+        sample_status = [sample_status[j] for j in keep]
+    if len(sample_status) == 0:
+        raise ScenarioError(f"{path}: no step where every robot reported its status")
+    s_count = len(sample_status)
+    controls = np.array([[(st.u1_mps, st.u2_radps) for st in row] for row in sample_status])
+    values = np.array([[list(st.values) for st in row] for row in sample_status])
+    goal = np.array([[st.goal for st in row] for row in sample_status])
+    nearest = np.array([[(st.nearest_x_m, st.nearest_y_m) for st in row] for row in sample_status])
+    coverage_error = np.array([[st.coverage_error for st in row] for row in sample_status])
+    arrays, metrics = evaluate_record(scenario, sample_poses, controls, values, goal, nearest, coverage_error)
+    arrays.update(scenario_arrays(scenario))
+    cov = metrics["coverage_time_s"]
+    arrays["coverage_time_s"] = np.asarray(np.nan if cov is None else cov)
+    # Map traffic as each robot counted it (its last status), per second of the run's own time.
+    last_status = [statuses[i][-1][2] for i in range(n)]
+    map_bytes = [int(st.map_bytes_sent) for st in last_status]
+    span_s = (frames[-1][0] - frames[0][0]) / 1e6
+    summary: dict[str, Any] = {
+        "scenario": scenario.name,
+        "source": info.get("source", scenario.source),
+        **metrics,
+        "wall_s": wall_s,
+        "mode": "lockstep" if lockstep else "realtime",
+        "samples": s_count,
+        "map_sync_bytes_per_robot": map_bytes,
+        "map_sync_bytes_per_s_per_robot": [b / span_s for b in map_bytes] if span_s > 0 else None,
+        "rejected_messages": [int(st.rejected_messages) for st in last_status],
+        "robots": copula_summary(scenario),
+    }
+    if wall_s and wall_s > 0:
+        summary["realtime_factor"] = metrics["simulated_s"] / wall_s
+    summary["overrides"] = list(info.get("overrides", []))
+    return Result(scenario, arrays, {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in summary.items()})
