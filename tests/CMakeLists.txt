@@ -7,4 +7,9 @@ if(Python_Interpreter_FOUND)
            COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(pytest PROPERTIES TIMEOUT 1800)
+  # Multi-process runs inside private network namespaces (they skip themselves where namespaces are missing).
+  add_test(NAME integration
+           COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/integration
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(integration PROPERTIES TIMEOUT 1800 RUN_SERIAL TRUE)
 endif()

@@ -1,5 +1,7 @@
 #include "lcm_io.hpp"
 
+#include <poll.h>
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -111,6 +113,15 @@ copulacov_msgs::map_sync_t to_message(const MapSync& sync, std::int64_t utime) {
 void check_command(const copulacov_msgs::velocity_command_t& msg, int robots) {
   if (msg.robot_id < 0 || msg.robot_id >= robots) throw InputError("command: unknown robot id " + std::to_string(msg.robot_id));
   if (!std::isfinite(msg.u1_mps) || !std::isfinite(msg.u2_radps)) throw InputError("command: non-finite speeds");
+}
+
+void handle_any(const std::vector<lcm::LCM*>& instances, int timeout_ms) {
+  std::vector<pollfd> fds;
+  for (lcm::LCM* lc : instances) fds.push_back({lc->getFileno(), POLLIN, 0});
+  if (poll(fds.data(), fds.size(), timeout_ms) <= 0) return;
+  for (size_t i = 0; i < fds.size(); ++i) {
+    if (fds[i].revents & POLLIN) instances[i]->handle();
+  }
 }
 
 std::int64_t wall_utime() {

@@ -66,6 +66,9 @@ copulacov_msgs::map_sync_t to_message(const MapSync& sync, std::int64_t utime);
 /// Checks a command (finite, known robot id, within |u1| ≤ k, |u2| ≤ k_θ + tolerance is not enforced here).
 void check_command(const copulacov_msgs::velocity_command_t& msg, int robots);
 
+/// Waits up to `timeout_ms` for traffic on any of these LCM instances and handles what arrived.
+void handle_any(const std::vector<lcm::LCM*>& instances, int timeout_ms);
+
 /// Wall-clock microseconds since the epoch.
 std::int64_t wall_utime();
 

@@ -2,6 +2,7 @@
 //
 // Reads   COPULACOV_MOCAP     mocap_poses_t     every robot's pose (100 Hz from motion capture or the simulator)
 //         COPULACOV_MAP       map_sync_t        map digests and cells from robots within communication range
+//                                               (on --map-lcm-url when given: bulk map traffic apart from control)
 // Writes  COPULACOV_CMD_<id>  velocity_command_t  u1, u2 at the scenario's control rate (1/dt)
 //         COPULACOV_STATUS_<id> robot_status_t  objective values, goal, bounds, nearest uncovered point
 //         COPULACOV_MAP       map_sync_t        every sync period (real time) or relay round (lockstep)
@@ -13,6 +14,7 @@
 #include <csignal>
 #include <cstdio>
 #include <map>
+#include <memory>
 #include <optional>
 #include <set>
 #include <thread>
@@ -36,6 +38,7 @@ struct Options {
   std::string scenario;
   int robot = 0;
   std::string lcm_url;
+  std::string map_lcm_url;
   std::string mode = "realtime";
   double stale_timeout_s = 0.2;
   double sync_period_s = 0.1;
@@ -53,7 +56,11 @@ class RobotNode {
         rejections_("copulacov-robot[" + std::to_string(options.robot) + "]") {
     if (!lcm_.good()) throw InputError("--lcm-url " + options.lcm_url + ": LCM could not start");
     lcm_.subscribe(kMocapChannel, &RobotNode::on_poses, this);
-    lcm_.subscribe(kMapChannel, &RobotNode::on_map, this);
+    if (!options.map_lcm_url.empty() && options.map_lcm_url != options.lcm_url) {
+      separate_map_lcm_ = std::make_unique<lcm::LCM>(options.map_lcm_url);
+      if (!separate_map_lcm_->good()) throw InputError("--map-lcm-url " + options.map_lcm_url + ": LCM could not start");
+    }
+    map_lcm().subscribe(kMapChannel, &RobotNode::on_map, this);
   }
 
   int run() { return options_.mode == "lockstep" ? run_lockstep() : run_realtime(); }
@@ -61,6 +68,14 @@ class RobotNode {
  private:
   int robots() const { return static_cast<int>(scenario_.robots.size()); }
   int self() const { return options_.robot; }
+  lcm::LCM& map_lcm() { return separate_map_lcm_ ? *separate_map_lcm_ : lcm_; }
+  void handle(int timeout_ms) {
+    if (separate_map_lcm_) {
+      handle_any({&lcm_, separate_map_lcm_.get()}, timeout_ms);
+    } else {
+      lcm_.handleTimeout(timeout_ms);
+    }
+  }
 
   void on_poses(const lcm::ReceiveBuffer* buffer, const std::string& channel) {
     copulacov_msgs::mocap_poses_t msg;
@@ -114,7 +129,20 @@ class RobotNode {
   void publish_sync(const std::vector<int>& neighbours, std::int64_t step, int round) {
     const copulacov_msgs::map_sync_t msg = to_message(agent_.make_sync(neighbours, step, round), wall_utime());
     map_bytes_sent_ += msg.getEncodedSize();
-    lcm_.publish(kMapChannel, &msg);
+    map_lcm().publish(kMapChannel, &msg);
+    if (step >= 0) {
+      // Lockstep: keep this step's round messages to repeat them while waiting (a neighbour may have lost one:
+      // UDP multicast drops datagrams when a receive buffer overflows). Merging a repeat changes nothing.
+      if (!sent_rounds_.empty() && sent_rounds_.begin()->first.first < step) sent_rounds_.clear();
+      sent_rounds_[{step, round}] = msg;
+    }
+  }
+
+  void repeat_rounds() {
+    const auto now = Clock::now();
+    if (now < next_repeat_) return;
+    next_repeat_ = now + std::chrono::milliseconds(200);
+    for (const auto& [key, msg] : sent_rounds_) map_lcm().publish(kMapChannel, &msg);
   }
 
   void publish_control(const Frame& frame, const ControlOutput& out, bool active) {
@@ -168,7 +196,8 @@ class RobotNode {
     while (!g_stop) {
       auto it = frames_.find(next);
       if (it == frames_.end()) {
-        lcm_.handleTimeout(100);
+        repeat_rounds();  // neighbours may still wait for our last rounds
+        handle(50);
         continue;
       }
       const Frame frame = it->second;
@@ -211,12 +240,13 @@ class RobotNode {
       }
       inbox.clear();
       if (missing.empty()) return true;
+      repeat_rounds();
       if (Clock::now() > deadline) {
         std::fprintf(stderr, "copulacov-robot[%d]: step %lld round %d: no map sync from robot %d within %.0f s\n",
                      self(), static_cast<long long>(step), round, *missing.begin(), options_.round_timeout_s);
         return false;
       }
-      lcm_.handleTimeout(50);
+      handle(50);
     }
     return false;
   }
@@ -240,7 +270,7 @@ class RobotNode {
       const auto wake = std::min(next_tick, next_sync);
       const int wait_ms = static_cast<int>(std::max<long long>(
           0, std::chrono::duration_cast<std::chrono::milliseconds>(wake - Clock::now()).count()));
-      lcm_.handleTimeout(std::max(1, wait_ms));
+      handle(std::max(1, wait_ms));
     }
     // Leave the robot standing still.
     if (latest_) publish_control(*latest_, ControlOutput{}, false);
@@ -277,6 +307,7 @@ class RobotNode {
   Scenario scenario_;
   RobotAgent agent_;
   lcm::LCM lcm_;
+  std::unique_ptr<lcm::LCM> separate_map_lcm_;
   Rejections rejections_;
   std::map<std::int64_t, Frame> frames_;                                   // lockstep
   std::map<std::pair<std::int64_t, int>, std::vector<MapSync>> pending_syncs_;  // lockstep, by (step, round)
@@ -287,6 +318,8 @@ class RobotNode {
   std::int64_t map_bytes_sent_ = 0;
   std::int64_t next_frame_ = 0;  // lockstep: the frame to answer next
   std::optional<copulacov_msgs::velocity_command_t> last_command_;
+  std::map<std::pair<std::int64_t, int>, copulacov_msgs::map_sync_t> sent_rounds_;  // lockstep, this step
+  Clock::time_point next_repeat_{};
 };
 
 }  // namespace
@@ -299,6 +332,7 @@ int main(int argc, char** argv) {
   app.add_option("--scenario", options.scenario, "scenario TOML file")->required()->check(CLI::ExistingFile);
   app.add_option("--robot", options.robot, "robot index in the scenario (0-based)")->required();
   app.add_option("--lcm-url", options.lcm_url, "LCM provider URL (default: LCM's own, or $LCM_DEFAULT_URL)");
+  app.add_option("--map-lcm-url", options.map_lcm_url, "LCM URL for map synchronisation (default: --lcm-url)");
   app.add_option("--mode", options.mode, "realtime (wall-clock rates) or lockstep (answer each simulator frame)")
       ->check(CLI::IsMember({"realtime", "lockstep"}));
   app.add_option("--stale-timeout-s", options.stale_timeout_s, "stop when the newest pose is older than this")

@@ -29,6 +29,23 @@ def _positive_seconds(text: str) -> float:
     return value
 
 
+def _non_negative(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (value >= 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"{text!r}: must be a finite number >= 0")
+    return value
+
+
+def _probability(text: str) -> float:
+    value = _non_negative(text)
+    if value > 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: a probability must be in [0, 1]")
+    return value
+
+
 def _format_summary(summary: dict) -> str:
     def fmt(value, unit="", digits=3):
         if value is None:
@@ -43,8 +60,12 @@ def _format_summary(summary: dict) -> str:
         f"collisions         {summary['collisions']}",
         f"min distances      robots {fmt(summary['min_robot_distance'], ' m')}, "
         f"obstacles {fmt(summary['min_obstacle_distance'], ' m')}",
-        f"simulated          {summary['simulated_s']:.1f} s in {summary['steps']} steps, "
-        f"{summary['wall_s']:.3f} s wall ({summary['realtime_factor']:.0f}x real time)",
+        f"simulated          {summary['simulated_s']:.1f} s in {summary['steps']} steps"
+        + (
+            f", {summary['wall_s']:.3f} s wall ({summary['realtime_factor']:.0f}x real time)"
+            if summary.get("wall_s") and summary.get("realtime_factor")
+            else ""
+        ),
     ]
     return "\n".join(lines)
 
@@ -97,10 +118,21 @@ def cmd_launch(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("results") / ((scenario.name or Path(args.scenario).stem) + "-" + args.mode)
     if out.exists() and not out.is_dir():
         raise UserError(f"--out {out}: exists and is not a directory")
+    sim_args: list[str] = []
+    for flag, value in (
+        ("--noise-m", args.mocap_noise_m), ("--noise-rad", args.mocap_noise_rad), ("--dropout", args.mocap_dropout),
+        ("--pause-at-s", args.mocap_pause_at), ("--pause-for-s", args.mocap_pause_for), ("--rate-hz", args.mocap_rate_hz),
+    ):
+        if value is not None:
+            sim_args += [flag, repr(value)]
+    if args.mode == "lockstep" and any(
+        v for v in (args.mocap_noise_m, args.mocap_noise_rad, args.mocap_dropout, args.mocap_pause_at)
+    ):
+        raise UserError("--mocap-noise-*, --mocap-dropout and --mocap-pause-at apply to --mode realtime only")
     try:
         result = launch(
             args.scenario, out, mode=args.mode, t_max=args.t_max, overrides=args.set or [], lcm_url=args.lcm_url,
-            plots=not args.no_plots,
+            plots=not args.no_plots, sim_args=sim_args,
         )
     except LaunchError as e:
         print(f"copulacov: launch failed: {e}", file=sys.stderr)
@@ -172,6 +204,13 @@ def build_parser() -> argparse.ArgumentParser:
     la.add_argument("--out", metavar="DIR", help="output folder (default: results/<scenario>-<mode>)")
     la.add_argument("--lcm-url", metavar="URL", help="LCM provider URL, e.g. udpm://239.255.76.67:7667?ttl=1")
     la.add_argument("--no-plots", action="store_true", help="skip the figures")
+    mocap = la.add_argument_group("motion-capture simulator (real time)")
+    mocap.add_argument("--mocap-rate-hz", type=_positive_seconds, metavar="HZ", help="frame rate (default 100)")
+    mocap.add_argument("--mocap-noise-m", type=_non_negative, metavar="M", help="Gaussian position noise, standard deviation")
+    mocap.add_argument("--mocap-noise-rad", type=_non_negative, metavar="RAD", help="Gaussian heading noise, standard deviation")
+    mocap.add_argument("--mocap-dropout", type=_probability, metavar="P", help="probability a robot is untracked in a frame")
+    mocap.add_argument("--mocap-pause-at", type=_non_negative, metavar="S", help="stop broadcasting at this time ...")
+    mocap.add_argument("--mocap-pause-for", type=_non_negative, metavar="S", help="... for this long")
     la.set_defaults(handler=cmd_launch, argv=None)
 
     rp = sub.add_parser("replay", help="rebuild summary, arrays and figures from a run.lcmlog",

@@ -18,7 +18,11 @@ from copulacov.replay import SCENARIO_CHANNEL, replay
 from copulacov.scenario import load_scenario
 from copulacov.simulation import Result
 
-__all__ = ["LaunchError", "launch"]
+__all__ = ["DEFAULT_LCM_URL", "LaunchError", "launch"]
+
+DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
+# Map synchronisation travels on its own port, so its bulk never crowds out poses, commands and statuses.
+DEFAULT_MAP_LCM_URL = "udpm://239.255.76.67:7668?ttl=0&recv_buf_size=4194304"
 
 
 class LaunchError(RuntimeError):
@@ -77,6 +81,7 @@ def launch(
     t_max: float | None = None,
     overrides: list[str] | None = None,
     lcm_url: str | None = None,
+    map_lcm_url: str | None = None,
     plots: bool = True,
     sim_args: list[str] | None = None,
     robot_args: list[str] | None = None,
@@ -96,8 +101,11 @@ def launch(
     out.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=".partial-", dir=out))
     env = dict(os.environ)
-    if lcm_url:
-        env["LCM_DEFAULT_URL"] = lcm_url
+    # Map synchronisation sends bursts of large datagrams: give every socket a large receive buffer so that
+    # poses, commands and statuses are not dropped beside them (the kernel caps it at net.core.rmem_max).
+    lcm_url = lcm_url or env.get("LCM_DEFAULT_URL") or DEFAULT_LCM_URL
+    env["LCM_DEFAULT_URL"] = lcm_url
+    map_lcm_url = map_lcm_url or DEFAULT_MAP_LCM_URL
     common = ["--scenario", str(scenario_path), "--mode", mode]
     for o in overrides:
         common += ["--set", o]
@@ -106,7 +114,8 @@ def launch(
     robots = [
         _Process(
             f"robot {i} (copulacov-robot --robot {i})",
-            [node_executable("copulacov-robot"), *common, "--robot", str(i), *(robot_args or [])],
+            [node_executable("copulacov-robot"), *common, "--robot", str(i), "--map-lcm-url", map_lcm_url,
+             *(robot_args or [])],
             staging / f"robot{i}.stderr",
         )
         for i in range(len(scenario.robots))
@@ -166,7 +175,7 @@ def launch(
         os.replace(staging, kept)
         raise LaunchError(f"{failure} (logs in {kept})")
     try:
-        result = replay(log_path, scenario=scenario, wall_s=wall)
+        result = replay(log_path, scenario=scenario, wall_s=wall, mode=mode)
         result.summary["mode"] = mode
         result.summary["overrides"] = overrides
         result.save(staging / "results", plots=plots)

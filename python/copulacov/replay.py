@@ -47,7 +47,9 @@ def _scenario_from_log(path: Path):
     raise ScenarioError(f"{path}: the log holds no {SCENARIO_CHANNEL} message; pass the scenario with --scenario")
 
 
-def replay(log_path: str | os.PathLike, scenario=None, wall_s: float | None = None) -> Result:
+def replay(
+    log_path: str | os.PathLike, scenario=None, wall_s: float | None = None, mode: str | None = None
+) -> Result:
     """Reads a log written by ``copulacov launch`` and returns the same kind of Result as ``simulate``.
 
     Samples are the simulator's frames: in lockstep mode one per control step (so a lockstep run gives
@@ -85,7 +87,11 @@ def replay(log_path: str | os.PathLike, scenario=None, wall_s: float | None = No
                 statuses[st.robot_id].append((st.utime, st.step, st))
     if not frames:
         raise ScenarioError(f"{path}: the log holds no motion-capture frames")
-    lockstep = info.get("mode", "lockstep" if all(f[1] == i for i, f in enumerate(frames[: min(5, len(frames))])) else "realtime") == "lockstep"
+    if mode is None:
+        if not info:
+            _, info = _scenario_from_log(path)
+        mode = info.get("mode", "realtime")
+    lockstep = mode == "lockstep"
     dt = scenario.dt_s
     if lockstep:
         by_step: dict[int, np.ndarray] = {}
@@ -94,7 +100,14 @@ def replay(log_path: str | os.PathLike, scenario=None, wall_s: float | None = No
         last = max(by_step)
         steps = [s for s in range(last + 1) if s in by_step]
         status_at = [{st[1]: st[2] for st in statuses[i]} for i in range(n)]
-        steps = [s for s in steps if all(s in status_at[i] for i in range(n))]
+        complete = [s for s in steps if all(s in status_at[i] for i in range(n))]
+        if complete != list(range(len(complete))) or not complete:
+            missing = sorted(set(range(last + 1)) - set(complete))[:5]
+            raise ScenarioError(
+                f"{path}: the lockstep log lacks frames or statuses of steps {missing}"
+                " (datagrams dropped while logging?)"
+            )
+        steps = complete
         sample_poses = np.array([by_step[s] for s in steps])
         sample_status = [[status_at[i][s] for i in range(n)] for s in steps]
     else:

@@ -1,0 +1,156 @@
+"""The per-robot LCM system against the in-process simulator, and its behaviour in real time."""
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import copulacov
+
+from conftest import SCENARIOS, in_namespace, requires_namespaces
+
+pytestmark = requires_namespaces
+
+
+def read_statuses(log_path):
+    import lcm
+    from copulacov_msgs import mocap_poses_t, robot_status_t
+
+    statuses, frames = [], []
+    for event in lcm.EventLog(str(log_path), "r"):
+        if event.channel.startswith("COPULACOV_STATUS_"):
+            statuses.append((event.timestamp, robot_status_t.decode(event.data)))
+        elif event.channel == "COPULACOV_MOCAP":
+            frames.append((event.timestamp, mocap_poses_t.decode(event.data)))
+    return statuses, frames
+
+
+@pytest.mark.parametrize(
+    "scenario, t_max, overrides",
+    [
+        ("paper_simulation.toml", None, []),  # all the way to full coverage
+        ("experiment2.toml", 10.0, ["robot_defaults.communication_radius_m=1.6"]),  # multi-hop map relay
+    ],
+)
+def test_lockstep_reproduces_copulacov_run(copulacov_cli, tmp_path, scenario, t_max, overrides):
+    path = SCENARIOS / scenario
+    args = ["launch", path, "--mode", "lockstep", "--isolated", "--out", tmp_path / "launch", "--no-plots"]
+    for o in overrides:
+        args += ["--set", o]
+    if t_max:
+        args += ["--t-max", t_max]
+    proc = copulacov_cli(*args)
+    assert proc.returncode == 0, proc.stderr
+    expected = copulacov.simulate(copulacov.load_scenario(path, overrides), t_max=t_max)
+    got = np.load(tmp_path / "launch" / "run.npz")
+    assert got["poses"].shape == expected.poses.shape
+    np.testing.assert_allclose(got["poses"], expected.poses, atol=1e-9, rtol=0)
+    np.testing.assert_allclose(got["goal"], expected.goal, atol=1e-9, rtol=0)
+    np.testing.assert_array_equal(got["covered_fraction"], expected.covered_fraction)
+    summary = json.loads((tmp_path / "launch" / "summary.json").read_text())
+    assert summary["coverage_time_s"] == expected.summary["coverage_time_s"]
+    assert summary["collisions"] == expected.summary["collisions"]
+    assert (tmp_path / "launch" / "run.lcmlog").stat().st_size > 0
+
+
+def test_replay_rebuilds_the_same_outputs(copulacov_cli, tmp_path):
+    out = tmp_path / "launch"
+    proc = copulacov_cli("launch", SCENARIOS / "experiment1.toml", "--mode", "lockstep", "--isolated", "--out", out,
+                         "--t-max", "3", "--no-plots")
+    assert proc.returncode == 0, proc.stderr
+    proc = copulacov_cli("replay", out / "run.lcmlog", "--out", tmp_path / "replay")
+    assert proc.returncode == 0, proc.stderr
+    a, b = np.load(out / "run.npz"), np.load(tmp_path / "replay" / "run.npz")
+    np.testing.assert_array_equal(a["poses"], b["poses"])
+    assert (tmp_path / "replay" / "trajectories.png").exists()
+
+
+def test_realtime_run_respects_limits_and_covers(copulacov_cli, tmp_path):
+    out = tmp_path / "rt"
+    proc = copulacov_cli("launch", SCENARIOS / "experiment1.toml", "--isolated", "--out", out, "--t-max", "6",
+                         "--no-plots", "--mocap-noise-m", "0.002")
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["mode"] == "realtime"
+    assert summary["covered_fraction"] > 0.02
+    assert all(b > 0 for b in summary["map_sync_bytes_per_robot"])
+    statuses, frames = read_statuses(out / "run.lcmlog")
+    scenario = copulacov.load_scenario(SCENARIOS / "experiment1.toml")
+    for _, st in statuses:
+        robot = scenario.robots[st.robot_id]
+        assert abs(st.u1_mps) <= robot.speed_gain_mps + 1e-12
+        assert abs(st.u2_radps) <= robot.turn_gain_radps + 1e-12
+    # About one status per control period (dt = 0.01 s) per robot.
+    per_robot = [sum(1 for _, st in statuses if st.robot_id == i) for i in range(3)]
+    assert all(400 <= c <= 700 for c in per_robot), per_robot
+    assert 400 <= len(frames) <= 700  # 100 Hz
+
+
+def test_robots_stop_while_motion_capture_is_paused(copulacov_cli, tmp_path):
+    out = tmp_path / "pause"
+    proc = copulacov_cli("launch", SCENARIOS / "experiment1.toml", "--isolated", "--out", out, "--t-max", "5",
+                         "--no-plots", "--mocap-pause-at", "2", "--mocap-pause-for", "1")
+    assert proc.returncode == 0, proc.stderr
+    statuses, frames = read_statuses(out / "run.lcmlog")
+    frame_times = np.array([t for t, _ in frames]) / 1e6
+    gap = np.argmax(np.diff(frame_times))
+    pause_start, pause_end = frame_times[gap], frame_times[gap + 1]
+    assert pause_end - pause_start > 0.9
+    for robot in range(3):
+        times = np.array([t / 1e6 for t, st in statuses if st.robot_id == robot])
+        active = np.array([st.active for _, st in statuses if st.robot_id == robot])
+        moving = np.array([st.u1_mps != 0.0 for _, st in statuses if st.robot_id == robot])
+        # Within 200 ms (plus one control tick) of the last frame every command is zero ...
+        late = (times > pause_start + 0.21) & (times < pause_end)
+        assert late.any() and not moving[late].any() and not active[late].any()
+        # ... and the robot drives again once poses return.
+        after = times > pause_end + 0.1
+        assert active[after].any()
+
+
+GARBAGE = r'''
+import random, sys, threading, time
+sys.path[:0] = [{paths!r}]
+import lcm
+from copulacov.launch import launch
+from copulacov_msgs import mocap_poses_t, map_sync_t, velocity_command_t
+
+def spam():
+    lc = lcm.LCM()
+    rng = random.Random(3)
+    channels = ["COPULACOV_MOCAP", "COPULACOV_MAP"] + [f"COPULACOV_CMD_{{i}}" for i in range(3)]
+    time.sleep(1.0)
+    end = time.time() + 3.0
+    while time.time() < end:
+        for ch in channels:
+            lc.publish(ch, bytes(rng.getrandbits(8) for _ in range(rng.randint(0, 300))))
+        m = mocap_poses_t(); m.num_robots = 2; m.robot_id = [0, 7]; m.x_m = [float("nan"), 1.0]
+        m.y_m = [0.0, 0.0]; m.theta_rad = [0.0, 0.0]; m.tracked = [1, 1]
+        lc.publish("COPULACOV_MOCAP", m.encode())
+        s = map_sync_t(); s.sender_id = 1; s.num_robots = 3; s.versions = [0, 10**9, 0]; s.num_layers = 1
+        s.layer_id = [5]; s.layer_version = [1]; s.layer_cells = [1]; s.num_cells = 1; s.cell = [-4]; s.value = [1e300]
+        s.grid_nx = 160; s.grid_ny = 160
+        lc.publish("COPULACOV_MAP", s.encode())
+        c = velocity_command_t(); c.robot_id = 42; c.u1_mps = float("inf")
+        lc.publish("COPULACOV_CMD_0", c.encode())
+        time.sleep(0.01)
+
+threading.Thread(target=spam, daemon=True).start()
+result = launch({scenario!r}, {out!r}, mode="realtime", t_max=6.0, plots=False)
+print("REJECTED", result.summary["rejected_messages"])
+'''
+
+
+def test_garbage_on_every_channel_is_survived(tmp_path):
+    import copulacov as pkg
+
+    script = tmp_path / "garbage.py"
+    script.write_text(GARBAGE.format(paths=str(Path(pkg.__file__).parents[1]), scenario=str(SCENARIOS / "experiment1.toml"),
+                                     out=str(tmp_path / "out")))
+    proc = in_namespace([sys.executable, str(script)])
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    rejected = eval(proc.stdout.split("REJECTED", 1)[1].strip())
+    assert all(r > 0 for r in rejected), rejected
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["covered_fraction"] > 0.0
