@@ -144,6 +144,20 @@ def cmd_launch(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_view(args: argparse.Namespace) -> int:
+    from copulacov.launch import DEFAULT_LCM_URL
+    from copulacov.scenario import load_scenario
+    from copulacov.viewer import live
+
+    scenario = load_scenario(args.scenario, args.set or [])
+    import os
+
+    url = args.lcm_url or os.environ.get("LCM_DEFAULT_URL") or DEFAULT_LCM_URL
+    view = live(scenario, url, frames_dir=args.frames, every_s=args.every, duration_s=args.duration)
+    print(f"view ended at t = {view.t_s:.1f} s, {100 * view.covered_fraction():.1f} % covered")
+    return 0
+
+
 def cmd_replay(args: argparse.Namespace) -> int:
     from copulacov.replay import replay
     from copulacov.scenario import load_scenario
@@ -159,6 +173,14 @@ def cmd_replay(args: argparse.Namespace) -> int:
     except OSError as e:
         raise UserError(f"--out {out}: cannot write there ({e.strerror or e})") from None
     _print_result(f"replay of {log}", result, out, written)
+    if args.video:
+        from copulacov.viewer import export_video
+
+        try:
+            video = export_video(log, result.scenario, args.video, every_s=args.video_every)
+        except (FileNotFoundError, ValueError) as e:
+            raise UserError(str(e)) from None
+        print(f"wrote video {video}")
     return 0
 
 
@@ -220,7 +242,21 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario value (repeatable)")
     rp.add_argument("--out", metavar="DIR", help="output folder (default: <log name>-replay next to the log)")
     rp.add_argument("--no-plots", action="store_true", help="skip the figures")
+    rp.add_argument("--video", metavar="FILE", help="also render the run as FILE.gif (or FILE.mp4 with ffmpeg)")
+    rp.add_argument("--video-every", type=_positive_seconds, default=2.0, metavar="S",
+                    help="mission seconds between video frames (default 2)")
     rp.set_defaults(handler=cmd_replay)
+
+    vw = sub.add_parser("view", help="live view of a running system (fused coverage, robots, radii)",
+                        description="Live view like the paper's Fig. 12: an interactive window when a display is "
+                        "available, otherwise PNG frames (--frames DIR).")
+    vw.add_argument("--scenario", required=True, help="the scenario the robots run")
+    vw.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario value (repeatable)")
+    vw.add_argument("--lcm-url", metavar="URL", help="LCM provider URL (default: the launcher's)")
+    vw.add_argument("--frames", metavar="DIR", help="write PNG frames into DIR instead of opening a window")
+    vw.add_argument("--every", type=_positive_seconds, default=1.0, metavar="S", help="seconds between frames")
+    vw.add_argument("--duration", type=_positive_seconds, metavar="S", help="stop after this many seconds")
+    vw.set_defaults(handler=cmd_view)
     return parser
 
 

@@ -8,12 +8,13 @@ import os
 import shutil
 import signal
 import subprocess
+import sys
 import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from copulacov.nodes import lcm_tool, node_executable
+from copulacov.nodes import node_executable
 from copulacov.replay import SCENARIO_CHANNEL, replay
 from copulacov.scenario import load_scenario
 from copulacov.simulation import Result
@@ -110,7 +111,8 @@ def launch(
     for o in overrides:
         common += ["--set", o]
     log_path = staging / "run.lcmlog"
-    logger = _Process("lcm-logger", [lcm_tool("lcm-logger"), "-q", str(log_path)], staging / "lcm-logger.stderr")
+    logger = _Process("LCM logger (python -m copulacov.logger)",
+                      [sys.executable, "-m", "copulacov.logger", str(log_path)], staging / "logger.stderr")
     robots = [
         _Process(
             f"robot {i} (copulacov-robot --robot {i})",
