@@ -3,29 +3,10 @@
 
 from __future__ import annotations
 
-import os
-import shutil
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
-
-ROOT = Path(__file__).resolve().parents[2]
-SCENARIOS = ROOT / "scenarios"
-
-
-def _namespaces_work() -> bool:
-    if not shutil.which("unshare"):
-        return False
-    flags = "-n" if os.geteuid() == 0 else "-rn"
-    probe = subprocess.run(["unshare", flags, "sh", "-c", "ip link set lo up"], capture_output=True)
-    return probe.returncode == 0
-
-
-requires_namespaces = pytest.mark.skipif(
-    not _namespaces_work(), reason="private network namespaces (unshare -n / -rn) are not available here"
-)
 
 
 @pytest.fixture
@@ -38,8 +19,3 @@ def copulacov_cli():
     return run
 
 
-def in_namespace(argv: list[str], timeout: float = 600) -> subprocess.CompletedProcess:
-    """Runs argv inside a fresh private network namespace with multicast routed over loopback."""
-    from copulacov.nodes import isolated_command
-
-    return subprocess.run(isolated_command(argv), capture_output=True, text=True, timeout=timeout)

@@ -9,7 +9,7 @@ import pytest
 
 import copulacov
 
-from conftest import SCENARIOS, in_namespace, requires_namespaces
+from netns_helpers import SCENARIOS, in_namespace, requires_namespaces
 
 pytestmark = requires_namespaces
 

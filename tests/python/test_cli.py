@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from conftest import SMALL_SCENARIO
+from scenario_texts import SMALL_SCENARIO
 
 
 def test_run_writes_summary_arrays_and_figures(run_cli, small_scenario_path, tmp_path):

@@ -7,7 +7,7 @@ import pytest
 
 import copulacov
 
-from conftest import SCENARIOS, SMALL_SCENARIO
+from scenario_texts import SCENARIOS, SMALL_SCENARIO
 
 
 @pytest.mark.parametrize("name", ["paper_simulation", "experiment1", "experiment2"])

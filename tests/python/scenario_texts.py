@@ -1,0 +1,35 @@
+"""Scenario paths and TOML texts shared by the tests."""
+
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+SCENARIOS = ROOT / "scenarios"
+
+SMALL_SCENARIO = """
+name = "small"
+[simulation]
+dt_s = 0.1
+t_max_s = 20.0
+[domain]
+min_m = [0.0, 0.0]
+max_m = [4.0, 4.0]
+grid_points = [41, 41]
+[robot_defaults]
+indifference = [0.3, 0.65, 0.01, 0.01]
+avoidance_radius_m = 0.1
+detection_radius_m = 0.6
+communication_radius_m = 3.0
+[[robots]]
+position_m = [1.0, 1.0]
+heading_rad = 0.5
+[[robots]]
+position_m = [3.0, 1.0]
+heading_rad = 2.0
+[[robots]]
+position_m = [2.0, 3.0]
+heading_rad = 4.0
+[[obstacles]]
+position_m = [2.0, 2.0]
+avoidance_radius_m = 0.1
+detection_radius_m = 0.5
+"""
