@@ -26,6 +26,7 @@ Frame to_frame(const copulacov_msgs::mocap_poses_t& msg, int robots) {
   frame.utime = msg.utime;
   frame.step = msg.step;
   frame.last = msg.last_frame != 0;
+  frame.covered_fraction = msg.covered_fraction;
   frame.poses.assign(static_cast<size_t>(robots), Pose{});
   frame.tracked.assign(static_cast<size_t>(robots), false);
   std::vector<bool> seen(static_cast<size_t>(robots), false);
@@ -52,6 +53,7 @@ copulacov_msgs::mocap_poses_t to_message(const Frame& frame) {
   msg.utime = frame.utime;
   msg.step = frame.step;
   msg.last_frame = frame.last ? 1 : 0;
+  msg.covered_fraction = frame.covered_fraction;
   msg.num_robots = static_cast<int32_t>(frame.poses.size());
   for (size_t i = 0; i < frame.poses.size(); ++i) {
     msg.robot_id.push_back(static_cast<int32_t>(i));

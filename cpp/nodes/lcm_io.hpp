@@ -3,6 +3,7 @@
 // to network input: a malformed message is counted, reported once per kind, and ignored.
 
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <string>
 #include <vector>
@@ -52,6 +53,7 @@ struct Frame {
   std::int64_t utime = 0;
   std::int64_t step = 0;
   bool last = false;
+  double covered_fraction = std::numeric_limits<double>::quiet_NaN();
   std::vector<Pose> poses;       // by robot id
   std::vector<bool> tracked;     // by robot id
 };

@@ -45,6 +45,7 @@ struct Options {
   double pause_at_s = -1.0;
   double pause_for_s = 0.0;
   double answer_timeout_s = 60.0;
+  double command_timeout_s = 0.5;
   std::vector<std::string> overrides;
 };
 
@@ -71,6 +72,7 @@ class MocapSim {
       lcm_.subscribe(command_channel(i), &MocapSim::on_command, this);
     }
     commands_.assign(static_cast<size_t>(n), {0.0, 0.0});
+    command_time_.assign(static_cast<size_t>(n), Clock::now());
     answered_.assign(static_cast<size_t>(n), -1);
     t_max_s_ = options.t_max_s > 0.0 ? options.t_max_s : scenario.simulation.t_max_s;
   }
@@ -88,6 +90,7 @@ class MocapSim {
       if (channel != command_channel(msg.robot_id)) throw InputError("command for robot " + std::to_string(msg.robot_id) + " on " + channel);
       if (options_.mode == "lockstep" && msg.step != step_) return;  // an answer to another frame
       commands_[static_cast<size_t>(msg.robot_id)] = {msg.u1_mps, msg.u2_radps};
+      command_time_[static_cast<size_t>(msg.robot_id)] = Clock::now();
       answered_[static_cast<size_t>(msg.robot_id)] = msg.step;
     } catch (const InputError& e) {
       rejections_.reject("malformed velocity_command_t", e.what());
@@ -99,6 +102,7 @@ class MocapSim {
     f.utime = utime;
     f.step = step_;
     f.last = last;
+    f.covered_fraction = 1.0 - static_cast<double>(world_.union_uncovered_cells()) / world_.grid().cells();
     f.poses = poses_;
     f.tracked.assign(poses_.size(), true);
     if (noisy) {
@@ -181,6 +185,10 @@ class MocapSim {
         if (left <= 0) break;
         lcm_.handleTimeout(static_cast<int>(left));
       }
+      // A robot whose controller went silent stops, as its drive would (real time only).
+      for (size_t i = 0; i < commands_.size(); ++i) {
+        if (Clock::now() - command_time_[i] > std::chrono::duration<double>(options_.command_timeout_s)) commands_[i] = {0.0, 0.0};
+      }
       advance(period);
       ++step_;
     }
@@ -195,6 +203,7 @@ class MocapSim {
   std::vector<Pose> poses_;
   std::vector<std::pair<double, double>> commands_;
   std::vector<std::int64_t> answered_;
+  std::vector<Clock::time_point> command_time_;
   std::int64_t step_ = 0;
   double t_max_s_ = 0.0;
   std::mt19937 rng_;
@@ -219,6 +228,8 @@ int main(int argc, char** argv) {
   app.add_option("--pause-at-s", options.pause_at_s, "real time: stop broadcasting at this time ...")->check(CLI::NonNegativeNumber);
   app.add_option("--pause-for-s", options.pause_for_s, "... for this long")->check(CLI::NonNegativeNumber);
   app.add_option("--answer-timeout-s", options.answer_timeout_s, "lockstep: give up waiting for a robot after this")->check(CLI::PositiveNumber);
+  app.add_option("--command-timeout-s", options.command_timeout_s, "real time: a robot without a command for this long stops")
+      ->check(CLI::PositiveNumber);
   app.add_option("--set", options.overrides, "override a scenario value, KEY=VALUE (repeatable)");
   try {
     app.parse(argc, argv);

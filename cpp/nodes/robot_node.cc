@@ -187,6 +187,9 @@ class RobotNode {
     status.covered_fraction = 1.0 - static_cast<double>(map.uncovered_cells()) / map.grid().cells();
     status.map_bytes_sent = map_bytes_sent_;
     status.rejected_messages = rejections_.total();
+    const std::vector<std::int64_t> versions = agent_.versions();
+    status.num_robots = static_cast<int32_t>(versions.size());
+    status.layer_versions.assign(versions.begin(), versions.end());
     lcm_.publish(status_channel(self()), &status);
   }
 

@@ -46,6 +46,13 @@ def _probability(text: str) -> float:
     return value
 
 
+def _probability_percent(text: str) -> float:
+    value = _non_negative(text)
+    if value > 100:
+        raise argparse.ArgumentTypeError(f"{text!r}: a percentage must be in [0, 100]")
+    return value
+
+
 def _format_summary(summary: dict) -> str:
     def fmt(value, unit="", digits=3):
         if value is None:
@@ -129,10 +136,25 @@ def cmd_launch(args: argparse.Namespace) -> int:
         v for v in (args.mocap_noise_m, args.mocap_noise_rad, args.mocap_dropout, args.mocap_pause_at)
     ):
         raise UserError("--mocap-noise-*, --mocap-dropout and --mocap-pause-at apply to --mode realtime only")
+    faults = []
+    for action, specs in (("kill", args.kill_robot or []), ("restart", args.restart_robot or [])):
+        for spec in specs:
+            robot, _, when = spec.partition("@")
+            try:
+                robot_id, when_s = int(robot), float(when)
+            except ValueError:
+                raise UserError(f"--{action}-robot {spec}: expected ROBOT@SECONDS, e.g. 1@20") from None
+            if not 0 <= robot_id < len(scenario.robots) or not when_s >= 0:
+                raise UserError(f"--{action}-robot {spec}: robot must be 0..{len(scenario.robots) - 1}, time >= 0")
+            faults.append((action, robot_id, when_s))
+    if args.emulate_loss and not args.isolated:
+        raise UserError("--emulate-loss needs --isolated (it sets a firewall rule in the private namespace)")
+    if args.mode == "lockstep" and (faults or args.emulate_loss):
+        raise UserError("--kill-robot, --restart-robot and --emulate-loss apply to --mode realtime only")
     try:
         result = launch(
             args.scenario, out, mode=args.mode, t_max=args.t_max, overrides=args.set or [], lcm_url=args.lcm_url,
-            plots=not args.no_plots, sim_args=sim_args,
+            plots=not args.no_plots, sim_args=sim_args, faults=faults, loss_percent=args.emulate_loss or 0.0,
         )
     except LaunchError as e:
         print(f"copulacov: launch failed: {e}", file=sys.stderr)
@@ -233,6 +255,11 @@ def build_parser() -> argparse.ArgumentParser:
     mocap.add_argument("--mocap-dropout", type=_probability, metavar="P", help="probability a robot is untracked in a frame")
     mocap.add_argument("--mocap-pause-at", type=_non_negative, metavar="S", help="stop broadcasting at this time ...")
     mocap.add_argument("--mocap-pause-for", type=_non_negative, metavar="S", help="... for this long")
+    faults = la.add_argument_group("fault injection (real time)")
+    faults.add_argument("--emulate-loss", type=_probability_percent, metavar="PERCENT",
+                        help="drop this share of all UDP datagrams (nftables, with --isolated)")
+    faults.add_argument("--kill-robot", action="append", metavar="ID@S", help="kill robot ID's process at S seconds")
+    faults.add_argument("--restart-robot", action="append", metavar="ID@S", help="start robot ID again at S seconds")
     la.set_defaults(handler=cmd_launch, argv=None)
 
     rp = sub.add_parser("replay", help="rebuild summary, arrays and figures from a run.lcmlog",

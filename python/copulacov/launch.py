@@ -66,6 +66,25 @@ class _Process:
             self._stderr.close()
 
 
+def _emulate_loss(percent: float) -> None:
+    """Drops ``percent`` % of incoming UDP datagrams in this network namespace (whole datagrams)."""
+    from copulacov.nodes import in_isolated_namespace
+
+    if not in_isolated_namespace():
+        raise LaunchError("loss emulation changes the network namespace's firewall: use it with --isolated")
+    nft = shutil.which("nft") or "/usr/sbin/nft"
+    rules = (
+        "add table inet copulacov\n"
+        "add chain inet copulacov input { type filter hook input priority 0; }\n"
+        f"add rule inet copulacov input meta l4proto udp numgen random mod 100 < {int(round(percent))} drop\n"
+    )
+    try:
+        subprocess.run([nft, "-f", "-"], input=rules, text=True, check=True, capture_output=True)
+    except (OSError, subprocess.CalledProcessError) as e:
+        detail = getattr(e, "stderr", "") or str(e)
+        raise LaunchError(f"could not set up loss emulation with nftables: {detail.strip()}") from None
+
+
 def _publish_scenario(lcm_url: str | None, text: str, source: str, overrides: list[str], mode: str) -> None:
     import lcm
 
@@ -86,15 +105,25 @@ def launch(
     plots: bool = True,
     sim_args: list[str] | None = None,
     robot_args: list[str] | None = None,
+    faults: list[tuple[str, int, float]] | None = None,
+    loss_percent: float = 0.0,
 ) -> Result:
     """Starts the logger, the robots and the motion-capture simulator; waits for full coverage or the time
     limit; stops everything; writes ``summary.json``, ``run.npz``, the figures and ``run.lcmlog`` into ``out``.
+
+    ``faults`` injects failures for robustness studies: ``("kill", robot, t)`` kills robot ``robot``'s
+    process t seconds after the start, ``("restart", robot, t)`` starts it again (with empty maps: it must
+    recover them from its peers). ``loss_percent`` drops that share of all UDP datagrams arriving in this
+    network namespace (nftables; only inside ``--isolated``).
 
     Raises :class:`copulacov.ScenarioError` for a bad scenario (before anything starts) and
     :class:`LaunchError` when a process fails (naming it, with its last words).
     """
     if mode not in ("realtime", "lockstep"):
         raise ValueError(f"mode {mode!r}: choose realtime or lockstep")
+    faults = sorted(faults or [], key=lambda f: f[2])
+    if loss_percent:
+        _emulate_loss(loss_percent)
     overrides = list(overrides or [])
     scenario = load_scenario(scenario_path, overrides)  # reject a bad scenario before anything runs
     text = Path(scenario_path).read_text()
@@ -140,13 +169,26 @@ def launch(
             r.start(env)
         time.sleep(0.2)
         sim.start(env)
+        started = time.monotonic()
+        killed: set[int] = set()
+        pending = list(faults)
         while True:
+            while pending and time.monotonic() - started >= pending[0][2]:
+                action, robot, _ = pending.pop(0)
+                if action == "kill":
+                    robots[robot].stop(signal.SIGKILL)
+                    killed.add(robot)
+                else:
+                    robots[robot].close()
+                    robots[robot].stderr_path = staging / f"robot{robot}-restarted.stderr"
+                    robots[robot].start(env)
+                    killed.discard(robot)
             code = sim.exit_code()
             if code is not None:
                 if code != 0:
                     failure = sim.describe_exit()
                 break
-            dead = [p for p in (logger, *robots) if p.exit_code() is not None and p.exit_code() != 0]
+            dead = [p for i, p in enumerate(robots) if i not in killed and p.exit_code() not in (None, 0)]
             if dead or logger.exit_code() is not None:
                 failure = "; ".join(p.describe_exit() for p in (dead or [logger]))
                 break
@@ -157,7 +199,7 @@ def launch(
         while time.monotonic() < settle and any(r.exit_code() is None for r in robots):
             time.sleep(0.05)
         if failure is None:
-            late = [r for r in robots if r.exit_code() not in (None, 0)]
+            late = [r for i, r in enumerate(robots) if i not in killed and r.exit_code() not in (None, 0)]
             if late:
                 failure = "; ".join(r.describe_exit() for r in late)
     except KeyboardInterrupt:

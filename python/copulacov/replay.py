@@ -64,6 +64,7 @@ def replay(
         scenario, info = _scenario_from_log(path)
     n = len(scenario.robots)
     frames: list[tuple[int, int, np.ndarray]] = []  # (utime, step, poses (N, 3))
+    world_covered: list[float] = []  # the simulator's true covered share, per frame
     statuses: list[list[tuple[int, int, Any]]] = [[] for _ in range(n)]  # per robot: (utime, step, status)
     for event in _read_events(path):
         if event.channel == "COPULACOV_MOCAP":
@@ -78,6 +79,7 @@ def replay(
                 if 0 <= rid < n:
                     poses[rid] = (m.x_m[k], m.y_m[k], m.theta_rad[k])
             frames.append((m.utime, m.step, poses))
+            world_covered.append(m.covered_fraction)
         elif event.channel.startswith("COPULACOV_STATUS_"):
             try:
                 st = robot_status_t.decode(event.data)
@@ -117,6 +119,7 @@ def replay(
         grid = np.arange(0.0, horizon + 1e-9, dt)
         idx = np.searchsorted(times, t0 + grid * 1e6).clip(0, len(frames) - 1)
         sample_poses = np.array([frames[k][2] for k in idx])
+        sample_world = np.array([world_covered[k] for k in idx])
         sample_status = []
         pointers = [0] * n
         for k in idx:
@@ -129,6 +132,7 @@ def replay(
             sample_status.append(row)
         keep = [j for j, row in enumerate(sample_status) if all(r is not None for r in row)]
         sample_poses = sample_poses[keep]
+        sample_world = sample_world[keep]
         sample_status = [sample_status[j] for j in keep]
     if len(sample_status) == 0:
         raise ScenarioError(f"{path}: no step where every robot reported its status")
@@ -140,6 +144,12 @@ def replay(
     coverage_error = np.array([[st.coverage_error for st in row] for row in sample_status])
     arrays, metrics = evaluate_record(scenario, sample_poses, controls, values, goal, nearest, coverage_error)
     arrays.update(scenario_arrays(scenario))
+    if not lockstep and np.all(np.isfinite(world_covered)):
+        # Real time: the coverage is the simulator's truth at its frame rate, not a re-integration at dt.
+        arrays["covered_fraction"] = sample_world
+        metrics["covered_fraction"] = float(world_covered[-1])
+        reached = [f[0] for f, c in zip(frames, world_covered) if c >= 1.0]
+        metrics["coverage_time_s"] = (reached[0] - frames[0][0]) / 1e6 if reached else None
     cov = metrics["coverage_time_s"]
     arrays["coverage_time_s"] = np.asarray(np.nan if cov is None else cov)
     # Map traffic as each robot counted it (its last status), per second of the run's own time.

@@ -438,3 +438,18 @@ TEST(Copula, FamilyNames) {
 
 }  // namespace
 }  // namespace copulacov
+
+namespace copulacov {
+namespace {
+
+TEST(Copula, BoundsStayNonNegativeWhenC1RoundsAboveOne) {
+  // C1 can come out an ulp above 1; (42) must then give 0, and (44) must accept it (a robot node once
+  // stopped on this).
+  const UtilityCopula dut(attributes({0.01, 0.97, 0.001, 0.01}), make_generator("frank", 1.0, 4));
+  const AttributeVector bounds = dut.objective_bounds(1.0 + 4.0 * std::numeric_limits<double>::epsilon());
+  for (Eigen::Index j = 0; j < bounds.size(); ++j) EXPECT_GE(bounds[j], 0.0);
+  EXPECT_NO_THROW(dut.epsilon(bounds));
+}
+
+}  // namespace
+}  // namespace copulacov

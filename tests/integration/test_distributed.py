@@ -154,3 +154,80 @@ def test_garbage_on_every_channel_is_survived(tmp_path):
     rejected = eval(proc.stdout.split("REJECTED", 1)[1].strip())
     assert all(r > 0 for r in rejected), rejected
     assert json.loads((tmp_path / "out" / "summary.json").read_text())["covered_fraction"] > 0.0
+
+
+SMALL_TEAM = Path(__file__).parent / "scenarios" / "small_team.toml"
+
+
+def status_table(statuses, n, step_s=0.1):
+    """Each robot's latest status on a regular time grid: (times, [per grid time: list of status or None])."""
+    t0 = min(t for t, _ in statuses)
+    t1 = max(t for t, _ in statuses)
+    grid = np.arange(t0, t1, step_s * 1e6)
+    by_robot = [sorted((t, st) for t, st in statuses if st.robot_id == i) for i in range(n)]
+    rows, pointers = [], [0] * n
+    for g in grid:
+        row = []
+        for i in range(n):
+            seq = by_robot[i]
+            while pointers[i] + 1 < len(seq) and seq[pointers[i] + 1][0] <= g:
+                pointers[i] += 1
+            row.append(seq[pointers[i]] if seq and seq[pointers[i]][0] <= g else None)
+        rows.append(row)
+    return (grid - t0) / 1e6, rows
+
+
+def test_lossy_links_still_cover_and_connected_maps_agree(copulacov_cli, tmp_path):
+    out = tmp_path / "loss"
+    proc = copulacov_cli("launch", SMALL_TEAM, "--isolated", "--emulate-loss", "20", "--out", out, "--t-max", "90",
+                         "--no-plots")
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["coverage_time_s"] is not None, summary
+    statuses, _ = read_statuses(out / "run.lcmlog")
+    times, rows = status_table(statuses, 3)
+    scenario = copulacov.load_scenario(SMALL_TEAM)
+    r_hat = scenario.robots[0].communication_radius_m
+    steps_per_sync = round(0.1 / scenario.dt_s)
+    lags = []
+    connected_for = {}
+    for row in rows:
+        for i in range(3):
+            for j in range(i + 1, 3):
+                a, b = row[i], row[j]
+                if a is None or b is None:
+                    continue
+                close = np.hypot(a[1].x_m - b[1].x_m, a[1].y_m - b[1].y_m) <= r_hat
+                connected_for[(i, j)] = connected_for.get((i, j), 0) + 1 if close else 0
+                if connected_for[(i, j)] >= 5:  # linked for half a second: several sync periods
+                    lags.append(max(abs(x - y) for x, y in zip(a[1].layer_versions, b[1].layer_versions)))
+    assert len(lags) > 20
+    # One sync period plus one control tick of status skew on each side, for nearly every sample despite
+    # 20 % loss; a longer lag only where several consecutive datagrams were lost.
+    assert np.median(lags) <= steps_per_sync + 2, np.percentile(lags, [50, 90, 99])
+    assert np.percentile(lags, 95) <= 2 * steps_per_sync + 2, np.percentile(lags, [50, 90, 99])
+
+
+def test_killed_robot_restarts_and_recovers_the_team_map(copulacov_cli, tmp_path):
+    out = tmp_path / "kill"
+    proc = copulacov_cli("launch", SMALL_TEAM, "--isolated", "--out", out, "--t-max", "14", "--no-plots",
+                         "--set", "simulation.stop_at_full_coverage=false",
+                         "--set", "robot_defaults.communication_radius_m=5",
+                         "--kill-robot", "1@4", "--restart-robot", "1@7")
+    assert proc.returncode == 0, proc.stderr
+    statuses, _ = read_statuses(out / "run.lcmlog")
+    t0 = min(t for t, _ in statuses)
+    rel = [((t - t0) / 1e6, st) for t, st in statuses]
+    during = [st.robot_id for t, st in rel if 5.0 < t < 6.5]
+    assert 1 not in during and 0 in during and 2 in during  # the others carry on
+    after = [(t, st) for t, st in rel if st.robot_id == 1 and t > 7.0]
+    assert after
+    restart_t = after[0][0]
+    late = [(t, st) for t, st in after if t > restart_t + 2.0]
+    assert late
+    t, st = late[0]
+    dt = copulacov.load_scenario(SMALL_TEAM).dt_s
+    # Its own layer holds more sensing steps than it took since the restart: it came back from the peers.
+    assert st.layer_versions[1] > (t - restart_t) / dt + 20
+    peer = [s for tt, s in rel if s.robot_id == 0 and abs(tt - t) < 0.1]
+    assert peer and abs(peer[0].covered_fraction - st.covered_fraction) < 0.05

@@ -294,7 +294,8 @@ AttributeVector UtilityCopula::objective_bounds(double c1) const {
   AttributeVector eps(n);
   for (int j = 0; j < n; ++j) {
     const double u = indifference_[j];
-    eps[j] = c1 > u ? -std::log((c1 - u) / (1.0 - u)) : std::numeric_limits<double>::infinity();
+    // C1 can exceed 1 by an ulp; the bound is then 0, never a negative number.
+    eps[j] = c1 > u ? std::max(0.0, -std::log((c1 - u) / (1.0 - u))) : std::numeric_limits<double>::infinity();
   }
   return eps;
 }
