@@ -155,6 +155,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
         result = launch(
             args.scenario, out, mode=args.mode, t_max=args.t_max, overrides=args.set or [], lcm_url=args.lcm_url,
             plots=not args.no_plots, sim_args=sim_args, faults=faults, loss_percent=args.emulate_loss or 0.0,
+            viewer=args.viewer,
         )
     except LaunchError as e:
         print(f"copulacov: launch failed: {e}", file=sys.stderr)
@@ -243,6 +244,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "robot each step (reproduces `copulacov run` exactly)")
     la.add_argument("--isolated", action="store_true",
                     help="run everything inside a private network namespace so no LCM traffic leaves the machine")
+    la.add_argument("--viewer", action="store_true",
+                    help="show the live view (a window with a display, else PNG frames in OUT/view)")
     la.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario value (repeatable)")
     la.add_argument("--t-max", type=_positive_seconds, metavar="S", help="time limit in seconds")
     la.add_argument("--out", metavar="DIR", help="output folder (default: results/<scenario>-<mode>)")

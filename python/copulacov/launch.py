@@ -107,11 +107,13 @@ def launch(
     robot_args: list[str] | None = None,
     faults: list[tuple[str, int, float]] | None = None,
     loss_percent: float = 0.0,
+    viewer: bool = False,
 ) -> Result:
     """Starts the logger, the robots and the motion-capture simulator; waits for full coverage or the time
     limit; stops everything; writes ``summary.json``, ``run.npz``, the figures and ``run.lcmlog`` into ``out``.
 
-    ``faults`` injects failures for robustness studies: ``("kill", robot, t)`` kills robot ``robot``'s
+    ``viewer`` also starts ``copulacov view`` (a window when a display is available, else PNG frames in
+    ``out/view``). ``faults`` injects failures for robustness studies: ``("kill", robot, t)`` kills robot ``robot``'s
     process t seconds after the start, ``("restart", robot, t)`` starts it again (with empty maps: it must
     recover them from its peers). ``loss_percent`` drops that share of all UDP datagrams arriving in this
     network namespace (nftables; only inside ``--isolated``).
@@ -156,6 +158,15 @@ def launch(
         sim_argv += ["--t-max", repr(float(t_max))]
     sim = _Process("motion-capture simulator (copulacov-mocap-sim)", sim_argv, staging / "mocap-sim.stderr")
     everything = [logger, *robots, sim]
+    view = None
+    if viewer:
+        view_argv = [sys.executable, "-m", "copulacov", "view", "--scenario", str(scenario_path), "--lcm-url", lcm_url]
+        for o in overrides:
+            view_argv += ["--set", o]
+        if not os.environ.get("DISPLAY"):
+            view_argv += ["--frames", str(out / "view")]
+        view = _Process("viewer (copulacov view)", view_argv, staging / "viewer.stderr")
+        everything.append(view)
     start = time.perf_counter()
     failure: str | None = None
     try:
@@ -167,6 +178,8 @@ def launch(
         _publish_scenario(lcm_url, text, str(scenario_path), overrides, mode)
         for r in robots:
             r.start(env)
+        if view is not None:
+            view.start(env)
         time.sleep(0.2)
         sim.start(env)
         started = time.monotonic()
@@ -210,6 +223,8 @@ def launch(
         for r in robots:
             r.stop()
         sim.stop()
+        if view is not None:
+            view.stop(signal.SIGINT)
         logger.stop(signal.SIGINT)
         for p in everything:
             p.close()
