@@ -2,6 +2,7 @@
 // command and broadcasts all poses like a motion-capture system; keeps the true union coverage to end the run.
 //
 // Reads   COPULACOV_CMD_<id>  velocity_command_t  each robot's inputs
+//         COPULACOV_STATUS_<id> robot_status_t    real time: a robot reporting a complete map ends the run
 // Writes  COPULACOV_MOCAP     mocap_poses_t       every robot's pose: --rate-hz (real time) or one frame per
 //                                                 control step (lockstep)
 //
@@ -70,6 +71,7 @@ class MocapSim {
       const RobotConfig& r = scenario.robots[static_cast<size_t>(i)];
       poses_.push_back({r.position_m, wrap_to_two_pi(r.heading_rad)});
       lcm_.subscribe(command_channel(i), &MocapSim::on_command, this);
+      lcm_.subscribe(status_channel(i), &MocapSim::on_status, this);
     }
     commands_.assign(static_cast<size_t>(n), {0.0, 0.0});
     command_time_.assign(static_cast<size_t>(n), Clock::now());
@@ -97,12 +99,20 @@ class MocapSim {
     }
   }
 
+  // Real time: a robot whose fused map is complete means the team's own sensing covers everything (a copy
+  // never exceeds its owner's layer), even where the world's 100 Hz integration of the true poses lags a cell.
+  void on_status(const lcm::ReceiveBuffer* buffer, const std::string& channel) {
+    copulacov_msgs::robot_status_t msg;
+    if (!decode(buffer, channel, msg, rejections_)) return;
+    if (options_.mode == "realtime" && msg.active && msg.covered_fraction >= 1.0) team_covered_ = true;
+  }
+
   Frame frame(std::int64_t utime, bool last, bool noisy) {
     Frame f;
     f.utime = utime;
     f.step = step_;
     f.last = last;
-    f.covered_fraction = 1.0 - static_cast<double>(world_.union_uncovered_cells()) / world_.grid().cells();
+    f.covered_fraction = team_covered_ ? 1.0 : 1.0 - static_cast<double>(world_.union_uncovered_cells()) / world_.grid().cells();
     f.poses = poses_;
     f.tracked.assign(poses_.size(), true);
     if (noisy) {
@@ -129,7 +139,7 @@ class MocapSim {
   }
 
   bool finished(double t) const {
-    const bool covered = world_.union_uncovered_cells() == 0;
+    const bool covered = world_.union_uncovered_cells() == 0 || team_covered_;
     return (scenario_.simulation.stop_at_full_coverage && covered) || t >= t_max_s_ - 1e-9;
   }
 
@@ -178,6 +188,11 @@ class MocapSim {
       if (!paused || last) {
         const copulacov_msgs::mocap_poses_t msg = to_message(frame(wall_utime(), last, true));
         lcm_.publish(kMocapChannel, &msg);
+        // The last frame ends every robot's run: repeat it so that a lossy network cannot swallow it.
+        for (int repeat = 0; last && repeat < 5; ++repeat) {
+          lcm_.handleTimeout(20);
+          lcm_.publish(kMocapChannel, &msg);
+        }
       }
       next += std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(period));
       while (!g_stop) {
@@ -206,6 +221,7 @@ class MocapSim {
   std::vector<Clock::time_point> command_time_;
   std::int64_t step_ = 0;
   double t_max_s_ = 0.0;
+  bool team_covered_ = false;
   std::mt19937 rng_;
 };
 

@@ -300,8 +300,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ScenarioError, UserError) as e:
         print(f"copulacov: error: {e}", file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("copulacov: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as e:
+        print(f"copulacov: {e or 'interrupted'}", file=sys.stderr)
         return 130
 
 

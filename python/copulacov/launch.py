@@ -218,7 +218,12 @@ def launch(
     except KeyboardInterrupt:
         for p in reversed(everything):
             p.stop(signal.SIGINT)
-        raise
+        for p in everything:
+            p.close()
+        kept = out / "interrupted-run"
+        shutil.rmtree(kept, ignore_errors=True)
+        os.replace(staging, kept)  # the log so far, and each process's messages
+        raise KeyboardInterrupt(f"interrupted; the log so far is in {kept}") from None
     finally:
         for r in robots:
             r.stop()

@@ -148,8 +148,14 @@ def replay(
         # Real time: the coverage is the simulator's truth at its frame rate, not a re-integration at dt.
         arrays["covered_fraction"] = sample_world
         metrics["covered_fraction"] = float(world_covered[-1])
+        # Full coverage: the world's union, or (reported by the simulator in its frames, and seen in the
+        # robots' statuses) the first robot whose fused map is complete: its copies never exceed their owners'
+        # layers, so the team's own sensing covers everything then.
         reached = [f[0] for f, c in zip(frames, world_covered) if c >= 1.0]
-        metrics["coverage_time_s"] = (reached[0] - frames[0][0]) / 1e6 if reached else None
+        reached += [t for i in range(n) for t, _, st in statuses[i] if st.active and st.covered_fraction >= 1.0]
+        metrics["coverage_time_s"] = (min(reached) - frames[0][0]) / 1e6 if reached else None
+        if reached:
+            metrics["covered_fraction"] = 1.0
     cov = metrics["coverage_time_s"]
     arrays["coverage_time_s"] = np.asarray(np.nan if cov is None else cov)
     # Map traffic as each robot counted it (its last status), per second of the run's own time.

@@ -67,9 +67,10 @@ def test_replay_rebuilds_the_same_outputs(copulacov_cli, tmp_path):
     assert (tmp_path / "replay" / "trajectories.png").exists()
 
 
-def test_realtime_run_respects_limits_and_covers(copulacov_cli, tmp_path):
+@pytest.mark.parametrize("name, robots", [("experiment1.toml", 3), ("experiment2.toml", 4)])
+def test_realtime_run_respects_limits_and_covers(copulacov_cli, tmp_path, name, robots):
     out = tmp_path / "rt"
-    proc = copulacov_cli("launch", SCENARIOS / "experiment1.toml", "--isolated", "--out", out, "--t-max", "6",
+    proc = copulacov_cli("launch", SCENARIOS / name, "--isolated", "--out", out, "--t-max", "6",
                          "--no-plots", "--mocap-noise-m", "0.002")
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((out / "summary.json").read_text())
@@ -77,13 +78,13 @@ def test_realtime_run_respects_limits_and_covers(copulacov_cli, tmp_path):
     assert summary["covered_fraction"] > 0.02
     assert all(b > 0 for b in summary["map_sync_bytes_per_robot"])
     statuses, frames = read_statuses(out / "run.lcmlog")
-    scenario = copulacov.load_scenario(SCENARIOS / "experiment1.toml")
+    scenario = copulacov.load_scenario(SCENARIOS / name)
     for _, st in statuses:
         robot = scenario.robots[st.robot_id]
         assert abs(st.u1_mps) <= robot.speed_gain_mps + 1e-12
         assert abs(st.u2_radps) <= robot.turn_gain_radps + 1e-12
     # About one status per control period (dt = 0.01 s) per robot.
-    per_robot = [sum(1 for _, st in statuses if st.robot_id == i) for i in range(3)]
+    per_robot = [sum(1 for _, st in statuses if st.robot_id == i) for i in range(robots)]
     assert all(400 <= c <= 700 for c in per_robot), per_robot
     assert 400 <= len(frames) <= 700  # 100 Hz
 
