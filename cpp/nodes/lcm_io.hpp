@@ -3,11 +3,13 @@
 // to network input: a malformed message is counted, reported once per kind, and ignored.
 
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <map>
 #include <string>
 #include <vector>
 
+#include <CLI/CLI.hpp>
 #include <lcm/lcm-cpp.hpp>
 
 #include "copulacov/controller.hpp"
@@ -70,6 +72,10 @@ void check_command(const copulacov_msgs::velocity_command_t& msg, int robots);
 
 /// Waits up to `timeout_ms` for traffic on any of these LCM instances and handles what arrived.
 void handle_any(const std::vector<lcm::LCM*>& instances, int timeout_ms);
+
+/// Runs a node's main: parses the command line (usage errors exit 2), then `body()`; a bad input
+/// (InputError: scenario, option, URL) is one line on stderr and exit code 2.
+int run_node(const std::string& name, CLI::App& app, int argc, char** argv, const std::function<int()>& body);
 
 /// Wall-clock microseconds since the epoch.
 std::int64_t wall_utime();

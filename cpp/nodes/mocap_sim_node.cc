@@ -50,11 +50,6 @@ struct Options {
   std::vector<std::string> overrides;
 };
 
-std::vector<SensorModel> sensors_of(const Scenario& scenario) {
-  std::vector<SensorModel> sensors;
-  for (const RobotConfig& r : scenario.robots) sensors.push_back({r.sensing_peak, r.sensing_radius_m});
-  return sensors;
-}
 
 class MocapSim {
  public:
@@ -63,7 +58,7 @@ class MocapSim {
         scenario_(scenario),
         lcm_(options.lcm_url),
         rejections_("copulacov-mocap-sim"),
-        world_(scenario.domain.grid, scenario.domain.c_star, sensors_of(scenario)),
+        world_(scenario.domain.grid, scenario.domain.c_star, sensor_models(scenario)),
         rng_(options.seed) {
     if (!lcm_.good()) throw InputError("--lcm-url " + options.lcm_url + ": LCM could not start");
     const int n = static_cast<int>(scenario.robots.size());
@@ -247,20 +242,11 @@ int main(int argc, char** argv) {
   app.add_option("--command-timeout-s", options.command_timeout_s, "real time: a robot without a command for this long stops")
       ->check(CLI::PositiveNumber);
   app.add_option("--set", options.overrides, "override a scenario value, KEY=VALUE (repeatable)");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? 0 : 2;
-  }
-  try {
+  return run_node("copulacov-mocap-sim", app, argc, argv, [&] {
     const copulacov::Scenario scenario = copulacov::load_scenario_file(options.scenario, options.overrides);
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
     MocapSim sim(options, scenario);
     return sim.run();
-  } catch (const copulacov::InputError& e) {
-    std::fprintf(stderr, "copulacov-mocap-sim: error: %s\n", e.what());
-    return 2;
-  }
+  });
 }

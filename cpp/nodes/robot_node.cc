@@ -345,13 +345,7 @@ int main(int argc, char** argv) {
   app.add_option("--round-timeout-s", options.round_timeout_s, "lockstep: give up waiting for a neighbour after this")
       ->check(CLI::PositiveNumber);
   app.add_option("--set", options.overrides, "override a scenario value, KEY=VALUE (repeatable)");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? 0 : 2;
-  }
-  try {
+  return run_node("copulacov-robot", app, argc, argv, [&] {
     const copulacov::Scenario scenario = copulacov::load_scenario_file(options.scenario, options.overrides);
     if (options.robot < 0 || options.robot >= static_cast<int>(scenario.robots.size())) {
       throw copulacov::InputError("--robot " + std::to_string(options.robot) + ": the scenario has robots 0 to " +
@@ -361,8 +355,5 @@ int main(int argc, char** argv) {
     std::signal(SIGTERM, on_signal);
     RobotNode node(options, scenario);
     return node.run();
-  } catch (const copulacov::InputError& e) {
-    std::fprintf(stderr, "copulacov-robot: error: %s\n", e.what());
-    return 2;
-  }
+  });
 }

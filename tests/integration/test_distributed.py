@@ -232,3 +232,26 @@ def test_killed_robot_restarts_and_recovers_the_team_map(copulacov_cli, tmp_path
     assert st.layer_versions[1] > (t - restart_t) / dt + 20
     peer = [s for tt, s in rel if s.robot_id == 0 and abs(tt - t) < 0.1]
     assert peer and abs(peer[0].covered_fraction - st.covered_fraction) < 0.05
+
+
+@pytest.mark.parametrize(
+    "node, args, fragment",
+    [
+        ("copulacov-robot", ["--robot", "0"], "--scenario"),
+        ("copulacov-robot", ["--scenario", "{scenario}", "--robot", "9"], "--robot 9"),
+        ("copulacov-robot", ["--scenario", "{bad}", "--robot", "0"], "dt_s"),
+        ("copulacov-mocap-sim", ["--scenario", "{scenario}", "--mode", "sideways"], "--mode"),
+        ("copulacov-mocap-sim", ["--scenario", "{scenario}", "--dropout", "2"], "--dropout"),
+    ],
+)
+def test_node_command_line_mistakes_exit_2(tmp_path, node, args, fragment):
+    import subprocess
+
+    from copulacov.nodes import node_executable
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text((SCENARIOS / "experiment1.toml").read_text().replace("dt_s = 0.01", "dt_s = -1"))
+    argv = [a.format(scenario=SCENARIOS / "experiment1.toml", bad=bad) for a in args]
+    proc = subprocess.run([node_executable(node), *argv], capture_output=True, text=True, timeout=30)
+    assert proc.returncode == 2, proc.stderr
+    assert fragment in proc.stderr

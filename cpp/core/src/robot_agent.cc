@@ -10,11 +10,6 @@
 namespace copulacov {
 namespace {
 
-std::vector<SensorModel> sensors_of(const Scenario& scenario) {
-  std::vector<SensorModel> sensors;
-  for (const RobotConfig& r : scenario.robots) sensors.push_back({r.sensing_peak, r.sensing_radius_m});
-  return sensors;
-}
 
 const RobotConfig& checked_robot(const Scenario& scenario, int self) {
   if (self < 0 || self >= static_cast<int>(scenario.robots.size())) {
@@ -54,7 +49,7 @@ RobotAgent::RobotAgent(const Scenario& scenario, int self)
       self_(self),
       controller_(checked_robot(scenario, self), scenario.domain, scenario.controller),
       maps_(scenario.domain.grid, scenario.domain.c_star, static_cast<int>(scenario.robots.size())),
-      sensors_(sensors_of(scenario)) {
+      sensors_(sensor_models(scenario)) {
   const size_t n = scenario.robots.size();
   cell_versions_.assign(n, std::vector<std::int64_t>(static_cast<size_t>(scenario.domain.grid.cells()), 0));
   peer_versions_.assign(n, std::vector<std::int64_t>(n, 0));
@@ -82,17 +77,7 @@ void RobotAgent::sense(const Vector2d& position, double dt_s) {
 }
 
 SharingView RobotAgent::sharing(const std::vector<Vector2d>& positions) const {
-  const int n = static_cast<int>(scenario_.robots.size());
-  std::vector<std::vector<int>> links(static_cast<size_t>(n));
-  for (int i = 0; i < n; ++i) {
-    for (int j = i + 1; j < n; ++j) {
-      const double range = link_radius(scenario_.robots[static_cast<size_t>(i)], scenario_.robots[static_cast<size_t>(j)]);
-      if ((positions[static_cast<size_t>(i)] - positions[static_cast<size_t>(j)]).squaredNorm() <= range * range) {
-        links[static_cast<size_t>(i)].push_back(j);
-        links[static_cast<size_t>(j)].push_back(i);
-      }
-    }
-  }
+  const std::vector<std::vector<int>> links = link_graph(scenario_, positions);
   SharingView view;
   view.group = {self_};
   for (const auto& group : sharing_groups(links, scenario_.simulation.map_sharing)) {

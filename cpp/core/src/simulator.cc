@@ -10,11 +10,6 @@
 namespace copulacov {
 namespace {
 
-std::vector<SensorModel> sensors_of(const Scenario& scenario) {
-  std::vector<SensorModel> sensors;
-  for (const RobotConfig& r : scenario.robots) sensors.push_back({r.sensing_peak, r.sensing_radius_m});
-  return sensors;
-}
 
 // Least value of ‖d0 + τ·delta‖_P over τ ∈ [0, 1]: the closest approach along one straight Euler segment.
 double closest_approach(const Vector2d& d0, const Vector2d& delta, const Matrix2d& P) {
@@ -38,18 +33,7 @@ RunRecorder::RunRecorder(const Scenario& scenario)
 }
 
 std::vector<std::vector<int>> RunRecorder::links(const std::vector<Vector2d>& positions) const {
-  const int n = static_cast<int>(positions.size());
-  std::vector<std::vector<int>> neighbours(static_cast<size_t>(n));
-  for (int i = 0; i < n; ++i) {
-    for (int j = i + 1; j < n; ++j) {
-      const double range = link_radius(scenario_.robots[static_cast<size_t>(i)], scenario_.robots[static_cast<size_t>(j)]);
-      if ((positions[static_cast<size_t>(i)] - positions[static_cast<size_t>(j)]).squaredNorm() <= range * range) {
-        neighbours[static_cast<size_t>(i)].push_back(j);
-        neighbours[static_cast<size_t>(j)].push_back(i);
-      }
-    }
-  }
-  return neighbours;
+  return link_graph(scenario_, positions);
 }
 
 void RunRecorder::check(double t, const std::vector<Pose>& before, const std::vector<Pose>& after) {
@@ -149,7 +133,7 @@ SimulationRecord RunRecorder::finish(double coverage_time_s, std::int64_t steps,
 
 Simulator::Simulator(const Scenario& scenario)
     : scenario_(scenario),
-      maps_(scenario.domain.grid, scenario.domain.c_star, sensors_of(scenario)),
+      maps_(scenario.domain.grid, scenario.domain.c_star, sensor_models(scenario)),
       recorder_(scenario) {
   const size_t n = scenario_.robots.size();
   controllers_.reserve(n);
@@ -214,7 +198,7 @@ SimulationRecord evaluate_run(const Scenario& scenario, const std::vector<std::v
   }
   const double dt = scenario.simulation.dt_s;
   RunRecorder recorder(scenario);
-  TeamMaps world(scenario.domain.grid, scenario.domain.c_star, sensors_of(scenario));  // the union only
+  TeamMaps world(scenario.domain.grid, scenario.domain.c_star, sensor_models(scenario));  // the union only
   double coverage_time = -1.0;
   auto covered = [&] { return 1.0 - static_cast<double>(world.union_uncovered_cells()) / world.grid().cells(); };
   const auto steps = static_cast<std::int64_t>(poses.size()) - 1;

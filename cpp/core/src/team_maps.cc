@@ -5,6 +5,27 @@
 
 namespace copulacov {
 
+std::vector<SensorModel> sensor_models(const Scenario& scenario) {
+  std::vector<SensorModel> sensors;
+  for (const RobotConfig& r : scenario.robots) sensors.push_back({r.sensing_peak, r.sensing_radius_m});
+  return sensors;
+}
+
+std::vector<std::vector<int>> link_graph(const Scenario& scenario, const std::vector<Vector2d>& positions) {
+  const int n = static_cast<int>(positions.size());
+  std::vector<std::vector<int>> neighbours(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    for (int j = i + 1; j < n; ++j) {
+      const double range = link_radius(scenario.robots[static_cast<size_t>(i)], scenario.robots[static_cast<size_t>(j)]);
+      if ((positions[static_cast<size_t>(i)] - positions[static_cast<size_t>(j)]).squaredNorm() <= range * range) {
+        neighbours[static_cast<size_t>(i)].push_back(j);
+        neighbours[static_cast<size_t>(j)].push_back(i);
+      }
+    }
+  }
+  return neighbours;
+}
+
 std::vector<std::vector<int>> connected_components(const std::vector<std::vector<int>>& neighbours) {
   const int n = static_cast<int>(neighbours.size());
   std::vector<int> label(static_cast<size_t>(n), -1);

@@ -17,6 +17,12 @@ struct SensorModel {
   double radius_m = 1.0;  ///< R̃_i
 };
 
+/// The sensing model (27) of every robot of a scenario.
+std::vector<SensorModel> sensor_models(const Scenario& scenario);
+
+/// The communication graph: robots i and j are linked when ‖x_i − x_j‖ ≤ R̂_ij (SPEC §4), as neighbour lists.
+std::vector<std::vector<int>> link_graph(const Scenario& scenario, const std::vector<Vector2d>& positions);
+
 /// Groups of robots that merge maps this step, from the link adjacency and the `map_sharing` option.
 /// Only groups of two or more robots are returned.
 std::vector<std::vector<int>> sharing_groups(const std::vector<std::vector<int>>& neighbours, MapSharing option);
