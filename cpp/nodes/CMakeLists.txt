@@ -1,5 +1,4 @@
 # LCM executables: thin adapters between messages and the core (robot_agent.hpp, simulator.hpp).
-find_package(CLI11 CONFIG REQUIRED)
 
 add_library(copulacov_node_common STATIC lcm_io.cc)
 target_link_libraries(copulacov_node_common PUBLIC copulacov::core copulacov::scenario copulacov_msgs lcm-static
