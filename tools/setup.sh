@@ -43,11 +43,11 @@ if [[ ! -x .venv/bin/python ]]; then
   "$python" -m venv .venv
 fi
 pip=(.venv/bin/python -m pip install --quiet --disable-pip-version-check)
-requirements=(scikit-build-core pybind11 numpy matplotlib lcm==1.5.3)
+requirements=(scikit-build-core pybind11 numpy matplotlib lcm==1.5.3 tqdm)
 if [[ $dev == 1 ]]; then
-  requirements+=(pytest hypothesis)
+  requirements+=(pytest hypothesis "dask[distributed]")
 fi
 "${pip[@]}" "${requirements[@]}"
 echo "setup: building and installing copulacov into .venv"
-"${pip[@]}" --no-build-isolation --no-deps .
+"${pip[@]}" --no-build-isolation --no-deps --config-settings=cmake.define.COPULACOV_REQUIRE_NODES=ON .
 echo "setup: done; the command is .venv/bin/copulacov"

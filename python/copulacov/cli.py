@@ -207,6 +207,45 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be at least 1")
+    return value
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    import os
+    import time
+
+    from copulacov.sweep import SweepError, load_sweep, run_sweep
+
+    start = time.perf_counter()
+    try:
+        sweep = load_sweep(args.sweep)  # validates every trial's overrides before anything runs
+        if args.executor == "local" and args.scheduler:
+            raise SweepError("--scheduler applies to --executor dask only")
+        out = Path(args.out) if args.out else Path("results") / sweep.name
+        outcome = run_sweep(
+            sweep, out, workers=args.workers or os.cpu_count() or 1, resume=args.resume,
+            executor=args.executor, scheduler=args.scheduler, progress=not args.no_progress,
+        )
+    except SweepError as e:
+        raise UserError(str(e)) from None
+    except OSError as e:
+        raise UserError(f"{e.filename or args.out}: cannot write there ({e.strerror or e})") from None
+    print(
+        f"{sweep.name}: {len(sweep.trials)} trials x {sweep.runs_per_trial} runs: "
+        f"{len(outcome.ran)} run now, {len(outcome.skipped)} kept from before, "
+        f"{time.perf_counter() - start:.1f} s wall"
+    )
+    print(f"wrote {out}/runs/ and " + ", ".join(str(p) for p in outcome.report))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="copulacov",
@@ -287,6 +326,25 @@ def build_parser() -> argparse.ArgumentParser:
     vw.add_argument("--every", type=_positive_seconds, default=1.0, metavar="S", help="seconds between frames")
     vw.add_argument("--duration", type=_positive_seconds, metavar="S", help="stop after this many seconds")
     vw.set_defaults(handler=cmd_view)
+
+    sw = sub.add_parser(
+        "sweep", help="run a parameter sweep (trials x seeded perturbed runs) and write a report table",
+        description="Run every trial of a sweep file (a list of trials or a grid of scenario overrides), "
+        "runs_per_trial times each with seeded perturbations of the initial conditions; write each run to "
+        "OUT/runs/trial-XXX/run-YYY.json as it finishes and the report OUT/table.csv, OUT/table.md and "
+        "OUT/coverage_times.png at the end. Ctrl-C stops cleanly; --resume continues.",
+    )
+    sw.add_argument("sweep", help="sweep TOML file, e.g. sweeps/paper_table3.toml")
+    sw.add_argument("--workers", type=_positive_int, metavar="N",
+                    help="parallel simulations (threads; default: the number of CPUs)")
+    sw.add_argument("--out", metavar="DIR", help="output folder (default: results/<sweep name>)")
+    sw.add_argument("--resume", action="store_true",
+                    help="keep the runs already finished in OUT and run only the missing or invalid ones")
+    sw.add_argument("--executor", choices=["local", "dask"], default="local",
+                    help="local threads (default) or a Dask cluster (pip install copulacov[dask])")
+    sw.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786")
+    sw.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    sw.set_defaults(handler=cmd_sweep)
     return parser
 
 

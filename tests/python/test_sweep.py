@@ -1,0 +1,234 @@
+"""Parameter sweeps (SPEC §6–§7): run files, report, reproducible perturbations, resume, interruption, CLI."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import pytest
+from copulacov.sweep import SweepError, load_sweep, run_sweep
+from scenario_texts import SMALL_SCENARIO
+
+SWEEP = """
+name = "tiny"
+scenario = "small.toml"
+paper_table = "paper.csv"
+runs_per_trial = 3
+
+[overrides]
+simulation.t_max_s = 10.0
+
+[perturbation]
+heading_std_rad = 0.05
+position_std_m = 0.01
+seed = 7
+
+[[trials]]
+id = 1
+label = "delta 1"
+robot_defaults.delta = 1.0
+
+[[trials]]
+id = 2
+robot_defaults.delta = 2.0
+robot_defaults.indifference = [0.01, 0.9, 0.01, 0.01]
+"""
+
+PAPER = "trial,paper_time_s,paper_covered_pct\n1,8.5,100\n2,10,97.5\n"
+
+
+@pytest.fixture
+def sweep_path(tmp_path: Path) -> Path:
+    (tmp_path / "small.toml").write_text(SMALL_SCENARIO)
+    (tmp_path / "paper.csv").write_text(PAPER)
+    path = tmp_path / "tiny.toml"
+    path.write_text(SWEEP)
+    return path
+
+
+def _run_files(out: Path) -> list[Path]:
+    return sorted((out / "runs").glob("trial-*/run-*.json"))
+
+
+def test_sweep_writes_runs_and_report(sweep_path, tmp_path):
+    out = tmp_path / "out"
+    outcome = run_sweep(load_sweep(sweep_path), out, workers=2, progress=False)
+    assert len(outcome.ran) == 6 and not outcome.skipped
+    files = _run_files(out)
+    assert [f.relative_to(out).as_posix() for f in files] == [
+        f"runs/trial-{t:03d}/run-{r:03d}.json" for t in (1, 2) for r in range(3)
+    ]
+    record = json.loads(files[0].read_text())
+    assert record["trial"] == 1 and record["run"] == 0 and record["summary"]["simulated_s"] <= 10.0 + 1e-9
+    assert not list(out.rglob("*.tmp"))
+    with (out / "table.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert [r["trial"] for r in rows] == ["1", "2"]
+    assert (
+        rows[0]["runs"] == "3" and rows[0]["paper_time_s"] == "8.5" and rows[1]["paper_covered_pct"] == "97.5"
+    )
+    md = (out / "table.md").read_text()
+    assert md.count("\n| 1 | delta 1 |") == 1 and md.count("\n| 2 |") == 1 and "paper: time_s" in md
+    assert (out / "coverage_times.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_single_run_report(sweep_path, tmp_path):
+    sweep_path.write_text(SWEEP.replace("runs_per_trial = 3", "runs_per_trial = 1"))
+    out = tmp_path / "out"
+    run_sweep(load_sweep(sweep_path), out, progress=False)
+    with (out / "table.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 2 and {"time_s", "covered_pct", "proximity_pct", "collisions"} <= set(rows[0])
+
+
+def test_perturbations_are_reproducible(sweep_path):
+    a, b = load_sweep(sweep_path), load_sweep(sweep_path)
+    assert [s.overrides for s in a.runs] == [s.overrides for s in b.runs]
+    by = {(s.trial.id, s.run): s.overrides for s in a.runs}
+    assert "robots[0].heading_rad" not in by[(1, 0)]  # run 0 is the nominal initial condition
+    h = [by[(1, r)].get("robots[0].heading_rad") for r in (1, 2)]
+    assert h[0] != h[1] and all(abs(x - 0.5) < 0.5 for x in h)
+    assert by[(1, 1)]["robots[2].position_m"] != by[(1, 2)]["robots[2].position_m"]
+    # common random numbers: run r is perturbed alike in every trial
+    assert by[(1, 1)]["robots[1].heading_rad"] == by[(2, 1)]["robots[1].heading_rad"]
+    sweep_path.write_text(SWEEP.replace("seed = 7", "seed = 8"))
+    assert load_sweep(sweep_path).runs[1].overrides != a.runs[1].overrides
+
+
+def test_resume_reruns_only_missing_runs(sweep_path, tmp_path):
+    out = tmp_path / "out"
+    sweep = load_sweep(sweep_path)
+    run_sweep(sweep, out, workers=2, progress=False)
+    with pytest.raises(SweepError, match="--resume"):
+        run_sweep(sweep, out, progress=False)  # never overwrites finished runs silently
+    victim = out / "runs" / "trial-002" / "run-001.json"
+    victim.unlink()
+    broken = out / "runs" / "trial-001" / "run-002.json"
+    broken.write_text("{ half written")
+    before = {f: f.stat().st_mtime_ns for f in _run_files(out) if f != broken}
+    outcome = run_sweep(sweep, out, workers=2, resume=True, progress=False)
+    assert sorted(outcome.ran) == [(1, 2), (2, 1)] and len(outcome.skipped) == 4
+    assert victim.exists() and json.loads(broken.read_text())["run"] == 2
+    assert all(f.stat().st_mtime_ns == m for f, m in before.items())
+
+
+def test_interruption_keeps_finished_runs(sweep_path, tmp_path):
+    out = tmp_path / "out"
+    sweep = load_sweep(sweep_path)
+    done = []
+
+    def hook(spec, record):
+        done.append((spec.trial.id, spec.run))
+        if len(done) == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt, match="--resume"):
+        run_sweep(sweep, out, workers=1, progress=False, on_run_done=hook)
+    kept = _run_files(out)
+    assert 2 <= len(kept) < 6 and not (out / "table.csv").exists()
+    outcome = run_sweep(sweep, out, workers=2, resume=True, progress=False)
+    assert len(outcome.skipped) == len(kept) and len(outcome.ran) == 6 - len(kept)
+    assert (out / "table.csv").exists()
+
+
+def test_grid_is_a_cartesian_product(sweep_path):
+    text = SWEEP.split("[[trials]]")[0] + (
+        '[grid]\nrobot_defaults.delta = [0.5, 1.0, 2.0]\n"simulation.map_sharing" = ["component", "none"]\n'
+    )
+    sweep_path.write_text(text)
+    sweep = load_sweep(sweep_path)
+    assert [t.id for t in sweep.trials] == [1, 2, 3, 4, 5, 6] and len(sweep.runs) == 18
+    assert sweep.trials[1].overrides == {"robot_defaults.delta": 0.5, "simulation.map_sharing": "none"}
+
+
+def test_cli_sweep(run_cli, sweep_path, tmp_path):
+    out = tmp_path / "cli"
+    proc = run_cli("sweep", sweep_path, "--workers", "2", "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    assert len(_run_files(out)) == 6 and (out / "table.md").exists()
+    assert "6 run now" in proc.stdout and "run/s" in proc.stderr  # tqdm's progress bar
+    proc = run_cli("sweep", sweep_path, "--out", out, "--resume", "--no-progress")
+    assert proc.returncode == 0 and "0 run now, 6 kept" in proc.stdout
+
+
+@pytest.mark.parametrize(
+    "edit, fragment",
+    [
+        (lambda s: "bogus = 1\n" + s, "unknown key 'bogus' (known: name"),
+        (lambda s: s.replace("seed = 7", "seed = 7\nsigma = 1"), "perturbation: unknown key 'sigma'"),
+        (lambda s: s.replace("robot_defaults.delta = 2.0", "robot_defaults.deltaa = 2.0"), "trial 2"),
+        (lambda s: s.replace("robot_defaults.delta = 1.0", "robot_defaults.delta = -1.0"), "trial 1"),
+        (lambda s: s.replace('"small.toml"', '"nope.toml"'), "no such file"),
+        (lambda s: s.replace("runs_per_trial = 3", "runs_per_trial = 0"), "runs_per_trial"),
+        (lambda s: s.replace("seed = 7", ""), "seed is required"),
+        (lambda s: s.replace("id = 2", "id = 1"), "trial id 1 appears more than once"),
+        (lambda s: s.replace("[[trials]]", "[[trial]]"), "unknown key 'trial'"),
+        (lambda s: s + "\n[grid]\nrobot_defaults.delta = [1.0]\n", "exactly one of"),
+        (lambda s: s + "\n[[[oops", "invalid TOML"),
+        (lambda s: s.replace('"paper.csv"', '"missing.csv"'), "paper_table"),
+    ],
+)
+def test_cli_rejects_bad_sweep_files(run_cli, sweep_path, tmp_path, edit, fragment):
+    sweep_path.write_text(edit(SWEEP))
+    out = tmp_path / "never"
+    proc = run_cli("sweep", sweep_path, "--out", out)
+    assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+    assert fragment in proc.stderr
+    assert not out.exists()
+
+
+def test_cli_dask_needs_scheduler(run_cli, sweep_path, tmp_path):
+    proc = run_cli("sweep", sweep_path, "--executor", "dask", "--out", tmp_path / "o")
+    assert proc.returncode == 2 and "--scheduler" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_dask_missing_says_how_to_install(sweep_path, tmp_path, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "distributed", None)  # as if not installed
+    with pytest.raises(SweepError, match=r"pip install copulacov\[dask\]"):
+        run_sweep(load_sweep(sweep_path), tmp_path / "o", executor="dask", scheduler="tcp://127.0.0.1:1")
+
+
+def _comparable(out: Path) -> dict:
+    records = {}
+    for f in _run_files(out):
+        summary = json.loads(f.read_text())["summary"]
+        records[f.relative_to(out).as_posix()] = {
+            k: v for k, v in summary.items() if k not in ("wall_s", "realtime_factor")
+        }
+    return records
+
+
+def test_dask_executor_matches_local(run_cli, sweep_path, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    sweep = load_sweep(sweep_path)
+    run_sweep(sweep, tmp_path / "local", workers=2, progress=False)
+    with distributed.LocalCluster(
+        n_workers=1,
+        threads_per_worker=2,
+        processes=False,
+        protocol="tcp://",
+        host="127.0.0.1",
+        scheduler_port=0,
+        dashboard_address=None,
+    ) as cluster:
+        run_sweep(
+            sweep, tmp_path / "dask", executor="dask", scheduler=cluster.scheduler_address, progress=False
+        )
+        proc = run_cli(
+            "sweep",
+            sweep_path,
+            "--executor",
+            "dask",
+            "--scheduler",
+            cluster.scheduler_address,
+            "--out",
+            tmp_path / "dask-cli",
+            "--no-progress",
+        )
+        assert proc.returncode == 0, proc.stderr
+    local, dask = _comparable(tmp_path / "local"), _comparable(tmp_path / "dask")
+    assert len(local) == 6 and local == dask == _comparable(tmp_path / "dask-cli")
