@@ -274,7 +274,7 @@ def build_parser() -> argparse.ArgumentParser:
     la = sub.add_parser(
         "launch",
         help="run the distributed system: motion-capture simulator, one process per robot, LCM logger",
-        description="Start copulacov-mocap-sim, one copulacov-robot per robot and lcm-logger; wait for full "
+        description="Start copulacov-mocap-sim, one copulacov-robot per robot and an LCM logger; wait for full "
         "coverage or the time limit; stop everything; write summary.json, run.npz, the figures and run.lcmlog.",
     )
     la.add_argument("scenario", help="scenario TOML file")
