@@ -1,0 +1,97 @@
+// Google Benchmark micro-benchmarks of the per-step kernels (never timed assertions in tests).
+//   cmake -S . -B build/bench -DCOPULACOV_BUILD_BENCHMARKS=ON && cmake --build build/bench
+//   build/bench/bench/copulacov_micro_kernels
+// `TouchDisk` is the floor: reading every cell of one sensing disk once. The other kernels are compared to it.
+#include <benchmark/benchmark.h>
+
+#include <random>
+
+#include "copulacov/controller.hpp"
+#include "copulacov/copula.hpp"
+#include "copulacov/coverage_grid.hpp"
+#include "copulacov/team_maps.hpp"
+
+namespace copulacov {
+namespace {
+
+GridGeometry paper_grid() {
+  GridGeometry g;
+  g.origin = {0.0, 0.0};
+  g.spacing = 0.1;
+  g.nx = 101;
+  g.ny = 101;
+  return g;
+}
+
+// A map covered except for a few random holes (the end phase of a run, the hardest for the search).
+CoverageMap mostly_covered(const GridGeometry& grid, double uncovered_share) {
+  CoverageMap map(grid, 1.0);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> coin(0.0, 1.0);
+  for (int cell = 0; cell < grid.cells(); ++cell) map.set(cell, coin(rng) < uncovered_share ? 0.5 : 1.5);
+  return map;
+}
+
+void TouchDisk(benchmark::State& state) {
+  const GridGeometry grid = paper_grid();
+  GridValues q = GridValues::Constant(grid.nx, grid.ny, 0.5);
+  for (auto _ : state) {
+    double sum = 0.0;
+    grid.for_each_in_disk({5.03, 4.97}, 1.0, [&](int cell, double, double, double) { sum += q.data()[cell]; });
+    benchmark::DoNotOptimize(sum);
+  }
+}
+BENCHMARK(TouchDisk);
+
+void AddSensing(benchmark::State& state) {
+  const GridGeometry grid = paper_grid();
+  GridValues q = GridValues::Zero(grid.nx, grid.ny);
+  for (auto _ : state) add_sensing(grid, q, {5.03, 4.97}, 1.0, 1.0, 1e-9);
+  benchmark::DoNotOptimize(q.data());
+}
+BENCHMARK(AddSensing);
+
+void RobotMapsOwnSensing(benchmark::State& state) {
+  const GridGeometry grid = paper_grid();
+  RobotMaps maps(grid, 1.0, static_cast<int>(state.range(0)));
+  const SensorModel sensor{1.0, 1.0};
+  for (auto _ : state) maps.add_sensing(0, {5.03, 4.97}, sensor, 1e-9);
+}
+BENCHMARK(RobotMapsOwnSensing)->Arg(3)->Arg(20);
+
+void CoverageDirection(benchmark::State& state) {
+  const GridGeometry grid = paper_grid();
+  const CoverageMap map = mostly_covered(grid, 0.5);
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(coverage_direction(grid, map.values(), 1.0, {5.03, 4.97}, 1.0, 1.0, &map.blocks()));
+  }
+}
+BENCHMARK(CoverageDirection);
+
+void NearestUncovered(benchmark::State& state) {
+  const GridGeometry grid = paper_grid();
+  const CoverageMap map = mostly_covered(grid, static_cast<double>(state.range(1)) / 1000.0);
+  const auto method = state.range(0) == 0 ? NearestUncoveredMethod::kDiamond : NearestUncoveredMethod::kEuclidean;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(find_nearest_uncovered(grid, map.values(), 1.0, {5.03, 4.97}, 14.14, {5.0, 5.0},
+                                                    method, &map.blocks()));
+  }
+}
+// method (0 diamond, 1 euclidean) × uncovered share in ‰.
+BENCHMARK(NearestUncovered)->Args({0, 1})->Args({0, 100})->Args({1, 1})->Args({1, 100});
+
+void GoalAndWeights(benchmark::State& state) {
+  AttributeVector u(4);
+  u << 0.3, 0.65, 0.01, 0.01;
+  const UtilityCopula copula(u, make_frank_generator(1.0));
+  AttributeVector v(4);
+  v << 0.2, 0.0, 0.6, 0.01;
+  AttributeVector weights;
+  for (auto _ : state) benchmark::DoNotOptimize(copula.goal_and_weights(v, &weights));
+}
+BENCHMARK(GoalAndWeights);
+
+}  // namespace
+}  // namespace copulacov
+
+BENCHMARK_MAIN();
