@@ -363,6 +363,31 @@ TEST(CoverageGrid, EuclideanMatchesBruteForceNearestOnRandomMaps) {
   }
 }
 
+TEST(CoverageGrid, SearchesOnLargeSparseGridsMatchBruteForce) {
+  // Grids spanning many 64×64 super-blocks, nearly covered: the two-level index must prune exactly.
+  std::mt19937 rng(14);
+  for (int trial = 0; trial < 40; ++trial) {
+    const double h = 0.1;
+    const GridGeometry g = make_grid({uniform(rng, -3, 3), uniform(rng, -3, 3)}, h, uniform_int(rng, 130, 300),
+                                     uniform_int(rng, 130, 300));
+    const double density = std::vector<double>{0.00002, 0.0002, 0.002, 0.02}[static_cast<size_t>(trial % 4)];
+    const GridValues q = random_map(rng, g, 1.0, density);
+    const UncoveredBlocks blocks(g, q, 1.0);
+    const Vector2d centroid = g.origin + 0.5 * h * Vector2d(g.nx - 1, g.ny - 1);
+    const double d_max = (uniform_int(rng, 20, 250) + 0.5) * h;
+    for (int s = 0; s < 4; ++s) {
+      const Vector2d pos = g.origin + Vector2d(uniform(rng, -1.0, g.nx * h + 1.0), uniform(rng, -1.0, g.ny * h + 1.0));
+      SCOPED_TRACE(::testing::Message() << "trial " << trial << " pos " << pos.transpose());
+      expect_same(
+          find_nearest_uncovered(g, q, 1.0, pos, d_max, centroid, NearestUncoveredMethod::kDiamond, &blocks),
+          diamond_reference(g, q, 1.0, pos, d_max, centroid), "diamond with blocks");
+      expect_same(
+          find_nearest_uncovered(g, q, 1.0, pos, d_max, centroid, NearestUncoveredMethod::kEuclidean, &blocks),
+          euclidean_reference(g, q, 1.0, pos, d_max, centroid), "euclidean with blocks");
+    }
+  }
+}
+
 TEST(CoverageGrid, EuclideanTieTakesLowestCellIndex) {
   const GridGeometry g = make_grid({0.0, 0.0}, 0.5, 9, 9);
   GridValues q = GridValues::Constant(9, 9, 1.0);

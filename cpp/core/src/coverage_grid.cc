@@ -17,7 +17,10 @@ UncoveredBlocks::UncoveredBlocks(const GridGeometry& grid, const GridValues& val
     : nx_(grid.nx),
       bx_(((grid.nx - 1) >> kShift) + 1),
       by_(((grid.ny - 1) >> kShift) + 1),
-      counts_(static_cast<size_t>(bx_) * by_, 0) {
+      sx_(((bx_ - 1) >> kSuperShift) + 1),
+      sy_(((by_ - 1) >> kSuperShift) + 1),
+      counts_(static_cast<size_t>(bx_) * by_, 0),
+      super_counts_(static_cast<size_t>(sx_) * sy_, 0) {
   for (int cell = 0; cell < grid.cells(); ++cell) {
     if (values.data()[cell] < c_star) add(cell, 1);
   }
@@ -57,20 +60,36 @@ NearestUncovered diamond_search(const GridGeometry& grid, const GridValues& valu
   int first_ring = 1;
   if (blocks) {
     if (blocks->total() == 0) return result;
-    // Least L1 distance from the start cell to any block holding an uncovered cell.
-    int least = std::numeric_limits<int>::max();
+    // Least L1 distance from the start cell to any block holding an uncovered cell, visiting super-blocks
+    // nearest first and skipping those whose own bound cannot beat the best block so far.
     const int size = 1 << UncoveredBlocks::kShift;
-    for (int by = 0; by < blocks->blocks_y(); ++by) {
-      const int y0 = by * size;
-      const int y1 = std::min(grid.ny - 1, y0 + size - 1);
-      const int dy = std::max({0, y0 - y, y - y1});
-      if (dy >= least) continue;
-      for (int bx = 0; bx < blocks->blocks_x(); ++bx) {
-        if (blocks->count(bx, by) == 0) continue;
-        const int x0 = bx * size;
-        const int x1 = std::min(grid.nx - 1, x0 + size - 1);
-        const int dx = std::max({0, x0 - x, x - x1});
-        least = std::min(least, dx + dy);
+    const int super_size = size << UncoveredBlocks::kSuperShift;
+    auto l1_gap = [&](int lo_i, int hi_i, int lo_j, int hi_j) {
+      return std::max({0, lo_i - x, x - hi_i}) + std::max({0, lo_j - y, y - hi_j});
+    };
+    thread_local std::vector<std::pair<int, int>> supers;  // (bound, super-block index), reused across calls
+    supers.clear();
+    for (int sy = 0; sy < blocks->supers_y(); ++sy) {
+      for (int sx = 0; sx < blocks->supers_x(); ++sx) {
+        if (blocks->super_count(sx, sy) == 0) continue;
+        supers.emplace_back(l1_gap(sx * super_size, std::min(grid.nx - 1, (sx + 1) * super_size - 1), sy * super_size,
+                                   std::min(grid.ny - 1, (sy + 1) * super_size - 1)),
+                            sx + sy * blocks->supers_x());
+      }
+    }
+    if (supers.size() > 1) std::sort(supers.begin(), supers.end());
+    int least = std::numeric_limits<int>::max();
+    const int per_super = 1 << UncoveredBlocks::kSuperShift;
+    for (const auto& [bound, index] : supers) {
+      if (bound >= least) break;
+      const int sx = index % blocks->supers_x();
+      const int sy = index / blocks->supers_x();
+      for (int by = sy * per_super; by < std::min(blocks->blocks_y(), (sy + 1) * per_super); ++by) {
+        for (int bx = sx * per_super; bx < std::min(blocks->blocks_x(), (sx + 1) * per_super); ++bx) {
+          if (blocks->count(bx, by) == 0) continue;
+          least = std::min(least, l1_gap(bx * size, std::min(grid.nx - 1, bx * size + size - 1), by * size,
+                                         std::min(grid.ny - 1, by * size + size - 1)));
+        }
       }
     }
     first_ring = std::max(1, least);
@@ -122,26 +141,47 @@ NearestUncovered euclidean_search(const GridGeometry& grid, const GridValues& va
       for (int i = 0; i < grid.nx; ++i) consider(i, j);
   } else {
     const int size = 1 << UncoveredBlocks::kShift;
-    std::vector<std::pair<double, int>> order;
-    for (int by = 0; by < blocks->blocks_y(); ++by) {
-      for (int bx = 0; bx < blocks->blocks_x(); ++bx) {
-        if (blocks->count(bx, by) == 0) continue;
-        const Vector2d lo = grid.point(bx * size, by * size);
-        const Vector2d hi = grid.point(std::min(grid.nx - 1, bx * size + size - 1),
-                                       std::min(grid.ny - 1, by * size + size - 1));
-        const Vector2d gap = (lo - position).cwiseMax(position - hi).cwiseMax(Vector2d::Zero());
-        const double lower_sq = gap.squaredNorm();
-        if (lower_sq <= limit_sq) order.emplace_back(lower_sq, bx + by * blocks->blocks_x());
+    const int per_super = 1 << UncoveredBlocks::kSuperShift;
+    const int super_size = size * per_super;
+    // Least squared distance from the robot to the points of cells [i0, i1] × [j0, j1].
+    auto gap_sq = [&](int i0, int i1, int j0, int j1) {
+      const Vector2d lo = grid.point(i0, j0);
+      const Vector2d hi = grid.point(std::min(grid.nx - 1, i1), std::min(grid.ny - 1, j1));
+      return (lo - position).cwiseMax(position - hi).cwiseMax(Vector2d::Zero()).squaredNorm();
+    };
+    // A slack of a few ulps keeps ties between a bound and a point's distance safe.
+    auto beyond = [&](double lower_sq) { return lower_sq > best_sq * (1.0 + 1e-12); };
+    thread_local std::vector<std::pair<double, int>> supers;
+    thread_local std::vector<std::pair<double, int>> order;
+    supers.clear();
+    for (int sy = 0; sy < blocks->supers_y(); ++sy) {
+      for (int sx = 0; sx < blocks->supers_x(); ++sx) {
+        if (blocks->super_count(sx, sy) == 0) continue;
+        const double lower_sq = gap_sq(sx * super_size, (sx + 1) * super_size - 1, sy * super_size, (sy + 1) * super_size - 1);
+        if (lower_sq <= limit_sq) supers.emplace_back(lower_sq, sx + sy * blocks->supers_x());
       }
     }
-    std::sort(order.begin(), order.end());
-    for (const auto& [lower_sq, block] : order) {
-      // A slack of a few ulps keeps ties between the bound and a point's distance safe.
-      if (lower_sq > best_sq * (1.0 + 1e-12)) break;
-      const int bx = block % blocks->blocks_x();
-      const int by = block / blocks->blocks_x();
-      for (int j = by * size; j < std::min(grid.ny, by * size + size); ++j)
-        for (int i = bx * size; i < std::min(grid.nx, bx * size + size); ++i) consider(i, j);
+    if (supers.size() > 1) std::sort(supers.begin(), supers.end());
+    for (const auto& [super_sq, super_index] : supers) {
+      if (beyond(super_sq)) break;
+      const int sx = super_index % blocks->supers_x();
+      const int sy = super_index / blocks->supers_x();
+      order.clear();
+      for (int by = sy * per_super; by < std::min(blocks->blocks_y(), (sy + 1) * per_super); ++by) {
+        for (int bx = sx * per_super; bx < std::min(blocks->blocks_x(), (sx + 1) * per_super); ++bx) {
+          if (blocks->count(bx, by) == 0) continue;
+          const double lower_sq = gap_sq(bx * size, bx * size + size - 1, by * size, by * size + size - 1);
+          if (lower_sq <= limit_sq) order.emplace_back(lower_sq, bx + by * blocks->blocks_x());
+        }
+      }
+      std::sort(order.begin(), order.end());
+      for (const auto& [lower_sq, block] : order) {
+        if (beyond(lower_sq)) break;
+        const int bx = block % blocks->blocks_x();
+        const int by = block / blocks->blocks_x();
+        for (int j = by * size; j < std::min(grid.ny, by * size + size); ++j)
+          for (int i = bx * size; i < std::min(grid.nx, bx * size + size); ++i) consider(i, j);
+      }
     }
   }
   if (best_cell >= 0) {
