@@ -1,4 +1,4 @@
-"""Locating the LCM executables and tools that `pip install .` and the `lcm` wheel install."""
+"""Locating the LCM executables that `pip install .` installs, and private network namespaces."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import shutil
 import sys
 from pathlib import Path
 
-__all__ = ["node_executable", "lcm_tool", "isolated_command", "in_isolated_namespace"]
+__all__ = ["node_executable", "isolated_command", "in_isolated_namespace"]
 
 ISOLATED_ENV = "COPULACOV_ISOLATED"
 
@@ -28,19 +28,6 @@ def node_executable(name: str) -> str:
     if found:
         return found
     raise FileNotFoundError(f"{name} not found: install copulacov with `pip install .` (it builds the nodes)")
-
-
-def lcm_tool(name: str) -> str:
-    """Path of a tool of the PyPI ``lcm`` wheel (``lcm-logger``, ``lcm-logplayer``)."""
-    import lcm
-
-    path = Path(lcm.__file__).resolve().parent.parent / "bin" / name
-    if path.is_file():
-        return str(path)
-    found = shutil.which(name)
-    if found:
-        return found
-    raise FileNotFoundError(f"{name} not found (it comes with the lcm wheel: pip install lcm==1.5.3)")
 
 
 def in_isolated_namespace() -> bool:

@@ -67,7 +67,12 @@ def replay(
     world_covered: list[float] = []  # the simulator's true covered share, per frame
     statuses: list[list[tuple[int, int, Any]]] = [[] for _ in range(n)]  # per robot: (utime, step, status)
     for event in _read_events(path):
-        if event.channel == "COPULACOV_MOCAP":
+        if event.channel == SCENARIO_CHANNEL and not info:
+            try:
+                info = json.loads(event.data.decode())
+            except ValueError:
+                continue
+        elif event.channel == "COPULACOV_MOCAP":
             try:
                 m = mocap_poses_t.decode(event.data)
             except Exception:
@@ -90,8 +95,6 @@ def replay(
     if not frames:
         raise ScenarioError(f"{path}: the log holds no motion-capture frames")
     if mode is None:
-        if not info:
-            _, info = _scenario_from_log(path)
         mode = info.get("mode", "realtime")
     lockstep = mode == "lockstep"
     dt = scenario.dt_s

@@ -38,12 +38,6 @@ bool UncoveredBlocks::any_uncovered(int i_lo, int i_hi, int j_lo, int j_hi) cons
   return false;
 }
 
-int UncoveredBlocks::block_of(int cell) const {
-  const int i = cell % nx_;
-  const int j = cell / nx_;
-  return (i >> kShift) + (j >> kShift) * bx_;
-}
-
 namespace {
 
 // Diamond search (Algorithm 1, SPEC [R9]). Rings that cannot hold an uncovered cell (by the block

@@ -81,7 +81,6 @@ class UncoveredBlocks {
   static constexpr int kSuperShift = 3;  // 8×8 blocks per super-block
   UncoveredBlocks() = default;
   UncoveredBlocks(const GridGeometry& grid, const GridValues& values, double c_star);
-  int block_of(int cell) const;
   void add(int cell, int delta) {
     const int i = cell % nx_;
     const int j = cell / nx_;
