@@ -1,6 +1,7 @@
 // Team maps and map fusion (SPEC §4 [R11]): Q_i = Σ_k L[i,k], merging as element-wise max of copies, checked
-// against an independent model that keeps every robot's own layer per step (accumulated with add_sensing)
-// and, per robot i and layer k, the number of robot k's steps robot i has heard of.
+// against an independent model that keeps every robot's own layer per step (accumulated in plain doubles with
+// add_sensing) and, per robot i and layer k, the number of robot k's steps robot i has heard of; and, exactly,
+// against a node's layered RobotMaps fed the same steps.
 
 #include <gtest/gtest.h>
 
@@ -42,6 +43,7 @@ class Model {
         heard_(static_cast<size_t>(n), std::vector<std::int64_t>(static_cast<size_t>(n), 0)) {}
 
   void sense(const std::vector<Vector2d>& positions) {
+    history_.push_back(positions);
     for (size_t k = 0; k < snapshots_.size(); ++k) {
       GridValues next = snapshots_[k].back();
       add_sensing(grid_, next, positions[k], kSensors[k].peak, kSensors[k].radius_m, kDt);
@@ -74,14 +76,31 @@ class Model {
     return q;
   }
   int robots() const { return static_cast<int>(snapshots_.size()); }
+  // Robot i's map as a robot node would hold it: a RobotMaps whose layer k got robot k's first heard(i, k)
+  // steps through add_sensing, layer by layer.
+  RobotMaps node_maps(int i) const {
+    RobotMaps maps(grid_, kCStar, robots());
+    for (int k = 0; k < robots(); ++k) {
+      for (std::int64_t s = 0; s < heard(i, k); ++s) {
+        maps.add_sensing(k, history_[static_cast<size_t>(s)][static_cast<size_t>(k)], kSensors[static_cast<size_t>(k)], kDt);
+      }
+    }
+    return maps;
+  }
 
  private:
+  std::vector<std::vector<Vector2d>> history_;
   GridGeometry grid_;
   std::vector<std::vector<GridValues>> snapshots_;
   std::vector<std::vector<std::int64_t>> heard_;
 };
 
 double max_abs_diff(const GridValues& a, const GridValues& b) { return (a - b).cwiseAbs().maxCoeff(); }
+
+// The model's plain sums saturated like stored maps (values ≥ C* only ever matter as "covered").
+GridValues saturated(const GridValues& q) { return q.cwiseMin(CoverageArithmetic(kCStar).cap()); }
+// Rounding of the increments to multiples of q ≈ 9e−13: a few hundred steps stay far below this.
+constexpr double kQuantization = 1e-9;
 
 int count_uncovered(const GridValues& q) {
   int n = 0;
@@ -125,23 +144,22 @@ Groups random_groups(std::mt19937& rng, int n) {
   return groups;
 }
 
-void expect_matches_model(const TeamMaps& dut, const Model& model, const char* when) {
+void expect_matches_model(const TeamMaps& dut, const Model& model, const char* when, bool against_nodes) {
   const int n = model.robots();
   for (int i = 0; i < n; ++i) {
-    GridValues sum = GridValues::Zero(dut.grid().nx, dut.grid().ny);
     for (int k = 0; k < n; ++k) {
       EXPECT_EQ(dut.version(i, k), model.heard(i, k)) << when << ": version of L[" << i << "," << k << "]";
-      EXPECT_LT(max_abs_diff(dut.layer(i, k), model.layer(i, k)), 1e-12) << when << ": L[" << i << "," << k << "]";
-      sum += dut.layer(i, k);
     }
     const CoverageMap& q = dut.robot_map(i);
-    EXPECT_LT(max_abs_diff(q.values(), sum), 1e-12) << when << ": Q_" << i << " = Σ_k L[i,k]";
-    EXPECT_LT(max_abs_diff(q.values(), model.map(i)), 1e-12) << when << ": Q_" << i;
+    EXPECT_LT(max_abs_diff(q.values(), saturated(model.map(i))), kQuantization) << when << ": Q_" << i;
+    if (against_nodes) {  // the compact views give a node's Q_i to the last bit
+      EXPECT_EQ(q.values(), model.node_maps(i).map().values()) << when << ": Q_" << i << " against RobotMaps";
+    }
     const double e = coverage_error(dut.grid(), q.values(), kCStar);
     EXPECT_NEAR(q.error(), e, 1e-9 * e + 1e-15) << when << ": error of Q_" << i;
     EXPECT_EQ(q.uncovered_cells(), count_uncovered(q.values())) << when;
   }
-  EXPECT_LT(max_abs_diff(dut.union_values(), model.union_values()), 1e-12) << when << ": union";
+  EXPECT_LT(max_abs_diff(dut.union_values(), model.union_values()), kQuantization) << when << ": union";
   EXPECT_EQ(dut.union_uncovered_cells(), count_uncovered(dut.union_values())) << when;
 }
 
@@ -169,7 +187,8 @@ TEST(TeamMaps, RandomSharingMatchesFreshestCopyModel) {
         model.share(groups);
       }
       EXPECT_EQ(dut.steps(), step + 1);
-      expect_matches_model(dut, model, ("seed " + std::to_string(seed) + " step " + std::to_string(step)).c_str());
+      expect_matches_model(dut, model, ("seed " + std::to_string(seed) + " step " + std::to_string(step)).c_str(),
+                           step % 10 == 9);
       if (::testing::Test::HasFailure()) return;
     }
   }
@@ -186,10 +205,10 @@ TEST(TeamMaps, OneGroupGivesEveryRobotTheUnion) {
     model.sense(positions);
     dut.share({{0, 1, 2, 3}});
     const GridValues expected = model.union_values();  // Σ of own layers, accumulated independently
-    EXPECT_LT(max_abs_diff(dut.union_values(), expected), 1e-12);
+    EXPECT_LT(max_abs_diff(dut.union_values(), expected), kQuantization);
     for (int i = 0; i < 4; ++i) {
-      EXPECT_LT(max_abs_diff(dut.robot_map(i).values(), expected), 1e-12) << "robot " << i << " step " << step;
-      EXPECT_EQ(dut.robot_map(i).values(), dut.union_values());  // the same sum of the same layers
+      EXPECT_LT(max_abs_diff(dut.robot_map(i).values(), saturated(expected)), kQuantization) << "robot " << i << " step " << step;
+      EXPECT_EQ(dut.robot_map(i).values(), saturated(dut.union_values()));  // the same exact sum
       EXPECT_EQ(dut.robot_map(i).uncovered_cells(), dut.union_uncovered_cells());
     }
   }
@@ -207,22 +226,18 @@ TEST(TeamMaps, NoSharingLeavesOwnSensingOnly) {
     dut.share(sharing_groups({{1, 2, 3}, {0, 2, 3}, {0, 1, 3}, {0, 1, 2}}, MapSharing::kNone));
   }
   for (int i = 0; i < 4; ++i) {
-    EXPECT_LT(max_abs_diff(dut.robot_map(i).values(), model.own(i)), 1e-12) << "robot " << i;
-    for (int k = 0; k < 4; ++k) {
-      if (k != i) {
-        EXPECT_EQ(dut.layer(i, k), GridValues::Zero(test_grid().nx, test_grid().ny));
-      }
-    }
+    EXPECT_LT(max_abs_diff(dut.robot_map(i).values(), saturated(model.own(i))), kQuantization) << "robot " << i;
+    for (int k = 0; k < 4; ++k) EXPECT_EQ(dut.version(i, k), k == i ? 60 : 0);
   }
-  EXPECT_LT(max_abs_diff(dut.union_values(), model.union_values()), 1e-12);
+  EXPECT_EQ(dut.distinct_views(), 4);
+  EXPECT_LT(max_abs_diff(dut.union_values(), model.union_values()), kQuantization);
 }
 
 // Everything one TeamMaps holds, for exact comparisons.
 struct Snapshot {
-  std::vector<GridValues> layers;
   std::vector<GridValues> maps;
   std::vector<std::int64_t> versions;
-  bool operator==(const Snapshot& o) const { return layers == o.layers && maps == o.maps && versions == o.versions; }
+  bool operator==(const Snapshot& o) const { return maps == o.maps && versions == o.versions; }
 };
 
 Snapshot snapshot(const TeamMaps& t) {
@@ -230,7 +245,6 @@ Snapshot snapshot(const TeamMaps& t) {
   for (int i = 0; i < t.robots(); ++i) {
     s.maps.push_back(t.robot_map(i).values());
     for (int k = 0; k < t.robots(); ++k) {
-      s.layers.push_back(t.layer(i, k));
       s.versions.push_back(t.version(i, k));
     }
   }
@@ -298,8 +312,8 @@ TEST(TeamMaps, CopiesAreIndependent) {
 TEST(TeamMaps, ReconnectionAfterDisconnectionCatchesUp) {
   std::mt19937 rng(37);
   TeamMaps connected(test_grid(), kCStar, kSensors);
-  TeamMaps long_gap(test_grid(), kCStar, kSensors);    // silent for 79 steps (whole-layer copies)
-  TeamMaps short_gaps(test_grid(), kCStar, kSensors);  // talks every third step (incremental copies)
+  TeamMaps long_gap(test_grid(), kCStar, kSensors);    // silent for 79 steps (long replays)
+  TeamMaps short_gaps(test_grid(), kCStar, kSensors);  // talks every third step (short replays)
   Walkers walkers(rng);
   const Groups everybody{{0, 1, 2, 3}};
   for (int step = 0; step < 80; ++step) {

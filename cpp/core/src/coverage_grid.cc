@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <limits>
 
+#include "copulacov/errors.hpp"
+
 namespace copulacov {
 namespace {
 
@@ -233,6 +235,15 @@ Vector2d coverage_direction(const GridGeometry& grid, const GridValues& values, 
     sum -= scale * Vector2d(dx, dy);
   });
   return 2.0 * grid.cell_area() * sum;
+}
+
+CoverageArithmetic::CoverageArithmetic(double c_star) : c_star_(c_star) {
+  if (!(c_star > 0.0) || !std::isfinite(c_star)) throw InputError("C* must be a finite number > 0");
+  int exponent = 0;
+  std::frexp(c_star, &exponent);  // c_star < 2^exponent
+  quantum_ = std::ldexp(1.0, exponent - 40);
+  cap_ = std::ceil(c_star / quantum_) * quantum_;  // c_star/q < 2^40: exact
+  magic_ = 1.5 * std::ldexp(quantum_, 52);
 }
 
 CoverageMap::CoverageMap(const GridGeometry& grid, double c_star)

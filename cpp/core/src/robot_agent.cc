@@ -69,11 +69,10 @@ ControlOutput RobotAgent::control(const std::vector<Pose>& poses) const {
 }
 
 void RobotAgent::sense(const Vector2d& position, double dt_s) {
-  maps_.add_sensing(self_, position, sensors_[static_cast<size_t>(self_)], dt_s);
-  const std::int64_t version = maps_.version(self_);
+  const std::int64_t version = maps_.version(self_) + 1;
   std::vector<std::int64_t>& stamp = cell_versions_[static_cast<size_t>(self_)];
-  scenario_.domain.grid.for_each_in_disk(position, sensors_[static_cast<size_t>(self_)].radius_m,
-                                         [&](int cell, double, double, double) { stamp[static_cast<size_t>(cell)] = version; });
+  maps_.add_sensing(self_, position, sensors_[static_cast<size_t>(self_)], dt_s,
+                    [&](int cell) { stamp[static_cast<size_t>(cell)] = version; });
 }
 
 SharingView RobotAgent::sharing(const std::vector<Vector2d>& positions) const {
@@ -167,8 +166,9 @@ int RobotAgent::merge(const MapSync& message) {
     std::vector<std::int64_t>& stamp = cell_versions_[static_cast<size_t>(layer.id)];
     for (size_t i = 0; i < layer.cells.size(); ++i) {
       const int cell = layer.cells[i];
-      if (layer.values[i] > values[cell]) {  // element-wise maximum: the freshest copy (SPEC [R11])
-        maps_.set_layer_cell(layer.id, cell, layer.values[i]);
+      const double value = maps_.arithmetic().quantize(layer.values[i]);
+      if (value > values[cell]) {  // element-wise maximum: the freshest copy (SPEC [R11])
+        maps_.set_layer_cell(layer.id, cell, value);
         stamp[static_cast<size_t>(cell)] = layer.version;
         ++changed;
       }

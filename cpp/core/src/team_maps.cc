@@ -77,73 +77,39 @@ std::vector<std::vector<int>> sharing_groups(const std::vector<std::vector<int>>
 }
 
 RobotMaps::RobotMaps(const GridGeometry& grid, double c_star, int robots)
-    : layers_(static_cast<size_t>(robots), GridValues::Zero(grid.nx, grid.ny)),
+    : arithmetic_(c_star),
+      layers_(static_cast<size_t>(robots), GridValues::Zero(grid.nx, grid.ny)),
       versions_(static_cast<size_t>(robots), 0),
-      map_(grid, c_star) {
-  rebind();
-}
-
-RobotMaps::RobotMaps(const RobotMaps& other)
-    : layers_(other.layers_), versions_(other.versions_), map_(other.map_) {
-  rebind();
-}
-
-RobotMaps& RobotMaps::operator=(const RobotMaps& other) {
-  layers_ = other.layers_;
-  versions_ = other.versions_;
-  map_ = other.map_;
-  rebind();
-  return *this;
-}
-
-void RobotMaps::rebind() {
-  layer_data_.clear();
-  for (GridValues& layer : layers_) layer_data_.push_back(layer.data());
-}
-
-void RobotMaps::add_sensing(int k, const Vector2d& position, const SensorModel& sensor, double dt_s) {
-  double* own = layer_data_[static_cast<size_t>(k)];
-  const double r2 = sensor.radius_m * sensor.radius_m;
-  const double scale = dt_s * sensor.peak / (r2 * r2);  // dt·S = dt·(M/R̃⁴)(R̃² − p)², eq. (27)
-  map_.grid().for_each_in_disk(position, sensor.radius_m, [&](int cell, double d2, double, double) {
-    const double m = r2 - d2;
-    own[cell] += scale * m * m;
-    refresh_cell(cell);
-  });
-  versions_[static_cast<size_t>(k)] += 1;
-}
-
-void RobotMaps::set_layer(int k, const GridValues& values) {
-  layers_[static_cast<size_t>(k)] = values;
-  rebind();
-  for (int cell = 0; cell < map_.grid().cells(); ++cell) refresh_cell(cell);
-}
+      sum_(GridValues::Zero(grid.nx, grid.ny)),
+      map_(grid, c_star) {}
 
 TeamMaps::TeamMaps(const GridGeometry& grid, double c_star, std::vector<SensorModel> sensors)
     : grid_(grid),
-      c_star_(c_star),
+      arithmetic_(c_star),
       sensors_(std::move(sensors)),
       union_(GridValues::Zero(grid.nx, grid.ny)),
       union_uncovered_(grid.cells()) {
   const int n = robots();
-  for (int i = 0; i < n; ++i) views_.push_back(std::make_shared<RobotMaps>(grid, c_star, n));
-  sensed_at_.resize(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    views_.push_back(std::make_shared<View>(View{CoverageMap(grid, c_star), std::vector<std::int64_t>(static_cast<size_t>(n), 0)}));
+  }
+  sensed_.resize(static_cast<size_t>(n));
 }
 
 TeamMaps::TeamMaps(const TeamMaps& other)
     : grid_(other.grid_),
-      c_star_(other.c_star_),
+      arithmetic_(other.arithmetic_),
       sensors_(other.sensors_),
       union_(other.union_),
       union_uncovered_(other.union_uncovered_),
-      sensed_at_(other.sensed_at_),
+      sensed_(other.sensed_),
       pending_(other.pending_),
       pending_dt_s_(other.pending_dt_s_),
       steps_(other.steps_) {
   for (size_t i = 0; i < other.views_.size(); ++i) {
     size_t first = 0;
     while (other.views_[first] != other.views_[i]) ++first;  // robots that share a view keep sharing it
-    views_.push_back(first < i ? views_[first] : std::make_shared<RobotMaps>(*other.views_[i]));
+    views_.push_back(first < i ? views_[first] : std::make_shared<View>(*other.views_[i]));
   }
 }
 
@@ -152,56 +118,31 @@ TeamMaps& TeamMaps::operator=(const TeamMaps& other) {
   return *this;
 }
 
+int TeamMaps::distinct_views() const {
+  int count = 0;
+  for (size_t i = 0; i < views_.size(); ++i) {
+    size_t first = 0;
+    while (views_[first] != views_[i]) ++first;
+    count += first == i;
+  }
+  return count;
+}
+
 void TeamMaps::sense(const std::vector<Vector2d>& positions, double dt_s) {
   if (!pending_.empty()) share({});
   pending_ = positions;
   pending_dt_s_ = dt_s;
-  for (int k = 0; k < robots(); ++k) sensed_at_[static_cast<size_t>(k)].push_back(positions[static_cast<size_t>(k)]);
+  for (int k = 0; k < robots(); ++k) sensed_[static_cast<size_t>(k)].push_back({positions[static_cast<size_t>(k)], dt_s});
   ++steps_;
 }
 
-void TeamMaps::update_union() {
-  // Σ_k own_k in robot order over the cells the last step sensed.
-  const int n = robots();
-  std::vector<const double*> own(static_cast<size_t>(n));
-  for (int m = 0; m < n; ++m) own[static_cast<size_t>(m)] = view(m).layer(m).data();
-  double* u = union_.data();
-  for (int k = 0; k < n; ++k) {
-    grid_.for_each_in_disk(pending_[static_cast<size_t>(k)], sensors_[static_cast<size_t>(k)].radius_m,
-                           [&](int cell, double, double, double) {
-                             if (!(u[cell] < c_star_)) return;  // covered stays covered
-                             double q = 0.0;
-                             for (const double* layer : own) q += layer[cell];
-                             if (!(q < c_star_)) --union_uncovered_;
-                             u[cell] = q;
-                           });
+void TeamMaps::replay(View& destination, int k, std::int64_t from, std::int64_t to) const {
+  const auto& history = sensed_[static_cast<size_t>(k)];
+  for (std::int64_t s = from; s < to; ++s) {
+    const Sensed& step = history[static_cast<size_t>(s)];
+    arithmetic_.for_each_increment(grid_, step.position, sensors_[static_cast<size_t>(k)], step.dt_s,
+                                   [&](int cell, double increment) { add_increment(destination, cell, increment); });
   }
-}
-
-GridValues TeamMaps::union_values() const {
-  GridValues total = GridValues::Zero(grid_.nx, grid_.ny);
-  for (int k = 0; k < robots(); ++k) total += view(k).layer(k);  // in robot order, like update_union
-  return total;
-}
-
-void TeamMaps::advance_layer(RobotMaps& destination, const RobotMaps& source, int k) {
-  const std::int64_t from = destination.version(k);
-  const std::int64_t target = source.version(k);
-  const GridValues& origin = source.layer(k);
-  const SensorModel& sensor = sensors_[static_cast<size_t>(k)];
-  const double disk_cells = 4.0 * (sensor.radius_m / grid_.spacing + 1.0) * (sensor.radius_m / grid_.spacing + 1.0);
-  if (static_cast<double>(target - from) * disk_cells >= static_cast<double>(grid_.cells())) {
-    destination.set_layer(k, origin);  // a long gap: copying everything is cheaper than replaying the steps
-  } else {
-    const double* in = origin.data();
-    const auto& sensed = sensed_at_[static_cast<size_t>(k)];
-    for (std::int64_t s = from; s < target; ++s) {
-      // Cells robot k did not sense in between are equal in both copies; set_layer_cell skips them.
-      grid_.for_each_in_disk(sensed[static_cast<size_t>(s)], sensor.radius_m,
-                             [&](int cell, double, double, double) { destination.set_layer_cell(k, cell, in[cell]); });
-    }
-  }
-  destination.set_version(k, target);
 }
 
 void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
@@ -216,14 +157,14 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
   };
   // 1. Split every shared view along the new groups, then add each robot's pending sensing to its view.
   //    Members of a view that stay in one group keep sharing it.
-  std::vector<std::shared_ptr<RobotMaps>> next(views_);
+  std::vector<std::shared_ptr<View>> next(views_);
   for (int i = 0; i < n; ++i) {
     if (next[static_cast<size_t>(i)] != views_[static_cast<size_t>(i)]) continue;  // already re-homed
-    const std::shared_ptr<RobotMaps>& old = views_[static_cast<size_t>(i)];
+    const std::shared_ptr<View>& old = views_[static_cast<size_t>(i)];
     // Robots sharing `old` that leave i's group get their own copy (grouped with their new partners).
     for (int j = i + 1; j < n; ++j) {
       if (views_[static_cast<size_t>(j)] != old || same_group(i, j) || next[static_cast<size_t>(j)] != old) continue;
-      auto copy = std::make_shared<RobotMaps>(*old);
+      auto copy = std::make_shared<View>(*old);
       for (int m = j; m < n; ++m) {
         if (views_[static_cast<size_t>(m)] == old && next[static_cast<size_t>(m)] == old && same_group(j, m)) {
           next[static_cast<size_t>(m)] = copy;
@@ -233,26 +174,50 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
   }
   views_ = std::move(next);
   if (!pending_.empty()) {
+    // Own sensing and the union in one pass over each disk, in robot order.
+    const double c_star = arithmetic_.c_star();
+    double* u = union_.data();
     for (int k = 0; k < n; ++k) {
-      views_[static_cast<size_t>(k)]->add_sensing(k, pending_[static_cast<size_t>(k)], sensors_[static_cast<size_t>(k)],
-                                                 pending_dt_s_);
+      View& v = *views_[static_cast<size_t>(k)];
+      arithmetic_.for_each_increment(grid_, pending_[static_cast<size_t>(k)], sensors_[static_cast<size_t>(k)],
+                                     pending_dt_s_, [&](int cell, double increment) {
+                                       add_increment(v, cell, increment);
+                                       const bool was_uncovered = u[cell] < c_star;
+                                       u[cell] += increment;
+                                       union_uncovered_ -= was_uncovered && !(u[cell] < c_star);
+                                     });
+      v.versions[static_cast<size_t>(k)] += 1;
     }
-    update_union();
     pending_.clear();
   }
-  // 2. Merge the distinct views within each group into one, which every member then shares.
+  // 2. Merge the distinct views within each group into one, which every member then shares. The base is the
+  //    view that lacks the fewest robot steps, so a robot rejoining its group replays only its own absence.
   for (const auto& group : groups) {
-    std::shared_ptr<RobotMaps> base = views_[static_cast<size_t>(group.front())];
+    std::vector<std::int64_t> freshest(static_cast<size_t>(n), 0);
     for (int i : group) {
-      const std::shared_ptr<RobotMaps> other = views_[static_cast<size_t>(i)];
-      if (other == base) continue;
       for (int k = 0; k < n; ++k) {
-        if (other->version(k) > base->version(k)) advance_layer(*base, *other, k);
-      }
-      for (int m = 0; m < n; ++m) {
-        if (views_[static_cast<size_t>(m)] == other) views_[static_cast<size_t>(m)] = base;
+        freshest[static_cast<size_t>(k)] = std::max(freshest[static_cast<size_t>(k)], version(i, k));
       }
     }
+    std::shared_ptr<View> base;
+    double least = 0.0;
+    for (int i : group) {
+      double lacking = 0.0;
+      for (int k = 0; k < n; ++k) {
+        const double r = sensors_[static_cast<size_t>(k)].radius_m;
+        lacking += static_cast<double>(freshest[static_cast<size_t>(k)] - version(i, k)) * r * r;
+      }
+      if (!base || lacking < least) {
+        base = views_[static_cast<size_t>(i)];
+        least = lacking;
+      }
+    }
+    for (int k = 0; k < n; ++k) {
+      std::int64_t& have = base->versions[static_cast<size_t>(k)];
+      if (have < freshest[static_cast<size_t>(k)]) replay(*base, k, have, freshest[static_cast<size_t>(k)]);
+      have = freshest[static_cast<size_t>(k)];
+    }
+    for (int i : group) views_[static_cast<size_t>(i)] = base;
   }
 }
 

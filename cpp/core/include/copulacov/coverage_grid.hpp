@@ -140,6 +140,52 @@ Vector2d coverage_direction(const GridGeometry& grid, const GridValues& values, 
                             const Vector2d& position, double peak, double sensing_radius,
                             const UncoveredBlocks* blocks = nullptr);
 
+/// Sensing model of one robot (27).
+struct SensorModel {
+  double peak = 1.0;      ///< M_i
+  double radius_m = 1.0;  ///< R̃_i
+};
+
+/// Fixed-point arithmetic of coverage values, which makes map fusion exact (SPEC §4: "any compact
+/// representation is fine if it gives the same Q_i"). Each sensing increment dt·S (28) is rounded to a multiple
+/// of a power of two q ≈ C*·2⁻⁴⁰ (below 10⁻¹² C*), and stored values saturate at `cap`, the least multiple of q
+/// not below C*. Sums of such numbers are exact in double precision (for teams of up to 8191 robots), so Q_i is
+/// the same number whatever order its increments and copies arrive in, and one cell is updated in O(1), not
+/// re-summed over every layer. Saturation changes nothing that the controller or the metrics see: the error
+/// (29), the direction (35) and Algorithm 1 depend on Q only through max{0, C* − Q}.
+class CoverageArithmetic {
+ public:
+  explicit CoverageArithmetic(double c_star = 1.0);
+  double c_star() const { return c_star_; }
+  double quantum() const { return quantum_; }
+  double cap() const { return cap_; }
+  /// A value rounded to a multiple of q and clipped to [0, cap] (NaN becomes 0).
+  double quantize(double value) const {
+    const double x = value > 0.0 ? std::min(value, cap_) : 0.0;
+    return (x + magic_) - magic_;  // rounds to a multiple of q: the sum's last bit is worth exactly q
+  }
+  /// value + increment, saturated at cap (exact for quantized arguments).
+  double add(double value, double increment) const { return std::min(value + increment, cap_); }
+  /// Calls f(cell, increment) with the quantized dt·S (27) of a robot at `position` for every cell of its
+  /// sensing disk. Every map (a robot node's layers, the simulator's views and union) adds these same numbers.
+  template <class F>
+  void for_each_increment(const GridGeometry& grid, const Vector2d& position, const SensorModel& sensor,
+                          double dt_s, F&& f) const {
+    const double r2 = sensor.radius_m * sensor.radius_m;
+    const double scale = dt_s * sensor.peak / (r2 * r2);  // dt·S = dt·(M/R̃⁴)(R̃² − p)², eq. (27)
+    grid.for_each_in_disk(position, sensor.radius_m, [&](int cell, double d2, double, double) {
+      const double m = r2 - d2;
+      f(cell, quantize(scale * m * m));
+    });
+  }
+
+ private:
+  double c_star_;
+  double quantum_;
+  double cap_;
+  double magic_;  // 1.5·2⁵²·q
+};
+
 /// One robot's map Q_i with its coverage error and uncovered-cell index kept up to date cell by cell.
 class CoverageMap {
  public:

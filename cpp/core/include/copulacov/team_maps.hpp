@@ -11,12 +11,6 @@
 
 namespace copulacov {
 
-/// Sensing model of one robot (27).
-struct SensorModel {
-  double peak = 1.0;      ///< M_i
-  double radius_m = 1.0;  ///< R̃_i
-};
-
 /// The sensing model (27) of every robot of a scenario.
 std::vector<SensorModel> sensor_models(const Scenario& scenario);
 
@@ -30,28 +24,42 @@ std::vector<std::vector<int>> sharing_groups(const std::vector<std::vector<int>>
 /// Connected components of an undirected graph given as neighbour lists (every component, singletons too).
 std::vector<std::vector<int>> connected_components(const std::vector<std::vector<int>>& neighbours);
 
-/// One robot's view of the team's coverage: a copy L[k] of every robot k's own cumulative sensing and
-/// Q = Σ_k L[k], summed in the order k = 0..N−1, so Q is the same function of the layers wherever it is
-/// computed (in the simulator and in a robot node). Each layer carries a version: the number of robot k's
-/// sensing steps it includes. The robot's own layer is exact; the others are the freshest copies received.
+/// One robot's view of the team's coverage, as a robot node holds it: a copy L[k] of every robot k's own
+/// cumulative sensing and Q = min(Σ_k L[k], cap) in the exact arithmetic of CoverageArithmetic, so Q is the
+/// same number wherever and in whatever order it is computed (in the simulator and in a robot node). Each
+/// layer carries a version: the number of robot k's sensing steps it includes. The robot's own layer is
+/// exact; the others are the freshest copies received.
 class RobotMaps {
  public:
   RobotMaps(const GridGeometry& grid, double c_star, int robots);
-  RobotMaps(const RobotMaps& other);
-  RobotMaps& operator=(const RobotMaps& other);
 
   int robots() const { return static_cast<int>(layers_.size()); }
-  /// Adds dt·S (27) of robot k at `position` to layer k (28) and bumps its version.
-  void add_sensing(int k, const Vector2d& position, const SensorModel& sensor, double dt_s);
-  /// Sets L[k] at one cell (from a fresher copy), keeping Q, its error and index current.
-  void set_layer_cell(int k, int cell, double value) {
-    double& slot = layer_data_[static_cast<size_t>(k)][cell];
-    if (slot == value) return;
-    slot = value;
-    refresh_cell(cell);
+  const CoverageArithmetic& arithmetic() const { return arithmetic_; }
+  /// Adds dt·S (27) of robot k at `position` to layer k (28) and bumps its version. Calls
+  /// on_cell(cell) for every cell of the sensing disk.
+  template <class F>
+  void add_sensing(int k, const Vector2d& position, const SensorModel& sensor, double dt_s, F&& on_cell) {
+    double* own = layers_[static_cast<size_t>(k)].data();
+    arithmetic_.for_each_increment(map_.grid(), position, sensor, dt_s, [&](int cell, double increment) {
+      set_layer_cell(k, cell, arithmetic_.add(own[cell], increment));
+      on_cell(cell);
+    });
+    versions_[static_cast<size_t>(k)] += 1;
   }
-  /// Replaces L[k] entirely (a long gap since the last merge).
-  void set_layer(int k, const GridValues& values);
+  void add_sensing(int k, const Vector2d& position, const SensorModel& sensor, double dt_s) {
+    add_sensing(k, position, sensor, dt_s, [](int) {});
+  }
+  /// Sets L[k] at one cell (from a fresher copy; the value is first quantized), keeping Q, its error and
+  /// index current. O(1): the sum of the layers changes by exactly the difference.
+  void set_layer_cell(int k, int cell, double value) {
+    double& slot = layers_[static_cast<size_t>(k)].data()[cell];
+    value = arithmetic_.quantize(value);
+    if (slot == value) return;
+    double& total = sum_.data()[cell];
+    total += value - slot;
+    slot = value;
+    map_.set(cell, std::min(total, arithmetic_.cap()));
+  }
   void set_version(int k, std::int64_t version) { versions_[static_cast<size_t>(k)] = version; }
 
   const GridValues& layer(int k) const { return layers_[static_cast<size_t>(k)]; }
@@ -60,29 +68,23 @@ class RobotMaps {
   const CoverageMap& map() const { return map_; }
 
  private:
-  void refresh_cell(int cell) {
-    double q = 0.0;
-    for (const double* layer : layer_data_) q += layer[cell];
-    map_.set(cell, q);
-  }
-  void rebind();
-
+  CoverageArithmetic arithmetic_;
   std::vector<GridValues> layers_;
-  std::vector<double*> layer_data_;
   std::vector<std::int64_t> versions_;
+  GridValues sum_;  // Σ_k L[k], exact
   CoverageMap map_;
 };
 
-/// The team's maps in the in-process simulator (SPEC §4 [R11]). Merging a group sets every layer to the
-/// element-wise maximum of the group's copies. Own layers only grow, so that maximum is the freshest copy:
-/// each copy is robot k's own layer at some earlier step, i.e. a version. Merging is therefore commutative,
-/// associative and idempotent, and nothing is counted twice. Only the cells robot k sensed between two
-/// versions are copied, so a merge costs about one sensing disk per layer per step.
+/// The team's maps in the in-process simulator (SPEC §4 [R11]), compactly: a view holds Q_i and, per robot k,
+/// the version of k's layer it includes, but not the layers themselves. Own layers only grow, so the
+/// element-wise maximum of two copies of layer k is the fresher one, and merging a group means adding to a
+/// view the increments of robot k's steps it lacks, recomputed from k's recorded positions (the same numbers
+/// robot k added, by CoverageArithmetic). Merging is therefore commutative, associative and idempotent, and
+/// nothing is counted twice; Q_i equals min(Σ_k L[i,k], cap) of a node's RobotMaps exactly.
 ///
-/// Robots that merged hold identical views, so they share one RobotMaps until their group splits: a group
-/// that stays together costs one sensing disk per member per step instead of one per member pair, and
-/// memory grows with the number of groups, not with robots². The Q_i it gives are exactly those of one
-/// view per robot.
+/// Robots that merged hold identical views, so they share one until their group splits: a group that stays
+/// together costs one sensing disk per member per step, and memory is one grid per distinct view (at most
+/// one per robot), never robots² grids.
 class TeamMaps {
  public:
   TeamMaps(const GridGeometry& grid, double c_star, std::vector<SensorModel> sensors);
@@ -94,6 +96,7 @@ class TeamMaps {
 
   int robots() const { return static_cast<int>(sensors_.size()); }
   const GridGeometry& grid() const { return grid_; }
+  const CoverageArithmetic& arithmetic() const { return arithmetic_; }
   /// Every robot adds dt·S (27) at its position to its own layer (28), positions at the start of the step.
   /// Takes effect with the following share() (call it even with no groups).
   void sense(const std::vector<Vector2d>& positions, double dt_s);
@@ -101,32 +104,42 @@ class TeamMaps {
   void share(const std::vector<std::vector<int>>& groups);
 
   /// Q_i, robot i's view of the coverage.
-  const CoverageMap& robot_map(int i) const { return view(i).map(); }
-  const RobotMaps& view(int i) const { return *views_[static_cast<size_t>(i)]; }
+  const CoverageMap& robot_map(int i) const { return view(i).map; }
   /// Robots i and j currently share one view (they merged and have not separated since).
   bool same_view(int i, int j) const { return views_[static_cast<size_t>(i)] == views_[static_cast<size_t>(j)]; }
-  /// The true union coverage Σ_k own_k (SPEC §5), summed in robot order (computed on each call).
-  GridValues union_values() const;
+  /// Distinct views held now (memory is about one grid per view).
+  int distinct_views() const;
+  /// The true union coverage Σ_k own_k (SPEC §5), unsaturated, accumulated step by step in robot order.
+  const GridValues& union_values() const { return union_; }
   int union_uncovered_cells() const { return union_uncovered_; }
-  /// L[i,k].
-  const GridValues& layer(int i, int k) const { return view(i).layer(k); }
   /// Robot k's sensing steps included in L[i,k].
-  std::int64_t version(int i, int k) const { return view(i).version(k); }
+  std::int64_t version(int i, int k) const { return view(i).versions[static_cast<size_t>(k)]; }
   std::int64_t steps() const { return steps_; }
 
  private:
-  // Brings layer k of `destination` up to `source`'s version, copying only what changed in between.
-  void advance_layer(RobotMaps& destination, const RobotMaps& source, int k);
-  void update_union();
+  struct View {
+    CoverageMap map;
+    std::vector<std::int64_t> versions;
+  };
+  const View& view(int i) const { return *views_[static_cast<size_t>(i)]; }
+  // Adds robot k's increments of its steps [from, to) to `destination`.
+  void replay(View& destination, int k, std::int64_t from, std::int64_t to) const;
+  void add_increment(View& v, int cell, double increment) const {
+    v.map.set(cell, arithmetic_.add(v.map.value(cell), increment));
+  }
 
   GridGeometry grid_;
-  double c_star_;
+  CoverageArithmetic arithmetic_;
   std::vector<SensorModel> sensors_;
-  std::vector<std::shared_ptr<RobotMaps>> views_;  // robot → its view (shared within a merged group)
-  GridValues union_;  // Σ_k own_k, kept exact only while a cell is below C* (enough to count covered cells)
+  std::vector<std::shared_ptr<View>> views_;  // robot → its view (shared within a merged group)
+  GridValues union_;
   int union_uncovered_ = 0;
-  std::vector<std::vector<Vector2d>> sensed_at_;  // sensed_at_[k][s]: robot k's position at its step s
-  std::vector<Vector2d> pending_;                 // positions of the sense() not yet applied
+  struct Sensed {
+    Vector2d position;
+    double dt_s;
+  };
+  std::vector<std::vector<Sensed>> sensed_;  // sensed_[k][s]: robot k's position and dt at its step s
+  std::vector<Vector2d> pending_;            // positions of the sense() not yet applied
   double pending_dt_s_ = 0.0;
   std::int64_t steps_ = 0;
 };
