@@ -59,12 +59,14 @@ class MocapSim {
         lcm_(options.lcm_url),
         rejections_("copulacov-mocap-sim"),
         world_(scenario.domain.grid, scenario.domain.c_star, sensor_models(scenario)),
+        everybody_(1),
         rng_(options.seed) {
     if (!lcm_.good()) throw InputError("--lcm-url " + options.lcm_url + ": LCM could not start");
     const int n = static_cast<int>(scenario.robots.size());
     for (int i = 0; i < n; ++i) {
       const RobotConfig& r = scenario.robots[static_cast<size_t>(i)];
       poses_.push_back({r.position_m, wrap_to_two_pi(r.heading_rad)});
+      everybody_[0].push_back(i);
       lcm_.subscribe(command_channel(i), &MocapSim::on_command, this);
       lcm_.subscribe(status_channel(i), &MocapSim::on_status, this);
     }
@@ -127,7 +129,7 @@ class MocapSim {
     std::vector<Vector2d> positions;
     for (const Pose& p : poses_) positions.push_back(p.position_m);
     world_.sense(positions, dt);  // the true union coverage, positions at the start of the step
-    world_.share({});
+    world_.share({everybody_});  // one view: only the union is used
     for (size_t i = 0; i < poses_.size(); ++i) {
       poses_[i] = unicycle_step(poses_[i], commands_[i].first, commands_[i].second, dt);
     }
@@ -210,6 +212,7 @@ class MocapSim {
   lcm::LCM lcm_;
   Rejections rejections_;
   TeamMaps world_;
+  std::vector<std::vector<int>> everybody_;  // the world's robots as one group: one view, the union is what counts
   std::vector<Pose> poses_;
   std::vector<std::pair<double, double>> commands_;
   std::vector<std::int64_t> answered_;

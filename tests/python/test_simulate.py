@@ -60,7 +60,8 @@ def test_motion_follows_the_unicycle_from_the_recorded_controls(small_result):
 def test_union_map_equals_sum_of_sensing_along_trajectories(small_result):
     r = small_result
     expected = sum(own_sensing(r, k, 0.1) for k in range(3))
-    np.testing.assert_allclose(r.union_map, expected, rtol=1e-9, atol=1e-12)
+    # Increments are rounded to multiples of 2^-40 C* (exact map fusion, SPEC §4): far below 1e-9 here.
+    np.testing.assert_allclose(r.union_map, expected, rtol=1e-9, atol=1e-9)
     covered = np.mean(expected >= 1.0)
     assert r.summary["covered_fraction"] == pytest.approx(covered, abs=1.0 / expected.size)
 
@@ -71,7 +72,8 @@ def test_map_sharing_options(small_scenario_path, sharing):
     r = copulacov.simulate(s, t_max=15.0)
     for k in range(3):
         expected = own_sensing(r, k, 0.1) if sharing == "none" else r.union_map
-        np.testing.assert_allclose(r.maps[k], expected, rtol=1e-9, atol=1e-12)
+        # Robots' maps are stored saturated at C* = 1: only max(0, C* - Q) enters (29), (35) and Algorithm 1.
+        np.testing.assert_allclose(r.maps[k], np.minimum(expected, 1.0), rtol=1e-9, atol=1e-9)
 
 
 def test_component_sharing_never_double_counts(small_scenario_path):
@@ -79,7 +81,7 @@ def test_component_sharing_never_double_counts(small_scenario_path):
     own = [own_sensing(r, k, 0.1) for k in range(3)]
     for k in range(3):
         # A robot's map holds its own sensing plus at most everybody else's.
-        assert np.all(r.maps[k] >= own[k] - 1e-9)
+        assert np.all(r.maps[k] >= np.minimum(own[k], 1.0) - 1e-9)
         assert np.all(r.maps[k] <= r.union_map + 1e-9)
 
 

@@ -33,7 +33,24 @@ UtilityCopula make_copula(const RobotConfig& robot) {
                        make_generator(robot.copula_family, robot.copula_parameter, n));
 }
 
+// Radius beyond which ‖d‖²_P ≥ R²: ‖d‖²_P ≥ λ_min(P)·‖d‖². Infinite when P is not positive definite.
+double detection_query_radius(double R, const Matrix2d& P) {
+  const double half_trace = 0.5 * (P(0, 0) + P(1, 1));
+  const double half_diff = 0.5 * (P(0, 0) - P(1, 1));
+  const double off = 0.5 * (P(0, 1) + P(1, 0));
+  const double lambda_min = half_trace - std::sqrt(half_diff * half_diff + off * off);
+  if (!(lambda_min > 0.0)) return std::numeric_limits<double>::infinity();
+  return R / std::sqrt(lambda_min) * (1.0 + 1e-9);
+}
+
 }  // namespace
+
+TeamState make_team_state(const Scenario& scenario, std::vector<Vector2d> positions) {
+  double bucket = 1.0;
+  for (const RobotConfig& r : scenario.robots) bucket = std::max(bucket, 0.5 * r.communication_radius_m);
+  const bool moments = scenario.controller.proximity_from_moments(static_cast<int>(positions.size()));
+  return TeamState(std::move(positions), moments, bucket);
+}
 
 double wrap_to_two_pi(double angle) {
   double wrapped = std::fmod(angle, kTwoPi);
@@ -82,11 +99,22 @@ RobotController::RobotController(const RobotConfig& robot, const DomainConfig& d
       domain_(domain),
       options_(options),
       copula_(make_copula(robot)),
-      initial_error_(initial_coverage_error(domain.grid, domain.c_star)) {}
+      initial_error_(initial_coverage_error(domain.grid, domain.c_star)),
+      avoidance_query_m_(detection_query_radius(robot.detection_radius_m, robot.weight_matrix)) {}
 
 ControlOutput RobotController::compute(int self, const Pose& pose, const std::vector<Vector2d>& positions,
                                        const std::vector<ObstacleConfig>& obstacles,
                                        const CoverageMap& own_map) const {
+  double bucket = std::max(1.0, 0.5 * robot_.communication_radius_m);
+  return compute(self, pose, TeamState(positions, options_.proximity_from_moments(static_cast<int>(positions.size())), bucket),
+                 obstacles, own_map);
+}
+
+ControlOutput RobotController::compute(int self, const Pose& pose, const TeamState& team,
+                                       const std::vector<ObstacleConfig>& obstacles,
+                                       const CoverageMap& own_map) const {
+  const std::vector<Vector2d>& positions = team.positions();
+  std::vector<int> near;  // robots returned by a neighbour query, ascending
   ControlOutput out;
   out.values.fill(std::numeric_limits<double>::quiet_NaN());
   const Vector2d& x = pose.position_m;
@@ -102,11 +130,13 @@ ControlOutput RobotController::compute(int self, const Pose& pose, const std::ve
     Vector2d gradient = Vector2d::Zero();
     switch (objective) {
       case Objective::kAvoidance:  // (18)–(22), summed over robots and obstacles
-        for (size_t j = 0; j < positions.size(); ++j) {
-          if (static_cast<int>(j) == self) continue;
-          value += avoidance_value(x, positions[j], robot_.avoidance_radius_m, robot_.detection_radius_m,
-                                   robot_.weight_matrix);
-          gradient += avoidance_gradient(x, positions[j], robot_.avoidance_radius_m, robot_.detection_radius_m,
+        // Robots outside the detection region add exactly zero: skipping them changes no bit.
+        team.index().within(x, avoidance_query_m_, near);
+        for (int j : near) {
+          if (j == self) continue;
+          const Vector2d& x_j = positions[static_cast<size_t>(j)];
+          value += avoidance_value(x, x_j, robot_.avoidance_radius_m, robot_.detection_radius_m, robot_.weight_matrix);
+          gradient += avoidance_gradient(x, x_j, robot_.avoidance_radius_m, robot_.detection_radius_m,
                                          robot_.weight_matrix);
         }
         for (const ObstacleConfig& o : obstacles) {
@@ -116,10 +146,26 @@ ControlOutput RobotController::compute(int self, const Pose& pose, const std::ve
         }
         break;
       case Objective::kProximity:  // (23)–(26), every other robot (SPEC [R4])
-        for (size_t j = 0; j < positions.size(); ++j) {
-          if (static_cast<int>(j) == self) continue;
-          value += proximity_value(x, positions[j], robot_.communication_radius_m);
-          gradient += proximity_gradient(x, positions[j], robot_.communication_radius_m);
+        if (team.use_moments()) {
+          // Σ over every robot from the moments, minus the robots within R̂ (whose terms are zero in (23)).
+          const double R_hat = robot_.communication_radius_m;
+          team.index().within(x, R_hat, near);
+          if (static_cast<int>(near.size()) < team.size()) {
+            value = team.moments().sum_over_all(x, R_hat, &gradient);
+            for (int j : near) {
+              const Vector2d d = x - positions[static_cast<size_t>(j)];
+              const double m = d.squaredNorm() - R_hat * R_hat;
+              value -= m * m;
+              gradient -= 4.0 * m * d;
+            }
+            value = std::max(0.0, value);
+          }
+        } else {
+          for (size_t j = 0; j < positions.size(); ++j) {
+            if (static_cast<int>(j) == self) continue;
+            value += proximity_value(x, positions[j], robot_.communication_radius_m);
+            gradient += proximity_gradient(x, positions[j], robot_.communication_radius_m);
+          }
         }
         break;
       case Objective::kCoverage: {  // (29), (35)–(36): b_3 = −a_i

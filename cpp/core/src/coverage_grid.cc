@@ -23,8 +23,16 @@ UncoveredBlocks::UncoveredBlocks(const GridGeometry& grid, const GridValues& val
       sy_(((by_ - 1) >> kSuperShift) + 1),
       counts_(static_cast<size_t>(bx_) * by_, 0),
       super_counts_(static_cast<size_t>(sx_) * sy_, 0) {
-  for (int cell = 0; cell < grid.cells(); ++cell) {
-    if (values.data()[cell] < c_star) add(cell, 1);
+  for (int j = 0; j < grid.ny; ++j) {
+    const double* row = values.data() + static_cast<std::ptrdiff_t>(j) * grid.nx;
+    int* counts = counts_.data() + static_cast<std::ptrdiff_t>(j >> kShift) * bx_;
+    int* supers = super_counts_.data() + static_cast<std::ptrdiff_t>(j >> (kShift + kSuperShift)) * sx_;
+    for (int i = 0; i < grid.nx; ++i) {
+      const int uncovered = row[i] < c_star;
+      counts[i >> kShift] += uncovered;
+      supers[i >> (kShift + kSuperShift)] += uncovered;
+      total_ += uncovered;
+    }
   }
 }
 
@@ -53,9 +61,34 @@ NearestUncovered diamond_search(const GridGeometry& grid, const GridValues& valu
   const int x = start.x();
   const int y = start.y();
   const int max_ring = ring_count(d_max, grid.spacing);
+  const double* q = values.data();
+  auto uncovered = [&](int i, int j) {
+    if (!grid.contains(i, j) || !(q[grid.index(i, j)] < c_star)) return false;
+    result.point = grid.point(i, j);
+    result.found = true;
+    result.cell = {i, j};
+    return true;
+  };
+  auto scan_ring = [&](int d) {
+    for (int idx = 0; idx <= d; ++idx) {
+      if (uncovered(x - d + idx, y - idx)) return true;
+      if (uncovered(x + d - idx, y + idx)) return true;
+    }
+    for (int idx = 1; idx <= d - 1; ++idx) {
+      if (uncovered(x - idx, y + d - idx)) return true;
+      if (uncovered(x + d - idx, y - idx)) return true;
+    }
+    return false;
+  };
   int first_ring = 1;
   if (blocks) {
     if (blocks->total() == 0) return result;
+    // The first rings directly: near an uncovered region that is cheaper than bounding every super-block.
+    constexpr int kDirectRings = 8;
+    for (int d = 1; d <= std::min(kDirectRings, max_ring); ++d) {
+      if (scan_ring(d)) return result;
+    }
+    first_ring = kDirectRings + 1;
     // Least L1 distance from the start cell to any block holding an uncovered cell, visiting super-blocks
     // nearest first and skipping those whose own bound cannot beat the best block so far.
     const int size = 1 << UncoveredBlocks::kShift;
@@ -88,25 +121,10 @@ NearestUncovered diamond_search(const GridGeometry& grid, const GridValues& valu
         }
       }
     }
-    first_ring = std::max(1, least);
+    first_ring = std::max(first_ring, least);
   }
-  const double* q = values.data();
-  auto uncovered = [&](int i, int j) {
-    if (!grid.contains(i, j) || !(q[grid.index(i, j)] < c_star)) return false;
-    result.point = grid.point(i, j);
-    result.found = true;
-    result.cell = {i, j};
-    return true;
-  };
   for (int d = first_ring; d <= max_ring; ++d) {
-    for (int idx = 0; idx <= d; ++idx) {
-      if (uncovered(x - d + idx, y - idx)) return result;
-      if (uncovered(x + d - idx, y + idx)) return result;
-    }
-    for (int idx = 1; idx <= d - 1; ++idx) {
-      if (uncovered(x - idx, y + d - idx)) return result;
-      if (uncovered(x + d - idx, y - idx)) return result;
-    }
+    if (scan_ring(d)) return result;
   }
   return result;
 }

@@ -65,7 +65,8 @@ ControlOutput RobotAgent::control(const std::vector<Pose>& poses) const {
   std::vector<Vector2d> positions;
   positions.reserve(poses.size());
   for (const Pose& p : poses) positions.push_back(p.position_m);
-  return controller_.compute(self_, poses[static_cast<size_t>(self_)], positions, scenario_.obstacles, maps_.map());
+  return controller_.compute(self_, poses[static_cast<size_t>(self_)], make_team_state(scenario_, std::move(positions)),
+                             scenario_.obstacles, maps_.map());
 }
 
 void RobotAgent::sense(const Vector2d& position, double dt_s) {

@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "copulacov/errors.hpp"
+#include "copulacov/neighbours.hpp"
 #include "copulacov/objectives.hpp"
 
 namespace copulacov {
@@ -48,9 +49,25 @@ void RunRecorder::check(double t, const std::vector<Pose>& before, const std::ve
     }
     inside_[slot] = inside;
   };
+  // Only pairs that start within (the larger of the least distance so far and every avoidance radius) plus
+  // both moves can come closer than either during this step; every other pair is, and stays, outside.
+  std::vector<Vector2d> start(n);
+  double longest_move = 0.0;
+  double largest_radius = 0.0;
+  for (size_t i = 0; i < n; ++i) {
+    start[i] = before[i].position_m;
+    longest_move = std::max(longest_move, (after[i].position_m - before[i].position_m).norm());
+    largest_radius = std::max(largest_radius, scenario_.robots[i].avoidance_radius_m);
+  }
+  const double reach = std::max(min_robot_distance_m_, largest_radius) * (1.0 + 1e-9) + 2.0 * longest_move;
+  const NeighbourIndex index(start, std::isfinite(reach) ? std::max(reach, 1e-3) : 1.0);
+  std::vector<int> near;
   for (size_t i = 0; i < n; ++i) {
     const Vector2d move_i = after[i].position_m - before[i].position_m;
-    for (size_t j = i + 1; j < n; ++j) {
+    index.within(start[i], reach, near);
+    for (int j_index : near) {
+      const auto j = static_cast<size_t>(j_index);
+      if (j <= i) continue;
       const Vector2d d0 = before[i].position_m - before[j].position_m;
       const Vector2d delta = move_i - (after[j].position_m - before[j].position_m);
       const double d = closest_approach(d0, delta, Matrix2d::Identity());
@@ -148,8 +165,9 @@ Simulator::Simulator(const Scenario& scenario)
 
 void Simulator::evaluate_controls() {
   outputs_.resize(poses_.size());
+  const TeamState team = make_team_state(scenario_, positions_);
   for (size_t i = 0; i < poses_.size(); ++i) {
-    outputs_[i] = controllers_[i].compute(static_cast<int>(i), poses_[i], positions_, scenario_.obstacles,
+    outputs_[i] = controllers_[i].compute(static_cast<int>(i), poses_[i], team, scenario_.obstacles,
                                           maps_.robot_map(static_cast<int>(i)));
   }
 }
@@ -199,6 +217,8 @@ SimulationRecord evaluate_run(const Scenario& scenario, const std::vector<std::v
   const double dt = scenario.simulation.dt_s;
   RunRecorder recorder(scenario);
   TeamMaps world(scenario.domain.grid, scenario.domain.c_star, sensor_models(scenario));  // the union only
+  std::vector<std::vector<int>> everybody(1);
+  for (size_t i = 0; i < n; ++i) everybody[0].push_back(static_cast<int>(i));
   double coverage_time = -1.0;
   auto covered = [&] { return 1.0 - static_cast<double>(world.union_uncovered_cells()) / world.grid().cells(); };
   const auto steps = static_cast<std::int64_t>(poses.size()) - 1;
@@ -209,7 +229,7 @@ SimulationRecord evaluate_run(const Scenario& scenario, const std::vector<std::v
     std::vector<Vector2d> positions;
     for (const Pose& p : poses[static_cast<size_t>(s)]) positions.push_back(p.position_m);
     world.sense(positions, dt);
-    world.share({});
+    world.share({everybody});  // one view: only the union is used
     recorder.step(t, poses[static_cast<size_t>(s)], poses[static_cast<size_t>(s + 1)]);
     if (coverage_time < 0.0 && world.union_uncovered_cells() == 0) coverage_time = static_cast<double>(s + 1) * dt;
   }

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "copulacov/neighbours.hpp"
+
 namespace copulacov {
 
 std::vector<SensorModel> sensor_models(const Scenario& scenario) {
@@ -14,12 +16,17 @@ std::vector<SensorModel> sensor_models(const Scenario& scenario) {
 std::vector<std::vector<int>> link_graph(const Scenario& scenario, const std::vector<Vector2d>& positions) {
   const int n = static_cast<int>(positions.size());
   std::vector<std::vector<int>> neighbours(static_cast<size_t>(n));
+  double longest = 0.0;
+  for (const RobotConfig& r : scenario.robots) longest = std::max(longest, r.communication_radius_m);
+  const NeighbourIndex index(positions, 0.5 * longest);
+  std::vector<int> near;
   for (int i = 0; i < n; ++i) {
-    for (int j = i + 1; j < n; ++j) {
+    index.within(positions[static_cast<size_t>(i)], longest, near);
+    for (int j : near) {  // ascending, so every list is sorted
+      if (j == i) continue;
       const double range = link_radius(scenario.robots[static_cast<size_t>(i)], scenario.robots[static_cast<size_t>(j)]);
       if ((positions[static_cast<size_t>(i)] - positions[static_cast<size_t>(j)]).squaredNorm() <= range * range) {
         neighbours[static_cast<size_t>(i)].push_back(j);
-        neighbours[static_cast<size_t>(j)].push_back(i);
       }
     }
   }
@@ -90,9 +97,9 @@ TeamMaps::TeamMaps(const GridGeometry& grid, double c_star, std::vector<SensorMo
       union_(GridValues::Zero(grid.nx, grid.ny)),
       union_uncovered_(grid.cells()) {
   const int n = robots();
-  for (int i = 0; i < n; ++i) {
-    views_.push_back(std::make_shared<View>(View{CoverageMap(grid, c_star), std::vector<std::int64_t>(static_cast<size_t>(n), 0)}));
-  }
+  // Everybody starts with the same empty view; the first share() gives robots outside a common group copies.
+  const auto empty = std::make_shared<View>(View{CoverageMap(grid, c_star), std::vector<std::int64_t>(static_cast<size_t>(n), 0)});
+  views_.assign(static_cast<size_t>(n), empty);
   sensed_.resize(static_cast<size_t>(n));
 }
 
@@ -164,7 +171,14 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
     // Robots sharing `old` that leave i's group get their own copy (grouped with their new partners).
     for (int j = i + 1; j < n; ++j) {
       if (views_[static_cast<size_t>(j)] != old || same_group(i, j) || next[static_cast<size_t>(j)] != old) continue;
-      auto copy = std::make_shared<View>(*old);
+      std::shared_ptr<View> copy;
+      if (spare_.empty()) {
+        copy = std::make_shared<View>(*old);
+      } else {
+        copy = std::move(spare_.back());
+        spare_.pop_back();
+        *copy = *old;  // same sizes: the storage is reused
+      }
       for (int m = j; m < n; ++m) {
         if (views_[static_cast<size_t>(m)] == old && next[static_cast<size_t>(m)] == old && same_group(j, m)) {
           next[static_cast<size_t>(m)] = copy;
@@ -217,7 +231,13 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
       if (have < freshest[static_cast<size_t>(k)]) replay(*base, k, have, freshest[static_cast<size_t>(k)]);
       have = freshest[static_cast<size_t>(k)];
     }
-    for (int i : group) views_[static_cast<size_t>(i)] = base;
+    for (int i : group) {
+      std::shared_ptr<View>& slot = views_[static_cast<size_t>(i)];
+      if (slot == base) continue;
+      std::shared_ptr<View> merged_away = std::move(slot);
+      slot = base;
+      if (merged_away.use_count() == 1) spare_.push_back(std::move(merged_away));  // at most one per robot
+    }
   }
 }
 

@@ -488,6 +488,10 @@ Scenario read_scenario(const Context& ctx, const toml::table& root) {
         "nearest_uncovered",
         {{"diamond", NearestUncoveredMethod::kDiamond}, {"euclidean", NearestUncoveredMethod::kEuclidean}},
         NearestUncoveredMethod::kDiamond);
+    s.controller.proximity_sum = r.choice<ProximitySum>(
+        "proximity_sum",
+        {{"auto", ProximitySum::kAuto}, {"direct", ProximitySum::kDirect}, {"moments", ProximitySum::kMoments}},
+        ProximitySum::kAuto);
     r.finish();
   }
 
@@ -619,7 +623,7 @@ Scenario parse_with_overrides(toml::table root, Context& ctx, const std::vector<
 
 double coverage_memory_bytes(int robots, long long cells) {
   const double n = robots;
-  return (n * n + 2.0 * n + 1.0) * static_cast<double>(cells) * sizeof(double);
+  return (n + 2.0) * static_cast<double>(cells) * sizeof(double);  // worst case: every robot its own view
 }
 
 Scenario parse_scenario(const std::string& text, const std::string& source_name,

@@ -7,6 +7,7 @@
 
 #include "copulacov/copula.hpp"
 #include "copulacov/coverage_grid.hpp"
+#include "copulacov/neighbours.hpp"
 #include "copulacov/scenario.hpp"
 
 namespace copulacov {
@@ -51,6 +52,9 @@ class RobotController {
 
   /// The controller of robot `self` at pose `pose`, given every robot's position (SPEC [R4]), the
   /// obstacles and the robot's own map Q_i.
+  ControlOutput compute(int self, const Pose& pose, const TeamState& team,
+                        const std::vector<ObstacleConfig>& obstacles, const CoverageMap& own_map) const;
+  /// The same from plain positions (builds the TeamState of make_team_state).
   ControlOutput compute(int self, const Pose& pose, const std::vector<Vector2d>& robot_positions,
                         const std::vector<ObstacleConfig>& obstacles, const CoverageMap& own_map) const;
 
@@ -63,6 +67,11 @@ class RobotController {
   ControllerOptions options_;
   UtilityCopula copula_;
   double initial_error_;  // e_i(0), the normalised scale of (29)
+  double avoidance_query_m_;  // Euclidean radius beyond which a robot is outside our detection region
 };
+
+/// The TeamState every controller of `scenario` expects for these positions (the simulator and the robot
+/// nodes build it the same way, so their controls agree to the bit).
+TeamState make_team_state(const Scenario& scenario, std::vector<Vector2d> positions);
 
 }  // namespace copulacov

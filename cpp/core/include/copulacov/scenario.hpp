@@ -71,11 +71,25 @@ struct ObstacleConfig {
   Matrix2d weight_matrix = Matrix2d::Identity();
 };
 
+/// How the proximity sum (23) over the other robots is evaluated, option `proximity_sum`.
+enum class ProximitySum {
+  kAuto,     ///< `moments` from kMomentsFromRobots robots up, `direct` below
+  kDirect,   ///< the printed sum over every other robot: O(robots) per robot
+  kMoments,  ///< team moments minus the robots within R̂: O(nearby robots), equal up to rounding
+};
+
 /// Options shared by every robot's controller (SPEC §2–3).
 struct ControllerOptions {
   HeadingError heading_error = HeadingError::kWrap;
   CoverageScaling coverage_scaling = CoverageScaling::kNormalized;
   NearestUncoveredMethod nearest_uncovered = NearestUncoveredMethod::kDiamond;
+  ProximitySum proximity_sum = ProximitySum::kAuto;
+
+  static constexpr int kMomentsFromRobots = 16;
+  bool proximity_from_moments(int robots) const {
+    return proximity_sum == ProximitySum::kMoments ||
+           (proximity_sum == ProximitySum::kAuto && robots >= kMomentsFromRobots);
+  }
 };
 
 /// The in-process simulation (SPEC §3 [R8], §5).

@@ -132,6 +132,7 @@ class TeamMaps {
   CoverageArithmetic arithmetic_;
   std::vector<SensorModel> sensors_;
   std::vector<std::shared_ptr<View>> views_;  // robot → its view (shared within a merged group)
+  std::vector<std::shared_ptr<View>> spare_;  // views merged away, reused for copies (no fresh pages)
   GridValues union_;
   int union_uncovered_ = 0;
   struct Sensed {

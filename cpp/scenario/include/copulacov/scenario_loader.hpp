@@ -20,7 +20,8 @@ Scenario load_scenario_file(const std::string& path, const std::vector<std::stri
 Scenario parse_scenario(const std::string& toml_text, const std::string& source_name,
                         const std::vector<std::string>& overrides = {});
 
-/// Bytes the simulation of `scenario` needs for its coverage maps (N² layers plus N maps and the union).
+/// Bytes the in-process simulation needs for its coverage maps at worst: one view per robot plus the union
+/// (TeamMaps). Each robot node holds N layers of its own.
 double coverage_memory_bytes(int robots, long long cells);
 
 }  // namespace copulacov

@@ -1,0 +1,76 @@
+#pragma once
+/// @file
+/// What a robot's controller needs to know about the rest of the team at one instant, prepared once per step:
+/// a spatial index of the positions (pairwise objectives over nearby robots only) and the moments that give
+/// the proximity sum (23) over far robots in O(1) (SPEC §2; the per-step cost grows with nearby pairs, not
+/// with robots²).
+
+#include <cstdint>
+#include <vector>
+
+#include "copulacov/types.hpp"
+
+namespace copulacov {
+
+/// Points bucketed on a uniform grid. Queries return the points within a radius in increasing index order,
+/// so sums over them add the same terms in the same order as a loop over every point (whose other terms are
+/// exactly zero): results are bit-for-bit those of the loop.
+class NeighbourIndex {
+ public:
+  NeighbourIndex() = default;
+  /// Indexes `points` with buckets of side `bucket_m` (about the usual query radius).
+  NeighbourIndex(const std::vector<Vector2d>& points, double bucket_m);
+
+  int size() const { return static_cast<int>(points_.size()); }
+  /// Indices j (ascending) with ‖p_j − center‖ ≤ radius, written to `out` (cleared first).
+  void within(const Vector2d& center, double radius, std::vector<int>& out) const;
+
+ private:
+  std::int64_t key(std::int64_t bx, std::int64_t by) const { return bx * kStride + by; }
+  static constexpr std::int64_t kStride = std::int64_t{1} << 32;
+
+  std::vector<Vector2d> points_;
+  double bucket_m_ = 1.0;
+  Vector2d origin_{0.0, 0.0};
+  std::vector<std::int64_t> keys_;  // bucket key per entry of order_, ascending
+  std::vector<int> order_;          // point indices sorted by (bucket key, index)
+};
+
+/// Moments of the team's positions about their mean c: Σ z_j, Σ z_j z_jᵀ, Σ ‖z_j‖², Σ ‖z_j‖⁴, Σ ‖z_j‖² z_j with
+/// z_j = x_j − c. They give Σ_j (‖x − x_j‖² − R̂²)² and its gradient over every robot at once.
+struct ProximityMoments {
+  ProximityMoments() = default;
+  explicit ProximityMoments(const std::vector<Vector2d>& points);
+  /// Σ_j (‖x − x_j‖² − R̂²)² over every point j, and its gradient 4 Σ_j (‖x − x_j‖² − R̂²)(x − x_j) in `gradient`.
+  double sum_over_all(const Vector2d& x, double R_hat, Vector2d* gradient) const;
+
+  double count = 0.0;
+  Vector2d mean{0.0, 0.0};
+  Vector2d s1{0.0, 0.0};
+  Matrix2d second = Matrix2d::Zero();
+  double s2 = 0.0;
+  double s4 = 0.0;
+  Vector2d third{0.0, 0.0};
+};
+
+/// Every robot's position at one instant, with what the pairwise objectives need precomputed.
+class TeamState {
+ public:
+  /// `use_moments`: evaluate the proximity sum (23) from moments (equal to the direct sum up to rounding);
+  /// otherwise by the direct sum over every robot. `query_m`: the usual neighbour query radius.
+  TeamState(std::vector<Vector2d> positions, bool use_moments, double query_m);
+
+  const std::vector<Vector2d>& positions() const { return positions_; }
+  int size() const { return static_cast<int>(positions_.size()); }
+  const NeighbourIndex& index() const { return index_; }
+  bool use_moments() const { return use_moments_; }
+  const ProximityMoments& moments() const { return moments_; }
+
+ private:
+  std::vector<Vector2d> positions_;
+  NeighbourIndex index_;
+  bool use_moments_;
+  ProximityMoments moments_;
+};
+
+}  // namespace copulacov
