@@ -1,6 +1,7 @@
 #include "copulacov/coverage_grid.hpp"
 
 #include <algorithm>
+#include <functional>
 #include <limits>
 
 #include "copulacov/errors.hpp"
@@ -89,36 +90,47 @@ NearestUncovered diamond_search(const GridGeometry& grid, const GridValues& valu
       if (scan_ring(d)) return result;
     }
     first_ring = kDirectRings + 1;
-    // Least L1 distance from the start cell to any block holding an uncovered cell, visiting super-blocks
-    // nearest first and skipping those whose own bound cannot beat the best block so far.
+    // Least L1 distance from the start cell to any block holding an uncovered cell, skipping super-blocks
+    // whose own bound cannot beat the best block so far.
     const int size = 1 << UncoveredBlocks::kShift;
     const int super_size = size << UncoveredBlocks::kSuperShift;
     auto l1_gap = [&](int lo_i, int hi_i, int lo_j, int hi_j) {
       return std::max({0, lo_i - x, x - hi_i}) + std::max({0, lo_j - y, y - hi_j});
     };
-    thread_local std::vector<std::pair<int, int>> supers;  // (bound, super-block index), reused across calls
-    supers.clear();
-    for (int sy = 0; sy < blocks->supers_y(); ++sy) {
-      for (int sx = 0; sx < blocks->supers_x(); ++sx) {
-        if (blocks->super_count(sx, sy) == 0) continue;
-        supers.emplace_back(l1_gap(sx * super_size, std::min(grid.nx - 1, (sx + 1) * super_size - 1), sy * super_size,
-                                   std::min(grid.ny - 1, (sy + 1) * super_size - 1)),
-                            sx + sy * blocks->supers_x());
-      }
-    }
-    if (supers.size() > 1) std::sort(supers.begin(), supers.end());
-    int least = std::numeric_limits<int>::max();
+    // Super-blocks in Chebyshev rings around the robot's own: a super-block r rings out is at least
+    // (r − 1)·64 cells away in L1, so the rings stop as soon as that exceeds the best block found.
     const int per_super = 1 << UncoveredBlocks::kSuperShift;
-    for (const auto& [bound, index] : supers) {
-      if (bound >= least) break;
-      const int sx = index % blocks->supers_x();
-      const int sy = index / blocks->supers_x();
+    const int sx0 = std::clamp(x, 0, grid.nx - 1) / super_size;
+    const int sy0 = std::clamp(y, 0, grid.ny - 1) / super_size;
+    const int rings = std::max({sx0, blocks->supers_x() - 1 - sx0, sy0, blocks->supers_y() - 1 - sy0});
+    int least = std::numeric_limits<int>::max();
+    auto visit = [&](int sx, int sy) {
+      if (sx < 0 || sy < 0 || sx >= blocks->supers_x() || sy >= blocks->supers_y()) return;
+      if (blocks->super_count(sx, sy) == 0) return;
+      const int bound = l1_gap(sx * super_size, std::min(grid.nx - 1, (sx + 1) * super_size - 1), sy * super_size,
+                               std::min(grid.ny - 1, (sy + 1) * super_size - 1));
+      if (bound >= least) return;
       for (int by = sy * per_super; by < std::min(blocks->blocks_y(), (sy + 1) * per_super); ++by) {
         for (int bx = sx * per_super; bx < std::min(blocks->blocks_x(), (sx + 1) * per_super); ++bx) {
           if (blocks->count(bx, by) == 0) continue;
           least = std::min(least, l1_gap(bx * size, std::min(grid.nx - 1, bx * size + size - 1), by * size,
                                          std::min(grid.ny - 1, by * size + size - 1)));
         }
+      }
+    };
+    for (int r = 0; r <= rings; ++r) {
+      if (static_cast<long long>(std::max(0, r - 1)) * super_size >= least) break;
+      if (r == 0) {
+        visit(sx0, sy0);
+        continue;
+      }
+      for (int sx = sx0 - r; sx <= sx0 + r; ++sx) {
+        visit(sx, sy0 - r);
+        visit(sx, sy0 + r);
+      }
+      for (int sy = sy0 - r + 1; sy <= sy0 + r - 1; ++sy) {
+        visit(sx0 - r, sy);
+        visit(sx0 + r, sy);
       }
     }
     first_ring = std::max(first_ring, least);
@@ -175,8 +187,11 @@ NearestUncovered euclidean_search(const GridGeometry& grid, const GridValues& va
         if (lower_sq <= limit_sq) supers.emplace_back(lower_sq, sx + sy * blocks->supers_x());
       }
     }
-    if (supers.size() > 1) std::sort(supers.begin(), supers.end());
-    for (const auto& [super_sq, super_index] : supers) {
+    std::make_heap(supers.begin(), supers.end(), std::greater<>());
+    while (!supers.empty()) {
+      std::pop_heap(supers.begin(), supers.end(), std::greater<>());
+      const auto [super_sq, super_index] = supers.back();
+      supers.pop_back();
       if (beyond(super_sq)) break;
       const int sx = super_index % blocks->supers_x();
       const int sy = super_index / blocks->supers_x();

@@ -89,7 +89,7 @@ void RunRecorder::step(double t, const std::vector<Pose>& before, const std::vec
 }
 
 void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::vector<ControlOutput>& outputs,
-                         double covered_fraction) {
+                         double covered_fraction, const std::vector<std::vector<int>>* links_now) {
   if (!started_) {
     check(t, poses, poses);  // the initial state
     started_ = true;
@@ -121,7 +121,7 @@ void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::ve
       rec.obstacle_distances.push_back(std::sqrt(weighted_norm_sq(positions[i] - o.position_m, o.weight_matrix)));
     }
   }
-  rec.connected.push_back(connected_components(links(positions)).size() <= 1);
+  rec.connected.push_back(connected_components(links_now ? *links_now : links(positions)).size() <= 1);
   rec.all_within_range.push_back(all_within);
   rec.samples += 1;
 }
@@ -183,7 +183,8 @@ void Simulator::step() {
   }
   recorder_.step(time_s(), before, poses_);
   ++steps_;
-  maps_.share(sharing_groups(recorder_.links(positions_), scenario_.simulation.map_sharing));  // applies the sensing
+  links_ = recorder_.links(positions_);
+  maps_.share(sharing_groups(links_, scenario_.simulation.map_sharing));  // applies the sensing
   if (coverage_time_s_ < 0.0 && fully_covered()) coverage_time_s_ = time_s();
   evaluate_controls();
 }
@@ -191,10 +192,11 @@ void Simulator::step() {
 SimulationRecord Simulator::run(double t_max_s) {
   const double dt = scenario_.simulation.dt_s;
   const auto max_steps = static_cast<std::int64_t>(std::floor(t_max_s / dt + 1e-9));
-  recorder_.sample(time_s(), poses_, outputs_, covered_fraction());
+  links_ = recorder_.links(positions_);
+  recorder_.sample(time_s(), poses_, outputs_, covered_fraction(), &links_);
   while (steps_ < max_steps && !(scenario_.simulation.stop_at_full_coverage && fully_covered())) {
     step();
-    recorder_.sample(time_s(), poses_, outputs_, covered_fraction());
+    recorder_.sample(time_s(), poses_, outputs_, covered_fraction(), &links_);
   }
   std::vector<GridValues> final_maps;
   for (size_t i = 0; i < poses_.size(); ++i) final_maps.push_back(maps_.robot_map(static_cast<int>(i)).values());

@@ -206,20 +206,29 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
   }
   // 2. Merge the distinct views within each group into one, which every member then shares. The base is the
   //    view that lacks the fewest robot steps, so a robot rejoining its group replays only its own absence.
+  std::vector<View*> distinct;
   for (const auto& group : groups) {
-    std::vector<std::int64_t> freshest(static_cast<size_t>(n), 0);
+    distinct.clear();
     for (int i : group) {
+      View* v = views_[static_cast<size_t>(i)].get();
+      if (std::find(distinct.begin(), distinct.end(), v) == distinct.end()) distinct.push_back(v);
+    }
+    if (distinct.size() < 2) continue;  // the group stayed together: its members already share one view
+    std::vector<std::int64_t> freshest(static_cast<size_t>(n), 0);
+    for (const View* v : distinct) {
       for (int k = 0; k < n; ++k) {
-        freshest[static_cast<size_t>(k)] = std::max(freshest[static_cast<size_t>(k)], version(i, k));
+        freshest[static_cast<size_t>(k)] = std::max(freshest[static_cast<size_t>(k)], v->versions[static_cast<size_t>(k)]);
       }
     }
     std::shared_ptr<View> base;
     double least = 0.0;
     for (int i : group) {
+      const View& v = *views_[static_cast<size_t>(i)];
+      if (base && &v == base.get()) continue;
       double lacking = 0.0;
       for (int k = 0; k < n; ++k) {
         const double r = sensors_[static_cast<size_t>(k)].radius_m;
-        lacking += static_cast<double>(freshest[static_cast<size_t>(k)] - version(i, k)) * r * r;
+        lacking += static_cast<double>(freshest[static_cast<size_t>(k)] - v.versions[static_cast<size_t>(k)]) * r * r;
       }
       if (!base || lacking < least) {
         base = views_[static_cast<size_t>(i)];

@@ -61,8 +61,9 @@ class RunRecorder {
  public:
   explicit RunRecorder(const Scenario& scenario);
   /// Sample at time t (in order): poses, each robot's controller output and the union's covered share.
+  /// `links`, if given, is links(positions of `poses`), already computed by the caller.
   void sample(double t_s, const std::vector<Pose>& poses, const std::vector<ControlOutput>& outputs,
-              double covered_fraction);
+              double covered_fraction, const std::vector<std::vector<int>>* links = nullptr);
   /// The step from `before` (at t_s) to `after`: avoidance-region entries and closest approaches along the
   /// straight Euler segments (SPEC §5 [R3]).
   void step(double t_s, const std::vector<Pose>& before, const std::vector<Pose>& after);
@@ -114,6 +115,7 @@ class Simulator {
   std::vector<Pose> poses_;
   std::vector<Vector2d> positions_;
   std::vector<ControlOutput> outputs_;  // controls at the current time
+  std::vector<std::vector<int>> links_;  // link graph at the current positions
   double coverage_time_s_ = -1.0;
   std::int64_t steps_ = 0;
 };
