@@ -1,48 +1,85 @@
-"""Whole-run benchmarks: simulated seconds per wall second of the in-process simulator.
+"""Whole-run benchmarks of the in-process simulator: simulated seconds per wall second, steps per second and
+peak memory, one fresh process per case (so each peak is that case's own).
 
-    .venv/bin/python bench/bench_simulation.py [--repeat N]
+    .venv/bin/python bench/bench_simulation.py [--repeat N] [--cases a,b,...] [--horizon-scale F]
 
-Runs the paper's Section 4 scenario for 500 simulated seconds (no stop at full coverage) and the 20-robot
-scenario on a 50 m × 50 m domain (h = 0.1 m). Prints the best of N runs; these machines are shared and
-noisy, so compare ratios measured in one run, never absolute numbers across runs.
+Cases (issue 4): the paper's Section 4 (500 simulated s, no stop at full coverage); 20 robots on 50 m x 50 m;
+100 robots on 100 m x 100 m (1001 x 1001 points, sensing radius 1 m, communication radius 8 m, 20 obstacles);
+500 robots on 300 m x 300 m (1501 x 1501 points). The big scenarios come from bench/make_scenarios.py.
+These machines are shared and noisy: compare ratios measured in one run, never absolute numbers across runs.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import resource
+import subprocess
+import sys
 import time
 from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # keep NumPy's thread pool off the simulator's core
 
-import copulacov  # noqa: E402
-
 ROOT = Path(__file__).resolve().parents[1]
-CASES = [
-    ("Section 4 (3 robots, 101 x 101)", ROOT / "scenarios" / "paper_simulation.toml", 500.0),
-    ("20 robots, 50 m x 50 m (501 x 501)", ROOT / "bench" / "scenarios" / "twenty_robots.toml", 500.0),
-]
+CASES = {
+    "section4": ("Section 4 (3 robots, 101 x 101)", ROOT / "scenarios" / "paper_simulation.toml", 500.0),
+    "twenty": ("20 robots, 50 m x 50 m (501 x 501)", ROOT / "bench" / "scenarios" / "twenty_robots.toml", 100.0),
+    "hundred": ("100 robots, 100 m x 100 m (1001 x 1001)", ROOT / "bench" / "scenarios" / "hundred_robots.toml", 100.0),
+    "five_hundred": ("500 robots, 300 m x 300 m (1501 x 1501)", ROOT / "bench" / "scenarios" / "five_hundred_robots.toml", 20.0),
+}
+
+
+def run_case(name: str, horizon: float, repeat: int) -> dict:
+    """Runs one case in this process; returns its figures."""
+    import copulacov
+
+    _, path, _ = CASES[name]
+    scenario = copulacov.load_scenario(path, {"simulation.stop_at_full_coverage": False})
+    best = None
+    for _ in range(max(1, repeat)):
+        start = time.perf_counter()
+        result = copulacov.simulate(scenario, t_max=horizon)
+        wall = time.perf_counter() - start
+        best = wall if best is None else min(best, wall)
+        steps = result.summary["steps"]
+        del result
+    return {
+        "case": name,
+        "steps": steps,
+        "wall_s": best,
+        "sim_per_wall": horizon / best,
+        "steps_per_s": steps / best,
+        "us_per_step": 1e6 * best / steps,
+        "peak_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+    }
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=3, help="runs per case (best is reported)")
+    parser.add_argument("--repeat", type=int, default=3, help="runs per case (the best is reported)")
+    parser.add_argument("--cases", default=",".join(CASES), help=f"comma-separated, of {', '.join(CASES)}")
+    parser.add_argument("--horizon-scale", type=float, default=1.0, help="multiplies every case's simulated time")
+    parser.add_argument("--one", help=argparse.SUPPRESS)  # internal: run a single case, print JSON
     args = parser.parse_args()
-    print(f"{'case':38s} {'steps':>6s} {'wall s':>8s} {'sim s / wall s':>15s} {'us/step':>9s}")
-    for label, path, horizon in CASES:
-        scenario = copulacov.load_scenario(path, {"simulation.stop_at_full_coverage": False})
-        best = None
-        for _ in range(max(1, args.repeat)):
-            start = time.perf_counter()
-            result = copulacov.simulate(scenario, t_max=horizon)
-            wall = time.perf_counter() - start
-            best = wall if best is None else min(best, wall)
-        steps = result.summary["steps"]
-        print(f"{label:38s} {steps:6d} {best:8.3f} {horizon / best:15.0f} {1e6 * best / steps:9.1f}")
-    peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"peak resident memory of this process: {peak_mib:.0f} MiB")
+    if args.one:
+        name, horizon = args.one.split(":")
+        print(json.dumps(run_case(name, float(horizon), args.repeat)))
+        return
+    names = [c for c in args.cases.split(",") if c]
+    unknown = [c for c in names if c not in CASES]
+    if unknown:
+        parser.error(f"--cases: unknown case(s) {', '.join(unknown)}; choose from {', '.join(CASES)}")
+    print(f"{'case':42s} {'steps':>6s} {'wall s':>8s} {'sim s/wall s':>13s} {'steps/s':>9s} {'us/step':>9s} {'peak MiB':>9s}")
+    for name in names:
+        label, _, horizon = CASES[name]
+        horizon *= args.horizon_scale
+        out = subprocess.run([sys.executable, __file__, "--one", f"{name}:{horizon}", "--repeat", str(args.repeat)],
+                             check=True, capture_output=True, text=True)
+        r = json.loads(out.stdout.strip().splitlines()[-1])
+        print(f"{label:42s} {r['steps']:6d} {r['wall_s']:8.3f} {r['sim_per_wall']:13.0f} {r['steps_per_s']:9.0f} "
+              f"{r['us_per_step']:9.1f} {r['peak_mib']:9.0f}", flush=True)
 
 
 if __name__ == "__main__":

@@ -20,8 +20,9 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent / "scenarios"
 
 
-def write(name: str, description: str, side_m: float, spacing_m: float, robots: int, columns: int,
-          obstacles: int, seed: int) -> Path:
+def scenario_text(name: str, description: str, side_m: float, spacing_m: float, robots: int, columns: int,
+                  obstacles: int, seed: int) -> str:
+    """The TOML text of a lattice-start benchmark scenario (see the module docstring)."""
     rng = random.Random(seed)
     rows = math.ceil(robots / columns)
     pitch = 1.5
@@ -44,6 +45,7 @@ def write(name: str, description: str, side_m: float, spacing_m: float, robots: 
         "t_max_s = 500.0",
         "stop_at_full_coverage = true",
         'map_sharing = "component"',
+        "record_robot_maps = false     # robots x grid doubles at the end: not for a benchmark",
         "",
         "[domain]",
         "min_m = [0.0, 0.0]",
@@ -69,8 +71,13 @@ def write(name: str, description: str, side_m: float, spacing_m: float, robots: 
         lines += ["", "[[robots]]", f"position_m = [{x:.2f}, {y:.2f}]", f"heading_rad = {rng.uniform(0, 2 * math.pi):.6f}"]
     for x, y in points:
         lines += ["", "[[obstacles]]", f"position_m = [{x:.2f}, {y:.2f}]"]
+    return "\n".join(lines) + "\n"
+
+
+def write(name: str, description: str, side_m: float, spacing_m: float, robots: int, columns: int,
+          obstacles: int, seed: int) -> Path:
     path = HERE / f"{name}.toml"
-    path.write_text("\n".join(lines) + "\n")
+    path.write_text(scenario_text(name, description, side_m, spacing_m, robots, columns, obstacles, seed))
     return path
 
 

@@ -9,6 +9,8 @@
 #include "copulacov/controller.hpp"
 #include "copulacov/copula.hpp"
 #include "copulacov/coverage_grid.hpp"
+#include "copulacov/neighbours.hpp"
+#include "copulacov/objectives.hpp"
 #include "copulacov/team_maps.hpp"
 
 namespace copulacov {
@@ -63,7 +65,7 @@ void CoverageDirection(benchmark::State& state) {
   const GridGeometry grid = paper_grid();
   const CoverageMap map = mostly_covered(grid, 0.5);
   for (auto _ : state) {
-    benchmark::DoNotOptimize(coverage_direction(grid, map.values(), 1.0, {5.03, 4.97}, 1.0, 1.0, &map.blocks()));
+    benchmark::DoNotOptimize(coverage_direction(map, {5.03, 4.97}, 1.0, 1.0));
   }
 }
 BENCHMARK(CoverageDirection);
@@ -73,12 +75,72 @@ void NearestUncovered(benchmark::State& state) {
   const CoverageMap map = mostly_covered(grid, static_cast<double>(state.range(1)) / 1000.0);
   const auto method = state.range(0) == 0 ? NearestUncoveredMethod::kDiamond : NearestUncoveredMethod::kEuclidean;
   for (auto _ : state) {
-    benchmark::DoNotOptimize(find_nearest_uncovered(grid, map.values(), 1.0, {5.03, 4.97}, 14.14, {5.0, 5.0},
-                                                    method, &map.blocks()));
+    benchmark::DoNotOptimize(find_nearest_uncovered(map, {5.03, 4.97}, 14.14, {5.0, 5.0}, method));
   }
 }
 // method (0 diamond, 1 euclidean) × uncovered share in ‰.
 BENCHMARK(NearestUncovered)->Args({0, 1})->Args({0, 100})->Args({1, 1})->Args({1, 100});
+
+// One step of the team's maps: every robot senses, one group shares (the common case of a team that stays
+// connected). Arg: robots, spread over a 1001 × 1001 grid. Per robot this is one disk of the floor above.
+void TeamMapsStep(benchmark::State& state) {
+  GridGeometry grid = paper_grid();
+  grid.nx = grid.ny = 1001;
+  const int n = static_cast<int>(state.range(0));
+  std::vector<SensorModel> sensors(static_cast<size_t>(n), SensorModel{1.0, 1.0});
+  TeamMaps maps(grid, 1.0, sensors);
+  std::vector<Vector2d> positions;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> where(5.0, 95.0);
+  for (int i = 0; i < n; ++i) positions.emplace_back(where(rng), where(rng));
+  std::vector<std::vector<int>> everybody(1);
+  for (int i = 0; i < n; ++i) everybody[0].push_back(i);
+  double step_m = 0.01;
+  for (auto _ : state) {
+    for (Vector2d& p : positions) p.x() += step_m;  // back and forth by 1 cm: a fixed, mostly uncovered area
+    step_m = -step_m;
+    maps.sense(positions, 1e-6);
+    maps.share(everybody);
+  }
+  state.counters["per_robot_us"] = benchmark::Counter(static_cast<double>(n), benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(TeamMapsStep)->Arg(3)->Arg(100)->Unit(benchmark::kMicrosecond);
+
+std::vector<Vector2d> team(int n, double side) {
+  std::vector<Vector2d> positions;
+  std::mt19937 rng(6);
+  std::uniform_real_distribution<double> where(0.0, side);
+  for (int i = 0; i < n; ++i) positions.emplace_back(where(rng), where(rng));
+  return positions;
+}
+
+// The proximity sum (23) for one robot: direct over every robot, and moments minus the robots within R̂.
+void ProximityDirect(benchmark::State& state) {
+  const auto positions = team(static_cast<int>(state.range(0)), 100.0);
+  for (auto _ : state) {
+    double v = 0.0;
+    for (const Vector2d& p : positions) v += proximity_value(positions[0], p, 8.0);
+    benchmark::DoNotOptimize(v);
+  }
+}
+BENCHMARK(ProximityDirect)->Arg(100)->Arg(500);
+
+void ProximityMomentsQuery(benchmark::State& state) {
+  const auto positions = team(static_cast<int>(state.range(0)), 100.0);
+  const TeamState state_now(positions, true, 4.0);
+  std::vector<int> near;
+  for (auto _ : state) {
+    Vector2d g;
+    double v = state_now.moments().sum_over_all(positions[0], 8.0, &g);
+    state_now.index().within(positions[0], 8.0, near);
+    for (int j : near) {
+      const double m = (positions[0] - positions[static_cast<size_t>(j)]).squaredNorm() - 64.0;
+      v -= m * m;
+    }
+    benchmark::DoNotOptimize(v);
+  }
+}
+BENCHMARK(ProximityMomentsQuery)->Arg(100)->Arg(500);
 
 void GoalAndWeights(benchmark::State& state) {
   AttributeVector u(4);

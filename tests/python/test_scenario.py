@@ -80,6 +80,7 @@ BAD_CASES = [
     ("grid_points = [41, 41]", "grid_points = [30001, 30001]", "domain.grid_points", "GiB"),
     ("grid_points = [41, 41]", "grid_points = [41, 30]", "domain.grid_points", "square cells"),
     ('[simulation]', '[controller]\nheading_error = "sideways"\n[simulation]', "controller.heading_error", "wrap"),
+    ('[simulation]', '[controller]\nproximity_sum = "fast"\n[simulation]', "controller.proximity_sum", "moments"),
 ]
 
 

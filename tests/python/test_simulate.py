@@ -180,3 +180,21 @@ def test_save_writes_summary_and_arrays(small_result, tmp_path):
 def test_bad_horizon_is_rejected(small_scenario_path):
     with pytest.raises(ValueError, match="t_max"):
         copulacov.simulate(copulacov.load_scenario(small_scenario_path), t_max=-1)
+
+
+def test_proximity_from_moments_agrees_with_the_direct_sum(small_scenario_path):
+    # Same start, two ways of summing (23): equal up to rounding at t = 0; both runs are complete and valid.
+    runs = {
+        how: copulacov.simulate(
+            copulacov.load_scenario(
+                small_scenario_path,
+                {"controller.proximity_sum": how, "robot_defaults.communication_radius_m": 0.7},
+            ),
+            t_max=2.0,
+        )
+        for how in ("direct", "moments")
+    }
+    direct, moments = runs["direct"].values[0, :, 1], runs["moments"].values[0, :, 1]
+    assert np.all(direct > 0.0)  # every robot has others beyond R̂ = 0.7 m
+    np.testing.assert_allclose(moments, direct, rtol=1e-9, atol=1e-12)
+    assert np.all(np.isfinite(runs["moments"].values[:, :, 1]))

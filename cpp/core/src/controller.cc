@@ -169,8 +169,7 @@ ControlOutput RobotController::compute(int self, const Pose& pose, const TeamSta
         }
         break;
       case Objective::kCoverage: {  // (29), (35)–(36): b_3 = −a_i
-        const Vector2d a = coverage_direction(own_map.grid(), own_map.values(), own_map.c_star(), x,
-                                              robot_.sensing_peak, robot_.sensing_radius_m, &own_map.blocks());
+        const Vector2d a = coverage_direction(own_map, x, robot_.sensing_peak, robot_.sensing_radius_m);
         if (options_.coverage_scaling == CoverageScaling::kNormalized) {
           value = out.coverage_error_normalized;
           gradient = -a / initial_error_;
@@ -181,9 +180,7 @@ ControlOutput RobotController::compute(int self, const Pose& pose, const TeamSta
         break;
       }
       case Objective::kGlobalCoverage:  // Algorithm 1, (37)–(38)
-        out.nearest = find_nearest_uncovered(own_map.grid(), own_map.values(), own_map.c_star(), x,
-                                             domain_.d_max_m, domain_.centroid_m, options_.nearest_uncovered,
-                                             &own_map.blocks());
+        out.nearest = find_nearest_uncovered(own_map, x, domain_.d_max_m, domain_.centroid_m, options_.nearest_uncovered);
         value = global_coverage_value(x, out.nearest.point, robot_.sensing_radius_m, domain_.d_max_m);
         gradient = global_coverage_gradient(x, out.nearest.point, robot_.sensing_radius_m, domain_.d_max_m);
         break;
@@ -195,8 +192,7 @@ ControlOutput RobotController::compute(int self, const Pose& pose, const TeamSta
   if (std::find(robot_.objectives.begin(), robot_.objectives.end(), Objective::kGlobalCoverage) ==
       robot_.objectives.end()) {
     // Still report the robot's nearest uncovered point for viewers and logs.
-    out.nearest = find_nearest_uncovered(own_map.grid(), own_map.values(), own_map.c_star(), x, domain_.d_max_m,
-                                         domain_.centroid_m, options_.nearest_uncovered, &own_map.blocks());
+    out.nearest = find_nearest_uncovered(own_map, x, domain_.d_max_m, domain_.centroid_m, options_.nearest_uncovered);
   }
 
   // (46): ∂ρ/∂x_i = Σ_k c_k b_k.

@@ -53,7 +53,14 @@ namespace {
 
 // Diamond search (Algorithm 1, SPEC [R9]). Rings that cannot hold an uncovered cell (by the block
 // index) are skipped; the ring order itself is the paper's.
-NearestUncovered diamond_search(const GridGeometry& grid, const GridValues& values, double c_star,
+// Read access to a flat array of Q values by cell index (the other accessor is ChunkedValues).
+struct FlatValues {
+  const double* data;
+  double operator[](int cell) const { return data[cell]; }
+};
+
+template <class Values>
+NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, double c_star,
                                 const Vector2d& position, double d_max, const Vector2d& centroid,
                                 const UncoveredBlocks* blocks) {
   NearestUncovered result;
@@ -62,7 +69,6 @@ NearestUncovered diamond_search(const GridGeometry& grid, const GridValues& valu
   const int x = start.x();
   const int y = start.y();
   const int max_ring = ring_count(d_max, grid.spacing);
-  const double* q = values.data();
   auto uncovered = [&](int i, int j) {
     if (!grid.contains(i, j) || !(q[grid.index(i, j)] < c_star)) return false;
     result.point = grid.point(i, j);
@@ -143,12 +149,12 @@ NearestUncovered diamond_search(const GridGeometry& grid, const GridValues& valu
 
 // Exact Euclidean-nearest uncovered point: visit blocks in order of their least possible distance and
 // stop once no unvisited block can hold a nearer (or equally near, lower-index) point.
-NearestUncovered euclidean_search(const GridGeometry& grid, const GridValues& values, double c_star,
+template <class Values>
+NearestUncovered euclidean_search(const GridGeometry& grid, const Values& q, double c_star,
                                   const Vector2d& position, double d_max, const Vector2d& centroid,
                                   const UncoveredBlocks* blocks) {
   NearestUncovered result;
   result.point = centroid;
-  const double* q = values.data();
   const double limit_sq = d_max * d_max;
   double best_sq = std::numeric_limits<double>::infinity();
   int best_cell = -1;
@@ -221,16 +227,37 @@ NearestUncovered euclidean_search(const GridGeometry& grid, const GridValues& va
   return result;
 }
 
-}  // namespace
-
-NearestUncovered find_nearest_uncovered(const GridGeometry& grid, const GridValues& values, double c_star,
-                                        const Vector2d& position, double d_max, const Vector2d& centroid,
-                                        NearestUncoveredMethod method, const UncoveredBlocks* blocks) {
-  if (method == NearestUncoveredMethod::kEuclidean) {
-    return euclidean_search(grid, values, c_star, position, d_max, centroid, blocks);
+template <class Values>
+Vector2d direction(const GridGeometry& grid, const Values& q, double c_star, const Vector2d& position, double peak,
+                   double sensing_radius, const UncoveredBlocks* blocks) {
+  Vector2d sum = Vector2d::Zero();
+  if (blocks) {
+    // h′(C* − Q) = 0 on covered cells: a disk without uncovered cells contributes nothing.
+    const Eigen::Vector2i lo = grid.nearest_cell(position - Vector2d::Constant(sensing_radius));
+    const Eigen::Vector2i hi = grid.nearest_cell(position + Vector2d::Constant(sensing_radius));
+    if (!blocks->any_uncovered(lo.x() - 1, hi.x() + 1, lo.y() - 1, hi.y() + 1)) return sum;
   }
-  return diamond_search(grid, values, c_star, position, d_max, centroid, blocks);
+  grid.for_each_in_disk(position, sensing_radius, [&](int cell, double d2, double dx, double dy) {
+    const double weight = coverage_penalty_derivative(c_star - q[cell]);
+    if (weight == 0.0) return;
+    // (x_i − p̃) = −(dx, dy)
+    const double scale = weight * sensing_derivative(d2, peak, sensing_radius);
+    sum -= scale * Vector2d(dx, dy);
+  });
+  return 2.0 * grid.cell_area() * sum;
 }
+
+template <class Values>
+NearestUncovered nearest(const GridGeometry& grid, const Values& q, double c_star, const Vector2d& position,
+                         double d_max, const Vector2d& centroid, NearestUncoveredMethod method,
+                         const UncoveredBlocks* blocks) {
+  if (method == NearestUncoveredMethod::kEuclidean) {
+    return euclidean_search(grid, q, c_star, position, d_max, centroid, blocks);
+  }
+  return diamond_search(grid, q, c_star, position, d_max, centroid, blocks);
+}
+
+}  // namespace
 
 void add_sensing(const GridGeometry& grid, GridValues& values, const Vector2d& position, double peak,
                  double sensing_radius, double dt) {
@@ -252,22 +279,22 @@ double initial_coverage_error(const GridGeometry& grid, double c_star) {
 Vector2d coverage_direction(const GridGeometry& grid, const GridValues& values, double c_star,
                             const Vector2d& position, double peak, double sensing_radius,
                             const UncoveredBlocks* blocks) {
-  Vector2d sum = Vector2d::Zero();
-  if (blocks) {
-    // h′(C* − Q) = 0 on covered cells: a disk without uncovered cells contributes nothing.
-    const Eigen::Vector2i lo = grid.nearest_cell(position - Vector2d::Constant(sensing_radius));
-    const Eigen::Vector2i hi = grid.nearest_cell(position + Vector2d::Constant(sensing_radius));
-    if (!blocks->any_uncovered(lo.x() - 1, hi.x() + 1, lo.y() - 1, hi.y() + 1)) return sum;
-  }
-  const double* q = values.data();
-  grid.for_each_in_disk(position, sensing_radius, [&](int cell, double d2, double dx, double dy) {
-    const double weight = coverage_penalty_derivative(c_star - q[cell]);
-    if (weight == 0.0) return;
-    // (x_i − p̃) = −(dx, dy)
-    const double scale = weight * sensing_derivative(d2, peak, sensing_radius);
-    sum -= scale * Vector2d(dx, dy);
-  });
-  return 2.0 * grid.cell_area() * sum;
+  return direction(grid, FlatValues{values.data()}, c_star, position, peak, sensing_radius, blocks);
+}
+
+Vector2d coverage_direction(const CoverageMap& map, const Vector2d& position, double peak, double sensing_radius) {
+  return direction(map.grid(), map.chunks(), map.c_star(), position, peak, sensing_radius, &map.blocks());
+}
+
+NearestUncovered find_nearest_uncovered(const GridGeometry& grid, const GridValues& values, double c_star,
+                                        const Vector2d& position, double d_max, const Vector2d& centroid,
+                                        NearestUncoveredMethod method, const UncoveredBlocks* blocks) {
+  return nearest(grid, FlatValues{values.data()}, c_star, position, d_max, centroid, method, blocks);
+}
+
+NearestUncovered find_nearest_uncovered(const CoverageMap& map, const Vector2d& position, double d_max,
+                                        const Vector2d& centroid, NearestUncoveredMethod method) {
+  return nearest(map.grid(), map.chunks(), map.c_star(), position, d_max, centroid, method, &map.blocks());
 }
 
 CoverageArithmetic::CoverageArithmetic(double c_star) : c_star_(c_star) {
@@ -279,10 +306,25 @@ CoverageArithmetic::CoverageArithmetic(double c_star) : c_star_(c_star) {
   magic_ = 1.5 * std::ldexp(quantum_, 52);
 }
 
+ChunkedValues::ChunkedValues(int cells, double fill) {
+  const auto chunk = std::make_shared<Chunk>();
+  std::fill(std::begin(chunk->values), std::end(chunk->values), fill);
+  chunks_.assign(static_cast<size_t>((cells + kChunk - 1) >> kShift), chunk);  // one shared chunk to start
+}
+
 CoverageMap::CoverageMap(const GridGeometry& grid, double c_star)
-    : grid_(grid), c_star_(c_star), values_(GridValues::Zero(grid.nx, grid.ny)), blocks_(grid, values_, c_star) {
+    : grid_(grid),
+      c_star_(c_star),
+      values_(grid.cells(), 0.0),
+      blocks_(grid, GridValues::Zero(grid.nx, grid.ny), c_star) {
   inverse_c_star_ = 1.0 / c_star;
   penalty_sum_ = static_cast<Int128>(penalty_fixed(0.0)) * grid.cells();
+}
+
+GridValues CoverageMap::values() const {
+  GridValues out(grid_.nx, grid_.ny);
+  for (int cell = 0; cell < grid_.cells(); ++cell) out.data()[cell] = values_[cell];
+  return out;
 }
 
 double CoverageMap::error() const {

@@ -199,7 +199,9 @@ SimulationRecord Simulator::run(double t_max_s) {
     recorder_.sample(time_s(), poses_, outputs_, covered_fraction(), &links_);
   }
   std::vector<GridValues> final_maps;
-  for (size_t i = 0; i < poses_.size(); ++i) final_maps.push_back(maps_.robot_map(static_cast<int>(i)).values());
+  if (scenario_.simulation.record_robot_maps) {
+    for (size_t i = 0; i < poses_.size(); ++i) final_maps.push_back(maps_.robot_map(static_cast<int>(i)).values());
+  }
   return recorder_.finish(coverage_time_s_, steps_, time_s(), std::move(final_maps), maps_.union_values());
 }
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <unordered_set>
 
 #include "copulacov/neighbours.hpp"
 
@@ -135,6 +136,12 @@ int TeamMaps::distinct_views() const {
   return count;
 }
 
+std::size_t TeamMaps::map_bytes() const {
+  std::unordered_set<const void*> chunks;
+  for (const auto& view : views_) view->map.chunks().collect(chunks);
+  return chunks.size() * ChunkedValues::kChunkBytes;
+}
+
 void TeamMaps::sense(const std::vector<Vector2d>& positions, double dt_s) {
   if (!pending_.empty()) share({});
   pending_ = positions;
@@ -171,14 +178,7 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
     // Robots sharing `old` that leave i's group get their own copy (grouped with their new partners).
     for (int j = i + 1; j < n; ++j) {
       if (views_[static_cast<size_t>(j)] != old || same_group(i, j) || next[static_cast<size_t>(j)] != old) continue;
-      std::shared_ptr<View> copy;
-      if (spare_.empty()) {
-        copy = std::make_shared<View>(*old);
-      } else {
-        copy = std::move(spare_.back());
-        spare_.pop_back();
-        *copy = *old;  // same sizes: the storage is reused
-      }
+      auto copy = std::make_shared<View>(*old);  // shares every chunk of Q until one side writes it
       for (int m = j; m < n; ++m) {
         if (views_[static_cast<size_t>(m)] == old && next[static_cast<size_t>(m)] == old && same_group(j, m)) {
           next[static_cast<size_t>(m)] = copy;
@@ -240,13 +240,7 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
       if (have < freshest[static_cast<size_t>(k)]) replay(*base, k, have, freshest[static_cast<size_t>(k)]);
       have = freshest[static_cast<size_t>(k)];
     }
-    for (int i : group) {
-      std::shared_ptr<View>& slot = views_[static_cast<size_t>(i)];
-      if (slot == base) continue;
-      std::shared_ptr<View> merged_away = std::move(slot);
-      slot = base;
-      if (merged_away.use_count() == 1) spare_.push_back(std::move(merged_away));  // at most one per robot
-    }
+    for (int i : group) views_[static_cast<size_t>(i)] = base;
   }
 }
 

@@ -473,6 +473,7 @@ Scenario read_scenario(const Context& ctx, const toml::table& root) {
         {{"component", MapSharing::kComponent}, {"global", MapSharing::kGlobal}, {"all", MapSharing::kAll},
          {"none", MapSharing::kNone}},
         MapSharing::kComponent);
+    s.simulation.record_robot_maps = r.boolean("record_robot_maps", true);
     r.finish();
   }
   {

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include <Eigen/Core>
@@ -127,6 +128,11 @@ NearestUncovered find_nearest_uncovered(const GridGeometry& grid, const GridValu
 void add_sensing(const GridGeometry& grid, GridValues& values, const Vector2d& position, double peak,
                  double sensing_radius, double dt);
 
+class CoverageMap;
+/// The same on a robot's map, with its uncovered-cell index.
+NearestUncovered find_nearest_uncovered(const CoverageMap& map, const Vector2d& position, double d_max,
+                                        const Vector2d& centroid, NearestUncoveredMethod method);
+
 /// Coverage error (29): e = Σ h(C* − Q(p̃))·h², φ ≡ 1.
 double coverage_error(const GridGeometry& grid, const GridValues& values, double c_star);
 /// Error of an empty map, e(0) = n_cells·C*³·h² (102.01 for the paper's grid): the scale of
@@ -139,6 +145,8 @@ double initial_coverage_error(const GridGeometry& grid, double c_star);
 Vector2d coverage_direction(const GridGeometry& grid, const GridValues& values, double c_star,
                             const Vector2d& position, double peak, double sensing_radius,
                             const UncoveredBlocks* blocks = nullptr);
+/// The same on a robot's map, with its uncovered-cell index.
+Vector2d coverage_direction(const CoverageMap& map, const Vector2d& position, double peak, double sensing_radius);
 
 /// Sensing model of one robot (27).
 struct SensorModel {
@@ -186,7 +194,41 @@ class CoverageArithmetic {
   double magic_;  // 1.5·2⁵²·q
 };
 
+/// Q values by cell index in copy-on-write chunks of 4096 cells: copying a map copies chunk pointers, and
+/// a chunk is duplicated only when one of its sharers first writes to it. Robots whose views separate (the
+/// simulator's TeamMaps) therefore share every chunk neither has sensed since, and a split costs a pointer
+/// table, not a grid.
+class ChunkedValues {
+ public:
+  static constexpr int kShift = 12;
+  static constexpr int kChunk = 1 << kShift;
+
+  ChunkedValues() = default;
+  ChunkedValues(int cells, double fill);
+
+  double operator[](int cell) const { return chunks_[static_cast<size_t>(cell >> kShift)]->values[cell & (kChunk - 1)]; }
+  /// A writable reference to one cell, first duplicating its chunk if another map shares it.
+  double& mutable_at(int cell) {
+    std::shared_ptr<Chunk>& chunk = chunks_[static_cast<size_t>(cell >> kShift)];
+    if (chunk.use_count() != 1) chunk = std::make_shared<Chunk>(*chunk);
+    return chunk->values[cell & (kChunk - 1)];
+  }
+  static constexpr std::size_t kChunkBytes = kChunk * sizeof(double);
+  /// Adds the addresses of this map's chunks to `chunks` (to count storage shared between maps once).
+  template <class Set>
+  void collect(Set& chunks) const {
+    for (const auto& chunk : chunks_) chunks.insert(chunk.get());
+  }
+
+ private:
+  struct Chunk {
+    double values[kChunk];
+  };
+  std::vector<std::shared_ptr<Chunk>> chunks_;
+};
+
 /// One robot's map Q_i with its coverage error and uncovered-cell index kept up to date cell by cell.
+/// Copies share storage until written (ChunkedValues).
 class CoverageMap {
  public:
   CoverageMap() = default;
@@ -194,15 +236,17 @@ class CoverageMap {
 
   const GridGeometry& grid() const { return grid_; }
   double c_star() const { return c_star_; }
-  const GridValues& values() const { return values_; }
-  double value(int cell) const { return values_.data()[cell]; }
+  /// Q as a grid (a copy).
+  GridValues values() const;
+  const ChunkedValues& chunks() const { return values_; }
+  double value(int cell) const { return values_[cell]; }
   /// Sets one cell, updating the error and the uncovered index.
   void set(int cell, double value) {
-    double& slot = values_.data()[cell];
-    const double old = slot;
-    slot = value;
+    const double old = values_[cell];
+    if (old == value) return;
+    values_.mutable_at(cell) = value;
     // Covered before and after (the common case: coverage only grows): error and index are unchanged.
-    if ((old >= c_star_ && value >= c_star_) || old == value) return;
+    if (old >= c_star_ && value >= c_star_) return;
     const bool was_uncovered = old < c_star_;
     const bool is_uncovered = value < c_star_;
     if (was_uncovered != is_uncovered) blocks_.add(cell, is_uncovered ? 1 : -1);
@@ -216,7 +260,7 @@ class CoverageMap {
  private:
   GridGeometry grid_;
   double c_star_ = 1.0;
-  GridValues values_;
+  ChunkedValues values_;
   UncoveredBlocks blocks_;
   // h(C* − Q)/C*³ of one cell in fixed point (units of 2⁻⁶²). Integer sums are exact and associative, so
   // the running error is a pure function of the map's values, whatever order the cells were updated in

@@ -98,6 +98,8 @@ struct SimulationConfig {
   double t_max_s = 500.0;          ///< time limit (the paper caps at 500 s)
   bool stop_at_full_coverage = true;
   MapSharing map_sharing = MapSharing::kComponent;
+  /// Keep every robot's final map Q_i in the record (robots × grid doubles: turn off for large teams).
+  bool record_robot_maps = true;
 };
 
 struct Scenario {

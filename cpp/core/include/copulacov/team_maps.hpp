@@ -83,8 +83,10 @@ class RobotMaps {
 /// nothing is counted twice; Q_i equals min(Σ_k L[i,k], cap) of a node's RobotMaps exactly.
 ///
 /// Robots that merged hold identical views, so they share one until their group splits: a group that stays
-/// together costs one sensing disk per member per step, and memory is one grid per distinct view (at most
-/// one per robot), never robots² grids.
+/// together costs one sensing disk per member per step. A split copies the view's chunk pointers only
+/// (copy-on-write, ChunkedValues), so memory is the chunks some view wrote since it separated from the
+/// others: it grows with the area the robots sensed apart, never with robots² grids, and at worst one grid
+/// per robot.
 class TeamMaps {
  public:
   TeamMaps(const GridGeometry& grid, double c_star, std::vector<SensorModel> sensors);
@@ -107,8 +109,10 @@ class TeamMaps {
   const CoverageMap& robot_map(int i) const { return view(i).map; }
   /// Robots i and j currently share one view (they merged and have not separated since).
   bool same_view(int i, int j) const { return views_[static_cast<size_t>(i)] == views_[static_cast<size_t>(j)]; }
-  /// Distinct views held now (memory is about one grid per view).
+  /// Distinct views held now.
   int distinct_views() const;
+  /// Bytes of coverage values held, every chunk counted once however many views share it.
+  std::size_t map_bytes() const;
   /// The true union coverage Σ_k own_k (SPEC §5), unsaturated, accumulated step by step in robot order.
   const GridValues& union_values() const { return union_; }
   int union_uncovered_cells() const { return union_uncovered_; }
@@ -134,7 +138,6 @@ class TeamMaps {
   CoverageArithmetic arithmetic_;
   std::vector<SensorModel> sensors_;
   std::vector<std::shared_ptr<View>> views_;  // robot → its view (shared within a merged group)
-  std::vector<std::shared_ptr<View>> spare_;  // views merged away, reused for copies (no fresh pages)
   GridValues union_;
   int union_uncovered_ = 0;
   struct Sensed {
