@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <numeric>
 #include <random>
+#include <unordered_set>
 #include <vector>
 
 #include "copulacov/coverage_grid.hpp"
@@ -375,6 +376,56 @@ TEST(TeamMaps, SharingGroupsAndConnectedComponents) {
   EXPECT_EQ(connected_components(Groups(1)), Groups({{0}}));
   EXPECT_TRUE(sharing_groups(Groups(1), MapSharing::kAll).empty());
   EXPECT_TRUE(connected_components(Groups{}).empty());
+}
+
+}  // namespace
+}  // namespace copulacov
+
+namespace copulacov {
+namespace {
+
+TEST(CoverageMap, CopiesShareChunksUntilWritten) {
+  GridGeometry grid = test_grid();
+  grid.nx = grid.ny = 200;  // 40 000 cells: ten chunks
+  CoverageMap original(grid, kCStar);
+  for (int cell = 0; cell < grid.cells(); cell += 7) original.set(cell, 0.25);
+  const GridValues before = original.values();
+  CoverageMap copy = original;
+  copy.set(5, 0.75);
+  copy.set(grid.cells() - 1, 2.0);
+  EXPECT_EQ(original.values(), before) << "writing a copy changed the original";
+  original.set(6, 0.5);
+  EXPECT_EQ(copy.value(6), before(6));
+  EXPECT_EQ(copy.value(5), 0.75);
+  EXPECT_EQ(copy.uncovered_cells(), original.uncovered_cells() - 1);
+  std::unordered_set<const void*> chunks;
+  original.chunks().collect(chunks);
+  copy.chunks().collect(chunks);
+  // The original wrote all ten chunks; the copy then duplicated the two it wrote (0 and 9), after which the
+  // original's chunk 0 was its own again and cell 6 was written in place.
+  EXPECT_EQ(chunks.size(), 10u + 2u);
+}
+
+TEST(TeamMaps, SeparatedViewsHoldOnlyWhatTheySensedApart) {
+  GridGeometry grid = test_grid();
+  grid.nx = grid.ny = 400;  // 160 000 cells, 40 chunks a map
+  const std::vector<SensorModel> sensors(4, SensorModel{1.0, 0.3});
+  TeamMaps dut(grid, kCStar, sensors);
+  const std::vector<Vector2d> positions{{5.0, 5.0}, {5.2, 5.0}, {30.0, 30.0}, {30.2, 30.0}};
+  for (int step = 0; step < 10; ++step) {
+    dut.sense(positions, kDt);
+    dut.share({{0, 1, 2, 3}});
+  }
+  EXPECT_EQ(dut.distinct_views(), 1);
+  for (int step = 0; step < 10; ++step) {
+    dut.sense(positions, kDt);
+    dut.share({{0, 1}, {2, 3}});  // two groups apart: two views
+  }
+  EXPECT_EQ(dut.distinct_views(), 2);
+  // Two full grids would be 2 × 40 chunks. Unsensed chunks are one shared zero chunk, and each group's view
+  // holds only the chunks around the cells sensed (a few per robot site), plus those they still share.
+  EXPECT_LE(dut.map_bytes(), 12 * ChunkedValues::kChunkBytes);
+  EXPECT_GT(dut.map_bytes(), 2 * ChunkedValues::kChunkBytes);
 }
 
 }  // namespace
