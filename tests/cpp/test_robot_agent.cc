@@ -94,6 +94,12 @@ TEST(RobotAgent, MultiHopRelayReproducesTheSimulator) {
   EXPECT_GE(expect_same_trajectory(load("experiment2.toml", {"robot_defaults.communication_radius_m=1.6"}), 1500), 2);
 }
 
+TEST(RobotAgent, ProximityFromMomentsReproducesTheSimulator) {
+  // The moments change the last bits of (23); nodes and simulator build the same TeamState, so they agree.
+  expect_same_trajectory(load("experiment2.toml", {"controller.proximity_sum=moments",
+                                                   "robot_defaults.communication_radius_m=1.6"}), 600);
+}
+
 TEST(RobotAgent, OtherSharingOptionsReproduceTheSimulator) {
   for (const char* option : {"all", "global", "none"}) {
     SCOPED_TRACE(option);
