@@ -36,14 +36,20 @@ SIDES_M = [25.0, 50.0, 100.0, 200.0]
 
 
 def time_per_step(text: str, horizon: float) -> tuple[float, int]:
+    """Seconds per step without the fixed cost of a run (allocating maps, copying results to NumPy): the
+    difference between a run of `horizon` and one of a quarter of it."""
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "scaling.toml"
         path.write_text(text)
         scenario = copulacov.load_scenario(path, {"simulation.stop_at_full_coverage": False})
-    start = time.perf_counter()
-    result = copulacov.simulate(scenario, t_max=horizon)
-    wall = time.perf_counter() - start
-    return wall / result.summary["steps"], scenario.domain.grid_shape[0] * scenario.domain.grid_shape[1]
+    walls, steps = [], []
+    for t in (horizon / 4, horizon):
+        start = time.perf_counter()
+        result = copulacov.simulate(scenario, t_max=t)
+        walls.append(time.perf_counter() - start)
+        steps.append(result.summary["steps"])
+    per_step = max(walls[1] - walls[0], 1e-9) / (steps[1] - steps[0])
+    return per_step, scenario.domain.grid_shape[0] * scenario.domain.grid_shape[1]
 
 
 def main() -> None:
