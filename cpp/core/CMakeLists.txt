@@ -4,6 +4,7 @@ add_library(copulacov_core
   src/objectives.cc
   src/coverage_grid.cc
   src/controller.cc
+  src/safety.cc
   src/team_maps.cc
   src/simulator.cc
   src/robot_agent.cc)

@@ -233,12 +233,15 @@ TEST_F(PaperRun, RunsAreDeterministic) {
   EXPECT_NEAR(dut.time_s(), 10.0, 1e-12);
 }
 
-// Two robots driven head-on by proximity alone (no avoidance objective), robot 0 through an obstacle.
+// Two robots driven head-on by proximity alone (no avoidance objective), robot 0 through an obstacle; the
+// safety layer is off: the paper's raw dynamics (test_safety.cc runs the same with it on).
 // half_turn keeps them on the x axis (E ≡ 0 mod π), so the kinematics are exact: at 1 m/s each, dt = 0.1 s,
 // robot 0 passes the obstacle at x = 2.55 during the step starting at t = 0.4 s (2.4 → 2.5 m, P-distance
 // 0.05 ≤ r) and the robots meet during the step starting at t = 0.9 s (gap 0.2 → 0), then stop (gap < R̂).
 const char* kHeadOn = R"(
 name = "head_on"
+[safety]
+enabled = false
 [simulation]
 dt_s = 0.1
 t_max_s = 3.0
@@ -301,6 +304,37 @@ TEST(Simulator, HeadOnRobotsWithoutAvoidanceRecordCollisions) {
   EXPECT_NEAR(rec.poses[last], 3.0, 1e-9);
   EXPECT_NEAR(rec.poses[last + 3], 3.0, 1e-9);
   EXPECT_EQ(rec.poses[last + 1], 5.0);
+  EXPECT_EQ(rec.safety_interventions, 0);
+}
+
+// The same with the safety layer on (docs/safety.md, margin 1 mm): both robots stop r + margin = 0.101 short of
+// the obstacle between them (P weighs x by 1), robot 0 at x = 2.449 and robot 1 at x = 2.651.
+TEST(Simulator, HeadOnRobotsWithTheSafetyLayerStopShortOfEveryAvoidanceRegion) {
+  const Scenario scenario = parse_scenario(kHeadOn, "head_on.toml", {"safety.enabled=true"});
+  ASSERT_EQ(scenario.safety.margin_m, 1e-3);
+  const SimulationRecord rec = simulate(scenario, 3.0);
+  EXPECT_EQ(rec.collisions, 0);
+  EXPECT_GT(rec.safety_interventions, 0);
+  EXPECT_GE(rec.min_obstacle_distance_m, 0.101 - 1e-12);
+  const size_t last = static_cast<size_t>(rec.samples - 1) * 2 * 3;
+  EXPECT_NEAR(rec.poses[last], 2.449, 1e-12);
+  EXPECT_NEAR(rec.poses[last + 3], 2.651, 1e-12);
+  // Without the obstacle the robots meet head on, both moving at once: 0.1 m steps while each half of the free
+  // gap, (d − 0.1)/2 − 0.001, is at least 0.1 (d = 2.0, 1.8, …, 0.4, 0.2), then 0.049 m each: d = 0.102 = r + 2·margin.
+  const SimulationRecord pair =
+      simulate(parse_scenario(kHeadOn, "head_on.toml", {"safety.enabled=true", "obstacles[0].position_m=[2.55, 9.0]"}), 3.0);
+  EXPECT_EQ(pair.collisions, 0);
+  EXPECT_NEAR(pair.poses[last], 2.949, 1e-12);
+  EXPECT_NEAR(pair.poses[last + 3], 3.051, 1e-12);
+  EXPECT_GE(pair.min_robot_distance_m, 0.102 - 1e-12);
+  // Only u1 is shortened, never lengthened or reversed, and the flag marks exactly the shortened commands.
+  for (int k = 0; k < rec.samples; ++k) {
+    for (int i = 0; i < 2; ++i) {
+      const double u1 = rec.controls[static_cast<size_t>((k * 2 + i) * 2)];
+      EXPECT_LE(std::abs(u1), 1.0);
+      if (rec.safety_intervened[static_cast<size_t>(k * 2 + i)] == 0) EXPECT_TRUE(u1 == 0.0 || std::abs(u1) == 1.0);
+    }
+  }
 }
 
 }  // namespace

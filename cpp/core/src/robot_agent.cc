@@ -48,6 +48,7 @@ RobotAgent::RobotAgent(const Scenario& scenario, int self)
     : scenario_(scenario),
       self_(self),
       controller_(checked_robot(scenario, self), scenario.domain, scenario.controller),
+      safety_(scenario),
       maps_(scenario.domain.grid, scenario.domain.c_star, static_cast<int>(scenario.robots.size())),
       sensors_(sensor_models(scenario)) {
   const size_t n = scenario.robots.size();
@@ -65,7 +66,10 @@ ControlOutput RobotAgent::control(const std::vector<Pose>& poses) const {
   std::vector<Vector2d> positions;
   positions.reserve(poses.size());
   for (const Pose& p : poses) positions.push_back(p.position_m);
-  return controller_.compute(self_, poses[static_cast<size_t>(self_)], positions, scenario_.obstacles, maps_.map());
+  const Pose& pose = poses[static_cast<size_t>(self_)];
+  ControlOutput out = controller_.compute(self_, pose, positions, scenario_.obstacles, maps_.map());
+  safety_.apply(self_, pose, positions, &out);  // the same layer as the simulator's (docs/safety.md)
+  return out;
 }
 
 void RobotAgent::sense(const Vector2d& position, double dt_s) {

@@ -91,6 +91,7 @@ void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::ve
     rec.goal.push_back(o.goal);
     rec.nearest_uncovered.insert(rec.nearest_uncovered.end(), {o.nearest.point.x(), o.nearest.point.y()});
     rec.coverage_error.push_back(o.coverage_error_normalized);
+    rec.safety_intervened.push_back(o.safety_intervened);
   }
   rec.covered_fraction.push_back(covered_fraction);
   bool all_within = true;
@@ -123,6 +124,10 @@ SimulationRecord RunRecorder::finish(double coverage_time_s, std::int64_t steps,
   rec.proximity_fraction = share(rec.all_within_range);
   rec.connected_fraction = share(rec.connected);
   rec.collisions = static_cast<int>(rec.entries.size());
+  // The last sample's commands are never applied.
+  const size_t applied = rec.samples > 0 ? static_cast<size_t>(rec.samples - 1) * static_cast<size_t>(rec.robots) : 0;
+  rec.safety_interventions = std::count(rec.safety_intervened.begin(),
+                                        rec.safety_intervened.begin() + static_cast<std::ptrdiff_t>(applied), 1);
   rec.min_robot_distance_m = min_robot_distance_m_;
   rec.min_obstacle_distance_m = min_obstacle_distance_m_;
   rec.simulated_s = simulated_s;
@@ -133,6 +138,7 @@ SimulationRecord RunRecorder::finish(double coverage_time_s, std::int64_t steps,
 
 Simulator::Simulator(const Scenario& scenario)
     : scenario_(scenario),
+      safety_(scenario),
       maps_(scenario.domain.grid, scenario.domain.c_star, sensor_models(scenario)),
       recorder_(scenario) {
   const size_t n = scenario_.robots.size();
@@ -151,6 +157,7 @@ void Simulator::evaluate_controls() {
   for (size_t i = 0; i < poses_.size(); ++i) {
     outputs_[i] = controllers_[i].compute(static_cast<int>(i), poses_[i], positions_, scenario_.obstacles,
                                           maps_.robot_map(static_cast<int>(i)));
+    safety_.apply(static_cast<int>(i), poses_[i], positions_, &outputs_[i]);  // the command step() applies
   }
 }
 

@@ -455,8 +455,8 @@ Scenario read_scenario(const Context& ctx, const toml::table& root) {
   s.name = top.string("name", "");
   s.description = top.string("description", "");
   // Sub-tables are read by their own readers; the top-level reader only needs to know their names.
-  for (const char* table : {"domain", "simulation", "controller", "robot_defaults", "robots", "obstacle_defaults",
-                            "obstacles"}) {
+  for (const char* table : {"domain", "simulation", "controller", "safety", "robot_defaults", "robots",
+                            "obstacle_defaults", "obstacles"}) {
     top.find(table);
   }
   top.finish();
@@ -488,6 +488,14 @@ Scenario read_scenario(const Context& ctx, const toml::table& root) {
         "nearest_uncovered",
         {{"diamond", NearestUncoveredMethod::kDiamond}, {"euclidean", NearestUncoveredMethod::kEuclidean}},
         NearestUncoveredMethod::kDiamond);
+    r.finish();
+  }
+
+  {
+    // The safety layer (docs/safety.md); off reproduces the paper's raw discrete-time dynamics.
+    TableReader r(ctx, subtable(ctx, root, "safety"), "safety");
+    s.safety.enabled = r.boolean("enabled", true);
+    s.safety.margin_m = r.number("margin_m", kPositive, 1e-3);
     r.finish();
   }
 

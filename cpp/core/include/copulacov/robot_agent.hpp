@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "copulacov/controller.hpp"
+#include "copulacov/safety.hpp"
 #include "copulacov/scenario.hpp"
 #include "copulacov/team_maps.hpp"
 
@@ -45,7 +46,8 @@ class RobotAgent {
 
   int self() const { return self_; }
   const Scenario& scenario() const { return scenario_; }
-  /// The controller's output from the current maps for these poses of every robot (SPEC [R4]).
+  /// The controller's output from the current maps for these poses of every robot (SPEC [R4]), after the
+  /// safety layer (docs/safety.md): the command to apply.
   ControlOutput control(const std::vector<Pose>& poses) const;
   /// Adds the robot's own sensing dt·S at `position` (28) and bumps its own layer's version.
   void sense(const Vector2d& position, double dt_s);
@@ -70,6 +72,7 @@ class RobotAgent {
   Scenario scenario_;
   int self_;
   RobotController controller_;
+  SafetyFilter safety_;
   RobotMaps maps_;
   std::vector<SensorModel> sensors_;
   std::vector<std::vector<std::int64_t>> cell_versions_;  // per layer and cell: the version that set the value

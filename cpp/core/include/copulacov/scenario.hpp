@@ -86,6 +86,16 @@ struct SimulationConfig {
   MapSharing map_sharing = MapSharing::kComponent;
 };
 
+/// The safety layer (docs/safety.md): inside detection regions it shortens the translational step of (47)
+/// so that no robot enters an avoidance region during any step of the unicycle (17), the path between the
+/// states included. Off reproduces the paper's raw discrete-time dynamics (SPEC §7).
+struct SafetyConfig {
+  bool enabled = true;
+  /// Extra clearance kept beyond every avoidance radius: P-weighted for obstacles; each robot of a pair
+  /// keeps this much beyond its half of the pair's radius, so a pair keeps 2·margin_m beyond r.
+  double margin_m = 1e-3;
+};
+
 struct Scenario {
   std::string name;
   std::string description;
@@ -95,6 +105,7 @@ struct Scenario {
   std::vector<ObstacleConfig> obstacles;
   ControllerOptions controller;
   SimulationConfig simulation;
+  SafetyConfig safety;
 };
 
 /// Link radius of a robot pair: both must be in range of each other (SPEC §4).

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "copulacov/controller.hpp"
+#include "copulacov/safety.hpp"
 #include "copulacov/scenario.hpp"
 #include "copulacov/team_maps.hpp"
 
@@ -39,6 +40,7 @@ struct SimulationRecord {
   std::vector<double> obstacle_distances; ///< (S, N, K), P-weighted
   std::vector<std::uint8_t> connected;    ///< (S)
   std::vector<std::uint8_t> all_within_range;  ///< (S): every pair within its R̂ (proximity share)
+  std::vector<std::uint8_t> safety_intervened;  ///< (S, N): the safety layer shortened that command
   std::vector<AvoidanceEntry> entries;
   std::vector<GridValues> final_maps;     ///< Q_i at the end
   GridValues final_union;                 ///< union coverage at the end
@@ -49,6 +51,8 @@ struct SimulationRecord {
   double proximity_fraction = 0.0;
   double connected_fraction = 0.0;
   int collisions = 0;             ///< number of avoidance-region entries
+  /// Commands the safety layer shortened, over the commands applied (samples 0..S−2; docs/safety.md).
+  std::int64_t safety_interventions = 0;
   double min_robot_distance_m = 0.0;     ///< +∞ with one robot
   double min_obstacle_distance_m = 0.0;  ///< P-weighted; +∞ without obstacles
   double simulated_s = 0.0;
@@ -109,6 +113,7 @@ class Simulator {
 
   Scenario scenario_;
   std::vector<RobotController> controllers_;
+  SafetyFilter safety_;  // between the control law and the unicycle step (docs/safety.md)
   TeamMaps maps_;
   RunRecorder recorder_;
   std::vector<Pose> poses_;

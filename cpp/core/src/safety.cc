@@ -1,0 +1,73 @@
+#include "copulacov/safety.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "copulacov/objectives.hpp"
+
+namespace copulacov {
+
+SafetyFilter::SafetyFilter(const Scenario& scenario)
+    : config_(scenario.safety), dt_s_(scenario.simulation.dt_s), obstacles_(scenario.obstacles) {
+  for (const RobotConfig& robot : scenario.robots) robot_radius_m_.push_back(robot.avoidance_radius_m);
+}
+
+SafeStep SafetyFilter::safe_step(int self, const Pose& pose, double u1, const std::vector<Vector2d>& positions) const {
+  SafeStep out;
+  if (u1 == 0.0) return out;  // turning in place cannot move the robot
+  const Vector2d& x = pose.position_m;
+  // The whole Euler step of (17): a straight segment x + τ·delta, τ ∈ [0, 1], exactly as unicycle_step moves.
+  const Vector2d delta = u1 * dt_s_ * Vector2d(std::cos(pose.heading_rad), std::sin(pose.heading_rad));
+  const double margin = config_.margin_m;
+  auto limit = [&](double scale, int index, bool obstacle) {
+    if (scale < out.scale) out = {std::max(0.0, scale), index, obstacle};
+  };
+
+  // Robot pairs: each robot stays on its own side of the pair's bisector, at least r_ij/2 + margin from it
+  // (a buffered half-plane; linear in τ, so checking the end of the segment checks all of it).
+  const double r_self = robot_radius_m_[static_cast<size_t>(self)];
+  for (size_t j = 0; j < positions.size(); ++j) {
+    if (static_cast<int>(j) == self) continue;
+    const Vector2d away = x - positions[j];  // from j to i
+    const double d = away.norm();
+    const double r = std::max(r_self, robot_radius_m_[j]);
+    const double clearance = 0.5 * (d - r) - margin;  // of i's half-plane at τ = 0
+    if (!(d > 0.0)) {
+      limit(0.0, static_cast<int>(j), false);  // coincident: no side to keep
+      continue;
+    }
+    const double approach = -delta.dot(away) / d;  // how far the full step moves i towards the bisector
+    if (approach <= 0.0) continue;                 // moving away or along: never limited
+    limit(clearance <= 0.0 ? 0.0 : clearance / approach, static_cast<int>(j), false);
+  }
+
+  // Obstacles: q(τ) = ‖x + τ·delta − x_k‖²_P = Aτ² + 2Bτ + C + ρ² with ρ = r_k + margin, convex in τ.
+  for (size_t k = 0; k < obstacles_.size(); ++k) {
+    const ObstacleConfig& o = obstacles_[k];
+    const Vector2d d0 = x - o.position_m;
+    const Vector2d Pdelta = o.weight_matrix * delta;
+    const double B = d0.dot(Pdelta);
+    if (B >= 0.0) continue;  // q′(0) ≥ 0: q never decreases along the step
+    const double rho = o.avoidance_radius_m + margin;
+    const double C = weighted_norm_sq(d0, o.weight_matrix) - rho * rho;
+    if (C <= 0.0) {
+      limit(0.0, static_cast<int>(k), true);  // at (or inside) the buffer and heading in
+      continue;
+    }
+    const double A = delta.dot(Pdelta);
+    const double D = B * B - A * C;
+    if (D <= 0.0) continue;  // the line misses the buffered ellipse
+    limit(C / (-B + std::sqrt(D)), static_cast<int>(k), true);  // the first root, in its stable form
+  }
+  return out;
+}
+
+void SafetyFilter::apply(int self, const Pose& pose, const std::vector<Vector2d>& positions, ControlOutput* out) const {
+  if (!config_.enabled || out->u1_mps == 0.0) return;
+  const SafeStep step = safe_step(self, pose, out->u1_mps, positions);
+  if (step.scale >= 1.0) return;
+  out->u1_mps = step.scale > 0.0 ? step.scale * out->u1_mps : 0.0;
+  out->safety_intervened = true;
+}
+
+}  // namespace copulacov
