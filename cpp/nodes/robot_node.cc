@@ -166,6 +166,7 @@ class RobotNode {
     status.theta_rad = pose.heading_rad;
     status.u1_mps = cmd.u1_mps;
     status.u2_radps = cmd.u2_radps;
+    status.safety_intervened = active && out.safety_intervened ? 1 : 0;
     for (int j = 0; j < 4; ++j) status.values[j] = out.values[static_cast<size_t>(j)];
     status.goal = out.goal;
     status.copula_value = out.copula_value;

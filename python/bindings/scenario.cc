@@ -84,10 +84,16 @@ void bind_scenario(py::module_& m) {
                                return std::string(s.controller.coverage_scaling == CoverageScaling::kRaw ? "raw"
                                                                                                         : "normalized");
                              })
-      .def_property_readonly("nearest_uncovered", [](const Scenario& s) {
-        return std::string(s.controller.nearest_uncovered == NearestUncoveredMethod::kEuclidean ? "euclidean"
-                                                                                                : "diamond");
-      });
+      .def_property_readonly("nearest_uncovered",
+                             [](const Scenario& s) {
+                               return std::string(s.controller.nearest_uncovered == NearestUncoveredMethod::kEuclidean
+                                                      ? "euclidean"
+                                                      : "diamond");
+                             })
+      .def_property_readonly("safety", [](const Scenario& s) { return s.safety.enabled; },
+                             "The safety layer is on ([safety] enabled; docs/safety.md).")
+      .def_property_readonly("safety_margin_m", [](const Scenario& s) { return s.safety.margin_m; },
+                             "Clearance the safety layer keeps beyond the avoidance radii ([safety] margin_m).");
   m.def("load_scenario_file", &load_scenario_file, py::arg("path"), py::arg("overrides") = std::vector<std::string>{},
         "Reads and validates a TOML scenario; overrides are 'key=value' strings. Raises ScenarioError.");
   m.def("parse_scenario", &parse_scenario, py::arg("text"), py::arg("source_name"),

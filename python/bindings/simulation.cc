@@ -3,6 +3,8 @@
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
+#include <optional>
+
 #include "bindings.hpp"
 #include "copulacov/errors.hpp"
 #include "copulacov/simulator.hpp"
@@ -14,6 +16,7 @@ namespace {
 
 using Array2 = py::array_t<double, py::array::c_style | py::array::forcecast>;
 using Array3 = Array2;
+using BoolArray = py::array_t<bool, py::array::c_style | py::array::forcecast>;
 
 template <class T>
 py::array_t<T> to_array(const std::vector<T>& data, std::vector<py::ssize_t> shape) {
@@ -46,6 +49,9 @@ py::dict record_arrays(const SimulationRecord& rec) {
   }
   d["connected"] = connected;
   d["all_within_range"] = within;
+  py::array_t<bool> safety({s, n});
+  for (py::ssize_t i = 0; i < s * n; ++i) safety.mutable_data()[i] = rec.safety_intervened[static_cast<size_t>(i)] != 0;
+  d["safety_intervened"] = safety;
   py::array_t<int> robot_pairs({pairs, py::ssize_t{2}});
   int* p = robot_pairs.mutable_data();
   for (int i = 0; i < n; ++i)
@@ -92,6 +98,7 @@ py::dict record_metrics(const SimulationRecord& rec) {
   m["proximity_fraction"] = rec.proximity_fraction;
   m["connected_fraction"] = rec.connected_fraction;
   m["collisions"] = rec.collisions;
+  m["safety_interventions"] = rec.safety_interventions;
   m["min_robot_distance"] = std::isfinite(rec.min_robot_distance_m) ? py::cast(rec.min_robot_distance_m) : py::none();
   m["min_obstacle_distance"] =
       std::isfinite(rec.min_obstacle_distance_m) ? py::cast(rec.min_obstacle_distance_m) : py::none();
@@ -118,7 +125,7 @@ void bind_simulation(py::module_& m) {
   m.def(
       "evaluate_record",
       [](const Scenario& scenario, const Array3& poses, const Array3& controls, const Array3& values, const Array2& goal,
-         const Array3& nearest, const Array2& coverage_error) {
+         const Array3& nearest, const Array2& coverage_error, const std::optional<BoolArray>& safety_intervened) {
         const py::ssize_t s = poses.shape(0);
         const py::ssize_t n = static_cast<py::ssize_t>(scenario.robots.size());
         auto check = [&](const py::array& a, std::vector<py::ssize_t> shape, const char* name) {
@@ -132,6 +139,7 @@ void bind_simulation(py::module_& m) {
         check(goal, {s, n}, "goal");
         check(nearest, {s, n, 2}, "nearest_uncovered");
         check(coverage_error, {s, n}, "coverage_error");
+        if (safety_intervened) check(*safety_intervened, {s, n}, "safety_intervened");
         std::vector<std::vector<Pose>> p(static_cast<size_t>(s));
         std::vector<std::vector<ControlOutput>> o(static_cast<size_t>(s));
         for (py::ssize_t k = 0; k < s; ++k) {
@@ -144,6 +152,7 @@ void bind_simulation(py::module_& m) {
             out.goal = *goal.data(k, i);
             out.nearest.point = Vector2d(*nearest.data(k, i, 0), *nearest.data(k, i, 1));
             out.coverage_error_normalized = *coverage_error.data(k, i);
+            out.safety_intervened = safety_intervened && *safety_intervened->data(k, i);
             o[static_cast<size_t>(k)].push_back(out);
           }
         }
@@ -155,9 +164,10 @@ void bind_simulation(py::module_& m) {
         return py::make_tuple(record_arrays(rec), record_metrics(rec));
       },
       py::arg("scenario"), py::arg("poses"), py::arg("controls"), py::arg("values"), py::arg("goal"),
-      py::arg("nearest_uncovered"), py::arg("coverage_error"),
+      py::arg("nearest_uncovered"), py::arg("coverage_error"), py::arg("safety_intervened") = py::none(),
       "Rebuilds (arrays, metrics) of a run from its samples (e.g. a distributed run's log), with the union "
-      "coverage, distances and collision checks computed exactly as copulacov.simulate computes them.");
+      "coverage, distances and collision checks computed exactly as copulacov.simulate computes them; "
+      "safety_intervened (S, N) marks the commands the safety layer shortened (all False when None).");
 }
 
 }  // namespace copulacov::python

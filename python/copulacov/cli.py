@@ -64,7 +64,10 @@ def _format_summary(summary: dict) -> str:
         f"covered            {100 * summary['covered_fraction']:.2f} %",
         f"proximity (pairs)  {100 * summary['proximity_fraction']:.1f} % of samples",
         f"connected graph    {100 * summary['connected_fraction']:.1f} % of samples",
-        f"collisions         {summary['collisions']}",
+        f"collisions         {summary['collisions']} (avoidance-region entries)",
+        f"safety layer       "
+        + (f"shortened {summary['safety_interventions']} commands" if summary.get("options", {}).get("safety", True)
+           else "off (raw dynamics)"),
         f"min distances      robots {fmt(summary['min_robot_distance'], ' m')}, "
         f"obstacles {fmt(summary['min_obstacle_distance'], ' m')}",
         f"simulated          {summary['simulated_s']:.1f} s in {summary['steps']} steps"
@@ -225,7 +228,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     start = time.perf_counter()
     try:
-        sweep = load_sweep(args.sweep)  # validates every trial's overrides before anything runs
+        sweep = load_sweep(args.sweep, args.set or [])  # validates every trial's overrides before anything runs
         if args.executor == "local" and args.scheduler:
             raise SweepError("--scheduler applies to --executor dask only")
         out = Path(args.out) if args.out else Path("results") / sweep.name
@@ -335,6 +338,8 @@ def build_parser() -> argparse.ArgumentParser:
         "OUT/coverage_times.png at the end. Ctrl-C stops cleanly; --resume continues.",
     )
     sw.add_argument("sweep", help="sweep TOML file, e.g. sweeps/paper_table3.toml")
+    sw.add_argument("--set", action="append", metavar="KEY=VALUE",
+                    help="override a scenario value in every run (repeatable), e.g. safety.enabled=false")
     sw.add_argument("--workers", type=_positive_int, metavar="N",
                     help="parallel simulations (threads; default: the number of CPUs)")
     sw.add_argument("--out", metavar="DIR", help="output folder (default: results/<sweep name>)")

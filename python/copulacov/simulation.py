@@ -150,6 +150,8 @@ def simulate(scenario: Scenario, t_max: float | None = None) -> Result:
             "heading_error": scenario.heading_error,
             "coverage_scaling": scenario.coverage_scaling,
             "nearest_uncovered": scenario.nearest_uncovered,
+            "safety": scenario.safety,
+            "safety_margin_m": scenario.safety_margin_m,
         },
         "robots": copula_summary(scenario),
     }

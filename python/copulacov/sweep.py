@@ -146,16 +146,19 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
-def _read_toml(path: Path) -> dict[str, Any]:
+def _tomllib(what: str) -> Any:
     try:
         import tomllib  # Python >= 3.11
     except ModuleNotFoundError:  # pragma: no cover - Python 3.9/3.10
         try:
             import tomli as tomllib  # type: ignore[no-redef]
         except ModuleNotFoundError:
-            raise SweepError(
-                f"{path}: reading sweep files needs Python >= 3.11 or `pip install tomli`"
-            ) from None
+            raise SweepError(f"{what}: reading sweep files needs Python >= 3.11 or `pip install tomli`") from None
+    return tomllib
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
+    tomllib = _tomllib(str(path))
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as e:
@@ -248,12 +251,30 @@ def perturbation_overrides(
     return out
 
 
-def load_sweep(path: str | os.PathLike) -> Sweep:
+def parse_assignments(assignments: Iterable[str]) -> dict[str, Any]:
+    """``KEY=VALUE`` strings (as ``--set``) to overrides: VALUE is a TOML value, a bare word a string."""
+    tomllib = _tomllib("--set")
+    out: dict[str, Any] = {}
+    for text in assignments:
+        key, eq, value = text.partition("=")
+        if not eq or not key.strip():
+            raise SweepError(f"--set {text}: expected KEY=VALUE, e.g. safety.enabled=false")
+        try:
+            out[key.strip()] = tomllib.loads(f"v = {value}")["v"]
+        except tomllib.TOMLDecodeError:
+            out[key.strip()] = value
+    return out
+
+
+def load_sweep(path: str | os.PathLike, overrides: Iterable[str] = ()) -> Sweep:
     """Reads and validates a sweep file; every trial's (and run's) overrides are validated by loading the
-    scenario, so a mistake is reported before anything runs. Raises :class:`SweepError` (one line)."""
+    scenario, so a mistake is reported before anything runs. ``overrides`` are ``KEY=VALUE`` strings (the
+    CLI's ``--set``) applied to every run on top of the file's ``[overrides]`` and trials, e.g.
+    ``safety.enabled=false``. Raises :class:`SweepError` (one line)."""
     from copulacov.scenario import ScenarioError, load_scenario
 
     path = Path(path)
+    command_line = parse_assignments(overrides)
     data = _read_toml(path)
     unknown = [k for k in data if k not in KNOWN_KEYS]
     if unknown:
@@ -323,7 +344,7 @@ def load_sweep(path: str | os.PathLike) -> Sweep:
         **stds,
     )
     for trial in trials:
-        merged = {**common, **trial.overrides}
+        merged = {**common, **trial.overrides, **command_line}
         try:
             base = load_scenario(scenario_path, merged)
         except ScenarioError as e:
@@ -581,7 +602,8 @@ def _minimum(values: Iterable[float | None]) -> float | None:
 def trial_row(trial: Trial, summaries: list[dict[str, Any]]) -> dict[str, Any]:
     """One report row. A single run: time (coverage time or the cap), % covered, % proximity (all pairs),
     collisions. An ensemble (SPEC §7): fully covered runs, median and range of the censored coverage time,
-    median and minimum % covered, median % proximity and % connected, minimum distances and collisions."""
+    median and minimum % covered, median % proximity and % connected, minimum distances and collisions; the
+    commands the safety layer shortened (docs/safety.md)."""
     times = [_time_and_cap(s) for s in summaries]
     cap = max(c for _, _, c in times)
     row: dict[str, Any] = {"trial": trial.id, "label": trial.label, "runs": len(summaries)}
@@ -593,6 +615,7 @@ def trial_row(trial: Trial, summaries: list[dict[str, Any]]) -> dict[str, Any]:
             covered_pct=_pct(s["covered_fraction"]),
             proximity_pct=_pct(s["proximity_fraction"]),
             collisions=s["collisions"],
+            safety_interventions=int(s.get("safety_interventions", 0)),
             cap_s=cap,
         )
         return row
@@ -611,6 +634,8 @@ def trial_row(trial: Trial, summaries: list[dict[str, Any]]) -> dict[str, Any]:
         min_obstacle_distance_m=_minimum(s.get("min_obstacle_distance") for s in summaries),
         collisions=sum(int(s["collisions"]) for s in summaries),
         collision_runs=sum(int(s["collisions"]) > 0 for s in summaries),
+        safety_interventions=sum(int(s.get("safety_interventions", 0)) for s in summaries),
+        safety_runs=sum(int(s.get("safety_interventions", 0)) > 0 for s in summaries),
         cap_s=cap,
     )
     return row
@@ -665,10 +690,11 @@ def _markdown(sweep: Sweep, rows: list[dict[str, Any]], paper_cols: list[str], p
             "connected % (median)",
             "min dist robots / obstacles m",
             "collisions (runs)",
+            "safety: shortened commands (runs)",
         ]
     else:
         lines.append("Time: coverage time, or the cap (≥cap) when full coverage is not reached.")
-        head = ["trial", "label", "time s", "covered %", "proximity %", "collisions"]
+        head = ["trial", "label", "time s", "covered %", "proximity %", "collisions", "safety: shortened commands"]
     head += [f"paper: {c.removeprefix('paper_')}" for c in paper_cols]
     lines += ["", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for row in rows:
@@ -685,6 +711,7 @@ def _markdown(sweep: Sweep, rows: list[dict[str, Any]], paper_cols: list[str], p
                 _fmt(row["connected_median_pct"]),
                 f"{_fmt(row['min_robot_distance_m'], 2)} / {_fmt(row['min_obstacle_distance_m'], 2)}",
                 f"{row['collisions']} ({row['collision_runs']})",
+                f"{row['safety_interventions']} ({row['safety_runs']})",
             ]
         else:
             cells = [
@@ -694,6 +721,7 @@ def _markdown(sweep: Sweep, rows: list[dict[str, Any]], paper_cols: list[str], p
                 _fmt(row["covered_pct"]),
                 _fmt(row["proximity_pct"]),
                 str(row["collisions"]),
+                str(row["safety_interventions"]),
             ]
         cells += [paper.get(row["trial"], {}).get(c, "") or "" for c in paper_cols]
         lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")

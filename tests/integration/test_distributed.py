@@ -32,6 +32,8 @@ def read_statuses(log_path):
     [
         ("paper_simulation.toml", None, []),  # all the way to full coverage
         ("experiment2.toml", 10.0, ["robot_defaults.communication_radius_m=1.6"]),  # multi-hop map relay
+        # A wide safety margin makes the safety layer shorten commands (52 of them): the robots apply it alike.
+        (Path(__file__).parent / "scenarios" / "small_team.toml", None, ["safety.margin_m=0.12"]),
     ],
 )
 def test_lockstep_reproduces_copulacov_run(copulacov_cli, tmp_path, scenario, t_max, overrides):
@@ -52,6 +54,9 @@ def test_lockstep_reproduces_copulacov_run(copulacov_cli, tmp_path, scenario, t_
     summary = json.loads((tmp_path / "launch" / "summary.json").read_text())
     assert summary["coverage_time_s"] == expected.summary["coverage_time_s"]
     assert summary["collisions"] == expected.summary["collisions"]
+    assert summary["safety_interventions"] == expected.summary["safety_interventions"]
+    assert (summary["safety_interventions"] > 0) == any("safety" in o for o in overrides)
+    np.testing.assert_array_equal(got["safety_intervened"], expected.safety_intervened)
     assert (tmp_path / "launch" / "run.lcmlog").stat().st_size > 0
 
 

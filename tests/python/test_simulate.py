@@ -124,8 +124,10 @@ def test_coverage_time_is_when_the_union_first_reaches_c_star(paper_scenario_pat
 
 
 def test_collisions_are_recorded(tmp_path):
-    # Two robots that only care about coverage drive through each other head on.
+    # Two robots that only care about coverage drive through each other head on (raw dynamics: no safety layer).
     text = """
+[safety]
+enabled = false
 [domain]
 min_m = [0.0, 0.0]
 max_m = [4.0, 4.0]
