@@ -3,7 +3,8 @@
 // Reads   COPULACOV_MOCAP     mocap_poses_t     every robot's pose (100 Hz from motion capture or the simulator)
 //         COPULACOV_MAP       map_sync_t        map digests and cells from robots within communication range
 //                                               (on --map-lcm-url when given: bulk map traffic apart from control)
-// Writes  COPULACOV_CMD_<id>  velocity_command_t  u1, u2 at the scenario's control rate (1/dt)
+// Writes  COPULACOV_CMD_<id>  velocity_command_t  u1, u2 at the scenario's control rate (1/dt), after the
+//                                               safety layer (docs/safety.md), exactly as copulacov run applies them
 //         COPULACOV_STATUS_<id> robot_status_t  objective values, goal, bounds, nearest uncovered point
 //         COPULACOV_MAP       map_sync_t        every sync period (real time) or relay round (lockstep)
 //

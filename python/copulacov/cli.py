@@ -66,8 +66,11 @@ def _format_summary(summary: dict) -> str:
         f"connected graph    {100 * summary['connected_fraction']:.1f} % of samples",
         f"collisions         {summary['collisions']} (avoidance-region entries)",
         f"safety layer       "
-        + (f"shortened {summary['safety_interventions']} commands" if summary.get("options", {}).get("safety", True)
-           else "off (raw dynamics)"),
+        + (
+            f"shortened {summary['safety_interventions']} commands"
+            if summary.get("options", {}).get("safety", True)
+            else "off (raw dynamics)"
+        ),
         f"min distances      robots {fmt(summary['min_robot_distance'], ' m')}, "
         f"obstacles {fmt(summary['min_obstacle_distance'], ' m')}",
         f"simulated          {summary['simulated_s']:.1f} s in {summary['steps']} steps"
@@ -228,7 +231,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     start = time.perf_counter()
     try:
-        sweep = load_sweep(args.sweep, args.set or [])  # validates every trial's overrides before anything runs
+        # Validates every trial's overrides before anything runs.
+        sweep = load_sweep(args.sweep, args.set or [])
         if args.executor == "local" and args.scheduler:
             raise SweepError("--scheduler applies to --executor dask only")
         out = Path(args.out) if args.out else Path("results") / sweep.name

@@ -146,7 +146,9 @@ def replay(
     nearest = np.array([[(st.nearest_x_m, st.nearest_y_m) for st in row] for row in sample_status])
     coverage_error = np.array([[st.coverage_error for st in row] for row in sample_status])
     safety = np.array([[bool(st.safety_intervened) for st in row] for row in sample_status])
-    arrays, metrics = evaluate_record(scenario, sample_poses, controls, values, goal, nearest, coverage_error, safety)
+    arrays, metrics = evaluate_record(
+        scenario, sample_poses, controls, values, goal, nearest, coverage_error, safety
+    )
     arrays.update(scenario_arrays(scenario))
     if not lockstep and np.all(np.isfinite(world_covered)):
         # Real time: the coverage is the simulator's truth at its frame rate, not a re-integration at dt.

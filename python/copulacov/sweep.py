@@ -153,7 +153,9 @@ def _tomllib(what: str) -> Any:
         try:
             import tomli as tomllib  # type: ignore[no-redef]
         except ModuleNotFoundError:
-            raise SweepError(f"{what}: reading sweep files needs Python >= 3.11 or `pip install tomli`") from None
+            raise SweepError(
+                f"{what}: reading sweep files needs Python >= 3.11 or `pip install tomli`"
+            ) from None
     return tomllib
 
 
@@ -694,7 +696,15 @@ def _markdown(sweep: Sweep, rows: list[dict[str, Any]], paper_cols: list[str], p
         ]
     else:
         lines.append("Time: coverage time, or the cap (≥cap) when full coverage is not reached.")
-        head = ["trial", "label", "time s", "covered %", "proximity %", "collisions", "safety: shortened commands"]
+        head = [
+            "trial",
+            "label",
+            "time s",
+            "covered %",
+            "proximity %",
+            "collisions",
+            "safety: shortened commands",
+        ]
     head += [f"paper: {c.removeprefix('paper_')}" for c in paper_cols]
     lines += ["", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for row in rows:

@@ -33,3 +33,25 @@ position_m = [2.0, 2.0]
 avoidance_radius_m = 0.1
 detection_radius_m = 0.5
 """
+
+# Two robots that only care about coverage, head on: with the raw dynamics they drive through each other.
+HEAD_ON_COVERAGE = """
+[simulation]
+stop_at_full_coverage = false
+[domain]
+min_m = [0.0, 0.0]
+max_m = [4.0, 4.0]
+grid_points = [41, 41]
+[robot_defaults]
+objectives = ["coverage"]
+indifference = [0.0]
+avoidance_radius_m = 0.2
+detection_radius_m = 0.3
+communication_radius_m = 5.0
+[[robots]]
+position_m = [1.0, 2.0]
+heading_rad = 0.0
+[[robots]]
+position_m = [3.0, 2.0]
+heading_rad = 3.141592653589793
+"""

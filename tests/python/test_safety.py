@@ -1,5 +1,5 @@
-"""The safety layer (docs/safety.md) from Python: its scenario keys, its record, and a hypothesis property over
-random scenarios — with the layer on no robot enters an avoidance region."""
+"""The safety layer (docs/safety.md) from Python: its scenario keys, its record, and a hypothesis property
+over random scenarios — with the layer on no robot enters an avoidance region."""
 
 from __future__ import annotations
 
@@ -7,14 +7,14 @@ import json
 import math
 from pathlib import Path
 
+import copulacov
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
-from hypothesis import strategies as st
-
-import copulacov
 from copulacov._core import parse_scenario
 from copulacov.sweep import SweepError, load_sweep
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+from scenario_texts import HEAD_ON_COVERAGE
 
 ROOT = Path(__file__).resolve().parents[2]
 PAPER = ROOT / "scenarios" / "paper_simulation.toml"
@@ -47,42 +47,19 @@ def test_safety_is_on_by_default_and_reported():
     assert r.safety_intervened.shape == r.poses.shape[:2]
 
 
-HEAD_ON = """
-[simulation]
-dt_s = 0.1
-stop_at_full_coverage = false
-[domain]
-min_m = [0.0, 0.0]
-max_m = [4.0, 4.0]
-grid_points = [41, 41]
-[robot_defaults]
-objectives = ["coverage"]
-indifference = [0.0]
-avoidance_radius_m = 0.2
-detection_radius_m = 0.3
-communication_radius_m = 5.0
-[[robots]]
-position_m = [1.0, 2.0]
-heading_rad = 0.0
-[[robots]]
-position_m = [3.0, 2.0]
-heading_rad = 3.141592653589793
-"""
-
-
 def test_robots_that_only_cover_stop_short_of_each_other():
-    # test_simulate.py drives the same pair through each other with the layer off.
-    on = copulacov.simulate(parse_scenario(HEAD_ON, "head_on.toml"), t_max=3.0)
-    off = copulacov.simulate(parse_scenario(HEAD_ON, "head_on.toml", ["safety.enabled=false"]), t_max=3.0)
+    on = copulacov.simulate(parse_scenario(HEAD_ON_COVERAGE, "head_on.toml"), t_max=3.0)
+    raw = parse_scenario(HEAD_ON_COVERAGE, "head_on.toml", ["safety.enabled=false"])
+    off = copulacov.simulate(raw, t_max=3.0)
     assert off.summary["collisions"] >= 1
     assert on.summary["collisions"] == 0
     assert on.summary["safety_interventions"] > 0
     assert on.summary["min_robot_distance"] >= 0.2 + 2 * 0.001 - 1e-12
 
 
-# Random scenarios: 2–12 robots on a jittered lattice (so the loader accepts the start), 0–4 elliptic obstacles,
-# random headings, gains, radii, dt, objective subsets (robots without the avoidance objective drive into
-# things). Deterministic (derandomize): the same examples on every run.
+# Random scenarios: 2–12 robots on a jittered lattice (so the loader accepts the start), 0–4 elliptic
+# obstacles, random headings, gains, radii, dt, objective subsets (robots without the avoidance objective
+# drive into things). Deterministic (derandomize): the same examples on every run.
 OBJECTIVES = ["avoidance", "proximity", "coverage", "global_coverage"]
 
 
@@ -147,7 +124,8 @@ def test_no_avoidance_region_is_entered_with_the_layer_on(text):
     except copulacov.ScenarioError:
         assume(False)  # an obstacle drawn over a robot's start, or an unsolvable copula (16)
     r = copulacov.simulate(scenario, t_max=150 * scenario.dt_s)
-    assert r.summary["collisions"] == 0, (r.entries_time, r.entries_robot, r.entries_other, r.entries_distance)
+    entries = (r.entries_time, r.entries_robot, r.entries_other, r.entries_distance)
+    assert r.summary["collisions"] == 0, entries
     # The recorded distances agree: every sampled pair distance beyond the larger radius of the pair.
     radii = np.array([robot.avoidance_radius_m for robot in scenario.robots])
     pair_r = np.maximum(radii[r.robot_pairs[:, 0]], radii[r.robot_pairs[:, 1]])

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import copulacov
+from scenario_texts import HEAD_ON_COVERAGE
 
 
 def own_sensing(result, robot, dt):
@@ -124,30 +125,10 @@ def test_coverage_time_is_when_the_union_first_reaches_c_star(paper_scenario_pat
 
 
 def test_collisions_are_recorded(tmp_path):
-    # Two robots that only care about coverage drive through each other head on (raw dynamics: no safety layer).
-    text = """
-[safety]
-enabled = false
-[domain]
-min_m = [0.0, 0.0]
-max_m = [4.0, 4.0]
-grid_points = [41, 41]
-[robot_defaults]
-objectives = ["avoidance"]
-indifference = [0.0]
-avoidance_radius_m = 0.2
-detection_radius_m = 0.3
-communication_radius_m = 5.0
-[[robots]]
-position_m = [1.0, 2.0]
-heading_rad = 0.0
-[[robots]]
-position_m = [3.0, 2.0]
-heading_rad = 3.141592653589793
-"""
+    # Raw dynamics (no safety layer): the robots drive through each other (test_safety.py: with the layer).
     path = tmp_path / "crash.toml"
-    path.write_text(text.replace('objectives = ["avoidance"]\nindifference = [0.0]', 'objectives = ["coverage"]\nindifference = [0.0]'))
-    r = copulacov.simulate(copulacov.load_scenario(path), t_max=3.0)
+    path.write_text(HEAD_ON_COVERAGE)
+    r = copulacov.simulate(copulacov.load_scenario(path, ["safety.enabled=false"]), t_max=3.0)
     assert r.summary["collisions"] >= 1
     assert r.summary["min_robot_distance"] <= 0.2
     assert len(r.entries_time) == r.summary["collisions"]
