@@ -143,22 +143,54 @@ TEST(SafeStep, InsideTheBufferOnlyMovesThatDoNotCloseIn) {
   EXPECT_EQ(dut.safe_step(0, out, 1.0, {out.position_m}).scale, 1.0);
 }
 
-TEST(SafetyFilter, ApplyShortensOnlyU1AndFlagsIt) {
+TEST(SafetyFilter, ApplyShortensU1TurnsTowardsTheNearerTangentAndFlagsIt) {
+  // Robot 0.15 m from a circle of radius 0.1 at (1, 0), heading 0.3 rad (left of the centre): the step stops at
+  // the buffered circle (radius 0.101; the smaller root of |d0 + τΔ|² = 0.101², by the textbook formula) and
+  // the robot turns left, towards the tangent direction +π/2, whatever the controller asked for.
+  const Scenario s = world({{0.85, 0.0}}, 0.1, {obstacle({1.0, 0.0}, 0.1)});
+  const SafetyFilter dut(s);
+  ControlOutput left;
+  left.u1_mps = 1.0;
+  left.u2_radps = -1.0;
+  const Pose heading_left{{0.85, 0.0}, 0.3};
+  dut.apply(0, heading_left, {heading_left.position_m}, &left);
+  const double b = -0.15 * 0.1 * std::cos(0.3);       // d0·Δ
+  const double a = 0.01;                               // Δ·Δ
+  const double c = 0.15 * 0.15 - 0.101 * 0.101;        // |d0|² − ρ²
+  EXPECT_NEAR(left.u1_mps, (-b - std::sqrt(b * b - a * c)) / a, 1e-12);  // ≈ 0.5255
+  EXPECT_EQ(left.u2_radps, 1.0);  // k_θ = 1, counter-clockwise
+  EXPECT_TRUE(left.safety_intervened);
+  // Heading right of the centre: turn right, towards −π/2.
+  ControlOutput right;
+  right.u1_mps = 1.0;
+  right.u2_radps = 1.0;
+  const Pose heading_right{{0.85, 0.0}, 2.0 * kPi - 0.3};
+  dut.apply(0, heading_right, {heading_right.position_m}, &right);
+  EXPECT_EQ(right.u2_radps, -1.0);
+  // Reversing into the obstacle (heading π, u1 < 0) is limited the same way; the tangent is the same line.
+  ControlOutput reverse;
+  reverse.u1_mps = -1.0;
+  const Pose backwards{{0.85, 0.0}, kPi - 0.3};
+  dut.apply(0, backwards, {backwards.position_m}, &reverse);
+  EXPECT_GT(reverse.u1_mps, -1.0);
+  EXPECT_LT(reverse.u1_mps, 0.0);
+  EXPECT_EQ(reverse.u2_radps, -1.0);  // π − 0.3 is 1.27 rad from the tangent π/2, 1.87 from 3π/2: clockwise
+  // A robot pair: the tangent is perpendicular to the pair's axis.
   const std::vector<Vector2d> at{{0.0, 0.0}, {0.3, 0.0}};
-  Scenario s = world(at, 0.1);
-  ControlOutput out;
-  out.u1_mps = 1.0;
-  out.u2_radps = -1.0;
-  SafetyFilter(s).apply(0, {at[0], 0.0}, at, &out);
-  EXPECT_NEAR(out.u1_mps, 0.99, 1e-12);
-  EXPECT_EQ(out.u2_radps, -1.0);
-  EXPECT_TRUE(out.safety_intervened);
+  ControlOutput pair;
+  pair.u1_mps = 1.0;
+  SafetyFilter(world(at, 0.1)).apply(0, {at[0], 0.1}, at, &pair);  // approach 0.1·cos 0.1 > 0.099 free
+  EXPECT_TRUE(pair.safety_intervened);
+  EXPECT_EQ(pair.u2_radps, 1.0);
   // Off: nothing changes.
-  s.safety.enabled = false;
+  Scenario off = s;
+  off.safety.enabled = false;
   ControlOutput raw;
   raw.u1_mps = 1.0;
-  SafetyFilter(s).apply(0, {at[0], 0.0}, at, &raw);
+  raw.u2_radps = -1.0;
+  SafetyFilter(off).apply(0, heading_left, {heading_left.position_m}, &raw);
   EXPECT_EQ(raw.u1_mps, 1.0);
+  EXPECT_EQ(raw.u2_radps, -1.0);
   EXPECT_FALSE(raw.safety_intervened);
 }
 

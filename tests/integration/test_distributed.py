@@ -32,7 +32,7 @@ def read_statuses(log_path):
     [
         ("paper_simulation.toml", None, []),  # all the way to full coverage
         ("experiment2.toml", 10.0, ["robot_defaults.communication_radius_m=1.6"]),  # multi-hop map relay
-        # A wide safety margin makes the safety layer shorten commands (52): the robots apply it alike.
+        # A wide safety margin makes the safety layer shorten commands (53): the robots apply it alike.
         (Path(__file__).parent / "scenarios" / "small_team.toml", None, ["safety.margin_m=0.12"]),
     ],
 )

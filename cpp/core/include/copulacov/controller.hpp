@@ -42,7 +42,8 @@ struct ControlOutput {
   NearestUncovered nearest;    ///< x̃*_i (Algorithm 1)
   double coverage_error = 0.0;             ///< e_i(t) of (29), raw
   double coverage_error_normalized = 0.0;  ///< e_i(t)/e_i(0)
-  /// The safety layer (safety.hpp) shortened u1 of (47) for this step; u1_mps is the command it let through.
+  /// The safety layer (safety.hpp) shortened u1 of (47) for this step and turned the robot along the
+  /// constraint; u1_mps and u2_radps are the command it let through.
   bool safety_intervened = false;
 };
 

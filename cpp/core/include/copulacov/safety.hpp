@@ -3,8 +3,10 @@
 /// The safety layer (SPEC §7, docs/safety.md): a filter between the control law (47)–(48) and the unicycle
 /// step (17) that keeps every robot out of every avoidance region during every step, the straight Euler
 /// segment between two states included. Decentralised: robot i decides from the poses it has, with a rule
-/// every robot applies alike, so simultaneous moves are safe. It only ever shortens the translational step
-/// (u1 → s·u1, s ∈ [0, 1]); u2 is never changed, since turning in place cannot move a robot.
+/// every robot applies alike, so simultaneous moves are safe. It shortens the translational step
+/// (u1 → s·u1, s ∈ [0, 1]) and, when it does, turns the robot towards the tangent of the constraint that
+/// limits it, so a robot the controller drives into an obstacle slides around it instead of stalling. Turning
+/// is always safe: the Euler step moves along the heading at the start of the step.
 
 #include <vector>
 
@@ -18,6 +20,8 @@ struct SafeStep {
   double scale = 1.0;  ///< s ∈ [0, 1]: the step s·u1·dt along the heading is safe
   int limiting = -1;   ///< index of the robot (or obstacle, when `by_obstacle`) that limits s; −1 if none
   bool by_obstacle = false;
+  /// Outward normal of the limiting constraint at the robot (P(x − x_k), or x − x_j); zero if none.
+  Vector2d normal{0.0, 0.0};
 };
 
 class SafetyFilter {
@@ -41,14 +45,16 @@ class SafetyFilter {
   /// the command is then untouched. Ignores `enabled()`.
   SafeStep safe_step(int self, const Pose& pose, double u1_mps, const std::vector<Vector2d>& positions) const;
 
-  /// Applies the layer to a controller output when enabled: u1 ← s·u1 and `safety_intervened` when s < 1;
-  /// otherwise leaves `out` exactly as it is.
+  /// Applies the layer to a controller output when enabled. When s < 1: u1 ← s·u1, u2 ← ±k_θ turning
+  /// towards the nearer direction tangent to the limiting constraint (0 when already tangent), and
+  /// `safety_intervened`. Otherwise leaves `out` exactly as it is, bit for bit.
   void apply(int self, const Pose& pose, const std::vector<Vector2d>& positions, ControlOutput* out) const;
 
  private:
   SafetyConfig config_;
   double dt_s_;
   std::vector<double> robot_radius_m_;  // r_i
+  std::vector<double> turn_gain_radps_;  // k_θ of (48)
   std::vector<ObstacleConfig> obstacles_;
 };
 

@@ -86,9 +86,9 @@ struct SimulationConfig {
   MapSharing map_sharing = MapSharing::kComponent;
 };
 
-/// The safety layer (docs/safety.md): inside detection regions it shortens the translational step of (47)
-/// so that no robot enters an avoidance region during any step of the unicycle (17), the path between the
-/// states included. Off reproduces the paper's raw discrete-time dynamics (SPEC §7).
+/// The safety layer (docs/safety.md): inside detection regions it shortens the translational step of (47),
+/// and turns the robot along the boundary, so that no robot enters an avoidance region during any step of
+/// the unicycle (17), the path between the states included. Off reproduces the paper's raw discrete-time dynamics (SPEC §7).
 struct SafetyConfig {
   bool enabled = true;
   /// Extra clearance kept beyond every avoidance radius: P-weighted for obstacles; each robot of a pair
