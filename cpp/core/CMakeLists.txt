@@ -5,6 +5,7 @@ add_library(copulacov_core
   src/coverage_grid.cc
   src/controller.cc
   src/neighbours.cc
+  src/safety.cc
   src/team_maps.cc
   src/simulator.cc
   src/robot_agent.cc)
