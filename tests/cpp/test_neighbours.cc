@@ -13,6 +13,7 @@
 #include "copulacov/controller.hpp"
 #include "copulacov/neighbours.hpp"
 #include "copulacov/objectives.hpp"
+#include "copulacov/safety.hpp"
 #include "copulacov/scenario_loader.hpp"
 #include "copulacov/simulator.hpp"
 #include "copulacov/team_maps.hpp"
@@ -169,6 +170,30 @@ TEST(Controller, ProximityFromMomentsMatchesTheDirectSum) {
       }
     }
   }
+}
+
+TEST(SafetyFilter, IndexedPairsGiveTheSameStepAsEveryPair) {
+  std::mt19937 rng(107);
+  int limited = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    Scenario s = random_team(rng, uniform_int(rng, 2, 80), uniform(rng, 1.0, 8.0), ProximitySum::kAuto);
+    s.simulation.dt_s = uniform(rng, 0.05, 0.5);
+    for (RobotConfig& r : s.robots) r.avoidance_radius_m = uniform(rng, 0.02, 0.15);
+    const auto positions = positions_of(s);
+    const SafetyFilter dut(s);
+    const TeamState team = make_team_state(s, positions);
+    for (int i = 0; i < static_cast<int>(positions.size()); ++i) {
+      const Pose pose{positions[static_cast<size_t>(i)], uniform(rng, 0.0, 6.28)};
+      const double u1 = uniform(rng, -1.0, 1.0);
+      const SafeStep all = dut.safe_step(i, pose, u1, positions);
+      const SafeStep indexed = dut.safe_step(i, pose, u1, positions, &team.index());
+      EXPECT_EQ(indexed.scale, all.scale) << "trial " << trial << " robot " << i;
+      EXPECT_EQ(indexed.limiting, all.limiting) << "trial " << trial << " robot " << i;
+      EXPECT_EQ(indexed.by_obstacle, all.by_obstacle);
+      limited += all.scale < 1.0 && !all.by_obstacle;
+    }
+  }
+  EXPECT_GT(limited, 20);  // robot pairs do limit steps in these crowded teams
 }
 
 TEST(LinkGraph, EqualsTheAllPairsGraph) {

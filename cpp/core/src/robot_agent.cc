@@ -67,8 +67,9 @@ ControlOutput RobotAgent::control(const std::vector<Pose>& poses) const {
   positions.reserve(poses.size());
   for (const Pose& p : poses) positions.push_back(p.position_m);
   const Pose& pose = poses[static_cast<size_t>(self_)];
-  ControlOutput out = controller_.compute(self_, pose, make_team_state(scenario_, positions), scenario_.obstacles, maps_.map());
-  safety_.apply(self_, pose, positions, &out);  // the same layer as the simulator's (docs/safety.md)
+  const TeamState team = make_team_state(scenario_, positions);
+  ControlOutput out = controller_.compute(self_, pose, team, scenario_.obstacles, maps_.map());
+  safety_.apply(self_, pose, positions, &out, &team.index());  // the same layer as the simulator's (docs/safety.md)
   return out;
 }
 

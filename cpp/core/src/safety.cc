@@ -11,26 +11,37 @@ SafetyFilter::SafetyFilter(const Scenario& scenario)
     : config_(scenario.safety), dt_s_(scenario.simulation.dt_s), obstacles_(scenario.obstacles) {
   for (const RobotConfig& robot : scenario.robots) {
     robot_radius_m_.push_back(robot.avoidance_radius_m);
+    largest_radius_m_ = std::max(largest_radius_m_, robot.avoidance_radius_m);
     turn_gain_radps_.push_back(robot.turn_gain_radps);
   }
 }
 
-SafeStep SafetyFilter::safe_step(int self, const Pose& pose, double u1, const std::vector<Vector2d>& positions) const {
+SafeStep SafetyFilter::safe_step(int self, const Pose& pose, double u1, const std::vector<Vector2d>& positions,
+                                 const NeighbourIndex* index) const {
   SafeStep out;
   if (u1 == 0.0) return out;  // turning in place cannot move the robot
   const Vector2d& x = pose.position_m;
   // The whole Euler step of (17): a straight segment x + τ·delta, τ ∈ [0, 1], exactly as unicycle_step moves.
   const Vector2d delta = u1 * dt_s_ * Vector2d(std::cos(pose.heading_rad), std::sin(pose.heading_rad));
   const double margin = config_.margin_m;
-  auto limit = [&](double scale, int index, bool obstacle, const Vector2d& normal) {
-    if (scale < out.scale) out = {std::max(0.0, scale), index, obstacle, normal};
+  auto limit = [&](double scale, int limiting, bool obstacle, const Vector2d& normal) {
+    if (scale < out.scale) out = {std::max(0.0, scale), limiting, obstacle, normal};
   };
 
   // Robot pairs: each robot stays on its own side of the pair's bisector, at least r_ij/2 + margin from it
   // (a buffered half-plane; linear in τ, so checking the end of the segment checks all of it).
   const double r_self = robot_radius_m_[static_cast<size_t>(self)];
-  for (size_t j = 0; j < positions.size(); ++j) {
-    if (static_cast<int>(j) == self) continue;
+  // A pair limits the step only if 0.5·(d − r) − margin < |delta|, i.e. d < r + 2(|delta| + margin).
+  thread_local std::vector<int> near;
+  near.clear();
+  if (index != nullptr) {
+    index->within(x, (largest_radius_m_ + 2.0 * (delta.norm() + margin)) * (1.0 + 1e-9), near);
+  } else {
+    for (int j = 0; j < static_cast<int>(positions.size()); ++j) near.push_back(j);
+  }
+  for (int j_index : near) {
+    const auto j = static_cast<size_t>(j_index);
+    if (j_index == self) continue;
     const Vector2d away = x - positions[j];  // from j to i
     const double d = away.norm();
     const double r = std::max(r_self, robot_radius_m_[j]);
@@ -66,9 +77,10 @@ SafeStep SafetyFilter::safe_step(int self, const Pose& pose, double u1, const st
   return out;
 }
 
-void SafetyFilter::apply(int self, const Pose& pose, const std::vector<Vector2d>& positions, ControlOutput* out) const {
+void SafetyFilter::apply(int self, const Pose& pose, const std::vector<Vector2d>& positions, ControlOutput* out,
+                         const NeighbourIndex* index) const {
   if (!config_.enabled || out->u1_mps == 0.0) return;
-  const SafeStep step = safe_step(self, pose, out->u1_mps, positions);
+  const SafeStep step = safe_step(self, pose, out->u1_mps, positions, index);
   if (step.scale >= 1.0) return;
   out->u1_mps = step.scale > 0.0 ? step.scale * out->u1_mps : 0.0;
   out->safety_intervened = true;

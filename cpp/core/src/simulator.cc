@@ -175,7 +175,7 @@ void Simulator::evaluate_controls() {
   for (size_t i = 0; i < poses_.size(); ++i) {
     outputs_[i] = controllers_[i].compute(static_cast<int>(i), poses_[i], team, scenario_.obstacles,
                                           maps_.robot_map(static_cast<int>(i)));
-    safety_.apply(static_cast<int>(i), poses_[i], positions_, &outputs_[i]);  // the command step() applies
+    safety_.apply(static_cast<int>(i), poses_[i], positions_, &outputs_[i], &team.index());  // what step() applies
   }
 }
 

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "copulacov/controller.hpp"
+#include "copulacov/neighbours.hpp"
 #include "copulacov/scenario.hpp"
 
 namespace copulacov {
@@ -43,17 +44,22 @@ class SafetyFilter {
   /// that does not decrease that clearance is allowed. `positions` are every robot's positions (SPEC [R4]).
   /// Moving away from, or along, a constraint is never limited; s = 1 whenever the whole step is clear, so
   /// the command is then untouched. Ignores `enabled()`.
-  SafeStep safe_step(int self, const Pose& pose, double u1_mps, const std::vector<Vector2d>& positions) const;
+  /// `index`, if given, indexes `positions`: only robots near enough to limit the step are examined (the
+  /// result is the same).
+  SafeStep safe_step(int self, const Pose& pose, double u1_mps, const std::vector<Vector2d>& positions,
+                     const NeighbourIndex* index = nullptr) const;
 
   /// Applies the layer to a controller output when enabled. When s < 1: u1 ← s·u1, u2 ← ±k_θ turning
   /// towards the nearer direction tangent to the limiting constraint (0 when already tangent), and
   /// `safety_intervened`. Otherwise leaves `out` exactly as it is, bit for bit.
-  void apply(int self, const Pose& pose, const std::vector<Vector2d>& positions, ControlOutput* out) const;
+  void apply(int self, const Pose& pose, const std::vector<Vector2d>& positions, ControlOutput* out,
+             const NeighbourIndex* index = nullptr) const;
 
  private:
   SafetyConfig config_;
   double dt_s_;
   std::vector<double> robot_radius_m_;  // r_i
+  double largest_radius_m_ = 0.0;
   std::vector<double> turn_gain_radps_;  // k_θ of (48)
   std::vector<ObstacleConfig> obstacles_;
 };
