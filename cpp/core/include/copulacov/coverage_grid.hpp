@@ -172,6 +172,8 @@ class CoverageArithmetic {
     const double x = value > 0.0 ? std::min(value, cap_) : 0.0;
     return (x + magic_) - magic_;  // rounds to a multiple of q: the sum's last bit is worth exactly q
   }
+  /// quantize() for a value known to be ≥ 0 (a sensing increment).
+  double quantize_nonnegative(double value) const { return (std::min(value, cap_) + magic_) - magic_; }
   /// value + increment, saturated at cap (exact for quantized arguments).
   double add(double value, double increment) const { return std::min(value + increment, cap_); }
   /// Calls f(cell, increment) with the quantized dt·S (27) of a robot at `position` for every cell of its
@@ -183,7 +185,7 @@ class CoverageArithmetic {
     const double scale = dt_s * sensor.peak / (r2 * r2);  // dt·S = dt·(M/R̃⁴)(R̃² − p)², eq. (27)
     grid.for_each_in_disk(position, sensor.radius_m, [&](int cell, double d2, double, double) {
       const double m = r2 - d2;
-      f(cell, quantize(scale * m * m));
+      f(cell, quantize_nonnegative(scale * m * m));  // m > 0 inside the disk
     });
   }
 
