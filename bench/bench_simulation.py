@@ -7,6 +7,7 @@ Cases (issue 4): the paper's Section 4 (500 simulated s, no stop at full coverag
 100 robots on 100 m x 100 m (1001 x 1001 points, sensing radius 1 m, communication radius 8 m, 20 obstacles);
 500 robots on 300 m x 300 m (1501 x 1501 points). The big scenarios come from bench/make_scenarios.py.
 These machines are shared and noisy: compare ratios measured in one run, never absolute numbers across runs.
+The CPU-time column is what other jobs on the machine inflate least (the simulator runs on one core).
 """
 
 from __future__ import annotations
@@ -37,12 +38,13 @@ def run_case(name: str, horizon: float, repeat: int) -> dict:
 
     _, path, _ = CASES[name]
     scenario = copulacov.load_scenario(path, {"simulation.stop_at_full_coverage": False})
-    best = None
+    best = best_cpu = None
     for _ in range(max(1, repeat)):
-        start = time.perf_counter()
+        start, cpu_start = time.perf_counter(), time.process_time()
         result = copulacov.simulate(scenario, t_max=horizon)
-        wall = time.perf_counter() - start
+        wall, cpu = time.perf_counter() - start, time.process_time() - cpu_start
         best = wall if best is None else min(best, wall)
+        best_cpu = cpu if best_cpu is None else min(best_cpu, cpu)
         steps = result.summary["steps"]
         del result
     return {
@@ -50,6 +52,7 @@ def run_case(name: str, horizon: float, repeat: int) -> dict:
         "steps": steps,
         "wall_s": best,
         "sim_per_wall": horizon / best,
+        "sim_per_cpu": horizon / best_cpu,
         "steps_per_s": steps / best,
         "us_per_step": 1e6 * best / steps,
         "peak_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
@@ -71,14 +74,16 @@ def main() -> None:
     unknown = [c for c in names if c not in CASES]
     if unknown:
         parser.error(f"--cases: unknown case(s) {', '.join(unknown)}; choose from {', '.join(CASES)}")
-    print(f"{'case':42s} {'steps':>6s} {'wall s':>8s} {'sim s/wall s':>13s} {'steps/s':>9s} {'us/step':>9s} {'peak MiB':>9s}")
+    print(f"{'case':42s} {'steps':>6s} {'wall s':>8s} {'sim s/wall s':>13s} {'sim s/CPU s':>12s} {'steps/s':>9s} "
+          f"{'us/step':>9s} {'peak MiB':>9s}")
     for name in names:
         label, _, horizon = CASES[name]
         horizon *= args.horizon_scale
         out = subprocess.run([sys.executable, __file__, "--one", f"{name}:{horizon}", "--repeat", str(args.repeat)],
                              check=True, capture_output=True, text=True)
         r = json.loads(out.stdout.strip().splitlines()[-1])
-        print(f"{label:42s} {r['steps']:6d} {r['wall_s']:8.3f} {r['sim_per_wall']:13.0f} {r['steps_per_s']:9.0f} "
+        print(f"{label:42s} {r['steps']:6d} {r['wall_s']:8.3f} {r['sim_per_wall']:13.0f} {r['sim_per_cpu']:12.0f} "
+              f"{r['steps_per_s']:9.0f} "
               f"{r['us_per_step']:9.1f} {r['peak_mib']:9.0f}", flush=True)
 
 
