@@ -26,6 +26,7 @@ std::string objective_name(Objective o) {
 void bind_scenario(py::module_& m) {
   py::class_<RobotConfig>(m, "RobotConfig", "One robot of a scenario (read-only).")
       .def_readonly("name", &RobotConfig::name)
+      .def_readonly("ros_name", &RobotConfig::ros_name)
       .def_readonly("position_m", &RobotConfig::position_m)
       .def_readonly("heading_rad", &RobotConfig::heading_rad)
       .def_property_readonly("objectives",

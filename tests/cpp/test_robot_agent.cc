@@ -2,6 +2,8 @@
 // loss, a team of agents exchanging MapSync messages must take exactly the simulator's steps.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
 #include <random>
 
 #include "copulacov/errors.hpp"
@@ -150,6 +152,71 @@ TEST(RobotAgent, RestartedRobotRecoversItsLayerFromPeers) {
   peer.merge(restarted.make_sync({1}, -1, -1));  // its digest shows the loss
   restarted.merge(peer.make_sync({0}, -1, -1));
   EXPECT_EQ(restarted.maps().layer(0), original.maps().layer(0));
+}
+
+// The ROS bridge's fused map: an observer fed every robot's sensing reports in order holds the robots' fused
+// map to the last bit; after a lost report it follows map-sync cells and still ends exact.
+TEST(UnionObserver, InOrderReportsRebuildTheFusedMapExactly) {
+  const Scenario scenario = load("experiment1.toml", {"simulation.map_sharing=all"});
+  const int steps = 40;
+  std::vector<RobotAgent> agents;
+  const auto trajectory = run_agents(scenario, steps, 0.0, 0, &agents);
+  UnionObserver dut(scenario);
+  for (int s = 0; s < steps; ++s) {
+    for (int k = 0; k < dut.robots(); ++k) {
+      EXPECT_EQ(dut.observe_sensing(k, s, trajectory[static_cast<size_t>(s)][static_cast<size_t>(k)].position_m,
+                                    scenario.simulation.dt_s),
+                UnionObserver::Step::kApplied);
+    }
+  }
+  // Every agent merged everything (map_sharing = all): its Q is the union, and so is the observer's.
+  EXPECT_EQ(dut.map().values(), agents[0].maps().map().values());
+  EXPECT_GT(dut.map().values().maxCoeff(), 0.0);
+  EXPECT_EQ(dut.map().uncovered_cells(), agents[2].maps().map().uncovered_cells());
+  // A repeated report changes nothing.
+  EXPECT_EQ(dut.observe_sensing(1, 3, {2.0, 2.0}, 0.1), UnionObserver::Step::kRepeated);
+  EXPECT_EQ(dut.map().values(), agents[0].maps().map().values());
+}
+
+TEST(UnionObserver, AMissedReportSwitchesTheLayerToMapSyncCells) {
+  const Scenario scenario = load("experiment1.toml", {"simulation.map_sharing=all"});
+  RobotAgent robot(scenario, 1);
+  UnionObserver dut(scenario);
+  const double dt = scenario.simulation.dt_s;
+  for (int s = 0; s < 10; ++s) {
+    const Vector2d at(1.0 + 0.05 * s, 2.0);
+    robot.sense(at, dt);
+    if (s == 4) continue;  // lost
+    const auto step = dut.observe_sensing(1, s, at, dt);
+    EXPECT_EQ(step, s < 4 ? UnionObserver::Step::kApplied
+                          : s == 5 ? UnionObserver::Step::kMissed : UnionObserver::Step::kInexact);
+  }
+  EXPECT_TRUE(dut.exact(0));
+  EXPECT_FALSE(dut.exact(1));
+  EXPECT_NE(dut.map().values(), robot.maps().map().values());  // only steps 0..3 so far
+  // The robot's next sync to a peer that never heard from it carries its whole layer.
+  EXPECT_GT(dut.observe_sync(robot.make_sync({0}, -1, -1)), 0);
+  EXPECT_EQ(dut.map().values(), robot.maps().map().values());
+  EXPECT_EQ(dut.observe_sync(robot.make_sync({0}, -1, -1)), 0);  // idempotent
+}
+
+TEST(UnionObserver, MalformedInputIsRejectedWithoutChangingTheMap) {
+  const Scenario scenario = load("experiment1.toml");
+  RobotAgent robot(scenario, 0);
+  robot.sense({2.0, 4.5}, 0.1);
+  UnionObserver dut(scenario);
+  EXPECT_THROW(dut.observe_sensing(3, 0, {1.0, 1.0}, 0.1), InputError);
+  EXPECT_THROW(dut.observe_sensing(-1, 0, {1.0, 1.0}, 0.1), InputError);
+  EXPECT_THROW(dut.observe_sensing(0, -2, {1.0, 1.0}, 0.1), InputError);
+  EXPECT_THROW(dut.observe_sensing(0, 0, {std::nan(""), 1.0}, 0.1), InputError);
+  MapSync bad = robot.make_sync({1}, -1, -1);
+  ASSERT_FALSE(bad.layers.empty());
+  bad.layers[0].values[0] = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(dut.observe_sync(bad), InputError);
+  bad = robot.make_sync({1}, -1, -1);
+  bad.grid_nx += 1;
+  EXPECT_THROW(dut.observe_sync(bad), InputError);
+  EXPECT_EQ(dut.map().uncovered_cells(), scenario.domain.grid.cells());
 }
 
 }  // namespace

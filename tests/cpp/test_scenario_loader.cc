@@ -236,6 +236,22 @@ TEST(ScenarioLoader, BadScenariosNameSourceAndKey) {
   expect_error("this is = = not toml", {});
 }
 
+TEST(ScenarioLoader, RosNamesDefaultToRobotIdAndAreChecked) {
+  const Scenario defaults = parse_scenario(kBase, kSource);
+  EXPECT_EQ(defaults.robots[0].ros_name, "robot0");  // the 0-based id of the LCM channels, not the name
+  EXPECT_EQ(defaults.robots[1].ros_name, "robot1");
+  const Scenario named = parse_scenario(with("name = \"b\"", "name = \"b\"\nros_name = \"lab/tb3_1\""), kSource);
+  EXPECT_EQ(named.robots[0].ros_name, "robot0");
+  EXPECT_EQ(named.robots[1].ros_name, "lab/tb3_1");
+  EXPECT_EQ(parse_scenario(kBase, kSource, {"robots[0].ros_name=tb3_0"}).robots[0].ros_name, "tb3_0");
+  for (const char* bad : {"\"\"", "\"0robot\"", "\"/tb3_0\"", "\"tb3 0\"", "\"lab//tb3\"", "\"tb3/\"", "\"tb3-0\"", "3"}) {
+    expect_error(with("name = \"b\"", std::string("name = \"b\"\nros_name = ") + bad), {"robots[1].ros_name"});
+  }
+  // Two robots on the same topics; the same name for everybody through the defaults.
+  expect_error(with("name = \"b\"", "name = \"b\"\nros_name = \"robot0\""), {"robots[1].ros_name", "robots[0]"});
+  expect_error(with("[robot_defaults]", "[robot_defaults]\nros_name = \"tb3\""), {"robots[1].ros_name", "ROS name"});
+}
+
 TEST(ScenarioLoader, OverridesTakeEffect) {
   const Scenario s = load_scenario_file(scenario_path("paper_simulation.toml"),
                                         {"simulation.dt_s=0.05", "robots[1].heading_rad=1.5"});

@@ -44,6 +44,32 @@ int diameter(const std::vector<int>& group, const std::vector<std::vector<int>>&
 
 }  // namespace
 
+void check_map_sync(const MapSync& message, int robots, const GridGeometry& grid) {
+  const int n = robots;
+  const int cells = grid.cells();
+  auto reject = [&](const std::string& why) {
+    throw InputError("map sync from robot " + std::to_string(message.sender) + ": " + why);
+  };
+  if (message.sender < 0 || message.sender >= n) reject("unknown sender id");
+  if (message.grid_nx != grid.nx || message.grid_ny != grid.ny) {
+    reject("grid " + std::to_string(message.grid_nx) + " x " + std::to_string(message.grid_ny) +
+           " differs from the scenario's");
+  }
+  if (static_cast<int>(message.versions.size()) != n) reject("digest has " + std::to_string(message.versions.size()) + " versions");
+  for (std::int64_t v : message.versions) {
+    if (v < 0) reject("negative version");
+  }
+  for (const MapSync::Layer& layer : message.layers) {
+    if (layer.id < 0 || layer.id >= n) reject("unknown layer id " + std::to_string(layer.id));
+    if (layer.version < 0) reject("negative layer version");
+    if (layer.cells.size() != layer.values.size()) reject("cell and value counts differ");
+    for (size_t i = 0; i < layer.cells.size(); ++i) {
+      if (layer.cells[i] < 0 || layer.cells[i] >= cells) reject("cell index " + std::to_string(layer.cells[i]) + " outside the grid");
+      if (!std::isfinite(layer.values[i]) || layer.values[i] < 0.0) reject("coverage value is not a finite number >= 0");
+    }
+  }
+}
+
 RobotAgent::RobotAgent(const Scenario& scenario, int self)
     : scenario_(scenario),
       self_(self),
@@ -130,29 +156,7 @@ MapSync RobotAgent::make_sync(const std::vector<int>& neighbours, std::int64_t s
 
 int RobotAgent::merge(const MapSync& message) {
   const int n = maps_.robots();
-  const int cells = scenario_.domain.grid.cells();
-  auto reject = [&](const std::string& why) {
-    throw InputError("map sync from robot " + std::to_string(message.sender) + ": " + why);
-  };
-  // Validate everything before touching the maps.
-  if (message.sender < 0 || message.sender >= n) reject("unknown sender id");
-  if (message.grid_nx != scenario_.domain.grid.nx || message.grid_ny != scenario_.domain.grid.ny) {
-    reject("grid " + std::to_string(message.grid_nx) + " x " + std::to_string(message.grid_ny) +
-           " differs from the scenario's");
-  }
-  if (static_cast<int>(message.versions.size()) != n) reject("digest has " + std::to_string(message.versions.size()) + " versions");
-  for (std::int64_t v : message.versions) {
-    if (v < 0) reject("negative version");
-  }
-  for (const MapSync::Layer& layer : message.layers) {
-    if (layer.id < 0 || layer.id >= n) reject("unknown layer id " + std::to_string(layer.id));
-    if (layer.version < 0) reject("negative layer version");
-    if (layer.cells.size() != layer.values.size()) reject("cell and value counts differ");
-    for (size_t i = 0; i < layer.cells.size(); ++i) {
-      if (layer.cells[i] < 0 || layer.cells[i] >= cells) reject("cell index " + std::to_string(layer.cells[i]) + " outside the grid");
-      if (!std::isfinite(layer.values[i]) || layer.values[i] < 0.0) reject("coverage value is not a finite number >= 0");
-    }
-  }
+  check_map_sync(message, n, scenario_.domain.grid);  // validate everything before touching the maps
   std::vector<std::int64_t>& digest = peer_versions_[static_cast<size_t>(message.sender)];
   if (message.versions[static_cast<size_t>(message.sender)] < digest[static_cast<size_t>(message.sender)]) {
     digest = message.versions;  // the sender's own layer went back: it restarted and lost its maps
@@ -176,6 +180,48 @@ int RobotAgent::merge(const MapSync& message) {
     if (layer.version > maps_.version(layer.id)) maps_.set_version(layer.id, layer.version);
   }
   return changed;
+}
+
+UnionObserver::UnionObserver(const Scenario& scenario)
+    : grid_(scenario.domain.grid),
+      sensors_(sensor_models(scenario)),
+      maps_(scenario.domain.grid, scenario.domain.c_star, static_cast<int>(scenario.robots.size())),
+      exact_(scenario.robots.size(), true) {}
+
+UnionObserver::Step UnionObserver::observe_sensing(int k, std::int64_t steps_before, const Vector2d& position,
+                                                   double dt_s) {
+  if (k < 0 || k >= robots()) throw InputError("sensing report of unknown robot " + std::to_string(k));
+  if (steps_before < 0) throw InputError("sensing report of robot " + std::to_string(k) + ": negative step count");
+  if (!position.allFinite()) throw InputError("sensing report of robot " + std::to_string(k) + ": non-finite position");
+  if (!exact(k)) return Step::kInexact;
+  const std::int64_t have = maps_.version(k);
+  if (steps_before < have) return Step::kRepeated;
+  if (steps_before > have) {
+    exact_[static_cast<size_t>(k)] = false;  // increments on a layer with a gap would be wrong: follow map syncs
+    return Step::kMissed;
+  }
+  maps_.add_sensing(k, position, sensors_[static_cast<size_t>(k)], dt_s);
+  return Step::kApplied;
+}
+
+int UnionObserver::observe_sync(const MapSync& message) {
+  check_map_sync(message, robots(), grid_);
+  int changed = 0;
+  for (const MapSync::Layer& layer : message.layers) {
+    if (exact(layer.id)) continue;  // an exact layer already holds every step reported so far
+    const double* values = maps_.layer(layer.id).data();
+    for (size_t i = 0; i < layer.cells.size(); ++i) {
+      if (layer.values[i] > values[layer.cells[i]]) {  // element-wise maximum: the freshest copy (SPEC [R11])
+        maps_.set_layer_cell(layer.id, layer.cells[i], layer.values[i]);
+        ++changed;
+      }
+    }
+  }
+  return changed;
+}
+
+double UnionObserver::covered_fraction() const {
+  return 1.0 - static_cast<double>(map().uncovered_cells()) / grid_.cells();
 }
 
 }  // namespace copulacov

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -341,6 +342,24 @@ DomainConfig read_domain(const Context& ctx, const toml::table& root) {
   return d;
 }
 
+// A relative ROS 1 graph resource name: base names [A-Za-z][A-Za-z0-9_]* joined by '/'.
+bool is_ros_graph_name(const std::string& name) {
+  bool at_start = true;
+  for (const char c : name) {
+    if (c == '/') {
+      if (at_start) return false;  // empty segment, or a leading '/'
+      at_start = true;
+    } else if (std::isalpha(static_cast<unsigned char>(c))) {
+      at_start = false;
+    } else if (std::isdigit(static_cast<unsigned char>(c)) || c == '_') {
+      if (at_start) return false;
+    } else {
+      return false;
+    }
+  }
+  return !at_start;
+}
+
 std::string join_indices(const std::string& array, size_t i) { return array + "[" + std::to_string(i) + "]"; }
 
 RobotConfig read_robot(const Context& ctx, const toml::table* table, const std::string& path,
@@ -348,6 +367,13 @@ RobotConfig read_robot(const Context& ctx, const toml::table* table, const std::
   TableReader r(ctx, table, path, defaults, "robot_defaults");
   RobotConfig robot;
   robot.name = r.string("name", "robot" + std::to_string(index + 1));
+  robot.ros_name = r.string("ros_name", "robot" + std::to_string(index));
+  if (!is_ros_graph_name(robot.ros_name)) {
+    const auto [node, p] = r.find("ros_name");
+    ctx.fail(p, node,
+             "not a ROS graph name: letters, digits and '_', starting with a letter, optionally in namespaces "
+             "separated by '/' (e.g. \"tb3_0\" or \"lab/tb3_0\")");
+  }
   robot.position_m = r.vector2("position_m", std::nullopt);
   robot.heading_rad = r.number("heading_rad", kAny, std::nullopt);
   const auto [objectives_node, objectives_path] = r.find("objectives");
@@ -509,6 +535,10 @@ Scenario read_scenario(const Context& ctx, const toml::table& root) {
     for (size_t j = 0; j < i; ++j) {
       if (s.robots[i].name == s.robots[j].name) {
         ctx.fail(path + ".name", robot_tables[i]->get("name"), "robots[" + std::to_string(j) + "] has this name too");
+      }
+      if (s.robots[i].ros_name == s.robots[j].ros_name) {
+        ctx.fail(path + ".ros_name", robot_tables[i]->get("ros_name"),
+                 "robots[" + std::to_string(j) + "] has this ROS name too (each robot needs its own topics)");
       }
       const double d = (s.robots[i].position_m - s.robots[j].position_m).norm();
       const double r = std::max(s.robots[i].avoidance_radius_m, s.robots[j].avoidance_radius_m);

@@ -31,6 +31,11 @@ struct MapSync {
   std::vector<Layer> layers;
 };
 
+/// Throws InputError naming the problem when `message` does not fit a team of `robots` on `grid`: unknown
+/// sender or layer ids, another grid, digest or cell counts that disagree, cells outside the grid, coverage
+/// values that are not finite numbers >= 0.
+void check_map_sync(const MapSync& message, int robots, const GridGeometry& grid);
+
 /// Who a robot exchanges maps with at one instant, from everybody's positions.
 struct SharingView {
   std::vector<int> group;       ///< the robots whose maps merge with ours (SPEC §4 option), ourselves included
@@ -74,6 +79,43 @@ class RobotAgent {
   std::vector<SensorModel> sensors_;
   std::vector<std::vector<std::int64_t>> cell_versions_;  // per layer and cell: the version that set the value
   std::vector<std::vector<std::int64_t>> peer_versions_;  // last digest of every robot
+};
+
+/// The team's union coverage Σ_k own_k (SPEC §4, §5) as an observer outside the team rebuilds it from what
+/// the robots broadcast (the ROS bridge's fused map). Every robot reports each of its sensing steps: robot k
+/// sensed at `position` with `steps_before` of its steps already in its own layer. Received in order, these
+/// rebuild robot k's own layer exactly, with the robot's own sums (28), so Q is the robots' fused map to the
+/// last bit. A missed step (a lost datagram) makes that layer inexact: from then on it is the element-wise
+/// maximum of the map-sync cells heard for it (SPEC [R11]), a lower bound of robot k's own layer that catches
+/// up as the robots synchronise. Nothing is ever counted twice.
+class UnionObserver {
+ public:
+  explicit UnionObserver(const Scenario& scenario);
+
+  enum class Step {
+    kApplied,   ///< the next step of an exact layer: added
+    kRepeated,  ///< a step the layer already holds (a repeated or old report): ignored
+    kMissed,    ///< one or more steps were missed: the layer now follows map-sync cells
+    kInexact,   ///< the layer already follows map-sync cells: ignored
+  };
+  /// Throws InputError for an unknown robot, a negative step count or a non-finite position.
+  Step observe_sensing(int k, std::int64_t steps_before, const Vector2d& position, double dt_s);
+  /// Max-merges the cells of the inexact layers of a map-sync message; returns the cells that changed.
+  /// Throws InputError for a malformed message, leaving the map untouched.
+  int observe_sync(const MapSync& message);
+
+  int robots() const { return maps_.robots(); }
+  bool exact(int k) const { return exact_[static_cast<size_t>(k)]; }
+  /// Q = Σ_k L[k] with its coverage error and uncovered index.
+  const CoverageMap& map() const { return maps_.map(); }
+  /// Share of grid points with Q >= C* (as robot_status_t's covered_fraction).
+  double covered_fraction() const;
+
+ private:
+  GridGeometry grid_;
+  std::vector<SensorModel> sensors_;
+  RobotMaps maps_;
+  std::vector<bool> exact_;
 };
 
 }  // namespace copulacov

@@ -45,6 +45,9 @@ struct DomainConfig {
 /// One robot: its start pose, objectives, copula and physical parameters.
 struct RobotConfig {
   std::string name;
+  /// ROS 1 graph name of the robot (its topics are /<ros_name>/pose, /<ros_name>/cmd_vel); default robot<id>
+  /// with the 0-based scenario index id, as in the LCM channels COPULACOV_CMD_<id>.
+  std::string ros_name;
   Vector2d position_m{0.0, 0.0};
   double heading_rad = 0.0;
   /// Objectives used, in the order of `indifference` (any subset of the four, SPEC symbols j).
