@@ -127,8 +127,15 @@ void handle_any(const std::vector<lcm::LCM*>& instances, int timeout_ms) {
 }
 
 int run_node(const std::string& name, CLI::App& app, int argc, char** argv, const std::function<int()>& body) {
+  // roslaunch appends ROS remapping arguments (__name:=NODE, __log:=FILE) to every node it starts.
+  std::vector<char*> args;
+  for (int i = 0; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (i > 0 && arg.rfind("__", 0) == 0 && arg.find(":=") != std::string::npos) continue;
+    args.push_back(argv[i]);
+  }
   try {
-    app.parse(argc, argv);
+    app.parse(static_cast<int>(args.size()), args.data());
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }

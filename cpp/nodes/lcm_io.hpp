@@ -73,7 +73,8 @@ void check_command(const copulacov_msgs::velocity_command_t& msg, int robots);
 /// Waits up to `timeout_ms` for traffic on any of these LCM instances and handles what arrived.
 void handle_any(const std::vector<lcm::LCM*>& instances, int timeout_ms);
 
-/// Runs a node's main: parses the command line (usage errors exit 2), then `body()`; a bad input
+/// Runs a node's main: parses the command line (usage errors exit 2; ROS remapping arguments such as
+/// __name:=NODE, which roslaunch appends, are ignored), then `body()`; a bad input
 /// (InputError: scenario, option, URL) is one line on stderr and exit code 2.
 int run_node(const std::string& name, CLI::App& app, int argc, char** argv, const std::function<int()>& body);
 

@@ -1,0 +1,46 @@
+<!-- The copulacov team under ROS 1: copulacov-ros-bridge, one copulacov-robot per robot (real time) and, with
+     sim:=true, copulacov-ros-unicycle-sim in place of the real robots and motion capture (docs/ros.md).
+
+       roslaunch copulacov copulacov.launch scenario:=/abs/path/experiment1.toml robots:=3 sim:=true
+
+     `robots` must be the scenario's robot count (the bridge warns about robots it never hears from).
+     Real robots: sim:=false, and point pose_topic/cmd_vel_topic at the mocap driver and the bases. -->
+<launch>
+  <arg name="scenario" doc="scenario TOML file (absolute path)"/>
+  <arg name="robots" doc="number of robots in the scenario"/>
+  <arg name="sim" default="false" doc="run copulacov-ros-unicycle-sim instead of real robots and motion capture"/>
+  <arg name="frame_id" default="world" doc="frame of the poses, the coverage grid and the markers"/>
+  <arg name="pose_topic" default="/{name}/pose" doc="PoseStamped topic per robot; {name} = the robot's ros_name"/>
+  <arg name="cmd_vel_topic" default="/{name}/cmd_vel" doc="Twist topic per robot"/>
+  <arg name="lcm_url" default="udpm://239.255.76.67:7667?ttl=0&amp;recv_buf_size=4194304"
+       doc="LCM URL of poses, commands and status (ttl=0: this computer only; ttl=1 for a lab network)"/>
+  <arg name="map_lcm_url" default="udpm://239.255.76.67:7668?ttl=0&amp;recv_buf_size=4194304"
+       doc="LCM URL of the robots' map synchronisation"/>
+  <arg name="stale_timeout_s" default="0.2" doc="a robot whose pose is older than this stops"/>
+
+  <node name="copulacov_bridge" pkg="copulacov" type="copulacov-ros-bridge" output="screen" required="true">
+    <param name="scenario" value="$(arg scenario)"/>
+    <param name="frame_id" value="$(arg frame_id)"/>
+    <param name="pose_topic" value="$(arg pose_topic)"/>
+    <param name="cmd_vel_topic" value="$(arg cmd_vel_topic)"/>
+    <param name="lcm_url" value="$(arg lcm_url)"/>
+    <param name="map_lcm_url" value="$(arg map_lcm_url)"/>
+    <param name="stale_timeout_s" value="$(arg stale_timeout_s)"/>
+  </node>
+
+  <include file="$(dirname)/robots.launch">
+    <arg name="scenario" value="$(arg scenario)"/>
+    <arg name="count" value="$(arg robots)"/>
+    <arg name="lcm_url" value="$(arg lcm_url)"/>
+    <arg name="map_lcm_url" value="$(arg map_lcm_url)"/>
+    <arg name="stale_timeout_s" value="$(arg stale_timeout_s)"/>
+  </include>
+
+  <node if="$(arg sim)" name="copulacov_unicycle_sim" pkg="copulacov" type="copulacov-ros-unicycle-sim"
+        output="screen" required="true">
+    <param name="scenario" value="$(arg scenario)"/>
+    <param name="frame_id" value="$(arg frame_id)"/>
+    <param name="pose_topic" value="$(arg pose_topic)"/>
+    <param name="cmd_vel_topic" value="$(arg cmd_vel_topic)"/>
+  </node>
+</launch>
