@@ -12,4 +12,8 @@ if(Python_Interpreter_FOUND)
            COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/integration
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(integration PROPERTIES TIMEOUT 1800 RUN_SERIAL TRUE)
+  if(TARGET copulacov-ros-bridge)
+    # test_ros_bridge.py runs the ROS package of this build (it skips itself, saying why, without one).
+    set_tests_properties(integration PROPERTIES ENVIRONMENT "COPULACOV_ROS_PACKAGE_DIR=${COPULACOV_ROS_PACKAGE_DIR}")
+  endif()
 endif()

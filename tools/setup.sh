@@ -3,15 +3,19 @@
 # (C++ core + pybind11 extension + the `copulacov` command) built and installed into it.
 #   tools/setup.sh          what running needs
 #   tools/setup.sh --dev    plus GoogleTest, Google Benchmark, pytest and hypothesis
+#   tools/setup.sh --ros    plus ROS 1 from Debian (roscpp, message headers, roslaunch, rospy) for the ROS bridge,
+#                           when this Debian release has them (docs/ros.md); otherwise the bridge is skipped
 # Idempotent: packages already present are not reinstalled; the C++ build is incremental (build/).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 dev=0
+ros=0
 for arg in "$@"; do
   case "$arg" in
     --dev) dev=1 ;;
-    *) echo "tools/setup.sh: unknown option '$arg' (use --dev)" >&2; exit 2 ;;
+    --ros) ros=1 ;;
+    *) echo "tools/setup.sh: unknown option '$arg' (use --dev, --ros)" >&2; exit 2 ;;
   esac
 done
 
@@ -27,9 +31,27 @@ elif [[ "$(command -v "$python")" == /usr/bin/* ]]; then
   packages+=(python3-venv python3-dev)  # Debian's Python keeps venv and headers in separate packages
 fi
 
+installed() { dpkg-query -W -f='${Status}' "$1" 2>/dev/null | grep -q "install ok installed"; }
+if [[ $ros == 1 ]]; then
+  ros_packages=(libroscpp-dev libgeometry-msgs-dev libnav-msgs-dev libvisualization-msgs-dev
+                python3-rospy python3-roslaunch rosout python3-geometry-msgs python3-nav-msgs)
+  ros_missing=()
+  for p in "${ros_packages[@]}"; do installed "$p" || ros_missing+=("$p"); done
+  if ((${#ros_missing[@]})); then
+    apt-get update -qq
+    unavailable=()
+    for p in "${ros_missing[@]}"; do apt-cache show "$p" >/dev/null 2>&1 || unavailable+=("$p"); done
+    if ((${#unavailable[@]})); then
+      echo "setup: ROS 1 is not available from this Debian release (no ${unavailable[*]}): the ROS bridge is skipped"
+    else
+      packages+=("${ros_missing[@]}")
+    fi
+  fi
+fi
+
 missing=()
 for p in "${packages[@]}"; do
-  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  installed "$p" || missing+=("$p")
 done
 if ((${#missing[@]})); then
   echo "setup: installing Debian packages: ${missing[*]}"

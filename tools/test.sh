@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
-# Sets up everything (tools/setup.sh --dev) and runs every test: the GoogleTest suite and pytest, both
-# through one ctest. Idempotent; the builds are incremental.
+# Sets up everything (tools/setup.sh --dev --ros) and runs every test: the GoogleTest suite and pytest, both
+# through one ctest; with ROS 1 installed, the build includes the ROS bridge and its tests. Idempotent; the
+# builds are incremental.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-./tools/setup.sh --dev
+./tools/setup.sh --dev --ros
 build=build/tests
-cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCOPULACOV_BUILD_TESTS=ON \
+cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCOPULACOV_BUILD_TESTS=ON -DCOPULACOV_BUILD_NODES=ON \
   -DPython_EXECUTABLE="$PWD/.venv/bin/python" >/dev/null
 cmake --build "$build"
 ctest --test-dir "$build" --output-on-failure -j "$(nproc)"

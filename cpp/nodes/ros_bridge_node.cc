@@ -156,20 +156,26 @@ class Bridge {
 
   void on_pose(int k, const geometry_msgs::PoseStamped& msg) {
     const std::string what = "PoseStamped of " + ros_name(k);
+    if (!msg.header.frame_id.empty() && msg.header.frame_id != options_.frame_id &&
+        msg.header.frame_id != "/" + options_.frame_id) {
+      rejections_.reject(what + " in another frame",
+                         "frame '" + msg.header.frame_id + "', expected '" + options_.frame_id + "' (~frame_id)");
+      return;
+    }
+    const auto& p = msg.pose.position;
+    if (!(std::isfinite(p.x) && std::isfinite(p.y))) {
+      rejections_.reject(what + " with a non-finite position",
+                         "x = " + std::to_string(p.x) + ", y = " + std::to_string(p.y));
+      return;
+    }
     try {
-      if (!msg.header.frame_id.empty() && msg.header.frame_id != options_.frame_id &&
-          msg.header.frame_id != "/" + options_.frame_id) {
-        throw InputError("frame '" + msg.header.frame_id + "', expected '" + options_.frame_id + "' (~frame_id)");
-      }
-      const auto& p = msg.pose.position;
-      if (!(std::isfinite(p.x) && std::isfinite(p.y))) throw InputError("non-finite position");
       const auto& q = msg.pose.orientation;
       const double heading = yaw_from_quaternion(q.x, q.y, q.z, q.w);
       RobotState& r = robot(k);
       r.pose = Pose{Vector2d(p.x, p.y), heading};
       r.pose_time = Clock::now();
     } catch (const InputError& e) {
-      rejections_.reject("malformed " + what, e.what());
+      rejections_.reject(what + " with a bad quaternion", e.what());
     }
   }
 
@@ -203,23 +209,27 @@ class Bridge {
       if (channel != command_channel(msg.robot_id)) {
         throw InputError("robot id " + std::to_string(msg.robot_id) + " on channel " + channel);
       }
-      const RobotConfig& config = scenario_.robots[static_cast<size_t>(msg.robot_id)];
-      const double tolerance = 1e-9;
-      if (std::abs(msg.u1_mps) > config.speed_gain_mps * (1 + tolerance) ||
-          std::abs(msg.u2_radps) > config.turn_gain_radps * (1 + tolerance)) {
-        throw InputError("u1 = " + std::to_string(msg.u1_mps) + " m/s, u2 = " + std::to_string(msg.u2_radps) +
-                         " rad/s exceed the scenario's k = " + std::to_string(config.speed_gain_mps) +
-                         ", k_theta = " + std::to_string(config.turn_gain_radps) + " of robot " +
-                         std::to_string(msg.robot_id));
-      }
-      const auto now = Clock::now();
-      RobotState& r = robot(msg.robot_id);
-      r.command = msg;
-      r.command_time = now;
-      if (pose_fresh(r, now)) publish_twist(msg.robot_id, msg.u1_mps, msg.u2_radps, now);
     } catch (const InputError& e) {
       rejections_.reject("malformed velocity_command_t", e.what());
+      return;
     }
+    const RobotConfig& config = scenario_.robots[static_cast<size_t>(msg.robot_id)];
+    const double tolerance = 1e-9;
+    const auto now = Clock::now();
+    RobotState& r = robot(msg.robot_id);
+    if (std::abs(msg.u1_mps) > config.speed_gain_mps * (1 + tolerance) ||
+        std::abs(msg.u2_radps) > config.turn_gain_radps * (1 + tolerance)) {
+      rejections_.reject("velocity_command_t beyond the speed limits",
+                         "robot " + std::to_string(msg.robot_id) + ": u1 = " + std::to_string(msg.u1_mps) +
+                             " m/s, u2 = " + std::to_string(msg.u2_radps) + " rad/s exceed the scenario's k = " +
+                             std::to_string(config.speed_gain_mps) + ", k_theta = " +
+                             std::to_string(config.turn_gain_radps) + "; the robot stops");
+      r.command.reset();  // the watchdog stops it
+      return;
+    }
+    r.command = msg;
+    r.command_time = now;
+    if (pose_fresh(r, now)) publish_twist(msg.robot_id, msg.u1_mps, msg.u2_radps, now);
   }
 
   // Zero Twist as soon as a robot's pose or command goes stale, then again every 0.1 s while it stays so.

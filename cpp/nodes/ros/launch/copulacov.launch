@@ -7,7 +7,8 @@
      Real robots: sim:=false, and point pose_topic/cmd_vel_topic at the mocap driver and the bases. -->
 <launch>
   <arg name="scenario" doc="scenario TOML file (absolute path)"/>
-  <arg name="robots" doc="number of robots in the scenario"/>
+  <arg name="robots" default="0" doc="number of robots in the scenario (needed with start_robots)"/>
+  <arg name="start_robots" default="true" doc="start the copulacov-robot processes here (false: they run elsewhere)"/>
   <arg name="sim" default="false" doc="run copulacov-ros-unicycle-sim instead of real robots and motion capture"/>
   <arg name="frame_id" default="world" doc="frame of the poses, the coverage grid and the markers"/>
   <arg name="pose_topic" default="/{name}/pose" doc="PoseStamped topic per robot; {name} = the robot's ros_name"/>
@@ -28,7 +29,7 @@
     <param name="stale_timeout_s" value="$(arg stale_timeout_s)"/>
   </node>
 
-  <include file="$(dirname)/robots.launch">
+  <include if="$(arg start_robots)" file="$(dirname)/robots.launch">
     <arg name="scenario" value="$(arg scenario)"/>
     <arg name="count" value="$(arg robots)"/>
     <arg name="lcm_url" value="$(arg lcm_url)"/>

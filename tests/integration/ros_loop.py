@@ -1,0 +1,179 @@
+"""One closed loop under ROS 1 for test_ros_bridge.py, run inside a private network namespace: roslaunch starts
+roscore, copulacov-ros-bridge, one copulacov-robot per robot (real time) and copulacov-ros-unicycle-sim;
+ros_recorder.py (Debian's /usr/bin/python3) records the ROS side and this process the robots' LCM status.
+The loop runs until a robot reports full coverage (--until-covered) or for --run-s seconds; then the pose
+stream stops (the simulator is frozen with SIGSTOP) and the robots must stop. Writes one JSON file."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import lcm
+from copulacov_msgs import robot_status_t, velocity_command_t
+
+import copulacov
+
+HERE = Path(__file__).resolve().parent
+LCM_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
+MAP_LCM_URL = "udpm://239.255.76.67:7668?ttl=0&recv_buf_size=4194304"
+
+
+def children(pid: int) -> dict[str, int]:
+    """Our child processes of roslaunch by command name (as /proc shows it, at most 15 characters)."""
+    found = {}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+        except OSError:
+            continue
+        name = stat[stat.index("(") + 1 : stat.rindex(")")]
+        ppid = int(stat[stat.rindex(")") + 2 :].split()[1])
+        if ppid == pid:
+            found[name] = int(entry.name)
+    return found
+
+
+def cpu_seconds(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--package-dir", required=True, help="the copulacov ROS package (build tree)")
+    parser.add_argument("--scenario", required=True)
+    parser.add_argument("--out", required=True)
+    parser.add_argument("--until-covered", type=float, default=0.0, help="run until full coverage, at most S s")
+    parser.add_argument("--run-s", type=float, default=0.0, help="run for S seconds")
+    parser.add_argument("--inject-bad-input", action="store_true")
+    parser.add_argument("--stop-phase-s", type=float, default=2.0)
+    args = parser.parse_args()
+
+    scenario = copulacov.load_scenario(args.scenario)
+    names = [r.ros_name for r in scenario.robots]
+    work = Path(args.out).parent
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "VIRTUAL_ENV"))}
+    env["PATH"] = "/usr/bin:/bin:/usr/sbin:/sbin"
+    env.update(ROS_MASTER_URI="http://127.0.0.1:11311", ROS_IP="127.0.0.1", ROS_HOSTNAME="127.0.0.1",
+               ROS_HOME=str(work / "ros_home"), ROS_LOG_DIR=str(work / "ros_log"),
+               ROS_PACKAGE_PATH=f"{Path(args.package_dir).parent}:/usr/share")
+
+    statuses = []
+    lc = lcm.LCM(LCM_URL)
+
+    def on_status(channel, data):
+        # Stamped with the time of the poses it answers (the bridge's wall clock), not with its arrival here: under
+        # load this listener may fall behind. s.step: the mocap frame counter.
+        try:
+            s = robot_status_t.decode(data)
+        except ValueError:
+            return  # the test's own malformed message (--inject-bad-input)
+        statuses.append((s.utime / 1e6, s.robot_id, s.covered_fraction, s.active, s.step, list(s.layer_versions)))
+
+    lc.subscribe("COPULACOV_STATUS_.*", on_status)
+    listening = threading.Event()
+    listening.set()
+
+    def listen():
+        while listening.is_set():
+            lc.handle_timeout(50)
+
+    listener = threading.Thread(target=listen, daemon=True)
+    listener.start()
+
+    launch_log = open(work / "roslaunch.log", "w")
+    launch = subprocess.Popen(
+        ["/usr/bin/roslaunch", "copulacov", "copulacov.launch", f"scenario:={Path(args.scenario).resolve()}",
+         f"robots:={len(names)}", "sim:=true", f"lcm_url:={LCM_URL}", f"map_lcm_url:={MAP_LCM_URL}"],
+        env=env, stdout=launch_log, stderr=subprocess.STDOUT, start_new_session=True)
+    ready = work / "recorder.ready"
+    recorder = subprocess.Popen(
+        ["/usr/bin/python3", str(HERE / "ros_recorder.py"), "--names", ",".join(names),
+         "--out", str(work / "ros_record.json"), "--ready", str(ready)],
+        env=env, stdout=open(work / "recorder.log", "w"), stderr=subprocess.STDOUT)
+    result: dict = {"names": names}
+    sim = None
+    try:
+        deadline = time.monotonic() + 60
+        while not ready.exists():
+            if launch.poll() is not None or recorder.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError("the ROS loop did not start: see roslaunch.log and recorder.log")
+            time.sleep(0.1)
+        nodes = children(launch.pid)
+        bridge, sim = nodes.get("copulacov-ros-b"), nodes.get("copulacov-ros-u")
+        if not bridge or not sim:
+            raise RuntimeError(f"bridge or simulator not among roslaunch's children: {sorted(nodes)}")
+        t0, cpu0 = time.time(), cpu_seconds(bridge)
+        result["t0"] = t0
+        injected = False
+        limit = args.until_covered or args.run_s
+        while time.time() - t0 < limit:
+            if args.until_covered and any(s[2] >= 1.0 for s in statuses):
+                result["covered_at_s"] = time.time() - t0
+                break
+            if args.inject_bad_input and not injected and time.time() - t0 > 2.0:
+                injected = True
+                recorder.send_signal(signal.SIGUSR1)
+                lc.publish("COPULACOV_CMD_1", b"\x00not a velocity_command_t")
+                lc.publish("COPULACOV_STATUS_2", b"\x01\x02\x03")
+                wrong = velocity_command_t()
+                wrong.robot_id, wrong.u1_mps, wrong.u2_radps = 7, 0.1, 0.1
+                lc.publish("COPULACOV_CMD_0", wrong.encode())
+                huge = velocity_command_t()
+                huge.robot_id, huge.u1_mps = 0, 50.0
+                lc.publish("COPULACOV_CMD_0", huge.encode())
+            if launch.poll() is not None:
+                raise RuntimeError("roslaunch ended during the run (a required node died): see roslaunch.log")
+            time.sleep(0.02)
+        time.sleep(1.0)
+        result["run_s"] = time.time() - t0
+        result["bridge_cpu_share"] = (cpu_seconds(bridge) - cpu0) / (time.time() - t0)
+        os.kill(sim, signal.SIGSTOP)  # the pose stream stops
+        result["poses_stopped_at"] = time.time()
+        time.sleep(args.stop_phase_s)
+        result["bridge_alive"] = launch.poll() is None and Path(f"/proc/{bridge}").exists()
+        # Let the LCM listener catch up with the statuses of the stopped phase (the bridge still sends frames).
+        caught_up = time.monotonic() + 30
+        while time.monotonic() < caught_up:
+            newest = {}
+            for t, robot, *_ in list(statuses):
+                newest[robot] = max(t, newest.get(robot, 0.0))
+            if len(newest) == len(names) and min(newest.values()) >= time.time() - 0.5:
+                break
+            time.sleep(0.1)
+    finally:
+        recorder.send_signal(signal.SIGTERM)  # before the poses resume: it records the stopped phase only
+        try:
+            recorder.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            recorder.kill()
+        listening.clear()  # and so does the LCM listener
+        listener.join()
+        if sim:
+            os.kill(sim, signal.SIGCONT)
+        if launch.poll() is None:
+            os.killpg(launch.pid, signal.SIGINT)
+            try:
+                launch.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                os.killpg(launch.pid, signal.SIGKILL)
+        launch_log.close()
+    result["statuses"] = statuses
+    result["ros"] = json.loads((work / "ros_record.json").read_text())
+    result["roslaunch_log"] = (work / "roslaunch.log").read_text()
+    Path(args.out).write_text(json.dumps(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,152 @@
+"""The LCM robot controllers driving ROS 1 robots through copulacov-ros-bridge (docs/ros.md), in real time inside
+a private network namespace: roscore on loopback, copulacov-ros-unicycle-sim, the bridge and one
+copulacov-robot per robot (ros_loop.py).
+
+Experiment 1 does not reach full coverage in real time within the paper's 500 s with the faithful controller
+(about 75 %, README), so "coverage completes" is asserted on the small team (tests/integration/scenarios/
+small_team.toml, full coverage in 7 to 20 s), and Experiment 1 runs for 12 s for the speed limits, the
+stale-pose stop, malformed input and the fused map."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import copulacov
+
+from netns_helpers import SCENARIOS, in_namespace, requires_namespaces
+
+HERE = Path(__file__).resolve().parent
+PACKAGE_DIR = os.environ.get("COPULACOV_ROS_PACKAGE_DIR", "")
+
+
+def _ros_missing() -> str:
+    if not PACKAGE_DIR or not (Path(PACKAGE_DIR) / "copulacov-ros-bridge").exists():
+        return ("the ROS 1 bridge is not built (COPULACOV_ROS_PACKAGE_DIR unset or empty): install ROS 1 with "
+                "tools/setup.sh --ros and build with COPULACOV_BUILD_NODES=ON (docs/ros.md)")
+    if not shutil.which("roslaunch", path="/usr/bin"):
+        return "roslaunch is not installed (Debian package python3-roslaunch; tools/setup.sh --ros)"
+    probe = subprocess.run(["/usr/bin/python3", "-c", "import rospy, nav_msgs.msg, geometry_msgs.msg"],
+                           capture_output=True)
+    if probe.returncode != 0:
+        return "rospy or the message modules are missing from /usr/bin/python3 (tools/setup.sh --ros)"
+    return ""
+
+
+pytestmark = [requires_namespaces, pytest.mark.skipif(bool(_ros_missing()), reason=_ros_missing())]
+
+STALE_TIMEOUT_S = 0.2
+STOP_MARGIN_S = 0.05  # the bridge's loop (~2 ms), TCP delivery and the recorder's own scheduling
+
+
+def run_loop(tmp_path: Path, scenario: Path, *args: str) -> dict:
+    out = tmp_path / "loop.json"
+    proc = in_namespace([sys.executable, str(HERE / "ros_loop.py"), "--package-dir", PACKAGE_DIR, "--scenario",
+                         str(scenario), "--out", str(out), *args], timeout=300)
+    logs = "".join(f"\n--- {p.name}\n{p.read_text()[-3000:]}" for p in tmp_path.glob("*.log"))
+    assert proc.returncode == 0, proc.stdout + proc.stderr + logs
+    return json.loads(out.read_text())
+
+
+def check_speed_limits(result: dict, scenario) -> int:
+    """Every cmd_vel within |linear.x| <= k, |angular.z| <= k_theta; returns how many moved the robot."""
+    moving = 0
+    for _, robot, u1, u2 in result["ros"]["twists"]:
+        config = scenario.robots[robot]
+        assert abs(u1) <= config.speed_gain_mps * (1 + 1e-9), (robot, u1)
+        assert abs(u2) <= config.turn_gain_radps * (1 + 1e-9), (robot, u2)
+        moving += u1 != 0.0 or u2 != 0.0
+    return moving
+
+
+def check_stop_on_stale_poses(result: dict) -> list[float]:
+    """After the pose stream stopped, every robot stopped for good (zero Twists only, repeated) within the stale
+    timeout (+ margin), having driven up to the stop. Returns the measured delays."""
+    stopped = result["poses_stopped_at"]
+    delays = []
+    for robot in range(len(result["names"])):
+        mine = [(t, u1 != 0.0 or u2 != 0.0) for t, r, u1, u2 in result["ros"]["twists"] if r == robot]
+        assert any(moving for t, moving in mine if stopped - 1.0 < t <= stopped), f"robot {robot} was not driving"
+        after = [(t, moving) for t, moving in mine if t > stopped]
+        last_moving = max((t for t, moving in after if moving), default=stopped)
+        zeros = [t for t, moving in after if not moving and t > last_moving]
+        assert len(zeros) >= 10, f"robot {robot}: not stopped for good, or zero Twist not repeated ({len(zeros)})"
+        delays.append(zeros[0] - stopped)
+        assert delays[-1] <= STALE_TIMEOUT_S + STOP_MARGIN_S, f"robot {robot} stopped {delays[-1]:.3f} s after its poses"
+    return delays
+
+
+def check_fused_map(result: dict, cells_expected: int) -> tuple[float, int]:
+    """The OccupancyGrid's covered share against the robots' own fused maps (robot_status_t): never below any
+    robot's map of poses 0.1 s older; and, once the robots stood still and synchronised, equal to the map of
+    every robot that holds every layer at its owner's final version (its digest shows it: then its map is the
+    union). Returns the final share and the number of such robots."""
+    grids = result["ros"]["grids"]
+    statuses = result["statuses"]
+    assert grids and statuses
+    for t, covered, cells, *_ in grids:
+        assert cells == cells_expected
+        earlier = [s[2] for s in statuses if s[0] < t - 0.1]
+        if earlier:
+            assert covered / cells >= max(earlier) - 1e-12, (t, covered / cells, max(earlier))
+    final_grid = grids[-1][1] / grids[-1][2]
+    last = {robot: (share, versions) for _, robot, share, _, _, versions in statuses}
+    assert len(last) == len(result["names"])
+    own = [last[k][1][k] for k in range(len(last))]
+    complete = [share for share, versions in last.values() if versions == own]
+    for share in complete:
+        assert abs(final_grid - share) <= 0.5 / cells_expected, (final_grid, share)
+    return final_grid, len(complete)
+
+
+def test_small_team_covers_its_domain_under_ros(tmp_path):
+    scenario_path = HERE / "scenarios" / "small_team.toml"
+    scenario = copulacov.load_scenario(scenario_path)
+    result = run_loop(tmp_path, scenario_path, "--until-covered", "90")
+    assert "covered_at_s" in result, "no robot reported full coverage within 90 s"
+    nx, ny = scenario.domain.grid_shape
+    final, complete = check_fused_map(result, nx * ny)
+    assert final == 1.0 and complete >= 1
+    moving = check_speed_limits(result, scenario)
+    assert moving > 100
+    # (Once the domain is covered the robots stop by themselves, ∇ρ = 0: the stale-pose stop is checked on
+    # Experiment 1, whose robots are still driving.)
+    print(f"\ncovered at {result['covered_at_s']:.1f} s, bridge CPU {100 * result['bridge_cpu_share']:.1f} %")
+
+
+def test_experiment1_limits_stale_stop_and_malformed_input(tmp_path):
+    scenario_path = SCENARIOS / "experiment1.toml"
+    scenario = copulacov.load_scenario(scenario_path)
+    result = run_loop(tmp_path, scenario_path, "--run-s", "12", "--inject-bad-input")
+    assert result["bridge_alive"], result["roslaunch_log"][-3000:]
+    moving = check_speed_limits(result, scenario)
+    assert moving > 200
+    # Robot commands arrive at 1/dt and are forwarded at that rate.
+    per_robot = [sum(1 for _, r, *_ in result["ros"]["twists"] if r == k) for k in range(3)]
+    assert all(n >= 0.8 * result["run_s"] / scenario.dt_s for n in per_robot), per_robot
+    # Poses reach the robots at the motion-capture rate (100 Hz): the mocap frame counter their statuses carry.
+    for k in range(3):
+        mine = [(t, step) for t, r, _, _, step, _ in result["statuses"] if r == k and t < result["poses_stopped_at"]]
+        rate = (mine[-1][1] - mine[0][1]) / (mine[-1][0] - mine[0][0])
+        assert rate >= 80, (k, rate)
+    nx, ny = scenario.domain.grid_shape
+    final, complete = check_fused_map(result, nx * ny)
+    assert 0.0 < final < 1.0
+    delays = check_stop_on_stale_poses(result)
+    print(f"\ncovered {100 * final:.2f} % (as {complete} robots' maps); stop delays {[round(d, 3) for d in delays]} s; "
+          f"bridge CPU {100 * result['bridge_cpu_share']:.1f} %")
+    # Malformed input: counted, reported once per kind, ignored.
+    log = result["roslaunch_log"]
+    assert result["ros"]["bad_poses_published"] == 15
+    for kind in ("PoseStamped of robot0 with a non-finite position", "PoseStamped of robot0 with a bad quaternion",
+                 "PoseStamped of robot0 in another frame", "undecodable bytes on COPULACOV_CMD_1",
+                 "undecodable bytes on COPULACOV_STATUS_2", "malformed velocity_command_t (command: unknown robot id 7)",
+                 "velocity_command_t beyond the speed limits"):
+        assert log.count(f"copulacov-ros-bridge: ignoring {kind}") == 1, f"'{kind}' not reported once:\n{log[-3000:]}"
+    assert "norm 0" in log and "frame 'elsewhere'" in log
