@@ -23,6 +23,13 @@
 // Parameters (private): scenario (required), set (list of KEY=VALUE overrides), frame_id ("world"), pose_topic,
 // cmd_vel_topic, lcm_url, map_lcm_url, mocap_rate_hz, grid_rate_hz, marker_rate_hz, stale_timeout_s (0.2),
 // command_timeout_s (max(0.3, 3 dt)). Malformed input on either side is counted, reported once and ignored.
+#include <geometry_msgs/PoseStamped.h>
+#include <geometry_msgs/Twist.h>
+#include <nav_msgs/OccupancyGrid.h>
+#include <ros/ros.h>
+#include <visualization_msgs/MarkerArray.h>
+
+#include <Eigen/Eigenvalues>
 #include <atomic>
 #include <chrono>
 #include <csignal>
@@ -30,14 +37,6 @@
 #include <limits>
 #include <memory>
 #include <optional>
-
-#include <ros/ros.h>
-#include <geometry_msgs/PoseStamped.h>
-#include <geometry_msgs/Twist.h>
-#include <nav_msgs/OccupancyGrid.h>
-#include <visualization_msgs/MarkerArray.h>
-
-#include <Eigen/Eigenvalues>
 
 #include "copulacov/errors.hpp"
 #include "copulacov/robot_agent.hpp"
@@ -221,9 +220,9 @@ class Bridge {
         std::abs(msg.u2_radps) > config.turn_gain_radps * (1 + tolerance)) {
       rejections_.reject("velocity_command_t beyond the speed limits",
                          "robot " + std::to_string(msg.robot_id) + ": u1 = " + std::to_string(msg.u1_mps) +
-                             " m/s, u2 = " + std::to_string(msg.u2_radps) + " rad/s exceed the scenario's k = " +
-                             std::to_string(config.speed_gain_mps) + ", k_theta = " +
-                             std::to_string(config.turn_gain_radps) + "; the robot stops");
+                             " m/s, u2 = " + std::to_string(msg.u2_radps) +
+                             " rad/s exceed the scenario's k = " + std::to_string(config.speed_gain_mps) +
+                             ", k_theta = " + std::to_string(config.turn_gain_radps) + "; the robot stops");
       r.command.reset();  // the watchdog stops it
       return;
     }
@@ -383,12 +382,14 @@ class Bridge {
       array.markers.push_back(ring("detection", k, x, config.detection_radius_m, config.weight_matrix, 1.0, 0.6, 0.0));
       array.markers.push_back(ring("avoidance", k, x, config.avoidance_radius_m, config.weight_matrix, 1.0, 0.0, 0.0));
       if (r.nearest_uncovered) {
-        visualization_msgs::Marker target = marker("nearest_uncovered", k, visualization_msgs::Marker::SPHERE, 0.8, 0.0, 0.8);
+        visualization_msgs::Marker target =
+            marker("nearest_uncovered", k, visualization_msgs::Marker::SPHERE, 0.8, 0.0, 0.8);
         target.pose.position.x = r.nearest_uncovered->x();
         target.pose.position.y = r.nearest_uncovered->y();
         target.scale.x = target.scale.y = target.scale.z = 0.08;
         array.markers.push_back(target);
-        visualization_msgs::Marker line = marker("nearest_uncovered_line", k, visualization_msgs::Marker::LINE_LIST, 0.8, 0.0, 0.8);
+        visualization_msgs::Marker line =
+            marker("nearest_uncovered_line", k, visualization_msgs::Marker::LINE_LIST, 0.8, 0.0, 0.8);
         geometry_msgs::Point a, b;
         a.x = x.x();
         a.y = x.y();
@@ -401,8 +402,10 @@ class Bridge {
     for (size_t j = 0; j < scenario_.obstacles.size(); ++j) {
       const ObstacleConfig& o = scenario_.obstacles[j];
       const int id = static_cast<int>(j);
-      array.markers.push_back(ring("obstacle_avoidance", id, o.position_m, o.avoidance_radius_m, o.weight_matrix, 0.5, 0.0, 0.0));
-      array.markers.push_back(ring("obstacle_detection", id, o.position_m, o.detection_radius_m, o.weight_matrix, 0.6, 0.6, 0.6));
+      array.markers.push_back(
+          ring("obstacle_avoidance", id, o.position_m, o.avoidance_radius_m, o.weight_matrix, 0.5, 0.0, 0.0));
+      array.markers.push_back(
+          ring("obstacle_detection", id, o.position_m, o.detection_radius_m, o.weight_matrix, 0.6, 0.6, 0.6));
     }
     marker_publisher_.publish(array);
   }
@@ -444,12 +447,11 @@ int main(int argc, char** argv) {
     options.grid_rate_hz = parameters.positive("grid_rate_hz", options.grid_rate_hz);
     options.marker_rate_hz = parameters.positive("marker_rate_hz", options.marker_rate_hz);
     options.stale_timeout_s = parameters.positive("stale_timeout_s", options.stale_timeout_s);
-    options.command_timeout_s =
-        parameters.positive("command_timeout_s", std::max(0.3, 3.0 * scenario.simulation.dt_s));
+    options.command_timeout_s = parameters.positive("command_timeout_s", std::max(0.3, 3.0 * scenario.simulation.dt_s));
     Bridge bridge(options, scenario, node, private_node);
     std::fprintf(stderr, "copulacov-ros-bridge: %zu robots of %s; poses from %s, commands to %s\n",
-                 scenario.robots.size(), scenario.source.c_str(),
-                 options.pose_topic.c_str(), options.cmd_vel_topic.c_str());
+                 scenario.robots.size(), scenario.source.c_str(), options.pose_topic.c_str(),
+                 options.cmd_vel_topic.c_str());
     const int code = bridge.run();
     ros::shutdown();
     return code;

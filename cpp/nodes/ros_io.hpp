@@ -4,11 +4,11 @@
 // Network input that fails a check throws InputError naming the value and the reason; the nodes count it
 // (Rejections) and ignore it.
 
+#include <ros/ros.h>
+
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <ros/ros.h>
 
 #include "copulacov/coverage_grid.hpp"
 #include "copulacov/scenario.hpp"

@@ -10,14 +10,14 @@
 //
 // Parameters (private): scenario (required), set (KEY=VALUE overrides), frame_id, pose_topic, cmd_vel_topic,
 // rate_hz, command_timeout_s. A non-finite Twist is counted, reported once and ignored.
+#include <geometry_msgs/PoseStamped.h>
+#include <geometry_msgs/Twist.h>
+#include <ros/ros.h>
+
 #include <atomic>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
-
-#include <ros/ros.h>
-#include <geometry_msgs/PoseStamped.h>
-#include <geometry_msgs/Twist.h>
 
 #include "copulacov/controller.hpp"
 #include "copulacov/errors.hpp"

@@ -1,6 +1,7 @@
-"""One closed loop under ROS 1 for test_ros_bridge.py, run inside a private network namespace: roslaunch starts
-roscore, copulacov-ros-bridge, one copulacov-robot per robot (real time) and copulacov-ros-unicycle-sim;
-ros_recorder.py (Debian's /usr/bin/python3) records the ROS side and this process the robots' LCM status.
+"""One closed loop under ROS 1 for test_ros_bridge.py, run inside a private network namespace: roslaunch
+starts roscore, copulacov-ros-bridge, one copulacov-robot per robot (real time) and
+copulacov-ros-unicycle-sim; ros_recorder.py (Debian's /usr/bin/python3) records the ROS side and this
+process the robots' LCM status.
 The loop runs until a robot reports full coverage (--until-covered) or for --run-s seconds; then the pose
 stream stops (the simulator is frozen with SIGSTOP) and the robots must stop. Writes one JSON file."""
 
@@ -53,7 +54,9 @@ def main() -> int:
     parser.add_argument("--package-dir", required=True, help="the copulacov ROS package (build tree)")
     parser.add_argument("--scenario", required=True)
     parser.add_argument("--out", required=True)
-    parser.add_argument("--until-covered", type=float, default=0.0, help="run until full coverage, at most S s")
+    parser.add_argument(
+        "--until-covered", type=float, default=0.0, help="run until full coverage, at most S s"
+    )
     parser.add_argument("--run-s", type=float, default=0.0, help="run for S seconds")
     parser.add_argument("--inject-bad-input", action="store_true")
     parser.add_argument("--stop-phase-s", type=float, default=2.0)
@@ -64,21 +67,28 @@ def main() -> int:
     work = Path(args.out).parent
     env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "VIRTUAL_ENV"))}
     env["PATH"] = "/usr/bin:/bin:/usr/sbin:/sbin"
-    env.update(ROS_MASTER_URI="http://127.0.0.1:11311", ROS_IP="127.0.0.1", ROS_HOSTNAME="127.0.0.1",
-               ROS_HOME=str(work / "ros_home"), ROS_LOG_DIR=str(work / "ros_log"),
-               ROS_PACKAGE_PATH=f"{Path(args.package_dir).parent}:/usr/share")
+    env.update(
+        ROS_MASTER_URI="http://127.0.0.1:11311",
+        ROS_IP="127.0.0.1",
+        ROS_HOSTNAME="127.0.0.1",
+        ROS_HOME=str(work / "ros_home"),
+        ROS_LOG_DIR=str(work / "ros_log"),
+        ROS_PACKAGE_PATH=f"{Path(args.package_dir).parent}:/usr/share",
+    )
 
     statuses = []
     lc = lcm.LCM(LCM_URL)
 
     def on_status(channel, data):
-        # Stamped with the time of the poses it answers (the bridge's wall clock), not with its arrival here: under
-        # load this listener may fall behind. s.step: the mocap frame counter.
+        # Stamped with the time of the poses it answers (the bridge's wall clock), not with its arrival here:
+        # under load this listener may fall behind. s.step: the mocap frame counter.
         try:
             s = robot_status_t.decode(data)
         except ValueError:
             return  # the test's own malformed message (--inject-bad-input)
-        statuses.append((s.utime / 1e6, s.robot_id, s.covered_fraction, s.active, s.step, list(s.layer_versions)))
+        statuses.append(
+            (s.utime / 1e6, s.robot_id, s.covered_fraction, s.active, s.step, list(s.layer_versions))
+        )
 
     lc.subscribe("COPULACOV_STATUS_.*", on_status)
     listening = threading.Event()
@@ -93,14 +103,37 @@ def main() -> int:
 
     launch_log = open(work / "roslaunch.log", "w")
     launch = subprocess.Popen(
-        ["/usr/bin/roslaunch", "copulacov", "copulacov.launch", f"scenario:={Path(args.scenario).resolve()}",
-         f"robots:={len(names)}", "sim:=true", f"lcm_url:={LCM_URL}", f"map_lcm_url:={MAP_LCM_URL}"],
-        env=env, stdout=launch_log, stderr=subprocess.STDOUT, start_new_session=True)
+        [
+            "/usr/bin/roslaunch",
+            "copulacov",
+            "copulacov.launch",
+            f"scenario:={Path(args.scenario).resolve()}",
+            f"robots:={len(names)}",
+            "sim:=true",
+            f"lcm_url:={LCM_URL}",
+            f"map_lcm_url:={MAP_LCM_URL}",
+        ],
+        env=env,
+        stdout=launch_log,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
     ready = work / "recorder.ready"
     recorder = subprocess.Popen(
-        ["/usr/bin/python3", str(HERE / "ros_recorder.py"), "--names", ",".join(names),
-         "--out", str(work / "ros_record.json"), "--ready", str(ready)],
-        env=env, stdout=open(work / "recorder.log", "w"), stderr=subprocess.STDOUT)
+        [
+            "/usr/bin/python3",
+            str(HERE / "ros_recorder.py"),
+            "--names",
+            ",".join(names),
+            "--out",
+            str(work / "ros_record.json"),
+            "--ready",
+            str(ready),
+        ],
+        env=env,
+        stdout=open(work / "recorder.log", "w"),
+        stderr=subprocess.STDOUT,
+    )
     result: dict = {"names": names}
     sim = None
     try:
@@ -142,7 +175,8 @@ def main() -> int:
         result["poses_stopped_at"] = time.time()
         time.sleep(args.stop_phase_s)
         result["bridge_alive"] = launch.poll() is None and Path(f"/proc/{bridge}").exists()
-        # Let the LCM listener catch up with the statuses of the stopped phase (the bridge still sends frames).
+        # Let the LCM listener catch up with the statuses of the stopped phase (the bridge still sends
+        # frames).
         caught_up = time.monotonic() + 30
         while time.monotonic() < caught_up:
             newest = {}

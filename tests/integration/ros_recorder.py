@@ -43,8 +43,19 @@ def on_grid(msg):
     data = msg.data
     covered = sum(1 for v in data if v == 100)
     with lock:
-        grids.append((msg.header.stamp.to_sec(), covered, len(data), msg.info.width, msg.info.height, msg.info.resolution,
-                      msg.info.origin.position.x, msg.info.origin.position.y, msg.header.frame_id))
+        grids.append(
+            (
+                msg.header.stamp.to_sec(),
+                covered,
+                len(data),
+                msg.info.width,
+                msg.info.height,
+                msg.info.resolution,
+                msg.info.origin.position.x,
+                msg.info.origin.position.y,
+                msg.header.frame_id,
+            )
+        )
 
 
 subscribers = []
@@ -78,8 +89,7 @@ while not stop.is_set():
     time.sleep(0.01)
 
 with lock:
-    record = {"twists": twists, "grids": grids,
-              "bad_poses_published": injected}
+    record = {"twists": twists, "grids": grids, "bad_poses_published": injected}
 with open(args.out, "w") as f:
     json.dump(record, f)
 rospy.signal_shutdown("done")

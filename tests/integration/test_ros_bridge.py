@@ -1,5 +1,5 @@
-"""The LCM robot controllers driving ROS 1 robots through copulacov-ros-bridge (docs/ros.md), in real time inside
-a private network namespace: roscore on loopback, copulacov-ros-unicycle-sim, the bridge and one
+"""The LCM robot controllers driving ROS 1 robots through copulacov-ros-bridge (docs/ros.md), in real time
+inside a private network namespace: roscore on loopback, copulacov-ros-unicycle-sim, the bridge and one
 copulacov-robot per robot (ros_loop.py).
 
 Experiment 1 does not reach full coverage in real time within the paper's 500 s with the faithful controller
@@ -28,12 +28,15 @@ PACKAGE_DIR = os.environ.get("COPULACOV_ROS_PACKAGE_DIR", "")
 
 def _ros_missing() -> str:
     if not PACKAGE_DIR or not (Path(PACKAGE_DIR) / "copulacov-ros-bridge").exists():
-        return ("the ROS 1 bridge is not built (COPULACOV_ROS_PACKAGE_DIR unset or empty): install ROS 1 with "
-                "tools/setup.sh --ros and build with COPULACOV_BUILD_NODES=ON (docs/ros.md)")
+        return (
+            "the ROS 1 bridge is not built (COPULACOV_ROS_PACKAGE_DIR unset or empty): install ROS 1 with "
+            "tools/setup.sh --ros and build with COPULACOV_BUILD_NODES=ON (docs/ros.md)"
+        )
     if not shutil.which("roslaunch", path="/usr/bin"):
         return "roslaunch is not installed (Debian package python3-roslaunch; tools/setup.sh --ros)"
-    probe = subprocess.run(["/usr/bin/python3", "-c", "import rospy, nav_msgs.msg, geometry_msgs.msg"],
-                           capture_output=True)
+    probe = subprocess.run(
+        ["/usr/bin/python3", "-c", "import rospy, nav_msgs.msg, geometry_msgs.msg"], capture_output=True
+    )
     if probe.returncode != 0:
         return "rospy or the message modules are missing from /usr/bin/python3 (tools/setup.sh --ros)"
     return ""
@@ -47,8 +50,20 @@ STOP_MARGIN_S = 0.05  # the bridge's loop (~2 ms), TCP delivery and the recorder
 
 def run_loop(tmp_path: Path, scenario: Path, *args: str) -> dict:
     out = tmp_path / "loop.json"
-    proc = in_namespace([sys.executable, str(HERE / "ros_loop.py"), "--package-dir", PACKAGE_DIR, "--scenario",
-                         str(scenario), "--out", str(out), *args], timeout=300)
+    proc = in_namespace(
+        [
+            sys.executable,
+            str(HERE / "ros_loop.py"),
+            "--package-dir",
+            PACKAGE_DIR,
+            "--scenario",
+            str(scenario),
+            "--out",
+            str(out),
+            *args,
+        ],
+        timeout=300,
+    )
     logs = "".join(f"\n--- {p.name}\n{p.read_text()[-3000:]}" for p in tmp_path.glob("*.log"))
     assert proc.returncode == 0, proc.stdout + proc.stderr + logs
     return json.loads(out.read_text())
@@ -66,19 +81,25 @@ def check_speed_limits(result: dict, scenario) -> int:
 
 
 def check_stop_on_stale_poses(result: dict) -> list[float]:
-    """After the pose stream stopped, every robot stopped for good (zero Twists only, repeated) within the stale
-    timeout (+ margin), having driven up to the stop. Returns the measured delays."""
+    """After the pose stream stopped, every robot stopped for good (zero Twists only, repeated) within the
+    stale timeout (+ margin), having driven up to the stop. Returns the measured delays."""
     stopped = result["poses_stopped_at"]
     delays = []
     for robot in range(len(result["names"])):
         mine = [(t, u1 != 0.0 or u2 != 0.0) for t, r, u1, u2 in result["ros"]["twists"] if r == robot]
-        assert any(moving for t, moving in mine if stopped - 1.0 < t <= stopped), f"robot {robot} was not driving"
+        assert any(moving for t, moving in mine if stopped - 1.0 < t <= stopped), (
+            f"robot {robot} was not driving"
+        )
         after = [(t, moving) for t, moving in mine if t > stopped]
         last_moving = max((t for t, moving in after if moving), default=stopped)
         zeros = [t for t, moving in after if not moving and t > last_moving]
-        assert len(zeros) >= 10, f"robot {robot}: not stopped for good, or zero Twist not repeated ({len(zeros)})"
+        assert len(zeros) >= 10, (
+            f"robot {robot}: not stopped for good, or zero Twist not repeated ({len(zeros)})"
+        )
         delays.append(zeros[0] - stopped)
-        assert delays[-1] <= STALE_TIMEOUT_S + STOP_MARGIN_S, f"robot {robot} stopped {delays[-1]:.3f} s after its poses"
+        assert delays[-1] <= STALE_TIMEOUT_S + STOP_MARGIN_S, (
+            f"robot {robot} stopped {delays[-1]:.3f} s after its poses"
+        )
     return delays
 
 
@@ -130,23 +151,37 @@ def test_experiment1_limits_stale_stop_and_malformed_input(tmp_path):
     # Robot commands arrive at 1/dt and are forwarded at that rate.
     per_robot = [sum(1 for _, r, *_ in result["ros"]["twists"] if r == k) for k in range(3)]
     assert all(n >= 0.8 * result["run_s"] / scenario.dt_s for n in per_robot), per_robot
-    # Poses reach the robots at the motion-capture rate (100 Hz): the mocap frame counter their statuses carry.
+    # Poses reach the robots at the motion-capture rate (100 Hz): the mocap frame counter in their statuses.
     for k in range(3):
-        mine = [(t, step) for t, r, _, _, step, _ in result["statuses"] if r == k and t < result["poses_stopped_at"]]
+        mine = [
+            (t, step)
+            for t, r, _, _, step, _ in result["statuses"]
+            if r == k and t < result["poses_stopped_at"]
+        ]
         rate = (mine[-1][1] - mine[0][1]) / (mine[-1][0] - mine[0][0])
         assert rate >= 80, (k, rate)
     nx, ny = scenario.domain.grid_shape
     final, complete = check_fused_map(result, nx * ny)
     assert 0.0 < final < 1.0
     delays = check_stop_on_stale_poses(result)
-    print(f"\ncovered {100 * final:.2f} % (as {complete} robots' maps); stop delays {[round(d, 3) for d in delays]} s; "
-          f"bridge CPU {100 * result['bridge_cpu_share']:.1f} %")
+    print(
+        f"\ncovered {100 * final:.2f} % (as {complete} robots' maps); "
+        f"stop delays {[round(d, 3) for d in delays]} s; "
+        f"bridge CPU {100 * result['bridge_cpu_share']:.1f} %"
+    )
     # Malformed input: counted, reported once per kind, ignored.
     log = result["roslaunch_log"]
     assert result["ros"]["bad_poses_published"] == 15
-    for kind in ("PoseStamped of robot0 with a non-finite position", "PoseStamped of robot0 with a bad quaternion",
-                 "PoseStamped of robot0 in another frame", "undecodable bytes on COPULACOV_CMD_1",
-                 "undecodable bytes on COPULACOV_STATUS_2", "malformed velocity_command_t (command: unknown robot id 7)",
-                 "velocity_command_t beyond the speed limits"):
-        assert log.count(f"copulacov-ros-bridge: ignoring {kind}") == 1, f"'{kind}' not reported once:\n{log[-3000:]}"
+    for kind in (
+        "PoseStamped of robot0 with a non-finite position",
+        "PoseStamped of robot0 with a bad quaternion",
+        "PoseStamped of robot0 in another frame",
+        "undecodable bytes on COPULACOV_CMD_1",
+        "undecodable bytes on COPULACOV_STATUS_2",
+        "malformed velocity_command_t (command: unknown robot id 7)",
+        "velocity_command_t beyond the speed limits",
+    ):
+        assert log.count(f"copulacov-ros-bridge: ignoring {kind}") == 1, (
+            f"'{kind}' not reported once:\n{log[-3000:]}"
+        )
     assert "norm 0" in log and "frame 'elsewhere'" in log
