@@ -30,9 +30,7 @@
 #include <visualization_msgs/MarkerArray.h>
 
 #include <Eigen/Eigenvalues>
-#include <atomic>
 #include <chrono>
-#include <csignal>
 #include <cstdio>
 #include <limits>
 #include <memory>
@@ -45,9 +43,6 @@
 
 namespace copulacov::nodes {
 namespace {
-
-std::atomic<bool> g_stop{false};
-void on_signal(int) { g_stop = true; }
 
 constexpr double kPi = 3.14159265358979323846;
 using Clock = std::chrono::steady_clock;
@@ -111,7 +106,7 @@ class Bridge {
     const auto start = Clock::now();
     auto next_mocap = start, next_grid = start, next_markers = start;
     auto status_deadline = start + std::chrono::seconds(10);
-    while (ros::ok() && !g_stop) {
+    while (ros::ok() && !ros_node_stopping()) {
       const auto now = Clock::now();
       if (now >= next_mocap) next_mocap = publish_mocap(now, next_mocap);
       watchdog(now);
@@ -429,34 +424,25 @@ class Bridge {
 
 int main(int argc, char** argv) {
   using namespace copulacov::nodes;
-  ros::init(argc, argv, "copulacov_bridge", ros::init_options::NoSigintHandler);
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
-  try {
-    ros::NodeHandle node;
-    ros::NodeHandle private_node("~");
-    const Parameters parameters(private_node);
-    const copulacov::Scenario scenario = load_scenario_parameter(parameters);
-    Options options;
-    options.frame_id = parameters.string("frame_id", options.frame_id);
-    options.pose_topic = parameters.string("pose_topic", options.pose_topic);
-    options.cmd_vel_topic = parameters.string("cmd_vel_topic", options.cmd_vel_topic);
-    options.lcm_url = parameters.string("lcm_url", options.lcm_url);
-    options.map_lcm_url = parameters.string("map_lcm_url", options.map_lcm_url);
-    options.mocap_rate_hz = parameters.positive("mocap_rate_hz", options.mocap_rate_hz);
-    options.grid_rate_hz = parameters.positive("grid_rate_hz", options.grid_rate_hz);
-    options.marker_rate_hz = parameters.positive("marker_rate_hz", options.marker_rate_hz);
-    options.stale_timeout_s = parameters.positive("stale_timeout_s", options.stale_timeout_s);
-    options.command_timeout_s = parameters.positive("command_timeout_s", std::max(0.3, 3.0 * scenario.simulation.dt_s));
-    Bridge bridge(options, scenario, node, private_node);
-    std::fprintf(stderr, "copulacov-ros-bridge: %zu robots of %s; poses from %s, commands to %s\n",
-                 scenario.robots.size(), scenario.source.c_str(), options.pose_topic.c_str(),
-                 options.cmd_vel_topic.c_str());
-    const int code = bridge.run();
-    ros::shutdown();
-    return code;
-  } catch (const copulacov::InputError& e) {
-    std::fprintf(stderr, "copulacov-ros-bridge: error: %s\n", e.what());
-    return 2;
-  }
+  return run_ros_node("copulacov-ros-bridge", "copulacov_bridge", argc, argv,
+                      [](ros::NodeHandle& node, const Parameters& parameters, const copulacov::Scenario& scenario) {
+                        Options options;
+                        options.frame_id = parameters.string("frame_id", options.frame_id);
+                        options.pose_topic = parameters.string("pose_topic", options.pose_topic);
+                        options.cmd_vel_topic = parameters.string("cmd_vel_topic", options.cmd_vel_topic);
+                        options.lcm_url = parameters.string("lcm_url", options.lcm_url);
+                        options.map_lcm_url = parameters.string("map_lcm_url", options.map_lcm_url);
+                        options.mocap_rate_hz = parameters.positive("mocap_rate_hz", options.mocap_rate_hz);
+                        options.grid_rate_hz = parameters.positive("grid_rate_hz", options.grid_rate_hz);
+                        options.marker_rate_hz = parameters.positive("marker_rate_hz", options.marker_rate_hz);
+                        options.stale_timeout_s = parameters.positive("stale_timeout_s", options.stale_timeout_s);
+                        options.command_timeout_s =
+                            parameters.positive("command_timeout_s", std::max(0.3, 3.0 * scenario.simulation.dt_s));
+                        ros::NodeHandle private_node("~");
+                        Bridge bridge(options, scenario, node, private_node);
+                        std::fprintf(stderr, "copulacov-ros-bridge: %zu robots of %s; poses from %s, commands to %s\n",
+                                     scenario.robots.size(), scenario.source.c_str(), options.pose_topic.c_str(),
+                                     options.cmd_vel_topic.c_str());
+                        return bridge.run();
+                      });
 }

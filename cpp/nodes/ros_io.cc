@@ -1,7 +1,10 @@
 #include "ros_io.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <csignal>
+#include <cstdio>
 #include <sstream>
 
 #include "copulacov/controller.hpp"
@@ -9,6 +12,12 @@
 #include "copulacov/scenario_loader.hpp"
 
 namespace copulacov::nodes {
+namespace {
+
+std::atomic<bool> g_stop{false};
+void on_signal(int) { g_stop = true; }
+
+}  // namespace
 
 std::string robot_topic(const std::string& pattern, const std::string& ros_name) {
   std::string topic = pattern;
@@ -102,6 +111,26 @@ std::vector<std::string> Parameters::strings(const std::string& key) const {
 
 Scenario load_scenario_parameter(const Parameters& parameters) {
   return load_scenario_file(parameters.required_string("scenario"), parameters.strings("set"));
+}
+
+bool ros_node_stopping() { return g_stop; }
+
+int run_ros_node(const std::string& executable, const std::string& node_name, int argc, char** argv,
+                 const std::function<int(ros::NodeHandle&, const Parameters&, const Scenario&)>& body) {
+  ros::init(argc, argv, node_name, ros::init_options::NoSigintHandler);
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  try {
+    ros::NodeHandle node;
+    const Parameters parameters(ros::NodeHandle("~"));
+    const Scenario scenario = load_scenario_parameter(parameters);
+    const int code = body(node, parameters, scenario);
+    ros::shutdown();
+    return code;
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "%s: error: %s\n", executable.c_str(), e.what());
+    return 2;
+  }
 }
 
 }  // namespace copulacov::nodes

@@ -7,6 +7,7 @@
 #include <ros/ros.h>
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -49,5 +50,13 @@ class Parameters {
 
 /// Loads the scenario named by ~scenario (with ~set overrides, a list of "KEY=VALUE").
 Scenario load_scenario_parameter(const Parameters& parameters);
+
+/// Runs a ROS node's main: ros::init as `node_name`, SIGINT/SIGTERM ask it to stop (ros_node_stopping()), the
+/// scenario from ~scenario, then `body(node handle, parameters, scenario)`. A bad parameter or scenario
+/// (InputError) is one line on stderr naming it and exit code 2.
+int run_ros_node(const std::string& executable, const std::string& node_name, int argc, char** argv,
+                 const std::function<int(ros::NodeHandle&, const Parameters&, const Scenario&)>& body);
+/// True once SIGINT or SIGTERM arrived.
+bool ros_node_stopping();
 
 }  // namespace copulacov::nodes

@@ -14,9 +14,7 @@
 #include <geometry_msgs/Twist.h>
 #include <ros/ros.h>
 
-#include <atomic>
 #include <chrono>
-#include <csignal>
 #include <cstdio>
 
 #include "copulacov/controller.hpp"
@@ -26,9 +24,6 @@
 
 namespace copulacov::nodes {
 namespace {
-
-std::atomic<bool> g_stop{false};
-void on_signal(int) { g_stop = true; }
 
 using Clock = std::chrono::steady_clock;
 
@@ -41,7 +36,7 @@ struct SimRobot {
   ros::Publisher publisher;
 };
 
-int run(const Scenario& scenario, const Parameters& parameters, ros::NodeHandle& node) {
+int run(ros::NodeHandle& node, const Parameters& parameters, const Scenario& scenario) {
   const std::string frame_id = parameters.string("frame_id", "world");
   const std::string pose_topic = parameters.string("pose_topic", "/{name}/pose");
   const std::string cmd_vel_topic = parameters.string("cmd_vel_topic", "/{name}/cmd_vel");
@@ -70,7 +65,7 @@ int run(const Scenario& scenario, const Parameters& parameters, ros::NodeHandle&
   const double dt_s = 1.0 / rate_hz;
   const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(dt_s));
   auto next = Clock::now();
-  while (ros::ok() && !g_stop) {
+  while (ros::ok() && !ros_node_stopping()) {
     const auto now = Clock::now();
     if (now >= next) {
       next = next + period < now ? now + period : next + period;
@@ -101,18 +96,5 @@ int run(const Scenario& scenario, const Parameters& parameters, ros::NodeHandle&
 
 int main(int argc, char** argv) {
   using namespace copulacov::nodes;
-  ros::init(argc, argv, "copulacov_unicycle_sim", ros::init_options::NoSigintHandler);
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
-  try {
-    ros::NodeHandle node;
-    const Parameters parameters(ros::NodeHandle("~"));
-    const copulacov::Scenario scenario = load_scenario_parameter(parameters);
-    const int code = run(scenario, parameters, node);
-    ros::shutdown();
-    return code;
-  } catch (const copulacov::InputError& e) {
-    std::fprintf(stderr, "copulacov-ros-unicycle-sim: error: %s\n", e.what());
-    return 2;
-  }
+  return run_ros_node("copulacov-ros-unicycle-sim", "copulacov_unicycle_sim", argc, argv, run);
 }
