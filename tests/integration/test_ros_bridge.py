@@ -4,8 +4,8 @@ copulacov-robot per robot (ros_loop.py).
 
 Experiment 1 does not reach full coverage in real time within the paper's 500 s with the faithful controller
 (about 75 %, README), so "coverage completes" is asserted on the small team (tests/integration/scenarios/
-small_team.toml, full coverage in 7 to 20 s), and Experiment 1 runs for 12 s for the speed limits, the
-stale-pose stop, malformed input and the fused map."""
+small_team.toml, full coverage within its 120 s limit: 10 to 65 s seen), and Experiment 1 runs for 12 s
+for the speed limits, the stale-pose stop, malformed input and the fused map."""
 
 from __future__ import annotations
 
@@ -133,8 +133,10 @@ def check_fused_map(result: dict, cells_expected: int) -> tuple[float, int]:
 def test_small_team_covers_its_domain_under_ros(tmp_path):
     scenario_path = HERE / "scenarios" / "small_team.toml"
     scenario = copulacov.load_scenario(scenario_path)
-    result = run_loop(tmp_path, scenario_path, "--until-covered", "90")
-    assert "covered_at_s" in result, "no robot reported full coverage within 90 s"
+    # The scenario's own time limit (the closed loop is chaotic: 10 to 65 s seen in real time).
+    limit = scenario.t_max_s
+    result = run_loop(tmp_path, scenario_path, "--until-covered", str(limit))
+    assert "covered_at_s" in result, f"no robot reported full coverage within {limit} s"
     nx, ny = scenario.domain.grid_shape
     final, complete = check_fused_map(result, nx * ny)
     assert final == 1.0 and complete >= 1
