@@ -80,6 +80,7 @@ MapSync to_map_sync(const copulacov_msgs::map_sync_t& msg) {
     MapSync::Layer layer;
     layer.id = msg.layer_id[static_cast<size_t>(i)];
     layer.version = msg.layer_version[static_cast<size_t>(i)];
+    layer.base_version = msg.layer_base_version[static_cast<size_t>(i)];
     layer.cells.assign(msg.cell.begin() + offset, msg.cell.begin() + offset + count);
     layer.values.assign(msg.value.begin() + offset, msg.value.begin() + offset + count);
     sync.layers.push_back(std::move(layer));
@@ -104,6 +105,7 @@ copulacov_msgs::map_sync_t to_message(const MapSync& sync, std::int64_t utime) {
   for (const MapSync::Layer& layer : sync.layers) {
     msg.layer_id.push_back(layer.id);
     msg.layer_version.push_back(layer.version);
+    msg.layer_base_version.push_back(layer.base_version);
     msg.layer_cells.push_back(static_cast<int32_t>(layer.cells.size()));
     msg.cell.insert(msg.cell.end(), layer.cells.begin(), layer.cells.end());
     msg.value.insert(msg.value.end(), layer.values.begin(), layer.values.end());

@@ -123,6 +123,33 @@ TEST(RobotAgent, LostMessagesAreRepairedByLaterRounds) {
   }
 }
 
+TEST(RobotAgent, OverheardPartialUpdateKeepsAskingForTheRest) {
+  // Robot 0 updates robot 1 (who already holds most of layer 0) and robot 2 overhears it although robot 0
+  // sent only what robot 1 lacked: robot 2 must not take the new version, or it would never get the rest.
+  const Scenario scenario = load("paper_simulation.toml", {"simulation.map_sharing=all"});
+  RobotAgent sender(scenario, 0), partner(scenario, 1), bystander(scenario, 2);
+  Vector2d at = scenario.robots[0].position_m;
+  for (int step = 0; step < 20; ++step) {
+    sender.sense(at, 0.1);
+    at += Vector2d(0.05, 0.0);
+    if (step == 9) partner.merge(sender.make_sync({1}, -1, -1));  // partner holds version 10
+    if (step == 9) sender.merge(partner.make_sync({}, -1, -1));  // and sender hears partner's digest
+  }
+  const MapSync partial = sender.make_sync({1}, -1, -1);  // steps 11..20 only, for the partner
+  ASSERT_EQ(partial.layers.size(), 1u);
+  EXPECT_EQ(partial.layers[0].base_version, 10);
+  partner.merge(partial);
+  bystander.merge(partial);
+  EXPECT_EQ(partner.maps().version(0), 20);
+  EXPECT_EQ(partner.maps().layer(0), sender.maps().layer(0));
+  EXPECT_EQ(bystander.maps().version(0), 0) << "took the version of an update it could not complete";
+  // The bystander's digest shows version 0, so the next message for it carries everything.
+  sender.merge(bystander.make_sync({}, -1, -1));
+  bystander.merge(sender.make_sync({2}, -1, -1));
+  EXPECT_EQ(bystander.maps().version(0), 20);
+  EXPECT_EQ(bystander.maps().layer(0), sender.maps().layer(0));
+}
+
 TEST(RobotAgent, MalformedMessagesAreRejectedWithoutChangingTheMaps) {
   const Scenario scenario = load("paper_simulation.toml");
   RobotAgent dut(scenario, 0);

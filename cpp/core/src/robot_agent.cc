@@ -62,6 +62,10 @@ void check_map_sync(const MapSync& message, int robots, const GridGeometry& grid
   for (const MapSync::Layer& layer : message.layers) {
     if (layer.id < 0 || layer.id >= n) reject("unknown layer id " + std::to_string(layer.id));
     if (layer.version < 0) reject("negative layer version");
+    if (layer.base_version < 0 || layer.base_version > layer.version) {
+      reject("layer " + std::to_string(layer.id) + " base version " + std::to_string(layer.base_version) +
+             " is not between 0 and its version " + std::to_string(layer.version));
+    }
     if (layer.cells.size() != layer.values.size()) reject("cell and value counts differ");
     for (size_t i = 0; i < layer.cells.size(); ++i) {
       if (layer.cells[i] < 0 || layer.cells[i] >= cells) reject("cell index " + std::to_string(layer.cells[i]) + " outside the grid");
@@ -145,6 +149,7 @@ MapSync RobotAgent::make_sync(const std::vector<int>& neighbours, std::int64_t s
     MapSync::Layer layer;
     layer.id = k;
     layer.version = maps_.version(k);
+    layer.base_version = need;
     const std::vector<std::int64_t>& stamp = cell_versions_[static_cast<size_t>(k)];
     const double* values = maps_.layer(k).data();
     for (size_t cell = 0; cell < stamp.size(); ++cell) {
@@ -182,7 +187,11 @@ int RobotAgent::merge(const MapSync& message) {
         ++changed;
       }
     }
-    if (layer.version > maps_.version(layer.id)) maps_.set_version(layer.id, layer.version);
+    // Only a complete update raises the version: cells sent for a neighbour that held more than we do leave
+    // a gap, which our digest keeps asking for.
+    if (layer.version > maps_.version(layer.id) && maps_.version(layer.id) >= layer.base_version) {
+      maps_.set_version(layer.id, layer.version);
+    }
   }
   return changed;
 }

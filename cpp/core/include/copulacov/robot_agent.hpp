@@ -26,6 +26,10 @@ struct MapSync {
   struct Layer {
     int id = -1;
     std::int64_t version = 0;
+    /// The cells are every cell that changed after this version: a receiver holding at least `base_version`
+    /// is brought up to `version`; one holding less merges the cells but keeps its version, so its digest
+    /// still asks for the rest.
+    std::int64_t base_version = 0;
     std::vector<int> cells;
     std::vector<double> values;
   };
