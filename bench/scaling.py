@@ -36,17 +36,21 @@ SIDES_M = [25.0, 50.0, 100.0, 200.0]
 
 
 def time_per_step(text: str, horizon: float) -> tuple[float, int]:
-    """Seconds per step without the fixed cost of a run (allocating maps, copying results to NumPy): the
-    difference between a run of `horizon` and one of a quarter of it."""
+    """CPU seconds per step without the fixed cost of a run (allocating maps, copying results to NumPy): the
+    difference between a run of `horizon` and one of a quarter of it, each the best of three."""
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "scaling.toml"
         path.write_text(text)
         scenario = copulacov.load_scenario(path, {"simulation.stop_at_full_coverage": False})
     walls, steps = [], []
     for t in (horizon / 4, horizon):
-        start = time.perf_counter()
-        result = copulacov.simulate(scenario, t_max=t)
-        walls.append(time.perf_counter() - start)
+        best = None
+        for _ in range(3):  # best of three: the machine is shared
+            start = time.process_time()
+            result = copulacov.simulate(scenario, t_max=t)
+            wall = time.process_time() - start
+            best = wall if best is None else min(best, wall)
+        walls.append(best)
         steps.append(result.summary["steps"])
     per_step = max(walls[1] - walls[0], 1e-9) / (steps[1] - steps[0])
     return per_step, scenario.domain.grid_shape[0] * scenario.domain.grid_shape[1]
@@ -54,7 +58,7 @@ def time_per_step(text: str, horizon: float) -> tuple[float, int]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--horizon", type=float, default=20.0, help="simulated seconds per point")
+    parser.add_argument("--horizon", type=float, default=40.0, help="simulated seconds per point")
     args = parser.parse_args()
     rows = []
     for n in ROBOTS:
