@@ -217,6 +217,14 @@ UtilityCopula::UtilityCopula(const AttributeVector& indifference,
   sum_at_l_ = 0.0;
   for (int i = 0; i < n; ++i) sum_at_l_ += generator_->phi(l_[i]);
   a_ = 1.0 / (1.0 - generator_->phi_inverse(sum_at_l_));  // (14)
+  // Without a root (e.g. Gumbel, whose upper-tail dependence keeps f < 0 on (0, 1]), rounding near t = 0
+  // fakes a sign change; such an (a, l) violates (16), so reject it.
+  for (int i = 0; i < n; ++i) {
+    if (!(std::abs(a_ * (1.0 - l_[i]) - (1.0 - indifference_[i])) <= 1e-8)) {
+      throw InputError("indifference probabilities: equation (16) has no solution for them with the " +
+                       generator_->family() + " copula (parameter " + format_number(generator_->parameter()) + ")");
+    }
+  }
 }
 
 double UtilityCopula::sklar(const AttributeVector& u) const {
