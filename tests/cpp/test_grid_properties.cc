@@ -1,0 +1,262 @@
+// Property tests of the coverage grid (SPEC §2, Algorithm 1 [R9]) on random maps kept by CoverageMap, whose
+// uncovered-cell index (8×8 blocks, 64×64 super-blocks) is updated cell by cell: the diamond search against a
+// brute-force scan that ranks every cell by (L1 ring, position in the ring order), the Euclidean search
+// against a brute-force nearest cell, and coverage that never decreases under random sensing and sharing.
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <limits>
+#include <numeric>
+#include <random>
+#include <tuple>
+#include <vector>
+
+#include "copulacov/coverage_grid.hpp"
+#include "copulacov/team_maps.hpp"
+#include "test_helpers.hpp"
+
+namespace copulacov {
+namespace {
+
+using testing::uniform;
+using testing::uniform_int;
+
+const std::vector<unsigned> kSeeds{11u, 22u, 33u, 44u};
+
+// Position of offset (dx, dy), |dx| + |dy| = d ≥ 1, in the ring order of SPEC [R9]: for idx = 0..d,
+// (−d+idx, −idx) then (d−idx, idx); then for idx = 1..d−1, (−idx, d−idx) then (d−idx, −idx).
+int ring_rank(int dx, int dy) {
+  const int d = std::abs(dx) + std::abs(dy);
+  if (dx <= 0 && dy <= 0) return 2 * (-dy);                 // (−d+idx, −idx), idx = −dy
+  if (dx >= 0 && dy >= 0) return 2 * dy + 1;                // (d−idx, idx), idx = dy
+  if (dx < 0 && dy > 0) return 2 * (d + 1) + 2 * (-dx - 1);  // (−idx, d−idx), idx = −dx
+  return 2 * (d + 1) + 2 * (-dy - 1) + 1;                   // (d−idx, −idx), idx = −dy
+}
+
+// Brute force over every cell: the uncovered cell of least (L1 ring, rank) with 1 ≤ ring ≤ ⌊d_max/h⌋.
+NearestUncovered brute_force_diamond(const GridGeometry& g, const GridValues& q, double c_star, const Vector2d& pos,
+                                     double d_max, const Vector2d& centroid) {
+  NearestUncovered out;
+  out.point = centroid;
+  const int si = static_cast<int>(std::lround((pos.x() - g.origin.x()) / g.spacing));
+  const int sj = static_cast<int>(std::lround((pos.y() - g.origin.y()) / g.spacing));
+  const int rings = static_cast<int>(std::floor(d_max / g.spacing));
+  std::pair<int, int> best{std::numeric_limits<int>::max(), 0};
+  for (int j = 0; j < g.ny; ++j) {
+    for (int i = 0; i < g.nx; ++i) {
+      if (!(q(i, j) < c_star)) continue;
+      const int d = std::abs(i - si) + std::abs(j - sj);
+      if (d < 1 || d > rings) continue;
+      const std::pair<int, int> key{d, ring_rank(i - si, j - sj)};
+      if (key < best) {
+        best = key;
+        out.found = true;
+        out.cell = {i, j};
+        out.point = g.point(i, j);
+      }
+    }
+  }
+  return out;
+}
+
+NearestUncovered brute_force_euclidean(const GridGeometry& g, const GridValues& q, double c_star, const Vector2d& pos,
+                                       double d_max, const Vector2d& centroid) {
+  NearestUncovered out;
+  out.point = centroid;
+  double best = std::numeric_limits<double>::infinity();
+  for (int cell = 0; cell < g.cells(); ++cell) {  // increasing index: strict < keeps the lowest on ties
+    const int i = cell % g.nx;
+    const int j = cell / g.nx;
+    if (!(q(i, j) < c_star)) continue;
+    const double d2 = (g.point(i, j) - pos).squaredNorm();
+    if (d2 <= d_max * d_max && d2 < best) {
+      best = d2;
+      out.found = true;
+      out.cell = {i, j};
+      out.point = g.point(i, j);
+    }
+  }
+  return out;
+}
+
+void expect_same(const NearestUncovered& got, const NearestUncovered& want, const char* what) {
+  EXPECT_EQ(got.found, want.found) << what;
+  if (want.found) {
+    EXPECT_EQ(got.cell, want.cell) << what;
+  }
+  EXPECT_EQ(got.point, want.point) << what;
+}
+
+// A random map built through CoverageMap::set in random order, with cells covered, uncovered again and
+// covered again, so the incremental block counts are exercised in both directions.
+CoverageMap random_map(std::mt19937& rng, const GridGeometry& g, double c_star, double density) {
+  CoverageMap map(g, c_star);
+  std::vector<int> order(static_cast<size_t>(g.cells()));
+  std::iota(order.begin(), order.end(), 0);
+  std::shuffle(order.begin(), order.end(), rng);
+  for (int cell : order) {
+    if (uniform(rng, 0.0, 1.0) >= density) map.set(cell, uniform_int(rng, 0, 2) == 0 ? c_star : uniform(rng, c_star, 2 * c_star));
+  }
+  const int toggles = uniform_int(rng, 0, std::max(1, g.cells() / 20));
+  for (int t = 0; t < toggles; ++t) {
+    const int cell = uniform_int(rng, 0, g.cells() - 1);
+    map.set(cell, uniform_int(rng, 0, 1) ? std::nextafter(c_star, 0.0) : uniform(rng, 0.0, 3 * c_star));
+  }
+  return map;
+}
+
+GridGeometry random_grid(std::mt19937& rng, int trial) {
+  GridGeometry g;
+  g.spacing = uniform(rng, 0.05, 0.4);
+  g.origin = {uniform(rng, -5.0, 5.0), uniform(rng, -5.0, 5.0)};
+  // Small, medium and large sides (more than one 64×64 super-block), mixed.
+  auto side = [&](int kind) {
+    if (kind == 0) return uniform_int(rng, 1, 9);
+    if (kind == 1) return uniform_int(rng, 10, 64);
+    return uniform_int(rng, 65, 210);
+  };
+  g.nx = side((trial + uniform_int(rng, 0, 1)) % 3);
+  g.ny = side((trial + uniform_int(rng, 0, 2)) % 3);
+  return g;
+}
+
+TEST(GridProperties, DiamondSearchMatchesBruteForceRingScan) {
+  for (unsigned seed : kSeeds) {
+    std::mt19937 rng(seed);
+    for (int trial = 0; trial < 45; ++trial) {
+      const GridGeometry g = random_grid(rng, trial);
+      const double c_star = uniform(rng, 0.5, 2.0);
+      const double density = std::vector<double>{0.0, 0.0003, 0.003, 0.03, 0.3, 1.0}[static_cast<size_t>(trial % 6)];
+      const CoverageMap map = random_map(rng, g, c_star, density);
+      const Vector2d centroid = g.origin + 0.5 * g.spacing * Vector2d(g.nx - 1, g.ny - 1);
+      for (int s = 0; s < 6; ++s) {
+        const double d_max = (uniform_int(rng, 0, g.nx + g.ny + 10) + 0.5) * g.spacing;  // ⌊d_max/h⌋ unambiguous
+        const double margin = 10.0 * g.spacing;
+        const Vector2d pos = g.origin + Vector2d(uniform(rng, -margin, (g.nx - 1) * g.spacing + margin),
+                                                 uniform(rng, -margin, (g.ny - 1) * g.spacing + margin));
+        SCOPED_TRACE(::testing::Message() << "seed " << seed << " trial " << trial << " grid " << g.nx << "x" << g.ny
+                                          << " pos " << pos.transpose() << " d_max " << d_max);
+        const NearestUncovered want = brute_force_diamond(g, map.values(), c_star, pos, d_max, centroid);
+        expect_same(find_nearest_uncovered(g, map.values(), c_star, pos, d_max, centroid,
+                                           NearestUncoveredMethod::kDiamond, &map.blocks()),
+                    want, "diamond, incremental index");
+        expect_same(find_nearest_uncovered(g, map.values(), c_star, pos, d_max, centroid,
+                                           NearestUncoveredMethod::kDiamond),
+                    want, "diamond, no index");
+      }
+      if (::testing::Test::HasFailure()) return;
+    }
+  }
+}
+
+TEST(GridProperties, EuclideanSearchMatchesBruteForceNearest) {
+  for (unsigned seed : kSeeds) {
+    std::mt19937 rng(seed + 100);
+    for (int trial = 0; trial < 45; ++trial) {
+      GridGeometry g = random_grid(rng, trial);
+      const bool dyadic = trial % 3 == 0;  // exact distance ties
+      if (dyadic) {
+        g.spacing = 0.25;
+        g.origin = {static_cast<double>(uniform_int(rng, -4, 4)), static_cast<double>(uniform_int(rng, -4, 4))};
+      }
+      const double c_star = 1.0;
+      const double density = std::vector<double>{0.0, 0.0003, 0.003, 0.03, 0.3, 1.0}[static_cast<size_t>(trial % 6)];
+      const CoverageMap map = random_map(rng, g, c_star, density);
+      const Vector2d centroid = g.origin + 0.5 * g.spacing * Vector2d(g.nx - 1, g.ny - 1);
+      for (int s = 0; s < 6; ++s) {
+        const double d_max = uniform(rng, 0.0, 1.2) * g.spacing * (g.nx + g.ny);
+        Vector2d pos;
+        if (dyadic) {
+          pos = g.origin + 0.125 * Vector2d(uniform_int(rng, -40, 2 * g.nx + 40), uniform_int(rng, -40, 2 * g.ny + 40));
+        } else {
+          const double margin = 10.0 * g.spacing;
+          pos = g.origin + Vector2d(uniform(rng, -margin, g.nx * g.spacing + margin),
+                                    uniform(rng, -margin, g.ny * g.spacing + margin));
+        }
+        SCOPED_TRACE(::testing::Message() << "seed " << seed << " trial " << trial << " grid " << g.nx << "x" << g.ny
+                                          << " pos " << pos.transpose() << " d_max " << d_max);
+        const NearestUncovered want = brute_force_euclidean(g, map.values(), c_star, pos, d_max, centroid);
+        expect_same(find_nearest_uncovered(g, map.values(), c_star, pos, d_max, centroid,
+                                           NearestUncoveredMethod::kEuclidean, &map.blocks()),
+                    want, "euclidean, incremental index");
+        expect_same(find_nearest_uncovered(g, map.values(), c_star, pos, d_max, centroid,
+                                           NearestUncoveredMethod::kEuclidean),
+                    want, "euclidean, no index");
+      }
+      if (::testing::Test::HasFailure()) return;
+    }
+  }
+}
+
+int count_uncovered(const GridValues& q, double c_star) {
+  int n = 0;
+  for (Eigen::Index c = 0; c < q.size(); ++c) n += q.data()[c] < c_star;
+  return n;
+}
+
+TEST(GridProperties, CoverageNeverDecreases) {
+  // Random sensing sequences (random sensors, jumps, robots leaving the grid) with random sharing groups:
+  // every Q_i and the union grow cell by cell, errors and uncovered counts never rise, and the running
+  // error and index agree with a recomputation from the values.
+  for (unsigned seed : kSeeds) {
+    std::mt19937 rng(seed + 200);
+    GridGeometry g;
+    g.spacing = uniform(rng, 0.05, 0.2);
+    g.nx = uniform_int(rng, 20, 90);
+    g.ny = uniform_int(rng, 20, 90);
+    const double c_star = uniform(rng, 0.3, 2.0);
+    const int n = uniform_int(rng, 1, 4);
+    std::vector<SensorModel> sensors;
+    for (int k = 0; k < n; ++k) sensors.push_back({uniform(rng, 0.2, 3.0), uniform(rng, 0.1, 1.5)});
+    TeamMaps dut(g, c_star, sensors);
+    std::vector<Vector2d> positions;
+    for (int k = 0; k < n; ++k) positions.emplace_back(uniform(rng, 0.0, g.nx * g.spacing), uniform(rng, 0.0, g.ny * g.spacing));
+    std::vector<GridValues> before(static_cast<size_t>(n), GridValues::Zero(g.nx, g.ny));
+    std::vector<double> error_before(static_cast<size_t>(n), dut.robot_map(0).error());
+    std::vector<int> uncovered_before(static_cast<size_t>(n), g.cells());
+    GridValues union_before = GridValues::Zero(g.nx, g.ny);
+    for (int step = 0; step < 150; ++step) {
+      for (auto& p : positions) {
+        p += uniform_int(rng, 0, 9) == 0 ? Vector2d(uniform(rng, -3, 3), uniform(rng, -3, 3))
+                                          : Vector2d(uniform(rng, -0.2, 0.2), uniform(rng, -0.2, 0.2));
+      }
+      dut.sense(positions, uniform(rng, 0.001, 0.3));
+      std::vector<std::vector<int>> groups;
+      std::vector<int> order(static_cast<size_t>(n));
+      std::iota(order.begin(), order.end(), 0);
+      std::shuffle(order.begin(), order.end(), rng);
+      for (size_t at = 0; at < order.size();) {
+        const size_t size = static_cast<size_t>(uniform_int(rng, 1, n));
+        std::vector<int> group(order.begin() + static_cast<long>(at), order.begin() + static_cast<long>(std::min(order.size(), at + size)));
+        at += size;
+        if (group.size() >= 2) groups.push_back(group);
+      }
+      dut.share(groups);
+      SCOPED_TRACE(::testing::Message() << "seed " << seed << " step " << step);
+      for (int i = 0; i < n; ++i) {
+        const CoverageMap& q = dut.robot_map(i);
+        const GridValues& now = q.values();
+        EXPECT_TRUE((now.array() >= before[static_cast<size_t>(i)].array()).all()) << "Q_" << i << " decreased";
+        EXPECT_LE(q.error(), error_before[static_cast<size_t>(i)]) << "error of Q_" << i << " rose";
+        EXPECT_LE(q.uncovered_cells(), uncovered_before[static_cast<size_t>(i)]);
+        EXPECT_EQ(q.uncovered_cells(), count_uncovered(now, c_star));
+        const double e = coverage_error(g, now, c_star);
+        EXPECT_NEAR(q.error(), e, 1e-9 * initial_coverage_error(g, c_star));
+        before[static_cast<size_t>(i)] = now;
+        error_before[static_cast<size_t>(i)] = q.error();
+        uncovered_before[static_cast<size_t>(i)] = q.uncovered_cells();
+      }
+      const GridValues u = dut.union_values();
+      EXPECT_TRUE((u.array() >= union_before.array()).all()) << "union decreased";
+      EXPECT_EQ(dut.union_uncovered_cells(), count_uncovered(u, c_star));
+      union_before = u;
+      if (::testing::Test::HasFailure()) return;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace copulacov
