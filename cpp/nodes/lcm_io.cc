@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <initializer_list>
 
 #include "copulacov/errors.hpp"
 
@@ -16,6 +17,57 @@ void Rejections::reject(const std::string& kind, const std::string& why) {
     std::fprintf(stderr, "%s: ignoring %s (%s); further ones are counted silently\n", node_.c_str(), kind.c_str(),
                  why.c_str());
   }
+}
+
+namespace {
+
+// One array group of a message layout: `fixed_bytes` of scalar fields, an int32 count, then count elements
+// of `element_bytes` each (the arrays sized by that count, side by side).
+struct ArrayGroup {
+  std::size_t fixed_bytes;
+  std::size_t element_bytes;
+};
+
+bool groups_fit(const void* data, std::size_t size, std::initializer_list<ArrayGroup> groups) {
+  const auto* bytes = static_cast<const unsigned char*>(data);
+  std::size_t pos = 8;  // the type fingerprint
+  for (const ArrayGroup& group : groups) {
+    pos += group.fixed_bytes;
+    if (pos + 4 > size) return false;
+    const std::int32_t count = static_cast<std::int32_t>((std::uint32_t{bytes[pos]} << 24) | (std::uint32_t{bytes[pos + 1]} << 16) |
+                                                         (std::uint32_t{bytes[pos + 2]} << 8) | std::uint32_t{bytes[pos + 3]});
+    pos += 4;
+    if (count < 0 || static_cast<std::size_t>(count) > (size - pos) / group.element_bytes) return false;
+    pos += static_cast<std::size_t>(count) * group.element_bytes;
+  }
+  return true;
+}
+
+// Bytes of the scalar fields before the first count: an encoding with empty arrays is the fingerprint, those
+// fields and the counts.
+template <class Message>
+std::size_t scalar_bytes(int counts) {
+  return static_cast<std::size_t>(Message().getEncodedSize()) - 8 - 4 * static_cast<std::size_t>(counts);
+}
+
+}  // namespace
+
+bool array_counts_fit(const copulacov_msgs::mocap_poses_t*, const void* data, std::size_t size) {
+  // robot_id int32, x_m, y_m, theta_rad double, tracked int8 per robot.
+  static const std::size_t fixed = scalar_bytes<copulacov_msgs::mocap_poses_t>(1);
+  return groups_fit(data, size, {{fixed, 4 + 3 * 8 + 1}});
+}
+
+bool array_counts_fit(const copulacov_msgs::map_sync_t*, const void* data, std::size_t size) {
+  // versions int64 per robot; layer_id int32, layer_version int64, layer_cells int32 per layer; cell int32,
+  // value double per cell.
+  static const std::size_t fixed = scalar_bytes<copulacov_msgs::map_sync_t>(3);
+  return groups_fit(data, size, {{fixed, 8}, {0, 4 + 8 + 4}, {0, 4 + 8}});
+}
+
+bool array_counts_fit(const copulacov_msgs::robot_status_t*, const void* data, std::size_t size) {
+  static const std::size_t fixed = scalar_bytes<copulacov_msgs::robot_status_t>(1);  // layer_versions int64
+  return groups_fit(data, size, {{fixed, 8}});
 }
 
 Frame to_frame(const copulacov_msgs::mocap_poses_t& msg, int robots) {

@@ -2,6 +2,7 @@
 // Conversions between LCM messages (copulacov_msgs) and the core's structs, with the checks every node applies
 // to network input: a malformed message is counted, reported once per kind, and ignored.
 
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <limits>
@@ -40,10 +41,20 @@ class Rejections {
   std::int64_t total_ = 0;
 };
 
+/// Whether every array count in an encoded message is >= 0 and fits the bytes that follow it. The generated
+/// decoders resize their vectors to a count read from the wire before they check the buffer holds that
+/// many elements: a negative count throws std::length_error out of the LCM callback, and a 40-byte datagram
+/// claiming 2^31 - 1 cells would allocate and zero gigabytes.
+bool array_counts_fit(const copulacov_msgs::mocap_poses_t*, const void* data, std::size_t size);
+bool array_counts_fit(const copulacov_msgs::map_sync_t*, const void* data, std::size_t size);
+bool array_counts_fit(const copulacov_msgs::robot_status_t*, const void* data, std::size_t size);
+inline bool array_counts_fit(const copulacov_msgs::velocity_command_t*, const void*, std::size_t) { return true; }
+
 /// Decodes a raw buffer into `msg`; false (and a rejection) when the bytes are not a valid message.
 template <class Message>
 bool decode(const lcm::ReceiveBuffer* buffer, const std::string& channel, Message& msg, Rejections& rejections) {
-  if (msg.decode(buffer->data, 0, static_cast<int>(buffer->data_size)) < 0) {
+  if (!array_counts_fit(&msg, buffer->data, buffer->data_size) ||
+      msg.decode(buffer->data, 0, static_cast<int>(buffer->data_size)) < 0) {
     rejections.reject("undecodable bytes on " + channel, std::to_string(buffer->data_size) + " bytes");
     return false;
   }
