@@ -24,6 +24,7 @@ std::string render(const toml::node& node) {
   std::ostringstream os;
   node.visit([&](const auto& n) { os << n; });
   std::string s = os.str();
+  std::replace(s.begin(), s.end(), '\n', ' ');  // a table renders over several lines; messages are one line
   if (s.size() > 80) s = s.substr(0, 77) + "...";
   return s;
 }
@@ -579,13 +580,15 @@ void apply_override(Context& ctx, toml::table& root, const std::string& assignme
   std::string path;
   for (size_t s = 0; s + 1 < segments.size(); ++s) {
     const std::string& seg = segments[s];
-    const bool next_is_index = std::all_of(segments[s + 1].begin(), segments[s + 1].end(), ::isdigit);
+    const bool next_is_index =
+        std::all_of(segments[s + 1].begin(), segments[s + 1].end(), [](unsigned char c) { return c >= '0' && c <= '9'; });
     path += (path.empty() ? "" : ".") + seg;
     toml::node* node = table->get(seg);
     if (next_is_index) {
       toml::array* arr = node ? node->as_array() : nullptr;
       if (!arr) throw InputError("--set " + assignment + ": " + path + " is not an array in " + ctx.source);
-      const size_t index = std::stoul(segments[s + 1]);
+      // An index too large for size_t is out of range like any other (std::stoul would throw out_of_range).
+      const size_t index = segments[s + 1].size() > 18 ? arr->size() : std::stoul(segments[s + 1]);
       if (index >= arr->size()) {
         throw InputError("--set " + assignment + ": " + path + " has " + std::to_string(arr->size()) +
                          " entries in " + ctx.source);
