@@ -74,6 +74,10 @@ def _format_summary(summary: dict) -> str:
             else ""
         ),
     ]
+    inactive = {k: n for k, n in (summary.get("inactive_objective_steps") or {}).items() if n}
+    if inactive:  # SPEC §5.3: w = exp(-v) underflowed, the copula ignored these objectives
+        lines.append("warning            objectives inactive (exp(-v) underflowed) in robot-samples: "
+                     + ", ".join(f"{k} {n}" for k, n in inactive.items()))
     return "\n".join(lines)
 
 

@@ -88,6 +88,12 @@ void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::ve
     rec.poses.insert(rec.poses.end(), {p.position_m.x(), p.position_m.y(), p.heading_rad});
     rec.controls.insert(rec.controls.end(), {o.u1_mps, o.u2_radps});
     rec.values.insert(rec.values.end(), o.values.begin(), o.values.end());
+    for (size_t k = 0; k < o.values.size(); ++k) {
+      // SPEC §5.3: once e^{−v} underflows, the objective is silently inactive; count it for the summary.
+      if (!std::isnan(o.values[k]) && std::exp(-o.values[k]) < std::numeric_limits<double>::min()) {
+        ++rec.inactive_objective_steps[k];
+      }
+    }
     rec.goal.push_back(o.goal);
     rec.nearest_uncovered.insert(rec.nearest_uncovered.end(), {o.nearest.point.x(), o.nearest.point.y()});
     rec.coverage_error.push_back(o.coverage_error_normalized);

@@ -2,6 +2,7 @@
 /// @file
 /// The in-process closed-loop simulation (SPEC §3 step order [R8], §5 metrics), entirely in C++.
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -49,6 +50,9 @@ struct SimulationRecord {
   double proximity_fraction = 0.0;
   double connected_fraction = 0.0;
   int collisions = 0;             ///< number of avoidance-region entries
+  /// Per objective (paper order): (sample, robot) pairs whose weight w = e^{−v} (39) is below the smallest
+  /// normal double, so the copula no longer weighs that objective (SPEC §5.3); 0 for unused objectives.
+  std::array<std::int64_t, kNumObjectiveKinds> inactive_objective_steps{};
   double min_robot_distance_m = 0.0;     ///< +∞ with one robot
   double min_obstacle_distance_m = 0.0;  ///< P-weighted; +∞ without obstacles
   double simulated_s = 0.0;
