@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <random>
 #include <tuple>
 #include <vector>
@@ -226,12 +227,17 @@ TEST(Controller, ComputeMatchesGoalBuiltFromObjectives) {
   std::mt19937 rng(24);
   int active_global = 0;
   int active_coverage = 0;
+  int unsolvable = 0;
   for (int trial = 0; trial < 120; ++trial) {
     const ObjectiveSet& set = sets[static_cast<size_t>(trial % 3)];
     RobotConfig robot = test_robot();
     robot.objectives = set.objectives;
     robot.indifference = set.indifference;
-    robot.copula_parameter = uniform(rng, 0.5, 3.0);
+    // Every generator family; (16) may have no solution for a family (Gumbel), then the controller refuses.
+    robot.copula_family = generator_families()[static_cast<size_t>((trial / 3) % 4)];
+    robot.copula_parameter = robot.copula_family == "gumbel" ? uniform(rng, 1.0, 3.0)
+                             : robot.copula_family == "amh"  ? uniform(rng, 0.0, 0.9)
+                                                             : uniform(rng, 0.5, 3.0);
     ControllerOptions options;
     options.heading_error = std::vector<HeadingError>{HeadingError::kWrap, HeadingError::kHalfTurn,
                                                       HeadingError::kLiteral}[static_cast<size_t>(uniform_int(rng, 0, 2))];
@@ -240,7 +246,14 @@ TEST(Controller, ComputeMatchesGoalBuiltFromObjectives) {
     Pose pose;
     pose.position_m = world.robots[0];
     pose.heading_rad = uniform(rng, 0.0, 2.0 * kPi);
-    const RobotController dut(robot, domain, options);
+    std::unique_ptr<RobotController> built;
+    try {
+      built = std::make_unique<RobotController>(robot, domain, options);
+    } catch (const InputError&) {
+      ++unsolvable;
+      continue;
+    }
+    const RobotController& dut = *built;
     const ControlOutput out = dut.compute(0, pose, world.robots, world.obstacles, world.map);
     SCOPED_TRACE(::testing::Message() << "trial " << trial);
 
@@ -262,7 +275,8 @@ TEST(Controller, ComputeMatchesGoalBuiltFromObjectives) {
     // Values, goal (43) and weights against an independently built copula.
     const UtilityCopula copula(Eigen::Map<const Eigen::VectorXd>(set.indifference.data(),
                                                                  static_cast<Eigen::Index>(set.indifference.size())),
-                               make_frank_generator(robot.copula_parameter));
+                               make_generator(robot.copula_family, robot.copula_parameter,
+                                              static_cast<int>(set.indifference.size())));
     auto goal_at = [&](const Vector2d& x) {
       return copula.goal(objective_values(robot, domain, world, x, nearest.point, coverage_value));
     };
@@ -315,6 +329,7 @@ TEST(Controller, ComputeMatchesGoalBuiltFromObjectives) {
   }
   EXPECT_GT(active_global, 20);    // the global-coverage term was exercised
   EXPECT_GT(active_coverage, 20);  // and so was a non-negligible dynamic-coverage one
+  EXPECT_LT(unsolvable, 20);
 }
 
 TEST(Controller, HeadingErrorOptionDecidesTurnDirection) {
