@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Sets up everything (tools/setup.sh --dev) and runs every test: the GoogleTest suite and pytest, both
-# through one ctest. Idempotent; the builds are incremental.
+# through one ctest, then the C++ tests once more under AddressSanitizer and UndefinedBehaviorSanitizer
+# (tools/test_sanitizers.sh; COPULACOV_SKIP_SANITIZERS=1 skips that). Idempotent; the builds are incremental.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./tools/setup.sh --dev
@@ -9,3 +10,6 @@ cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCOPULACOV_BUILD_TES
   -DPython_EXECUTABLE="$PWD/.venv/bin/python" >/dev/null
 cmake --build "$build"
 ctest --test-dir "$build" --output-on-failure -j "$(nproc)"
+if [[ "${COPULACOV_SKIP_SANITIZERS:-0}" != 1 ]]; then
+  ./tools/test_sanitizers.sh
+fi
