@@ -116,19 +116,21 @@ TEST_P(FamilyProperties, SklarPartIsACopula) {
       AttributeVector margin = AttributeVector::Ones(n);
       margin[k] = u[k];
       EXPECT_NEAR(dut.sklar(margin), u[k], 1e-12) << "margin " << k + 1;
-      // A random box, sometimes with faces on the cube's boundary or a thin side.
-      AttributeVector lo(n), hi(n);
-      for (int i = 0; i < n; ++i) {
-        double a = uniform(rng, 0.0, 1.0), b = uniform(rng, 0.0, 1.0);
-        if (a > b) std::swap(a, b);
-        if (uniform_int(rng, 0, 5) == 0) a = 0.0;
-        if (uniform_int(rng, 0, 5) == 0) b = 1.0;
-        if (uniform_int(rng, 0, 7) == 0) b = std::min(1.0, a + 1e-3);
-        lo[i] = a;
-        hi[i] = b;
+      // Random boxes, sometimes with faces on the cube's boundary or a thin side.
+      for (int box = 0; box < 10; ++box) {
+        AttributeVector lo(n), hi(n);
+        for (int i = 0; i < n; ++i) {
+          double a = uniform(rng, 0.0, 1.0), b = uniform(rng, 0.0, 1.0);
+          if (a > b) std::swap(a, b);
+          if (uniform_int(rng, 0, 5) == 0) a = 0.0;
+          if (uniform_int(rng, 0, 5) == 0) b = 1.0;
+          if (uniform_int(rng, 0, 7) == 0) b = std::min(1.0, a + 1e-3);
+          lo[i] = a;
+          hi[i] = b;
+        }
+        const double volume = h_volume([&](const AttributeVector& x) { return dut.sklar(x); }, lo, hi);
+        EXPECT_GE(volume, -1e-12) << "H-volume of C on [" << lo.transpose() << "] x [" << hi.transpose() << "]";
       }
-      const double volume = h_volume([&](const AttributeVector& x) { return dut.sklar(x); }, lo, hi);
-      EXPECT_GE(volume, -1e-12) << "H-volume of C";
       // The volume of the whole cube is 1 (C(1) − … = 1 by groundedness and margins).
       if (n <= 4 && trial % 10 == 0) {
         EXPECT_NEAR(h_volume([&](const AttributeVector& x) { return dut.sklar(x); }, AttributeVector::Zero(n),

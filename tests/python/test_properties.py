@@ -66,11 +66,12 @@ def test_sklar_part_is_a_copula(drawn, data):
     margin = np.ones(n)
     margin[k] = u[k]
     assert float(c.sklar(margin)) == pytest.approx(u[k], abs=1e-12)
-    a = np.asarray(data.draw(st.lists(unit, min_size=n, max_size=n)))
-    b = np.asarray(data.draw(st.lists(unit, min_size=n, max_size=n)))
-    lo, hi = np.minimum(a, b), np.maximum(a, b)
-    assert h_volume(c.sklar, lo, hi) >= -1e-12
-    assert h_volume(c, lo, hi) >= -1e-12  # C1 = a·C(l + (1 − l)w) + b is n-increasing too
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**31 - 1)))
+    for _ in range(20):  # boxes of every size anywhere in the cube
+        lo = rng.uniform(0.0, 1.0, size=n)
+        hi = lo + rng.uniform(0.0, 1.0, size=n) * (1.0 - lo)
+        assert h_volume(c.sklar, lo, hi) >= -1e-12, (lo, hi)
+        assert h_volume(c, lo, hi) >= -1e-12, (lo, hi)  # C1 = a·C(l + (1 − l)w) + b is n-increasing too
 
 
 @SETTINGS
