@@ -7,8 +7,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <memory>
 #include <limits>
+#include <memory>
 #include <random>
 #include <string>
 #include <vector>
@@ -40,7 +40,8 @@ double random_parameter(std::mt19937& rng, const std::string& family, int n) {
 AttributeVector random_indifference(std::mt19937& rng, int n) {
   AttributeVector U(n);
   for (;;) {
-    for (int i = 0; i < n; ++i) U[i] = uniform_int(rng, 0, 5) == 0 ? uniform(rng, 0.0, 0.01) : uniform(rng, 0.001, 0.95);
+    for (int i = 0; i < n; ++i)
+      U[i] = uniform_int(rng, 0, 5) == 0 ? uniform(rng, 0.0, 0.01) : uniform(rng, 0.001, 0.95);
     if (U.sum() < n - 1.0 - 0.02) return U;
   }
 }
@@ -74,6 +75,25 @@ std::string describe(const Draw& d) {
   return s + "]";
 }
 
+// Calls body(dut, draw, rng) for `trials` random draws of the family per seed of kSeeds (the seeds offset by
+// `salt`), skipping unsolvable ones; returns how many were solvable.
+template <class Body>
+int for_each_draw(const std::string& family, unsigned salt, int trials, Body&& body) {
+  int built = 0;
+  for (unsigned seed : kSeeds) {
+    std::mt19937 rng(seed + salt);
+    for (int trial = 0; trial < trials; ++trial) {
+      const Draw d = draw(rng, family);
+      if (!d.dut) continue;
+      ++built;
+      SCOPED_TRACE(::testing::Message() << "seed " << seed << " + " << salt << " trial " << trial << " "
+                                        << describe(d));
+      body(*d.dut, d, rng);
+    }
+  }
+  return built;
+}
+
 // Full n-dimensional H-volume of f over the box [lo, hi]: Σ over the 2^n vertices of sign·f(vertex), sign
 // = (−1)^(number of coordinates taken from lo) (Definition 3, n-increasing).
 template <class F>
@@ -97,198 +117,159 @@ class FamilyProperties : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(FamilyProperties, SklarPartIsACopula) {
   // Definition 3: C(u) = 0 when some u_i = 0; C(1, …, u_k, …, 1) = u_k; H-volumes ≥ 0 on every box.
-  for (unsigned seed : kSeeds) {
-    std::mt19937 rng(seed);
-    int built = 0;
-    for (int trial = 0; trial < 150; ++trial) {
-      const Draw d = draw(rng, GetParam());
-      if (!d.dut) continue;
-      ++built;
-      const UtilityCopula& dut = *d.dut;
-      const int n = dut.dimension();
-      SCOPED_TRACE(::testing::Message() << "seed " << seed << " trial " << trial << " " << describe(d));
-      AttributeVector u(n);
-      for (int i = 0; i < n; ++i) u[i] = uniform(rng, 0.0, 1.0);
-      const int k = uniform_int(rng, 0, n - 1);
-      AttributeVector grounded = u;
-      grounded[k] = 0.0;
-      EXPECT_EQ(dut.sklar(grounded), 0.0) << "grounded in u_" << k + 1;
-      AttributeVector margin = AttributeVector::Ones(n);
-      margin[k] = u[k];
-      EXPECT_NEAR(dut.sklar(margin), u[k], 1e-12) << "margin " << k + 1;
-      // Random boxes, sometimes with faces on the cube's boundary or a thin side.
-      for (int box = 0; box < 10; ++box) {
-        AttributeVector lo(n), hi(n);
-        for (int i = 0; i < n; ++i) {
-          double a = uniform(rng, 0.0, 1.0), b = uniform(rng, 0.0, 1.0);
-          if (a > b) std::swap(a, b);
-          if (uniform_int(rng, 0, 5) == 0) a = 0.0;
-          if (uniform_int(rng, 0, 5) == 0) b = 1.0;
-          if (uniform_int(rng, 0, 7) == 0) b = std::min(1.0, a + 1e-3);
-          lo[i] = a;
-          hi[i] = b;
-        }
-        const double volume = h_volume([&](const AttributeVector& x) { return dut.sklar(x); }, lo, hi);
-        EXPECT_GE(volume, -1e-12) << "H-volume of C on [" << lo.transpose() << "] x [" << hi.transpose() << "]";
+  const int built = for_each_draw(GetParam(), 0, 150, [](const UtilityCopula& dut, const Draw&, std::mt19937& rng) {
+    const int n = dut.dimension();
+    AttributeVector u(n);
+    for (int i = 0; i < n; ++i) u[i] = uniform(rng, 0.0, 1.0);
+    const int k = uniform_int(rng, 0, n - 1);
+    AttributeVector grounded = u;
+    grounded[k] = 0.0;
+    EXPECT_EQ(dut.sklar(grounded), 0.0) << "grounded in u_" << k + 1;
+    AttributeVector margin = AttributeVector::Ones(n);
+    margin[k] = u[k];
+    EXPECT_NEAR(dut.sklar(margin), u[k], 1e-12) << "margin " << k + 1;
+    // Random boxes, sometimes with faces on the cube's boundary or a thin side.
+    for (int box = 0; box < 10; ++box) {
+      AttributeVector lo(n), hi(n);
+      for (int i = 0; i < n; ++i) {
+        double a = uniform(rng, 0.0, 1.0), b = uniform(rng, 0.0, 1.0);
+        if (a > b) std::swap(a, b);
+        if (uniform_int(rng, 0, 5) == 0) a = 0.0;
+        if (uniform_int(rng, 0, 5) == 0) b = 1.0;
+        if (uniform_int(rng, 0, 7) == 0) b = std::min(1.0, a + 1e-3);
+        lo[i] = a;
+        hi[i] = b;
       }
-      // The volume of the whole cube is 1 (C(1) − … = 1 by groundedness and margins).
-      if (n <= 4 && trial % 10 == 0) {
-        EXPECT_NEAR(h_volume([&](const AttributeVector& x) { return dut.sklar(x); }, AttributeVector::Zero(n),
-                             AttributeVector::Ones(n)),
-                    1.0, 1e-12);
-      }
+      const double volume = h_volume([&](const AttributeVector& x) { return dut.sklar(x); }, lo, hi);
+      EXPECT_GE(volume, -1e-12) << "H-volume of C on [" << lo.transpose() << "] x [" << hi.transpose() << "]";
     }
-    EXPECT_GT(built, 75) << "too few solvable draws for seed " << seed;
-  }
+    // The volume of the whole cube is 1 (C(1) − … = 1 by groundedness and margins).
+    EXPECT_NEAR(h_volume([&](const AttributeVector& x) { return dut.sklar(x); }, AttributeVector::Zero(n),
+                         AttributeVector::Ones(n)),
+                1.0, 1e-12);
+  });
+  EXPECT_GT(built, 225) << "too few solvable draws";
 }
 
 TEST_P(FamilyProperties, UtilityCopulaMeetsNormalisationIndifferenceAndMonotonicity) {
   // (12)–(16): C1(1) = 1, C1(0) = 0, C1(w with w_i = 0, others 1) = U_i, a(1 − l_i) = 1 − U_i,
   // a = 1/(1 − C(l)); H-volumes of C1 ≥ 0 and ∂C1/∂w ≥ 0, matching central differences.
-  for (unsigned seed : kSeeds) {
-    std::mt19937 rng(seed + 1);
-    for (int trial = 0; trial < 150; ++trial) {
-      const Draw d = draw(rng, GetParam());
-      if (!d.dut) continue;
-      const UtilityCopula& dut = *d.dut;
-      const int n = dut.dimension();
-      SCOPED_TRACE(::testing::Message() << "seed " << seed << " trial " << trial << " " << describe(d));
-      EXPECT_NEAR(dut(AttributeVector::Ones(n)), 1.0, 1e-12);
-      EXPECT_GE(dut(AttributeVector::Zero(n)), 0.0);
-      EXPECT_NEAR(dut(AttributeVector::Zero(n)), 0.0, 1e-14);
-      for (int i = 0; i < n; ++i) {
-        AttributeVector w = AttributeVector::Ones(n);
-        w[i] = 0.0;
-        EXPECT_NEAR(dut(w), d.U[i], 1e-9) << "indifference U_" << i + 1;
-        EXPECT_NEAR(dut.a() * (1.0 - dut.l()[i]), 1.0 - d.U[i], 1e-9) << "(16) for i = " << i + 1;
-        EXPECT_GE(dut.l()[i], 0.0);
-        EXPECT_LT(dut.l()[i], 1.0);
-      }
-      EXPECT_NEAR(1.0 / dut.a(), 1.0 - dut.sklar(dut.l()), 1e-12) << "(14)";
-      // C1 at an interior point against its definition a·C(l + (1 − l)∘w) + b.
-      AttributeVector w(n);
-      for (int i = 0; i < n; ++i) w[i] = uniform(rng, 0.02, 0.98);
-      const AttributeVector u = (dut.l().array() + (1.0 - dut.l().array()) * w.array()).matrix();
-      EXPECT_NEAR(dut(w), dut.a() * dut.sklar(u) + dut.b(), 1e-10);
-      // n-increasing.
-      AttributeVector lo(n), hi(n);
-      for (int i = 0; i < n; ++i) {
-        double a = uniform(rng, 0.0, 1.0), b = uniform(rng, 0.0, 1.0);
-        if (a > b) std::swap(a, b);
-        lo[i] = a;
-        hi[i] = b;
-      }
-      EXPECT_GE(h_volume([&](const AttributeVector& x) { return dut(x); }, lo, hi), -1e-12) << "H-volume of C1";
-      // Gradient: non-negative everywhere (faces included), central differences inside.
-      AttributeVector any(n);
-      for (int i = 0; i < n; ++i) any[i] = uniform_int(rng, 0, 3) == 0 ? 0.0 : uniform(rng, 0.0, 1.0);
-      const AttributeVector g_any = dut.gradient(any);
-      for (int i = 0; i < n; ++i) {
-        EXPECT_TRUE(std::isfinite(g_any[i]));
-        EXPECT_GE(g_any[i], 0.0);
-      }
-      const AttributeVector g = dut.gradient(w);
-      for (int k = 0; k < n; ++k) {
-        AttributeVector plus = w, minus = w;
-        plus[k] += 1e-6;
-        minus[k] -= 1e-6;
-        const double fd = (dut(plus) - dut(minus)) / 2e-6;
-        EXPECT_NEAR(g[k], fd, 2e-6 * (1.0 + std::abs(fd))) << "∂C1/∂w_" << k + 1;
-      }
+  for_each_draw(GetParam(), 1, 150, [](const UtilityCopula& dut, const Draw& d, std::mt19937& rng) {
+    const int n = dut.dimension();
+    EXPECT_NEAR(dut(AttributeVector::Ones(n)), 1.0, 1e-12);
+    EXPECT_GE(dut(AttributeVector::Zero(n)), 0.0);
+    EXPECT_NEAR(dut(AttributeVector::Zero(n)), 0.0, 1e-14);
+    for (int i = 0; i < n; ++i) {
+      AttributeVector w = AttributeVector::Ones(n);
+      w[i] = 0.0;
+      EXPECT_NEAR(dut(w), d.U[i], 1e-9) << "indifference U_" << i + 1;
+      EXPECT_NEAR(dut.a() * (1.0 - dut.l()[i]), 1.0 - d.U[i], 1e-9) << "(16) for i = " << i + 1;
+      EXPECT_GE(dut.l()[i], 0.0);
+      EXPECT_LT(dut.l()[i], 1.0);
     }
-  }
+    EXPECT_NEAR(1.0 / dut.a(), 1.0 - dut.sklar(dut.l()), 1e-12) << "(14)";
+    // C1 at an interior point against its definition a·C(l + (1 − l)∘w) + b.
+    AttributeVector w(n);
+    for (int i = 0; i < n; ++i) w[i] = uniform(rng, 0.02, 0.98);
+    const AttributeVector u = (dut.l().array() + (1.0 - dut.l().array()) * w.array()).matrix();
+    EXPECT_NEAR(dut(w), dut.a() * dut.sklar(u) + dut.b(), 1e-10);
+    // n-increasing.
+    AttributeVector lo(n), hi(n);
+    for (int i = 0; i < n; ++i) {
+      double a = uniform(rng, 0.0, 1.0), b = uniform(rng, 0.0, 1.0);
+      if (a > b) std::swap(a, b);
+      lo[i] = a;
+      hi[i] = b;
+    }
+    EXPECT_GE(h_volume([&](const AttributeVector& x) { return dut(x); }, lo, hi), -1e-12) << "H-volume of C1";
+    // Gradient: non-negative everywhere (faces included), central differences inside.
+    AttributeVector any(n);
+    for (int i = 0; i < n; ++i) any[i] = uniform_int(rng, 0, 3) == 0 ? 0.0 : uniform(rng, 0.0, 1.0);
+    const AttributeVector g_any = dut.gradient(any);
+    for (int i = 0; i < n; ++i) {
+      EXPECT_TRUE(std::isfinite(g_any[i]));
+      EXPECT_GE(g_any[i], 0.0);
+    }
+    const AttributeVector g = dut.gradient(w);
+    for (int k = 0; k < n; ++k) {
+      AttributeVector plus = w, minus = w;
+      plus[k] += 1e-6;
+      minus[k] -= 1e-6;
+      const double fd = (dut(plus) - dut(minus)) / 2e-6;
+      EXPECT_NEAR(g[k], fd, 2e-6 * (1.0 + std::abs(fd))) << "∂C1/∂w_" << k + 1;
+    }
+  });
 }
 
 TEST_P(FamilyProperties, GoalWeightsAreDerivativesOfTheGoal) {
   // (43), (46): ρ = −ln C1(e^{−v}) and c_k = ∂ρ/∂v_k, against central differences in v.
-  for (unsigned seed : kSeeds) {
-    std::mt19937 rng(seed + 2);
-    for (int trial = 0; trial < 150; ++trial) {
-      const Draw d = draw(rng, GetParam());
-      if (!d.dut) continue;
-      const UtilityCopula& dut = *d.dut;
-      const int n = dut.dimension();
-      SCOPED_TRACE(::testing::Message() << "seed " << seed << " trial " << trial << " " << describe(d));
-      AttributeVector v(n);
-      for (int i = 0; i < n; ++i) v[i] = uniform(rng, 0.01, 4.0);
-      AttributeVector weights;
-      const double rho = dut.goal_and_weights(v, &weights);
-      const AttributeVector w = (-v.array()).exp().matrix();
-      EXPECT_NEAR(rho, -std::log(dut(w)), 1e-12 * (1.0 + rho));
-      for (int k = 0; k < n; ++k) {
-        AttributeVector plus = v, minus = v;
-        plus[k] += 1e-6;
-        minus[k] -= 1e-6;
-        const double fd = (dut.goal(plus) - dut.goal(minus)) / 2e-6;
-        EXPECT_NEAR(weights[k], fd, 2e-6 * (1.0 + std::abs(fd))) << "c_" << k + 1;
-        EXPECT_GE(weights[k], 0.0);
-      }
+  for_each_draw(GetParam(), 2, 150, [](const UtilityCopula& dut, const Draw&, std::mt19937& rng) {
+    const int n = dut.dimension();
+    AttributeVector v(n);
+    for (int i = 0; i < n; ++i) v[i] = uniform(rng, 0.01, 4.0);
+    AttributeVector weights;
+    const double rho = dut.goal_and_weights(v, &weights);
+    const AttributeVector w = (-v.array()).exp().matrix();
+    EXPECT_NEAR(rho, -std::log(dut(w)), 1e-12 * (1.0 + rho));
+    for (int k = 0; k < n; ++k) {
+      AttributeVector plus = v, minus = v;
+      plus[k] += 1e-6;
+      minus[k] -= 1e-6;
+      const double fd = (dut.goal(plus) - dut.goal(minus)) / 2e-6;
+      EXPECT_NEAR(weights[k], fd, 2e-6 * (1.0 + std::abs(fd))) << "c_" << k + 1;
+      EXPECT_GE(weights[k], 0.0);
     }
-  }
+  });
 }
 
 TEST_P(FamilyProperties, GoalLevelBoundImpliesEveryObjectiveBound) {
   // (42): v_j ≤ ε_j(C1) always; (44): ρ ≤ ε implies v_j ≤ ε_j for every j (Definition 4).
-  for (unsigned seed : kSeeds) {
-    std::mt19937 rng(seed + 3);
-    int accomplished = 0;
-    for (int trial = 0; trial < 60; ++trial) {
-      const Draw d = draw(rng, GetParam());
-      if (!d.dut) continue;
-      const UtilityCopula& dut = *d.dut;
-      const int n = dut.dimension();
-      SCOPED_TRACE(::testing::Message() << "seed " << seed << " trial " << trial << " " << describe(d));
-      AttributeVector eps_j(n);
-      for (int j = 0; j < n; ++j) eps_j[j] = uniform(rng, 0.02, 3.0);
-      const double eps = dut.epsilon(eps_j);
-      EXPECT_GE(eps, 0.0);
-      for (int s = 0; s < 200; ++s) {
-        AttributeVector v(n);
-        const int big = uniform_int(rng, 0, n - 1);
-        for (int j = 0; j < n; ++j) v[j] = uniform(rng, 0.0, (j == big ? 2.5 : 0.3) * eps_j[j]);
-        const double c1 = dut((-v.array()).exp().matrix());
-        const AttributeVector bounds = dut.objective_bounds(c1);
-        for (int j = 0; j < n; ++j) EXPECT_LE(v[j], bounds[j] * (1.0 + 1e-9) + 1e-12) << "(42) j = " << j + 1;
-        if (dut.goal(v) <= eps) {
-          ++accomplished;
-          for (int j = 0; j < n; ++j) EXPECT_LE(v[j], eps_j[j]) << "(44) j = " << j + 1;
-        }
+  int accomplished = 0;
+  for_each_draw(GetParam(), 3, 60, [&](const UtilityCopula& dut, const Draw&, std::mt19937& rng) {
+    const int n = dut.dimension();
+    AttributeVector eps_j(n);
+    for (int j = 0; j < n; ++j) eps_j[j] = uniform(rng, 0.02, 3.0);
+    const double eps = dut.epsilon(eps_j);
+    EXPECT_GE(eps, 0.0);
+    for (int s = 0; s < 200; ++s) {
+      AttributeVector v(n);
+      const int big = uniform_int(rng, 0, n - 1);
+      for (int j = 0; j < n; ++j) v[j] = uniform(rng, 0.0, (j == big ? 2.5 : 0.3) * eps_j[j]);
+      const double c1 = dut((-v.array()).exp().matrix());
+      const AttributeVector bounds = dut.objective_bounds(c1);
+      for (int j = 0; j < n; ++j) EXPECT_LE(v[j], bounds[j] * (1.0 + 1e-9) + 1e-12) << "(42) j = " << j + 1;
+      if (dut.goal(v) <= eps) {
+        ++accomplished;
+        for (int j = 0; j < n; ++j) EXPECT_LE(v[j], eps_j[j]) << "(44) j = " << j + 1;
       }
     }
-    EXPECT_GT(accomplished, 300) << "the implication (44) was hardly exercised for seed " << seed;
-  }
+  });
+  EXPECT_GT(accomplished, 900) << "the implication (44) was hardly exercised";
 }
 
 TEST_P(FamilyProperties, UnderflowingWeightsStayFiniteAndNonNegative) {
   // SPEC §5.3: for large v, w = e^{−v} underflows. The goal must stay finite (C1 ≥ a·(C(l) − C(l)) with
   // every other u_i ≥ l_i) or +∞, never NaN, and the weights finite and ≥ 0.
   const std::vector<double> extremes{0.0, 1e-300, 1.0, 700.0, 708.5, 745.2, 800.0, 1e6, 1e300, kInf};
-  for (unsigned seed : kSeeds) {
-    std::mt19937 rng(seed + 4);
-    for (int trial = 0; trial < 100; ++trial) {
-      const Draw d = draw(rng, GetParam());
-      if (!d.dut) continue;
-      const UtilityCopula& dut = *d.dut;
-      const int n = dut.dimension();
-      SCOPED_TRACE(::testing::Message() << "seed " << seed << " trial " << trial << " " << describe(d));
-      AttributeVector v(n);
-      for (int i = 0; i < n; ++i) {
-        v[i] = extremes[static_cast<size_t>(uniform_int(rng, 0, static_cast<int>(extremes.size()) - 1))];
-      }
-      AttributeVector weights;
-      const double rho = dut.goal_and_weights(v, &weights);
-      EXPECT_FALSE(std::isnan(rho));
-      EXPECT_GE(rho, -4.0 * std::numeric_limits<double>::epsilon());  // C1 may round an ulp above 1
-      // With every l_i > 0 and one w_i clearly positive, C1 > 0: ρ is finite.
-      if ((dut.l().array() > 0.0).all() && (v.array() < 700.0).any()) {
-        EXPECT_TRUE(std::isfinite(rho));
-      }
-      for (int k = 0; k < n; ++k) {
-        EXPECT_TRUE(std::isfinite(weights[k])) << "c_" << k + 1;
-        EXPECT_GE(weights[k], 0.0) << "c_" << k + 1;
-      }
+  for_each_draw(GetParam(), 4, 100, [&](const UtilityCopula& dut, const Draw&, std::mt19937& rng) {
+    const int n = dut.dimension();
+    AttributeVector v(n);
+    for (int i = 0; i < n; ++i) {
+      v[i] = extremes[static_cast<size_t>(uniform_int(rng, 0, static_cast<int>(extremes.size()) - 1))];
     }
-  }
+    AttributeVector weights;
+    const double rho = dut.goal_and_weights(v, &weights);
+    EXPECT_FALSE(std::isnan(rho));
+    EXPECT_GE(rho, -4.0 * std::numeric_limits<double>::epsilon());  // C1 may round an ulp above 1
+    // With every l_i > 0 and one w_i clearly positive, C1 > 0: ρ is finite.
+    if ((dut.l().array() > 0.0).all() && (v.array() < 700.0).any()) {
+      EXPECT_TRUE(std::isfinite(rho));
+    }
+    for (int k = 0; k < n; ++k) {
+      EXPECT_TRUE(std::isfinite(weights[k])) << "c_" << k + 1;
+      EXPECT_GE(weights[k], 0.0) << "c_" << k + 1;
+    }
+  });
 }
 
 std::string family_name(const ::testing::TestParamInfo<std::string>& param) { return param.param; }

@@ -13,11 +13,14 @@
 
 #include "copulacov/coverage_grid.hpp"
 #include "copulacov/objectives.hpp"
+#include "search_references.hpp"
 #include "test_helpers.hpp"
 
 namespace copulacov {
 namespace {
 
+using testing::euclidean_reference;
+using testing::expect_same;
 using testing::uniform;
 using testing::uniform_int;
 
@@ -78,36 +81,6 @@ NearestUncovered diamond_reference(const GridGeometry& g, const GridValues& q, d
     }
   }
   return out;
-}
-
-NearestUncovered euclidean_reference(const GridGeometry& g, const GridValues& q, double c_star, const Vector2d& pos,
-                                     double d_max, const Vector2d& centroid) {
-  NearestUncovered out;
-  out.point = centroid;
-  double best = std::numeric_limits<double>::infinity();
-  for (int j = 0; j < g.ny; ++j) {
-    for (int i = 0; i < g.nx; ++i) {  // increasing cell index i + j·nx: strict < keeps the lowest on ties
-      if (!(q(i, j) < c_star)) continue;
-      const double d2 = (g.point(i, j) - pos).squaredNorm();
-      if (d2 <= d_max * d_max && d2 < best) {
-        best = d2;
-        out.found = true;
-        out.cell = {i, j};
-        out.point = g.point(i, j);
-      }
-    }
-  }
-  return out;
-}
-
-void expect_same(const NearestUncovered& got, const NearestUncovered& want, const char* what) {
-  EXPECT_EQ(got.found, want.found) << what;
-  if (want.found) {
-    EXPECT_EQ(got.cell, want.cell) << what;
-    EXPECT_NEAR((got.point - want.point).norm(), 0.0, 1e-12) << what;
-  } else {
-    EXPECT_EQ(got.point, want.point) << what << ": the centroid";
-  }
 }
 
 // A random map: each cell uncovered (Q < C*) with probability `density`; covered cells sit at or above

@@ -119,11 +119,15 @@ TEST(FusionProperties, LossyDuplicatingReorderingNetworkKeepsEveryLayerAVersionO
       // Deliver a random selection of everything ever sent: new and stale, some twice.
       const int deliveries = uniform_int(rng, 0, 3 * n);
       for (int d = 0; d < deliveries; ++d) {
-        const size_t pick = uniform_int(rng, 0, 2) == 0 ? static_cast<size_t>(uniform_int(rng, 0, static_cast<int>(in_flight.size()) - 1))
-                                                         : in_flight.size() - 1 - static_cast<size_t>(uniform_int(rng, 0, std::min(n, static_cast<int>(in_flight.size())) - 1));
+        const size_t pick =
+            uniform_int(rng, 0, 2) == 0
+                ? static_cast<size_t>(uniform_int(rng, 0, static_cast<int>(in_flight.size()) - 1))
+                : in_flight.size() - 1 -
+                      static_cast<size_t>(uniform_int(rng, 0, std::min(n, static_cast<int>(in_flight.size())) - 1));
         const auto& [message, addressees] = in_flight[pick];
         if (addressees.empty()) continue;
-        const int receiver = addressees[static_cast<size_t>(uniform_int(rng, 0, static_cast<int>(addressees.size()) - 1))];
+        const int receiver =
+            addressees[static_cast<size_t>(uniform_int(rng, 0, static_cast<int>(addressees.size()) - 1))];
         RobotAgent& dut = agents[static_cast<size_t>(receiver)];
         const GridValues before = dut.maps().map().values();
         changed_cells += dut.merge(message);

@@ -16,11 +16,14 @@
 
 #include "copulacov/coverage_grid.hpp"
 #include "copulacov/team_maps.hpp"
+#include "search_references.hpp"
 #include "test_helpers.hpp"
 
 namespace copulacov {
 namespace {
 
+using testing::euclidean_reference;
+using testing::expect_same;
 using testing::uniform;
 using testing::uniform_int;
 
@@ -30,10 +33,10 @@ const std::vector<unsigned> kSeeds{11u, 22u, 33u, 44u};
 // (−d+idx, −idx) then (d−idx, idx); then for idx = 1..d−1, (−idx, d−idx) then (d−idx, −idx).
 int ring_rank(int dx, int dy) {
   const int d = std::abs(dx) + std::abs(dy);
-  if (dx <= 0 && dy <= 0) return 2 * (-dy);                 // (−d+idx, −idx), idx = −dy
-  if (dx >= 0 && dy >= 0) return 2 * dy + 1;                // (d−idx, idx), idx = dy
+  if (dx <= 0 && dy <= 0) return 2 * (-dy);                  // (−d+idx, −idx), idx = −dy
+  if (dx >= 0 && dy >= 0) return 2 * dy + 1;                 // (d−idx, idx), idx = dy
   if (dx < 0 && dy > 0) return 2 * (d + 1) + 2 * (-dx - 1);  // (−idx, d−idx), idx = −dx
-  return 2 * (d + 1) + 2 * (-dy - 1) + 1;                   // (d−idx, −idx), idx = −dy
+  return 2 * (d + 1) + 2 * (-dy - 1) + 1;                    // (d−idx, −idx), idx = −dy
 }
 
 // Brute force over every cell: the uncovered cell of least (L1 ring, rank) with 1 ≤ ring ≤ ⌊d_max/h⌋.
@@ -62,34 +65,6 @@ NearestUncovered brute_force_diamond(const GridGeometry& g, const GridValues& q,
   return out;
 }
 
-NearestUncovered brute_force_euclidean(const GridGeometry& g, const GridValues& q, double c_star, const Vector2d& pos,
-                                       double d_max, const Vector2d& centroid) {
-  NearestUncovered out;
-  out.point = centroid;
-  double best = std::numeric_limits<double>::infinity();
-  for (int cell = 0; cell < g.cells(); ++cell) {  // increasing index: strict < keeps the lowest on ties
-    const int i = cell % g.nx;
-    const int j = cell / g.nx;
-    if (!(q(i, j) < c_star)) continue;
-    const double d2 = (g.point(i, j) - pos).squaredNorm();
-    if (d2 <= d_max * d_max && d2 < best) {
-      best = d2;
-      out.found = true;
-      out.cell = {i, j};
-      out.point = g.point(i, j);
-    }
-  }
-  return out;
-}
-
-void expect_same(const NearestUncovered& got, const NearestUncovered& want, const char* what) {
-  EXPECT_EQ(got.found, want.found) << what;
-  if (want.found) {
-    EXPECT_EQ(got.cell, want.cell) << what;
-  }
-  EXPECT_EQ(got.point, want.point) << what;
-}
-
 // A random map built through CoverageMap::set in random order, with cells covered, uncovered again and
 // covered again, so the incremental block counts are exercised in both directions.
 CoverageMap random_map(std::mt19937& rng, const GridGeometry& g, double c_star, double density) {
@@ -98,7 +73,8 @@ CoverageMap random_map(std::mt19937& rng, const GridGeometry& g, double c_star, 
   std::iota(order.begin(), order.end(), 0);
   std::shuffle(order.begin(), order.end(), rng);
   for (int cell : order) {
-    if (uniform(rng, 0.0, 1.0) >= density) map.set(cell, uniform_int(rng, 0, 2) == 0 ? c_star : uniform(rng, c_star, 2 * c_star));
+    if (uniform(rng, 0.0, 1.0) >= density)
+      map.set(cell, uniform_int(rng, 0, 2) == 0 ? c_star : uniform(rng, c_star, 2 * c_star));
   }
   const int toggles = uniform_int(rng, 0, std::max(1, g.cells() / 20));
   for (int t = 0; t < toggles; ++t) {
@@ -123,72 +99,52 @@ GridGeometry random_grid(std::mt19937& rng, int trial) {
   return g;
 }
 
-TEST(GridProperties, DiamondSearchMatchesBruteForceRingScan) {
+// Random grids, maps and robot positions (also beyond the grid's edges); the search with the map's own
+// incremental index and without any index against the brute force of `method`.
+void check_search_against_brute_force(NearestUncoveredMethod method) {
+  const bool diamond = method == NearestUncoveredMethod::kDiamond;
   for (unsigned seed : kSeeds) {
-    std::mt19937 rng(seed);
+    std::mt19937 rng(seed + (diamond ? 0u : 100u));
     for (int trial = 0; trial < 45; ++trial) {
-      const GridGeometry g = random_grid(rng, trial);
-      const double c_star = uniform(rng, 0.5, 2.0);
+      GridGeometry g = random_grid(rng, trial);
+      const bool dyadic = !diamond && trial % 3 == 0;  // exact Euclidean distance ties
+      if (dyadic) {
+        g.spacing = 0.25;
+        g.origin = {static_cast<double>(uniform_int(rng, -4, 4)), static_cast<double>(uniform_int(rng, -4, 4))};
+      }
+      const double c_star = diamond ? uniform(rng, 0.5, 2.0) : 1.0;
       const double density = std::vector<double>{0.0, 0.0003, 0.003, 0.03, 0.3, 1.0}[static_cast<size_t>(trial % 6)];
       const CoverageMap map = random_map(rng, g, c_star, density);
       const Vector2d centroid = g.origin + 0.5 * g.spacing * Vector2d(g.nx - 1, g.ny - 1);
       for (int s = 0; s < 6; ++s) {
-        const double d_max = (uniform_int(rng, 0, g.nx + g.ny + 10) + 0.5) * g.spacing;  // ⌊d_max/h⌋ unambiguous
+        // Diamond: half-integer ring counts keep ⌊d_max/h⌋ unambiguous.
+        const double d_max = diamond ? (uniform_int(rng, 0, g.nx + g.ny + 10) + 0.5) * g.spacing
+                                     : uniform(rng, 0.0, 1.2) * g.spacing * (g.nx + g.ny);
         const double margin = 10.0 * g.spacing;
-        const Vector2d pos = g.origin + Vector2d(uniform(rng, -margin, (g.nx - 1) * g.spacing + margin),
-                                                 uniform(rng, -margin, (g.ny - 1) * g.spacing + margin));
+        const Vector2d pos =
+            dyadic ? Vector2d(g.origin + 0.125 * Vector2d(uniform_int(rng, -40, 2 * g.nx + 40),
+                                                          uniform_int(rng, -40, 2 * g.ny + 40)))
+                   : Vector2d(g.origin + Vector2d(uniform(rng, -margin, (g.nx - 1) * g.spacing + margin),
+                                                  uniform(rng, -margin, (g.ny - 1) * g.spacing + margin)));
         SCOPED_TRACE(::testing::Message() << "seed " << seed << " trial " << trial << " grid " << g.nx << "x" << g.ny
                                           << " pos " << pos.transpose() << " d_max " << d_max);
-        const NearestUncovered want = brute_force_diamond(g, map.values(), c_star, pos, d_max, centroid);
-        expect_same(find_nearest_uncovered(g, map.values(), c_star, pos, d_max, centroid,
-                                           NearestUncoveredMethod::kDiamond, &map.blocks()),
-                    want, "diamond, incremental index");
-        expect_same(find_nearest_uncovered(g, map.values(), c_star, pos, d_max, centroid,
-                                           NearestUncoveredMethod::kDiamond),
-                    want, "diamond, no index");
+        const NearestUncovered want = diamond ? brute_force_diamond(g, map.values(), c_star, pos, d_max, centroid)
+                                              : euclidean_reference(g, map.values(), c_star, pos, d_max, centroid);
+        expect_same(find_nearest_uncovered(g, map.values(), c_star, pos, d_max, centroid, method, &map.blocks()), want,
+                    "incremental index");
+        expect_same(find_nearest_uncovered(g, map.values(), c_star, pos, d_max, centroid, method), want, "no index");
       }
       if (::testing::Test::HasFailure()) return;
     }
   }
 }
 
+TEST(GridProperties, DiamondSearchMatchesBruteForceRingScan) {
+  check_search_against_brute_force(NearestUncoveredMethod::kDiamond);
+}
+
 TEST(GridProperties, EuclideanSearchMatchesBruteForceNearest) {
-  for (unsigned seed : kSeeds) {
-    std::mt19937 rng(seed + 100);
-    for (int trial = 0; trial < 45; ++trial) {
-      GridGeometry g = random_grid(rng, trial);
-      const bool dyadic = trial % 3 == 0;  // exact distance ties
-      if (dyadic) {
-        g.spacing = 0.25;
-        g.origin = {static_cast<double>(uniform_int(rng, -4, 4)), static_cast<double>(uniform_int(rng, -4, 4))};
-      }
-      const double c_star = 1.0;
-      const double density = std::vector<double>{0.0, 0.0003, 0.003, 0.03, 0.3, 1.0}[static_cast<size_t>(trial % 6)];
-      const CoverageMap map = random_map(rng, g, c_star, density);
-      const Vector2d centroid = g.origin + 0.5 * g.spacing * Vector2d(g.nx - 1, g.ny - 1);
-      for (int s = 0; s < 6; ++s) {
-        const double d_max = uniform(rng, 0.0, 1.2) * g.spacing * (g.nx + g.ny);
-        Vector2d pos;
-        if (dyadic) {
-          pos = g.origin + 0.125 * Vector2d(uniform_int(rng, -40, 2 * g.nx + 40), uniform_int(rng, -40, 2 * g.ny + 40));
-        } else {
-          const double margin = 10.0 * g.spacing;
-          pos = g.origin + Vector2d(uniform(rng, -margin, g.nx * g.spacing + margin),
-                                    uniform(rng, -margin, g.ny * g.spacing + margin));
-        }
-        SCOPED_TRACE(::testing::Message() << "seed " << seed << " trial " << trial << " grid " << g.nx << "x" << g.ny
-                                          << " pos " << pos.transpose() << " d_max " << d_max);
-        const NearestUncovered want = brute_force_euclidean(g, map.values(), c_star, pos, d_max, centroid);
-        expect_same(find_nearest_uncovered(g, map.values(), c_star, pos, d_max, centroid,
-                                           NearestUncoveredMethod::kEuclidean, &map.blocks()),
-                    want, "euclidean, incremental index");
-        expect_same(find_nearest_uncovered(g, map.values(), c_star, pos, d_max, centroid,
-                                           NearestUncoveredMethod::kEuclidean),
-                    want, "euclidean, no index");
-      }
-      if (::testing::Test::HasFailure()) return;
-    }
-  }
+  check_search_against_brute_force(NearestUncoveredMethod::kEuclidean);
 }
 
 int count_uncovered(const GridValues& q, double c_star) {
@@ -213,7 +169,8 @@ TEST(GridProperties, CoverageNeverDecreases) {
     for (int k = 0; k < n; ++k) sensors.push_back({uniform(rng, 0.2, 3.0), uniform(rng, 0.1, 1.5)});
     TeamMaps dut(g, c_star, sensors);
     std::vector<Vector2d> positions;
-    for (int k = 0; k < n; ++k) positions.emplace_back(uniform(rng, 0.0, g.nx * g.spacing), uniform(rng, 0.0, g.ny * g.spacing));
+    for (int k = 0; k < n; ++k)
+      positions.emplace_back(uniform(rng, 0.0, g.nx * g.spacing), uniform(rng, 0.0, g.ny * g.spacing));
     std::vector<GridValues> before(static_cast<size_t>(n), GridValues::Zero(g.nx, g.ny));
     std::vector<double> error_before(static_cast<size_t>(n), dut.robot_map(0).error());
     std::vector<int> uncovered_before(static_cast<size_t>(n), g.cells());
@@ -221,7 +178,7 @@ TEST(GridProperties, CoverageNeverDecreases) {
     for (int step = 0; step < 150; ++step) {
       for (auto& p : positions) {
         p += uniform_int(rng, 0, 9) == 0 ? Vector2d(uniform(rng, -3, 3), uniform(rng, -3, 3))
-                                          : Vector2d(uniform(rng, -0.2, 0.2), uniform(rng, -0.2, 0.2));
+                                         : Vector2d(uniform(rng, -0.2, 0.2), uniform(rng, -0.2, 0.2));
       }
       dut.sense(positions, uniform(rng, 0.001, 0.3));
       std::vector<std::vector<int>> groups;
@@ -230,7 +187,8 @@ TEST(GridProperties, CoverageNeverDecreases) {
       std::shuffle(order.begin(), order.end(), rng);
       for (size_t at = 0; at < order.size();) {
         const size_t size = static_cast<size_t>(uniform_int(rng, 1, n));
-        std::vector<int> group(order.begin() + static_cast<long>(at), order.begin() + static_cast<long>(std::min(order.size(), at + size)));
+        std::vector<int> group(order.begin() + static_cast<long>(at),
+                               order.begin() + static_cast<long>(std::min(order.size(), at + size)));
         at += size;
         if (group.size() >= 2) groups.push_back(group);
       }

@@ -48,8 +48,8 @@ TEST(NumericalLimits, HealthyRunHasNoInactiveObjectives) {
 TEST(NumericalLimits, RawCoverageErrorOnALargeDomainUnderflows) {
   // e(0) = n·C*³·h² = 301²·0.01 ≈ 906 > −ln(smallest normal) ≈ 708: with `raw` scaling, w_3 = 0 from the
   // start (the paper's reason to pre-scale).
-  const Scenario scenario = paper({"domain.max_m=[30.0, 30.0]", "domain.grid_points=[301, 301]",
-                                   "controller.coverage_scaling=raw"});
+  const Scenario scenario =
+      paper({"domain.max_m=[30.0, 30.0]", "domain.grid_points=[301, 301]", "controller.coverage_scaling=raw"});
   const SimulationRecord rec = simulate(scenario, 3.0);
   expect_no_nan(rec);
   EXPECT_NEAR(rec.values[static_cast<size_t>(Objective::kCoverage)], 301.0 * 301.0 * 0.01, 1e-6);

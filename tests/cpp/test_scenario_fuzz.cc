@@ -41,10 +41,36 @@ std::string join_lines(const std::vector<std::string>& lines) {
   return out;
 }
 
-const std::vector<std::string> kOddValues{
-    "0", "-1", "1", "2", "1e308", "-1e308", "1e-300", "nan", "inf", "-inf", "12345678901234567890", "3.5",
-    "-0.0", "\"frank\"", "\"\"", "\"x\"", "true", "false", "[]", "[1]", "[1, 2, 3]", "[[1, 2], [3, 4]]",
-    "[0.0, 0.0]", "[\"a\", 1]", "{ a = 1 }", "1979-05-27", "0x7fffffff", "[1e9, 1e9]", "[2, 2]", "[100000, 100000]"};
+const std::vector<std::string> kOddValues{"0",
+                                          "-1",
+                                          "1",
+                                          "2",
+                                          "1e308",
+                                          "-1e308",
+                                          "1e-300",
+                                          "nan",
+                                          "inf",
+                                          "-inf",
+                                          "12345678901234567890",
+                                          "3.5",
+                                          "-0.0",
+                                          "\"frank\"",
+                                          "\"\"",
+                                          "\"x\"",
+                                          "true",
+                                          "false",
+                                          "[]",
+                                          "[1]",
+                                          "[1, 2, 3]",
+                                          "[[1, 2], [3, 4]]",
+                                          "[0.0, 0.0]",
+                                          "[\"a\", 1]",
+                                          "{ a = 1 }",
+                                          "1979-05-27",
+                                          "0x7fffffff",
+                                          "[1e9, 1e9]",
+                                          "[2, 2]",
+                                          "[100000, 100000]"};
 
 class Mutator {
  public:
@@ -60,7 +86,9 @@ class Mutator {
  private:
   int pick(int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng_); }
   template <class T>
-  const T& any_of(const std::vector<T>& v) { return v[static_cast<size_t>(pick(0, static_cast<int>(v.size()) - 1))]; }
+  const T& any_of(const std::vector<T>& v) {
+    return v[static_cast<size_t>(pick(0, static_cast<int>(v.size()) - 1))];
+  }
 
   std::string edit(std::string text) {
     std::vector<std::string> lines = split_lines(text);
@@ -119,7 +147,8 @@ class Mutator {
       case 7: {  // an unknown key, or a key renamed
         const size_t i = line_index();
         if (pick(0, 1) == 0 || lines[i].find('=') == std::string::npos) {
-          lines.insert(lines.begin() + static_cast<long>(i), "bogus_key_" + std::to_string(pick(0, 99)) + " = " + any_of(kOddValues));
+          lines.insert(lines.begin() + static_cast<long>(i),
+                       "bogus_key_" + std::to_string(pick(0, 99)) + " = " + any_of(kOddValues));
         } else {
           lines[i] = "renamed_" + lines[i];
         }
@@ -175,11 +204,23 @@ TEST(ScenarioFuzz, MutatedShippedScenariosLoadOrFailCleanly) {
 
 TEST(ScenarioFuzz, MalformedOverridesFailCleanly) {
   const std::string original = read_text(std::string(COPULACOV_SOURCE_DIR) + "/scenarios/paper_simulation.toml");
-  const std::vector<std::string> overrides{
-      "robots[99999999999999999999].heading_rad=1", "robots[18446744073709551616].name=x", "robots[0]=1",
-      "robots.0.heading_rad=1", "=1", "simulation", "simulation.dt_s", "simulation.dt_s=", "a.b.c.d=[",
-      "robots[0].heading_rad.x=1", "domain.grid_points[0]=5", "robots[-1].heading_rad=1", "robots[]=1",
-      "[0].x=1", "robots[0].\xff\xfe=1", "robots[\xd9\xa3].heading_rad=1", "simulation.dt_s=nan"};
+  const std::vector<std::string> overrides{"robots[99999999999999999999].heading_rad=1",
+                                           "robots[18446744073709551616].name=x",
+                                           "robots[0]=1",
+                                           "robots.0.heading_rad=1",
+                                           "=1",
+                                           "simulation",
+                                           "simulation.dt_s",
+                                           "simulation.dt_s=",
+                                           "a.b.c.d=[",
+                                           "robots[0].heading_rad.x=1",
+                                           "domain.grid_points[0]=5",
+                                           "robots[-1].heading_rad=1",
+                                           "robots[]=1",
+                                           "[0].x=1",
+                                           "robots[0].\xff\xfe=1",
+                                           "robots[\xd9\xa3].heading_rad=1",
+                                           "simulation.dt_s=nan"};
   for (const std::string& o : overrides) {
     SCOPED_TRACE(o);
     try {

@@ -61,7 +61,15 @@ double odd_double(std::mt19937& rng) {
 }
 
 std::int32_t odd_int(std::mt19937& rng) {
-  const std::int32_t choices[] = {-1, 0, 1, 2, 3, 7, 100, 1 << 30, std::numeric_limits<std::int32_t>::max(),
+  const std::int32_t choices[] = {-1,
+                                  0,
+                                  1,
+                                  2,
+                                  3,
+                                  7,
+                                  100,
+                                  1 << 30,
+                                  std::numeric_limits<std::int32_t>::max(),
                                   std::numeric_limits<std::int32_t>::min()};
   return choices[std::uniform_int_distribution<int>(0, 9)(rng)];
 }
@@ -100,8 +108,9 @@ std::vector<std::uint8_t> mutate_bytes(std::mt19937& rng, const std::vector<std:
           std::uniform_int_distribution<int>(0, static_cast<int>(count_offsets.size()) - 1)(rng))];
       const std::uint32_t old = (std::uint32_t{out[at]} << 24) | (std::uint32_t{out[at + 1]} << 16) |
                                 (std::uint32_t{out[at + 2]} << 8) | std::uint32_t{out[at + 3]};
-      const std::int32_t choices[] = {-1, std::numeric_limits<std::int32_t>::min(), std::numeric_limits<std::int32_t>::max(),
-                                      1 << 28, static_cast<std::int32_t>(old) + 1, static_cast<std::int32_t>(old) - 1};
+      const std::int32_t choices[] = {
+          -1,      std::numeric_limits<std::int32_t>::min(), std::numeric_limits<std::int32_t>::max(),
+          1 << 28, static_cast<std::int32_t>(old) + 1,       static_cast<std::int32_t>(old) - 1};
       put_int32(out, at, choices[std::uniform_int_distribution<int>(0, 5)(rng)]);
       break;
     }
@@ -115,22 +124,41 @@ struct Outcome {
   int invalid = 0;
 };
 
-template <class Message, class Validate>
-void feed(const std::vector<std::uint8_t>& bytes, const std::string& channel, Rejections& rejections, Outcome& outcome,
-          Validate validate) {
-  std::vector<std::uint8_t> copy = bytes;  // the decoder may read exactly what it was given, no more
-  lcm::ReceiveBuffer buffer{copy.empty() ? nullptr : copy.data(), static_cast<std::uint32_t>(copy.size()), 0};
-  Message msg;
-  if (!decode(&buffer, channel, msg, rejections)) {
-    ++outcome.undecodable;
-    return;
+// Feeds kMutantsPerKind mutants of `valid` to decode() and then to `validate` (the node's checks): every other
+// one a byte-level mutant (counts at `count_offsets` rewritten among them), the rest a copy of `valid` with
+// fields changed by `mutate_fields(message, rng)` and encoded consistently. Only InputError may escape
+// `validate`.
+template <class Message, class MutateFields, class Validate>
+Outcome fuzz(unsigned seed, const Message& valid, const std::vector<size_t>& count_offsets, const std::string& channel,
+             MutateFields mutate_fields, Validate validate) {
+  const std::vector<std::uint8_t> valid_bytes = encode(valid);
+  std::mt19937 rng(seed);
+  Rejections rejections("fuzz");
+  Outcome outcome;
+  for (int t = 0; t < kMutantsPerKind; ++t) {
+    std::vector<std::uint8_t> bytes;
+    if (t % 2 == 0) {
+      bytes = mutate_bytes(rng, valid_bytes, count_offsets);
+    } else {
+      Message m = valid;
+      mutate_fields(m, rng);
+      bytes = encode(m);
+    }
+    lcm::ReceiveBuffer buffer{bytes.empty() ? nullptr : bytes.data(), static_cast<std::uint32_t>(bytes.size()), 0};
+    Message msg;
+    if (!decode(&buffer, channel, msg, rejections)) {
+      ++outcome.undecodable;
+      continue;
+    }
+    try {
+      validate(msg);
+      ++outcome.accepted;
+    } catch (const InputError&) {
+      ++outcome.invalid;
+    }
   }
-  try {
-    validate(msg);
-    ++outcome.accepted;
-  } catch (const InputError&) {
-    ++outcome.invalid;
-  }
+  EXPECT_EQ(rejections.total(), outcome.undecodable);
+  return outcome;
 }
 
 TEST(LcmDecoders, ValidEncodingsWithLyingArrayCountsAreRejectedBeforeAllocating) {
@@ -155,7 +183,8 @@ TEST(LcmDecoders, ValidEncodingsWithLyingArrayCountsAreRejectedBeforeAllocating)
     ASSERT_TRUE(decode(&buffer, "MAP", out, rejections));
   }
   const size_t num_robots_at = find_int32(valid, 3).front();
-  for (std::int32_t lie : {-1, std::numeric_limits<std::int32_t>::min(), std::numeric_limits<std::int32_t>::max(), 1 << 27}) {
+  for (std::int32_t lie :
+       {-1, std::numeric_limits<std::int32_t>::min(), std::numeric_limits<std::int32_t>::max(), 1 << 27}) {
     std::vector<std::uint8_t> copy = valid;
     put_int32(copy, num_robots_at, lie);
     lcm::ReceiveBuffer buffer{copy.data(), static_cast<std::uint32_t>(copy.size()), 0};
@@ -176,9 +205,34 @@ TEST(LcmDecoders, MocapPosesFuzz) {
   const std::vector<std::uint8_t> valid_bytes = encode(valid);
   const std::vector<size_t> counts = find_int32(valid_bytes, robots);
   ASSERT_FALSE(counts.empty());
-  std::mt19937 rng(2025);
-  Rejections rejections("fuzz");
-  Outcome outcome;
+  auto mutate_fields = [&](copulacov_msgs::mocap_poses_t& m, std::mt19937& rng) {
+    const size_t i = static_cast<size_t>(std::uniform_int_distribution<int>(0, robots - 1)(rng));
+    switch (std::uniform_int_distribution<int>(0, 5)(rng)) {
+      case 0:
+        m.robot_id[i] = odd_int(rng);
+        break;
+      case 1:
+        m.x_m[i] = odd_double(rng);
+        break;
+      case 2:
+        m.theta_rad[i] = odd_double(rng);
+        break;
+      case 3:
+        m.tracked[i] = static_cast<std::int8_t>(odd_int(rng));
+        break;
+      case 4:
+        m.covered_fraction = odd_double(rng);
+        break;
+      default:  // fewer or more robots than the scenario's
+        m.num_robots = std::uniform_int_distribution<int>(0, 6)(rng);
+        m.robot_id.resize(static_cast<size_t>(m.num_robots), 0);
+        m.x_m.resize(static_cast<size_t>(m.num_robots), 0.0);
+        m.y_m.resize(static_cast<size_t>(m.num_robots), 0.0);
+        m.theta_rad.resize(static_cast<size_t>(m.num_robots), 0.0);
+        m.tracked.resize(static_cast<size_t>(m.num_robots), 1);
+        for (int k = 0; k < m.num_robots; ++k) m.robot_id[static_cast<size_t>(k)] = k;
+    }
+  };
   auto validate = [&](const copulacov_msgs::mocap_poses_t& m) {
     const Frame f = to_frame(m, robots);
     ASSERT_EQ(f.poses.size(), static_cast<size_t>(robots));
@@ -189,34 +243,10 @@ TEST(LcmDecoders, MocapPosesFuzz) {
       EXPECT_LT(f.poses[static_cast<size_t>(i)].heading_rad, 2.0 * M_PI);
     }
   };
-  for (int t = 0; t < kMutantsPerKind; ++t) {
-    if (t % 2 == 0) {
-      feed<copulacov_msgs::mocap_poses_t>(mutate_bytes(rng, valid_bytes, counts), kMocapChannel, rejections, outcome, validate);
-      continue;
-    }
-    copulacov_msgs::mocap_poses_t m = valid;  // field mutations with consistent array sizes
-    const size_t i = static_cast<size_t>(std::uniform_int_distribution<int>(0, robots - 1)(rng));
-    switch (std::uniform_int_distribution<int>(0, 5)(rng)) {
-      case 0: m.robot_id[i] = odd_int(rng); break;
-      case 1: m.x_m[i] = odd_double(rng); break;
-      case 2: m.theta_rad[i] = odd_double(rng); break;
-      case 3: m.tracked[i] = static_cast<std::int8_t>(odd_int(rng)); break;
-      case 4: m.covered_fraction = odd_double(rng); break;
-      default:  // fewer or more robots than the scenario's
-        m.num_robots = std::uniform_int_distribution<int>(0, 6)(rng);
-        m.robot_id.resize(static_cast<size_t>(m.num_robots), 0);
-        m.x_m.resize(static_cast<size_t>(m.num_robots), 0.0);
-        m.y_m.resize(static_cast<size_t>(m.num_robots), 0.0);
-        m.theta_rad.resize(static_cast<size_t>(m.num_robots), 0.0);
-        m.tracked.resize(static_cast<size_t>(m.num_robots), 1);
-        for (int k = 0; k < m.num_robots; ++k) m.robot_id[static_cast<size_t>(k)] = k;
-    }
-    feed<copulacov_msgs::mocap_poses_t>(encode(m), kMocapChannel, rejections, outcome, validate);
-  }
+  const Outcome outcome = fuzz(2025, valid, counts, kMocapChannel, mutate_fields, validate);
   EXPECT_GT(outcome.accepted, 50);
   EXPECT_GT(outcome.undecodable, 200);
   EXPECT_GT(outcome.invalid, 50);
-  EXPECT_EQ(rejections.total(), outcome.undecodable);
 }
 
 TEST(LcmDecoders, MapSyncFuzz) {
@@ -231,41 +261,38 @@ TEST(LcmDecoders, MapSyncFuzz) {
   for (std::int32_t c : {valid.num_robots, valid.num_layers, valid.num_cells}) {
     for (size_t at : find_int32(valid_bytes, c)) counts.push_back(at);
   }
-  std::mt19937 rng(2026);
-  Rejections rejections("fuzz");
-  Outcome outcome;
-  long merged_cells = 0;
-  RobotAgent dut(scenario, 0);
-  auto validate = [&](const copulacov_msgs::map_sync_t& m) {
-    const MapSync sync = to_map_sync(m);
-    merged_cells += dut.merge(sync);  // what robot_node does with a message from a robot in range
-    const CoverageMap& q = dut.maps().map();
-    EXPECT_TRUE(q.values().allFinite());
-    EXPECT_TRUE(std::isfinite(q.error()));
-    EXPECT_GE(q.uncovered_cells(), 0);
-  };
-  for (int t = 0; t < kMutantsPerKind; ++t) {
-    if (t % 2 == 0) {
-      feed<copulacov_msgs::map_sync_t>(mutate_bytes(rng, valid_bytes, counts), kMapChannel, rejections, outcome, validate);
-      continue;
-    }
-    copulacov_msgs::map_sync_t m = valid;
+  auto mutate_fields = [&](copulacov_msgs::map_sync_t& m, std::mt19937& rng) {
     const size_t c = static_cast<size_t>(std::uniform_int_distribution<int>(0, m.num_cells - 1)(rng));
     switch (std::uniform_int_distribution<int>(0, 9)(rng)) {
-      case 0: m.sender_id = odd_int(rng); break;
-      case 1: m.grid_nx = odd_int(rng); break;
-      case 2: m.versions[static_cast<size_t>(std::uniform_int_distribution<int>(0, 2)(rng))] = odd_int(rng); break;
-      case 3: m.layer_id[0] = odd_int(rng); break;
-      case 4: m.layer_version[0] = odd_int(rng); break;
-      case 5: m.layer_cells[0] = odd_int(rng); break;
-      case 6: m.cell[c] = odd_int(rng); break;
-      case 7: m.value[c] = odd_double(rng); break;
-      case 8: {  // the digest for more or fewer robots than the scenario has
+      case 0:
+        m.sender_id = odd_int(rng);
+        break;
+      case 1:
+        m.grid_nx = odd_int(rng);
+        break;
+      case 2:
+        m.versions[static_cast<size_t>(std::uniform_int_distribution<int>(0, 2)(rng))] = odd_int(rng);
+        break;
+      case 3:
+        m.layer_id[0] = odd_int(rng);
+        break;
+      case 4:
+        m.layer_version[0] = odd_int(rng);
+        break;
+      case 5:
+        m.layer_cells[0] = odd_int(rng);
+        break;
+      case 6:
+        m.cell[c] = odd_int(rng);
+        break;
+      case 7:
+        m.value[c] = odd_double(rng);
+        break;
+      case 8:  // the digest for more or fewer robots than the scenario has
         m.num_robots = std::uniform_int_distribution<int>(0, 6)(rng);
         m.versions.assign(static_cast<size_t>(m.num_robots), 1);
         break;
-      }
-      default: {  // a second layer whose cells overlap the first (the same cells twice)
+      default:  // a second layer whose cells overlap the first (the same cells twice)
         m.num_layers = 2;
         m.layer_id.push_back(odd_int(rng) & 3);
         m.layer_version.push_back(odd_int(rng));
@@ -273,10 +300,18 @@ TEST(LcmDecoders, MapSyncFuzz) {
         m.cell.insert(m.cell.end(), valid.cell.begin(), valid.cell.end());
         m.value.insert(m.value.end(), valid.value.begin(), valid.value.end());
         m.num_cells *= 2;
-      }
     }
-    feed<copulacov_msgs::map_sync_t>(encode(m), kMapChannel, rejections, outcome, validate);
-  }
+  };
+  long merged_cells = 0;
+  RobotAgent dut(scenario, 0);
+  auto validate = [&](const copulacov_msgs::map_sync_t& m) {
+    merged_cells += dut.merge(to_map_sync(m));  // what robot_node does with a message from a robot in range
+    const CoverageMap& q = dut.maps().map();
+    EXPECT_TRUE(q.values().allFinite());
+    EXPECT_TRUE(std::isfinite(q.error()));
+    EXPECT_GE(q.uncovered_cells(), 0);
+  };
+  const Outcome outcome = fuzz(2026, valid, counts, kMapChannel, mutate_fields, validate);
   EXPECT_GT(outcome.accepted, 50);
   EXPECT_GT(outcome.undecodable, 200);
   EXPECT_GT(outcome.invalid, 200);
@@ -294,29 +329,18 @@ TEST(LcmDecoders, VelocityCommandFuzz) {
   valid.robot_id = 2;
   valid.u1_mps = 1.0;
   valid.u2_radps = -1.0;
-  const std::vector<std::uint8_t> valid_bytes = encode(valid);
-  std::mt19937 rng(2027);
-  Rejections rejections("fuzz");
-  Outcome outcome;
-  auto validate = [&](const copulacov_msgs::velocity_command_t& m) {
+  auto mutate_fields = [](copulacov_msgs::velocity_command_t& m, std::mt19937& rng) {
+    const int field = std::uniform_int_distribution<int>(0, 2)(rng);
+    if (field == 0) m.robot_id = odd_int(rng);
+    if (field == 1) m.u1_mps = odd_double(rng);
+    if (field == 2) m.u2_radps = odd_double(rng);
+  };
+  auto validate = [](const copulacov_msgs::velocity_command_t& m) {
     check_command(m, 3);
     EXPECT_TRUE(std::isfinite(m.u1_mps) && std::isfinite(m.u2_radps));
     EXPECT_TRUE(m.robot_id >= 0 && m.robot_id < 3);
   };
-  for (int t = 0; t < kMutantsPerKind; ++t) {
-    if (t % 2 == 0) {
-      feed<copulacov_msgs::velocity_command_t>(mutate_bytes(rng, valid_bytes, {}), command_channel(2), rejections, outcome,
-                                               validate);
-      continue;
-    }
-    copulacov_msgs::velocity_command_t m = valid;
-    switch (std::uniform_int_distribution<int>(0, 2)(rng)) {
-      case 0: m.robot_id = odd_int(rng); break;
-      case 1: m.u1_mps = odd_double(rng); break;
-      default: m.u2_radps = odd_double(rng);
-    }
-    feed<copulacov_msgs::velocity_command_t>(encode(m), command_channel(2), rejections, outcome, validate);
-  }
+  const Outcome outcome = fuzz(2027, valid, {}, command_channel(2), mutate_fields, validate);
   EXPECT_GT(outcome.accepted, 50);
   EXPECT_GT(outcome.undecodable, 100);
   EXPECT_GT(outcome.invalid, 50);
@@ -330,27 +354,17 @@ TEST(LcmDecoders, RobotStatusFuzz) {
   valid.covered_fraction = 0.25;
   valid.num_robots = 3;
   valid.layer_versions = {4, 5, 6};
-  const std::vector<std::uint8_t> valid_bytes = encode(valid);
-  const std::vector<size_t> counts = find_int32(valid_bytes, 3);
+  const std::vector<size_t> counts = find_int32(encode(valid), 3);
   ASSERT_FALSE(counts.empty());
-  std::mt19937 rng(2028);
-  Rejections rejections("fuzz");
-  Outcome outcome;
-  auto validate = [&](const copulacov_msgs::robot_status_t& m) {
-    EXPECT_EQ(m.layer_versions.size(), static_cast<size_t>(m.num_robots));
-  };
-  for (int t = 0; t < kMutantsPerKind; ++t) {
-    if (t % 2 == 0) {
-      feed<copulacov_msgs::robot_status_t>(mutate_bytes(rng, valid_bytes, counts), status_channel(1), rejections, outcome,
-                                           validate);
-      continue;
-    }
-    copulacov_msgs::robot_status_t m = valid;
+  auto mutate_fields = [](copulacov_msgs::robot_status_t& m, std::mt19937& rng) {
     m.covered_fraction = odd_double(rng);
     m.goal = odd_double(rng);
     m.values[std::uniform_int_distribution<int>(0, 3)(rng)] = odd_double(rng);
-    feed<copulacov_msgs::robot_status_t>(encode(m), status_channel(1), rejections, outcome, validate);
-  }
+  };
+  auto validate = [](const copulacov_msgs::robot_status_t& m) {
+    EXPECT_EQ(m.layer_versions.size(), static_cast<size_t>(m.num_robots));
+  };
+  const Outcome outcome = fuzz(2028, valid, counts, status_channel(1), mutate_fields, validate);
   EXPECT_GT(outcome.accepted, 700);
   EXPECT_GT(outcome.undecodable, 200);
 }
