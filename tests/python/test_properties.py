@@ -7,15 +7,18 @@ from __future__ import annotations
 import itertools
 import math
 
+import copulacov
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-import copulacov
-
 SETTINGS = settings(
-    max_examples=60, deadline=None, derandomize=True, database=None, suppress_health_check=[HealthCheck.too_slow]
+    max_examples=60,
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow],
 )
 FAMILIES = ["frank", "clayton", "gumbel", "amh"]
 unit = st.floats(0.0, 1.0)
@@ -124,7 +127,14 @@ def spd_matrices(draw):
 
 
 @SETTINGS
-@given(points, spd_matrices(), st.floats(0.05, 0.5), st.floats(0.1, 1.0), st.floats(0.05, 0.95), st.floats(0, 2 * math.pi))
+@given(
+    points,
+    spd_matrices(),
+    st.floats(0.05, 0.5),
+    st.floats(0.1, 1.0),
+    st.floats(0.05, 0.95),
+    st.floats(0, 2 * math.pi),
+)
 def test_avoidance_gradient_is_the_derivative(xj, p, r, width, frac, angle):
     # (22) against central differences, inside the band r < ‖x_i − x_j‖_P < R.
     big_r = r + width
@@ -141,7 +151,11 @@ def test_avoidance_gradient_is_the_derivative(xj, p, r, width, frac, angle):
 def test_proximity_and_global_coverage_gradients_are_derivatives(xi, xj, r_hat, radius, d_max):
     # (26) and (38) against central differences (away from the kink where the max{0, ·} switches).
     for value, gradient, kink in (
-        (lambda x: copulacov.proximity_value(x, xj, r_hat), lambda x: copulacov.proximity_gradient(x, xj, r_hat), r_hat),
+        (
+            lambda x: copulacov.proximity_value(x, xj, r_hat),
+            lambda x: copulacov.proximity_gradient(x, xj, r_hat),
+            r_hat,
+        ),
         (
             lambda x: copulacov.global_coverage_value(x, xj, radius, d_max),
             lambda x: copulacov.global_coverage_gradient(x, xj, radius, d_max),
@@ -163,7 +177,13 @@ def error_rate(values, origin, h, c_star, x, peak, radius):
 
 
 @SETTINGS
-@given(st.integers(0, 2**31 - 1), st.floats(0.05, 0.15), st.floats(0.5, 2.0), st.floats(0.5, 2.0), st.floats(0.4, 1.2))
+@given(
+    st.integers(0, 2**31 - 1),
+    st.floats(0.05, 0.15),
+    st.floats(0.5, 2.0),
+    st.floats(0.5, 2.0),
+    st.floats(0.4, 1.2),
+)
 def test_coverage_direction_is_minus_the_gradient_of_the_error_rate(seed, h, c_star, peak, radius):
     # (35)–(36), SPEC [R6]: a_i = −∂(de/dt)/∂x_i.
     rng = np.random.default_rng(seed)
@@ -218,7 +238,9 @@ def test_nearest_uncovered_matches_brute_force(seed, shape, density, method):
     h = 0.25 if method == "euclidean" and seed % 2 else float(rng.uniform(0.05, 0.3))  # dyadic: exact ties
     origin = np.round(rng.uniform(-3, 3, size=2)) if h == 0.25 else rng.uniform(-3, 3, size=2)
     g = copulacov.CoverageGrid(origin, h, shape)
-    g.values = np.where(rng.random(shape) < density, rng.uniform(0.0, 0.999, size=shape), rng.uniform(1.0, 2.0, size=shape))
+    g.values = np.where(
+        rng.random(shape) < density, rng.uniform(0.0, 0.999, size=shape), rng.uniform(1.0, 2.0, size=shape)
+    )
     centroid = origin + h * (np.asarray(shape) - 1) / 2
     extent = h * (np.asarray(shape) - 1)
     for _ in range(5):
@@ -239,7 +261,9 @@ def test_coverage_never_decreases(seed, steps):
     g = copulacov.CoverageGrid([0.0, 0.0], 0.1, (45, 38))
     before, error_before = g.values.copy(), g.error(1.0)
     for _ in range(steps):
-        g.add_sensing(rng.uniform(-1, 5.5, size=2), rng.uniform(0.1, 3), rng.uniform(0.05, 1.5), rng.uniform(0, 0.3))
+        g.add_sensing(
+            rng.uniform(-1, 5.5, size=2), rng.uniform(0.1, 3), rng.uniform(0.05, 1.5), rng.uniform(0, 0.3)
+        )
         assert np.all(g.values >= before)
         assert g.error(1.0) <= error_before
         before, error_before = g.values.copy(), g.error(1.0)

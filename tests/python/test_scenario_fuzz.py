@@ -9,17 +9,37 @@ import random
 import subprocess
 import sys
 
-import pytest
-
 import copulacov
+import pytest
 from copulacov import cli
 from scenario_texts import SCENARIOS
 
 MUTANTS_PER_SCENARIO = 100
 ODD_VALUES = [
-    "0", "-1", "1", "1e308", "-1e308", "1e-300", "nan", "inf", "-inf", "12345678901234567890", "3.5", '"frank"',
-    '""', "true", "[]", "[1]", "[1, 2, 3]", "[[1, 2], [3, 4]]", "[0.0, 0.0]", '["a", 1]', "{ a = 1 }",
-    "1979-05-27", "[2, 2]", "[100000, 100000]",
+    "0",
+    "-1",
+    "1",
+    "1e308",
+    "-1e308",
+    "1e-300",
+    "nan",
+    "inf",
+    "-inf",
+    "12345678901234567890",
+    "3.5",
+    '"frank"',
+    '""',
+    "true",
+    "[]",
+    "[1]",
+    "[1, 2, 3]",
+    "[[1, 2], [3, 4]]",
+    "[0.0, 0.0]",
+    '["a", 1]',
+    "{ a = 1 }",
+    "1979-05-27",
+    "[2, 2]",
+    "[100000, 100000]",
 ]
 
 
@@ -35,7 +55,7 @@ def mutate(text: str, rng: random.Random) -> str:
             continue
         if kind == 1 and text:  # delete a byte range
             at = rng.randrange(len(text))
-            text = text[:at] + text[at + rng.randint(1, 20):]
+            text = text[:at] + text[at + rng.randint(1, 20) :]
             continue
         if kind == 2:
             del lines[rng.randrange(len(lines))]
@@ -44,7 +64,9 @@ def mutate(text: str, rng: random.Random) -> str:
         elif kind == 4 and assignments:  # a random value into a key
             i = rng.choice(assignments)
             lines[i] = lines[i][: lines[i].index("=") + 1] + " " + rng.choice(ODD_VALUES)
-        elif kind == 5 and assignments:  # type change: quote the value, or unquote a string, or keep one element
+        elif (
+            kind == 5 and assignments
+        ):  # type change: quote the value, or unquote a string, or keep one element
             i = rng.choice(assignments)
             key, value = lines[i].split("=", 1)
             value = value.split(" #")[0].strip()
@@ -111,7 +133,18 @@ def test_cli_process_exits_two_with_one_line(tmp_path, index):
     except copulacov.ScenarioError:
         t_max = "1"
     proc = subprocess.run(
-        [sys.executable, "-m", "copulacov", "run", str(path), "--no-plots", "--t-max", t_max, "--out", str(tmp_path / "o")],
+        [
+            sys.executable,
+            "-m",
+            "copulacov",
+            "run",
+            str(path),
+            "--no-plots",
+            "--t-max",
+            t_max,
+            "--out",
+            str(tmp_path / "o"),
+        ],
         capture_output=True,
         text=True,
         timeout=120,
