@@ -34,8 +34,9 @@ bool groups_fit(const void* data, std::size_t size, std::initializer_list<ArrayG
   for (const ArrayGroup& group : groups) {
     pos += group.fixed_bytes;
     if (pos + 4 > size) return false;
-    const std::int32_t count = static_cast<std::int32_t>((std::uint32_t{bytes[pos]} << 24) | (std::uint32_t{bytes[pos + 1]} << 16) |
-                                                         (std::uint32_t{bytes[pos + 2]} << 8) | std::uint32_t{bytes[pos + 3]});
+    const std::uint32_t big_endian = (std::uint32_t{bytes[pos]} << 24) | (std::uint32_t{bytes[pos + 1]} << 16) |
+                                     (std::uint32_t{bytes[pos + 2]} << 8) | std::uint32_t{bytes[pos + 3]};
+    const auto count = static_cast<std::int32_t>(big_endian);
     pos += 4;
     if (count < 0 || static_cast<std::size_t>(count) > (size - pos) / group.element_bytes) return false;
     pos += static_cast<std::size_t>(count) * group.element_bytes;

@@ -94,7 +94,9 @@ py::dict record_metrics(const SimulationRecord& rec) {
   m["collisions"] = rec.collisions;
   py::dict inactive;
   const char* names[kNumObjectiveKinds] = {"avoidance", "proximity", "coverage", "global_coverage"};
-  for (int k = 0; k < kNumObjectiveKinds; ++k) inactive[names[k]] = rec.inactive_objective_steps[static_cast<size_t>(k)];
+  for (int k = 0; k < kNumObjectiveKinds; ++k) {
+    inactive[names[k]] = rec.inactive_objective_steps[static_cast<size_t>(k)];
+  }
   m["inactive_objective_steps"] = inactive;
   m["min_robot_distance"] = std::isfinite(rec.min_robot_distance_m) ? py::cast(rec.min_robot_distance_m) : py::none();
   m["min_obstacle_distance"] =

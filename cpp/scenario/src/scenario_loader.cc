@@ -580,8 +580,8 @@ void apply_override(Context& ctx, toml::table& root, const std::string& assignme
   std::string path;
   for (size_t s = 0; s + 1 < segments.size(); ++s) {
     const std::string& seg = segments[s];
-    const bool next_is_index =
-        std::all_of(segments[s + 1].begin(), segments[s + 1].end(), [](unsigned char c) { return c >= '0' && c <= '9'; });
+    const bool next_is_index = std::all_of(segments[s + 1].begin(), segments[s + 1].end(),
+                                           [](unsigned char c) { return c >= '0' && c <= '9'; });
     path += (path.empty() ? "" : ".") + seg;
     toml::node* node = table->get(seg);
     if (next_is_index) {
