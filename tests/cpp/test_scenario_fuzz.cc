@@ -41,36 +41,9 @@ std::string join_lines(const std::vector<std::string>& lines) {
   return out;
 }
 
-const std::vector<std::string> kOddValues{"0",
-                                          "-1",
-                                          "1",
-                                          "2",
-                                          "1e308",
-                                          "-1e308",
-                                          "1e-300",
-                                          "nan",
-                                          "inf",
-                                          "-inf",
-                                          "12345678901234567890",
-                                          "3.5",
-                                          "-0.0",
-                                          "\"frank\"",
-                                          "\"\"",
-                                          "\"x\"",
-                                          "true",
-                                          "false",
-                                          "[]",
-                                          "[1]",
-                                          "[1, 2, 3]",
-                                          "[[1, 2], [3, 4]]",
-                                          "[0.0, 0.0]",
-                                          "[\"a\", 1]",
-                                          "{ a = 1 }",
-                                          "1979-05-27",
-                                          "0x7fffffff",
-                                          "[1e9, 1e9]",
-                                          "[2, 2]",
-                                          "[100000, 100000]"};
+// TOML values of every type and edge (one a line), shared with the Python fuzz test.
+const std::vector<std::string> kOddValues =
+    split_lines(read_text(std::string(COPULACOV_SOURCE_DIR) + "/tests/data/odd_toml_values.txt"));
 
 class Mutator {
  public:

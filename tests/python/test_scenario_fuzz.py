@@ -15,32 +15,8 @@ from copulacov import cli
 from scenario_texts import SCENARIOS
 
 MUTANTS_PER_SCENARIO = 100
-ODD_VALUES = [
-    "0",
-    "-1",
-    "1",
-    "1e308",
-    "-1e308",
-    "1e-300",
-    "nan",
-    "inf",
-    "-inf",
-    "12345678901234567890",
-    "3.5",
-    '"frank"',
-    '""',
-    "true",
-    "[]",
-    "[1]",
-    "[1, 2, 3]",
-    "[[1, 2], [3, 4]]",
-    "[0.0, 0.0]",
-    '["a", 1]',
-    "{ a = 1 }",
-    "1979-05-27",
-    "[2, 2]",
-    "[100000, 100000]",
-]
+# TOML values of every type and edge (one a line), shared with the C++ fuzz test.
+ODD_VALUES = (SCENARIOS.parent / "tests" / "data" / "odd_toml_values.txt").read_text().splitlines()
 
 
 def mutate(text: str, rng: random.Random) -> str:
