@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Sets up everything (tools/setup.sh --dev --ros) and runs every test: the GoogleTest suite and pytest, both
-# through one ctest; with ROS 1 installed, the build includes the ROS bridge and its tests. Idempotent; the
-# builds are incremental.
+# through one ctest (with ROS 1 installed, the build includes the ROS bridge and its tests), then the C++ tests
+# once more under AddressSanitizer and UndefinedBehaviorSanitizer (tools/test_sanitizers.sh;
+# COPULACOV_SKIP_SANITIZERS=1 skips that). Idempotent; the builds are incremental.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./tools/setup.sh --dev --ros
@@ -10,3 +11,6 @@ cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCOPULACOV_BUILD_TES
   -DPython_EXECUTABLE="$PWD/.venv/bin/python" >/dev/null
 cmake --build "$build"
 ctest --test-dir "$build" --output-on-failure -j "$(nproc)"
+if [[ "${COPULACOV_SKIP_SANITIZERS:-0}" != 1 ]]; then
+  ./tools/test_sanitizers.sh
+fi

@@ -13,3 +13,12 @@ if(TARGET copulacov_ros_common)
   target_link_libraries(copulacov_ros_tests PRIVATE copulacov_ros_common GTest::gtest_main copulacov_warnings)
   gtest_discover_tests(copulacov_ros_tests DISCOVERY_TIMEOUT 60)
 endif()
+
+# The nodes' message decoding and validation (cpp/nodes/lcm_io), when the nodes are built.
+if(TARGET copulacov_node_common)
+  add_executable(copulacov_node_tests nodes/test_lcm_decoders.cc)
+  target_link_libraries(copulacov_node_tests PRIVATE copulacov_node_common GTest::gtest_main copulacov_warnings)
+  target_include_directories(copulacov_node_tests PRIVATE ${PROJECT_SOURCE_DIR}/cpp/nodes)
+  target_compile_definitions(copulacov_node_tests PRIVATE COPULACOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(copulacov_node_tests DISCOVERY_TIMEOUT 60)
+endif()
