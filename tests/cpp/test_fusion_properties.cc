@@ -66,12 +66,16 @@ void expect_matches_definitions(const RobotAgent& dut, const OwnHistory& history
     const auto& own = history.snapshots[static_cast<size_t>(k)];
     ASSERT_GE(version, 0) << when;
     ASSERT_LT(version, static_cast<std::int64_t>(own.size())) << when << ": layer " << k << " from the future";
-    const double gap = (maps.layer(k) - own[static_cast<size_t>(version)]).cwiseAbs().maxCoeff();
-    EXPECT_LT(gap, 1e-12) << when << ": robot " << dut.self() << " layer " << k << " is not robot " << k
+    // Stored values are rounded to multiples of q ≈ 2⁻⁴⁰ C* and saturate at C* (CoverageArithmetic): compare
+    // with the plain sums saturated alike, within the rounding of a few hundred increments.
+    const double cap = maps.arithmetic().cap();
+    const double gap = (maps.layer(k) - own[static_cast<size_t>(version)].cwiseMin(cap)).cwiseAbs().maxCoeff();
+    EXPECT_LT(gap, 1e-9) << when << ": robot " << dut.self() << " layer " << k << " is not robot " << k
                           << "'s own layer at version " << version;
     q += own[static_cast<size_t>(version)];
   }
-  EXPECT_LT((maps.map().values() - q).cwiseAbs().maxCoeff(), 1e-12) << when << ": Q_" << dut.self();
+  EXPECT_LT((maps.map().values() - q.cwiseMin(maps.arithmetic().cap())).cwiseAbs().maxCoeff(), 1e-9)
+      << when << ": Q_" << dut.self();
   EXPECT_EQ(maps.map().uncovered_cells(), count_uncovered(maps.map().values(), scenario.domain.c_star)) << when;
   const double e = coverage_error(g, maps.map().values(), scenario.domain.c_star);
   EXPECT_NEAR(maps.map().error(), e, 1e-9 * initial_coverage_error(g, scenario.domain.c_star)) << when;
@@ -97,8 +101,9 @@ TEST(FusionProperties, LossyDuplicatingReorderingNetworkKeepsEveryLayerAVersionO
     std::vector<RobotAgent> agents;
     for (int i = 0; i < n; ++i) agents.emplace_back(scenario, i);
     OwnHistory history(scenario);
-    // Old messages that may still arrive, late and repeated, with the robots each was addressed to (a
-    // message carries the cells its addressees lack by their digests, so only they may merge it).
+    // Old messages that may still arrive, late and repeated, with the robots each was addressed to. A message
+    // carries the cells its addressees lack by their digests, and anybody may overhear it: a receiver that
+    // holds less than a layer's base version merges the cells but keeps its version.
     std::vector<std::pair<MapSync, std::vector<int>>> in_flight;
     long changed_cells = 0;
     int merges = 0;
@@ -126,8 +131,11 @@ TEST(FusionProperties, LossyDuplicatingReorderingNetworkKeepsEveryLayerAVersionO
                       static_cast<size_t>(uniform_int(rng, 0, std::min(n, static_cast<int>(in_flight.size())) - 1));
         const auto& [message, addressees] = in_flight[pick];
         if (addressees.empty()) continue;
-        const int receiver =
+        int receiver =
             addressees[static_cast<size_t>(uniform_int(rng, 0, static_cast<int>(addressees.size()) - 1))];
+        if (uniform_int(rng, 0, 2) == 0) {  // overheard by a robot it was not meant for
+          receiver = (message.sender + uniform_int(rng, 1, n - 1)) % n;
+        }
         RobotAgent& dut = agents[static_cast<size_t>(receiver)];
         const GridValues before = dut.maps().map().values();
         changed_cells += dut.merge(message);
@@ -204,7 +212,8 @@ TEST(FusionProperties, MergingIsCommutativeAssociativeAndNeverDoubleCounts) {
       // C ends with everybody's current layer: Q_C is the team's union.
       GridValues union_values = GridValues::Zero(scenario.domain.grid.nx, scenario.domain.grid.ny);
       for (int k = 0; k < n; ++k) union_values += history.snapshots[static_cast<size_t>(k)].back();
-      EXPECT_LT((ab.maps().map().values() - union_values).cwiseAbs().maxCoeff(), 1e-12);
+      const double cap = ab.maps().arithmetic().cap();
+      EXPECT_LT((ab.maps().map().values() - union_values.cwiseMin(cap)).cwiseAbs().maxCoeff(), 1e-9);
       if (::testing::Test::HasFailure()) return;
     }
   }

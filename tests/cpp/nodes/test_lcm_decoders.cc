@@ -170,6 +170,7 @@ TEST(LcmDecoders, ValidEncodingsWithLyingArrayCountsAreRejectedBeforeAllocating)
   msg.num_layers = 1;
   msg.layer_id = {1};
   msg.layer_version = {2};
+  msg.layer_base_version = {0};
   msg.layer_cells = {2};
   msg.num_cells = 2;
   msg.cell = {10, 11};
@@ -278,6 +279,7 @@ TEST(LcmDecoders, MapSyncFuzz) {
         break;
       case 4:
         m.layer_version[0] = odd_int(rng);
+        m.layer_base_version[0] = odd_int(rng);
         break;
       case 5:
         m.layer_cells[0] = odd_int(rng);
@@ -296,6 +298,7 @@ TEST(LcmDecoders, MapSyncFuzz) {
         m.num_layers = 2;
         m.layer_id.push_back(odd_int(rng) & 3);
         m.layer_version.push_back(odd_int(rng));
+        m.layer_base_version.push_back(odd_int(rng) & 7);
         m.layer_cells.push_back(m.num_cells);
         m.cell.insert(m.cell.end(), valid.cell.begin(), valid.cell.end());
         m.value.insert(m.value.end(), valid.value.begin(), valid.value.end());

@@ -64,7 +64,7 @@ class RobotAgent {
   /// Groups, direct neighbours and relay rounds from the robots' positions and the `map_sharing` option.
   SharingView sharing(const std::vector<Vector2d>& positions) const;
   /// A message with our digest and, for every layer some neighbour lacks by its last digest, the cells
-  /// changed after the oldest of those versions. A neighbour not heard from yet gets nothing but the digest.
+  /// changed after the oldest of those versions (all cells for a neighbour not heard from yet).
   MapSync make_sync(const std::vector<int>& neighbours, std::int64_t step, int round) const;
   /// Validates and merges a message (the caller decides whether the sender is in range). Returns the
   /// number of cells that changed. Throws InputError for a malformed message, leaving the maps untouched.
