@@ -26,9 +26,21 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # keep NumPy's thread pool o
 ROOT = Path(__file__).resolve().parents[1]
 CASES = {
     "section4": ("Section 4 (3 robots, 101 x 101)", ROOT / "scenarios" / "paper_simulation.toml", 500.0),
-    "twenty": ("20 robots, 50 m x 50 m (501 x 501)", ROOT / "bench" / "scenarios" / "twenty_robots.toml", 100.0),
-    "hundred": ("100 robots, 100 m x 100 m (1001 x 1001)", ROOT / "bench" / "scenarios" / "hundred_robots.toml", 100.0),
-    "five_hundred": ("500 robots, 300 m x 300 m (1501 x 1501)", ROOT / "bench" / "scenarios" / "five_hundred_robots.toml", 20.0),
+    "twenty": (
+        "20 robots, 50 m x 50 m (501 x 501)",
+        ROOT / "bench" / "scenarios" / "twenty_robots.toml",
+        100.0,
+    ),
+    "hundred": (
+        "100 robots, 100 m x 100 m (1001 x 1001)",
+        ROOT / "bench" / "scenarios" / "hundred_robots.toml",
+        100.0,
+    ),
+    "five_hundred": (
+        "500 robots, 300 m x 300 m (1501 x 1501)",
+        ROOT / "bench" / "scenarios" / "five_hundred_robots.toml",
+        20.0,
+    ),
 }
 
 
@@ -63,7 +75,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3, help="runs per case (the best is reported)")
     parser.add_argument("--cases", default=",".join(CASES), help=f"comma-separated, of {', '.join(CASES)}")
-    parser.add_argument("--horizon-scale", type=float, default=1.0, help="multiplies every case's simulated time")
+    parser.add_argument(
+        "--horizon-scale", type=float, default=1.0, help="multiplies every case's simulated time"
+    )
     parser.add_argument("--one", help=argparse.SUPPRESS)  # internal: run a single case, print JSON
     args = parser.parse_args()
     if args.one:
@@ -74,17 +88,28 @@ def main() -> None:
     unknown = [c for c in names if c not in CASES]
     if unknown:
         parser.error(f"--cases: unknown case(s) {', '.join(unknown)}; choose from {', '.join(CASES)}")
-    print(f"{'case':42s} {'steps':>6s} {'wall s':>8s} {'sim s/wall s':>13s} {'sim s/CPU s':>12s} {'steps/s':>9s} "
-          f"{'us/step':>9s} {'peak MiB':>9s}")
+    print(
+        f"{'case':42s} {'steps':>6s} {'wall s':>8s} {'sim s/wall s':>13s} {'sim s/CPU s':>12s} "
+        f"{'steps/s':>9s} "
+        f"{'us/step':>9s} {'peak MiB':>9s}"
+    )
     for name in names:
         label, _, horizon = CASES[name]
         horizon *= args.horizon_scale
-        out = subprocess.run([sys.executable, __file__, "--one", f"{name}:{horizon}", "--repeat", str(args.repeat)],
-                             check=True, capture_output=True, text=True)
+        out = subprocess.run(
+            [sys.executable, __file__, "--one", f"{name}:{horizon}", "--repeat", str(args.repeat)],
+            check=True,
+            capture_output=True,
+            text=True,
+        )
         r = json.loads(out.stdout.strip().splitlines()[-1])
-        print(f"{label:42s} {r['steps']:6d} {r['wall_s']:8.3f} {r['sim_per_wall']:13.0f} {r['sim_per_cpu']:12.0f} "
-              f"{r['steps_per_s']:9.0f} "
-              f"{r['us_per_step']:9.1f} {r['peak_mib']:9.0f}", flush=True)
+        print(
+            f"{label:42s} {r['steps']:6d} {r['wall_s']:8.3f} {r['sim_per_wall']:13.0f} "
+            f"{r['sim_per_cpu']:12.0f} "
+            f"{r['steps_per_s']:9.0f} "
+            f"{r['us_per_step']:9.1f} {r['peak_mib']:9.0f}",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

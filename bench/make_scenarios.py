@@ -20,8 +20,16 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent / "scenarios"
 
 
-def scenario_text(name: str, description: str, side_m: float, spacing_m: float, robots: int, columns: int,
-                  obstacles: int, seed: int) -> str:
+def scenario_text(
+    name: str,
+    description: str,
+    side_m: float,
+    spacing_m: float,
+    robots: int,
+    columns: int,
+    obstacles: int,
+    seed: int,
+) -> str:
     """The TOML text of a lattice-start benchmark scenario (see the module docstring)."""
     rng = random.Random(seed)
     rows = math.ceil(robots / columns)
@@ -68,22 +76,57 @@ def scenario_text(name: str, description: str, side_m: float, spacing_m: float, 
         "weight_matrix = [[1.0, 0.0], [0.0, 0.5]]",
     ]
     for x, y in starts:
-        lines += ["", "[[robots]]", f"position_m = [{x:.2f}, {y:.2f}]", f"heading_rad = {rng.uniform(0, 2 * math.pi):.6f}"]
+        lines += [
+            "",
+            "[[robots]]",
+            f"position_m = [{x:.2f}, {y:.2f}]",
+            f"heading_rad = {rng.uniform(0, 2 * math.pi):.6f}",
+        ]
     for x, y in points:
         lines += ["", "[[obstacles]]", f"position_m = [{x:.2f}, {y:.2f}]"]
     return "\n".join(lines) + "\n"
 
 
-def write(name: str, description: str, side_m: float, spacing_m: float, robots: int, columns: int,
-          obstacles: int, seed: int) -> Path:
+def write(
+    name: str,
+    description: str,
+    side_m: float,
+    spacing_m: float,
+    robots: int,
+    columns: int,
+    obstacles: int,
+    seed: int,
+) -> Path:
     path = HERE / f"{name}.toml"
     path.write_text(scenario_text(name, description, side_m, spacing_m, robots, columns, obstacles, seed))
     return path
 
 
 def main() -> None:
-    print(write("hundred_robots", "100 robots, 100 m x 100 m, h = 0.1 m, 20 point obstacles", 100.0, 0.1, 100, 10, 20, 100))
-    print(write("five_hundred_robots", "500 robots, 300 m x 300 m, h = 0.2 m, 60 point obstacles", 300.0, 0.2, 500, 25, 60, 500))
+    print(
+        write(
+            "hundred_robots",
+            "100 robots, 100 m x 100 m, h = 0.1 m, 20 point obstacles",
+            100.0,
+            0.1,
+            100,
+            10,
+            20,
+            100,
+        )
+    )
+    print(
+        write(
+            "five_hundred_robots",
+            "500 robots, 300 m x 300 m, h = 0.2 m, 60 point obstacles",
+            300.0,
+            0.2,
+            500,
+            25,
+            60,
+            500,
+        )
+    )
 
 
 if __name__ == "__main__":

@@ -1,11 +1,11 @@
-"""Scaling of the simulator's time per step: against the number of robots (100 m x 100 m, h = 0.1 m) and
-against the grid size (20 robots, h = 0.1 m, domains from 25 m to 200 m a side). Writes bench/results/scaling.csv
-and bench/results/scaling.png.
+"""Scaling of the simulator's CPU time per step: against the number of robots (100 m x 100 m, h = 0.1 m)
+and against the grid size (20 robots, h = 0.1 m, domains from 25 m to 200 m a side). Writes
+bench/results/scaling.csv and bench/results/scaling.png.
 
     .venv/bin/python bench/scaling.py [--horizon S]
 
-The per-step cost should follow the work near the robots (robots x cells in a sensing disk, plus nearby pairs),
-not the grid size. One run on a shared machine: read the shapes and ratios, not the absolute numbers.
+The per-step cost should follow the work near the robots (robots x cells in a sensing disk, plus nearby
+pairs), not the grid size. One run on a shared machine: read the shapes and ratios, not the absolute numbers.
 """
 
 from __future__ import annotations
@@ -23,9 +23,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import matplotlib  # noqa: E402
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
 import copulacov  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
@@ -80,14 +79,20 @@ def main() -> None:
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
     r = [row for row in rows if row[0] == "robots"]
     a.loglog([x[1] for x in r], [1e6 * x[4] for x in r], "o-", label="measured")
-    a.loglog([x[1] for x in r], [1e6 * r[0][4] * x[1] / r[0][1] for x in r], "--", color="0.6", label="linear in robots")
+    a.loglog(
+        [x[1] for x in r],
+        [1e6 * r[0][4] * x[1] / r[0][1] for x in r],
+        "--",
+        color="0.6",
+        label="linear in robots",
+    )
     a.set_xlabel("robots (100 m x 100 m, 1001 x 1001 points)")
-    a.set_ylabel("time per step (us)")
+    a.set_ylabel("CPU time per step (us)")
     a.legend()
     g = [row for row in rows if row[0] == "grid"]
     b.loglog([x[3] for x in g], [1e6 * x[4] for x in g], "o-", label="20 robots")
     b.set_xlabel("grid points (h = 0.1 m)")
-    b.set_ylabel("time per step (us)")
+    b.set_ylabel("CPU time per step (us)")
     b.set_ylim(bottom=min(1e6 * x[4] for x in g) / 3, top=max(1e6 * x[4] for x in g) * 3)
     b.legend()
     fig.suptitle(f"copulacov simulator, {args.horizon:g} simulated s per point")
