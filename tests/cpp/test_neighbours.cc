@@ -58,6 +58,28 @@ TEST(NeighbourIndex, WithinEqualsBruteForce) {
   }
 }
 
+TEST(NeighbourIndex, ExtremeCoordinatesAndBucketsStayExact) {
+  // Far-out, infinite and NaN positions (a fuzzed scenario can make them) and absurd bucket sizes: no
+  // overflow, and the same answers as brute force.
+  const double inf = std::numeric_limits<double>::infinity();
+  const std::vector<Vector2d> points{{0.0, 0.0},   {1e300, 1.0},  {-1e300, -1e300}, {inf, 0.0},
+                                     {2.0, -inf},  {std::nan(""), 1.0}, {1.0, 1.0}, {1e-300, 0.0}};
+  for (double bucket : {1e-300, 1e-9, 1.0, 1e300, inf, std::nan("")}) {
+    const NeighbourIndex dut(points, bucket);
+    for (const Vector2d& center : {Vector2d(0.0, 0.0), Vector2d(1e300, 1.0), Vector2d(-inf, 0.0)}) {
+      for (double radius : {0.0, 1.5, 1e301, inf}) {
+        std::vector<int> got;
+        dut.within(center, radius, got);
+        std::vector<int> want;
+        for (int j = 0; j < static_cast<int>(points.size()); ++j) {
+          if ((points[static_cast<size_t>(j)] - center).squaredNorm() <= radius * radius) want.push_back(j);
+        }
+        EXPECT_EQ(got, want) << "bucket " << bucket << " radius " << radius;
+      }
+    }
+  }
+}
+
 TEST(ProximityMoments, SumOverAllEqualsDirectSum) {
   std::mt19937 rng(102);
   for (int trial = 0; trial < 200; ++trial) {

@@ -15,7 +15,7 @@ NeighbourIndex::NeighbourIndex(const std::vector<Vector2d>& points, double bucke
   std::vector<std::int64_t> point_key(n);
   for (size_t j = 0; j < n; ++j) {
     const Vector2d q = (points_[j] - origin_) / bucket_m_;
-    point_key[j] = key(static_cast<std::int64_t>(q.x()), static_cast<std::int64_t>(q.y()));
+    point_key[j] = key(bucket(q.x()), bucket(q.y()));
   }
   order_.resize(n);
   std::iota(order_.begin(), order_.end(), 0);
@@ -32,22 +32,22 @@ void NeighbourIndex::within(const Vector2d& center, double radius, std::vector<i
   out.clear();
   if (points_.empty() || !(radius >= 0.0)) return;
   const double r2 = radius * radius;
-  const Vector2d lo = (center - origin_).array() - radius;
-  const Vector2d hi = (center - origin_).array() + radius;
-  if (hi.x() < 0.0 || hi.y() < 0.0) return;
-  const auto bx_lo = static_cast<std::int64_t>(std::max(0.0, lo.x() / bucket_m_));
-  const auto by_lo = static_cast<std::int64_t>(std::max(0.0, lo.y() / bucket_m_));
-  const double bx_hi_f = hi.x() / bucket_m_;
-  const double by_hi_f = hi.y() / bucket_m_;
-  // A query much wider than the buckets (or beyond any sensible extent) scans every point instead.
-  if ((bx_hi_f - static_cast<double>(bx_lo)) * (by_hi_f - static_cast<double>(by_lo)) > static_cast<double>(points_.size())) {
+  auto scan_all = [&] {
     for (int j = 0; j < size(); ++j) {
       if ((points_[static_cast<size_t>(j)] - center).squaredNorm() <= r2) out.push_back(j);
     }
-    return;
-  }
-  const auto bx_hi = static_cast<std::int64_t>(bx_hi_f);
-  const auto by_hi = static_cast<std::int64_t>(by_hi_f);
+  };
+  if (!std::isfinite(r2) || !std::isfinite(center.x()) || !std::isfinite(center.y())) return scan_all();
+  const Vector2d lo = (center - origin_).array() - radius;
+  const Vector2d hi = (center - origin_).array() + radius;
+  if (hi.x() < 0.0 || hi.y() < 0.0) return;
+  const std::int64_t bx_lo = bucket(lo.x() / bucket_m_);
+  const std::int64_t by_lo = bucket(lo.y() / bucket_m_);
+  const std::int64_t bx_hi = bucket(hi.x() / bucket_m_);
+  const std::int64_t by_hi = bucket(hi.y() / bucket_m_);
+  // A query much wider than the buckets scans every point instead.
+  const double area = (static_cast<double>(bx_hi - bx_lo) + 1.0) * (static_cast<double>(by_hi - by_lo) + 1.0);
+  if (!(area <= static_cast<double>(points_.size()))) return scan_all();
   for (std::int64_t bx = bx_lo; bx <= bx_hi; ++bx) {
     // Buckets (bx, by_lo..by_hi) are contiguous in key order.
     auto it = std::lower_bound(keys_.begin(), keys_.end(), key(bx, by_lo));

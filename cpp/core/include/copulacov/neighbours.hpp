@@ -27,7 +27,13 @@ class NeighbourIndex {
 
  private:
   std::int64_t key(std::int64_t bx, std::int64_t by) const { return bx * kStride + by; }
-  static constexpr std::int64_t kStride = std::int64_t{1} << 32;
+  /// A bucket coordinate, clipped to [0, kStride − 1] (NaN to 0): far-out points share the edge bucket, which
+  /// keeps every query exact (the distance test decides) and every key in range.
+  static std::int64_t bucket(double coordinate) {
+    if (!(coordinate > 0.0)) return 0;
+    return coordinate >= static_cast<double>(kStride - 1) ? kStride - 1 : static_cast<std::int64_t>(coordinate);
+  }
+  static constexpr std::int64_t kStride = std::int64_t{1} << 31;
 
   std::vector<Vector2d> points_;
   double bucket_m_ = 1.0;
