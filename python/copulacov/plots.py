@@ -273,9 +273,13 @@ def _title(ax: Axes, text: str, title: str | None) -> None:
     ax.set_title(f"{title} — {text}" if title else text)
 
 
+# Beyond this many entries (large teams) a legend would crowd the axes out of the figure: none is drawn.
+_MAX_LEGEND_ENTRIES = 40
+
+
 def _legend_outside(ax: Axes, n_entries: int, **kwargs: object) -> None:
     """Legend to the right of the axes; several columns when it has many entries."""
-    if n_entries == 0:
+    if n_entries == 0 or n_entries > _MAX_LEGEND_ENTRIES:
         return
     ncol = 1 if n_entries <= 14 else 2
     ax.legend(
@@ -290,6 +294,8 @@ def _legend_outside(ax: Axes, n_entries: int, **kwargs: object) -> None:
 
 def _figure_legend(fig: Figure, ax: Axes, handles: list, side: str, **kwargs: object) -> None:
     """Figure legend right of / below the axes, laid out by constrained layout (matplotlib >= 3.7)."""
+    if len(handles) > _MAX_LEGEND_ENTRIES:
+        return
     try:
         fig.legend(
             handles=handles,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib.util
 import pathlib
 import sys
+import warnings
 from types import ModuleType
 
 import numpy as np
@@ -122,6 +123,15 @@ def _check_outputs(paths: list[pathlib.Path], out_dir: pathlib.Path) -> None:
 def test_plot_run_writes_five_pngs(tmp_path: pathlib.Path, n: int, k: int, s: int, entries: int) -> None:
     run = make_run(n=n, k=k, s=s, entries=entries)
     paths = plots.plot_run(run, tmp_path, title=f"test N={n}")
+    _check_outputs(paths, tmp_path)
+
+
+def test_large_team_figures_keep_their_layout(tmp_path: pathlib.Path) -> None:
+    # 60 robots: a legend entry per robot would squeeze the axes to nothing (matplotlib warns); none is drawn.
+    run = make_run(n=60, k=2, s=21, entries=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)
+        paths = plots.plot_run(run, tmp_path, title="test N=60")
     _check_outputs(paths, tmp_path)
 
 
