@@ -127,11 +127,11 @@ def test_plot_run_writes_five_pngs(tmp_path: pathlib.Path, n: int, k: int, s: in
 
 
 def test_large_team_figures_keep_their_layout(tmp_path: pathlib.Path) -> None:
-    # 60 robots: a legend entry per robot would squeeze the axes to nothing (matplotlib warns); none is drawn.
-    run = make_run(n=60, k=2, s=21, entries=0)
+    # 100 robots: a legend entry per robot would squeeze the axes to nothing (matplotlib warns); none is drawn.
+    run = make_run(n=100, k=2, s=21, entries=0)
     with warnings.catch_warnings():
         warnings.simplefilter("error", UserWarning)
-        paths = plots.plot_run(run, tmp_path, title="test N=60")
+        paths = plots.plot_run(run, tmp_path, title="test N=100")
     _check_outputs(paths, tmp_path)
 
 
