@@ -127,13 +127,9 @@ TeamMaps& TeamMaps::operator=(const TeamMaps& other) {
 }
 
 int TeamMaps::distinct_views() const {
-  int count = 0;
-  for (size_t i = 0; i < views_.size(); ++i) {
-    size_t first = 0;
-    while (views_[first] != views_[i]) ++first;
-    count += first == i;
-  }
-  return count;
+  std::unordered_set<const View*> views;
+  for (const auto& view : views_) views.insert(view.get());
+  return static_cast<int>(views.size());
 }
 
 std::size_t TeamMaps::map_bytes() const {
@@ -206,32 +202,30 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
   }
   // 2. Merge the distinct views within each group into one, which every member then shares. The base is the
   //    view that lacks the fewest robot steps, so a robot rejoining its group replays only its own absence.
-  std::vector<View*> distinct;
+  std::vector<std::shared_ptr<View>> distinct;
   for (const auto& group : groups) {
     distinct.clear();
     for (int i : group) {
-      View* v = views_[static_cast<size_t>(i)].get();
+      const std::shared_ptr<View>& v = views_[static_cast<size_t>(i)];
       if (std::find(distinct.begin(), distinct.end(), v) == distinct.end()) distinct.push_back(v);
     }
     if (distinct.size() < 2) continue;  // the group stayed together: its members already share one view
     std::vector<std::int64_t> freshest(static_cast<size_t>(n), 0);
-    for (const View* v : distinct) {
+    for (const auto& v : distinct) {
       for (int k = 0; k < n; ++k) {
         freshest[static_cast<size_t>(k)] = std::max(freshest[static_cast<size_t>(k)], v->versions[static_cast<size_t>(k)]);
       }
     }
     std::shared_ptr<View> base;
     double least = 0.0;
-    for (int i : group) {
-      const View& v = *views_[static_cast<size_t>(i)];
-      if (base && &v == base.get()) continue;
-      double lacking = 0.0;
+    for (const auto& v : distinct) {
+      double lacking = 0.0;  // the steps v lacks, weighted by the size of their sensing disks
       for (int k = 0; k < n; ++k) {
         const double r = sensors_[static_cast<size_t>(k)].radius_m;
-        lacking += static_cast<double>(freshest[static_cast<size_t>(k)] - v.versions[static_cast<size_t>(k)]) * r * r;
+        lacking += static_cast<double>(freshest[static_cast<size_t>(k)] - v->versions[static_cast<size_t>(k)]) * r * r;
       }
       if (!base || lacking < least) {
-        base = views_[static_cast<size_t>(i)];
+        base = v;
         least = lacking;
       }
     }
