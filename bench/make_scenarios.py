@@ -87,18 +87,10 @@ def scenario_text(
     return "\n".join(lines) + "\n"
 
 
-def write(
-    name: str,
-    description: str,
-    side_m: float,
-    spacing_m: float,
-    robots: int,
-    columns: int,
-    obstacles: int,
-    seed: int,
-) -> Path:
+def write(name: str, description: str, **layout: float) -> Path:
+    """Writes bench/scenarios/NAME.toml; `layout` are scenario_text's remaining arguments."""
     path = HERE / f"{name}.toml"
-    path.write_text(scenario_text(name, description, side_m, spacing_m, robots, columns, obstacles, seed))
+    path.write_text(scenario_text(name, description, **layout))
     return path
 
 
@@ -107,24 +99,24 @@ def main() -> None:
         write(
             "hundred_robots",
             "100 robots, 100 m x 100 m, h = 0.1 m, 20 point obstacles",
-            100.0,
-            0.1,
-            100,
-            10,
-            20,
-            100,
+            side_m=100.0,
+            spacing_m=0.1,
+            robots=100,
+            columns=10,
+            obstacles=20,
+            seed=100,
         )
     )
     print(
         write(
             "five_hundred_robots",
             "500 robots, 300 m x 300 m, h = 0.2 m, 60 point obstacles",
-            300.0,
-            0.2,
-            500,
-            25,
-            60,
-            500,
+            side_m=300.0,
+            spacing_m=0.2,
+            robots=500,
+            columns=25,
+            obstacles=60,
+            seed=500,
         )
     )
 
