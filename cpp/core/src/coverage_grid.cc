@@ -57,6 +57,10 @@ namespace {
 struct FlatValues {
   const double* data;
   double operator[](int cell) const { return data[cell]; }
+  template <class F>
+  void for_each_run(int first, int count, F&& f) const {
+    f(first, count, data + first);
+  }
 };
 
 template <class Values>
@@ -87,62 +91,113 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
     }
     return false;
   };
-  int first_ring = 1;
-  if (blocks) {
-    if (blocks->total() == 0) return result;
-    // The first rings directly: near an uncovered region that is cheaper than bounding every super-block.
-    constexpr int kDirectRings = 8;
-    for (int d = 1; d <= std::min(kDirectRings, max_ring); ++d) {
+  if (!blocks) {
+    for (int d = 1; d <= max_ring; ++d) {
       if (scan_ring(d)) return result;
     }
-    first_ring = kDirectRings + 1;
-    // Least L1 distance from the start cell to any block holding an uncovered cell, skipping super-blocks
-    // whose own bound cannot beat the best block so far.
-    const int size = 1 << UncoveredBlocks::kShift;
-    const int super_size = size << UncoveredBlocks::kSuperShift;
-    auto l1_gap = [&](int lo_i, int hi_i, int lo_j, int hi_j) {
-      return std::max({0, lo_i - x, x - hi_i}) + std::max({0, lo_j - y, y - hi_j});
-    };
-    // Super-blocks in Chebyshev rings around the robot's own: a super-block r rings out is at least
-    // (r − 1)·64 cells away in L1, so the rings stop as soon as that exceeds the best block found.
-    const int per_super = 1 << UncoveredBlocks::kSuperShift;
-    const int sx0 = std::clamp(x, 0, grid.nx - 1) / super_size;
-    const int sy0 = std::clamp(y, 0, grid.ny - 1) / super_size;
-    const int rings = std::max({sx0, blocks->supers_x() - 1 - sx0, sy0, blocks->supers_y() - 1 - sy0});
-    int least = std::numeric_limits<int>::max();
-    auto visit = [&](int sx, int sy) {
-      if (sx < 0 || sy < 0 || sx >= blocks->supers_x() || sy >= blocks->supers_y()) return;
-      if (blocks->super_count(sx, sy) == 0) return;
-      const int bound = l1_gap(sx * super_size, std::min(grid.nx - 1, (sx + 1) * super_size - 1), sy * super_size,
-                               std::min(grid.ny - 1, (sy + 1) * super_size - 1));
-      if (bound >= least) return;
-      for (int by = sy * per_super; by < std::min(blocks->blocks_y(), (sy + 1) * per_super); ++by) {
-        for (int bx = sx * per_super; bx < std::min(blocks->blocks_x(), (sx + 1) * per_super); ++bx) {
-          if (blocks->count(bx, by) == 0) continue;
-          least = std::min(least, l1_gap(bx * size, std::min(grid.nx - 1, bx * size + size - 1), by * size,
-                                         std::min(grid.ny - 1, by * size + size - 1)));
+    return result;
+  }
+  if (blocks->total() == 0) return result;
+  // The first rings directly when the block index says an uncovered cell may lie within them: near an
+  // uncovered region that is cheaper than bounding blocks.
+  constexpr int kDirectRings = 8;
+  const int direct = std::min(kDirectRings, max_ring);
+  if (blocks->any_uncovered(x - direct, x + direct, y - direct, y + direct)) {
+    for (int d = 1; d <= direct; ++d) {
+      if (scan_ring(d)) return result;
+    }
+  }
+  // Farther out, the answer is the uncovered cell of least (ring, place in the ring's scan order) beyond
+  // the direct rings. Only blocks holding uncovered cells can contain it, so visit those, nearest (least L1
+  // bound) first, and stop when a block's bound exceeds the best ring found. Same cell as the ring scan.
+  const int size = 1 << UncoveredBlocks::kShift;
+  const int per_super = 1 << UncoveredBlocks::kSuperShift;
+  const int super_size = size * per_super;
+  auto l1_gap = [&](int lo_i, int hi_i, int lo_j, int hi_j) {
+    return std::max({0, lo_i - x, x - hi_i}) + std::max({0, lo_j - y, y - hi_j});
+  };
+  // Place of offset (di, dj), |di| + |dj| = d ≥ 1, in scan_ring(d): the first loop alternates the edges
+  // (−d + k, −k) and (d − k, k) for k = 0..d, the second (−k, d − k) and (d − k, −k) for k = 1..d − 1.
+  auto place = [](int di, int dj, int d) -> std::int64_t {
+    if (di <= 0 && dj <= 0) return 2 * static_cast<std::int64_t>(-dj);
+    if (di >= 0 && dj >= 0) return 2 * static_cast<std::int64_t>(dj) + 1;
+    if (dj > 0) return 2 * static_cast<std::int64_t>(d + 1) + 2 * static_cast<std::int64_t>(-di - 1);
+    return 2 * static_cast<std::int64_t>(d + 1) + 2 * static_cast<std::int64_t>(-dj - 1) + 1;
+  };
+  const int min_ring = direct + 1;  // no uncovered cell lies in rings 1..direct
+  int best_ring = max_ring;
+  std::int64_t best_place = 0;
+  int best_i = -1;
+  int best_j = -1;
+  auto scan_block = [&](int bx, int by) {
+    for (int j = by * size; j < std::min(grid.ny, by * size + size); ++j) {
+      const int dj = j - y;
+      for (int i = bx * size; i < std::min(grid.nx, bx * size + size); ++i) {
+        const int di = i - x;
+        const int d = std::abs(di) + std::abs(dj);
+        if (d < min_ring || d > best_ring || !(q[grid.index(i, j)] < c_star)) continue;
+        const std::int64_t p = place(di, dj, d);
+        if (best_i < 0 || d < best_ring || p < best_place) {
+          best_ring = d;
+          best_place = p;
+          best_i = i;
+          best_j = j;
         }
       }
-    };
-    for (int r = 0; r <= rings; ++r) {
-      if (static_cast<long long>(std::max(0, r - 1)) * super_size >= least) break;
-      if (r == 0) {
-        visit(sx0, sy0);
-        continue;
-      }
-      for (int sx = sx0 - r; sx <= sx0 + r; ++sx) {
-        visit(sx, sy0 - r);
-        visit(sx, sy0 + r);
-      }
-      for (int sy = sy0 - r + 1; sy <= sy0 + r - 1; ++sy) {
-        visit(sx0 - r, sy);
-        visit(sx0 + r, sy);
+    }
+  };
+  // Super-blocks in Chebyshev rings around the robot's own: a super-block r rings out is at least
+  // (r − 1)·64 cells away in L1, so the rings stop once that exceeds the best ring found.
+  const int sx0 = std::clamp(x, 0, grid.nx - 1) / super_size;
+  const int sy0 = std::clamp(y, 0, grid.ny - 1) / super_size;
+  const int rings = std::max({sx0, blocks->supers_x() - 1 - sx0, sy0, blocks->supers_y() - 1 - sy0});
+  thread_local std::vector<std::pair<int, int>> candidates;  // (L1 bound, block index)
+  candidates.clear();
+  auto visit = [&](int sx, int sy) {
+    if (sx < 0 || sy < 0 || sx >= blocks->supers_x() || sy >= blocks->supers_y()) return;
+    if (blocks->super_count(sx, sy) == 0) return;
+    const int bound = l1_gap(sx * super_size, std::min(grid.nx - 1, (sx + 1) * super_size - 1), sy * super_size,
+                             std::min(grid.ny - 1, (sy + 1) * super_size - 1));
+    if (bound > best_ring) return;
+    for (int by = sy * per_super; by < std::min(blocks->blocks_y(), (sy + 1) * per_super); ++by) {
+      for (int bx = sx * per_super; bx < std::min(blocks->blocks_x(), (sx + 1) * per_super); ++bx) {
+        if (blocks->count(bx, by) == 0) continue;
+        const int gap = l1_gap(bx * size, std::min(grid.nx - 1, bx * size + size - 1), by * size,
+                               std::min(grid.ny - 1, by * size + size - 1));
+        if (gap > best_ring) continue;
+        // A block holding an uncovered cell has one within gap + 2·(size − 1), in a ring ≥ min_ring unless
+        // it is the robot's own cell (ring 0, never scanned; only in the block with gap 0): a bound.
+        if (gap > 0) best_ring = std::min(best_ring, gap + 2 * (size - 1));
+        candidates.emplace_back(gap, bx + by * blocks->blocks_x());
       }
     }
-    first_ring = std::max(first_ring, least);
+  };
+  for (int r = 0; r <= rings; ++r) {
+    if (static_cast<long long>(std::max(0, r - 1)) * super_size >= best_ring) break;  // every block ≥ (r−1)·64 + 1 away
+    if (r == 0) {
+      visit(sx0, sy0);
+      continue;
+    }
+    for (int sx = sx0 - r; sx <= sx0 + r; ++sx) {
+      visit(sx, sy0 - r);
+      visit(sx, sy0 + r);
+    }
+    for (int sy = sy0 - r + 1; sy <= sy0 + r - 1; ++sy) {
+      visit(sx0 - r, sy);
+      visit(sx0 + r, sy);
+    }
   }
-  for (int d = first_ring; d <= max_ring; ++d) {
-    if (scan_ring(d)) return result;
+  // best_ring was an upper bound on the answer's ring; scanning the candidate blocks gives the answer.
+  best_ring = max_ring;
+  std::sort(candidates.begin(), candidates.end());
+  for (const auto& [gap, block] : candidates) {
+    if (gap > best_ring) break;
+    scan_block(block % blocks->blocks_x(), block / blocks->blocks_x());
+  }
+  if (best_i >= 0) {
+    result.point = grid.point(best_i, best_j);
+    result.found = true;
+    result.cell = {best_i, best_j};
   }
   return result;
 }
@@ -230,21 +285,32 @@ NearestUncovered euclidean_search(const GridGeometry& grid, const Values& q, dou
 template <class Values>
 Vector2d direction(const GridGeometry& grid, const Values& q, double c_star, const Vector2d& position, double peak,
                    double sensing_radius, const UncoveredBlocks* blocks) {
-  Vector2d sum = Vector2d::Zero();
   if (blocks) {
     // h′(C* − Q) = 0 on covered cells: a disk without uncovered cells contributes nothing.
     const Eigen::Vector2i lo = grid.nearest_cell(position - Vector2d::Constant(sensing_radius));
     const Eigen::Vector2i hi = grid.nearest_cell(position + Vector2d::Constant(sensing_radius));
-    if (!blocks->any_uncovered(lo.x() - 1, hi.x() + 1, lo.y() - 1, hi.y() + 1)) return sum;
+    if (!blocks->any_uncovered(lo.x() - 1, hi.x() + 1, lo.y() - 1, hi.y() + 1)) return Vector2d::Zero();
   }
-  grid.for_each_in_disk(position, sensing_radius, [&](int cell, double d2, double dx, double dy) {
-    const double weight = coverage_penalty_derivative(c_star - q[cell]);
-    if (weight == 0.0) return;
-    // (x_i − p̃) = −(dx, dy)
-    const double scale = weight * sensing_derivative(d2, peak, sensing_radius);
-    sum -= scale * Vector2d(dx, dy);
+  const double r2 = sensing_radius * sensing_radius;
+  const double slope = -2.0 * peak / (r2 * r2);  // dS/dp = slope·(R̃² − p) inside the disk (sensing_derivative)
+  double sum_x = 0.0;
+  double sum_y = 0.0;
+  grid.for_each_row_in_disk(position, sensing_radius, [&](const GridGeometry::DiskRow& r) {
+    q.for_each_run(r.row + r.i_lo, r.i_hi - r.i_lo + 1, [&](int first, int count, const double* values) {
+      const int i0 = first - r.row;
+      for (int c = 0; c < count; ++c) {
+        const double z = c_star - values[c];
+        if (!(z > 0.0)) continue;  // h′(C* − Q) = 0 on covered cells
+        const double dx = r.dx(i0 + c);
+        const double m = r2 - (dx * dx + r.dy2);
+        // (x_i − p̃) = −(dx, dy); h′(z) = 3z², coverage_penalty_derivative
+        const double scale = 3.0 * z * z * (slope * m);
+        sum_x -= scale * dx;
+        sum_y -= scale * r.dy;
+      }
+    });
   });
-  return 2.0 * grid.cell_area() * sum;
+  return 2.0 * grid.cell_area() * Vector2d(sum_x, sum_y);
 }
 
 template <class Values>
@@ -325,6 +391,28 @@ GridValues CoverageMap::values() const {
   GridValues out(grid_.nx, grid_.ny);
   for (int cell = 0; cell < grid_.cells(); ++cell) out.data()[cell] = values_[cell];
   return out;
+}
+
+void CoverageMap::add_run(int first, int count, const double* increments, double cap) {
+  values_.for_each_run(first, count, [&](int cell0, int n, const double* q) {
+    const double* inc = increments + (cell0 - first);
+    int c = 0;
+    while (c < n && !(q[c] < cap && inc[c] > 0.0)) ++c;  // cells that do not change
+    if (c == n) return;  // nothing to write: a chunk shared with other maps stays shared
+    double* out = values_.writable_run(cell0);
+    Int128 penalty_change = 0;
+    for (; c < n; ++c) {
+      const double old = out[c];
+      if (!(old < cap)) continue;
+      const double value = std::min(old + inc[c], cap);
+      out[c] = value;
+      if (old < c_star_) {  // otherwise covered before and after: error and index are unchanged
+        penalty_change += penalty_fixed(value) - penalty_fixed(old);
+        if (!(value < c_star_)) blocks_.add(cell0 + c, -1);
+      }
+    }
+    penalty_sum_ += penalty_change;
+  });
 }
 
 double CoverageMap::error() const {

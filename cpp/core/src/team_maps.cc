@@ -150,8 +150,10 @@ void TeamMaps::replay(View& destination, int k, std::int64_t from, std::int64_t 
   const auto& history = sensed_[static_cast<size_t>(k)];
   for (std::int64_t s = from; s < to; ++s) {
     const Sensed& step = history[static_cast<size_t>(s)];
-    arithmetic_.for_each_increment(grid_, step.position, sensors_[static_cast<size_t>(k)], step.dt_s,
-                                   [&](int cell, double increment) { add_increment(destination, cell, increment); });
+    arithmetic_.for_each_increment_run(grid_, step.position, sensors_[static_cast<size_t>(k)], step.dt_s,
+                                       [&](int first, int count, const double* increments) {
+                                         destination.map.add_run(first, count, increments, arithmetic_.cap());
+                                       });
   }
 }
 
@@ -184,18 +186,23 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
   }
   views_ = std::move(next);
   if (!pending_.empty()) {
-    // Own sensing and the union in one pass over each disk, in robot order.
+    // Own sensing and the union, one run of cells at a time, in robot order.
     const double c_star = arithmetic_.c_star();
     double* u = union_.data();
     for (int k = 0; k < n; ++k) {
       View& v = *views_[static_cast<size_t>(k)];
-      arithmetic_.for_each_increment(grid_, pending_[static_cast<size_t>(k)], sensors_[static_cast<size_t>(k)],
-                                     pending_dt_s_, [&](int cell, double increment) {
-                                       add_increment(v, cell, increment);
-                                       const bool was_uncovered = u[cell] < c_star;
-                                       u[cell] += increment;
-                                       union_uncovered_ -= was_uncovered && !(u[cell] < c_star);
-                                     });
+      arithmetic_.for_each_increment_run(grid_, pending_[static_cast<size_t>(k)], sensors_[static_cast<size_t>(k)],
+                                         pending_dt_s_, [&](int first, int count, const double* increments) {
+                                           v.map.add_run(first, count, increments, arithmetic_.cap());
+                                           double* row = u + first;
+                                           int newly_covered = 0;
+                                           for (int c = 0; c < count; ++c) {
+                                             const bool was_uncovered = row[c] < c_star;
+                                             row[c] += increments[c];
+                                             newly_covered += was_uncovered && !(row[c] < c_star);
+                                           }
+                                           union_uncovered_ -= newly_covered;
+                                         });
       v.versions[static_cast<size_t>(k)] += 1;
     }
     pending_.clear();

@@ -38,32 +38,65 @@ struct GridGeometry {
     return {static_cast<int>(std::lround(q.x())), static_cast<int>(std::lround(q.y()))};
   }
 
+  /// One row of a sensing disk: the grid points (i, j), i_lo ≤ i ≤ i_hi, of cells row + i, strictly closer
+  /// than the radius to `position`.
+  struct DiskRow {
+    int row;   ///< j·nx
+    int i_lo;
+    int i_hi;  ///< ≥ i_lo
+    double dy;   ///< p̃_y − position_y
+    double dy2;  ///< dy²
+    double origin_x, spacing, position_x;
+    /// p̃_x − position_x of point i.
+    double dx(int i) const { return origin_x + spacing * i - position_x; }
+  };
+
+  /// Calls f(const DiskRow&) for every row of the grid points p̃ strictly closer than `radius` to `position`.
+  /// Sensing, copying and coverage-direction sums all use this one enumeration, so they agree on the support
+  /// of S (27) exactly; a row is contiguous, so kernels walk it as one run of cells.
+  template <class F>
+  void for_each_row_in_disk(const Vector2d& position, double radius, F&& f) const {
+    const double r2 = radius * radius;
+    const double inverse_spacing = 1.0 / spacing;
+    const double gx = (position.x() - origin.x()) * inverse_spacing;
+    const double gy = (position.y() - origin.y()) * inverse_spacing;
+    const double rc = radius * inverse_spacing;
+    // Candidate rows and cells are widened by one against rounding (and truncation toward zero only widens
+    // them further); the exact test dy² < R̃², dx² + dy² < R̃² decides.
+    const int j_lo = std::max(0, static_cast<int>(gy - rc) - 1);
+    const int j_hi = std::min(ny - 1, static_cast<int>(gy + rc) + 1);
+    DiskRow r{0, 0, 0, 0.0, 0.0, origin.x(), spacing, position.x()};
+    auto inside = [&](int i) {
+      const double dx = r.dx(i);
+      return dx * dx + r.dy2 < r2;
+    };
+    for (int j = j_lo; j <= j_hi; ++j) {
+      r.dy = origin.y() + spacing * j - position.y();
+      r.dy2 = r.dy * r.dy;
+      if (!(r.dy2 < r2)) continue;
+      // The row's span, widened, then narrowed by the exact test. The computed squared distance is monotone
+      // in |dx| (rounding is monotone), so the points inside form one run.
+      const double half = std::sqrt(r2 - r.dy2) * inverse_spacing;
+      r.i_lo = std::max(0, static_cast<int>(gx - half) - 1);
+      r.i_hi = std::min(nx - 1, static_cast<int>(gx + half) + 1);
+      while (r.i_lo <= r.i_hi && !inside(r.i_lo)) ++r.i_lo;
+      while (r.i_hi >= r.i_lo && !inside(r.i_hi)) --r.i_hi;
+      if (r.i_lo > r.i_hi) continue;
+      r.row = j * nx;
+      f(static_cast<const DiskRow&>(r));
+    }
+  }
+
   /// Calls f(cell_index, distance_sq, dx, dy) for every grid point p̃ strictly closer than `radius` to
-  /// `position`, with (dx, dy) = p̃ − position. Sensing, copying and coverage-direction sums all use this one
-  /// enumeration, so they agree on the support of S (27) exactly.
+  /// `position`, with (dx, dy) = p̃ − position, row by row (for_each_row_in_disk).
   template <class F>
   void for_each_in_disk(const Vector2d& position, double radius, F&& f) const {
-    const double r2 = radius * radius;
-    const double gx = (position.x() - origin.x()) / spacing;
-    const double gy = (position.y() - origin.y()) / spacing;
-    const double rc = radius / spacing;
-    const int j_lo = std::max(0, static_cast<int>(std::ceil(gy - rc)));
-    const int j_hi = std::min(ny - 1, static_cast<int>(std::floor(gy + rc)));
-    for (int j = j_lo; j <= j_hi; ++j) {
-      const double dy = origin.y() + spacing * j - position.y();
-      const double dy2 = dy * dy;
-      if (dy2 >= r2) continue;
-      // The row's span, widened by one cell against rounding; the exact test below decides.
-      const double half = std::sqrt(r2 - dy2) / spacing;
-      const int i_lo = std::max(0, static_cast<int>(std::ceil(gx - half)) - 1);
-      const int i_hi = std::min(nx - 1, static_cast<int>(std::floor(gx + half)) + 1);
-      const int row = j * nx;
-      for (int i = i_lo; i <= i_hi; ++i) {
-        const double dx = origin.x() + spacing * i - position.x();
-        const double d2 = dx * dx + dy2;
-        if (d2 < r2) f(row + i, d2, dx, dy);
+    for_each_row_in_disk(position, radius, [&](const DiskRow& r) {
+      for (int i = r.i_lo; i <= r.i_hi; ++i) {
+        const double dx = r.dx(i);
+        f(r.row + i, dx * dx + r.dy2, dx, r.dy);
       }
-    }
+    });
   }
 };
 
@@ -181,11 +214,28 @@ class CoverageArithmetic {
   template <class F>
   void for_each_increment(const GridGeometry& grid, const Vector2d& position, const SensorModel& sensor,
                           double dt_s, F&& f) const {
+    for_each_increment_run(grid, position, sensor, dt_s, [&](int first, int count, const double* increments) {
+      for (int c = 0; c < count; ++c) f(first + c, increments[c]);
+    });
+  }
+  /// The same increments a run of consecutive cells at a time: f(first_cell, count, increments), count ≤ kRun.
+  static constexpr int kRun = 128;
+  template <class F>
+  void for_each_increment_run(const GridGeometry& grid, const Vector2d& position, const SensorModel& sensor,
+                              double dt_s, F&& f) const {
     const double r2 = sensor.radius_m * sensor.radius_m;
     const double scale = dt_s * sensor.peak / (r2 * r2);  // dt·S = dt·(M/R̃⁴)(R̃² − p)², eq. (27)
-    grid.for_each_in_disk(position, sensor.radius_m, [&](int cell, double d2, double, double) {
-      const double m = r2 - d2;
-      f(cell, quantize_nonnegative(scale * m * m));  // m > 0 inside the disk
+    double increments[kRun];
+    grid.for_each_row_in_disk(position, sensor.radius_m, [&](const GridGeometry::DiskRow& r) {
+      for (int lo = r.i_lo; lo <= r.i_hi; lo += kRun) {
+        const int count = std::min(kRun, r.i_hi - lo + 1);
+        for (int c = 0; c < count; ++c) {
+          const double dx = r.dx(lo + c);
+          const double m = r2 - (dx * dx + r.dy2);  // > 0 inside the disk
+          increments[c] = quantize_nonnegative(scale * m * m);
+        }
+        f(r.row + lo, count, static_cast<const double*>(increments));
+      }
     });
   }
 
@@ -210,11 +260,18 @@ class ChunkedValues {
 
   double operator[](int cell) const { return chunks_[static_cast<size_t>(cell >> kShift)]->values[cell & (kChunk - 1)]; }
   /// A writable reference to one cell, first duplicating its chunk if another map shares it.
-  double& mutable_at(int cell) {
-    std::shared_ptr<Chunk>& chunk = chunks_[static_cast<size_t>(cell >> kShift)];
-    if (chunk.use_count() != 1) chunk = std::make_shared<Chunk>(*chunk);
-    return chunk->values[cell & (kChunk - 1)];
+  double& mutable_at(int cell) { return writable_chunk(cell >> kShift)[cell & (kChunk - 1)]; }
+  /// Calls f(first, count, values) over the cells [first, first + count), once per chunk they lie in, with
+  /// values[c] the value of cell first + c.
+  template <class F>
+  void for_each_run(int first, int count, F&& f) const {
+    split_runs(first, count, [&](int cell, int n) {
+      f(cell, n, static_cast<const double*>(chunks_[static_cast<size_t>(cell >> kShift)]->values + (cell & (kChunk - 1))));
+    });
   }
+  /// A writable pointer to `cell` and the cells after it in its chunk (one run of for_each_run), first
+  /// duplicating the chunk if another map shares it.
+  double* writable_run(int cell) { return writable_chunk(cell >> kShift) + (cell & (kChunk - 1)); }
   static constexpr std::size_t kChunkBytes = kChunk * sizeof(double);
   /// Adds the addresses of this map's chunks to `chunks` (to count storage shared between maps once).
   template <class Set>
@@ -226,6 +283,20 @@ class ChunkedValues {
   struct Chunk {
     double values[kChunk];
   };
+  double* writable_chunk(int index) {
+    std::shared_ptr<Chunk>& chunk = chunks_[static_cast<size_t>(index)];
+    if (chunk.use_count() != 1) chunk = std::make_shared<Chunk>(*chunk);
+    return chunk->values;
+  }
+  template <class F>
+  static void split_runs(int first, int count, F&& f) {
+    while (count > 0) {
+      const int n = std::min(count, kChunk - (first & (kChunk - 1)));
+      f(first, n);
+      first += n;
+      count -= n;
+    }
+  }
   std::vector<std::shared_ptr<Chunk>> chunks_;
 };
 
@@ -254,6 +325,9 @@ class CoverageMap {
     if (was_uncovered != is_uncovered) blocks_.add(cell, is_uncovered ? 1 : -1);
     penalty_sum_ += penalty_fixed(value) - penalty_fixed(old);
   }
+  /// Adds increments[c] to cell first + c for 0 ≤ c < count, saturating at `cap` ≥ C*; cells already at or
+  /// above cap stay as they are. The same as set(cell, min(value + increment, cap)) cell by cell.
+  void add_run(int first, int count, const double* increments, double cap);
   /// Coverage error (29) of this map.
   double error() const;
   int uncovered_cells() const { return blocks_.total(); }

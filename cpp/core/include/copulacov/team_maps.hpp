@@ -128,11 +128,6 @@ class TeamMaps {
   const View& view(int i) const { return *views_[static_cast<size_t>(i)]; }
   // Adds robot k's increments of its steps [from, to) to `destination`.
   void replay(View& destination, int k, std::int64_t from, std::int64_t to) const;
-  void add_increment(View& v, int cell, double increment) const {
-    const double old = v.map.value(cell);
-    if (old >= arithmetic_.cap()) return;  // saturated: nothing the controller sees changes
-    v.map.set(cell, arithmetic_.add(old, increment));
-  }
 
   GridGeometry grid_;
   CoverageArithmetic arithmetic_;
