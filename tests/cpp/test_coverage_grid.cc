@@ -361,6 +361,30 @@ TEST(CoverageGrid, SearchesOnLargeSparseGridsMatchBruteForce) {
   }
 }
 
+TEST(CoverageGrid, DiamondFarRingsKeepTheScanOrderAndSkipTheOwnCell) {
+  // Past the direct rings the search works on blocks: among uncovered cells on one ring it must still pick
+  // the first in Algorithm 1's order, and an uncovered own cell (ring 0, never scanned) must not count.
+  const GridGeometry g = make_grid({0.0, 0.0}, 0.1, 200, 200);
+  const int x = 100;
+  const int y = 100;
+  const int d = 30;
+  // One cell on each of the four edges of ring d, in pairs the scan visits one after the other, listed in
+  // scan order (SPEC [R9]), then one on ring d + 1.
+  const std::vector<Eigen::Vector2i> offsets{{-d + 5, -5}, {d - 5, 5}, {-4, d - 4}, {d - 4, -4}, {0, d + 1}};
+  for (size_t first = 0; first < offsets.size(); ++first) {
+    GridValues q = GridValues::Constant(g.nx, g.ny, 2.0);
+    q(x, y) = 0.0;  // the robot's own cell
+    for (size_t k = first; k < offsets.size(); ++k) q(x + offsets[k].x(), y + offsets[k].y()) = 0.0;
+    const UncoveredBlocks blocks(g, q, 1.0);
+    const NearestUncovered got =
+        find_nearest_uncovered(g, q, 1.0, g.point(x, y), 40.0, {0.0, 0.0}, NearestUncoveredMethod::kDiamond, &blocks);
+    SCOPED_TRACE(::testing::Message() << "cells from " << first);
+    ASSERT_TRUE(got.found);
+    EXPECT_EQ(got.cell, Eigen::Vector2i(x + offsets[first].x(), y + offsets[first].y()));
+    expect_same(got, diamond_reference(g, q, 1.0, g.point(x, y), 40.0, {0.0, 0.0}), "against the ring scan");
+  }
+}
+
 TEST(CoverageGrid, EuclideanTieTakesLowestCellIndex) {
   const GridGeometry g = make_grid({0.0, 0.0}, 0.5, 9, 9);
   GridValues q = GridValues::Constant(9, 9, 1.0);
