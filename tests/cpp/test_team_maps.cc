@@ -386,7 +386,7 @@ namespace {
 
 TEST(CoverageMap, CopiesShareChunksUntilWritten) {
   GridGeometry grid = test_grid();
-  grid.nx = grid.ny = 200;  // 40 000 cells: ten chunks
+  grid.nx = grid.ny = 200;  // 7 × 7 tiles of 32 × 32 cells
   CoverageMap original(grid, kCStar);
   for (int cell = 0; cell < grid.cells(); cell += 7) original.set(cell, 0.25);
   const GridValues before = original.values();
@@ -401,14 +401,14 @@ TEST(CoverageMap, CopiesShareChunksUntilWritten) {
   std::unordered_set<const void*> chunks;
   original.chunks().collect(chunks);
   copy.chunks().collect(chunks);
-  // The original wrote all ten chunks; the copy then duplicated the two it wrote (0 and 9), after which the
-  // original's chunk 0 was its own again and cell 6 was written in place.
-  EXPECT_EQ(chunks.size(), 10u + 2u);
+  // The original wrote all 49 tiles; the copy then duplicated the two it wrote (the first and the last),
+  // after which the original's first tile was its own again and cell 6 was written in place.
+  EXPECT_EQ(chunks.size(), 49u + 2u);
 }
 
 TEST(TeamMaps, SeparatedViewsHoldOnlyWhatTheySensedApart) {
   GridGeometry grid = test_grid();
-  grid.nx = grid.ny = 400;  // 160 000 cells, 40 chunks a map
+  grid.nx = grid.ny = 400;  // 160 000 cells, 13 × 13 tiles a map
   const std::vector<SensorModel> sensors(4, SensorModel{1.0, 0.3});
   TeamMaps dut(grid, kCStar, sensors);
   const std::vector<Vector2d> positions{{5.0, 5.0}, {5.2, 5.0}, {30.0, 30.0}, {30.2, 30.0}};
@@ -422,9 +422,10 @@ TEST(TeamMaps, SeparatedViewsHoldOnlyWhatTheySensedApart) {
     dut.share({{0, 1}, {2, 3}});  // two groups apart: two views
   }
   EXPECT_EQ(dut.distinct_views(), 2);
-  // Two full grids would be 2 × 40 chunks. Unsensed chunks are one shared zero chunk, and each group's view
-  // holds only the chunks around the cells sensed (a few per robot site), plus those they still share.
-  EXPECT_LE(dut.map_bytes(), 12 * ChunkedValues::kChunkBytes);
+  // Two full grids would be 2 × 169 tiles. Unsensed tiles are one shared zero tile, and each group's view
+  // holds only the tiles around the cells sensed (at most four per robot site), plus those they still share:
+  // both sites' tiles as sensed together, and each group's own copies of its site's tiles.
+  EXPECT_LE(dut.map_bytes(), (1 + 2 * 4 + 2 * 4) * ChunkedValues::kChunkBytes);
   EXPECT_GT(dut.map_bytes(), 2 * ChunkedValues::kChunkBytes);
 }
 

@@ -56,10 +56,11 @@ namespace {
 // Read access to a flat array of Q values by cell index (the other accessor is ChunkedValues).
 struct FlatValues {
   const double* data;
-  double operator[](int cell) const { return data[cell]; }
+  int nx;
+  double operator()(int i, int j) const { return data[i + j * nx]; }
   template <class F>
-  void for_each_run(int first, int count, F&& f) const {
-    f(first, count, data + first);
+  void for_each_run(int i_lo, int j, int count, F&& f) const {
+    f(i_lo, count, data + i_lo + j * nx);
   }
 };
 
@@ -74,7 +75,7 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
   const int y = start.y();
   const int max_ring = ring_count(d_max, grid.spacing);
   auto uncovered = [&](int i, int j) {
-    if (!grid.contains(i, j) || !(q[grid.index(i, j)] < c_star)) return false;
+    if (!grid.contains(i, j) || !(q(i, j) < c_star)) return false;
     result.point = grid.point(i, j);
     result.found = true;
     result.cell = {i, j};
@@ -135,7 +136,7 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
       for (int i = bx * size; i < std::min(grid.nx, bx * size + size); ++i) {
         const int di = i - x;
         const int d = std::abs(di) + std::abs(dj);
-        if (d < min_ring || d > best_ring || !(q[grid.index(i, j)] < c_star)) continue;
+        if (d < min_ring || d > best_ring || !(q(i, j) < c_star)) continue;
         const std::int64_t p = place(di, dj, d);
         if (best_i < 0 || d < best_ring || p < best_place) {
           best_ring = d;
@@ -215,7 +216,7 @@ NearestUncovered euclidean_search(const GridGeometry& grid, const Values& q, dou
   int best_cell = -1;
   auto consider = [&](int i, int j) {
     const int cell = grid.index(i, j);
-    if (!(q[cell] < c_star)) return;
+    if (!(q(i, j) < c_star)) return;
     const double d2 = (grid.point(i, j) - position).squaredNorm();
     if (d2 > limit_sq) return;
     if (d2 < best_sq || (d2 == best_sq && cell < best_cell)) {
@@ -296,8 +297,7 @@ Vector2d direction(const GridGeometry& grid, const Values& q, double c_star, con
   double sum_x = 0.0;
   double sum_y = 0.0;
   grid.for_each_row_in_disk(position, sensing_radius, [&](const GridGeometry::DiskRow& r) {
-    q.for_each_run(r.row + r.i_lo, r.i_hi - r.i_lo + 1, [&](int first, int count, const double* values) {
-      const int i0 = first - r.row;
+    q.for_each_run(r.i_lo, r.j, r.i_hi - r.i_lo + 1, [&](int i0, int count, const double* values) {
       for (int c = 0; c < count; ++c) {
         const double z = c_star - values[c];
         if (!(z > 0.0)) continue;  // h′(C* − Q) = 0 on covered cells
@@ -345,7 +345,7 @@ double initial_coverage_error(const GridGeometry& grid, double c_star) {
 Vector2d coverage_direction(const GridGeometry& grid, const GridValues& values, double c_star,
                             const Vector2d& position, double peak, double sensing_radius,
                             const UncoveredBlocks* blocks) {
-  return direction(grid, FlatValues{values.data()}, c_star, position, peak, sensing_radius, blocks);
+  return direction(grid, FlatValues{values.data(), grid.nx}, c_star, position, peak, sensing_radius, blocks);
 }
 
 Vector2d coverage_direction(const CoverageMap& map, const Vector2d& position, double peak, double sensing_radius) {
@@ -355,7 +355,7 @@ Vector2d coverage_direction(const CoverageMap& map, const Vector2d& position, do
 NearestUncovered find_nearest_uncovered(const GridGeometry& grid, const GridValues& values, double c_star,
                                         const Vector2d& position, double d_max, const Vector2d& centroid,
                                         NearestUncoveredMethod method, const UncoveredBlocks* blocks) {
-  return nearest(grid, FlatValues{values.data()}, c_star, position, d_max, centroid, method, blocks);
+  return nearest(grid, FlatValues{values.data(), grid.nx}, c_star, position, d_max, centroid, method, blocks);
 }
 
 NearestUncovered find_nearest_uncovered(const CoverageMap& map, const Vector2d& position, double d_max,
@@ -372,16 +372,17 @@ CoverageArithmetic::CoverageArithmetic(double c_star) : c_star_(c_star) {
   magic_ = 1.5 * std::ldexp(quantum_, 52);
 }
 
-ChunkedValues::ChunkedValues(int cells, double fill) {
-  const auto chunk = std::make_shared<Chunk>();
-  std::fill(std::begin(chunk->values), std::end(chunk->values), fill);
-  chunks_.assign(static_cast<size_t>((cells + kChunk - 1) >> kShift), chunk);  // one shared chunk to start
+ChunkedValues::ChunkedValues(int nx, int ny, double fill)
+    : nx_(nx), tiles_x_(static_cast<std::size_t>((nx + kTile - 1) >> kTileShift)) {
+  const auto t = std::make_shared<Tile>();
+  std::fill(std::begin(t->values), std::end(t->values), fill);
+  tiles_.assign(tiles_x_ * static_cast<std::size_t>((ny + kTile - 1) >> kTileShift), t);  // one shared tile to start
 }
 
 CoverageMap::CoverageMap(const GridGeometry& grid, double c_star)
     : grid_(grid),
       c_star_(c_star),
-      values_(grid.cells(), 0.0),
+      values_(grid.nx, grid.ny, 0.0),
       blocks_(grid, GridValues::Zero(grid.nx, grid.ny), c_star) {
   inverse_c_star_ = 1.0 / c_star;
   penalty_sum_ = static_cast<Int128>(penalty_fixed(0.0)) * grid.cells();
@@ -389,26 +390,32 @@ CoverageMap::CoverageMap(const GridGeometry& grid, double c_star)
 
 GridValues CoverageMap::values() const {
   GridValues out(grid_.nx, grid_.ny);
-  for (int cell = 0; cell < grid_.cells(); ++cell) out.data()[cell] = values_[cell];
+  for (int j = 0; j < grid_.ny; ++j) {
+    values_.for_each_run(0, j, grid_.nx, [&](int i0, int count, const double* q) {
+      std::copy(q, q + count, out.data() + grid_.index(i0, j));
+    });
+  }
   return out;
 }
 
-void CoverageMap::add_run(int first, int count, const double* increments, double cap) {
-  values_.for_each_run(first, count, [&](int cell0, int n, const double* q) {
-    const double* inc = increments + (cell0 - first);
-    int c = 0;
-    while (c < n && !(q[c] < cap && inc[c] > 0.0)) ++c;  // cells that do not change
-    if (c == n) return;  // nothing to write: a chunk shared with other maps stays shared
-    double* out = values_.writable_run(cell0);
+void CoverageMap::add_run(int i_lo, int j, int count, const double* increments, double cap) {
+  values_.for_each_run(i_lo, j, count, [&](int i0, int n, const double* q) {
+    const double* inc = increments + (i0 - i_lo);
+    if (values_.shared_run(i0, j)) {
+      int c = 0;
+      while (c < n && !(q[c] < cap && inc[c] > 0.0)) ++c;  // cells that do not change
+      if (c == n) return;  // nothing to write: a tile shared with other maps stays shared
+    }
+    double* out = values_.writable_run(i0, j);
     Int128 penalty_change = 0;
-    for (; c < n; ++c) {
+    for (int c = 0; c < n; ++c) {
       const double old = out[c];
       if (!(old < cap)) continue;
       const double value = std::min(old + inc[c], cap);
       out[c] = value;
       if (old < c_star_) {  // otherwise covered before and after: error and index are unchanged
         penalty_change += penalty_fixed(value) - penalty_fixed(old);
-        if (!(value < c_star_)) blocks_.add(cell0 + c, -1);
+        if (!(value < c_star_)) blocks_.add(grid_.index(i0 + c, j), -1);
       }
     }
     penalty_sum_ += penalty_change;

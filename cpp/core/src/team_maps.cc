@@ -151,8 +151,8 @@ void TeamMaps::replay(View& destination, int k, std::int64_t from, std::int64_t 
   for (std::int64_t s = from; s < to; ++s) {
     const Sensed& step = history[static_cast<size_t>(s)];
     arithmetic_.for_each_increment_run(grid_, step.position, sensors_[static_cast<size_t>(k)], step.dt_s,
-                                       [&](int first, int count, const double* increments) {
-                                         destination.map.add_run(first, count, increments, arithmetic_.cap());
+                                       [&](int i0, int j, int count, const double* increments) {
+                                         destination.map.add_run(i0, j, count, increments, arithmetic_.cap());
                                        });
   }
 }
@@ -192,9 +192,9 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
     for (int k = 0; k < n; ++k) {
       View& v = *views_[static_cast<size_t>(k)];
       arithmetic_.for_each_increment_run(grid_, pending_[static_cast<size_t>(k)], sensors_[static_cast<size_t>(k)],
-                                         pending_dt_s_, [&](int first, int count, const double* increments) {
-                                           v.map.add_run(first, count, increments, arithmetic_.cap());
-                                           double* row = u + first;
+                                         pending_dt_s_, [&](int i0, int j, int count, const double* increments) {
+                                           v.map.add_run(i0, j, count, increments, arithmetic_.cap());
+                                           double* row = u + grid_.index(i0, j);
                                            int newly_covered = 0;
                                            for (int c = 0; c < count; ++c) {
                                              const bool was_uncovered = row[c] < c_star;

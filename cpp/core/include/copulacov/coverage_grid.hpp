@@ -41,6 +41,7 @@ struct GridGeometry {
   /// One row of a sensing disk: the grid points (i, j), i_lo ≤ i ≤ i_hi, of cells row + i, strictly closer
   /// than the radius to `position`.
   struct DiskRow {
+    int j;
     int row;   ///< j·nx
     int i_lo;
     int i_hi;  ///< ≥ i_lo
@@ -65,7 +66,7 @@ struct GridGeometry {
     // them further); the exact test dy² < R̃², dx² + dy² < R̃² decides.
     const int j_lo = std::max(0, static_cast<int>(gy - rc) - 1);
     const int j_hi = std::min(ny - 1, static_cast<int>(gy + rc) + 1);
-    DiskRow r{0, 0, 0, 0.0, 0.0, origin.x(), spacing, position.x()};
+    DiskRow r{0, 0, 0, 0, 0.0, 0.0, origin.x(), spacing, position.x()};
     auto inside = [&](int i) {
       const double dx = r.dx(i);
       return dx * dx + r.dy2 < r2;
@@ -82,6 +83,7 @@ struct GridGeometry {
       while (r.i_lo <= r.i_hi && !inside(r.i_lo)) ++r.i_lo;
       while (r.i_hi >= r.i_lo && !inside(r.i_hi)) --r.i_hi;
       if (r.i_lo > r.i_hi) continue;
+      r.j = j;
       r.row = j * nx;
       f(static_cast<const DiskRow&>(r));
     }
@@ -214,11 +216,13 @@ class CoverageArithmetic {
   template <class F>
   void for_each_increment(const GridGeometry& grid, const Vector2d& position, const SensorModel& sensor,
                           double dt_s, F&& f) const {
-    for_each_increment_run(grid, position, sensor, dt_s, [&](int first, int count, const double* increments) {
+    for_each_increment_run(grid, position, sensor, dt_s, [&](int i0, int j, int count, const double* increments) {
+      const int first = grid.index(i0, j);
       for (int c = 0; c < count; ++c) f(first + c, increments[c]);
     });
   }
-  /// The same increments a run of consecutive cells at a time: f(first_cell, count, increments), count ≤ kRun.
+  /// The same increments a run of consecutive cells of one row at a time: f(i0, j, count, increments) for the
+  /// cells (i0 + c, j), 0 ≤ c < count ≤ kRun.
   static constexpr int kRun = 128;
   template <class F>
   void for_each_increment_run(const GridGeometry& grid, const Vector2d& position, const SensorModel& sensor,
@@ -234,7 +238,7 @@ class CoverageArithmetic {
           const double m = r2 - (dx * dx + r.dy2);  // > 0 inside the disk
           increments[c] = quantize_nonnegative(scale * m * m);
         }
-        f(r.row + lo, count, static_cast<const double*>(increments));
+        f(lo, r.j, count, static_cast<const double*>(increments));
       }
     });
   }
@@ -246,58 +250,72 @@ class CoverageArithmetic {
   double magic_;  // 1.5·2⁵²·q
 };
 
-/// Q values by cell index in copy-on-write chunks of 4096 cells: copying a map copies chunk pointers, and
-/// a chunk is duplicated only when one of its sharers first writes to it. Robots whose views separate (the
-/// simulator's TeamMaps) therefore share every chunk neither has sensed since, and a split costs a pointer
-/// table, not a grid.
+/// Q values of an nx × ny grid in copy-on-write square tiles of 32 × 32 cells: copying a map copies tile
+/// pointers, and a tile is duplicated only when one of its sharers first writes to it. Robots whose views
+/// separate (the simulator's TeamMaps) therefore share every tile neither has sensed since, and a split costs
+/// a pointer table, not a grid. A sensing disk lies in a few tiles (one to four for a disk up to 32 cells
+/// across), so a write after a split duplicates little, and each of its rows is one or two runs of
+/// consecutive values.
 class ChunkedValues {
  public:
-  static constexpr int kShift = 12;
-  static constexpr int kChunk = 1 << kShift;
+  static constexpr int kTileShift = 5;
+  static constexpr int kTile = 1 << kTileShift;  ///< cells along a tile's side
+  static constexpr int kTileCells = kTile * kTile;
+  static constexpr std::size_t kChunkBytes = kTileCells * sizeof(double);
 
   ChunkedValues() = default;
-  ChunkedValues(int cells, double fill);
+  ChunkedValues(int nx, int ny, double fill);
 
-  double operator[](int cell) const { return chunks_[static_cast<size_t>(cell >> kShift)]->values[cell & (kChunk - 1)]; }
-  /// A writable reference to one cell, first duplicating its chunk if another map shares it.
-  double& mutable_at(int cell) { return writable_chunk(cell >> kShift)[cell & (kChunk - 1)]; }
-  /// Calls f(first, count, values) over the cells [first, first + count), once per chunk they lie in, with
-  /// values[c] the value of cell first + c.
+  /// Q at grid point (i, j).
+  double operator()(int i, int j) const { return tile(i, j)->values[offset(i, j)]; }
+  /// Q at cell index i + j·nx.
+  double operator[](int cell) const { return (*this)(cell % nx_, cell / nx_); }
+  /// A writable reference to one cell, first duplicating its tile if another map shares it.
+  double& mutable_at(int cell) {
+    const int i = cell % nx_;
+    const int j = cell / nx_;
+    return writable_tile(i, j)[offset(i, j)];
+  }
+  /// Calls f(i0, n, values) over the cells (i, j), i_lo ≤ i < i_lo + count, of row j, once per tile they lie in
+  /// (so n ≤ kTile), with values[c] the value of cell (i0 + c, j).
   template <class F>
-  void for_each_run(int first, int count, F&& f) const {
-    split_runs(first, count, [&](int cell, int n) {
-      f(cell, n, static_cast<const double*>(chunks_[static_cast<size_t>(cell >> kShift)]->values + (cell & (kChunk - 1))));
-    });
-  }
-  /// A writable pointer to `cell` and the cells after it in its chunk (one run of for_each_run), first
-  /// duplicating the chunk if another map shares it.
-  double* writable_run(int cell) { return writable_chunk(cell >> kShift) + (cell & (kChunk - 1)); }
-  static constexpr std::size_t kChunkBytes = kChunk * sizeof(double);
-  /// Adds the addresses of this map's chunks to `chunks` (to count storage shared between maps once).
-  template <class Set>
-  void collect(Set& chunks) const {
-    for (const auto& chunk : chunks_) chunks.insert(chunk.get());
-  }
-
- private:
-  struct Chunk {
-    double values[kChunk];
-  };
-  double* writable_chunk(int index) {
-    std::shared_ptr<Chunk>& chunk = chunks_[static_cast<size_t>(index)];
-    if (chunk.use_count() != 1) chunk = std::make_shared<Chunk>(*chunk);
-    return chunk->values;
-  }
-  template <class F>
-  static void split_runs(int first, int count, F&& f) {
+  void for_each_run(int i_lo, int j, int count, F&& f) const {
+    int i = i_lo;
     while (count > 0) {
-      const int n = std::min(count, kChunk - (first & (kChunk - 1)));
-      f(first, n);
-      first += n;
+      const int n = std::min(count, kTile - (i & (kTile - 1)));
+      f(i, n, static_cast<const double*>(tile(i, j)->values + offset(i, j)));
+      i += n;
       count -= n;
     }
   }
-  std::vector<std::shared_ptr<Chunk>> chunks_;
+  /// Whether another map shares the tile of cell (i, j).
+  bool shared_run(int i, int j) const { return tiles_[tile_index(i, j)].use_count() != 1; }
+  /// A writable pointer to cell (i, j) and the cells after it in its tile row (one run of for_each_run),
+  /// first duplicating the tile if another map shares it.
+  double* writable_run(int i, int j) { return writable_tile(i, j) + offset(i, j); }
+  /// Adds the addresses of this map's tiles to `chunks` (to count storage shared between maps once).
+  template <class Set>
+  void collect(Set& chunks) const {
+    for (const auto& t : tiles_) chunks.insert(t.get());
+  }
+
+ private:
+  struct Tile {
+    double values[kTileCells];
+  };
+  static int offset(int i, int j) { return (i & (kTile - 1)) + ((j & (kTile - 1)) << kTileShift); }
+  std::size_t tile_index(int i, int j) const {
+    return static_cast<std::size_t>(i >> kTileShift) + static_cast<std::size_t>(j >> kTileShift) * tiles_x_;
+  }
+  const Tile* tile(int i, int j) const { return tiles_[tile_index(i, j)].get(); }
+  double* writable_tile(int i, int j) {
+    std::shared_ptr<Tile>& t = tiles_[tile_index(i, j)];
+    if (t.use_count() != 1) t = std::make_shared<Tile>(*t);
+    return t->values;
+  }
+  int nx_ = 0;
+  std::size_t tiles_x_ = 0;
+  std::vector<std::shared_ptr<Tile>> tiles_;
 };
 
 /// One robot's map Q_i with its coverage error and uncovered-cell index kept up to date cell by cell.
@@ -325,9 +343,9 @@ class CoverageMap {
     if (was_uncovered != is_uncovered) blocks_.add(cell, is_uncovered ? 1 : -1);
     penalty_sum_ += penalty_fixed(value) - penalty_fixed(old);
   }
-  /// Adds increments[c] to cell first + c for 0 ≤ c < count, saturating at `cap` ≥ C*; cells already at or
+  /// Adds increments[c] to cell (i_lo + c, j) for 0 ≤ c < count, saturating at `cap` ≥ C*; cells already at or
   /// above cap stay as they are. The same as set(cell, min(value + increment, cap)) cell by cell.
-  void add_run(int first, int count, const double* increments, double cap);
+  void add_run(int i_lo, int j, int count, const double* increments, double cap);
   /// Coverage error (29) of this map.
   double error() const;
   int uncovered_cells() const { return blocks_.total(); }
