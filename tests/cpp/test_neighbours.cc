@@ -62,19 +62,25 @@ TEST(NeighbourIndex, ExtremeCoordinatesAndBucketsStayExact) {
   // Far-out, infinite and NaN positions (a fuzzed scenario can make them) and absurd bucket sizes: no
   // overflow, and the same answers as brute force.
   const double inf = std::numeric_limits<double>::infinity();
-  const std::vector<Vector2d> points{{0.0, 0.0},   {1e300, 1.0},  {-1e300, -1e300}, {inf, 0.0},
-                                     {2.0, -inf},  {std::nan(""), 1.0}, {1.0, 1.0}, {1e-300, 0.0}};
-  for (double bucket : {1e-300, 1e-9, 1.0, 1e300, inf, std::nan("")}) {
-    const NeighbourIndex dut(points, bucket);
-    for (const Vector2d& center : {Vector2d(0.0, 0.0), Vector2d(1e300, 1.0), Vector2d(-inf, 0.0)}) {
-      for (double radius : {0.0, 1.5, 1e301, inf}) {
-        std::vector<int> got;
-        dut.within(center, radius, got);
-        std::vector<int> want;
-        for (int j = 0; j < static_cast<int>(points.size()); ++j) {
-          if ((points[static_cast<size_t>(j)] - center).squaredNorm() <= radius * radius) want.push_back(j);
+  const std::vector<Vector2d> with_non_finite{{0.0, 0.0},   {1e300, 1.0},  {-1e300, -1e300}, {inf, 0.0},
+                                              {2.0, -inf},  {std::nan(""), 1.0}, {1.0, 1.0}, {1e-300, 0.0}};
+  // Finite but far apart, with a cluster: the buckets must widen without losing anyone.
+  std::vector<Vector2d> finite{{0.0, 0.0}, {1e300, 1.0}, {-1e300, -1e300}, {1e-300, 0.0}, {1.0, 1.0}};
+  for (int k = 0; k < 12; ++k) finite.emplace_back(0.1 * k, -0.05 * k);
+  for (const auto& points : {with_non_finite, finite}) {
+    for (double bucket : {1e-300, 1e-9, 1.0, 1e300, inf, std::nan("")}) {
+      const NeighbourIndex dut(points, bucket);
+      for (const Vector2d& center :
+           {Vector2d(0.0, 0.0), Vector2d(1e300, 1.0), Vector2d(-inf, 0.0), Vector2d(0.5, -0.25)}) {
+        for (double radius : {0.0, 1.5, 1e301, inf}) {
+          std::vector<int> got;
+          dut.within(center, radius, got);
+          std::vector<int> want;
+          for (int j = 0; j < static_cast<int>(points.size()); ++j) {
+            if ((points[static_cast<size_t>(j)] - center).squaredNorm() <= radius * radius) want.push_back(j);
+          }
+          EXPECT_EQ(got, want) << "bucket " << bucket << " radius " << radius;
         }
-        EXPECT_EQ(got, want) << "bucket " << bucket << " radius " << radius;
       }
     }
   }

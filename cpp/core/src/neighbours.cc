@@ -6,58 +6,88 @@
 
 namespace copulacov {
 
-NeighbourIndex::NeighbourIndex(const std::vector<Vector2d>& points, double bucket_m)
-    : points_(points), bucket_m_(bucket_m > 0.0 && std::isfinite(bucket_m) ? bucket_m : 1.0) {
-  if (points_.empty()) return;
-  origin_ = points_.front();
-  for (const Vector2d& p : points_) origin_ = origin_.cwiseMin(p);
+NeighbourIndex::NeighbourIndex(const std::vector<Vector2d>& points, double bucket_m) : points_(points) {
   const size_t n = points_.size();
-  std::vector<std::int64_t> point_key(n);
-  for (size_t j = 0; j < n; ++j) {
-    const Vector2d q = (points_[j] - origin_) / bucket_m_;
-    point_key[j] = key(bucket(q.x()), bucket(q.y()));
+  if (n < 8) return;  // a few points: scanning them all is cheapest
+  Vector2d lo = points_.front();
+  Vector2d hi = points_.front();
+  for (const Vector2d& p : points_) {
+    if (!std::isfinite(p.x()) || !std::isfinite(p.y())) return;  // unbucketed: queries scan every point
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
   }
+  // At most about four buckets per point (and 64 in all): a wider spread gets wider buckets. Any bucket size
+  // gives the same answers; the distance test decides.
+  const double limit = std::max(64.0, 4.0 * static_cast<double>(n));
+  const Vector2d extent = hi - lo;
+  double bucket = bucket_m > 0.0 && std::isfinite(bucket_m) ? bucket_m : 1.0;
+  auto count = [&](double b) { return (std::floor(extent.x() / b) + 1.0) * (std::floor(extent.y() / b) + 1.0); };
+  if (!(count(bucket) <= limit)) bucket = std::max(extent.x(), extent.y()) / (std::sqrt(limit) - 1.0);
+  while (!(count(bucket) <= limit)) bucket *= 1.25;  // rounding, or a zero extent on one axis
+  if (!(bucket > 0.0) || !std::isfinite(bucket)) return;
+  bucketed_ = true;
+  bucket_m_ = bucket;
+  origin_ = lo;
+  buckets_x_ = static_cast<int>(std::floor(extent.x() / bucket)) + 1;
+  buckets_y_ = static_cast<int>(std::floor(extent.y() / bucket)) + 1;
+  auto bucket_of = [&](const Vector2d& p) {
+    const int bx = std::min(buckets_x_ - 1, static_cast<int>((p.x() - origin_.x()) / bucket_m_));
+    const int by = std::min(buckets_y_ - 1, static_cast<int>((p.y() - origin_.y()) / bucket_m_));
+    return bx * buckets_y_ + by;
+  };
+  // Counting sort by bucket, stable: ascending point index within a bucket.
+  start_.assign(static_cast<size_t>(buckets_x_) * static_cast<size_t>(buckets_y_) + 1, 0);
+  for (const Vector2d& p : points_) ++start_[static_cast<size_t>(bucket_of(p)) + 1];
+  for (size_t b = 1; b < start_.size(); ++b) start_[b] += start_[b - 1];
   order_.resize(n);
-  std::iota(order_.begin(), order_.end(), 0);
-  std::sort(order_.begin(), order_.end(), [&](int a, int b) {
-    return point_key[static_cast<size_t>(a)] != point_key[static_cast<size_t>(b)]
-               ? point_key[static_cast<size_t>(a)] < point_key[static_cast<size_t>(b)]
-               : a < b;
-  });
-  keys_.resize(n);
-  for (size_t e = 0; e < n; ++e) keys_[e] = point_key[static_cast<size_t>(order_[e])];
+  std::vector<int> next(start_.begin(), start_.end() - 1);
+  for (size_t j = 0; j < n; ++j) order_[static_cast<size_t>(next[static_cast<size_t>(bucket_of(points_[j]))]++)] = static_cast<int>(j);
+}
+
+void NeighbourIndex::scan_all(const Vector2d& center, double r2, std::vector<int>& out) const {
+  for (int j = 0; j < size(); ++j) {
+    if ((points_[static_cast<size_t>(j)] - center).squaredNorm() <= r2) out.push_back(j);
+  }
 }
 
 void NeighbourIndex::within(const Vector2d& center, double radius, std::vector<int>& out) const {
   out.clear();
   if (points_.empty() || !(radius >= 0.0)) return;
   const double r2 = radius * radius;
-  auto scan_all = [&] {
-    for (int j = 0; j < size(); ++j) {
-      if ((points_[static_cast<size_t>(j)] - center).squaredNorm() <= r2) out.push_back(j);
-    }
-  };
-  if (!std::isfinite(r2) || !std::isfinite(center.x()) || !std::isfinite(center.y())) return scan_all();
+  if (!bucketed_ || !std::isfinite(r2) || !std::isfinite(center.x()) || !std::isfinite(center.y())) {
+    return scan_all(center, r2, out);
+  }
+  // Bucket range of the query box, widened by one bucket against rounding and clipped to the buckets (every
+  // point lies inside them).
   const Vector2d lo = (center - origin_).array() - radius;
   const Vector2d hi = (center - origin_).array() + radius;
-  if (hi.x() < 0.0 || hi.y() < 0.0) return;
-  const std::int64_t bx_lo = bucket(lo.x() / bucket_m_);
-  const std::int64_t by_lo = bucket(lo.y() / bucket_m_);
-  const std::int64_t bx_hi = bucket(hi.x() / bucket_m_);
-  const std::int64_t by_hi = bucket(hi.y() / bucket_m_);
+  auto bucket = [&](double c, int buckets) {
+    return c <= 0.0 ? 0 : c >= buckets * bucket_m_ ? buckets : static_cast<int>(c / bucket_m_);
+  };
+  const int bx_lo = std::max(0, bucket(lo.x(), buckets_x_) - 1);
+  const int by_lo = std::max(0, bucket(lo.y(), buckets_y_) - 1);
+  const int bx_hi = std::min(buckets_x_ - 1, bucket(hi.x(), buckets_x_) + 1);
+  const int by_hi = std::min(buckets_y_ - 1, bucket(hi.y(), buckets_y_) + 1);
+  if (bx_lo > bx_hi || by_lo > by_hi) return;
   // A query much wider than the buckets scans every point instead.
-  const double area = (static_cast<double>(bx_hi - bx_lo) + 1.0) * (static_cast<double>(by_hi - by_lo) + 1.0);
-  if (!(area <= static_cast<double>(points_.size()))) return scan_all();
-  for (std::int64_t bx = bx_lo; bx <= bx_hi; ++bx) {
-    // Buckets (bx, by_lo..by_hi) are contiguous in key order.
-    auto it = std::lower_bound(keys_.begin(), keys_.end(), key(bx, by_lo));
-    const std::int64_t last = key(bx, by_hi);
-    for (; it != keys_.end() && *it <= last; ++it) {
-      const int j = order_[static_cast<size_t>(it - keys_.begin())];
+  if ((bx_hi - bx_lo + 1.0) * (by_hi - by_lo + 1.0) > static_cast<double>(points_.size())) {
+    return scan_all(center, r2, out);
+  }
+  for (int bx = bx_lo; bx <= bx_hi; ++bx) {
+    // Buckets (bx, by_lo..by_hi) are contiguous.
+    const int column = bx * buckets_y_;
+    for (int e = start_[static_cast<size_t>(column + by_lo)]; e < start_[static_cast<size_t>(column + by_hi + 1)]; ++e) {
+      const int j = order_[static_cast<size_t>(e)];
       if ((points_[static_cast<size_t>(j)] - center).squaredNorm() <= r2) out.push_back(j);
     }
   }
-  std::sort(out.begin(), out.end());
+  // Few results: insertion sort.
+  for (size_t a = 1; a < out.size(); ++a) {
+    const int v = out[a];
+    size_t b = a;
+    for (; b > 0 && out[b - 1] > v; --b) out[b] = out[b - 1];
+    out[b] = v;
+  }
 }
 
 ProximityMoments::ProximityMoments(const std::vector<Vector2d>& points) {

@@ -5,7 +5,6 @@
 /// the proximity sum (23) over far robots in O(1) (SPEC §2; the per-step cost grows with nearby pairs, not
 /// with robots²).
 
-#include <cstdint>
 #include <vector>
 
 #include "copulacov/types.hpp"
@@ -18,7 +17,8 @@ namespace copulacov {
 class NeighbourIndex {
  public:
   NeighbourIndex() = default;
-  /// Indexes `points` with buckets of side `bucket_m` (about the usual query radius).
+  /// Indexes `points` with buckets of side `bucket_m` (about the usual query radius). The buckets cover the
+  /// points' bounding box; if that would take more than a few buckets per point, they are made larger.
   NeighbourIndex(const std::vector<Vector2d>& points, double bucket_m);
 
   int size() const { return static_cast<int>(points_.size()); }
@@ -26,20 +26,16 @@ class NeighbourIndex {
   void within(const Vector2d& center, double radius, std::vector<int>& out) const;
 
  private:
-  std::int64_t key(std::int64_t bx, std::int64_t by) const { return bx * kStride + by; }
-  /// A bucket coordinate, clipped to [0, kStride − 1] (NaN to 0): far-out points share the edge bucket, which
-  /// keeps every query exact (the distance test decides) and every key in range.
-  static std::int64_t bucket(double coordinate) {
-    if (!(coordinate > 0.0)) return 0;
-    return coordinate >= static_cast<double>(kStride - 1) ? kStride - 1 : static_cast<std::int64_t>(coordinate);
-  }
-  static constexpr std::int64_t kStride = std::int64_t{1} << 31;
+  void scan_all(const Vector2d& center, double r2, std::vector<int>& out) const;
 
   std::vector<Vector2d> points_;
+  bool bucketed_ = false;  // false: every query scans every point (few points, non-finite points)
   double bucket_m_ = 1.0;
   Vector2d origin_{0.0, 0.0};
-  std::vector<std::int64_t> keys_;  // bucket key per entry of order_, ascending
-  std::vector<int> order_;          // point indices sorted by (bucket key, index)
+  int buckets_x_ = 1;
+  int buckets_y_ = 1;
+  std::vector<int> start_;  // bucket b = bx·buckets_y + by holds order_[start_[b] .. start_[b + 1])
+  std::vector<int> order_;  // point indices by bucket, ascending within a bucket
 };
 
 /// Moments of the team's positions about their mean c: Σ z_j, Σ z_j z_jᵀ, Σ ‖z_j‖², Σ ‖z_j‖⁴, Σ ‖z_j‖² z_j with
