@@ -54,6 +54,7 @@ def scenario_text(
         "stop_at_full_coverage = true",
         'map_sharing = "component"',
         "record_robot_maps = false     # robots x grid doubles at the end: not for a benchmark",
+        "record_pair_distances = false # robots^2/2 doubles a sample: not for a benchmark",
         "",
         "[domain]",
         "min_m = [0.0, 0.0]",

@@ -29,7 +29,8 @@ py::dict record_arrays(const SimulationRecord& rec) {
   const py::ssize_t s = rec.samples;
   const py::ssize_t n = rec.robots;
   const py::ssize_t k = rec.obstacles;
-  const py::ssize_t pairs = n * (n - 1) / 2;
+  // Pair distances are recorded unless simulation.record_pair_distances is off (then P = 0).
+  const py::ssize_t pairs = rec.robot_distances.empty() ? 0 : n * (n - 1) / 2;
   py::dict d;
   d["t"] = to_array(rec.t, {s});
   d["poses"] = to_array(rec.poses, {s, n, 3});
@@ -40,6 +41,7 @@ py::dict record_arrays(const SimulationRecord& rec) {
   d["coverage_error"] = to_array(rec.coverage_error, {s, n});
   d["covered_fraction"] = to_array(rec.covered_fraction, {s});
   d["robot_distances"] = to_array(rec.robot_distances, {s, pairs});
+  d["nearest_robot_distance"] = to_array(rec.nearest_robot_distance, {s, n});
   d["obstacle_distances"] = to_array(rec.obstacle_distances, {s, n, k});
   py::array_t<bool> connected(s);
   py::array_t<bool> within(s);
@@ -54,7 +56,7 @@ py::dict record_arrays(const SimulationRecord& rec) {
   d["safety_intervened"] = safety;
   py::array_t<int> robot_pairs({pairs, py::ssize_t{2}});
   int* p = robot_pairs.mutable_data();
-  for (int i = 0; i < n; ++i)
+  for (int i = 0; i < n && pairs > 0; ++i)
     for (int j = i + 1; j < n; ++j) {
       *p++ = i;
       *p++ = j;

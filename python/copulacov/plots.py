@@ -89,6 +89,7 @@ class _Run:
     covered_fraction: np.ndarray  # (S,)
     robot_pairs: np.ndarray  # (P, 2)
     robot_distances: np.ndarray  # (S, P)
+    nearest_robot_distance: np.ndarray | None  # (S, N), optional (older runs lack it)
     obstacle_distances: np.ndarray  # (S, N, K)
     union_map: np.ndarray  # (nx, ny)
     grid_origin: np.ndarray  # (2,)
@@ -210,6 +211,12 @@ def _parse(run: Mapping[str, np.ndarray]) -> _Run:
     if p and (robot_pairs.min() < 0 or robot_pairs.max() >= n):
         raise ValueError(f"run['robot_pairs'] holds indices outside 0..{n - 1}")
 
+    nearest = None
+    if "nearest_robot_distance" in run:
+        nearest = np.asarray(run["nearest_robot_distance"], dtype=float)
+        if nearest.shape != (s, n):
+            raise ValueError(f"run['nearest_robot_distance'] must have shape {(s, n)}, got {nearest.shape}")
+
     union_map = arr("union_map", 2)
     if union_map.size == 0:
         raise ValueError("run['union_map'] is empty")
@@ -228,6 +235,7 @@ def _parse(run: Mapping[str, np.ndarray]) -> _Run:
         covered_fraction=checked["covered_fraction"],
         robot_pairs=robot_pairs,
         robot_distances=checked["robot_distances"],
+        nearest_robot_distance=nearest,
         obstacle_distances=checked["obstacle_distances"],
         union_map=union_map,
         grid_origin=checked["grid_origin"],
@@ -590,6 +598,10 @@ def _distance_curves(
 def _fig_distances(r: _Run, colours: Sequence[tuple], title: str | None) -> Figure:
     """Figs. 3–4: robot-pair distances and robot–obstacle P-distances with the relevant radii."""
     has_pairs = r.n_robots >= 2 and r.robot_pairs.shape[0] > 0
+    # Without pair distances (simulation.record_pair_distances = false) the panel shows each robot's distance
+    # to its nearest other robot instead, whose minimum over robots is the same envelope.
+    nearest_only = r.n_robots >= 2 and not has_pairs and r.nearest_robot_distance is not None
+    has_pairs = has_pairs or nearest_only
     has_obst = r.n_obstacles > 0
     n_panels = int(has_pairs) + int(has_obst)
     fig = _new_figure(10.0, 4.2 * max(n_panels, 1) + 0.3)
@@ -617,7 +629,13 @@ def _fig_distances(r: _Run, colours: Sequence[tuple], title: str | None) -> Figu
         panel += 1
         p = r.robot_pairs.shape[0]
         overlay: dict[Line2D, Line2D] = {}
-        if p > _MAX_LABELLED_LINES:
+        distances = r.nearest_robot_distance if nearest_only else r.robot_distances
+        if nearest_only:
+            curves = distances.shape[1]
+            labels = [f"{name} to nearest" for name in r.robot_names]
+            palette = [colours[i] for i in range(curves)] if curves <= _MAX_LABELLED_LINES else ["0.55"] * curves
+            _distance_curves(ax, r.t, distances, labels, palette, ["-"] * curves, "minimum over robots")
+        elif p > _MAX_LABELLED_LINES:
             _distance_curves(ax, r.t, r.robot_distances, [], ["0.55"] * p, [], "minimum over pairs")
         else:  # pair (i, j): solid in robot i's colour, dashed overlay in robot j's colour
             for c, (i, j) in enumerate(r.robot_pairs):
@@ -627,7 +645,7 @@ def _fig_distances(r: _Run, colours: Sequence[tuple], title: str | None) -> Figu
                 )
                 (dash,) = ax.plot(r.t, d, color=colours[j], lw=1.8, ls=(0, (6, 6)))
                 overlay[solid] = dash
-        top = _finite_max(r.robot_distances)
+        top = _finite_max(distances)
         shown = [
             _radius_line(ax, r.avoidance_radius, "avoidance", "$r$", _AVOID_COLOUR, "-", "robots", top),
             _radius_line(ax, r.detection_radius, "detection", "$R$", _DETECT_COLOUR, "--", "robots", top),
@@ -638,7 +656,8 @@ def _fig_distances(r: _Run, colours: Sequence[tuple], title: str | None) -> Figu
         ymax = max([top] + [v for v in shown if v is not None])
         ax.set_ylim(0.0, 1.06 * ymax if ymax > 0 else 1.0)
         ax.set_ylabel(r"distance $\|x_i - x_j\|$ [m]")
-        _title(ax, "(a) distances between robot pairs (cf. Fig. 3)", title)
+        what = "each robot's distance to its nearest robot" if nearest_only else "distances between robot pairs"
+        _title(ax, f"(a) {what} (cf. Fig. 3)", title)
         ax.grid(True, alpha=0.3)
         _mark_entries(ax, r, obstacle=False)
         handles, labels = ax.get_legend_handles_labels()

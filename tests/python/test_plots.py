@@ -135,6 +135,29 @@ def test_large_team_figures_keep_their_layout(tmp_path: pathlib.Path) -> None:
     _check_outputs(paths, tmp_path)
 
 
+def test_runs_without_pair_distances_plot_the_nearest_robot_distances(tmp_path: pathlib.Path) -> None:
+    # simulation.record_pair_distances = false: P = 0, with each robot's nearest-robot distance instead; and an
+    # older run with neither still plots (its distances figure has the obstacle panel only).
+    for n in (3, 60):
+        run = make_run(n=n, k=2, s=41, entries=0)
+        xy = run["poses"][:, :, :2]
+        d = np.linalg.norm(xy[:, :, None, :] - xy[:, None, :, :], axis=-1)
+        d[:, np.arange(n), np.arange(n)] = np.inf
+        run["nearest_robot_distance"] = d.min(axis=2)
+        run["robot_pairs"] = np.zeros((0, 2), dtype=int)
+        run["robot_distances"] = np.zeros((41, 0))
+        for name in (f"nearest{n}", f"old{n}"):
+            (tmp_path / name).mkdir()
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", UserWarning)
+            _check_outputs(plots.plot_run(run, tmp_path / f"nearest{n}"), tmp_path / f"nearest{n}")
+        del run["nearest_robot_distance"]
+        _check_outputs(plots.plot_run(run, tmp_path / f"old{n}"), tmp_path / f"old{n}")
+    run["nearest_robot_distance"] = np.zeros((41, 5))
+    with pytest.raises(ValueError, match="nearest_robot_distance"):
+        plots.plot_run(run, tmp_path / "bad")
+
+
 def test_plot_run_accepts_npz_roundtrip(tmp_path: pathlib.Path) -> None:
     np.savez_compressed(tmp_path / "run.npz", **make_run())
     with np.load(tmp_path / "run.npz") as f:

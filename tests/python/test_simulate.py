@@ -114,6 +114,30 @@ def test_metrics_agree_with_the_recorded_distances(small_result):
     assert r.summary["collisions"] == len(r.entries_time)
 
 
+def test_without_pair_distances_the_nearest_robot_distances_remain(small_scenario_path, tmp_path):
+    scenario = copulacov.load_scenario(small_scenario_path)
+    full = copulacov.simulate(scenario, t_max=20.0)
+    lean = copulacov.simulate(
+        copulacov.load_scenario(small_scenario_path, {"simulation.record_pair_distances": False}), t_max=20.0
+    )
+    s, n = full.poses.shape[:2]
+    assert lean.robot_distances.shape == (s, 0)
+    assert lean.robot_pairs.shape == (0, 2)
+    # Each robot's nearest other robot, from the trajectories.
+    xy = full.poses[:, :, :2]
+    d = np.linalg.norm(xy[:, :, None, :] - xy[:, None, :, :], axis=-1)
+    d[:, np.arange(n), np.arange(n)] = np.inf
+    np.testing.assert_allclose(lean.nearest_robot_distance, d.min(axis=2), rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(lean.nearest_robot_distance, full.nearest_robot_distance)
+    for key in ("proximity_fraction", "connected_fraction", "coverage_time_s", "min_robot_distance"):
+        assert lean.summary[key] == full.summary[key], key
+    # The run still saves and plots (the distances figure from the nearest-robot distances).
+    written = lean.save(tmp_path, plots=True)
+    assert (tmp_path / "distances.png") in written
+    with np.load(tmp_path / "run.npz") as f:
+        assert f["nearest_robot_distance"].shape == (s, n)
+
+
 def test_coverage_time_is_when_the_union_first_reaches_c_star(paper_scenario_path):
     r = copulacov.simulate(copulacov.load_scenario(paper_scenario_path))
     t_cov = r.summary["coverage_time_s"]

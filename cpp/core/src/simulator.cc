@@ -31,6 +31,7 @@ RunRecorder::RunRecorder(const Scenario& scenario)
   record_.robots = static_cast<int>(n);
   record_.obstacles = static_cast<int>(scenario_.obstacles.size());
   inside_.assign(n * (n + scenario_.obstacles.size()), 0);
+  for (const RobotConfig& r : scenario_.robots) longest_link_m_ = std::max(longest_link_m_, r.communication_radius_m);
 }
 
 std::vector<std::vector<int>> RunRecorder::links(const std::vector<Vector2d>& positions) const {
@@ -117,19 +118,39 @@ void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::ve
     rec.safety_intervened.push_back(o.safety_intervened);
   }
   rec.covered_fraction.push_back(covered_fraction);
-  bool all_within = true;
-  for (size_t i = 0; i < n; ++i) {
-    for (size_t j = i + 1; j < n; ++j) {
-      const double d = (positions[i] - positions[j]).norm();
-      rec.robot_distances.push_back(d);
-      all_within = all_within && d <= link_radius(scenario_.robots[i], scenario_.robots[j]);
+  if (scenario_.simulation.record_pair_distances) {
+    for (size_t i = 0; i < n; ++i) {
+      for (size_t j = i + 1; j < n; ++j) rec.robot_distances.push_back((positions[i] - positions[j]).norm());
     }
+  }
+  for (size_t i = 0; i < n; ++i) {
     for (const ObstacleConfig& o : scenario_.obstacles) {
       rec.obstacle_distances.push_back(std::sqrt(weighted_norm_sq(positions[i] - o.position_m, o.weight_matrix)));
     }
   }
-  rec.connected.push_back(connected_components(links_now ? *links_now : links(positions)).size() <= 1);
-  rec.all_within_range.push_back(all_within);
+  // Each robot's nearest other robot: robots within the largest R̂ first, every robot only for one with none
+  // there (so the cost grows with nearby pairs, not robots²).
+  const NeighbourIndex index(positions, std::max(0.5 * longest_link_m_, 1e-3));
+  std::vector<int> near;
+  for (size_t i = 0; i < n; ++i) {
+    index.within(positions[i], longest_link_m_, near);
+    if (near.size() < 2) {
+      near.resize(n);
+      for (size_t j = 0; j < n; ++j) near[j] = static_cast<int>(j);
+    }
+    double nearest = std::numeric_limits<double>::infinity();
+    for (int j : near) {
+      if (static_cast<size_t>(j) != i) nearest = std::min(nearest, (positions[i] - positions[static_cast<size_t>(j)]).norm());
+    }
+    rec.nearest_robot_distance.push_back(nearest);
+  }
+  // Every pair within its R̂_ij (the proximity share) means every robot links to every other.
+  const std::vector<std::vector<int>> own_links = links_now ? std::vector<std::vector<int>>{} : links(positions);
+  const std::vector<std::vector<int>>& graph = links_now ? *links_now : own_links;
+  size_t linked = 0;
+  for (const auto& neighbours : graph) linked += neighbours.size();
+  rec.connected.push_back(connected_components(graph).size() <= 1);
+  rec.all_within_range.push_back(n < 2 || linked == n * (n - 1));
   rec.samples += 1;
 }
 

@@ -501,6 +501,7 @@ Scenario read_scenario(const Context& ctx, const toml::table& root) {
          {"none", MapSharing::kNone}},
         MapSharing::kComponent);
     s.simulation.record_robot_maps = r.boolean("record_robot_maps", true);
+    s.simulation.record_pair_distances = r.boolean("record_pair_distances", true);
     r.finish();
   }
   {

@@ -103,6 +103,9 @@ struct SimulationConfig {
   MapSharing map_sharing = MapSharing::kComponent;
   /// Keep every robot's final map Q_i in the record (robots × grid doubles: turn off for large teams).
   bool record_robot_maps = true;
+  /// Keep the distance of every robot pair at every sample (robots²/2 doubles a sample: turn off for large
+  /// teams; each robot's nearest-robot distance is recorded either way).
+  bool record_pair_distances = true;
 };
 
 /// The safety layer (docs/safety.md): inside detection regions it shortens the translational step of (47),

@@ -37,7 +37,9 @@ struct SimulationRecord {
   std::vector<double> nearest_uncovered;  ///< (S, N, 2)
   std::vector<double> coverage_error;     ///< (S, N), normalised e_i/e_i(0)
   std::vector<double> covered_fraction;   ///< (S)
-  std::vector<double> robot_distances;    ///< (S, N(N−1)/2), pairs (0,1), (0,2), …, (1,2), …
+  std::vector<double> robot_distances;    ///< (S, N(N−1)/2), pairs (0,1), (0,2), …, (1,2), …; empty unless
+                                          ///< simulation.record_pair_distances
+  std::vector<double> nearest_robot_distance;  ///< (S, N): distance to the nearest other robot (+∞ alone)
   std::vector<double> obstacle_distances; ///< (S, N, K), P-weighted
   std::vector<std::uint8_t> connected;    ///< (S)
   std::vector<std::uint8_t> all_within_range;  ///< (S): every pair within its R̂ (proximity share)
@@ -87,6 +89,7 @@ class RunRecorder {
   Scenario scenario_;
   SimulationRecord record_;
   std::vector<std::uint8_t> inside_;  // per (robot, other): inside an avoidance region at the last check
+  double longest_link_m_ = 0.0;       // the largest R̂
   double min_robot_distance_m_;
   double min_obstacle_distance_m_;
   bool started_ = false;
