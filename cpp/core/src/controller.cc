@@ -114,7 +114,7 @@ ControlOutput RobotController::compute(int self, const Pose& pose, const TeamSta
                                        const std::vector<ObstacleConfig>& obstacles,
                                        const CoverageMap& own_map) const {
   const std::vector<Vector2d>& positions = team.positions();
-  std::vector<int> near;  // robots returned by a neighbour query, ascending
+  thread_local std::vector<int> near;  // robots returned by a neighbour query, ascending (reused)
   ControlOutput out;
   out.values.fill(std::numeric_limits<double>::quiet_NaN());
   const Vector2d& x = pose.position_m;

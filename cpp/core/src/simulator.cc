@@ -38,6 +38,10 @@ std::vector<std::vector<int>> RunRecorder::links(const std::vector<Vector2d>& po
   return link_graph(scenario_, positions);
 }
 
+void RunRecorder::links(const std::vector<Vector2d>& positions, std::vector<std::vector<int>>& out) const {
+  link_graph(scenario_, positions, out);
+}
+
 void RunRecorder::check(double t, const std::vector<Pose>& before, const std::vector<Pose>& after) {
   const size_t n = before.size();
   const size_t k_count = scenario_.obstacles.size();
@@ -52,7 +56,8 @@ void RunRecorder::check(double t, const std::vector<Pose>& before, const std::ve
   };
   // Only pairs that start within (the larger of the least distance so far and every avoidance radius) plus
   // both moves can come closer than either during this step; every other pair is, and stays, outside.
-  std::vector<Vector2d> start(n);
+  thread_local std::vector<Vector2d> start;  // reused from step to step
+  start.resize(n);
   double longest_move = 0.0;
   double largest_radius = 0.0;
   for (size_t i = 0; i < n; ++i) {
@@ -62,7 +67,7 @@ void RunRecorder::check(double t, const std::vector<Pose>& before, const std::ve
   }
   const double reach = std::max(min_robot_distance_m_, largest_radius) * (1.0 + 1e-9) + 2.0 * longest_move;
   const NeighbourIndex index(start, std::isfinite(reach) ? std::max(reach, 1e-3) : 1.0);
-  std::vector<int> near;
+  thread_local std::vector<int> near;
   for (size_t i = 0; i < n; ++i) {
     const Vector2d move_i = after[i].position_m - before[i].position_m;
     index.within(start[i], reach, near);
@@ -131,7 +136,7 @@ void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::ve
   // Each robot's nearest other robot: robots within the largest R̂ first, every robot only for one with none
   // there (so the cost grows with nearby pairs, not robots²).
   const NeighbourIndex index(positions, std::max(0.5 * longest_link_m_, 1e-3));
-  std::vector<int> near;
+  thread_local std::vector<int> near;
   for (size_t i = 0; i < n; ++i) {
     index.within(positions[i], longest_link_m_, near);
     if (near.size() < 2) {
@@ -217,7 +222,7 @@ void Simulator::step() {
   }
   recorder_.step(time_s(), before, poses_);
   ++steps_;
-  links_ = recorder_.links(positions_);
+  recorder_.links(positions_, links_);
   maps_.share(sharing_groups(links_, scenario_.simulation.map_sharing));  // applies the sensing
   if (coverage_time_s_ < 0.0 && fully_covered()) coverage_time_s_ = time_s();
   evaluate_controls();

@@ -15,12 +15,20 @@ std::vector<SensorModel> sensor_models(const Scenario& scenario) {
 }
 
 std::vector<std::vector<int>> link_graph(const Scenario& scenario, const std::vector<Vector2d>& positions) {
+  std::vector<std::vector<int>> neighbours;
+  link_graph(scenario, positions, neighbours);
+  return neighbours;
+}
+
+void link_graph(const Scenario& scenario, const std::vector<Vector2d>& positions,
+                std::vector<std::vector<int>>& neighbours) {
   const int n = static_cast<int>(positions.size());
-  std::vector<std::vector<int>> neighbours(static_cast<size_t>(n));
+  neighbours.resize(static_cast<size_t>(n));
+  for (auto& list : neighbours) list.clear();  // keeps each list's storage
   double longest = 0.0;
   for (const RobotConfig& r : scenario.robots) longest = std::max(longest, r.communication_radius_m);
   const NeighbourIndex index(positions, 0.5 * longest);
-  std::vector<int> near;
+  thread_local std::vector<int> near;
   for (int i = 0; i < n; ++i) {
     index.within(positions[static_cast<size_t>(i)], longest, near);
     for (int j : near) {  // ascending, so every list is sorted
@@ -31,7 +39,6 @@ std::vector<std::vector<int>> link_graph(const Scenario& scenario, const std::ve
       }
     }
   }
-  return neighbours;
 }
 
 std::vector<std::vector<int>> connected_components(const std::vector<std::vector<int>>& neighbours) {

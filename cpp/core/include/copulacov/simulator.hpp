@@ -82,6 +82,8 @@ class RunRecorder {
                           std::vector<GridValues> final_maps, GridValues final_union);
   /// Link adjacency (‖x_i − x_j‖ ≤ R̂_ij) of these positions.
   std::vector<std::vector<int>> links(const std::vector<Vector2d>& positions) const;
+  /// The same into `out`, reusing its storage.
+  void links(const std::vector<Vector2d>& positions, std::vector<std::vector<int>>& out) const;
 
  private:
   void check(double t_s, const std::vector<Pose>& before, const std::vector<Pose>& after);

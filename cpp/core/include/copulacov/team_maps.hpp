@@ -16,6 +16,9 @@ std::vector<SensorModel> sensor_models(const Scenario& scenario);
 
 /// The communication graph: robots i and j are linked when ‖x_i − x_j‖ ≤ R̂_ij (SPEC §4), as neighbour lists.
 std::vector<std::vector<int>> link_graph(const Scenario& scenario, const std::vector<Vector2d>& positions);
+/// The same into `neighbours`, reusing its storage (for a caller that rebuilds the graph every step).
+void link_graph(const Scenario& scenario, const std::vector<Vector2d>& positions,
+                std::vector<std::vector<int>>& neighbours);
 
 /// Groups of robots that merge maps this step, from the link adjacency and the `map_sharing` option.
 /// Only groups of two or more robots are returned.
