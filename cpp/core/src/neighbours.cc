@@ -73,16 +73,24 @@ void NeighbourIndex::within(const Vector2d& center, double radius, std::vector<i
   if ((bx_hi - bx_lo + 1.0) * (by_hi - by_lo + 1.0) > static_cast<double>(points_.size())) {
     return scan_all(center, r2, out);
   }
+  // Buckets (bx, by_lo..by_hi) are contiguous: entries [begin(bx), end(bx)).
+  auto begin = [&](int bx) { return start_[static_cast<size_t>(bx * buckets_y_ + by_lo)]; };
+  auto end = [&](int bx) { return start_[static_cast<size_t>(bx * buckets_y_ + by_hi + 1)]; };
+  int candidates = 0;
+  for (int bx = bx_lo; bx <= bx_hi; ++bx) candidates += end(bx) - begin(bx);
+  // Most of the team in range (a tight cluster): one pass over every point is cheaper than sorting them.
+  if (4 * candidates > size()) return scan_all(center, r2, out);
   for (int bx = bx_lo; bx <= bx_hi; ++bx) {
-    // Buckets (bx, by_lo..by_hi) are contiguous.
-    const int column = bx * buckets_y_;
-    for (int e = start_[static_cast<size_t>(column + by_lo)]; e < start_[static_cast<size_t>(column + by_hi + 1)]; ++e) {
+    for (int e = begin(bx); e < end(bx); ++e) {
       const int j = order_[static_cast<size_t>(e)];
       if ((points_[static_cast<size_t>(j)] - center).squaredNorm() <= r2) out.push_back(j);
     }
   }
-  // Few results: insertion sort.
-  for (size_t a = 1; a < out.size(); ++a) {
+  if (out.size() > 16) {
+    std::sort(out.begin(), out.end());
+    return;
+  }
+  for (size_t a = 1; a < out.size(); ++a) {  // few results: insertion sort
     const int v = out[a];
     size_t b = a;
     for (; b > 0 && out[b - 1] > v; --b) out[b] = out[b - 1];
