@@ -399,27 +399,31 @@ GridValues CoverageMap::values() const {
 }
 
 void CoverageMap::add_run(int i_lo, int j, int count, const double* increments, double cap) {
-  values_.for_each_run(i_lo, j, count, [&](int i0, int n, const double* q) {
-    const double* inc = increments + (i0 - i_lo);
-    if (values_.shared_run(i0, j)) {
-      int c = 0;
-      while (c < n && !(q[c] < cap && inc[c] > 0.0)) ++c;  // cells that do not change
-      if (c == n) return;  // nothing to write: a tile shared with other maps stays shared
-    }
-    double* out = values_.writable_run(i0, j);
-    Int128 penalty_change = 0;
-    for (int c = 0; c < n; ++c) {
-      const double old = out[c];
-      if (!(old < cap)) continue;
-      const double value = std::min(old + inc[c], cap);
-      out[c] = value;
-      if (old < c_star_) {  // otherwise covered before and after: error and index are unchanged
-        penalty_change += penalty_fixed(value) - penalty_fixed(old);
-        if (!(value < c_star_)) blocks_.add(grid_.index(i0 + c, j), -1);
-      }
-    }
-    penalty_sum_ += penalty_change;
+  values_.for_each_run(i_lo, j, count, [&](int i0, int n, const double*) {
+    add_tile_run(i0, j, n, increments + (i0 - i_lo), cap);
   });
+}
+
+void CoverageMap::add_tile_run(int i_lo, int j, int count, const double* inc, double cap) {
+  if (values_.shared_run(i_lo, j)) {
+    const double* q = values_.run(i_lo, j);
+    int c = 0;
+    while (c < count && !(q[c] < cap && inc[c] > 0.0)) ++c;  // cells that do not change
+    if (c == count) return;  // nothing to write: a tile shared with other maps stays shared
+  }
+  double* out = values_.writable_run(i_lo, j);
+  Int128 penalty_change = 0;
+  for (int c = 0; c < count; ++c) {
+    const double old = out[c];
+    if (!(old < cap)) continue;
+    const double value = std::min(old + inc[c], cap);
+    out[c] = value;
+    if (old < c_star_) {  // otherwise covered before and after: error and index are unchanged
+      penalty_change += penalty_fixed(value) - penalty_fixed(old);
+      if (!(value < c_star_)) blocks_.add(grid_.index(i_lo + c, j), -1);
+    }
+  }
+  penalty_sum_ += penalty_change;
 }
 
 double CoverageMap::error() const {

@@ -102,7 +102,7 @@ TeamMaps::TeamMaps(const GridGeometry& grid, double c_star, std::vector<SensorMo
     : grid_(grid),
       arithmetic_(c_star),
       sensors_(std::move(sensors)),
-      union_(GridValues::Zero(grid.nx, grid.ny)),
+      union_(grid.nx, grid.ny, 0.0),
       union_uncovered_(grid.cells()) {
   const int n = robots();
   // Everybody starts with the same empty view; the first share() gives robots outside a common group copies.
@@ -132,6 +132,8 @@ TeamMaps& TeamMaps::operator=(const TeamMaps& other) {
   if (this != &other) *this = TeamMaps(other);
   return *this;
 }
+
+GridValues TeamMaps::union_values() const { return union_.values(grid_.ny); }
 
 int TeamMaps::distinct_views() const {
   std::unordered_set<const View*> views;
@@ -195,20 +197,22 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
   if (!pending_.empty()) {
     // Own sensing and the union, one run of cells at a time, in robot order.
     const double c_star = arithmetic_.c_star();
-    double* u = union_.data();
     for (int k = 0; k < n; ++k) {
       View& v = *views_[static_cast<size_t>(k)];
       arithmetic_.for_each_increment_run(grid_, pending_[static_cast<size_t>(k)], sensors_[static_cast<size_t>(k)],
                                          pending_dt_s_, [&](int i0, int j, int count, const double* increments) {
-                                           v.map.add_run(i0, j, count, increments, arithmetic_.cap());
-                                           double* row = u + grid_.index(i0, j);
-                                           int newly_covered = 0;
-                                           for (int c = 0; c < count; ++c) {
-                                             const bool was_uncovered = row[c] < c_star;
-                                             row[c] += increments[c];
-                                             newly_covered += was_uncovered && !(row[c] < c_star);
-                                           }
-                                           union_uncovered_ -= newly_covered;
+                                           // The view and the union are tiled alike: one pass per tile run.
+                                           union_.for_each_run(i0, j, count, [&](int i, int n, double* row) {
+                                             const double* inc = increments + (i - i0);
+                                             v.map.add_tile_run(i, j, n, inc, arithmetic_.cap());
+                                             int newly_covered = 0;
+                                             for (int c = 0; c < n; ++c) {
+                                               const bool was_uncovered = row[c] < c_star;
+                                               row[c] += inc[c];
+                                               newly_covered += was_uncovered && !(row[c] < c_star);
+                                             }
+                                             union_uncovered_ -= newly_covered;
+                                           });
                                          });
       v.versions[static_cast<size_t>(k)] += 1;
     }

@@ -288,6 +288,8 @@ class ChunkedValues {
       count -= n;
     }
   }
+  /// Read access to cell (i, j) and the cells after it in its tile row.
+  const double* run(int i, int j) const { return tile(i, j)->values + offset(i, j); }
   /// Whether another map shares the tile of cell (i, j).
   bool shared_run(int i, int j) const { return tiles_[tile_index(i, j)].use_count() != 1; }
   /// A writable pointer to cell (i, j) and the cells after it in its tile row (one run of for_each_run),
@@ -318,6 +320,49 @@ class ChunkedValues {
   std::vector<std::shared_ptr<Tile>> tiles_;
 };
 
+/// Values of an nx × ny grid stored tile by tile like ChunkedValues (32 × 32 cells a tile), in one array and
+/// without sharing: a sensing disk's rows are short runs in a few pages, as in the views.
+class TiledValues {
+ public:
+  TiledValues() = default;
+  TiledValues(int nx, int ny, double fill)
+      : nx_(nx),
+        tiles_x_((nx + ChunkedValues::kTile - 1) >> ChunkedValues::kTileShift),
+        values_(static_cast<std::size_t>(tiles_x_) * static_cast<std::size_t>((ny + ChunkedValues::kTile - 1) >>
+                                                                              ChunkedValues::kTileShift) *
+                    ChunkedValues::kTileCells,
+                fill) {}
+  /// Calls f(i0, n, values) like ChunkedValues::for_each_run, with writable values.
+  template <class F>
+  void for_each_run(int i_lo, int j, int count, F&& f) {
+    int i = i_lo;
+    while (count > 0) {
+      const int n = std::min(count, ChunkedValues::kTile - (i & (ChunkedValues::kTile - 1)));
+      f(i, n, values_.data() + index(i, j));
+      i += n;
+      count -= n;
+    }
+  }
+  /// The grid as a GridValues (a copy).
+  GridValues values(int ny) const {
+    GridValues out(nx_, ny);
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx_; ++i) out(i, j) = values_[index(i, j)];
+    return out;
+  }
+
+ private:
+  std::size_t index(int i, int j) const {
+    const std::size_t tile = static_cast<std::size_t>(i >> ChunkedValues::kTileShift) +
+                             static_cast<std::size_t>(j >> ChunkedValues::kTileShift) * static_cast<std::size_t>(tiles_x_);
+    return tile * ChunkedValues::kTileCells + static_cast<std::size_t>((i & (ChunkedValues::kTile - 1)) +
+                                                                        ((j & (ChunkedValues::kTile - 1)) << ChunkedValues::kTileShift));
+  }
+  int nx_ = 0;
+  int tiles_x_ = 0;
+  std::vector<double> values_;
+};
+
 /// One robot's map Q_i with its coverage error and uncovered-cell index kept up to date cell by cell.
 /// Copies share storage until written (ChunkedValues).
 class CoverageMap {
@@ -346,6 +391,8 @@ class CoverageMap {
   /// Adds increments[c] to cell (i_lo + c, j) for 0 ≤ c < count, saturating at `cap` ≥ C*; cells already at or
   /// above cap stay as they are. The same as set(cell, min(value + increment, cap)) cell by cell.
   void add_run(int i_lo, int j, int count, const double* increments, double cap);
+  /// add_run for a run of for_each_run (within one tile).
+  void add_tile_run(int i_lo, int j, int count, const double* increments, double cap);
   /// Coverage error (29) of this map.
   double error() const;
   int uncovered_cells() const { return blocks_.total(); }

@@ -117,7 +117,7 @@ class TeamMaps {
   /// Bytes of coverage values held, every chunk counted once however many views share it.
   std::size_t map_bytes() const;
   /// The true union coverage Σ_k own_k (SPEC §5), unsaturated, accumulated step by step in robot order.
-  const GridValues& union_values() const { return union_; }
+  GridValues union_values() const;
   int union_uncovered_cells() const { return union_uncovered_; }
   /// Robot k's sensing steps included in L[i,k].
   std::int64_t version(int i, int k) const { return view(i).versions[static_cast<size_t>(k)]; }
@@ -136,7 +136,7 @@ class TeamMaps {
   CoverageArithmetic arithmetic_;
   std::vector<SensorModel> sensors_;
   std::vector<std::shared_ptr<View>> views_;  // robot → its view (shared within a merged group)
-  GridValues union_;
+  TiledValues union_;  // tiled like the views: a sensing disk's rows are a few short runs in a few pages
   int union_uncovered_ = 0;
   struct Sensed {
     Vector2d position;
