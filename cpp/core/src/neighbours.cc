@@ -57,17 +57,19 @@ void NeighbourIndex::within(const Vector2d& center, double radius, std::vector<i
   if (!bucketed_ || !std::isfinite(r2) || !std::isfinite(center.x()) || !std::isfinite(center.y())) {
     return scan_all(center, r2, out);
   }
-  // Bucket range of the query box, widened by one bucket against rounding and clipped to the buckets (every
-  // point lies inside them).
-  const Vector2d lo = (center - origin_).array() - radius;
-  const Vector2d hi = (center - origin_).array() + radius;
-  auto bucket = [&](double c, int buckets) {
-    return c <= 0.0 ? 0 : c >= buckets * bucket_m_ ? buckets : static_cast<int>(c / bucket_m_);
+  // Bucket range of the query box, widened by a few parts in 10⁹ against rounding (a point the distance test
+  // accepts lies inside it) and clipped to the buckets (every point lies inside them).
+  const Vector2d c = center - origin_;
+  const Vector2d slack = 1e-9 * (c.cwiseAbs().array() + radius) + 1e-300;
+  const Vector2d lo = c.array() - radius - slack.array();
+  const Vector2d hi = c.array() + radius + slack.array();
+  auto bucket = [&](double v, int buckets) {
+    return v <= 0.0 ? 0 : v >= buckets * bucket_m_ ? buckets : static_cast<int>(v / bucket_m_);
   };
-  const int bx_lo = std::max(0, bucket(lo.x(), buckets_x_) - 1);
-  const int by_lo = std::max(0, bucket(lo.y(), buckets_y_) - 1);
-  const int bx_hi = std::min(buckets_x_ - 1, bucket(hi.x(), buckets_x_) + 1);
-  const int by_hi = std::min(buckets_y_ - 1, bucket(hi.y(), buckets_y_) + 1);
+  const int bx_lo = bucket(lo.x(), buckets_x_);
+  const int by_lo = bucket(lo.y(), buckets_y_);
+  const int bx_hi = std::min(buckets_x_ - 1, bucket(hi.x(), buckets_x_));
+  const int by_hi = std::min(buckets_y_ - 1, bucket(hi.y(), buckets_y_));
   if (bx_lo > bx_hi || by_lo > by_hi) return;
   // A query much wider than the buckets scans every point instead.
   if ((bx_hi - bx_lo + 1.0) * (by_hi - by_lo + 1.0) > static_cast<double>(points_.size())) {
@@ -79,7 +81,7 @@ void NeighbourIndex::within(const Vector2d& center, double radius, std::vector<i
   int candidates = 0;
   for (int bx = bx_lo; bx <= bx_hi; ++bx) candidates += end(bx) - begin(bx);
   // Most of the team in range (a tight cluster): one pass over every point is cheaper than sorting them.
-  if (4 * candidates > size()) return scan_all(center, r2, out);
+  if (2 * candidates > size()) return scan_all(center, r2, out);
   for (int bx = bx_lo; bx <= bx_hi; ++bx) {
     for (int e = begin(bx); e < end(bx); ++e) {
       const int j = order_[static_cast<size_t>(e)];

@@ -133,12 +133,15 @@ void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::ve
       rec.obstacle_distances.push_back(std::sqrt(weighted_norm_sq(positions[i] - o.position_m, o.weight_matrix)));
     }
   }
-  // Each robot's nearest other robot: robots within the largest R̂ first, every robot only for one with none
-  // there (so the cost grows with nearby pairs, not robots²).
-  const NeighbourIndex index(positions, std::max(0.5 * longest_link_m_, 1e-3));
+  // Each robot's nearest other robot: robots within R̂/4 and then the largest R̂ first (a robot found within a
+  // radius is nearer than any outside it), every robot only for one with none there (so the cost grows with
+  // nearby pairs, not robots²).
+  const double close = 0.25 * longest_link_m_;
+  const NeighbourIndex index(positions, std::max(close, 1e-3));
   thread_local std::vector<int> near;
   for (size_t i = 0; i < n; ++i) {
-    index.within(positions[i], longest_link_m_, near);
+    index.within(positions[i], close, near);
+    if (near.size() < 2) index.within(positions[i], longest_link_m_, near);
     if (near.size() < 2) {
       near.resize(n);
       for (size_t j = 0; j < n; ++j) near[j] = static_cast<int>(j);
