@@ -282,11 +282,17 @@ double UtilityCopula::goal(const AttributeVector& v) const {
 double UtilityCopula::goal_and_weights(const AttributeVector& v, AttributeVector* weights) const {
   const int n = dimension();
   AttributeVector w = (-v.array()).exp().matrix();
-  const double c1 = (*this)(w);
+  // C1 (operator()) and its gradient share u and Σ φ(u_i): computed once.
+  AttributeVector u(n);
+  const double s = generator_sum(w, &u);
+  const double c1 = a_ * generator_->phi_inverse_difference(s, sum_at_l_);
   if (weights) {
-    // ∂ρ/∂v_k = −(1/C1)·∂C1/∂w_k·∂w_k/∂v_k = (∂C1/∂w_k)·e^{−v_k}/C1 (46).
-    *weights = gradient(w);
-    for (int k = 0; k < n; ++k) (*weights)[k] = c1 > 0.0 ? (*weights)[k] * w[k] / c1 : 0.0;
+    // ∂ρ/∂v_k = −(1/C1)·∂C1/∂w_k·∂w_k/∂v_k = (∂C1/∂w_k)·e^{−v_k}/C1 (46), ∂C1/∂w_k as in gradient().
+    weights->resize(n);
+    for (int k = 0; k < n; ++k) {
+      const double partial = a_ * (1.0 - l_[k]) * sklar_partial(u, s, k);
+      (*weights)[k] = c1 > 0.0 ? partial * w[k] / c1 : 0.0;
+    }
   }
   return c1 > 0.0 ? -std::log(c1) : std::numeric_limits<double>::infinity();
 }
