@@ -405,13 +405,14 @@ void CoverageMap::add_run(int i_lo, int j, int count, const double* increments, 
 }
 
 void CoverageMap::add_tile_run(int i_lo, int j, int count, const double* inc, double cap) {
-  if (values_.shared_run(i_lo, j)) {
-    const double* q = values_.run(i_lo, j);
-    int c = 0;
-    while (c < count && !(q[c] < cap && inc[c] > 0.0)) ++c;  // cells that do not change
-    if (c == count) return;  // nothing to write: a tile shared with other maps stays shared
-  }
-  double* out = values_.writable_run(i_lo, j);
+  // Nothing to write (saturated cells, zero increments): a tile shared with other maps stays shared.
+  double* out = values_.writable_run_unless(i_lo, j, [&](const double* q) {
+    for (int c = 0; c < count; ++c) {
+      if (q[c] < cap && inc[c] > 0.0) return false;
+    }
+    return true;
+  });
+  if (out == nullptr) return;
   Int128 penalty_change = 0;
   for (int c = 0; c < count; ++c) {
     const double old = out[c];

@@ -288,13 +288,20 @@ class ChunkedValues {
       count -= n;
     }
   }
-  /// Read access to cell (i, j) and the cells after it in its tile row.
-  const double* run(int i, int j) const { return tile(i, j)->values + offset(i, j); }
-  /// Whether another map shares the tile of cell (i, j).
-  bool shared_run(int i, int j) const { return tiles_[tile_index(i, j)].use_count() != 1; }
   /// A writable pointer to cell (i, j) and the cells after it in its tile row (one run of for_each_run),
   /// first duplicating the tile if another map shares it.
   double* writable_run(int i, int j) { return writable_tile(i, j) + offset(i, j); }
+  /// The same, except that a shared tile stays shared (and nullptr is returned) when unchanged(values) says
+  /// the caller would not change the run.
+  template <class P>
+  double* writable_run_unless(int i, int j, P&& unchanged) {
+    std::shared_ptr<Tile>& t = tiles_[tile_index(i, j)];
+    if (t.use_count() != 1) {
+      if (unchanged(static_cast<const double*>(t->values + offset(i, j)))) return nullptr;
+      t = std::make_shared<Tile>(*t);
+    }
+    return t->values + offset(i, j);
+  }
   /// Adds the addresses of this map's tiles to `chunks` (to count storage shared between maps once).
   template <class Set>
   void collect(Set& chunks) const {
