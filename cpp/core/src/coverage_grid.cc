@@ -131,20 +131,30 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
   int best_i = -1;
   int best_j = -1;
   auto scan_block = [&](int bx, int by) {
+    const int i_first = bx * size;
+    const int i_last = std::min(grid.nx, i_first + size) - 1;
     for (int j = by * size; j < std::min(grid.ny, by * size + size); ++j) {
       const int dj = j - y;
-      for (int i = bx * size; i < std::min(grid.nx, bx * size + size); ++i) {
-        const int di = i - x;
-        const int d = std::abs(di) + std::abs(dj);
-        if (d < min_ring || d > best_ring || !(q(i, j) < c_star)) continue;
-        const std::int64_t p = place(di, dj, d);
-        if (best_i < 0 || d < best_ring || p < best_place) {
-          best_ring = d;
-          best_place = p;
-          best_i = i;
-          best_j = j;
+      const int reach = best_ring - std::abs(dj);  // |di| ≤ reach keeps the ring ≤ best_ring
+      if (reach < 0) continue;
+      const int lo = std::max(i_first, x - reach);
+      const int hi = std::min(i_last, x + reach);
+      if (lo > hi) continue;
+      q.for_each_run(lo, j, hi - lo + 1, [&](int i0, int count, const double* values) {
+        for (int c = 0; c < count; ++c) {
+          if (!(values[c] < c_star)) continue;
+          const int di = i0 + c - x;
+          const int d = std::abs(di) + std::abs(dj);
+          if (d < min_ring || d > best_ring) continue;
+          const std::int64_t p = place(di, dj, d);
+          if (best_i < 0 || d < best_ring || p < best_place) {
+            best_ring = d;
+            best_place = p;
+            best_i = i0 + c;
+            best_j = j;
+          }
         }
-      }
+      });
     }
   };
   // Super-blocks in Chebyshev rings around the robot's own: a super-block r rings out is at least
@@ -161,7 +171,14 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
                              std::min(grid.ny - 1, (sy + 1) * super_size - 1));
     if (bound > best_ring) return;
     for (int by = sy * per_super; by < std::min(blocks->blocks_y(), (sy + 1) * per_super); ++by) {
-      for (int bx = sx * per_super; bx < std::min(blocks->blocks_x(), (sx + 1) * per_super); ++bx) {
+      // Only the block columns within best_ring of the robot in L1 can hold the answer.
+      const int row_gap = std::max({0, by * size - y, y - std::min(grid.ny - 1, by * size + size - 1)});
+      if (row_gap > best_ring) continue;
+      const int budget = best_ring - row_gap;
+      const int bx_lo = std::max(sx * per_super, std::max(0, x - budget) >> UncoveredBlocks::kShift);
+      const int bx_hi = std::min({blocks->blocks_x(), (sx + 1) * per_super,
+                                  (std::max(0, std::min(grid.nx - 1, x + budget)) >> UncoveredBlocks::kShift) + 1});
+      for (int bx = bx_lo; bx < bx_hi; ++bx) {
         if (blocks->count(bx, by) == 0) continue;
         const int gap = l1_gap(bx * size, std::min(grid.nx - 1, bx * size + size - 1), by * size,
                                std::min(grid.ny - 1, by * size + size - 1));
