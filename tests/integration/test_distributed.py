@@ -235,8 +235,19 @@ def test_killed_robot_restarts_and_recovers_the_team_map(copulacov_cli, tmp_path
     dt = copulacov.load_scenario(SMALL_TEAM).dt_s
     # Its own layer holds more sensing steps than it took since the restart: it came back from the peers.
     assert st.layer_versions[1] > (t - restart_t) / dt + 20
-    peer = [s for tt, s in rel if s.robot_id == 0 and abs(tt - t) < 0.1]
-    assert peer and abs(peer[0].covered_fraction - st.covered_fraction) < 0.05
+    # And it holds the team's coverage again: at some status after that, within 5 points of a peer in range
+    # (a restarted map that learnt nothing from the peers trails theirs by seven seconds of team sensing).
+    # Which peer is in range when depends on the real-time trajectories, so any linked peer will do.
+    def agrees_with_a_linked_peer(time_s, status):
+        for tt, s in rel:
+            if s.robot_id != 1 and abs(tt - time_s) < 0.1 and np.hypot(s.x_m - status.x_m, s.y_m - status.y_m) <= 5.0:
+                if abs(s.covered_fraction - status.covered_fraction) < 0.05:
+                    return True
+        return False
+
+    assert any(agrees_with_a_linked_peer(tt, s) for tt, s in late[::10]), [
+        (round(tt, 2), round(s.covered_fraction, 3)) for tt, s in late[::50]
+    ]
 
 
 @pytest.mark.parametrize(
