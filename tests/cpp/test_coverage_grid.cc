@@ -99,6 +99,33 @@ GridValues random_map(std::mt19937& rng, const GridGeometry& g, double c_star, d
   return q;
 }
 
+TEST(CoverageGrid, DisksFarAwayHugeOrNotFiniteAreEmptyOrClipped) {
+  // A malformed pose or radius must give a defined answer: the grid points strictly within the radius.
+  const GridGeometry g = paper_grid();
+  const double inf = std::numeric_limits<double>::infinity();
+  auto count = [&](const Vector2d& p, double radius) {
+    int n = 0;
+    g.for_each_in_disk(p, radius, [&](int, double, double, double) { ++n; });
+    return n;
+  };
+  auto brute = [&](const Vector2d& p, double radius) {
+    int n = 0;
+    for (int j = 0; j < g.ny; ++j)
+      for (int i = 0; i < g.nx; ++i) n += (g.point(i, j) - p).squaredNorm() < radius * radius;
+    return n;
+  };
+  EXPECT_EQ(count({std::nan(""), 5.0}, 1.0), 0);
+  EXPECT_EQ(count({5.0, inf}, 1.0), 0);
+  EXPECT_EQ(count({1e300, 0.0}, 1.0), 0);
+  EXPECT_EQ(count({-1e12, 5.0}, 1.0), 0);
+  EXPECT_EQ(count({5.0, 5.0}, std::nan("")), 0);
+  EXPECT_EQ(count({5.0, 5.0}, 1e300), g.cells());
+  EXPECT_EQ(count({5.0, 5.0}, inf), g.cells());
+  for (const Vector2d& p : {Vector2d(-0.75, 5.0), Vector2d(10.6, 10.6), Vector2d(5.0, -1.01), Vector2d(-3e5, 2.0)}) {
+    for (double radius : {1.0, 3.7, 1e6}) EXPECT_EQ(count(p, radius), brute(p, radius)) << p.transpose() << " " << radius;
+  }
+}
+
 TEST(CoverageGrid, InitialErrorOfPaperGrid) {
   const GridGeometry g = paper_grid();
   // SPEC §2: e(0) = 101² · 1³ · 0.1² = 102.01.

@@ -63,9 +63,13 @@ struct GridGeometry {
     const double gy = (position.y() - origin.y()) * inverse_spacing;
     const double rc = radius * inverse_spacing;
     // Candidate rows and cells are widened by one against rounding (and truncation toward zero only widens
-    // them further); the exact test dy² < R̃², dx² + dy² < R̃² decides.
-    const int j_lo = std::max(0, static_cast<int>(gy - rc) - 1);
-    const int j_hi = std::min(ny - 1, static_cast<int>(gy + rc) + 1);
+    // them further); the exact test dy² < R̃², dx² + dy² < R̃² decides. Indices are clamped to [−2, n + 1]
+    // before conversion, so a far, huge or non-finite disk is an empty or clipped loop, never an overflow.
+    auto index = [](double v, int n) {
+      return v > -2.0 ? (v < n + 1.0 ? static_cast<int>(v) : n + 1) : -2;  // NaN → −2
+    };
+    const int j_lo = std::max(0, index(gy - rc, ny) - 1);
+    const int j_hi = std::min(ny - 1, index(gy + rc, ny) + 1);
     DiskRow r{0, 0, 0, 0, 0.0, 0.0, origin.x(), spacing, position.x()};
     auto inside = [&](int i) {
       const double dx = r.dx(i);
@@ -78,8 +82,8 @@ struct GridGeometry {
       // The row's span, widened, then narrowed by the exact test. The computed squared distance is monotone
       // in |dx| (rounding is monotone), so the points inside form one run.
       const double half = std::sqrt(r2 - r.dy2) * inverse_spacing;
-      r.i_lo = std::max(0, static_cast<int>(gx - half) - 1);
-      r.i_hi = std::min(nx - 1, static_cast<int>(gx + half) + 1);
+      r.i_lo = std::max(0, index(gx - half, nx) - 1);
+      r.i_hi = std::min(nx - 1, index(gx + half, nx) + 1);
       while (r.i_lo <= r.i_hi && !inside(r.i_lo)) ++r.i_lo;
       while (r.i_hi >= r.i_lo && !inside(r.i_hi)) --r.i_hi;
       if (r.i_lo > r.i_hi) continue;
