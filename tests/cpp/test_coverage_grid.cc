@@ -122,7 +122,9 @@ TEST(CoverageGrid, DisksFarAwayHugeOrNotFiniteAreEmptyOrClipped) {
   EXPECT_EQ(count({5.0, 5.0}, 1e300), g.cells());
   EXPECT_EQ(count({5.0, 5.0}, inf), g.cells());
   for (const Vector2d& p : {Vector2d(-0.75, 5.0), Vector2d(10.6, 10.6), Vector2d(5.0, -1.01), Vector2d(-3e5, 2.0)}) {
-    for (double radius : {1.0, 3.7, 1e6}) EXPECT_EQ(count(p, radius), brute(p, radius)) << p.transpose() << " " << radius;
+    for (double radius : {1.0, 3.7, 1e6}) {
+      EXPECT_EQ(count(p, radius), brute(p, radius)) << p.transpose() << " " << radius;
+    }
   }
 }
 

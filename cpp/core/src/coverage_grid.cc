@@ -191,7 +191,8 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
     }
   };
   for (int r = 0; r <= rings; ++r) {
-    if (static_cast<long long>(std::max(0, r - 1)) * super_size >= best_ring) break;  // every block ≥ (r−1)·64 + 1 away
+    // Every block of ring r is at least (r − 1)·64 + 1 cells away.
+    if (static_cast<long long>(std::max(0, r - 1)) * super_size >= best_ring) break;
     if (r == 0) {
       visit(sx0, sy0);
       continue;

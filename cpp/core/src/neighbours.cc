@@ -41,7 +41,10 @@ NeighbourIndex::NeighbourIndex(const std::vector<Vector2d>& points, double bucke
   for (size_t b = 1; b < start_.size(); ++b) start_[b] += start_[b - 1];
   order_.resize(n);
   std::vector<int> next(start_.begin(), start_.end() - 1);
-  for (size_t j = 0; j < n; ++j) order_[static_cast<size_t>(next[static_cast<size_t>(bucket_of(points_[j]))]++)] = static_cast<int>(j);
+  for (size_t j = 0; j < n; ++j) {
+    int& slot = next[static_cast<size_t>(bucket_of(points_[j]))];
+    order_[static_cast<size_t>(slot++)] = static_cast<int>(j);
+  }
 }
 
 void NeighbourIndex::scan_all(const Vector2d& center, double r2, std::vector<int>& out) const {

@@ -148,7 +148,8 @@ void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::ve
     }
     double nearest = std::numeric_limits<double>::infinity();
     for (int j : near) {
-      if (static_cast<size_t>(j) != i) nearest = std::min(nearest, (positions[i] - positions[static_cast<size_t>(j)]).norm());
+      if (static_cast<size_t>(j) == i) continue;
+      nearest = std::min(nearest, (positions[i] - positions[static_cast<size_t>(j)]).norm());
     }
     rec.nearest_robot_distance.push_back(nearest);
   }

@@ -271,40 +271,49 @@ class ChunkedValues {
   ChunkedValues(int nx, int ny, double fill);
 
   /// Q at grid point (i, j).
-  double operator()(int i, int j) const { return tile(i, j)->values[offset(i, j)]; }
+  double operator()(int i, int j) const { return tile(i, j)->values[tile_offset(i, j)]; }
   /// Q at cell index i + j·nx.
   double operator[](int cell) const { return (*this)(cell % nx_, cell / nx_); }
   /// A writable reference to one cell, first duplicating its tile if another map shares it.
   double& mutable_at(int cell) {
     const int i = cell % nx_;
     const int j = cell / nx_;
-    return writable_tile(i, j)[offset(i, j)];
+    return writable_tile(i, j)[tile_offset(i, j)];
   }
   /// Calls f(i0, n, values) over the cells (i, j), i_lo ≤ i < i_lo + count, of row j, once per tile they lie in
   /// (so n ≤ kTile), with values[c] the value of cell (i0 + c, j).
   template <class F>
   void for_each_run(int i_lo, int j, int count, F&& f) const {
+    split_at_tiles(i_lo, count, [&](int i, int n) {
+      f(i, n, static_cast<const double*>(tile(i, j)->values + tile_offset(i, j)));
+    });
+  }
+  /// Where cell (i, j) lies within its tile.
+  static int tile_offset(int i, int j) { return (i & (kTile - 1)) + ((j & (kTile - 1)) << kTileShift); }
+  /// Calls f(i0, n) for the pieces of columns [i_lo, i_lo + count) that lie in one tile column each.
+  template <class F>
+  static void split_at_tiles(int i_lo, int count, F&& f) {
     int i = i_lo;
     while (count > 0) {
       const int n = std::min(count, kTile - (i & (kTile - 1)));
-      f(i, n, static_cast<const double*>(tile(i, j)->values + offset(i, j)));
+      f(i, n);
       i += n;
       count -= n;
     }
   }
   /// A writable pointer to cell (i, j) and the cells after it in its tile row (one run of for_each_run),
   /// first duplicating the tile if another map shares it.
-  double* writable_run(int i, int j) { return writable_tile(i, j) + offset(i, j); }
+  double* writable_run(int i, int j) { return writable_tile(i, j) + tile_offset(i, j); }
   /// The same, except that a shared tile stays shared (and nullptr is returned) when unchanged(values) says
   /// the caller would not change the run.
   template <class P>
   double* writable_run_unless(int i, int j, P&& unchanged) {
     std::shared_ptr<Tile>& t = tiles_[tile_index(i, j)];
     if (t.use_count() != 1) {
-      if (unchanged(static_cast<const double*>(t->values + offset(i, j)))) return nullptr;
+      if (unchanged(static_cast<const double*>(t->values + tile_offset(i, j)))) return nullptr;
       t = std::make_shared<Tile>(*t);
     }
-    return t->values + offset(i, j);
+    return t->values + tile_offset(i, j);
   }
   /// Adds the addresses of this map's tiles to `chunks` (to count storage shared between maps once).
   template <class Set>
@@ -316,7 +325,6 @@ class ChunkedValues {
   struct Tile {
     double values[kTileCells];
   };
-  static int offset(int i, int j) { return (i & (kTile - 1)) + ((j & (kTile - 1)) << kTileShift); }
   std::size_t tile_index(int i, int j) const {
     return static_cast<std::size_t>(i >> kTileShift) + static_cast<std::size_t>(j >> kTileShift) * tiles_x_;
   }
@@ -346,13 +354,7 @@ class TiledValues {
   /// Calls f(i0, n, values) like ChunkedValues::for_each_run, with writable values.
   template <class F>
   void for_each_run(int i_lo, int j, int count, F&& f) {
-    int i = i_lo;
-    while (count > 0) {
-      const int n = std::min(count, ChunkedValues::kTile - (i & (ChunkedValues::kTile - 1)));
-      f(i, n, values_.data() + index(i, j));
-      i += n;
-      count -= n;
-    }
+    ChunkedValues::split_at_tiles(i_lo, count, [&](int i, int n) { f(i, n, values_.data() + index(i, j)); });
   }
   /// The grid as a GridValues (a copy).
   GridValues values(int ny) const {
@@ -364,10 +366,9 @@ class TiledValues {
 
  private:
   std::size_t index(int i, int j) const {
-    const std::size_t tile = static_cast<std::size_t>(i >> ChunkedValues::kTileShift) +
-                             static_cast<std::size_t>(j >> ChunkedValues::kTileShift) * static_cast<std::size_t>(tiles_x_);
-    return tile * ChunkedValues::kTileCells + static_cast<std::size_t>((i & (ChunkedValues::kTile - 1)) +
-                                                                        ((j & (ChunkedValues::kTile - 1)) << ChunkedValues::kTileShift));
+    const int tile = (i >> ChunkedValues::kTileShift) + (j >> ChunkedValues::kTileShift) * tiles_x_;
+    return static_cast<std::size_t>(tile) * ChunkedValues::kTileCells +
+           static_cast<std::size_t>(ChunkedValues::tile_offset(i, j));
   }
   int nx_ = 0;
   int tiles_x_ = 0;
