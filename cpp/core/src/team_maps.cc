@@ -133,7 +133,7 @@ TeamMaps& TeamMaps::operator=(const TeamMaps& other) {
   return *this;
 }
 
-GridValues TeamMaps::union_values() const { return union_.values(grid_.ny); }
+GridValues TeamMaps::union_values() const { return union_.values(); }
 
 int TeamMaps::distinct_views() const {
   std::unordered_set<const View*> views;
@@ -142,9 +142,9 @@ int TeamMaps::distinct_views() const {
 }
 
 std::size_t TeamMaps::map_bytes() const {
-  std::unordered_set<const void*> chunks;
-  for (const auto& view : views_) view->map.chunks().collect(chunks);
-  return chunks.size() * ChunkedValues::kChunkBytes;
+  std::unordered_set<const void*> tiles;
+  for (const auto& view : views_) view->map.chunks().collect(tiles);
+  return tiles.size() * ChunkedValues::kChunkBytes;
 }
 
 void TeamMaps::sense(const std::vector<Vector2d>& positions, double dt_s) {
@@ -185,7 +185,7 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
     // Robots sharing `old` that leave i's group get their own copy (grouped with their new partners).
     for (int j = i + 1; j < n; ++j) {
       if (views_[static_cast<size_t>(j)] != old || same_group(i, j) || next[static_cast<size_t>(j)] != old) continue;
-      auto copy = std::make_shared<View>(*old);  // shares every chunk of Q until one side writes it
+      auto copy = std::make_shared<View>(*old);  // shares every tile of Q until one side writes it
       for (int m = j; m < n; ++m) {
         if (views_[static_cast<size_t>(m)] == old && next[static_cast<size_t>(m)] == old && same_group(j, m)) {
           next[static_cast<size_t>(m)] = copy;

@@ -274,12 +274,8 @@ class ChunkedValues {
   double operator()(int i, int j) const { return tile(i, j)->values[tile_offset(i, j)]; }
   /// Q at cell index i + j·nx.
   double operator[](int cell) const { return (*this)(cell % nx_, cell / nx_); }
-  /// A writable reference to one cell, first duplicating its tile if another map shares it.
-  double& mutable_at(int cell) {
-    const int i = cell % nx_;
-    const int j = cell / nx_;
-    return writable_tile(i, j)[tile_offset(i, j)];
-  }
+  /// A writable reference to cell (i, j), first duplicating its tile if another map shares it.
+  double& mutable_at(int i, int j) { return writable_tile(i, j)[tile_offset(i, j)]; }
   /// Calls f(i0, n, values) over the cells (i, j), i_lo ≤ i < i_lo + count, of row j, once per tile they lie in
   /// (so n ≤ kTile), with values[c] the value of cell (i0 + c, j).
   template <class F>
@@ -302,10 +298,8 @@ class ChunkedValues {
     }
   }
   /// A writable pointer to cell (i, j) and the cells after it in its tile row (one run of for_each_run),
-  /// first duplicating the tile if another map shares it.
-  double* writable_run(int i, int j) { return writable_tile(i, j) + tile_offset(i, j); }
-  /// The same, except that a shared tile stays shared (and nullptr is returned) when unchanged(values) says
-  /// the caller would not change the run.
+  /// first duplicating the tile if another map shares it, except that a shared tile stays shared (and nullptr
+  /// is returned) when unchanged(values) says the caller would not change the run.
   template <class P>
   double* writable_run_unless(int i, int j, P&& unchanged) {
     std::shared_ptr<Tile>& t = tiles_[tile_index(i, j)];
@@ -346,6 +340,7 @@ class TiledValues {
   TiledValues() = default;
   TiledValues(int nx, int ny, double fill)
       : nx_(nx),
+        ny_(ny),
         tiles_x_((nx + ChunkedValues::kTile - 1) >> ChunkedValues::kTileShift),
         values_(static_cast<std::size_t>(tiles_x_) * static_cast<std::size_t>((ny + ChunkedValues::kTile - 1) >>
                                                                               ChunkedValues::kTileShift) *
@@ -357,9 +352,9 @@ class TiledValues {
     ChunkedValues::split_at_tiles(i_lo, count, [&](int i, int n) { f(i, n, values_.data() + index(i, j)); });
   }
   /// The grid as a GridValues (a copy).
-  GridValues values(int ny) const {
-    GridValues out(nx_, ny);
-    for (int j = 0; j < ny; ++j)
+  GridValues values() const {
+    GridValues out(nx_, ny_);
+    for (int j = 0; j < ny_; ++j)
       for (int i = 0; i < nx_; ++i) out(i, j) = values_[index(i, j)];
     return out;
   }
@@ -371,6 +366,7 @@ class TiledValues {
            static_cast<std::size_t>(ChunkedValues::tile_offset(i, j));
   }
   int nx_ = 0;
+  int ny_ = 0;
   int tiles_x_ = 0;
   std::vector<double> values_;
 };
@@ -390,9 +386,11 @@ class CoverageMap {
   double value(int cell) const { return values_[cell]; }
   /// Sets one cell, updating the error and the uncovered index.
   void set(int cell, double value) {
-    const double old = values_[cell];
+    const int i = cell % grid_.nx;
+    const int j = cell / grid_.nx;
+    const double old = values_(i, j);
     if (old == value) return;
-    values_.mutable_at(cell) = value;
+    values_.mutable_at(i, j) = value;
     // Covered before and after (the common case: coverage only grows): error and index are unchanged.
     if (old >= c_star_ && value >= c_star_) return;
     const bool was_uncovered = old < c_star_;
