@@ -260,8 +260,7 @@ double UtilityCopula::sklar_partial(const AttributeVector& u, double s, int k) c
 
 double UtilityCopula::operator()(const AttributeVector& w) const {
   AttributeVector u(dimension());
-  const double s = generator_sum(w, &u);
-  return a_ * generator_->phi_inverse_difference(s, sum_at_l_);
+  return value_from_sum(generator_sum(w, &u));
 }
 
 AttributeVector UtilityCopula::gradient(const AttributeVector& w) const {
@@ -269,7 +268,7 @@ AttributeVector UtilityCopula::gradient(const AttributeVector& w) const {
   AttributeVector u(n);
   const double s = generator_sum(w, &u);
   AttributeVector grad(n);
-  for (int k = 0; k < n; ++k) grad[k] = a_ * (1.0 - l_[k]) * sklar_partial(u, s, k);
+  for (int k = 0; k < n; ++k) grad[k] = partial_from_sum(u, s, k);
   return grad;
 }
 
@@ -282,17 +281,13 @@ double UtilityCopula::goal(const AttributeVector& v) const {
 double UtilityCopula::goal_and_weights(const AttributeVector& v, AttributeVector* weights) const {
   const int n = dimension();
   AttributeVector w = (-v.array()).exp().matrix();
-  // C1 (operator()) and its gradient share u and Σ φ(u_i): computed once.
   AttributeVector u(n);
   const double s = generator_sum(w, &u);
-  const double c1 = a_ * generator_->phi_inverse_difference(s, sum_at_l_);
+  const double c1 = value_from_sum(s);
   if (weights) {
-    // ∂ρ/∂v_k = −(1/C1)·∂C1/∂w_k·∂w_k/∂v_k = (∂C1/∂w_k)·e^{−v_k}/C1 (46), ∂C1/∂w_k as in gradient().
+    // ∂ρ/∂v_k = −(1/C1)·∂C1/∂w_k·∂w_k/∂v_k = (∂C1/∂w_k)·e^{−v_k}/C1 (46).
     weights->resize(n);
-    for (int k = 0; k < n; ++k) {
-      const double partial = a_ * (1.0 - l_[k]) * sklar_partial(u, s, k);
-      (*weights)[k] = c1 > 0.0 ? partial * w[k] / c1 : 0.0;
-    }
+    for (int k = 0; k < n; ++k) (*weights)[k] = c1 > 0.0 ? partial_from_sum(u, s, k) * w[k] / c1 : 0.0;
   }
   return c1 > 0.0 ? -std::log(c1) : std::numeric_limits<double>::infinity();
 }

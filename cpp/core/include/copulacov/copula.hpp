@@ -86,6 +86,12 @@ class UtilityCopula {
   double generator_sum(const AttributeVector& w, AttributeVector* u) const;
   // ∂C/∂u_k of the Sklar part at u, with s = Σ φ(u_i).
   double sklar_partial(const AttributeVector& u, double s, int k) const;
+  // C1 (12) and ∂C1/∂w_k from u and s = Σ φ(u_i) of generator_sum: shared by operator(), gradient() and
+  // goal_and_weights(), which compute u and s once.
+  double value_from_sum(double s) const { return a_ * generator_->phi_inverse_difference(s, sum_at_l_); }
+  double partial_from_sum(const AttributeVector& u, double s, int k) const {
+    return a_ * (1.0 - l_[k]) * sklar_partial(u, s, k);
+  }
 
   AttributeVector indifference_;
   std::shared_ptr<const ArchimedeanGenerator> generator_;
