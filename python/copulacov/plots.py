@@ -598,12 +598,12 @@ def _distance_curves(
 def _fig_distances(r: _Run, colours: Sequence[tuple], title: str | None) -> Figure:
     """Figs. 3–4: robot-pair distances and robot–obstacle P-distances with the relevant radii."""
     has_pairs = r.n_robots >= 2 and r.robot_pairs.shape[0] > 0
-    # Without pair distances (simulation.record_pair_distances = false) the panel shows each robot's distance
-    # to its nearest other robot instead, whose minimum over robots is the same envelope.
+    # Without pair distances (simulation.record_pair_distances = false) the robot panel shows each robot's
+    # distance to its nearest other robot instead, whose minimum over robots is the same envelope.
     nearest_only = r.n_robots >= 2 and not has_pairs and r.nearest_robot_distance is not None
-    has_pairs = has_pairs or nearest_only
+    has_robot_panel = has_pairs or nearest_only
     has_obst = r.n_obstacles > 0
-    n_panels = int(has_pairs) + int(has_obst)
+    n_panels = int(has_robot_panel) + int(has_obst)
     fig = _new_figure(10.0, 4.2 * max(n_panels, 1) + 0.3)
     if n_panels == 0:
         ax = fig.add_subplot()
@@ -624,7 +624,7 @@ def _fig_distances(r: _Run, colours: Sequence[tuple], title: str | None) -> Figu
         return fig
     axes = fig.subplots(n_panels, 1, sharex=True, squeeze=False)[:, 0]
     panel = 0
-    if has_pairs:
+    if has_robot_panel:
         ax = axes[panel]
         panel += 1
         p = r.robot_pairs.shape[0]
@@ -690,7 +690,7 @@ def _fig_distances(r: _Run, colours: Sequence[tuple], title: str | None) -> Figu
         ymax = max([top] + [v for v in shown if v is not None])
         ax.set_ylim(0.0, 1.06 * ymax if ymax > 0 else 1.0)
         ax.set_ylabel(r"P-distance $\|x_i - x_k\|_P$ [m]")
-        _title(ax, ("(b) " if has_pairs else "") + "robot–obstacle distances (cf. Fig. 4)", title)
+        _title(ax, ("(b) " if has_robot_panel else "") + "robot–obstacle distances (cf. Fig. 4)", title)
         ax.grid(True, alpha=0.3)
         n_lab += _mark_entries(ax, r, obstacle=True)
         _legend_outside(ax, n_lab + 2)
