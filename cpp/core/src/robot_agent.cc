@@ -176,17 +176,9 @@ int RobotAgent::merge(const MapSync& message) {
   }
   int changed = 0;
   for (const MapSync::Layer& layer : message.layers) {
-    const double* values = maps_.layer(layer.id).data();
     std::vector<std::int64_t>& stamp = cell_versions_[static_cast<size_t>(layer.id)];
-    for (size_t i = 0; i < layer.cells.size(); ++i) {
-      const int cell = layer.cells[i];
-      const double value = maps_.arithmetic().quantize(layer.values[i]);
-      if (value > values[cell]) {  // element-wise maximum: the freshest copy (SPEC [R11])
-        maps_.set_layer_cell(layer.id, cell, value);
-        stamp[static_cast<size_t>(cell)] = layer.version;
-        ++changed;
-      }
-    }
+    changed += maps_.merge_layer_cells(layer.id, layer.cells, layer.values,
+                                       [&](int cell) { stamp[static_cast<size_t>(cell)] = layer.version; });
     // Only a complete update raises the version: cells sent for a neighbour that held more than we do leave
     // a gap, which our digest keeps asking for.
     if (layer.version > maps_.version(layer.id) && maps_.version(layer.id) >= layer.base_version) {
@@ -223,13 +215,7 @@ int UnionObserver::observe_sync(const MapSync& message) {
   int changed = 0;
   for (const MapSync::Layer& layer : message.layers) {
     if (exact(layer.id)) continue;  // an exact layer already holds every step reported so far
-    const double* values = maps_.layer(layer.id).data();
-    for (size_t i = 0; i < layer.cells.size(); ++i) {
-      if (layer.values[i] > values[layer.cells[i]]) {  // element-wise maximum: the freshest copy (SPEC [R11])
-        maps_.set_layer_cell(layer.id, layer.cells[i], layer.values[i]);
-        ++changed;
-      }
-    }
+    changed += maps_.merge_layer_cells(layer.id, layer.cells, layer.values, [](int) {});
   }
   return changed;
 }

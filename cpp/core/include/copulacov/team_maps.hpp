@@ -64,6 +64,23 @@ class RobotMaps {
     map_.set(cell, std::min(total, arithmetic_.cap()));
   }
   void set_version(int k, std::int64_t version) { versions_[static_cast<size_t>(k)] = version; }
+  /// Merges a received copy of layer k's cells by element-wise maximum, the freshest copy (SPEC [R11]): each
+  /// value is quantized, and a cell whose copy is larger is set and reported to on_changed(cell). Returns the
+  /// number of cells changed.
+  template <class F>
+  int merge_layer_cells(int k, const std::vector<int>& cells, const std::vector<double>& values, F&& on_changed) {
+    const double* own = layers_[static_cast<size_t>(k)].data();
+    int changed = 0;
+    for (size_t i = 0; i < cells.size(); ++i) {
+      const double value = arithmetic_.quantize(values[i]);
+      if (value > own[cells[i]]) {
+        set_layer_cell(k, cells[i], value);
+        on_changed(cells[i]);
+        ++changed;
+      }
+    }
+    return changed;
+  }
 
   const GridValues& layer(int k) const { return layers_[static_cast<size_t>(k)]; }
   std::int64_t version(int k) const { return versions_[static_cast<size_t>(k)]; }
@@ -86,8 +103,8 @@ class RobotMaps {
 /// nothing is counted twice; Q_i equals min(Σ_k L[i,k], cap) of a node's RobotMaps exactly.
 ///
 /// Robots that merged hold identical views, so they share one until their group splits: a group that stays
-/// together costs one sensing disk per member per step. A split copies the view's chunk pointers only
-/// (copy-on-write, ChunkedValues), so memory is the chunks some view wrote since it separated from the
+/// together costs one sensing disk per member per step. A split copies the view's tile pointers only
+/// (copy-on-write, ChunkedValues), so memory is the tiles some view wrote since it separated from the
 /// others: it grows with the area the robots sensed apart, never with robots² grids, and at worst one grid
 /// per robot.
 class TeamMaps {
@@ -114,7 +131,7 @@ class TeamMaps {
   bool same_view(int i, int j) const { return views_[static_cast<size_t>(i)] == views_[static_cast<size_t>(j)]; }
   /// Distinct views held now.
   int distinct_views() const;
-  /// Bytes of coverage values held, every chunk counted once however many views share it.
+  /// Bytes of coverage values held, every tile counted once however many views share it.
   std::size_t map_bytes() const;
   /// The true union coverage Σ_k own_k (SPEC §5), unsaturated, accumulated step by step in robot order.
   GridValues union_values() const;
