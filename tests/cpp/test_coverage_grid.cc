@@ -468,5 +468,56 @@ TEST(CoverageGrid, CoverageMapTracksErrorAndUncoveredCells) {
   }
 }
 
+// A CoverageMap's kernels read its uncovered-cell bits; after any mix of sensing runs, single-cell writes (also
+// lowering a value) and diverging copies they must give exactly what the same values give as a plain grid.
+TEST(CoverageGrid, CoverageMapKernelsAgreeWithItsValuesAfterRunsSetsAndCopies) {
+  std::mt19937 rng(21);
+  for (int trial = 0; trial < 30; ++trial) {
+    const GridGeometry g = make_grid({uniform(rng, -2, 2), uniform(rng, -2, 2)}, uniform(rng, 0.05, 0.2),
+                                     uniform_int(rng, 5, 90), uniform_int(rng, 5, 90));
+    const double c_star = uniform(rng, 0.5, 2.0);
+    const CoverageArithmetic arithmetic(c_star);
+    const SensorModel sensor{uniform(rng, 0.5, 3.0), uniform(rng, 0.1, 1.5)};
+    const Vector2d lo = g.origin;
+    const Vector2d hi = g.point(g.nx - 1, g.ny - 1);
+    auto somewhere = [&] { return Vector2d(uniform(rng, lo.x() - 1, hi.x() + 1), uniform(rng, lo.y() - 1, hi.y() + 1)); };
+    std::vector<CoverageMap> maps{CoverageMap(g, c_star)};
+    for (int u = 0; u < 300; ++u) {
+      CoverageMap& map = maps[static_cast<size_t>(uniform_int(rng, 0, static_cast<int>(maps.size()) - 1))];
+      const int kind = uniform_int(rng, 0, 9);
+      if (kind < 6) {
+        arithmetic.for_each_increment_run(g, somewhere(), sensor, uniform(rng, 0.05, 0.5),
+                                          [&](int i0, int j, int count, const double* increments) {
+                                            map.add_run(i0, j, count, increments, arithmetic.cap());
+                                          });
+      } else if (kind < 8) {
+        const int cell = uniform_int(rng, 0, g.cells() - 1);
+        map.set(cell, arithmetic.quantize(uniform(rng, 0.0, 1.5 * c_star)));  // also lowers a value
+      } else if (maps.size() < 4) {
+        maps.push_back(map);  // shares its tiles until one of them writes
+      }
+    }
+    for (const CoverageMap& map : maps) {
+      const GridValues q = map.values();
+      const UncoveredBlocks blocks(g, q, c_star);
+      int uncovered = 0;
+      for (int c = 0; c < g.cells(); ++c) uncovered += q.data()[c] < c_star;
+      ASSERT_EQ(map.uncovered_cells(), uncovered) << "trial " << trial;
+      for (int s = 0; s < 20; ++s) {
+        const Vector2d pos = somewhere();
+        SCOPED_TRACE(::testing::Message() << "trial " << trial << " pos " << pos.transpose());
+        EXPECT_EQ(coverage_direction(map, pos, sensor.peak, sensor.radius_m),
+                  coverage_direction(g, q, c_star, pos, sensor.peak, sensor.radius_m));
+        const double d_max = (uniform_int(rng, 1, 80) + 0.5) * g.spacing;
+        const Vector2d centroid = 0.5 * (lo + hi);
+        for (auto method : {NearestUncoveredMethod::kDiamond, NearestUncoveredMethod::kEuclidean}) {
+          expect_same(find_nearest_uncovered(map, pos, d_max, centroid, method),
+                      find_nearest_uncovered(g, q, c_star, pos, d_max, centroid, method), "map");
+        }
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace copulacov

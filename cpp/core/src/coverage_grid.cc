@@ -57,12 +57,26 @@ namespace {
 struct FlatValues {
   const double* data;
   int nx;
+  double c_star;
   double operator()(int i, int j) const { return data[i + j * nx]; }
+  // Like ChunkedValues::for_each_run, in pieces of up to 32 cells, with the bits computed here.
   template <class F>
   void for_each_run(int i_lo, int j, int count, F&& f) const {
-    f(i_lo, count, data + i_lo + j * nx);
+    for (int i = i_lo; i < i_lo + count; i += ChunkedValues::kTile) {
+      const int n = std::min(ChunkedValues::kTile, i_lo + count - i);
+      const double* values = data + i + j * nx;
+      std::uint32_t below = 0;
+      for (int c = 0; c < n; ++c) below |= static_cast<std::uint32_t>(values[c] < c_star) << c;
+      f(i, n, values, below);
+    }
   }
 };
+
+// Calls f(c) for every set bit c of `bits`, in increasing order.
+template <class F>
+inline void for_each_bit(std::uint32_t bits, F&& f) {
+  for (; bits != 0; bits &= bits - 1) f(__builtin_ctz(bits));
+}
 
 template <class Values>
 NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, double c_star,
@@ -140,12 +154,11 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
       const int lo = std::max(i_first, x - reach);
       const int hi = std::min(i_last, x + reach);
       if (lo > hi) continue;
-      q.for_each_run(lo, j, hi - lo + 1, [&](int i0, int count, const double* values) {
-        for (int c = 0; c < count; ++c) {
-          if (!(values[c] < c_star)) continue;
+      q.for_each_run(lo, j, hi - lo + 1, [&](int i0, int, const double*, std::uint32_t below) {
+        for_each_bit(below, [&](int c) {  // the uncovered cells
           const int di = i0 + c - x;
           const int d = std::abs(di) + std::abs(dj);
-          if (d < min_ring || d > best_ring) continue;
+          if (d < min_ring || d > best_ring) return;
           const std::int64_t p = place(di, dj, d);
           if (best_i < 0 || d < best_ring || p < best_place) {
             best_ring = d;
@@ -153,7 +166,7 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
             best_i = i0 + c;
             best_j = j;
           }
-        }
+        });
       });
     }
   };
@@ -315,17 +328,17 @@ Vector2d direction(const GridGeometry& grid, const Values& q, double c_star, con
   double sum_x = 0.0;
   double sum_y = 0.0;
   grid.for_each_row_in_disk(position, sensing_radius, [&](const GridGeometry::DiskRow& r) {
-    q.for_each_run(r.i_lo, r.j, r.i_hi - r.i_lo + 1, [&](int i0, int count, const double* values) {
-      for (int c = 0; c < count; ++c) {
+    // h′(C* − Q) = 0 on covered cells, so only the uncovered ones are visited (in order: the same sum).
+    q.for_each_run(r.i_lo, r.j, r.i_hi - r.i_lo + 1, [&](int i0, int, const double* values, std::uint32_t below) {
+      for_each_bit(below, [&](int c) {
         const double z = c_star - values[c];
-        if (!(z > 0.0)) continue;  // h′(C* − Q) = 0 on covered cells
         const double dx = r.dx(i0 + c);
         const double m = r2 - (dx * dx + r.dy2);
         // (x_i − p̃) = −(dx, dy); h′(z) = 3z², coverage_penalty_derivative
         const double scale = 3.0 * z * z * (slope * m);
         sum_x -= scale * dx;
         sum_y -= scale * r.dy;
-      }
+      });
     });
   });
   return 2.0 * grid.cell_area() * Vector2d(sum_x, sum_y);
@@ -363,7 +376,7 @@ double initial_coverage_error(const GridGeometry& grid, double c_star) {
 Vector2d coverage_direction(const GridGeometry& grid, const GridValues& values, double c_star,
                             const Vector2d& position, double peak, double sensing_radius,
                             const UncoveredBlocks* blocks) {
-  return direction(grid, FlatValues{values.data(), grid.nx}, c_star, position, peak, sensing_radius, blocks);
+  return direction(grid, FlatValues{values.data(), grid.nx, c_star}, c_star, position, peak, sensing_radius, blocks);
 }
 
 Vector2d coverage_direction(const CoverageMap& map, const Vector2d& position, double peak, double sensing_radius) {
@@ -373,7 +386,7 @@ Vector2d coverage_direction(const CoverageMap& map, const Vector2d& position, do
 NearestUncovered find_nearest_uncovered(const GridGeometry& grid, const GridValues& values, double c_star,
                                         const Vector2d& position, double d_max, const Vector2d& centroid,
                                         NearestUncoveredMethod method, const UncoveredBlocks* blocks) {
-  return nearest(grid, FlatValues{values.data(), grid.nx}, c_star, position, d_max, centroid, method, blocks);
+  return nearest(grid, FlatValues{values.data(), grid.nx, c_star}, c_star, position, d_max, centroid, method, blocks);
 }
 
 NearestUncovered find_nearest_uncovered(const CoverageMap& map, const Vector2d& position, double d_max,
@@ -390,17 +403,18 @@ CoverageArithmetic::CoverageArithmetic(double c_star) : c_star_(c_star) {
   magic_ = 1.5 * std::ldexp(quantum_, 52);
 }
 
-ChunkedValues::ChunkedValues(int nx, int ny, double fill)
+ChunkedValues::ChunkedValues(int nx, int ny, double fill, double threshold)
     : nx_(nx), tiles_x_(static_cast<std::size_t>((nx + kTile - 1) >> kTileShift)) {
   const auto t = std::make_shared<Tile>();
   std::fill(std::begin(t->values), std::end(t->values), fill);
+  std::fill(std::begin(t->below), std::end(t->below), fill < threshold ? ~std::uint32_t{0} : 0u);
   tiles_.assign(tiles_x_ * static_cast<std::size_t>((ny + kTile - 1) >> kTileShift), t);  // one shared tile to start
 }
 
 CoverageMap::CoverageMap(const GridGeometry& grid, double c_star)
     : grid_(grid),
       c_star_(c_star),
-      values_(grid.nx, grid.ny, 0.0),
+      values_(grid.nx, grid.ny, 0.0, c_star),
       blocks_(grid, GridValues::Zero(grid.nx, grid.ny), c_star) {
   inverse_c_star_ = 1.0 / c_star;
   penalty_sum_ = static_cast<Int128>(penalty_fixed(0.0)) * grid.cells();
@@ -409,7 +423,7 @@ CoverageMap::CoverageMap(const GridGeometry& grid, double c_star)
 GridValues CoverageMap::values() const {
   GridValues out(grid_.nx, grid_.ny);
   for (int j = 0; j < grid_.ny; ++j) {
-    values_.for_each_run(0, j, grid_.nx, [&](int i0, int count, const double* q) {
+    values_.for_each_run(0, j, grid_.nx, [&](int i0, int count, const double* q, std::uint32_t) {
       std::copy(q, q + count, out.data() + grid_.index(i0, j));
     });
   }
@@ -417,31 +431,33 @@ GridValues CoverageMap::values() const {
 }
 
 void CoverageMap::add_run(int i_lo, int j, int count, const double* increments, double cap) {
-  values_.for_each_run(i_lo, j, count, [&](int i0, int n, const double*) {
+  values_.for_each_run(i_lo, j, count, [&](int i0, int n, const double*, std::uint32_t) {
     add_tile_run(i0, j, n, increments + (i0 - i_lo), cap);
   });
 }
 
 void CoverageMap::add_tile_run(int i_lo, int j, int count, const double* inc, double cap) {
-  // Nothing to write (saturated cells, zero increments): a tile shared with other maps stays shared.
-  double* out = values_.writable_run_unless(i_lo, j, [&](const double* q) {
-    for (int c = 0; c < count; ++c) {
-      if (q[c] < cap && inc[c] > 0.0) return false;
+  const std::uint32_t uncovered = values_.below_bits(i_lo, j, count);
+  if (uncovered == 0) return;  // covered cells stay as they are
+  // Nothing to write (zero increments): a tile shared with other maps stays shared.
+  const ChunkedValues::Run out = values_.writable_run_unless(i_lo, j, [&](const double*) {
+    for (std::uint32_t b = uncovered; b != 0; b &= b - 1) {
+      if (inc[__builtin_ctz(b)] > 0.0) return false;
     }
     return true;
   });
-  if (out == nullptr) return;
+  if (out.values == nullptr) return;
   Int128 penalty_change = 0;
-  for (int c = 0; c < count; ++c) {
-    const double old = out[c];
-    if (!(old < cap)) continue;
+  for_each_bit(uncovered, [&](int c) {
+    const double old = out.values[c];
     const double value = std::min(old + inc[c], cap);
-    out[c] = value;
-    if (old < c_star_) {  // otherwise covered before and after: error and index are unchanged
-      penalty_change += penalty_fixed(value) - penalty_fixed(old);
-      if (!(value < c_star_)) blocks_.add(grid_.index(i_lo + c, j), -1);
+    out.values[c] = value;
+    penalty_change += penalty_fixed(value) - penalty_fixed(old);
+    if (!(value < c_star_)) {
+      out.set_below(c, false);
+      blocks_.add(grid_.index(i_lo + c, j), -1);
     }
-  }
+  });
   penalty_sum_ += penalty_change;
 }
 

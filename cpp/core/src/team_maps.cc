@@ -2,11 +2,43 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <unordered_set>
 
 #include "copulacov/neighbours.hpp"
 
 namespace copulacov {
+namespace {
+
+// Adds inc[c] to row[c] for c < n and returns how many of those cells rose from below c_star to at least it:
+// the union's update, two cells at a time (GCC's vector extensions, SSE2 on x86-64). The sums are the scalar
+// ones, bit for bit.
+int add_counting_covered(double* row, const double* inc, int n, double c_star) {
+  using Pair = double __attribute__((vector_size(16)));
+  using Mask = std::int64_t __attribute__((vector_size(16)));
+  const Pair threshold = {c_star, c_star};
+  Mask newly = {0, 0};  // −1 per newly covered cell
+  int c = 0;
+  for (; c + 2 <= n; c += 2) {
+    Pair old;
+    Pair add;
+    std::memcpy(&old, row + c, sizeof old);
+    std::memcpy(&add, inc + c, sizeof add);
+    const Pair sum = old + add;
+    std::memcpy(row + c, &sum, sizeof sum);
+    newly += (old < threshold) & ~(sum < threshold);
+  }
+  int count = static_cast<int>(-(newly[0] + newly[1]));
+  for (; c < n; ++c) {
+    const bool was_uncovered = row[c] < c_star;
+    row[c] += inc[c];
+    count += was_uncovered && !(row[c] < c_star);
+  }
+  return count;
+}
+
+}  // namespace
 
 std::vector<SensorModel> sensor_models(const Scenario& scenario) {
   std::vector<SensorModel> sensors;
@@ -159,10 +191,12 @@ void TeamMaps::replay(View& destination, int k, std::int64_t from, std::int64_t 
   const auto& history = sensed_[static_cast<size_t>(k)];
   for (std::int64_t s = from; s < to; ++s) {
     const Sensed& step = history[static_cast<size_t>(s)];
-    arithmetic_.for_each_increment_run(grid_, step.position, sensors_[static_cast<size_t>(k)], step.dt_s,
-                                       [&](int i0, int j, int count, const double* increments) {
-                                         destination.map.add_run(i0, j, count, increments, arithmetic_.cap());
-                                       });
+    arithmetic_.for_each_increment_run_where(
+        grid_, step.position, sensors_[static_cast<size_t>(k)], step.dt_s,
+        [&](int i0, int j, int count) { return !destination.map.chunks().none_below(i0, j, count); },
+        [&](int i0, int j, int count, const double* increments) {
+          destination.map.add_run(i0, j, count, increments, arithmetic_.cap());
+        });
   }
 }
 
@@ -202,16 +236,10 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
       arithmetic_.for_each_increment_run(grid_, pending_[static_cast<size_t>(k)], sensors_[static_cast<size_t>(k)],
                                          pending_dt_s_, [&](int i0, int j, int count, const double* increments) {
                                            // The view and the union are tiled alike: one pass per tile run.
-                                           union_.for_each_run(i0, j, count, [&](int i, int n, double* row) {
+                                           union_.for_each_run(i0, j, count, [&](int i, int cells, double* row) {
                                              const double* inc = increments + (i - i0);
-                                             v.map.add_tile_run(i, j, n, inc, arithmetic_.cap());
-                                             int newly_covered = 0;
-                                             for (int c = 0; c < n; ++c) {
-                                               const bool was_uncovered = row[c] < c_star;
-                                               row[c] += inc[c];
-                                               newly_covered += was_uncovered && !(row[c] < c_star);
-                                             }
-                                             union_uncovered_ -= newly_covered;
+                                             v.map.add_tile_run(i, j, cells, inc, arithmetic_.cap());
+                                             union_uncovered_ -= add_counting_covered(row, inc, cells, c_star);
                                            });
                                          });
       v.versions[static_cast<size_t>(k)] += 1;

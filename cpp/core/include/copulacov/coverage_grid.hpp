@@ -231,13 +231,21 @@ class CoverageArithmetic {
   template <class F>
   void for_each_increment_run(const GridGeometry& grid, const Vector2d& position, const SensorModel& sensor,
                               double dt_s, F&& f) const {
+    for_each_increment_run_where(grid, position, sensor, dt_s, [](int, int, int) { return true; }, f);
+  }
+  /// The same for the runs where wanted(i0, j, count) is true; the increments of the others are not computed
+  /// (a caller skips the cells it would not change).
+  template <class W, class F>
+  void for_each_increment_run_where(const GridGeometry& grid, const Vector2d& position, const SensorModel& sensor,
+                                    double dt_s, W&& wanted, F&& f) const {
     const double r2 = sensor.radius_m * sensor.radius_m;
     const double scale = dt_s * sensor.peak / (r2 * r2);  // dt·S = dt·(M/R̃⁴)(R̃² − p)², eq. (27)
     double increments[kRun];
     grid.for_each_row_in_disk(position, sensor.radius_m, [&](const GridGeometry::DiskRow& r) {
       for (int lo = r.i_lo; lo <= r.i_hi; lo += kRun) {
         const int count = std::min(kRun, r.i_hi - lo + 1);
-        for (int c = 0; c < count; ++c) {
+        if (!wanted(lo, r.j, count)) continue;
+        for (int c = 0; c < count; ++c) {  // vectorized
           const double dx = r.dx(lo + c);
           const double m = r2 - (dx * dx + r.dy2);  // > 0 inside the disk
           increments[c] = quantize_nonnegative(scale * m * m);
@@ -260,29 +268,46 @@ class CoverageArithmetic {
 /// a pointer table, not a grid. A sensing disk lies in a few tiles (one to four for a disk up to 32 cells
 /// across), so a write after a split duplicates little, and each of its rows is one or two runs of
 /// consecutive values.
+///
+/// Each tile also keeps one bit per cell, set while the cell's value is below the map's threshold (C*: the
+/// cell is uncovered), so the kernels visit only uncovered cells of a mostly covered disk. Writes go through
+/// a Run, whose writer keeps the bits (CoverageMap does).
 class ChunkedValues {
  public:
   static constexpr int kTileShift = 5;
   static constexpr int kTile = 1 << kTileShift;  ///< cells along a tile's side
   static constexpr int kTileCells = kTile * kTile;
   static constexpr std::size_t kChunkBytes = kTileCells * sizeof(double);
+  /// Bits 0..n−1 set (n ≤ kTile).
+  static std::uint32_t low_bits(int n) { return n >= kTile ? ~std::uint32_t{0} : (std::uint32_t{1} << n) - 1u; }
 
   ChunkedValues() = default;
-  ChunkedValues(int nx, int ny, double fill);
+  /// Every cell `fill`; the bits say fill < threshold.
+  ChunkedValues(int nx, int ny, double fill, double threshold);
 
   /// Q at grid point (i, j).
   double operator()(int i, int j) const { return tile(i, j)->values[tile_offset(i, j)]; }
   /// Q at cell index i + j·nx.
   double operator[](int cell) const { return (*this)(cell % nx_, cell / nx_); }
-  /// A writable reference to cell (i, j), first duplicating its tile if another map shares it.
-  double& mutable_at(int i, int j) { return writable_tile(i, j)[tile_offset(i, j)]; }
-  /// Calls f(i0, n, values) over the cells (i, j), i_lo ≤ i < i_lo + count, of row j, once per tile they lie in
-  /// (so n ≤ kTile), with values[c] the value of cell (i0 + c, j).
+  /// Calls f(i0, n, values, below) over the cells (i, j), i_lo ≤ i < i_lo + count, of row j, once per tile they
+  /// lie in (so n ≤ kTile), with values[c] the value of cell (i0 + c, j) and bit c of `below` its bit.
   template <class F>
   void for_each_run(int i_lo, int j, int count, F&& f) const {
     split_at_tiles(i_lo, count, [&](int i, int n) {
-      f(i, n, static_cast<const double*>(tile(i, j)->values + tile_offset(i, j)));
+      const Tile* t = tile(i, j);
+      const std::uint32_t below = (t->below[j & (kTile - 1)] >> (i & (kTile - 1))) & low_bits(n);
+      f(i, n, static_cast<const double*>(t->values + tile_offset(i, j)), below);
     });
+  }
+  /// The bits of cells (i, j), i_lo ≤ i < i_lo + count (any count), are all clear.
+  bool none_below(int i_lo, int j, int count) const {
+    bool none = true;
+    split_at_tiles(i_lo, count, [&](int i, int n) { none = none && below_bits(i, j, n) == 0; });
+    return none;
+  }
+  /// The bits of cells (i, j) .. (i + n − 1, j), within one tile row, as bits 0..n−1.
+  std::uint32_t below_bits(int i, int j, int n) const {
+    return (tile(i, j)->below[j & (kTile - 1)] >> (i & (kTile - 1))) & low_bits(n);
   }
   /// Where cell (i, j) lies within its tile.
   static int tile_offset(int i, int j) { return (i & (kTile - 1)) + ((j & (kTile - 1)) << kTileShift); }
@@ -297,17 +322,29 @@ class ChunkedValues {
       count -= n;
     }
   }
-  /// A writable pointer to cell (i, j) and the cells after it in its tile row (one run of for_each_run),
-  /// first duplicating the tile if another map shares it, except that a shared tile stays shared (and nullptr
-  /// is returned) when unchanged(values) says the caller would not change the run.
+  /// Writable cells (i, j), (i + 1, j), … of one tile row: values[c] is cell (i + c, j), and its bit is bit
+  /// `shift` + c of *below, which the writer keeps.
+  struct Run {
+    double* values;
+    std::uint32_t* below;
+    int shift;
+    void set_below(int c, bool is_below) const {
+      const std::uint32_t bit = std::uint32_t{1} << (shift + c);
+      *below = is_below ? (*below | bit) : (*below & ~bit);
+    }
+  };
+  /// The run at cell (i, j), first duplicating its tile if another map shares it.
+  Run writable_run(int i, int j) { return run_in(writable_tile(i, j), i, j); }
+  /// The same, except that a shared tile stays shared (and a Run with null `values` is returned) when
+  /// unchanged(values) says the caller would not change the run.
   template <class P>
-  double* writable_run_unless(int i, int j, P&& unchanged) {
+  Run writable_run_unless(int i, int j, P&& unchanged) {
     std::shared_ptr<Tile>& t = tiles_[tile_index(i, j)];
     if (t.use_count() != 1) {
-      if (unchanged(static_cast<const double*>(t->values + tile_offset(i, j)))) return nullptr;
+      if (unchanged(static_cast<const double*>(t->values + tile_offset(i, j)))) return {nullptr, nullptr, 0};
       t = std::make_shared<Tile>(*t);
     }
-    return t->values + tile_offset(i, j);
+    return run_in(t.get(), i, j);
   }
   /// Adds the addresses of this map's tiles to `chunks` (to count storage shared between maps once).
   template <class Set>
@@ -318,15 +355,19 @@ class ChunkedValues {
  private:
   struct Tile {
     double values[kTileCells];
+    std::uint32_t below[kTile];  // bit i of below[j]: cell (i, j) of the tile is below the threshold
   };
+  static Run run_in(Tile* t, int i, int j) {
+    return {t->values + tile_offset(i, j), t->below + (j & (kTile - 1)), i & (kTile - 1)};
+  }
   std::size_t tile_index(int i, int j) const {
     return static_cast<std::size_t>(i >> kTileShift) + static_cast<std::size_t>(j >> kTileShift) * tiles_x_;
   }
   const Tile* tile(int i, int j) const { return tiles_[tile_index(i, j)].get(); }
-  double* writable_tile(int i, int j) {
+  Tile* writable_tile(int i, int j) {
     std::shared_ptr<Tile>& t = tiles_[tile_index(i, j)];
     if (t.use_count() != 1) t = std::make_shared<Tile>(*t);
-    return t->values;
+    return t.get();
   }
   int nx_ = 0;
   std::size_t tiles_x_ = 0;
@@ -390,16 +431,19 @@ class CoverageMap {
     const int j = cell / grid_.nx;
     const double old = values_(i, j);
     if (old == value) return;
-    values_.mutable_at(i, j) = value;
+    const ChunkedValues::Run run = values_.writable_run(i, j);
+    run.values[0] = value;
     // Covered before and after (the common case: coverage only grows): error and index are unchanged.
     if (old >= c_star_ && value >= c_star_) return;
     const bool was_uncovered = old < c_star_;
     const bool is_uncovered = value < c_star_;
+    run.set_below(0, is_uncovered);
     if (was_uncovered != is_uncovered) blocks_.add(cell, is_uncovered ? 1 : -1);
     penalty_sum_ += penalty_fixed(value) - penalty_fixed(old);
   }
-  /// Adds increments[c] to cell (i_lo + c, j) for 0 ≤ c < count, saturating at `cap` ≥ C*; cells already at or
-  /// above cap stay as they are. The same as set(cell, min(value + increment, cap)) cell by cell.
+  /// Adds increments[c] to cell (i_lo + c, j) for 0 ≤ c < count, saturating at `cap` (the least multiple of the
+  /// quantum not below C*); covered cells (Q ≥ C*, hence Q ≥ cap when quantized) stay as they are. For
+  /// quantized values the same as set(cell, min(value + increment, cap)) cell by cell.
   void add_run(int i_lo, int j, int count, const double* increments, double cap);
   /// add_run for a run of for_each_run (within one tile).
   void add_tile_run(int i_lo, int j, int count, const double* increments, double cap);
