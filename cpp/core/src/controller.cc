@@ -45,11 +45,24 @@ double detection_query_radius(double R, const Matrix2d& P) {
 
 }  // namespace
 
-TeamState make_team_state(const Scenario& scenario, std::vector<Vector2d> positions) {
+namespace {
+
+double team_bucket_m(const Scenario& scenario) {
   double bucket = 1.0;
   for (const RobotConfig& r : scenario.robots) bucket = std::max(bucket, 0.5 * r.communication_radius_m);
+  return bucket;
+}
+
+}  // namespace
+
+TeamState make_team_state(const Scenario& scenario, std::vector<Vector2d> positions) {
   const bool moments = scenario.controller.proximity_from_moments(static_cast<int>(positions.size()));
-  return TeamState(std::move(positions), moments, bucket);
+  return TeamState(std::move(positions), moments, team_bucket_m(scenario));
+}
+
+void make_team_state(const Scenario& scenario, const std::vector<Vector2d>& positions, TeamState& team) {
+  team.rebuild(positions, scenario.controller.proximity_from_moments(static_cast<int>(positions.size())),
+               team_bucket_m(scenario));
 }
 
 double wrap_to_two_pi(double angle) {

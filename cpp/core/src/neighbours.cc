@@ -6,7 +6,15 @@
 
 namespace copulacov {
 
-NeighbourIndex::NeighbourIndex(const std::vector<Vector2d>& points, double bucket_m) : points_(points) {
+void NeighbourIndex::rebuild(const std::vector<Vector2d>& points, double bucket_m) {
+  points_ = points;
+  bucketed_ = false;
+  bucket_m_ = 1.0;
+  origin_ = Vector2d::Zero();
+  buckets_x_ = 1;
+  buckets_y_ = 1;
+  start_.clear();
+  order_.clear();
   const size_t n = points_.size();
   if (n < 8) return;  // a few points: scanning them all is cheapest
   Vector2d lo = points_.front();
@@ -40,9 +48,9 @@ NeighbourIndex::NeighbourIndex(const std::vector<Vector2d>& points, double bucke
   for (const Vector2d& p : points_) ++start_[static_cast<size_t>(bucket_of(p)) + 1];
   for (size_t b = 1; b < start_.size(); ++b) start_[b] += start_[b - 1];
   order_.resize(n);
-  std::vector<int> next(start_.begin(), start_.end() - 1);
+  next_.assign(start_.begin(), start_.end() - 1);
   for (size_t j = 0; j < n; ++j) {
-    int& slot = next[static_cast<size_t>(bucket_of(points_[j]))];
+    int& slot = next_[static_cast<size_t>(bucket_of(points_[j]))];
     order_[static_cast<size_t>(slot++)] = static_cast<int>(j);
   }
 }
@@ -137,6 +145,13 @@ double ProximityMoments::sum_over_all(const Vector2d& x, double R_hat, Vector2d*
 TeamState::TeamState(std::vector<Vector2d> positions, bool use_moments, double query_m)
     : positions_(std::move(positions)), index_(positions_, query_m), use_moments_(use_moments) {
   if (use_moments_) moments_ = ProximityMoments(positions_);
+}
+
+void TeamState::rebuild(const std::vector<Vector2d>& positions, bool use_moments, double query_m) {
+  positions_ = positions;
+  index_.rebuild(positions_, query_m);
+  use_moments_ = use_moments;
+  moments_ = use_moments_ ? ProximityMoments(positions_) : ProximityMoments();
 }
 
 }  // namespace copulacov

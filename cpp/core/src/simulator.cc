@@ -66,7 +66,8 @@ void RunRecorder::check(double t, const std::vector<Pose>& before, const std::ve
     largest_radius = std::max(largest_radius, scenario_.robots[i].avoidance_radius_m);
   }
   const double reach = std::max(min_robot_distance_m_, largest_radius) * (1.0 + 1e-9) + 2.0 * longest_move;
-  const NeighbourIndex index(start, std::isfinite(reach) ? std::max(reach, 1e-3) : 1.0);
+  thread_local NeighbourIndex index;
+  index.rebuild(start, std::isfinite(reach) ? std::max(reach, 1e-3) : 1.0);
   thread_local std::vector<int> near;
   for (size_t i = 0; i < n; ++i) {
     const Vector2d move_i = after[i].position_m - before[i].position_m;
@@ -102,7 +103,8 @@ void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::ve
   }
   SimulationRecord& rec = record_;
   const size_t n = poses.size();
-  std::vector<Vector2d> positions;
+  thread_local std::vector<Vector2d> positions;  // reused from sample to sample
+  positions.clear();
   for (const Pose& p : poses) positions.push_back(p.position_m);
   rec.t.push_back(t);
   for (size_t i = 0; i < n; ++i) {
@@ -137,7 +139,8 @@ void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::ve
   // radius is nearer than any outside it), every robot only for one with none there (so the cost grows with
   // nearby pairs, not robots²).
   const double close = 0.25 * longest_link_m_;
-  const NeighbourIndex index(positions, std::max(close, 1e-3));
+  thread_local NeighbourIndex index;
+  index.rebuild(positions, std::max(close, 1e-3));
   thread_local std::vector<int> near;
   for (size_t i = 0; i < n; ++i) {
     index.within(positions[i], close, near);
@@ -158,7 +161,9 @@ void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::ve
   const std::vector<std::vector<int>>& graph = links_now ? *links_now : own_links;
   size_t linked = 0;
   for (const auto& neighbours : graph) linked += neighbours.size();
-  rec.connected.push_back(connected_components(graph).size() <= 1);
+  thread_local std::vector<std::vector<int>> components;
+  connected_components(graph, components);
+  rec.connected.push_back(components.size() <= 1);
   rec.all_within_range.push_back(n < 2 || linked == n * (n - 1));
   rec.samples += 1;
 }
@@ -207,11 +212,11 @@ Simulator::Simulator(const Scenario& scenario)
 
 void Simulator::evaluate_controls() {
   outputs_.resize(poses_.size());
-  const TeamState team = make_team_state(scenario_, positions_);
+  make_team_state(scenario_, positions_, team_);
   for (size_t i = 0; i < poses_.size(); ++i) {
-    outputs_[i] = controllers_[i].compute(static_cast<int>(i), poses_[i], team, scenario_.obstacles,
+    outputs_[i] = controllers_[i].compute(static_cast<int>(i), poses_[i], team_, scenario_.obstacles,
                                           maps_.robot_map(static_cast<int>(i)));
-    safety_.apply(static_cast<int>(i), poses_[i], positions_, &outputs_[i], &team.index());  // what step() applies
+    safety_.apply(static_cast<int>(i), poses_[i], positions_, &outputs_[i], &team_.index());  // what step() applies
   }
 }
 
@@ -219,15 +224,16 @@ void Simulator::step() {
   const double dt = scenario_.simulation.dt_s;
   // [R8]: controls (already evaluated at t), coverage with positions at t, motion, sharing at t + dt.
   maps_.sense(positions_, dt);
-  const std::vector<Pose> before = poses_;
+  before_ = poses_;
   for (size_t i = 0; i < poses_.size(); ++i) {
     poses_[i] = unicycle_step(poses_[i], outputs_[i].u1_mps, outputs_[i].u2_radps, dt);
     positions_[i] = poses_[i].position_m;
   }
-  recorder_.step(time_s(), before, poses_);
+  recorder_.step(time_s(), before_, poses_);
   ++steps_;
   recorder_.links(positions_, links_);
-  maps_.share(sharing_groups(links_, scenario_.simulation.map_sharing));  // applies the sensing
+  sharing_groups(links_, scenario_.simulation.map_sharing, groups_);
+  maps_.share(groups_);  // applies the sensing
   if (coverage_time_s_ < 0.0 && fully_covered()) coverage_time_s_ = time_s();
   evaluate_controls();
 }

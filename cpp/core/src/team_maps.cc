@@ -59,7 +59,8 @@ void link_graph(const Scenario& scenario, const std::vector<Vector2d>& positions
   for (auto& list : neighbours) list.clear();  // keeps each list's storage
   double longest = 0.0;
   for (const RobotConfig& r : scenario.robots) longest = std::max(longest, r.communication_radius_m);
-  const NeighbourIndex index(positions, 0.5 * longest);
+  thread_local NeighbourIndex index;  // storage reused from call to call
+  index.rebuild(positions, 0.5 * longest);
   thread_local std::vector<int> near;
   for (int i = 0; i < n; ++i) {
     index.within(positions[static_cast<size_t>(i)], longest, near);
@@ -74,20 +75,29 @@ void link_graph(const Scenario& scenario, const std::vector<Vector2d>& positions
 }
 
 std::vector<std::vector<int>> connected_components(const std::vector<std::vector<int>>& neighbours) {
-  const int n = static_cast<int>(neighbours.size());
-  std::vector<int> label(static_cast<size_t>(n), -1);
   std::vector<std::vector<int>> components;
-  std::vector<int> stack;
+  connected_components(neighbours, components);
+  return components;
+}
+
+void connected_components(const std::vector<std::vector<int>>& neighbours, std::vector<std::vector<int>>& components) {
+  const int n = static_cast<int>(neighbours.size());
+  thread_local std::vector<int> label;
+  thread_local std::vector<int> stack;
+  label.assign(static_cast<size_t>(n), -1);
+  size_t used = 0;  // components filled so far (the lists keep their storage)
   for (int start = 0; start < n; ++start) {
     if (label[static_cast<size_t>(start)] >= 0) continue;
-    components.emplace_back();
-    const int id = static_cast<int>(components.size()) - 1;
+    if (used == components.size()) components.emplace_back();
+    std::vector<int>& component = components[used];
+    component.clear();
+    const int id = static_cast<int>(used++);
     stack.assign(1, start);
     label[static_cast<size_t>(start)] = id;
     while (!stack.empty()) {
       const int u = stack.back();
       stack.pop_back();
-      components.back().push_back(u);
+      component.push_back(u);
       for (int w : neighbours[static_cast<size_t>(u)]) {
         if (label[static_cast<size_t>(w)] < 0) {
           label[static_cast<size_t>(w)] = id;
@@ -95,32 +105,52 @@ std::vector<std::vector<int>> connected_components(const std::vector<std::vector
         }
       }
     }
-    std::sort(components.back().begin(), components.back().end());
+    std::sort(component.begin(), component.end());
   }
-  return components;
+  components.resize(used);
 }
 
 std::vector<std::vector<int>> sharing_groups(const std::vector<std::vector<int>>& neighbours, MapSharing option) {
-  const int n = static_cast<int>(neighbours.size());
-  std::vector<int> everybody(static_cast<size_t>(n));
-  for (int i = 0; i < n; ++i) everybody[static_cast<size_t>(i)] = i;
   std::vector<std::vector<int>> groups;
+  sharing_groups(neighbours, option, groups);
+  return groups;
+}
+
+void sharing_groups(const std::vector<std::vector<int>>& neighbours, MapSharing option,
+                    std::vector<std::vector<int>>& groups) {
+  const int n = static_cast<int>(neighbours.size());
+  size_t used = 0;  // groups filled so far (the lists keep their storage)
+  auto add = [&](const std::vector<int>* members) {
+    if (used == groups.size()) groups.emplace_back();
+    std::vector<int>& group = groups[used++];
+    if (members != nullptr) {
+      group.assign(members->begin(), members->end());
+      return;
+    }
+    group.resize(static_cast<size_t>(n));  // everybody
+    for (int i = 0; i < n; ++i) group[static_cast<size_t>(i)] = i;
+  };
+  thread_local std::vector<std::vector<int>> components;
   switch (option) {
     case MapSharing::kNone:
       break;
     case MapSharing::kAll:
-      if (n >= 2) groups.push_back(everybody);
+      if (n >= 2) add(nullptr);
       break;
     case MapSharing::kGlobal:
-      if (n >= 2 && connected_components(neighbours).size() == 1) groups.push_back(everybody);
+      if (n >= 2) {
+        connected_components(neighbours, components);
+        if (components.size() == 1) add(nullptr);
+      }
       break;
     case MapSharing::kComponent:
-      for (auto& component : connected_components(neighbours)) {
-        if (component.size() >= 2) groups.push_back(std::move(component));
+      connected_components(neighbours, components);
+      for (const auto& component : components) {
+        if (component.size() >= 2) add(&component);
       }
       break;
   }
-  return groups;
+  groups.resize(used);
 }
 
 RobotMaps::RobotMaps(const GridGeometry& grid, double c_star, int robots)
@@ -203,7 +233,8 @@ void TeamMaps::replay(View& destination, int k, std::int64_t from, std::int64_t 
 void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
   const int n = robots();
   // The group of every robot this step (robots in no group are alone).
-  std::vector<int> group_of(static_cast<size_t>(n), -1);
+  std::vector<int>& group_of = group_of_;  // storage reused from step to step
+  group_of.assign(static_cast<size_t>(n), -1);
   for (size_t g = 0; g < groups.size(); ++g) {
     for (int i : groups[g]) group_of[static_cast<size_t>(i)] = static_cast<int>(g);
   }
@@ -212,7 +243,8 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
   };
   // 1. Split every shared view along the new groups, then add each robot's pending sensing to its view.
   //    Members of a view that stay in one group keep sharing it.
-  std::vector<std::shared_ptr<View>> next(views_);
+  std::vector<std::shared_ptr<View>>& next = next_;
+  next = views_;
   for (int i = 0; i < n; ++i) {
     if (next[static_cast<size_t>(i)] != views_[static_cast<size_t>(i)]) continue;  // already re-homed
     const std::shared_ptr<View>& old = views_[static_cast<size_t>(i)];
@@ -227,7 +259,8 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
       }
     }
   }
-  views_ = std::move(next);
+  views_.swap(next);
+  next.clear();  // drops the old references (a tile is copied on write only while really shared)
   if (!pending_.empty()) {
     // Own sensing and the union, one run of cells at a time, in robot order.
     const double c_star = arithmetic_.c_star();
@@ -248,7 +281,7 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
   }
   // 2. Merge the distinct views within each group into one, which every member then shares. The base is the
   //    view that lacks the fewest robot steps, so a robot rejoining its group replays only its own absence.
-  std::vector<std::shared_ptr<View>> distinct;
+  std::vector<std::shared_ptr<View>>& distinct = distinct_;
   for (const auto& group : groups) {
     distinct.clear();
     for (int i : group) {
@@ -256,7 +289,8 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
       if (std::find(distinct.begin(), distinct.end(), v) == distinct.end()) distinct.push_back(v);
     }
     if (distinct.size() < 2) continue;  // the group stayed together: its members already share one view
-    std::vector<std::int64_t> freshest(static_cast<size_t>(n), 0);
+    std::vector<std::int64_t>& freshest = freshest_;
+    freshest.assign(static_cast<size_t>(n), 0);
     for (const auto& v : distinct) {
       for (int k = 0; k < n; ++k) {
         freshest[static_cast<size_t>(k)] = std::max(freshest[static_cast<size_t>(k)], v->versions[static_cast<size_t>(k)]);
@@ -282,6 +316,7 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
     }
     for (int i : group) views_[static_cast<size_t>(i)] = base;
   }
+  distinct.clear();
 }
 
 }  // namespace copulacov

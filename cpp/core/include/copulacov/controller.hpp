@@ -76,5 +76,7 @@ class RobotController {
 /// The TeamState every controller of `scenario` expects for these positions (the simulator and the robot
 /// nodes build it the same way, so their controls agree to the bit).
 TeamState make_team_state(const Scenario& scenario, std::vector<Vector2d> positions);
+/// The same into `team`, reusing its storage (for a caller that rebuilds it every step).
+void make_team_state(const Scenario& scenario, const std::vector<Vector2d>& positions, TeamState& team);
 
 }  // namespace copulacov

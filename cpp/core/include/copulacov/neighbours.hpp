@@ -19,7 +19,9 @@ class NeighbourIndex {
   NeighbourIndex() = default;
   /// Indexes `points` with buckets of side `bucket_m` (about the usual query radius). The buckets cover the
   /// points' bounding box; if that would take more than a few buckets per point, they are made larger.
-  NeighbourIndex(const std::vector<Vector2d>& points, double bucket_m);
+  NeighbourIndex(const std::vector<Vector2d>& points, double bucket_m) { rebuild(points, bucket_m); }
+  /// Indexes `points` anew, reusing this index's storage (for a caller that indexes every step).
+  void rebuild(const std::vector<Vector2d>& points, double bucket_m);
 
   int size() const { return static_cast<int>(points_.size()); }
   /// Indices j (ascending) with ‖p_j − center‖ ≤ radius, written to `out` (cleared first).
@@ -36,6 +38,7 @@ class NeighbourIndex {
   int buckets_y_ = 1;
   std::vector<int> start_;  // bucket b = bx·buckets_y + by holds order_[start_[b] .. start_[b + 1])
   std::vector<int> order_;  // point indices by bucket, ascending within a bucket
+  std::vector<int> next_;   // rebuild()'s scratch
 };
 
 /// Moments of the team's positions about their mean c: Σ z_j, Σ z_j z_jᵀ, Σ ‖z_j‖², Σ ‖z_j‖⁴, Σ ‖z_j‖² z_j with
@@ -61,6 +64,9 @@ class TeamState {
   /// `use_moments`: evaluate the proximity sum (23) from moments (equal to the direct sum up to rounding);
   /// otherwise by the direct sum over every robot. `query_m`: the usual neighbour query radius.
   TeamState(std::vector<Vector2d> positions, bool use_moments, double query_m);
+  TeamState() : TeamState({}, false, 1.0) {}
+  /// The same for new positions, reusing this state's storage.
+  void rebuild(const std::vector<Vector2d>& positions, bool use_moments, double query_m);
 
   const std::vector<Vector2d>& positions() const { return positions_; }
   int size() const { return static_cast<int>(positions_.size()); }

@@ -130,6 +130,10 @@ class Simulator {
   std::vector<Vector2d> positions_;
   std::vector<ControlOutput> outputs_;  // controls at the current time
   std::vector<std::vector<int>> links_;  // link graph at the current positions
+  // Storage reused from step to step.
+  TeamState team_;
+  std::vector<Pose> before_;
+  std::vector<std::vector<int>> groups_;
   double coverage_time_s_ = -1.0;
   std::int64_t steps_ = 0;
 };

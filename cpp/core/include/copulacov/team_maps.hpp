@@ -23,9 +23,14 @@ void link_graph(const Scenario& scenario, const std::vector<Vector2d>& positions
 /// Groups of robots that merge maps this step, from the link adjacency and the `map_sharing` option.
 /// Only groups of two or more robots are returned.
 std::vector<std::vector<int>> sharing_groups(const std::vector<std::vector<int>>& neighbours, MapSharing option);
+/// The same into `groups`, reusing its storage.
+void sharing_groups(const std::vector<std::vector<int>>& neighbours, MapSharing option,
+                    std::vector<std::vector<int>>& groups);
 
 /// Connected components of an undirected graph given as neighbour lists (every component, singletons too).
 std::vector<std::vector<int>> connected_components(const std::vector<std::vector<int>>& neighbours);
+/// The same into `components`, reusing its storage.
+void connected_components(const std::vector<std::vector<int>>& neighbours, std::vector<std::vector<int>>& components);
 
 /// One robot's view of the team's coverage, as a robot node holds it: a copy L[k] of every robot k's own
 /// cumulative sensing and Q = min(Σ_k L[k], cap) in the exact arithmetic of CoverageArithmetic, so Q is the
@@ -163,6 +168,11 @@ class TeamMaps {
   std::vector<Vector2d> pending_;            // positions of the sense() not yet applied
   double pending_dt_s_ = 0.0;
   std::int64_t steps_ = 0;
+  // share()'s scratch, reused from step to step (not copied).
+  std::vector<int> group_of_;
+  std::vector<std::shared_ptr<View>> next_;
+  std::vector<std::shared_ptr<View>> distinct_;
+  std::vector<std::int64_t> freshest_;
 };
 
 }  // namespace copulacov
