@@ -333,7 +333,7 @@ Vector2d direction(const GridGeometry& grid, const Values& q, double c_star, con
       for_each_bit(below, [&](int c) {
         const double z = c_star - values[c];
         const double dx = r.dx(i0 + c);
-        const double m = r2 - (dx * dx + r.dy2);
+        const double m = r2 - (r.dx2(i0 + c) + r.dy2);
         // (x_i − p̃) = −(dx, dy); h′(z) = 3z², coverage_penalty_derivative
         const double scale = 3.0 * z * z * (slope * m);
         sum_x -= scale * dx;

@@ -47,9 +47,13 @@ struct GridGeometry {
     int i_hi;  ///< ≥ i_lo
     double dy;   ///< p̃_y − position_y
     double dy2;  ///< dy²
-    double origin_x, spacing, position_x;
-    /// p̃_x − position_x of point i.
-    double dx(int i) const { return origin_x + spacing * i - position_x; }
+    int column0;           ///< the first column of dx_of and dx2_of
+    const double* dx_of;   ///< dx_of[i − column0]: p̃_x − position_x of point i (for i_lo ≤ i ≤ i_hi)
+    const double* dx2_of;  ///< its square
+    /// p̃_x − position_x of point i (origin_x + spacing·i − position_x).
+    double dx(int i) const { return dx_of[i - column0]; }
+    /// Its square.
+    double dx2(int i) const { return dx2_of[i - column0]; }
   };
 
   /// Calls f(const DiskRow&) for every row of the grid points p̃ strictly closer than `radius` to `position`.
@@ -70,26 +74,62 @@ struct GridGeometry {
     };
     const int j_lo = std::max(0, index(gy - rc, ny) - 1);
     const int j_hi = std::min(ny - 1, index(gy + rc, ny) + 1);
-    DiskRow r{0, 0, 0, 0, 0.0, 0.0, origin.x(), spacing, position.x()};
-    auto inside = [&](int i) {
-      const double dx = r.dx(i);
-      return dx * dx + r.dy2 < r2;
+    const int c_lo = std::max(0, index(gx - rc, nx) - 1);
+    const int c_hi = std::min(nx - 1, index(gx + rc, nx) + 1);
+    if (j_lo > j_hi || c_lo > c_hi) return;
+    // dx and dx² of every candidate column, once per disk: each row reads them (on the stack unless the disk
+    // is very wide).
+    constexpr int kStackColumns = 128;
+    const int width = c_hi - c_lo + 1;
+    double on_stack[2 * kStackColumns];
+    std::vector<double> on_heap;
+    if (width > kStackColumns) on_heap.resize(2 * static_cast<std::size_t>(width));
+    double* const columns = width > kStackColumns ? on_heap.data() : on_stack;
+    double* const dx_of = columns;
+    double* const dx2_of = columns + width;
+    for (int i = c_lo; i <= c_hi; ++i) {
+      const double dx = origin.x() + spacing * i - position.x();
+      dx_of[i - c_lo] = dx;
+      dx2_of[i - c_lo] = dx * dx;
+    }
+    // Rows a batch at a time: first every row's span (independent square roots and tests, which the processor
+    // overlaps), then f for each.
+    constexpr int kBatch = 64;
+    struct Span {
+      int j, i_lo, i_hi;
+      double dy, dy2;
     };
-    for (int j = j_lo; j <= j_hi; ++j) {
-      r.dy = origin.y() + spacing * j - position.y();
-      r.dy2 = r.dy * r.dy;
-      if (!(r.dy2 < r2)) continue;
-      // The row's span, widened, then narrowed by the exact test. The computed squared distance is monotone
-      // in |dx| (rounding is monotone), so the points inside form one run.
-      const double half = std::sqrt(r2 - r.dy2) * inverse_spacing;
-      r.i_lo = std::max(0, index(gx - half, nx) - 1);
-      r.i_hi = std::min(nx - 1, index(gx + half, nx) + 1);
-      while (r.i_lo <= r.i_hi && !inside(r.i_lo)) ++r.i_lo;
-      while (r.i_hi >= r.i_lo && !inside(r.i_hi)) --r.i_hi;
-      if (r.i_lo > r.i_hi) continue;
-      r.j = j;
-      r.row = j * nx;
-      f(static_cast<const DiskRow&>(r));
+    Span spans[kBatch];
+    for (int j0 = j_lo; j0 <= j_hi; j0 += kBatch) {
+      const int j1 = std::min(j_hi, j0 + kBatch - 1);
+      int count = 0;
+      for (int j = j0; j <= j1; ++j) {
+        const double dy = origin.y() + spacing * j - position.y();
+        const double dy2 = dy * dy;
+        if (!(dy2 < r2)) continue;
+        auto inside = [&](int i) { return dx2_of[i - c_lo] + dy2 < r2; };
+        // The computed squared distance is monotone in |dx| (rounding is monotone), so the points inside form
+        // one run. Its ends in exact arithmetic are the guess; the exact test confirms them (the usual case),
+        // otherwise a widened span is narrowed by it.
+        const double half = std::sqrt(r2 - dy2) * inverse_spacing;
+        int lo = std::max(c_lo, index(gx - half, nx) + 1);
+        int hi = std::min(c_hi, index(gx + half, nx));
+        const bool confirmed = lo <= hi && inside(lo) && (lo == c_lo || !inside(lo - 1)) && inside(hi) &&
+                               (hi == c_hi || !inside(hi + 1));
+        if (!confirmed) {
+          lo = std::max(c_lo, index(gx - half, nx) - 1);
+          hi = std::min(c_hi, index(gx + half, nx) + 1);
+          while (lo <= hi && !inside(lo)) ++lo;
+          while (hi >= lo && !inside(hi)) --hi;
+          if (lo > hi) continue;
+        }
+        spans[count++] = {j, lo, hi, dy, dy2};
+      }
+      for (int s = 0; s < count; ++s) {
+        const Span& span = spans[s];
+        const DiskRow r{span.j, span.j * nx, span.i_lo, span.i_hi, span.dy, span.dy2, c_lo, dx_of, dx2_of};
+        f(r);
+      }
     }
   }
 
@@ -99,8 +139,7 @@ struct GridGeometry {
   void for_each_in_disk(const Vector2d& position, double radius, F&& f) const {
     for_each_row_in_disk(position, radius, [&](const DiskRow& r) {
       for (int i = r.i_lo; i <= r.i_hi; ++i) {
-        const double dx = r.dx(i);
-        f(r.row + i, dx * dx + r.dy2, dx, r.dy);
+        f(r.row + i, r.dx2(i) + r.dy2, r.dx(i), r.dy);
       }
     });
   }
@@ -246,8 +285,7 @@ class CoverageArithmetic {
         const int count = std::min(kRun, r.i_hi - lo + 1);
         if (!wanted(lo, r.j, count)) continue;
         for (int c = 0; c < count; ++c) {  // vectorized
-          const double dx = r.dx(lo + c);
-          const double m = r2 - (dx * dx + r.dy2);  // > 0 inside the disk
+          const double m = r2 - (r.dx2(lo + c) + r.dy2);  // > 0 inside the disk
           increments[c] = quantize_nonnegative(scale * m * m);
         }
         f(lo, r.j, count, static_cast<const double*>(increments));
