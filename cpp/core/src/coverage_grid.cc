@@ -1,6 +1,8 @@
 #include "copulacov/coverage_grid.hpp"
 
 #include <algorithm>
+#include <cstdint>
+#include <cstring>
 #include <functional>
 #include <limits>
 
@@ -403,6 +405,46 @@ CoverageArithmetic::CoverageArithmetic(double c_star) : c_star_(c_star) {
   magic_ = 1.5 * std::ldexp(quantum_, 52);
 }
 
+int CoverageArithmetic::increments_adding(const GridGeometry::DiskRow& r, int i0, int n, double r2, double scale,
+                                          double* increments, double* sums) const {
+  using Pair = double __attribute__((vector_size(16)));
+  using Mask = std::int64_t __attribute__((vector_size(16)));
+  const Pair two_r2 = {r2, r2};
+  const Pair dy2 = {r.dy2, r.dy2};
+  const Pair two_scale = {scale, scale};
+  const Pair cap = {cap_, cap_};
+  const Pair magic = {magic_, magic_};
+  const Pair threshold = {c_star_, c_star_};
+  const double* dx2 = r.dx2_of + (i0 - r.column0);
+  Mask below_before = {0, 0};  // −1 per sum below C* before the pass, and after it (sums only grow)
+  Mask below_after = {0, 0};
+  int c = 0;
+  for (; c + 2 <= n; c += 2) {
+    Pair d;
+    std::memcpy(&d, dx2 + c, sizeof d);
+    const Pair m = two_r2 - (d + dy2);  // > 0 inside the disk
+    Pair v = two_scale * m * m;
+    v = cap < v ? cap : v;  // std::min(v, cap)
+    v = (v + magic) - magic;  // quantize_nonnegative
+    std::memcpy(increments + c, &v, sizeof v);
+    Pair old;
+    std::memcpy(&old, sums + c, sizeof old);
+    const Pair sum = old + v;
+    std::memcpy(sums + c, &sum, sizeof sum);
+    below_before += old < threshold;
+    below_after += sum < threshold;
+  }
+  int count = static_cast<int>((below_after[0] + below_after[1]) - (below_before[0] + below_before[1]));
+  for (; c < n; ++c) {
+    const double m = r2 - (dx2[c] + r.dy2);
+    increments[c] = quantize_nonnegative(scale * m * m);
+    const bool was_below = sums[c] < c_star_;
+    sums[c] += increments[c];
+    count += was_below && !(sums[c] < c_star_);
+  }
+  return count;
+}
+
 ChunkedValues::ChunkedValues(int nx, int ny, double fill, double threshold)
     : nx_(nx), tiles_x_(static_cast<std::size_t>((nx + kTile - 1) >> kTileShift)) {
   const auto t = std::make_shared<Tile>();
@@ -436,9 +478,7 @@ void CoverageMap::add_run(int i_lo, int j, int count, const double* increments, 
   });
 }
 
-void CoverageMap::add_tile_run(int i_lo, int j, int count, const double* inc, double cap) {
-  const std::uint32_t uncovered = values_.below_bits(i_lo, j, count);
-  if (uncovered == 0) return;  // covered cells stay as they are
+void CoverageMap::add_to_uncovered(int i_lo, int j, std::uint32_t uncovered, const double* inc, double cap) {
   // Nothing to write (zero increments): a tile shared with other maps stays shared.
   const ChunkedValues::Run out = values_.writable_run_unless(i_lo, j, [&](const double*) {
     for (std::uint32_t b = uncovered; b != 0; b &= b - 1) {

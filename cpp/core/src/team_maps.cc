@@ -3,42 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <cstring>
 #include <unordered_set>
 
 #include "copulacov/neighbours.hpp"
 
 namespace copulacov {
-namespace {
-
-// Adds inc[c] to row[c] for c < n and returns how many of those cells rose from below c_star to at least it:
-// the union's update, two cells at a time (GCC's vector extensions, SSE2 on x86-64). The sums are the scalar
-// ones, bit for bit.
-int add_counting_covered(double* row, const double* inc, int n, double c_star) {
-  using Pair = double __attribute__((vector_size(16)));
-  using Mask = std::int64_t __attribute__((vector_size(16)));
-  const Pair threshold = {c_star, c_star};
-  Mask newly = {0, 0};  // −1 per newly covered cell
-  int c = 0;
-  for (; c + 2 <= n; c += 2) {
-    Pair old;
-    Pair add;
-    std::memcpy(&old, row + c, sizeof old);
-    std::memcpy(&add, inc + c, sizeof add);
-    const Pair sum = old + add;
-    std::memcpy(row + c, &sum, sizeof sum);
-    newly += (old < threshold) & ~(sum < threshold);
-  }
-  int count = static_cast<int>(-(newly[0] + newly[1]));
-  for (; c < n; ++c) {
-    const bool was_uncovered = row[c] < c_star;
-    row[c] += inc[c];
-    count += was_uncovered && !(row[c] < c_star);
-  }
-  return count;
-}
-
-}  // namespace
 
 std::vector<SensorModel> sensor_models(const Scenario& scenario) {
   std::vector<SensorModel> sensors;
@@ -262,19 +231,21 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
   views_.swap(next);
   next.clear();  // drops the old references (a tile is copied on write only while really shared)
   if (!pending_.empty()) {
-    // Own sensing and the union, one run of cells at a time, in robot order.
-    const double c_star = arithmetic_.c_star();
+    // Own sensing and the union, in robot order: per disk row and tile, the increments (28) are computed and
+    // added to the union in one pass, then added to the view (tiled like the union).
+    const double cap = arithmetic_.cap();
     for (int k = 0; k < n; ++k) {
       View& v = *views_[static_cast<size_t>(k)];
-      arithmetic_.for_each_increment_run(grid_, pending_[static_cast<size_t>(k)], sensors_[static_cast<size_t>(k)],
-                                         pending_dt_s_, [&](int i0, int j, int count, const double* increments) {
-                                           // The view and the union are tiled alike: one pass per tile run.
-                                           union_.for_each_run(i0, j, count, [&](int i, int cells, double* row) {
-                                             const double* inc = increments + (i - i0);
-                                             v.map.add_tile_run(i, j, cells, inc, arithmetic_.cap());
-                                             union_uncovered_ -= add_counting_covered(row, inc, cells, c_star);
-                                           });
-                                         });
+      const SensorModel& sensor = sensors_[static_cast<size_t>(k)];
+      const double r2 = sensor.radius_m * sensor.radius_m;
+      const double scale = pending_dt_s_ * sensor.peak / (r2 * r2);  // as in for_each_increment_run
+      grid_.for_each_row_in_disk(pending_[static_cast<size_t>(k)], sensor.radius_m, [&](const GridGeometry::DiskRow& r) {
+        union_.for_each_run(r.i_lo, r.j, r.i_hi - r.i_lo + 1, [&](int i, int cells, double* row) {
+          double increments[ChunkedValues::kTile];
+          union_uncovered_ -= arithmetic_.increments_adding(r, i, cells, r2, scale, increments, row);
+          v.map.add_tile_run(i, r.j, cells, increments, cap);
+        });
+      });
       v.versions[static_cast<size_t>(k)] += 1;
     }
     pending_.clear();

@@ -272,6 +272,12 @@ class CoverageArithmetic {
                               double dt_s, F&& f) const {
     for_each_increment_run_where(grid, position, sensor, dt_s, [](int, int, int) { return true; }, f);
   }
+  /// The increments of the cells (i0 + c, r.j), 0 ≤ c < n, of one row of a robot's sensing disk (`r2` = R̃²,
+  /// `scale` = dt·M/R̃⁴, as in for_each_increment_run) into increments[c], each also added to sums[c] (an
+  /// unsaturated sum such as the team's union) in the same pass, two cells at a time (GCC's vector extensions,
+  /// SSE2 on x86-64; the same numbers as one at a time). Returns how many sums rose from below C* to at least it.
+  int increments_adding(const GridGeometry::DiskRow& r, int i0, int n, double r2, double scale, double* increments,
+                        double* sums) const;
   /// The same for the runs where wanted(i0, j, count) is true; the increments of the others are not computed
   /// (a caller skips the cells it would not change).
   template <class W, class F>
@@ -484,7 +490,10 @@ class CoverageMap {
   /// quantized values the same as set(cell, min(value + increment, cap)) cell by cell.
   void add_run(int i_lo, int j, int count, const double* increments, double cap);
   /// add_run for a run of for_each_run (within one tile).
-  void add_tile_run(int i_lo, int j, int count, const double* increments, double cap);
+  void add_tile_run(int i_lo, int j, int count, const double* increments, double cap) {
+    const std::uint32_t uncovered = values_.below_bits(i_lo, j, count);
+    if (uncovered != 0) add_to_uncovered(i_lo, j, uncovered, increments, cap);  // covered cells stay as they are
+  }
   /// Coverage error (29) of this map.
   double error() const;
   int uncovered_cells() const { return blocks_.total(); }
@@ -498,6 +507,8 @@ class CoverageMap {
   // h(C* − Q)/C*³ of one cell in fixed point (units of 2⁻⁶²). Integer sums are exact and associative, so
   // the running error is a pure function of the map's values, whatever order the cells were updated in
   // (the simulator and a robot node that receives the same cells agree to the last bit).
+  // add_tile_run for its cells with bits set in `uncovered`.
+  void add_to_uncovered(int i_lo, int j, std::uint32_t uncovered, const double* increments, double cap);
   std::int64_t penalty_fixed(double value) const {
     const double r = (c_star_ - value) * inverse_c_star_;
     return r > 0.0 ? static_cast<std::int64_t>(r * r * r * 0x1p62) : 0;
