@@ -34,6 +34,32 @@ RunRecorder::RunRecorder(const Scenario& scenario)
   for (const RobotConfig& r : scenario_.robots) longest_link_m_ = std::max(longest_link_m_, r.communication_radius_m);
 }
 
+void RunRecorder::reserve(std::int64_t samples) {
+  const auto n = static_cast<std::size_t>(record_.robots);
+  const auto k = static_cast<std::size_t>(record_.obstacles);
+  const std::size_t pairs = scenario_.simulation.record_pair_distances ? n * (n - (n > 0 ? 1 : 0)) / 2 : 0;
+  // Doubles (and bytes) per sample of every array sample() appends to.
+  const std::size_t doubles = 1 + n * (3 + 2 + kNumObjectiveKinds + 1 + 2 + 1 + 1 + k) + 1 + pairs;
+  const std::size_t bytes = 8 * doubles + 2 + n;
+  constexpr std::size_t kLimit = std::size_t{64} << 20;
+  const auto s = static_cast<std::size_t>(std::clamp<std::int64_t>(samples, 0, static_cast<std::int64_t>(kLimit / bytes)));
+  SimulationRecord& rec = record_;
+  rec.t.reserve(s);
+  rec.poses.reserve(s * n * 3);
+  rec.controls.reserve(s * n * 2);
+  rec.values.reserve(s * n * kNumObjectiveKinds);
+  rec.goal.reserve(s * n);
+  rec.nearest_uncovered.reserve(s * n * 2);
+  rec.coverage_error.reserve(s * n);
+  rec.covered_fraction.reserve(s);
+  rec.robot_distances.reserve(s * pairs);
+  rec.nearest_robot_distance.reserve(s * n);
+  rec.obstacle_distances.reserve(s * n * k);
+  rec.connected.reserve(s);
+  rec.all_within_range.reserve(s);
+  rec.safety_intervened.reserve(s * n);
+}
+
 std::vector<std::vector<int>> RunRecorder::links(const std::vector<Vector2d>& positions) const {
   return link_graph(scenario_, positions);
 }
@@ -241,6 +267,7 @@ void Simulator::step() {
 SimulationRecord Simulator::run(double t_max_s) {
   const double dt = scenario_.simulation.dt_s;
   const auto max_steps = static_cast<std::int64_t>(std::floor(t_max_s / dt + 1e-9));
+  recorder_.reserve(std::max<std::int64_t>(0, max_steps - steps_) + 1);
   links_ = recorder_.links(positions_);
   recorder_.sample(time_s(), poses_, outputs_, covered_fraction(), &links_);
   while (steps_ < max_steps && !(scenario_.simulation.stop_at_full_coverage && fully_covered())) {

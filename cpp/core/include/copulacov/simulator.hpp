@@ -70,6 +70,9 @@ struct SimulationRecord {
 class RunRecorder {
  public:
   explicit RunRecorder(const Scenario& scenario);
+  /// Reserves room for `samples` samples (at most 64 MiB in all), so that the arrays do not grow, and move,
+  /// sample by sample. Optional; untouched room costs no resident memory.
+  void reserve(std::int64_t samples);
   /// Sample at time t (in order): poses, each robot's controller output and the union's covered share.
   /// `links`, if given, is links(positions of `poses`), already computed by the caller.
   void sample(double t_s, const std::vector<Pose>& poses, const std::vector<ControlOutput>& outputs,
