@@ -116,12 +116,48 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
   }
   if (blocks->total() == 0) return result;
   // The first rings directly when the block index says an uncovered cell may lie within them: near an
-  // uncovered region that is cheaper than bounding blocks.
+  // uncovered region that is cheaper than bounding blocks. They are read from a box of the cells' uncovered
+  // bits around the robot's cell (bit di + 8 of box[dj + 8] for cell (x + di, y + dj); cells off the grid are
+  // covered), in the same order as scan_ring.
   constexpr int kDirectRings = 8;
   const int direct = std::min(kDirectRings, max_ring);
   if (blocks->any_uncovered(x - direct, x + direct, y - direct, y + direct)) {
-    for (int d = 1; d <= direct; ++d) {
-      if (scan_ring(d)) return result;
+    std::uint32_t box[2 * kDirectRings + 1];
+    std::uint32_t within = 0;  // any uncovered cell in rings 1..direct
+    const int i_first = std::max(0, x - kDirectRings);
+    const int i_last = std::min(grid.nx - 1, x + kDirectRings);
+    for (int dj = -kDirectRings; dj <= kDirectRings; ++dj) {
+      std::uint32_t& bits = box[dj + kDirectRings];
+      bits = 0;
+      const int j = y + dj;
+      if (j < 0 || j >= grid.ny || i_first > i_last) continue;
+      q.for_each_run(i_first, j, i_last - i_first + 1, [&](int i0, int, const double*, std::uint32_t below) {
+        bits |= below << (i0 - (x - kDirectRings));
+      });
+      const int half = direct - std::abs(dj);  // |di| ≤ half within rings ≤ direct
+      if (half < 0) continue;
+      std::uint32_t diamond = ((std::uint32_t{1} << (2 * half + 1)) - 1u) << (kDirectRings - half);
+      if (dj == 0) diamond &= ~(std::uint32_t{1} << kDirectRings);  // the own cell (ring 0) is never scanned
+      within |= bits & diamond;
+    }
+    if (within != 0) {
+      auto uncovered_in_box = [&](int i, int j) {
+        if (!((box[j - y + kDirectRings] >> (i - x + kDirectRings)) & 1u)) return false;
+        result.point = grid.point(i, j);
+        result.found = true;
+        result.cell = {i, j};
+        return true;
+      };
+      for (int d = 1; d <= direct; ++d) {
+        for (int idx = 0; idx <= d; ++idx) {
+          if (uncovered_in_box(x - d + idx, y - idx)) return result;
+          if (uncovered_in_box(x + d - idx, y + idx)) return result;
+        }
+        for (int idx = 1; idx <= d - 1; ++idx) {
+          if (uncovered_in_box(x - idx, y + d - idx)) return result;
+          if (uncovered_in_box(x + d - idx, y - idx)) return result;
+        }
+      }
     }
   }
   // Farther out, the answer is the uncovered cell of least (ring, place in the ring's scan order) beyond
