@@ -141,7 +141,8 @@ void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::ve
     rec.values.insert(rec.values.end(), o.values.begin(), o.values.end());
     for (size_t k = 0; k < o.values.size(); ++k) {
       // SPEC §5.3: once e^{−v} underflows, the objective is silently inactive; count it for the summary.
-      if (!std::isnan(o.values[k]) && std::exp(-o.values[k]) < std::numeric_limits<double>::min()) {
+      // (e^{−700} ≈ 1e−304 is far above the smallest normal double: below 700 no exponential is needed.)
+      if (o.values[k] >= 700.0 && std::exp(-o.values[k]) < std::numeric_limits<double>::min()) {
         ++rec.inactive_objective_steps[k];
       }
     }
