@@ -77,6 +77,11 @@ struct GridGeometry {
     const int c_lo = std::max(0, index(gx - rc, nx) - 1);
     const int c_hi = std::min(nx - 1, index(gx + rc, nx) + 1);
     if (j_lo > j_hi || c_lo > c_hi) return;
+    // index() within the disk's columns: a value outside [c_lo − 1, c_hi + 1] gives the same ends once they are
+    // clipped to [c_lo, c_hi], so clamping first leaves a plain conversion (gx ± half is never NaN here).
+    const double column_min = c_lo - 1.0;
+    const double column_max = c_hi + 1.0;
+    auto column = [&](double v) { return static_cast<int>(std::min(std::max(v, column_min), column_max)); };
     // dx and dx² of every candidate column, once per disk: each row reads them (on the stack unless the disk
     // is very wide).
     constexpr int kStackColumns = 128;
@@ -112,13 +117,13 @@ struct GridGeometry {
         // one run. Its ends in exact arithmetic are the guess; the exact test confirms them (the usual case),
         // otherwise a widened span is narrowed by it.
         const double half = std::sqrt(r2 - dy2) * inverse_spacing;
-        int lo = std::max(c_lo, index(gx - half, nx) + 1);
-        int hi = std::min(c_hi, index(gx + half, nx));
+        int lo = std::max(c_lo, column(gx - half) + 1);
+        int hi = std::min(c_hi, column(gx + half));
         const bool confirmed = lo <= hi && inside(lo) && (lo == c_lo || !inside(lo - 1)) && inside(hi) &&
                                (hi == c_hi || !inside(hi + 1));
         if (!confirmed) {
-          lo = std::max(c_lo, index(gx - half, nx) - 1);
-          hi = std::min(c_hi, index(gx + half, nx) + 1);
+          lo = std::max(c_lo, column(gx - half) - 1);
+          hi = std::min(c_hi, column(gx + half) + 1);
           while (lo <= hi && !inside(lo)) ++lo;
           while (hi >= lo && !inside(hi)) --hi;
           if (lo > hi) continue;
