@@ -16,6 +16,22 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
+# Link-time optimization in release builds (the simulator's kernels call across files; measured 5–7 % faster,
+# docs/performance.md). Objects stay "fat" (GCC), so the installed static libraries also link without LTO.
+option(COPULACOV_LTO "Link-time optimization in Release builds, where the toolchain supports it" ON)
+if(COPULACOV_LTO AND CMAKE_BUILD_TYPE STREQUAL "Release")
+  include(CheckIPOSupported)
+  check_ipo_supported(RESULT copulacov_ipo_supported OUTPUT copulacov_ipo_output LANGUAGES CXX)
+  if(copulacov_ipo_supported)
+    set(CMAKE_INTERPROCEDURAL_OPTIMIZATION ON)
+    if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+      add_compile_options(-ffat-lto-objects)
+    endif()
+  else()
+    message(STATUS "copulacov: link-time optimization is not available here: ${copulacov_ipo_output}")
+  endif()
+endif()
+
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
 add_library(copulacov_warnings INTERFACE)
