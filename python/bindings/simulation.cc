@@ -18,31 +18,34 @@ using Array2 = py::array_t<double, py::array::c_style | py::array::forcecast>;
 using Array3 = Array2;
 using BoolArray = py::array_t<bool, py::array::c_style | py::array::forcecast>;
 
+// Hands `data` to NumPy without copying it: the array owns the vector (a capsule deletes it with the array).
 template <class T>
-py::array_t<T> to_array(const std::vector<T>& data, std::vector<py::ssize_t> shape) {
-  py::array_t<T> out(shape);
-  std::copy(data.begin(), data.end(), out.mutable_data());
-  return out;
+py::array_t<T> to_array(std::vector<T>&& data, std::vector<py::ssize_t> shape) {
+  if (data.empty()) return py::array_t<T>(shape);
+  auto* owner = new std::vector<T>(std::move(data));
+  py::capsule release(owner, [](void* p) { delete static_cast<std::vector<T>*>(p); });
+  return py::array_t<T>(shape, owner->data(), release);
 }
 
-py::dict record_arrays(const SimulationRecord& rec) {
+// The record's arrays; its vectors are moved into them (the record is left without them).
+py::dict record_arrays(SimulationRecord& rec) {
   const py::ssize_t s = rec.samples;
   const py::ssize_t n = rec.robots;
   const py::ssize_t k = rec.obstacles;
   // Pair distances are recorded unless simulation.record_pair_distances is off (then P = 0).
   const py::ssize_t pairs = rec.robot_distances.empty() ? 0 : n * (n - 1) / 2;
   py::dict d;
-  d["t"] = to_array(rec.t, {s});
-  d["poses"] = to_array(rec.poses, {s, n, 3});
-  d["controls"] = to_array(rec.controls, {s, n, 2});
-  d["values"] = to_array(rec.values, {s, n, kNumObjectiveKinds});
-  d["goal"] = to_array(rec.goal, {s, n});
-  d["nearest_uncovered"] = to_array(rec.nearest_uncovered, {s, n, 2});
-  d["coverage_error"] = to_array(rec.coverage_error, {s, n});
-  d["covered_fraction"] = to_array(rec.covered_fraction, {s});
-  d["robot_distances"] = to_array(rec.robot_distances, {s, pairs});
-  d["nearest_robot_distance"] = to_array(rec.nearest_robot_distance, {s, n});
-  d["obstacle_distances"] = to_array(rec.obstacle_distances, {s, n, k});
+  d["t"] = to_array(std::move(rec.t), {s});
+  d["poses"] = to_array(std::move(rec.poses), {s, n, 3});
+  d["controls"] = to_array(std::move(rec.controls), {s, n, 2});
+  d["values"] = to_array(std::move(rec.values), {s, n, kNumObjectiveKinds});
+  d["goal"] = to_array(std::move(rec.goal), {s, n});
+  d["nearest_uncovered"] = to_array(std::move(rec.nearest_uncovered), {s, n, 2});
+  d["coverage_error"] = to_array(std::move(rec.coverage_error), {s, n});
+  d["covered_fraction"] = to_array(std::move(rec.covered_fraction), {s});
+  d["robot_distances"] = to_array(std::move(rec.robot_distances), {s, pairs});
+  d["nearest_robot_distance"] = to_array(std::move(rec.nearest_robot_distance), {s, n});
+  d["obstacle_distances"] = to_array(std::move(rec.obstacle_distances), {s, n, k});
   py::array_t<bool> connected(s);
   py::array_t<bool> within(s);
   for (py::ssize_t i = 0; i < s; ++i) {
@@ -89,7 +92,7 @@ py::dict record_arrays(const SimulationRecord& rec) {
         for (py::ssize_t j = 0; j < ny; ++j) mm(r, i, j) = rec.final_maps[static_cast<size_t>(r)](i, j);
     d["maps"] = maps;
   }
-  d["union_map"] = py::cast(rec.final_union);
+  d["union_map"] = py::cast(std::move(rec.final_union));  // moved, not copied
   return d;
 }
 
@@ -126,7 +129,8 @@ void bind_simulation(py::module_& m) {
           py::gil_scoped_release release;  // the whole loop runs in C++
           rec = simulate(scenario, t_max_s);
         }
-        return py::make_tuple(record_arrays(rec), record_metrics(rec));
+        py::dict metrics = record_metrics(rec);  // first: record_arrays moves the arrays out
+        return py::make_tuple(record_arrays(rec), metrics);
       },
       py::arg("scenario"), py::arg("t_max_s"),
       "Runs the closed loop in C++ and returns (arrays, metrics) as dicts; use copulacov.simulate.");
@@ -169,7 +173,8 @@ void bind_simulation(py::module_& m) {
           py::gil_scoped_release release;
           rec = evaluate_run(scenario, p, o);
         }
-        return py::make_tuple(record_arrays(rec), record_metrics(rec));
+        py::dict metrics = record_metrics(rec);  // first: record_arrays moves the arrays out
+        return py::make_tuple(record_arrays(rec), metrics);
       },
       py::arg("scenario"), py::arg("poses"), py::arg("controls"), py::arg("values"), py::arg("goal"),
       py::arg("nearest_uncovered"), py::arg("coverage_error"), py::arg("safety_intervened") = py::none(),
