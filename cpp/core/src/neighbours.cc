@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <numeric>
 
 namespace copulacov {
@@ -100,7 +101,24 @@ void NeighbourIndex::within(const Vector2d& center, double radius, std::vector<i
     }
   }
   if (out.size() > 16) {
-    std::sort(out.begin(), out.end());
+    // Many results: ascending order through a bitset of the team (O(results + team/64), no comparisons).
+    thread_local std::vector<std::uint64_t> seen;  // all zero between calls
+    seen.resize((points_.size() + 63) / 64, 0);
+    size_t first = seen.size();
+    size_t last = 0;
+    for (int j : out) {
+      const auto w = static_cast<size_t>(j) >> 6;
+      seen[w] |= std::uint64_t{1} << (j & 63);
+      first = std::min(first, w);
+      last = std::max(last, w);
+    }
+    out.clear();
+    for (size_t w = first; w <= last; ++w) {
+      for (std::uint64_t bits = seen[w]; bits != 0; bits &= bits - 1) {
+        out.push_back(static_cast<int>(w * 64 + static_cast<size_t>(__builtin_ctzll(bits))));
+      }
+      seen[w] = 0;
+    }
     return;
   }
   for (size_t a = 1; a < out.size(); ++a) {  // few results: insertion sort
