@@ -442,6 +442,24 @@ TEST(CoverageGrid, DiamondFarRingsKeepTheScanOrderAndSkipTheOwnCell) {
   }
 }
 
+TEST(CoverageGrid, DiamondFromAnEarlierAnswerSkipsItAsTheOwnCell) {
+  // The far search remembers its recent answers as bounds. A robot standing on the cell it was sent to (still
+  // uncovered: ring 0, never an answer) must get the next uncovered cell, not "none".
+  const GridGeometry g = make_grid({0.0, 0.0}, 0.1, 60, 60);
+  GridValues q = GridValues::Constant(60, 60, 1.5);
+  q(40, 30) = 0.0;
+  q(52, 30) = 0.0;
+  const UncoveredBlocks blocks(g, q, 1.0);
+  const Vector2d centroid(3.0, 3.0);
+  const auto diamond = NearestUncoveredMethod::kDiamond;
+  const NearestUncovered first = find_nearest_uncovered(g, q, 1.0, g.point(20, 30), 5.0, centroid, diamond, &blocks);
+  ASSERT_TRUE(first.found);
+  EXPECT_EQ(first.cell, Eigen::Vector2i(40, 30));
+  const NearestUncovered next = find_nearest_uncovered(g, q, 1.0, g.point(40, 30), 5.0, centroid, diamond, &blocks);
+  ASSERT_TRUE(next.found);
+  EXPECT_EQ(next.cell, Eigen::Vector2i(52, 30));
+}
+
 TEST(CoverageGrid, EuclideanTieTakesLowestCellIndex) {
   const GridGeometry g = make_grid({0.0, 0.0}, 0.5, 9, 9);
   GridValues q = GridValues::Constant(9, 9, 1.0);

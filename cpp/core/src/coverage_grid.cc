@@ -1,6 +1,7 @@
 #include "copulacov/coverage_grid.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cstdint>
 #include <cstring>
 #include <functional>
@@ -178,7 +179,20 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
     return 2 * static_cast<std::int64_t>(d + 1) + 2 * static_cast<std::int64_t>(-dj - 1) + 1;
   };
   const int min_ring = direct + 1;  // no uncovered cell lies in rings 1..direct
-  int best_ring = max_ring;
+  // Any uncovered cell in a scanned ring bounds the answer's ring. The last answers (of any robot and map) are
+  // kept, and those still uncovered here usually bound it tightly, so fewer blocks are collected. They are
+  // checked here, so only the search's speed depends on them, never its answer.
+  constexpr int kRecent = 8;
+  thread_local std::array<std::pair<int, int>, kRecent> recent{{{-1, -1}, {-1, -1}, {-1, -1}, {-1, -1},
+                                                               {-1, -1}, {-1, -1}, {-1, -1}, {-1, -1}}};
+  thread_local int recent_next = 0;
+  int ring_bound = max_ring;
+  for (const auto& [i, j] : recent) {
+    if (!grid.contains(i, j) || !(q(i, j) < c_star)) continue;
+    const int d = std::abs(i - x) + std::abs(j - y);
+    if (d >= min_ring) ring_bound = std::min(ring_bound, d);  // the own cell (ring 0) is never an answer
+  }
+  int best_ring = ring_bound;
   std::int64_t best_place = 0;
   int best_i = -1;
   int best_j = -1;
@@ -258,7 +272,7 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
     }
   }
   // best_ring was an upper bound on the answer's ring; scanning the candidate blocks gives the answer.
-  best_ring = max_ring;
+  best_ring = ring_bound;
   std::sort(candidates.begin(), candidates.end());
   for (const auto& [gap, block] : candidates) {
     if (gap > best_ring) break;
@@ -268,6 +282,8 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
     result.point = grid.point(best_i, best_j);
     result.found = true;
     result.cell = {best_i, best_j};
+    recent[static_cast<size_t>(recent_next)] = {best_i, best_j};
+    recent_next = (recent_next + 1) % kRecent;
   }
   return result;
 }
