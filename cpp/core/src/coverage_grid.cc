@@ -91,27 +91,29 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
   const int x = start.x();
   const int y = start.y();
   const int max_ring = ring_count(d_max, grid.spacing);
-  auto uncovered = [&](int i, int j) {
-    if (!grid.contains(i, j) || !(q(i, j) < c_star)) return false;
-    result.point = grid.point(i, j);
-    result.found = true;
-    result.cell = {i, j};
-    return true;
-  };
-  auto scan_ring = [&](int d) {
+  // Ring d in the paper's order: the first cell for which uncovered(i, j) holds becomes the result.
+  auto scan_ring = [&](int d, auto&& uncovered) {
+    auto hit = [&](int i, int j) {
+      if (!uncovered(i, j)) return false;
+      result.point = grid.point(i, j);
+      result.found = true;
+      result.cell = {i, j};
+      return true;
+    };
     for (int idx = 0; idx <= d; ++idx) {
-      if (uncovered(x - d + idx, y - idx)) return true;
-      if (uncovered(x + d - idx, y + idx)) return true;
+      if (hit(x - d + idx, y - idx)) return true;
+      if (hit(x + d - idx, y + idx)) return true;
     }
     for (int idx = 1; idx <= d - 1; ++idx) {
-      if (uncovered(x - idx, y + d - idx)) return true;
-      if (uncovered(x + d - idx, y - idx)) return true;
+      if (hit(x - idx, y + d - idx)) return true;
+      if (hit(x + d - idx, y - idx)) return true;
     }
     return false;
   };
   if (!blocks) {
+    auto uncovered = [&](int i, int j) { return grid.contains(i, j) && q(i, j) < c_star; };
     for (int d = 1; d <= max_ring; ++d) {
-      if (scan_ring(d)) return result;
+      if (scan_ring(d, uncovered)) return result;
     }
     return result;
   }
@@ -119,7 +121,7 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
   // The first rings directly when the block index says an uncovered cell may lie within them: near an
   // uncovered region that is cheaper than bounding blocks. They are read from a box of the cells' uncovered
   // bits around the robot's cell (bit di + 8 of box[dj + 8] for cell (x + di, y + dj); cells off the grid are
-  // covered), in the same order as scan_ring.
+  // covered), by scan_ring.
   constexpr int kDirectRings = 8;
   const int direct = std::min(kDirectRings, max_ring);
   if (blocks->any_uncovered(x - direct, x + direct, y - direct, y + direct)) {
@@ -143,21 +145,10 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
     }
     if (within != 0) {
       auto uncovered_in_box = [&](int i, int j) {
-        if (!((box[j - y + kDirectRings] >> (i - x + kDirectRings)) & 1u)) return false;
-        result.point = grid.point(i, j);
-        result.found = true;
-        result.cell = {i, j};
-        return true;
+        return ((box[j - y + kDirectRings] >> (i - x + kDirectRings)) & 1u) != 0;
       };
       for (int d = 1; d <= direct; ++d) {
-        for (int idx = 0; idx <= d; ++idx) {
-          if (uncovered_in_box(x - d + idx, y - idx)) return result;
-          if (uncovered_in_box(x + d - idx, y + idx)) return result;
-        }
-        for (int idx = 1; idx <= d - 1; ++idx) {
-          if (uncovered_in_box(x - idx, y + d - idx)) return result;
-          if (uncovered_in_box(x + d - idx, y - idx)) return result;
-        }
+        if (scan_ring(d, uncovered_in_box)) return result;
       }
     }
   }
