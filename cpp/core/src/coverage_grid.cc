@@ -462,7 +462,7 @@ int CoverageArithmetic::increments_adding(const GridGeometry::DiskRow& r, int i0
   Mask below_before = {0, 0};  // −1 per sum below C* before the pass, and after it (sums only grow)
   Mask below_after = {0, 0};
   int c = 0;
-  for (; c + 2 <= n; c += 2) {
+  for (; c + 2 <= n; c += 2) {  // increment() two cells at a time
     Pair d;
     std::memcpy(&d, dx2 + c, sizeof d);
     const Pair m = two_r2 - (d + dy2);  // > 0 inside the disk
@@ -479,8 +479,7 @@ int CoverageArithmetic::increments_adding(const GridGeometry::DiskRow& r, int i0
   }
   int count = static_cast<int>((below_after[0] + below_after[1]) - (below_before[0] + below_before[1]));
   for (; c < n; ++c) {
-    const double m = r2 - (dx2[c] + r.dy2);
-    increments[c] = quantize_nonnegative(scale * m * m);
+    increments[c] = increment(r2, scale, dx2[c] + r.dy2);
     const bool was_below = sums[c] < c_star_;
     sums[c] += increments[c];
     count += was_below && !(sums[c] < c_star_);

@@ -238,7 +238,7 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
       View& v = *views_[static_cast<size_t>(k)];
       const SensorModel& sensor = sensors_[static_cast<size_t>(k)];
       const double r2 = sensor.radius_m * sensor.radius_m;
-      const double scale = pending_dt_s_ * sensor.peak / (r2 * r2);  // as in for_each_increment_run
+      const double scale = CoverageArithmetic::increment_scale(sensor, pending_dt_s_);
       grid_.for_each_row_in_disk(pending_[static_cast<size_t>(k)], sensor.radius_m, [&](const GridGeometry::DiskRow& r) {
         union_.for_each_run(r.i_lo, r.j, r.i_hi - r.i_lo + 1, [&](int i, int cells, double* row) {
           double increments[ChunkedValues::kTile];

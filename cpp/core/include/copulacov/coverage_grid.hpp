@@ -257,6 +257,16 @@ class CoverageArithmetic {
   }
   /// quantize() for a value known to be ≥ 0 (a sensing increment).
   double quantize_nonnegative(double value) const { return (std::min(value, cap_) + magic_) - magic_; }
+  /// dt·M/R̃⁴, the factor of dt·S = dt·(M/R̃⁴)(R̃² − p)² (27), p the squared distance.
+  static double increment_scale(const SensorModel& sensor, double dt_s) {
+    const double r2 = sensor.radius_m * sensor.radius_m;
+    return dt_s * sensor.peak / (r2 * r2);
+  }
+  /// The quantized increment dt·S (28) at squared distance d2 < r2 = R̃², with scale = increment_scale().
+  double increment(double r2, double scale, double d2) const {
+    const double m = r2 - d2;  // > 0 inside the disk
+    return quantize_nonnegative(scale * m * m);
+  }
   /// value + increment, saturated at cap (exact for quantized arguments).
   double add(double value, double increment) const { return std::min(value + increment, cap_); }
   /// Calls f(cell, increment) with the quantized dt·S (27) of a robot at `position` for every cell of its
@@ -278,7 +288,7 @@ class CoverageArithmetic {
     for_each_increment_run_where(grid, position, sensor, dt_s, [](int, int, int) { return true; }, f);
   }
   /// The increments of the cells (i0 + c, r.j), 0 ≤ c < n, of one row of a robot's sensing disk (`r2` = R̃²,
-  /// `scale` = dt·M/R̃⁴, as in for_each_increment_run) into increments[c], each also added to sums[c] (an
+  /// `scale` = increment_scale()) into increments[c], each also added to sums[c] (an
   /// unsaturated sum such as the team's union) in the same pass, two cells at a time (GCC's vector extensions,
   /// SSE2 on x86-64; the same numbers as one at a time). Returns how many sums rose from below C* to at least it.
   int increments_adding(const GridGeometry::DiskRow& r, int i0, int n, double r2, double scale, double* increments,
@@ -289,16 +299,13 @@ class CoverageArithmetic {
   void for_each_increment_run_where(const GridGeometry& grid, const Vector2d& position, const SensorModel& sensor,
                                     double dt_s, W&& wanted, F&& f) const {
     const double r2 = sensor.radius_m * sensor.radius_m;
-    const double scale = dt_s * sensor.peak / (r2 * r2);  // dt·S = dt·(M/R̃⁴)(R̃² − p)², eq. (27)
+    const double scale = increment_scale(sensor, dt_s);
     double increments[kRun];
     grid.for_each_row_in_disk(position, sensor.radius_m, [&](const GridGeometry::DiskRow& r) {
       for (int lo = r.i_lo; lo <= r.i_hi; lo += kRun) {
         const int count = std::min(kRun, r.i_hi - lo + 1);
         if (!wanted(lo, r.j, count)) continue;
-        for (int c = 0; c < count; ++c) {  // vectorized
-          const double m = r2 - (r.dx2(lo + c) + r.dy2);  // > 0 inside the disk
-          increments[c] = quantize_nonnegative(scale * m * m);
-        }
+        for (int c = 0; c < count; ++c) increments[c] = increment(r2, scale, r.dx2(lo + c) + r.dy2);  // vectorized
         f(lo, r.j, count, static_cast<const double*>(increments));
       }
     });
@@ -344,8 +351,7 @@ class ChunkedValues {
   void for_each_run(int i_lo, int j, int count, F&& f) const {
     split_at_tiles(i_lo, count, [&](int i, int n) {
       const Tile* t = tile(i, j);
-      const std::uint32_t below = (t->below[j & (kTile - 1)] >> (i & (kTile - 1))) & low_bits(n);
-      f(i, n, static_cast<const double*>(t->values + tile_offset(i, j)), below);
+      f(i, n, static_cast<const double*>(t->values + tile_offset(i, j)), bits_of(t, i, j, n));
     });
   }
   /// The bits of cells (i, j), i_lo ≤ i < i_lo + count (any count), are all clear.
@@ -355,9 +361,7 @@ class ChunkedValues {
     return none;
   }
   /// The bits of cells (i, j) .. (i + n − 1, j), within one tile row, as bits 0..n−1.
-  std::uint32_t below_bits(int i, int j, int n) const {
-    return (tile(i, j)->below[j & (kTile - 1)] >> (i & (kTile - 1))) & low_bits(n);
-  }
+  std::uint32_t below_bits(int i, int j, int n) const { return bits_of(tile(i, j), i, j, n); }
   /// Where cell (i, j) lies within its tile.
   static int tile_offset(int i, int j) { return (i & (kTile - 1)) + ((j & (kTile - 1)) << kTileShift); }
   /// Calls f(i0, n) for the pieces of columns [i_lo, i_lo + count) that lie in one tile column each.
@@ -406,6 +410,9 @@ class ChunkedValues {
     double values[kTileCells];
     std::uint32_t below[kTile];  // bit i of below[j]: cell (i, j) of the tile is below the threshold
   };
+  static std::uint32_t bits_of(const Tile* t, int i, int j, int n) {
+    return (t->below[j & (kTile - 1)] >> (i & (kTile - 1))) & low_bits(n);
+  }
   static Run run_in(Tile* t, int i, int j) {
     return {t->values + tile_offset(i, j), t->below + (j & (kTile - 1)), i & (kTile - 1)};
   }
@@ -509,11 +516,11 @@ class CoverageMap {
   double c_star_ = 1.0;
   ChunkedValues values_;
   UncoveredBlocks blocks_;
+  // add_tile_run for its cells with bits set in `uncovered`.
+  void add_to_uncovered(int i_lo, int j, std::uint32_t uncovered, const double* increments, double cap);
   // h(C* − Q)/C*³ of one cell in fixed point (units of 2⁻⁶²). Integer sums are exact and associative, so
   // the running error is a pure function of the map's values, whatever order the cells were updated in
   // (the simulator and a robot node that receives the same cells agree to the last bit).
-  // add_tile_run for its cells with bits set in `uncovered`.
-  void add_to_uncovered(int i_lo, int j, std::uint32_t uncovered, const double* increments, double cap);
   std::int64_t penalty_fixed(double value) const {
     const double r = (c_star_ - value) * inverse_c_star_;
     return r > 0.0 ? static_cast<std::int64_t>(r * r * r * 0x1p62) : 0;
