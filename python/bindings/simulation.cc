@@ -118,6 +118,12 @@ py::dict record_metrics(const SimulationRecord& rec) {
   return m;
 }
 
+// (arrays, metrics) of a record, which is left without its arrays.
+py::tuple record_tuple(SimulationRecord& rec) {
+  py::dict metrics = record_metrics(rec);  // first: record_arrays moves the arrays out
+  return py::make_tuple(record_arrays(rec), metrics);
+}
+
 }  // namespace
 
 void bind_simulation(py::module_& m) {
@@ -129,8 +135,7 @@ void bind_simulation(py::module_& m) {
           py::gil_scoped_release release;  // the whole loop runs in C++
           rec = simulate(scenario, t_max_s);
         }
-        py::dict metrics = record_metrics(rec);  // first: record_arrays moves the arrays out
-        return py::make_tuple(record_arrays(rec), metrics);
+        return record_tuple(rec);
       },
       py::arg("scenario"), py::arg("t_max_s"),
       "Runs the closed loop in C++ and returns (arrays, metrics) as dicts; use copulacov.simulate.");
@@ -173,8 +178,7 @@ void bind_simulation(py::module_& m) {
           py::gil_scoped_release release;
           rec = evaluate_run(scenario, p, o);
         }
-        py::dict metrics = record_metrics(rec);  // first: record_arrays moves the arrays out
-        return py::make_tuple(record_arrays(rec), metrics);
+        return record_tuple(rec);
       },
       py::arg("scenario"), py::arg("poses"), py::arg("controls"), py::arg("values"), py::arg("goal"),
       py::arg("nearest_uncovered"), py::arg("coverage_error"), py::arg("safety_intervened") = py::none(),

@@ -161,12 +161,16 @@ double ProximityMoments::sum_over_all(const Vector2d& x, double R_hat, Vector2d*
 }
 
 TeamState::TeamState(std::vector<Vector2d> positions, bool use_moments, double query_m)
-    : positions_(std::move(positions)), index_(positions_, query_m), use_moments_(use_moments) {
-  if (use_moments_) moments_ = ProximityMoments(positions_);
+    : positions_(std::move(positions)) {
+  prepare(use_moments, query_m);
 }
 
 void TeamState::rebuild(const std::vector<Vector2d>& positions, bool use_moments, double query_m) {
   positions_ = positions;
+  prepare(use_moments, query_m);
+}
+
+void TeamState::prepare(bool use_moments, double query_m) {
   index_.rebuild(positions_, query_m);
   use_moments_ = use_moments;
   moments_ = use_moments_ ? ProximityMoments(positions_) : ProximityMoments();

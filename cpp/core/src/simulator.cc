@@ -37,7 +37,7 @@ RunRecorder::RunRecorder(const Scenario& scenario)
 void RunRecorder::reserve(std::int64_t samples) {
   const auto n = static_cast<std::size_t>(record_.robots);
   const auto k = static_cast<std::size_t>(record_.obstacles);
-  const std::size_t pairs = scenario_.simulation.record_pair_distances ? n * (n - (n > 0 ? 1 : 0)) / 2 : 0;
+  const std::size_t pairs = scenario_.simulation.record_pair_distances && n >= 2 ? n * (n - 1) / 2 : 0;
   // Doubles (and bytes) per sample of every array sample() appends to.
   const std::size_t doubles = 1 + n * (3 + 2 + kNumObjectiveKinds + 1 + 2 + 1 + 1 + k) + 1 + pairs;
   const std::size_t bytes = 8 * doubles + 2 + n;

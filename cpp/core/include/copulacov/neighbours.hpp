@@ -75,6 +75,8 @@ class TeamState {
   const ProximityMoments& moments() const { return moments_; }
 
  private:
+  void prepare(bool use_moments, double query_m);  // the index and moments of positions_
+
   std::vector<Vector2d> positions_;
   NeighbourIndex index_;
   bool use_moments_;
