@@ -343,6 +343,50 @@ TEST(TeamMaps, ReconnectionAfterDisconnectionCatchesUp) {
   }
 }
 
+TEST(TeamMaps, ALongWideAbsenceIsCaughtUpExactly) {
+  // A rejoining robot's steps are summed in windows of bounded size along its path. Here one robot walks a
+  // zigzag over a 40 m × 40 m grid (many windows), leaves the grid for a while and comes back, another stands
+  // still until its cells saturate; after they merge, both views equal a node's RobotMaps fed every step, to
+  // the last bit, with the same error and uncovered count.
+  GridGeometry grid;
+  grid.spacing = 0.1;
+  grid.nx = 401;
+  grid.ny = 381;
+  const std::vector<SensorModel> sensors{{1.0, 1.0}, {0.6, 0.8}, {2.0, 1.4}};
+  TeamMaps dut(grid, kCStar, sensors);
+  TeamMaps connected(grid, kCStar, sensors);  // the same steps, always merged
+  RobotMaps node(grid, kCStar, 3);
+  std::mt19937 rng(38);
+  Vector2d walker(2.0, 2.0);
+  Vector2d heading(0.25, 0.05);
+  const Vector2d sitter(20.0, 30.0);
+  Vector2d third(35.0, 5.0);
+  for (int step = 0; step < 900; ++step) {
+    walker += heading;
+    if (walker.x() > 38.0 || walker.x() < 1.0) heading.x() = -heading.x();
+    if (step == 500) walker = Vector2d(-9.0, 20.0);  // far off the grid for 40 steps
+    if (step == 540) walker = Vector2d(10.0, 20.0);
+    third += Vector2d(uniform(rng, -0.3, 0.3), uniform(rng, -0.1, 0.3));
+    const std::vector<Vector2d> positions{walker, sitter, third};
+    for (TeamMaps* t : {&dut, &connected}) t->sense(positions, kDt);
+    for (int k = 0; k < 3; ++k) node.add_sensing(k, positions[static_cast<size_t>(k)], sensors[static_cast<size_t>(k)], kDt);
+    connected.share({{0, 1, 2}});
+    // Robots 1 and 2 talk now and then; robot 0 is alone until the end.
+    dut.share(step == 899 ? Groups{{0, 1, 2}} : step % 97 == 0 ? Groups{{1, 2}} : Groups{});
+  }
+  const CoverageMap& want = node.map();
+  EXPECT_LT(want.value(grid.index(200, 300)), kCStar * 2.0);
+  EXPECT_EQ(want.value(grid.index(200, 300)), CoverageArithmetic(kCStar).cap()) << "the sitter's cell saturates";
+  for (const TeamMaps* t : {&dut, &connected}) {
+    for (int i = 0; i < 3; ++i) {
+      const CoverageMap& q = t->robot_map(i);
+      EXPECT_TRUE(q.values() == want.values()) << "Q_" << i;
+      EXPECT_EQ(q.error(), want.error()) << "Q_" << i;
+      EXPECT_EQ(q.uncovered_cells(), want.uncovered_cells()) << "Q_" << i;
+    }
+  }
+}
+
 Groups sorted(Groups groups) {
   for (auto& g : groups) std::sort(g.begin(), g.end());
   std::sort(groups.begin(), groups.end());

@@ -448,6 +448,32 @@ CoverageArithmetic::CoverageArithmetic(double c_star) : c_star_(c_star) {
   magic_ = 1.5 * std::ldexp(quantum_, 52);
 }
 
+void CoverageArithmetic::add_increments(const GridGeometry::DiskRow& r, int i0, int n, double r2, double scale,
+                                        double* sums) const {
+  using Pair = double __attribute__((vector_size(16)));
+  const Pair two_r2 = {r2, r2};
+  const Pair dy2 = {r.dy2, r.dy2};
+  const Pair two_scale = {scale, scale};
+  const Pair cap = {cap_, cap_};
+  const Pair magic = {magic_, magic_};
+  const double* dx2 = r.dx2_of + (i0 - r.column0);
+  int c = 0;
+  for (; c + 2 <= n; c += 2) {  // increment() and add() two cells at a time
+    Pair d;
+    std::memcpy(&d, dx2 + c, sizeof d);
+    const Pair m = two_r2 - (d + dy2);
+    Pair v = two_scale * m * m;
+    v = cap < v ? cap : v;
+    v = (v + magic) - magic;
+    Pair sum;
+    std::memcpy(&sum, sums + c, sizeof sum);
+    sum += v;
+    sum = cap < sum ? cap : sum;
+    std::memcpy(sums + c, &sum, sizeof sum);
+  }
+  for (; c < n; ++c) sums[c] = add(sums[c], increment(r2, scale, dx2[c] + r.dy2));
+}
+
 int CoverageArithmetic::increments_adding(const GridGeometry::DiskRow& r, int i0, int n, double r2, double scale,
                                           double* increments, double* sums) const {
   using Pair = double __attribute__((vector_size(16)));

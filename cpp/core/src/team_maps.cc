@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <unordered_set>
 
 #include "copulacov/neighbours.hpp"
@@ -187,15 +188,69 @@ void TeamMaps::sense(const std::vector<Vector2d>& positions, double dt_s) {
 }
 
 void TeamMaps::replay(View& destination, int k, std::int64_t from, std::int64_t to) const {
+  // Consecutive sensing disks overlap (a robot moves a fraction of R̃ a step), so the steps' increments are
+  // first summed per cell in a window around a stretch of the path, and the view gains each cell once. The
+  // same numbers as step by step: the increments are multiples of q, so the partial sums are exact, and for
+  // values ≥ 0, min(min(Q + a, cap) + b, cap) = min(Q + a + b, cap) (the window saturates at cap the same way).
+  // Rows where the view has no uncovered cell are skipped: a covered cell stays covered.
   const auto& history = sensed_[static_cast<size_t>(k)];
-  for (std::int64_t s = from; s < to; ++s) {
-    const Sensed& step = history[static_cast<size_t>(s)];
-    arithmetic_.for_each_increment_run_where(
-        grid_, step.position, sensors_[static_cast<size_t>(k)], step.dt_s,
-        [&](int i0, int j, int count) { return !destination.map.chunks().none_below(i0, j, count); },
-        [&](int i0, int j, int count, const double* increments) {
-          destination.map.add_run(i0, j, count, increments, arithmetic_.cap());
+  const SensorModel& sensor = sensors_[static_cast<size_t>(k)];
+  const double r2 = sensor.radius_m * sensor.radius_m;
+  const double cap = arithmetic_.cap();
+  constexpr int kWindowCells = 1 << 15;  // 256 KB of sums: a stretch of path stays in the L2 cache
+  thread_local std::vector<double> sums;  // zero outside a stretch being summed
+  thread_local std::vector<int> row_lo;   // per window row, the columns written (lo > hi: none)
+  thread_local std::vector<int> row_hi;
+  const ChunkedValues& view = destination.map.chunks();
+  std::int64_t s = from;
+  while (s < to) {
+    // The stretch [s, e): the disks whose boxes together span at most kWindowCells (always at least one).
+    GridGeometry::CellBox box = grid_.disk_box(history[static_cast<size_t>(s)].position, sensor.radius_m);
+    std::int64_t e = s + 1;
+    for (; e < to; ++e) {
+      const GridGeometry::CellBox next = grid_.disk_box(history[static_cast<size_t>(e)].position, sensor.radius_m);
+      if (next.empty()) continue;
+      if (box.empty()) {
+        box = next;
+        continue;
+      }
+      const GridGeometry::CellBox both{std::min(box.i_lo, next.i_lo), std::max(box.i_hi, next.i_hi),
+                                       std::min(box.j_lo, next.j_lo), std::max(box.j_hi, next.j_hi)};
+      if (static_cast<std::int64_t>(both.width()) * both.height() > kWindowCells) break;
+      box = both;
+    }
+    if (!box.empty()) {
+      const int w = box.width();
+      const int h = box.height();
+      if (sums.size() < static_cast<size_t>(w) * h) sums.resize(static_cast<size_t>(w) * h, 0.0);
+      if (row_lo.size() < static_cast<size_t>(h)) {
+        row_lo.resize(static_cast<size_t>(h), std::numeric_limits<int>::max());
+        row_hi.resize(static_cast<size_t>(h), -1);
+      }
+      for (std::int64_t t = s; t < e; ++t) {
+        const Sensed& step = history[static_cast<size_t>(t)];
+        const double scale = CoverageArithmetic::increment_scale(sensor, step.dt_s);
+        grid_.for_each_row_in_disk(step.position, sensor.radius_m, [&](const GridGeometry::DiskRow& r) {
+          if (view.none_below(r.i_lo, r.j, r.i_hi - r.i_lo + 1)) return;
+          const int y = r.j - box.j_lo;
+          double* row = sums.data() + static_cast<size_t>(y) * w - box.i_lo;
+          arithmetic_.add_increments(r, r.i_lo, r.i_hi - r.i_lo + 1, r2, scale, row + r.i_lo);
+          row_lo[static_cast<size_t>(y)] = std::min(row_lo[static_cast<size_t>(y)], r.i_lo);
+          row_hi[static_cast<size_t>(y)] = std::max(row_hi[static_cast<size_t>(y)], r.i_hi);
         });
+      }
+      for (int y = 0; y < h; ++y) {
+        int& lo = row_lo[static_cast<size_t>(y)];
+        int& hi = row_hi[static_cast<size_t>(y)];
+        if (lo > hi) continue;
+        double* row = sums.data() + static_cast<size_t>(y) * w - box.i_lo;
+        destination.map.add_run(lo, box.j_lo + y, hi - lo + 1, row + lo, cap);
+        std::fill(row + lo, row + hi + 1, 0.0);
+        lo = std::numeric_limits<int>::max();
+        hi = -1;
+      }
+    }
+    s = e;
   }
 }
 

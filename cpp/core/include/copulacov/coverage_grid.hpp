@@ -56,6 +56,30 @@ struct GridGeometry {
     double dx2(int i) const { return dx2_of[i - column0]; }
   };
 
+  /// Grid points (i, j), i_lo ≤ i ≤ i_hi, j_lo ≤ j ≤ j_hi (empty when an upper end is below the lower one).
+  struct CellBox {
+    int i_lo, i_hi, j_lo, j_hi;
+    bool empty() const { return i_lo > i_hi || j_lo > j_hi; }
+    int width() const { return i_hi - i_lo + 1; }
+    int height() const { return j_hi - j_lo + 1; }
+  };
+  /// The candidate points of a disk, within the grid: every point strictly closer than `radius` to
+  /// `position` lies in it (for_each_row_in_disk tests the candidates exactly).
+  CellBox disk_box(const Vector2d& position, double radius) const {
+    const double inverse_spacing = 1.0 / spacing;
+    const double gx = (position.x() - origin.x()) * inverse_spacing;
+    const double gy = (position.y() - origin.y()) * inverse_spacing;
+    const double rc = radius * inverse_spacing;
+    // Candidate rows and cells are widened by one against rounding (and truncation toward zero only widens
+    // them further); the exact test dy² < R̃², dx² + dy² < R̃² decides. Indices are clamped to [−2, n + 1]
+    // before conversion, so a far, huge or non-finite disk is an empty or clipped box, never an overflow.
+    auto index = [](double v, int n) {
+      return v > -2.0 ? (v < n + 1.0 ? static_cast<int>(v) : n + 1) : -2;  // NaN → −2
+    };
+    return {std::max(0, index(gx - rc, nx) - 1), std::min(nx - 1, index(gx + rc, nx) + 1),
+            std::max(0, index(gy - rc, ny) - 1), std::min(ny - 1, index(gy + rc, ny) + 1)};
+  }
+
   /// Calls f(const DiskRow&) for every row of the grid points p̃ strictly closer than `radius` to `position`.
   /// Sensing, copying and coverage-direction sums all use this one enumeration, so they agree on the support
   /// of S (27) exactly; a row is contiguous, so kernels walk it as one run of cells.
@@ -64,19 +88,12 @@ struct GridGeometry {
     const double r2 = radius * radius;
     const double inverse_spacing = 1.0 / spacing;
     const double gx = (position.x() - origin.x()) * inverse_spacing;
-    const double gy = (position.y() - origin.y()) * inverse_spacing;
-    const double rc = radius * inverse_spacing;
-    // Candidate rows and cells are widened by one against rounding (and truncation toward zero only widens
-    // them further); the exact test dy² < R̃², dx² + dy² < R̃² decides. Indices are clamped to [−2, n + 1]
-    // before conversion, so a far, huge or non-finite disk is an empty or clipped loop, never an overflow.
-    auto index = [](double v, int n) {
-      return v > -2.0 ? (v < n + 1.0 ? static_cast<int>(v) : n + 1) : -2;  // NaN → −2
-    };
-    const int j_lo = std::max(0, index(gy - rc, ny) - 1);
-    const int j_hi = std::min(ny - 1, index(gy + rc, ny) + 1);
-    const int c_lo = std::max(0, index(gx - rc, nx) - 1);
-    const int c_hi = std::min(nx - 1, index(gx + rc, nx) + 1);
-    if (j_lo > j_hi || c_lo > c_hi) return;
+    const CellBox box = disk_box(position, radius);
+    if (box.empty()) return;
+    const int j_lo = box.j_lo;
+    const int j_hi = box.j_hi;
+    const int c_lo = box.i_lo;
+    const int c_hi = box.i_hi;
     // index() within the disk's columns: a value outside [c_lo − 1, c_hi + 1] gives the same ends once they are
     // clipped to [c_lo, c_hi], so clamping first leaves a plain conversion (gx ± half is never NaN here).
     const double column_min = c_lo - 1.0;
@@ -293,6 +310,9 @@ class CoverageArithmetic {
   /// SSE2 on x86-64; the same numbers as one at a time). Returns how many sums rose from below C* to at least it.
   int increments_adding(const GridGeometry::DiskRow& r, int i0, int n, double r2, double scale, double* increments,
                         double* sums) const;
+  /// sums[c] = add(sums[c], increment) for the same cells, two at a time (saturating sums of one robot's
+  /// steps, as its own layer holds them).
+  void add_increments(const GridGeometry::DiskRow& r, int i0, int n, double r2, double scale, double* sums) const;
   /// The same for the runs where wanted(i0, j, count) is true; the increments of the others are not computed
   /// (a caller skips the cells it would not change).
   template <class W, class F>
