@@ -474,44 +474,6 @@ void CoverageArithmetic::add_increments(const GridGeometry::DiskRow& r, int i0, 
   for (; c < n; ++c) sums[c] = add(sums[c], increment(r2, scale, dx2[c] + r.dy2));
 }
 
-int CoverageArithmetic::increments_adding(const GridGeometry::DiskRow& r, int i0, int n, double r2, double scale,
-                                          double* increments, double* sums) const {
-  using Pair = double __attribute__((vector_size(16)));
-  using Mask = std::int64_t __attribute__((vector_size(16)));
-  const Pair two_r2 = {r2, r2};
-  const Pair dy2 = {r.dy2, r.dy2};
-  const Pair two_scale = {scale, scale};
-  const Pair cap = {cap_, cap_};
-  const Pair magic = {magic_, magic_};
-  const Pair threshold = {c_star_, c_star_};
-  const double* dx2 = r.dx2_of + (i0 - r.column0);
-  Mask below_before = {0, 0};  // −1 per sum below C* before the pass, and after it (sums only grow)
-  Mask below_after = {0, 0};
-  int c = 0;
-  for (; c + 2 <= n; c += 2) {  // increment() two cells at a time
-    Pair d;
-    std::memcpy(&d, dx2 + c, sizeof d);
-    const Pair m = two_r2 - (d + dy2);  // > 0 inside the disk
-    Pair v = two_scale * m * m;
-    v = cap < v ? cap : v;  // std::min(v, cap)
-    v = (v + magic) - magic;  // quantize_nonnegative
-    std::memcpy(increments + c, &v, sizeof v);
-    Pair old;
-    std::memcpy(&old, sums + c, sizeof old);
-    const Pair sum = old + v;
-    std::memcpy(sums + c, &sum, sizeof sum);
-    below_before += old < threshold;
-    below_after += sum < threshold;
-  }
-  int count = static_cast<int>((below_after[0] + below_after[1]) - (below_before[0] + below_before[1]));
-  for (; c < n; ++c) {
-    increments[c] = increment(r2, scale, dx2[c] + r.dy2);
-    const bool was_below = sums[c] < c_star_;
-    sums[c] += increments[c];
-    count += was_below && !(sums[c] < c_star_);
-  }
-  return count;
-}
 
 ChunkedValues::ChunkedValues(int nx, int ny, double fill, double threshold)
     : nx_(nx), tiles_x_(static_cast<std::size_t>((nx + kTile - 1) >> kTileShift)) {

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <memory>
 #include <vector>
 
@@ -337,6 +338,45 @@ class CoverageArithmetic {
   double cap_;
   double magic_;  // 1.5·2⁵²·q
 };
+
+inline __attribute__((always_inline)) int CoverageArithmetic::increments_adding(const GridGeometry::DiskRow& r, int i0, int n, double r2, double scale,
+                                          double* increments, double* sums) const {
+  using Pair = double __attribute__((vector_size(16)));
+  using Mask = std::int64_t __attribute__((vector_size(16)));
+  const Pair two_r2 = {r2, r2};
+  const Pair dy2 = {r.dy2, r.dy2};
+  const Pair two_scale = {scale, scale};
+  const Pair cap = {cap_, cap_};
+  const Pair magic = {magic_, magic_};
+  const Pair threshold = {c_star_, c_star_};
+  const double* dx2 = r.dx2_of + (i0 - r.column0);
+  Mask below_before = {0, 0};  // −1 per sum below C* before the pass, and after it (sums only grow)
+  Mask below_after = {0, 0};
+  int c = 0;
+  for (; c + 2 <= n; c += 2) {  // increment() two cells at a time
+    Pair d;
+    std::memcpy(&d, dx2 + c, sizeof d);
+    const Pair m = two_r2 - (d + dy2);  // > 0 inside the disk
+    Pair v = two_scale * m * m;
+    v = cap < v ? cap : v;  // std::min(v, cap)
+    v = (v + magic) - magic;  // quantize_nonnegative
+    std::memcpy(increments + c, &v, sizeof v);
+    Pair old;
+    std::memcpy(&old, sums + c, sizeof old);
+    const Pair sum = old + v;
+    std::memcpy(sums + c, &sum, sizeof sum);
+    below_before += old < threshold;
+    below_after += sum < threshold;
+  }
+  int count = static_cast<int>((below_after[0] + below_after[1]) - (below_before[0] + below_before[1]));
+  for (; c < n; ++c) {
+    increments[c] = increment(r2, scale, dx2[c] + r.dy2);
+    const bool was_below = sums[c] < c_star_;
+    sums[c] += increments[c];
+    count += was_below && !(sums[c] < c_star_);
+  }
+  return count;
+}
 
 /// Q values of an nx × ny grid in copy-on-write square tiles of 32 × 32 cells: copying a map copies tile
 /// pointers, and a tile is duplicated only when one of its sharers first writes to it. Robots whose views
