@@ -92,12 +92,19 @@ void RunRecorder::check(double t, const std::vector<Pose>& before, const std::ve
     largest_radius = std::max(largest_radius, scenario_.robots[i].avoidance_radius_m);
   }
   const double reach = std::max(min_robot_distance_m_, largest_radius) * (1.0 + 1e-9) + 2.0 * longest_move;
+  // A small team looks at every pair: the others are outside and stay so, so marking them changes nothing.
+  const bool all_pairs = n <= kAllPairsRobots;
   thread_local NeighbourIndex index;
-  index.rebuild(start, std::isfinite(reach) ? std::max(reach, 1e-3) : 1.0);
+  if (!all_pairs) index.rebuild(start, std::isfinite(reach) ? std::max(reach, 1e-3) : 1.0);
   thread_local std::vector<int> near;
   for (size_t i = 0; i < n; ++i) {
     const Vector2d move_i = after[i].position_m - before[i].position_m;
-    index.within(start[i], reach, near);
+    if (all_pairs) {
+      near.resize(n);
+      for (size_t j = 0; j < n; ++j) near[j] = static_cast<int>(j);
+    } else {
+      index.within(start[i], reach, near);
+    }
     for (int j_index : near) {
       const auto j = static_cast<size_t>(j_index);
       if (j <= i) continue;
@@ -136,9 +143,13 @@ void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::ve
   for (size_t i = 0; i < n; ++i) {
     const Pose& p = poses[i];
     const ControlOutput& o = outputs[i];
-    rec.poses.insert(rec.poses.end(), {p.position_m.x(), p.position_m.y(), p.heading_rad});
-    rec.controls.insert(rec.controls.end(), {o.u1_mps, o.u2_radps});
-    rec.values.insert(rec.values.end(), o.values.begin(), o.values.end());
+    // One push_back per value: into reserved storage a store and an increment (a range insert is a call).
+    rec.poses.push_back(p.position_m.x());
+    rec.poses.push_back(p.position_m.y());
+    rec.poses.push_back(p.heading_rad);
+    rec.controls.push_back(o.u1_mps);
+    rec.controls.push_back(o.u2_radps);
+    for (double v : o.values) rec.values.push_back(v);
     for (size_t k = 0; k < o.values.size(); ++k) {
       // SPEC §5.3: once e^{−v} underflows, the objective is silently inactive; count it for the summary.
       // (e^{−700} ≈ 1e−304 is far above the smallest normal double: below 700 no exponential is needed.)
@@ -147,7 +158,8 @@ void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::ve
       }
     }
     rec.goal.push_back(o.goal);
-    rec.nearest_uncovered.insert(rec.nearest_uncovered.end(), {o.nearest.point.x(), o.nearest.point.y()});
+    rec.nearest_uncovered.push_back(o.nearest.point.x());
+    rec.nearest_uncovered.push_back(o.nearest.point.y());
     rec.coverage_error.push_back(o.coverage_error_normalized);
     rec.safety_intervened.push_back(o.safety_intervened);
   }
@@ -164,7 +176,33 @@ void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::ve
   }
   // Each robot's nearest other robot: robots within R̂/4 and then the largest R̂ first (a robot found within a
   // radius is nearer than any outside it), every robot only for one with none there (so the cost grows with
-  // nearby pairs, not robots²).
+  // nearby pairs, not robots²). A small team compares every pair (the same minimum, without an index).
+  if (n <= kAllPairsRobots) {
+    for (size_t i = 0; i < n; ++i) {
+      double nearest = std::numeric_limits<double>::infinity();
+      for (size_t j = 0; j < n; ++j) {
+        if (j != i) nearest = std::min(nearest, (positions[i] - positions[j]).norm());
+      }
+      rec.nearest_robot_distance.push_back(nearest);
+    }
+  } else {
+    nearest_robot_distances(positions);
+  }
+  // Every pair within its R̂_ij (the proximity share) means every robot links to every other.
+  const std::vector<std::vector<int>> own_links = links_now ? std::vector<std::vector<int>>{} : links(positions);
+  const std::vector<std::vector<int>>& graph = links_now ? *links_now : own_links;
+  size_t linked = 0;
+  for (const auto& neighbours : graph) linked += neighbours.size();
+  thread_local std::vector<std::vector<int>> components;
+  connected_components(graph, components);
+  rec.connected.push_back(components.size() <= 1);
+  rec.all_within_range.push_back(n < 2 || linked == n * (n - 1));
+  rec.samples += 1;
+}
+
+void RunRecorder::nearest_robot_distances(const std::vector<Vector2d>& positions) {
+  SimulationRecord& rec = record_;
+  const size_t n = positions.size();
   const double close = 0.25 * longest_link_m_;
   thread_local NeighbourIndex index;
   index.rebuild(positions, std::max(close, 1e-3));
@@ -183,16 +221,6 @@ void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::ve
     }
     rec.nearest_robot_distance.push_back(nearest);
   }
-  // Every pair within its R̂_ij (the proximity share) means every robot links to every other.
-  const std::vector<std::vector<int>> own_links = links_now ? std::vector<std::vector<int>>{} : links(positions);
-  const std::vector<std::vector<int>>& graph = links_now ? *links_now : own_links;
-  size_t linked = 0;
-  for (const auto& neighbours : graph) linked += neighbours.size();
-  thread_local std::vector<std::vector<int>> components;
-  connected_components(graph, components);
-  rec.connected.push_back(components.size() <= 1);
-  rec.all_within_range.push_back(n < 2 || linked == n * (n - 1));
-  rec.samples += 1;
 }
 
 SimulationRecord RunRecorder::finish(double coverage_time_s, std::int64_t steps, double simulated_s,
