@@ -518,11 +518,21 @@ void CoverageMap::add_to_uncovered(int i_lo, int j, std::uint32_t uncovered, con
   });
   if (out.values == nullptr) return;
   Int128 penalty_change = 0;
+  // penalty_fixed of the old and the new value side by side (the same operations on two lanes).
+  using Pair = double __attribute__((vector_size(16)));
+  const Pair c_star = {c_star_, c_star_};
+  const Pair inverse = {inverse_c_star_, inverse_c_star_};
+  const Pair unit = {0x1p62, 0x1p62};
+  const Pair zero = {0.0, 0.0};
   for_each_bit(uncovered, [&](int c) {
     const double old = out.values[c];
     const double value = std::min(old + inc[c], cap);
     out.values[c] = value;
-    penalty_change += penalty_fixed(value) - penalty_fixed(old);
+    const Pair both = {old, value};
+    Pair r = (c_star - both) * inverse;
+    r = zero < r ? r : zero;
+    const Pair fixed = r * r * r * unit;
+    penalty_change += static_cast<std::int64_t>(fixed[1]) - static_cast<std::int64_t>(fixed[0]);
     if (!(value < c_star_)) {
       out.set_below(c, false);
       blocks_.add(grid_.index(i_lo + c, j), -1);
