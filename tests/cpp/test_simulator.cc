@@ -307,6 +307,111 @@ TEST(Simulator, HeadOnRobotsWithoutAvoidanceRecordCollisions) {
   EXPECT_EQ(rec.safety_interventions, 0);
 }
 
+// Robots on crossing loops through obstacles of assorted weight matrices (one with no usable eigenvalue bound)
+// and through each other: the recorder's entries and least distances against every pair at every step, for a
+// team that uses the neighbour index (20 robots) and one that compares every pair (12).
+TEST(RunRecorder, AvoidanceEntriesAndLeastDistancesMatchEveryPairAtEveryStep) {
+  std::string toml = R"(
+name = "loops"
+[simulation]
+dt_s = 0.1
+[domain]
+min_m = [0.0, 0.0]
+max_m = [10.0, 10.0]
+grid_points = [11, 11]
+[robot_defaults]
+objectives = ["avoidance"]
+indifference = [0.0]
+avoidance_radius_m = 0.15
+detection_radius_m = 0.6
+communication_radius_m = 8.0
+)";
+  const double weights[5][3] = {{1.0, 0.0, 0.5}, {0.3, 0.1, 2.0}, {2.0, 0.0, 2.0}, {1.0, 0.45, 0.25}, {0.2, -0.05, 0.6}};
+  for (int k = 0; k < 5; ++k) {
+    toml += "[[obstacles]]\nposition_m = [" + std::to_string(2.0 + 1.5 * k) + ", " + std::to_string(3.0 + 0.8 * k) +
+            "]\navoidance_radius_m = 0.2\ndetection_radius_m = 0.7\nweight_matrix = [[" + std::to_string(weights[k][0]) +
+            ", " + std::to_string(weights[k][1]) + "], [" + std::to_string(weights[k][1]) + ", " +
+            std::to_string(weights[k][2]) + "]]\n";
+  }
+  for (int robots : {20, 12}) {
+    // Each robot runs an ellipse around the middle; neighbours share centres, so they cross one another.
+    const int samples = 260;
+    std::vector<std::vector<Pose>> poses(samples, std::vector<Pose>(static_cast<size_t>(robots)));
+    for (int s = 0; s < samples; ++s) {
+      for (int i = 0; i < robots; ++i) {
+        Pose& pose = poses[static_cast<size_t>(s)][static_cast<size_t>(i)];
+        if (i == 0) {
+          // Robot 0 crosses obstacle 0's region within one long step, makes a short step far from it, and
+          // crosses back: every crossing is a new entry.
+          const Vector2d cycle[4] = {{2.0, 0.3}, {2.0, 5.0}, {2.0, 5.7}, {2.0, 1.0}};
+          pose = {cycle[s % 4], 0.0};
+          continue;
+        }
+        const double phase = 0.05 * s * (1.0 + 0.07 * i) + 0.9 * i + 0.1;  // nobody starts inside a region
+        const Vector2d centre(4.0 + 0.3 * (i % 4), 5.0 + 0.25 * (i % 3));
+        pose = {centre + Vector2d((2.0 + 0.2 * i) * std::cos(phase), (1.0 + 0.15 * i) * std::sin(phase)), 0.0};
+      }
+    }
+    std::string team = toml;
+    for (const Pose& p : poses[0]) {
+      team += "[[robots]]\nposition_m = [" + std::to_string(p.position_m.x()) + ", " + std::to_string(p.position_m.y()) +
+              "]\nheading_rad = 0.0\n";
+    }
+    const Scenario scenario = parse_scenario(team, "loops.toml");
+    const std::vector<std::vector<ControlOutput>> outputs(samples, std::vector<ControlOutput>(static_cast<size_t>(robots)));
+    const SimulationRecord rec = evaluate_run(scenario, poses, outputs);
+    // Every pair at every step: the least P-weighted distance along the straight move (P = I between robots).
+    auto closest = [](const Vector2d& d0, const Vector2d& delta, const Matrix2d& P) {
+      const double a = delta.dot(P * delta);
+      const double t = a > 0.0 ? std::clamp(-d0.dot(P * delta) / a, 0.0, 1.0) : 0.0;
+      const Vector2d d = d0 + t * delta;
+      return std::sqrt(std::max(0.0, d.dot(P * d)));
+    };
+    std::vector<AvoidanceEntry> want;
+    std::vector<char> inside(static_cast<size_t>(robots * (robots + 5)), 0);
+    double least_robot = std::numeric_limits<double>::infinity();
+    double least_obstacle = std::numeric_limits<double>::infinity();
+    for (int s = -1; s + 1 < samples; ++s) {  // s = −1: the initial state, not moving
+      const std::vector<Pose>& a = poses[static_cast<size_t>(std::max(s, 0))];
+      const std::vector<Pose>& b = poses[static_cast<size_t>(s < 0 ? 0 : s + 1)];
+      for (int i = 0; i < robots; ++i) {
+        const Vector2d move = b[static_cast<size_t>(i)].position_m - a[static_cast<size_t>(i)].position_m;
+        auto mark = [&](int other, bool obstacle, double d, double r) {
+          char& flag = inside[static_cast<size_t>(i * (robots + 5) + (obstacle ? robots + other : other))];
+          if (d <= r && !flag) want.push_back({0.1 * std::max(s, 0), i, other, obstacle, d});
+          flag = d <= r;
+        };
+        for (int j = i + 1; j < robots; ++j) {
+          const Vector2d move_j = b[static_cast<size_t>(j)].position_m - a[static_cast<size_t>(j)].position_m;
+          const double d = closest(a[static_cast<size_t>(i)].position_m - a[static_cast<size_t>(j)].position_m,
+                                   move - move_j, Matrix2d::Identity());
+          least_robot = std::min(least_robot, d);
+          mark(j, false, d, 0.15);
+        }
+        for (int k = 0; k < 5; ++k) {
+          const ObstacleConfig& o = scenario.obstacles[static_cast<size_t>(k)];
+          const double d = closest(a[static_cast<size_t>(i)].position_m - o.position_m, move, o.weight_matrix);
+          least_obstacle = std::min(least_obstacle, d);
+          mark(k, true, d, 0.2);
+        }
+      }
+    }
+    int obstacle_entries = 0;
+    for (const AvoidanceEntry& e : want) obstacle_entries += e.is_obstacle;
+    ASSERT_GT(obstacle_entries, 10) << robots << " robots: the loops must pass through obstacle regions";
+    ASSERT_EQ(rec.entries.size(), want.size()) << robots << " robots";
+    for (size_t e = 0; e < want.size(); ++e) {
+      EXPECT_NEAR(rec.entries[e].time_s, want[e].time_s, 1e-12) << robots << " robots, entry " << e;
+      EXPECT_EQ(rec.entries[e].robot, want[e].robot) << robots << " robots, entry " << e;
+      EXPECT_EQ(rec.entries[e].other, want[e].other) << robots << " robots, entry " << e;
+      EXPECT_EQ(rec.entries[e].is_obstacle, want[e].is_obstacle) << robots << " robots, entry " << e;
+      EXPECT_NEAR(rec.entries[e].distance_m, want[e].distance_m, 1e-12) << robots << " robots, entry " << e;
+    }
+    EXPECT_NEAR(rec.min_robot_distance_m, least_robot, 1e-12) << robots << " robots";
+    EXPECT_NEAR(rec.min_obstacle_distance_m, least_obstacle, 1e-12) << robots << " robots";
+  }
+}
+
 // The same with the safety layer on (docs/safety.md, margin 1 mm): both robots stop r + margin = 0.101 short of
 // the obstacle between them (P weighs x by 1), robot 0 at x = 2.449 and robot 1 at x = 2.651.
 TEST(Simulator, HeadOnRobotsWithTheSafetyLayerStopShortOfEveryAvoidanceRegion) {

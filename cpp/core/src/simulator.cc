@@ -31,6 +31,14 @@ RunRecorder::RunRecorder(const Scenario& scenario)
   record_.robots = static_cast<int>(n);
   record_.obstacles = static_cast<int>(scenario_.obstacles.size());
   inside_.assign(n * (n + scenario_.obstacles.size()), 0);
+  for (const ObstacleConfig& o : scenario_.obstacles) {
+    // Gershgorin: every eigenvalue of W's symmetric part is at least min(a − |b|, c − |b|); 0 when that is not
+    // positive (no bound, every pair is computed).
+    const Matrix2d& w = o.weight_matrix;
+    const double b = std::abs(0.5 * (w(0, 1) + w(1, 0)));
+    const double least = std::min(w(0, 0) - b, w(1, 1) - b);
+    obstacle_norm_bound_.push_back(least > 0.0 && std::isfinite(least) ? std::sqrt(least) * (1.0 - 1e-12) : 0.0);
+  }
   for (const RobotConfig& r : scenario_.robots) longest_link_m_ = std::max(longest_link_m_, r.communication_radius_m);
 }
 
@@ -72,13 +80,20 @@ void RunRecorder::check(double t, const std::vector<Pose>& before, const std::ve
   const size_t n = before.size();
   const size_t k_count = scenario_.obstacles.size();
   const size_t stride = n + k_count;
+  // The pairs inside at the last check are flagged kUnvisited; a pair this check skips (it is outside, see
+  // below) keeps that flag and is cleared at the end, so its next entry is recorded.
+  constexpr std::uint8_t kUnvisited = 2;
+  for (size_t slot : inside_slots_) inside_[slot] = kUnvisited;
+  std::vector<std::size_t>& inside_now = inside_scratch_;
+  inside_now.clear();
   auto mark = [&](size_t i, size_t other, bool is_obstacle, double distance, double radius) {
     const size_t slot = i * stride + (is_obstacle ? n + other : other);
     const bool inside = distance <= radius;
-    if (inside && !inside_[slot]) {
+    if (inside && inside_[slot] == 0) {
       record_.entries.push_back({t, static_cast<int>(i), static_cast<int>(other), is_obstacle, distance});
     }
     inside_[slot] = inside;
+    if (inside) inside_now.push_back(slot);
   };
   // Only pairs that start within (the larger of the least distance so far and every avoidance radius) plus
   // both moves can come closer than either during this step; every other pair is, and stays, outside.
@@ -115,13 +130,26 @@ void RunRecorder::check(double t, const std::vector<Pose>& before, const std::ve
       const double r = std::max(scenario_.robots[i].avoidance_radius_m, scenario_.robots[j].avoidance_radius_m);
       mark(i, j, false, d, r);
     }
+    const double move_length = move_i.norm();
     for (size_t k = 0; k < k_count; ++k) {
       const ObstacleConfig& o = scenario_.obstacles[k];
-      const double d = closest_approach(before[i].position_m - o.position_m, move_i, o.weight_matrix);
+      const Vector2d d0 = before[i].position_m - o.position_m;
+      // Over the step ‖x − o‖_W ≥ √λ·(‖d0‖ − ‖move‖), λ ≤ the least eigenvalue of W: a robot farther than that
+      // from both the obstacle's radius and the least distance so far stays outside (and is marked so).
+      const double lower = obstacle_norm_bound_[k];
+      if (lower > 0.0) {
+        const double far = std::max(min_obstacle_distance_m_, o.avoidance_radius_m) * (1.0 + 1e-9) / lower + move_length;
+        if (d0.squaredNorm() > far * far) continue;
+      }
+      const double d = closest_approach(d0, move_i, o.weight_matrix);
       min_obstacle_distance_m_ = std::min(min_obstacle_distance_m_, d);
       mark(i, k, true, d, o.avoidance_radius_m);
     }
   }
+  for (size_t slot : inside_slots_) {
+    if (inside_[slot] == kUnvisited) inside_[slot] = 0;
+  }
+  inside_slots_.swap(inside_now);
 }
 
 void RunRecorder::step(double t, const std::vector<Pose>& before, const std::vector<Pose>& after) {

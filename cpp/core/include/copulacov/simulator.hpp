@@ -98,6 +98,9 @@ class RunRecorder {
   Scenario scenario_;
   SimulationRecord record_;
   std::vector<std::uint8_t> inside_;  // per (robot, other): inside an avoidance region at the last check
+  std::vector<std::size_t> inside_slots_;    // the slots of inside_ that are set
+  std::vector<std::size_t> inside_scratch_;  // check()'s next inside_slots_
+  std::vector<double> obstacle_norm_bound_;  // per obstacle, √λ with ‖v‖_W ≥ √λ·‖v‖ (0: none known)
   double longest_link_m_ = 0.0;       // the largest R̂
   double min_robot_distance_m_;
   double min_obstacle_distance_m_;
