@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <random>
 #include <string>
@@ -241,6 +242,46 @@ TEST(LinkGraph, EqualsTheAllPairsGraph) {
       }
     }
     EXPECT_EQ(link_graph(s, positions), want) << "trial " << trial;
+  }
+}
+
+TEST(TeamState, LinkListsAnswerTheProximityQueriesBitForBit) {
+  // A team with one R̂ (the simulator hands its link lists to the controller's proximity queries): every
+  // output is bit for bit the output from the index, for sums from moments and direct; a query of another
+  // radius, or about another point, still goes to the index.
+  std::mt19937 rng(109);
+  for (int trial = 0; trial < 12; ++trial) {
+    const int n = uniform_int(rng, 2, 70);
+    Scenario s = random_team(rng, n, uniform(rng, 3.0, 40.0), trial % 2 ? ProximitySum::kMoments : ProximitySum::kDirect);
+    const double radius = uniform(rng, 1.0, 10.0);
+    for (RobotConfig& r : s.robots) r.communication_radius_m = radius;
+    const auto positions = positions_of(s);
+    const auto links = link_graph(s, positions);
+    TeamState plain = make_team_state(s, positions);
+    TeamState linked = make_team_state(s, positions);
+    linked.set_links(&links, radius);
+    const CoverageMap map(s.domain.grid, s.domain.c_star);
+    std::vector<int> a, b;
+    for (int i = 0; i < n; ++i) {
+      const RobotController controller(s.robots[static_cast<size_t>(i)], s.domain, s.controller);
+      const Pose pose{positions[static_cast<size_t>(i)], s.robots[static_cast<size_t>(i)].heading_rad};
+      const ControlOutput want = controller.compute(i, pose, plain, s.obstacles, map);
+      const ControlOutput got = controller.compute(i, pose, linked, s.obstacles, map);
+      EXPECT_EQ(std::memcmp(&want.goal_gradient, &got.goal_gradient, sizeof want.goal_gradient), 0) << "trial " << trial;
+      EXPECT_EQ(std::memcmp(want.values.data(), got.values.data(), sizeof(double) * want.values.size()), 0);
+      EXPECT_EQ(want.u1_mps, got.u1_mps);
+      EXPECT_EQ(want.u2_radps, got.u2_radps);
+      plain.index().within(positions[static_cast<size_t>(i)], radius, a);
+      linked.within(i, positions[static_cast<size_t>(i)], radius, b);
+      EXPECT_EQ(a, b) << "trial " << trial << " robot " << i;
+      const Vector2d elsewhere = positions[static_cast<size_t>(i)] + Vector2d(0.3, -0.2);
+      plain.index().within(elsewhere, radius, a);
+      linked.within(i, elsewhere, radius, b);
+      EXPECT_EQ(a, b) << "trial " << trial << " robot " << i << ", another point";
+      plain.index().within(positions[static_cast<size_t>(i)], 0.5 * radius, a);
+      linked.within(i, positions[static_cast<size_t>(i)], 0.5 * radius, b);
+      EXPECT_EQ(a, b) << "trial " << trial << " robot " << i << ", another radius";
+    }
   }
 }
 

@@ -162,7 +162,7 @@ ControlOutput RobotController::compute(int self, const Pose& pose, const TeamSta
         if (team.use_moments()) {
           // Σ over every robot from the moments, minus the robots within R̂ (whose terms are zero in (23)).
           const double R_hat = robot_.communication_radius_m;
-          team.index().within(x, R_hat, near);
+          team.within(self, x, R_hat, near);
           if (static_cast<int>(near.size()) < team.size()) {
             value = team.moments().sum_over_all(x, R_hat, &gradient);
             for (int j : near) {

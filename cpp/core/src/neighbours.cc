@@ -170,7 +170,23 @@ void TeamState::rebuild(const std::vector<Vector2d>& positions, bool use_moments
   prepare(use_moments, query_m);
 }
 
+void TeamState::within(int self, const Vector2d& center, double radius, std::vector<int>& out) const {
+  if (links_ == nullptr || radius != links_radius_m_ || self < 0 || self >= size() ||
+      center != positions_[static_cast<size_t>(self)]) {
+    return index_.within(center, radius, out);
+  }
+  // The index's test, ‖x_j − center‖² ≤ radius², is the link test (the squared norm of a difference is
+  // symmetric), so the answer is the robot's links with itself in its place.
+  const std::vector<int>& others = (*links_)[static_cast<size_t>(self)];
+  out.clear();
+  const auto at = std::lower_bound(others.begin(), others.end(), self);
+  out.insert(out.end(), others.begin(), at);
+  out.push_back(self);
+  out.insert(out.end(), at, others.end());
+}
+
 void TeamState::prepare(bool use_moments, double query_m) {
+  links_ = nullptr;
   index_.rebuild(positions_, query_m);
   use_moments_ = use_moments;
   moments_ = use_moments_ ? ProximityMoments(positions_) : ProximityMoments();

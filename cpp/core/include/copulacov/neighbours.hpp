@@ -73,6 +73,16 @@ class TeamState {
   const NeighbourIndex& index() const { return index_; }
   bool use_moments() const { return use_moments_; }
   const ProximityMoments& moments() const { return moments_; }
+  /// Gives the link lists at these positions (`links`[i]: every j ≠ i with ‖x_i − x_j‖ ≤ `radius_m`,
+  /// ascending), which within() then reads for a query of that radius; null forgets them. The lists must
+  /// outlive their use; rebuild() forgets them.
+  void set_links(const std::vector<std::vector<int>>* links, double radius_m) {
+    links_ = links;
+    links_radius_m_ = radius_m;
+  }
+  /// index().within(center, radius, out), from the link lists when `center` is robot `self`'s position and
+  /// `radius` theirs.
+  void within(int self, const Vector2d& center, double radius, std::vector<int>& out) const;
 
  private:
   void prepare(bool use_moments, double query_m);  // the index and moments of positions_
@@ -81,6 +91,8 @@ class TeamState {
   NeighbourIndex index_;
   bool use_moments_;
   ProximityMoments moments_;
+  const std::vector<std::vector<int>>* links_ = nullptr;
+  double links_radius_m_ = 0.0;
 };
 
 }  // namespace copulacov

@@ -139,7 +139,9 @@ class Simulator {
   std::vector<Pose> poses_;
   std::vector<Vector2d> positions_;
   std::vector<ControlOutput> outputs_;  // controls at the current time
-  std::vector<std::vector<int>> links_;  // link graph at the current positions
+  std::vector<std::vector<int>> links_;  // link graph at the current positions (once a step has computed it)
+  bool links_current_ = false;           // links_ belongs to positions_
+  double common_link_radius_m_ = 0.0;    // every robot's R̂ when they are all equal, else 0
   // Storage reused from step to step.
   TeamState team_;
   std::vector<Pose> before_;
