@@ -327,47 +327,51 @@ TEST(RunRecorder, NearestRobotDistancesAndProximityShareWithoutPairDistances) {
   // A spread team (some robots with nobody within R̂, so the fallback over every robot runs) and heterogeneous
   // R̂: each robot's nearest distance and the proximity and connected shares against all pairs; turning pair
   // distances off changes nothing else.
-  std::mt19937 rng(107);
-  Scenario s = random_team(rng, 30, 120.0, ProximitySum::kAuto);
-  for (RobotConfig& r : s.robots) r.communication_radius_m = uniform(rng, 2.0, 6.0);
-  s.robots[0].position_m = {1.0, 1.0};
-  s.robots[1].position_m = {1.5, 1.0};  // one pair certainly within every R̂
-  s.simulation.stop_at_full_coverage = false;
-  const SimulationRecord rec = simulate(s, 5.0);
-  const int n = rec.robots;
-  ASSERT_EQ(rec.nearest_robot_distance.size(), static_cast<size_t>(rec.samples * n));
-  int isolated = 0;
-  for (int t = 0; t < rec.samples; ++t) {
-    auto at = [&](int k) {
-      const size_t o = (static_cast<size_t>(t) * n + k) * 3;
-      return Vector2d(rec.poses[o], rec.poses[o + 1]);
-    };
-    bool all_within = true;
-    for (int i = 0; i < n; ++i) {
-      double want = std::numeric_limits<double>::infinity();
-      for (int j = 0; j < n; ++j) {
-        if (j == i) continue;
-        const double d = (at(i) - at(j)).norm();
-        want = std::min(want, d);
-        all_within = all_within && d <= link_radius(s.robots[static_cast<size_t>(i)], s.robots[static_cast<size_t>(j)]);
+  // With one R̂ for every robot the recorder reads the nearest robot off the link lists instead.
+  for (bool one_radius : {false, true}) {
+    std::mt19937 rng(107);
+    Scenario s = random_team(rng, 30, 120.0, ProximitySum::kAuto);
+    for (RobotConfig& r : s.robots) r.communication_radius_m = one_radius ? 5.0 : uniform(rng, 2.0, 6.0);
+    s.robots[0].position_m = {1.0, 1.0};
+    s.robots[1].position_m = {1.5, 1.0};  // one pair certainly within every R̂
+    s.simulation.stop_at_full_coverage = false;
+    const SimulationRecord rec = simulate(s, 5.0);
+    const int n = rec.robots;
+    ASSERT_EQ(rec.nearest_robot_distance.size(), static_cast<size_t>(rec.samples * n));
+    int isolated = 0;
+    for (int t = 0; t < rec.samples; ++t) {
+      auto at = [&](int k) {
+        const size_t o = (static_cast<size_t>(t) * n + k) * 3;
+        return Vector2d(rec.poses[o], rec.poses[o + 1]);
+      };
+      bool all_within = true;
+      for (int i = 0; i < n; ++i) {
+        double want = std::numeric_limits<double>::infinity();
+        for (int j = 0; j < n; ++j) {
+          if (j == i) continue;
+          const double d = (at(i) - at(j)).norm();
+          want = std::min(want, d);
+          all_within =
+              all_within && d <= link_radius(s.robots[static_cast<size_t>(i)], s.robots[static_cast<size_t>(j)]);
+        }
+        EXPECT_EQ(rec.nearest_robot_distance[static_cast<size_t>(t * n + i)], want) << "sample " << t << " robot " << i;
+        double longest = 0.0;
+        for (const RobotConfig& r : s.robots) longest = std::max(longest, r.communication_radius_m);
+        isolated += want > longest;
       }
-      EXPECT_EQ(rec.nearest_robot_distance[static_cast<size_t>(t * n + i)], want) << "sample " << t << " robot " << i;
-      double longest = 0.0;
-      for (const RobotConfig& r : s.robots) longest = std::max(longest, r.communication_radius_m);
-      isolated += want > longest;
+      EXPECT_EQ(rec.all_within_range[static_cast<size_t>(t)] != 0, all_within) << "sample " << t;
     }
-    EXPECT_EQ(rec.all_within_range[static_cast<size_t>(t)] != 0, all_within) << "sample " << t;
+    EXPECT_GT(isolated, 0);  // the fallback was exercised
+    Scenario without = s;
+    without.simulation.record_pair_distances = false;
+    const SimulationRecord lean = simulate(without, 5.0);
+    EXPECT_TRUE(lean.robot_distances.empty());
+    EXPECT_EQ(rec.robot_distances.size(), static_cast<size_t>(rec.samples * n * (n - 1) / 2));
+    EXPECT_EQ(lean.poses, rec.poses);
+    EXPECT_EQ(lean.nearest_robot_distance, rec.nearest_robot_distance);
+    EXPECT_EQ(lean.all_within_range, rec.all_within_range);
+    EXPECT_EQ(lean.connected, rec.connected);
   }
-  EXPECT_GT(isolated, 0);  // the fallback was exercised
-  Scenario without = s;
-  without.simulation.record_pair_distances = false;
-  const SimulationRecord lean = simulate(without, 5.0);
-  EXPECT_TRUE(lean.robot_distances.empty());
-  EXPECT_EQ(rec.robot_distances.size(), static_cast<size_t>(rec.samples * n * (n - 1) / 2));
-  EXPECT_EQ(lean.poses, rec.poses);
-  EXPECT_EQ(lean.nearest_robot_distance, rec.nearest_robot_distance);
-  EXPECT_EQ(lean.all_within_range, rec.all_within_range);
-  EXPECT_EQ(lean.connected, rec.connected);
 }
 
 }  // namespace

@@ -40,6 +40,7 @@ RunRecorder::RunRecorder(const Scenario& scenario)
     obstacle_norm_bound_.push_back(least > 0.0 && std::isfinite(least) ? std::sqrt(least) * (1.0 - 1e-12) : 0.0);
   }
   for (const RobotConfig& r : scenario_.robots) longest_link_m_ = std::max(longest_link_m_, r.communication_radius_m);
+  for (const RobotConfig& r : scenario_.robots) one_link_radius_ = one_link_radius_ && r.communication_radius_m == longest_link_m_;
 }
 
 void RunRecorder::reserve(std::int64_t samples) {
@@ -202,23 +203,31 @@ void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::ve
       rec.obstacle_distances.push_back(std::sqrt(weighted_norm_sq(positions[i] - o.position_m, o.weight_matrix)));
     }
   }
-  // Each robot's nearest other robot: robots within R̂/4 and then the largest R̂ first (a robot found within a
-  // radius is nearer than any outside it), every robot only for one with none there (so the cost grows with
-  // nearby pairs, not robots²). A small team compares every pair (the same minimum, without an index).
+  // Every pair within its R̂_ij (the proximity share) means every robot links to every other.
+  const std::vector<std::vector<int>> own_links = links_now ? std::vector<std::vector<int>>{} : links(positions);
+  const std::vector<std::vector<int>>& graph = links_now ? *links_now : own_links;
+  // Each robot's nearest other robot. A small team compares every pair. With one R̂ for every robot, a linked
+  // robot is nearer than any other, so the links decide (every robot only for one without links). Otherwise
+  // robots within R̂/4 and then the largest R̂ first, from an index (a robot found within a radius is nearer
+  // than any outside it). The cost grows with nearby pairs, not robots².
+  auto nearest_among_all = [&](size_t i) {
+    double nearest = std::numeric_limits<double>::infinity();
+    for (size_t j = 0; j < n; ++j) {
+      if (j != i) nearest = std::min(nearest, (positions[i] - positions[j]).norm());
+    }
+    return nearest;
+  };
   if (n <= kAllPairsRobots) {
+    for (size_t i = 0; i < n; ++i) rec.nearest_robot_distance.push_back(nearest_among_all(i));
+  } else if (one_link_radius_) {
     for (size_t i = 0; i < n; ++i) {
       double nearest = std::numeric_limits<double>::infinity();
-      for (size_t j = 0; j < n; ++j) {
-        if (j != i) nearest = std::min(nearest, (positions[i] - positions[j]).norm());
-      }
-      rec.nearest_robot_distance.push_back(nearest);
+      for (int j : graph[i]) nearest = std::min(nearest, (positions[i] - positions[static_cast<size_t>(j)]).norm());
+      rec.nearest_robot_distance.push_back(graph[i].empty() ? nearest_among_all(i) : nearest);
     }
   } else {
     nearest_robot_distances(positions);
   }
-  // Every pair within its R̂_ij (the proximity share) means every robot links to every other.
-  const std::vector<std::vector<int>> own_links = links_now ? std::vector<std::vector<int>>{} : links(positions);
-  const std::vector<std::vector<int>>& graph = links_now ? *links_now : own_links;
   size_t linked = 0;
   for (const auto& neighbours : graph) linked += neighbours.size();
   thread_local std::vector<std::vector<int>> components;

@@ -102,6 +102,7 @@ class RunRecorder {
   std::vector<std::size_t> inside_scratch_;  // check()'s next inside_slots_
   std::vector<double> obstacle_norm_bound_;  // per obstacle, √λ with ‖v‖_W ≥ √λ·‖v‖ (0: none known)
   double longest_link_m_ = 0.0;       // the largest R̂
+  bool one_link_radius_ = true;       // every robot has that R̂
   double min_robot_distance_m_;
   double min_obstacle_distance_m_;
   bool started_ = false;
