@@ -394,8 +394,9 @@ class ChunkedValues {
   static constexpr int kTile = 1 << kTileShift;  ///< cells along a tile's side
   static constexpr int kTileCells = kTile * kTile;
   static constexpr std::size_t kChunkBytes = kTileCells * sizeof(double);
+  static_assert(kTile <= 32, "a tile row's bits are one 32-bit word");
   /// Bits 0..n−1 set (n ≤ kTile).
-  static std::uint32_t low_bits(int n) { return n >= kTile ? ~std::uint32_t{0} : (std::uint32_t{1} << n) - 1u; }
+  static std::uint32_t low_bits(int n) { return n >= 32 ? ~std::uint32_t{0} : (std::uint32_t{1} << n) - 1u; }
 
   ChunkedValues() = default;
   /// Every cell `fill`; the bits say fill < threshold.
