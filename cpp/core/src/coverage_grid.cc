@@ -450,7 +450,6 @@ CoverageArithmetic::CoverageArithmetic(double c_star) : c_star_(c_star) {
 
 void CoverageArithmetic::add_increments(const GridGeometry::DiskRow& r, int i0, int n, double r2, double scale,
                                         double* sums) const {
-  using Pair = double __attribute__((vector_size(16)));
   const Pair two_r2 = {r2, r2};
   const Pair dy2 = {r.dy2, r.dy2};
   const Pair two_scale = {scale, scale};
@@ -461,19 +460,14 @@ void CoverageArithmetic::add_increments(const GridGeometry::DiskRow& r, int i0, 
   for (; c + 2 <= n; c += 2) {  // increment() and add() two cells at a time
     Pair d;
     std::memcpy(&d, dx2 + c, sizeof d);
-    const Pair m = two_r2 - (d + dy2);
-    Pair v = two_scale * m * m;
-    v = cap < v ? cap : v;
-    v = (v + magic) - magic;
     Pair sum;
     std::memcpy(&sum, sums + c, sizeof sum);
-    sum += v;
+    sum += increments_of(d + dy2, two_r2, two_scale, cap, magic);
     sum = cap < sum ? cap : sum;
     std::memcpy(sums + c, &sum, sizeof sum);
   }
   for (; c < n; ++c) sums[c] = add(sums[c], increment(r2, scale, dx2[c] + r.dy2));
 }
-
 
 ChunkedValues::ChunkedValues(int nx, int ny, double fill, double threshold)
     : nx_(nx), tiles_x_(static_cast<std::size_t>((nx + kTile - 1) >> kTileShift)) {

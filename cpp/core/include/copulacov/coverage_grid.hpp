@@ -333,15 +333,25 @@ class CoverageArithmetic {
   }
 
  private:
+  using Pair = double __attribute__((vector_size(16)));
+  // increment() of two cells at once, d2 their squared distances (`r2`, `scale`, `cap`, `magic` broadcast):
+  // the same operations on two lanes, so the same numbers.
+  static Pair increments_of(Pair d2, Pair r2, Pair scale, Pair cap, Pair magic) {
+    const Pair m = r2 - d2;  // > 0 inside the disk
+    Pair v = scale * m * m;
+    v = cap < v ? cap : v;    // std::min(v, cap)
+    return (v + magic) - magic;  // quantize_nonnegative
+  }
+
   double c_star_;
   double quantum_;
   double cap_;
   double magic_;  // 1.5·2⁵²·q
 };
 
-inline __attribute__((always_inline)) int CoverageArithmetic::increments_adding(const GridGeometry::DiskRow& r, int i0, int n, double r2, double scale,
-                                          double* increments, double* sums) const {
-  using Pair = double __attribute__((vector_size(16)));
+inline __attribute__((always_inline)) int CoverageArithmetic::increments_adding(const GridGeometry::DiskRow& r, int i0,
+                                                                              int n, double r2, double scale,
+                                                                              double* increments, double* sums) const {
   using Mask = std::int64_t __attribute__((vector_size(16)));
   const Pair two_r2 = {r2, r2};
   const Pair dy2 = {r.dy2, r.dy2};
@@ -353,13 +363,10 @@ inline __attribute__((always_inline)) int CoverageArithmetic::increments_adding(
   Mask below_before = {0, 0};  // −1 per sum below C* before the pass, and after it (sums only grow)
   Mask below_after = {0, 0};
   int c = 0;
-  for (; c + 2 <= n; c += 2) {  // increment() two cells at a time
+  for (; c + 2 <= n; c += 2) {
     Pair d;
     std::memcpy(&d, dx2 + c, sizeof d);
-    const Pair m = two_r2 - (d + dy2);  // > 0 inside the disk
-    Pair v = two_scale * m * m;
-    v = cap < v ? cap : v;  // std::min(v, cap)
-    v = (v + magic) - magic;  // quantize_nonnegative
+    const Pair v = increments_of(d + dy2, two_r2, two_scale, cap, magic);
     std::memcpy(increments + c, &v, sizeof v);
     Pair old;
     std::memcpy(&old, sums + c, sizeof old);
