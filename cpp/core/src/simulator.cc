@@ -40,7 +40,7 @@ RunRecorder::RunRecorder(const Scenario& scenario)
     obstacle_norm_bound_.push_back(least > 0.0 && std::isfinite(least) ? std::sqrt(least) * (1.0 - 1e-12) : 0.0);
   }
   for (const RobotConfig& r : scenario_.robots) longest_link_m_ = std::max(longest_link_m_, r.communication_radius_m);
-  for (const RobotConfig& r : scenario_.robots) one_link_radius_ = one_link_radius_ && r.communication_radius_m == longest_link_m_;
+  one_link_radius_ = common_link_radius(scenario_) > 0.0;
 }
 
 void RunRecorder::reserve(std::int64_t samples) {
@@ -299,10 +299,7 @@ Simulator::Simulator(const Scenario& scenario)
   }
   positions_.resize(n);
   for (size_t i = 0; i < n; ++i) positions_[i] = poses_[i].position_m;
-  common_link_radius_m_ = n > 0 ? scenario_.robots[0].communication_radius_m : 0.0;
-  for (const RobotConfig& robot : scenario_.robots) {
-    if (robot.communication_radius_m != common_link_radius_m_) common_link_radius_m_ = 0.0;
-  }
+  common_link_radius_m_ = common_link_radius(scenario_);
   evaluate_controls();
 }
 

@@ -135,4 +135,14 @@ inline double link_radius(const RobotConfig& a, const RobotConfig& b) {
   return std::min(a.communication_radius_m, b.communication_radius_m);
 }
 
+/// Every robot's R̂ when all robots have the same one (then it is every pair's link radius), else 0.
+inline double common_link_radius(const Scenario& scenario) {
+  if (scenario.robots.empty()) return 0.0;
+  const double radius = scenario.robots.front().communication_radius_m;
+  for (const RobotConfig& r : scenario.robots) {
+    if (r.communication_radius_m != radius) return 0.0;
+  }
+  return radius;
+}
+
 }  // namespace copulacov

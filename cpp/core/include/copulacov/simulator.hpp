@@ -102,7 +102,7 @@ class RunRecorder {
   std::vector<std::size_t> inside_scratch_;  // check()'s next inside_slots_
   std::vector<double> obstacle_norm_bound_;  // per obstacle, √λ with ‖v‖_W ≥ √λ·‖v‖ (0: none known)
   double longest_link_m_ = 0.0;       // the largest R̂
-  bool one_link_radius_ = true;       // every robot has that R̂
+  bool one_link_radius_ = false;      // every robot has that R̂ (common_link_radius)
   double min_robot_distance_m_;
   double min_obstacle_distance_m_;
   bool started_ = false;
@@ -142,7 +142,7 @@ class Simulator {
   std::vector<ControlOutput> outputs_;  // controls at the current time
   std::vector<std::vector<int>> links_;  // link graph at the current positions (once a step has computed it)
   bool links_current_ = false;           // links_ belongs to positions_
-  double common_link_radius_m_ = 0.0;    // every robot's R̂ when they are all equal, else 0
+  double common_link_radius_m_ = 0.0;    // common_link_radius(scenario_)
   // Storage reused from step to step.
   TeamState team_;
   std::vector<Pose> before_;
