@@ -136,14 +136,15 @@ TEST(CoverageGrid, DiskEnumerationIsExactlyTheBruteForceDisk) {
   std::mt19937 rng(33);
   for (int trial = 0; trial < 300; ++trial) {
     const double h = uniform(rng, 0.01, 0.5);
-    const GridGeometry g = make_grid({uniform(rng, -5, 5), uniform(rng, -5, 5)}, h, uniform_int(rng, 1, 300),
-                                     uniform_int(rng, 1, 300));
+    const GridGeometry g =
+        make_grid({uniform(rng, -5, 5), uniform(rng, -5, 5)}, h, uniform_int(rng, 1, 300), uniform_int(rng, 1, 300));
     const double radius = h * std::vector<double>{0.3, 1.0, 4.5, 10.2, 40.0, 150.0}[static_cast<size_t>(trial % 6)] *
                           uniform(rng, 0.8, 1.2);
     const Vector2d span = g.point(g.nx - 1, g.ny - 1) - g.origin;
     const Vector2d p = g.origin + Vector2d(uniform(rng, -0.2, 1.2) * span.x(), uniform(rng, -0.2, 1.2) * span.y());
     std::vector<std::array<double, 4>> got;
-    g.for_each_in_disk(p, radius, [&](int cell, double d2, double dx, double dy) { got.push_back({double(cell), d2, dx, dy}); });
+    g.for_each_in_disk(p, radius,
+                       [&](int cell, double d2, double dx, double dy) { got.push_back({double(cell), d2, dx, dy}); });
     std::vector<std::array<double, 4>> want;
     for (int j = 0; j < g.ny; ++j) {
       for (int i = 0; i < g.nx; ++i) {

@@ -252,7 +252,8 @@ TEST(TeamState, LinkListsAnswerTheProximityQueriesBitForBit) {
   std::mt19937 rng(109);
   for (int trial = 0; trial < 12; ++trial) {
     const int n = uniform_int(rng, 2, 70);
-    Scenario s = random_team(rng, n, uniform(rng, 3.0, 40.0), trial % 2 ? ProximitySum::kMoments : ProximitySum::kDirect);
+    Scenario s =
+        random_team(rng, n, uniform(rng, 3.0, 40.0), trial % 2 ? ProximitySum::kMoments : ProximitySum::kDirect);
     const double radius = uniform(rng, 1.0, 10.0);
     for (RobotConfig& r : s.robots) r.communication_radius_m = radius;
     const auto positions = positions_of(s);
@@ -267,7 +268,8 @@ TEST(TeamState, LinkListsAnswerTheProximityQueriesBitForBit) {
       const Pose pose{positions[static_cast<size_t>(i)], s.robots[static_cast<size_t>(i)].heading_rad};
       const ControlOutput want = controller.compute(i, pose, plain, s.obstacles, map);
       const ControlOutput got = controller.compute(i, pose, linked, s.obstacles, map);
-      EXPECT_EQ(std::memcmp(&want.goal_gradient, &got.goal_gradient, sizeof want.goal_gradient), 0) << "trial " << trial;
+      EXPECT_EQ(std::memcmp(&want.goal_gradient, &got.goal_gradient, sizeof want.goal_gradient), 0)
+          << "trial " << trial;
       EXPECT_EQ(std::memcmp(want.values.data(), got.values.data(), sizeof(double) * want.values.size()), 0);
       EXPECT_EQ(want.u1_mps, got.u1_mps);
       EXPECT_EQ(want.u2_radps, got.u2_radps);

@@ -326,12 +326,13 @@ avoidance_radius_m = 0.15
 detection_radius_m = 0.6
 communication_radius_m = 8.0
 )";
-  const double weights[5][3] = {{1.0, 0.0, 0.5}, {0.3, 0.1, 2.0}, {2.0, 0.0, 2.0}, {1.0, 0.45, 0.25}, {0.2, -0.05, 0.6}};
+  const double weights[5][3] = {
+      {1.0, 0.0, 0.5}, {0.3, 0.1, 2.0}, {2.0, 0.0, 2.0}, {1.0, 0.45, 0.25}, {0.2, -0.05, 0.6}};
   for (int k = 0; k < 5; ++k) {
     toml += "[[obstacles]]\nposition_m = [" + std::to_string(2.0 + 1.5 * k) + ", " + std::to_string(3.0 + 0.8 * k) +
-            "]\navoidance_radius_m = 0.2\ndetection_radius_m = 0.7\nweight_matrix = [[" + std::to_string(weights[k][0]) +
-            ", " + std::to_string(weights[k][1]) + "], [" + std::to_string(weights[k][1]) + ", " +
-            std::to_string(weights[k][2]) + "]]\n";
+            "]\navoidance_radius_m = 0.2\ndetection_radius_m = 0.7\nweight_matrix = [[" +
+            std::to_string(weights[k][0]) + ", " + std::to_string(weights[k][1]) + "], [" +
+            std::to_string(weights[k][1]) + ", " + std::to_string(weights[k][2]) + "]]\n";
   }
   for (int robots : {20, 12}) {
     // Each robot runs an ellipse around the middle; neighbours share centres, so they cross one another.
@@ -354,11 +355,12 @@ communication_radius_m = 8.0
     }
     std::string team = toml;
     for (const Pose& p : poses[0]) {
-      team += "[[robots]]\nposition_m = [" + std::to_string(p.position_m.x()) + ", " + std::to_string(p.position_m.y()) +
-              "]\nheading_rad = 0.0\n";
+      team += "[[robots]]\nposition_m = [" + std::to_string(p.position_m.x()) + ", " +
+              std::to_string(p.position_m.y()) + "]\nheading_rad = 0.0\n";
     }
     const Scenario scenario = parse_scenario(team, "loops.toml");
-    const std::vector<std::vector<ControlOutput>> outputs(samples, std::vector<ControlOutput>(static_cast<size_t>(robots)));
+    const std::vector<std::vector<ControlOutput>> outputs(samples,
+                                                          std::vector<ControlOutput>(static_cast<size_t>(robots)));
     const SimulationRecord rec = evaluate_run(scenario, poses, outputs);
     // Every pair at every step: the least P-weighted distance along the straight move (P = I between robots).
     auto closest = [](const Vector2d& d0, const Vector2d& delta, const Matrix2d& P) {

@@ -369,7 +369,8 @@ TEST(TeamMaps, ALongWideAbsenceIsCaughtUpExactly) {
     third += Vector2d(uniform(rng, -0.3, 0.3), uniform(rng, -0.1, 0.3));
     const std::vector<Vector2d> positions{walker, sitter, third};
     for (TeamMaps* t : {&dut, &connected}) t->sense(positions, kDt);
-    for (int k = 0; k < 3; ++k) node.add_sensing(k, positions[static_cast<size_t>(k)], sensors[static_cast<size_t>(k)], kDt);
+    for (int k = 0; k < 3; ++k)
+      node.add_sensing(k, positions[static_cast<size_t>(k)], sensors[static_cast<size_t>(k)], kDt);
     connected.share({{0, 1, 2}});
     // Robots 1 and 2 talk now and then; robot 0 is alone until the end.
     dut.share(step == 899 ? Groups{{0, 1, 2}} : step % 97 == 0 ? Groups{{1, 2}} : Groups{});

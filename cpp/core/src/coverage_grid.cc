@@ -174,8 +174,8 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
   // kept, and those still uncovered here usually bound it tightly, so fewer blocks are collected. They are
   // checked here, so only the search's speed depends on them, never its answer.
   constexpr int kRecent = 8;
-  thread_local std::array<std::pair<int, int>, kRecent> recent{{{-1, -1}, {-1, -1}, {-1, -1}, {-1, -1},
-                                                               {-1, -1}, {-1, -1}, {-1, -1}, {-1, -1}}};
+  thread_local std::array<std::pair<int, int>, kRecent> recent{
+      {{-1, -1}, {-1, -1}, {-1, -1}, {-1, -1}, {-1, -1}, {-1, -1}, {-1, -1}, {-1, -1}}};
   thread_local int recent_next = 0;
   int ring_bound = max_ring;
   for (const auto& [i, j] : recent) {

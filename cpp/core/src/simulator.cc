@@ -51,7 +51,8 @@ void RunRecorder::reserve(std::int64_t samples) {
   const std::size_t doubles = 1 + n * (3 + 2 + kNumObjectiveKinds + 1 + 2 + 1 + 1 + k) + 1 + pairs;
   const std::size_t bytes = 8 * doubles + 2 + n;
   constexpr std::size_t kLimit = std::size_t{64} << 20;
-  const auto s = static_cast<std::size_t>(std::clamp<std::int64_t>(samples, 0, static_cast<std::int64_t>(kLimit / bytes)));
+  const auto s =
+      static_cast<std::size_t>(std::clamp<std::int64_t>(samples, 0, static_cast<std::int64_t>(kLimit / bytes)));
   SimulationRecord& rec = record_;
   rec.t.reserve(s);
   rec.poses.reserve(s * n * 3);
@@ -139,7 +140,8 @@ void RunRecorder::check(double t, const std::vector<Pose>& before, const std::ve
       // from both the obstacle's radius and the least distance so far stays outside (and is marked so).
       const double lower = obstacle_norm_bound_[k];
       if (lower > 0.0) {
-        const double far = std::max(min_obstacle_distance_m_, o.avoidance_radius_m) * (1.0 + 1e-9) / lower + move_length;
+        const double far =
+            std::max(min_obstacle_distance_m_, o.avoidance_radius_m) * (1.0 + 1e-9) / lower + move_length;
         if (d0.squaredNorm() > far * far) continue;
       }
       const double d = closest_approach(d0, move_i, o.weight_matrix);

@@ -197,7 +197,7 @@ void TeamMaps::replay(View& destination, int k, std::int64_t from, std::int64_t 
   const SensorModel& sensor = sensors_[static_cast<size_t>(k)];
   const double r2 = sensor.radius_m * sensor.radius_m;
   const double cap = arithmetic_.cap();
-  constexpr int kWindowCells = 1 << 15;  // 256 KB of sums: a stretch of path stays in the L2 cache
+  constexpr int kWindowCells = 1 << 15;   // 256 KB of sums: a stretch of path stays in the L2 cache
   thread_local std::vector<double> sums;  // zero outside a stretch being summed
   thread_local std::vector<int> row_lo;   // per window row, the columns written (lo > hi: none)
   thread_local std::vector<int> row_hi;
@@ -294,13 +294,14 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
       const SensorModel& sensor = sensors_[static_cast<size_t>(k)];
       const double r2 = sensor.radius_m * sensor.radius_m;
       const double scale = CoverageArithmetic::increment_scale(sensor, pending_dt_s_);
-      grid_.for_each_row_in_disk(pending_[static_cast<size_t>(k)], sensor.radius_m, [&](const GridGeometry::DiskRow& r) {
-        union_.for_each_run(r.i_lo, r.j, r.i_hi - r.i_lo + 1, [&](int i, int cells, double* row) {
-          double increments[ChunkedValues::kTile];
-          union_uncovered_ -= arithmetic_.increments_adding(r, i, cells, r2, scale, increments, row);
-          v.map.add_tile_run(i, r.j, cells, increments, cap);
-        });
-      });
+      grid_.for_each_row_in_disk(
+          pending_[static_cast<size_t>(k)], sensor.radius_m, [&](const GridGeometry::DiskRow& r) {
+            union_.for_each_run(r.i_lo, r.j, r.i_hi - r.i_lo + 1, [&](int i, int cells, double* row) {
+              double increments[ChunkedValues::kTile];
+              union_uncovered_ -= arithmetic_.increments_adding(r, i, cells, r2, scale, increments, row);
+              v.map.add_tile_run(i, r.j, cells, increments, cap);
+            });
+          });
       v.versions[static_cast<size_t>(k)] += 1;
     }
     pending_.clear();

@@ -137,8 +137,8 @@ struct GridGeometry {
         const double half = std::sqrt(r2 - dy2) * inverse_spacing;
         int lo = std::max(c_lo, column(gx - half) + 1);
         int hi = std::min(c_hi, column(gx + half));
-        const bool confirmed = lo <= hi && inside(lo) && (lo == c_lo || !inside(lo - 1)) && inside(hi) &&
-                               (hi == c_hi || !inside(hi + 1));
+        const bool confirmed =
+            lo <= hi && inside(lo) && (lo == c_lo || !inside(lo - 1)) && inside(hi) && (hi == c_hi || !inside(hi + 1));
         if (!confirmed) {
           lo = std::max(c_lo, column(gx - half) - 1);
           hi = std::min(c_hi, column(gx + half) + 1);
@@ -339,7 +339,7 @@ class CoverageArithmetic {
   static Pair increments_of(Pair d2, Pair r2, Pair scale, Pair cap, Pair magic) {
     const Pair m = r2 - d2;  // > 0 inside the disk
     Pair v = scale * m * m;
-    v = cap < v ? cap : v;    // std::min(v, cap)
+    v = cap < v ? cap : v;       // std::min(v, cap)
     return (v + magic) - magic;  // quantize_nonnegative
   }
 
@@ -350,8 +350,9 @@ class CoverageArithmetic {
 };
 
 inline __attribute__((always_inline)) int CoverageArithmetic::increments_adding(const GridGeometry::DiskRow& r, int i0,
-                                                                              int n, double r2, double scale,
-                                                                              double* increments, double* sums) const {
+                                                                                int n, double r2, double scale,
+                                                                                double* increments,
+                                                                                double* sums) const {
   using Mask = std::int64_t __attribute__((vector_size(16)));
   const Pair two_r2 = {r2, r2};
   const Pair dy2 = {r.dy2, r.dy2};

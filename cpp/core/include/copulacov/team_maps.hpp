@@ -105,8 +105,8 @@ class RobotMaps {
 /// element-wise maximum of two copies of layer k is the fresher one, and merging a group means adding to a
 /// view the increments of robot k's steps it lacks, recomputed from k's recorded positions (the same numbers
 /// robot k added, by CoverageArithmetic) and summed per cell along stretches of k's path, so a cell that
-/// stayed under k's disk for many steps is written once. Merging is therefore commutative, associative and idempotent, and
-/// nothing is counted twice; Q_i equals min(Σ_k L[i,k], cap) of a node's RobotMaps exactly.
+/// stayed under k's disk for many steps is written once. Merging is therefore commutative, associative and idempotent,
+/// and nothing is counted twice; Q_i equals min(Σ_k L[i,k], cap) of a node's RobotMaps exactly.
 ///
 /// Robots that merged hold identical views, so they share one until their group splits: a group that stays
 /// together costs one sensing disk per member per step. A split copies the view's tile pointers only
