@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numeric>
 
 #include "copulacov/errors.hpp"
 #include "copulacov/neighbours.hpp"
@@ -118,7 +119,7 @@ void RunRecorder::check(double t, const std::vector<Pose>& before, const std::ve
     const Vector2d move_i = after[i].position_m - before[i].position_m;
     if (all_pairs) {
       near.resize(n);
-      for (size_t j = 0; j < n; ++j) near[j] = static_cast<int>(j);
+      std::iota(near.begin(), near.end(), 0);
     } else {
       index.within(start[i], reach, near);
     }
@@ -208,28 +209,7 @@ void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::ve
   // Every pair within its R̂_ij (the proximity share) means every robot links to every other.
   const std::vector<std::vector<int>> own_links = links_now ? std::vector<std::vector<int>>{} : links(positions);
   const std::vector<std::vector<int>>& graph = links_now ? *links_now : own_links;
-  // Each robot's nearest other robot. A small team compares every pair. With one R̂ for every robot, a linked
-  // robot is nearer than any other, so the links decide (every robot only for one without links). Otherwise
-  // robots within R̂/4 and then the largest R̂ first, from an index (a robot found within a radius is nearer
-  // than any outside it). The cost grows with nearby pairs, not robots².
-  auto nearest_among_all = [&](size_t i) {
-    double nearest = std::numeric_limits<double>::infinity();
-    for (size_t j = 0; j < n; ++j) {
-      if (j != i) nearest = std::min(nearest, (positions[i] - positions[j]).norm());
-    }
-    return nearest;
-  };
-  if (n <= kAllPairsRobots) {
-    for (size_t i = 0; i < n; ++i) rec.nearest_robot_distance.push_back(nearest_among_all(i));
-  } else if (one_link_radius_) {
-    for (size_t i = 0; i < n; ++i) {
-      double nearest = std::numeric_limits<double>::infinity();
-      for (int j : graph[i]) nearest = std::min(nearest, (positions[i] - positions[static_cast<size_t>(j)]).norm());
-      rec.nearest_robot_distance.push_back(graph[i].empty() ? nearest_among_all(i) : nearest);
-    }
-  } else {
-    nearest_robot_distances(positions);
-  }
+  nearest_robot_distances(positions, graph);
   size_t linked = 0;
   for (const auto& neighbours : graph) linked += neighbours.size();
   thread_local std::vector<std::vector<int>> components;
@@ -239,26 +219,38 @@ void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::ve
   rec.samples += 1;
 }
 
-void RunRecorder::nearest_robot_distances(const std::vector<Vector2d>& positions) {
-  SimulationRecord& rec = record_;
+void RunRecorder::nearest_robot_distances(const std::vector<Vector2d>& positions,
+                                          const std::vector<std::vector<int>>& links) {
+  // Each robot's nearest other robot, among candidates that surely hold it. A small team: every robot. With
+  // one R̂ for every robot a linked robot is nearer than any other, so the links (every robot for one without
+  // links). Otherwise robots within R̂/4 and then the largest R̂, from an index (a robot found within a radius
+  // is nearer than any outside it), every robot for one with none there. The cost grows with nearby pairs,
+  // not robots².
   const size_t n = positions.size();
+  thread_local std::vector<int> everybody;
+  everybody.resize(n);
+  std::iota(everybody.begin(), everybody.end(), 0);
+  const bool small = n <= kAllPairsRobots;
+  const bool from_index = !small && !one_link_radius_;
   const double close = 0.25 * longest_link_m_;
   thread_local NeighbourIndex index;
-  index.rebuild(positions, std::max(close, 1e-3));
+  if (from_index) index.rebuild(positions, std::max(close, 1e-3));
   thread_local std::vector<int> near;
   for (size_t i = 0; i < n; ++i) {
-    index.within(positions[i], close, near);
-    if (near.size() < 2) index.within(positions[i], longest_link_m_, near);
-    if (near.size() < 2) {
-      near.resize(n);
-      for (size_t j = 0; j < n; ++j) near[j] = static_cast<int>(j);
+    const std::vector<int>* candidates = &everybody;
+    if (from_index) {
+      index.within(positions[i], close, near);
+      if (near.size() < 2) index.within(positions[i], longest_link_m_, near);
+      if (near.size() >= 2) candidates = &near;
+    } else if (!small && !links[i].empty()) {
+      candidates = &links[i];
     }
     double nearest = std::numeric_limits<double>::infinity();
-    for (int j : near) {
+    for (int j : *candidates) {
       if (static_cast<size_t>(j) == i) continue;
       nearest = std::min(nearest, (positions[i] - positions[static_cast<size_t>(j)]).norm());
     }
-    rec.nearest_robot_distance.push_back(nearest);
+    record_.nearest_robot_distance.push_back(nearest);
   }
 }
 

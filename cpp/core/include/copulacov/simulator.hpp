@@ -92,8 +92,8 @@ class RunRecorder {
   // Up to this many robots, pair searches compare every pair instead of building a neighbour index.
   static constexpr std::size_t kAllPairsRobots = 16;
   void check(double t_s, const std::vector<Pose>& before, const std::vector<Pose>& after);
-  // Appends each robot's distance to its nearest other robot, through a neighbour index.
-  void nearest_robot_distances(const std::vector<Vector2d>& positions);
+  // Appends each robot's distance to its nearest other robot; `links` is the link graph of `positions`.
+  void nearest_robot_distances(const std::vector<Vector2d>& positions, const std::vector<std::vector<int>>& links);
 
   Scenario scenario_;
   SimulationRecord record_;
