@@ -294,14 +294,14 @@ Simulator::Simulator(const Scenario& scenario)
   positions_.resize(n);
   for (size_t i = 0; i < n; ++i) positions_[i] = poses_[i].position_m;
   common_link_radius_m_ = common_link_radius(scenario_);
-  evaluate_controls();
+  evaluate_controls(nullptr);
 }
 
-void Simulator::evaluate_controls() {
+void Simulator::evaluate_controls(const std::vector<std::vector<int>>* links) {
   outputs_.resize(poses_.size());
   make_team_state(scenario_, positions_, team_);
   // The link lists of these positions answer the proximity queries (23) when every robot has one R̂.
-  if (links_current_ && common_link_radius_m_ > 0.0) team_.set_links(&links_, common_link_radius_m_);
+  if (links != nullptr && common_link_radius_m_ > 0.0) team_.set_links(links, common_link_radius_m_);
   for (size_t i = 0; i < poses_.size(); ++i) {
     outputs_[i] = controllers_[i].compute(static_cast<int>(i), poses_[i], team_, scenario_.obstacles,
                                           maps_.robot_map(static_cast<int>(i)));
@@ -318,15 +318,13 @@ void Simulator::step() {
     poses_[i] = unicycle_step(poses_[i], outputs_[i].u1_mps, outputs_[i].u2_radps, dt);
     positions_[i] = poses_[i].position_m;
   }
-  links_current_ = false;
   recorder_.step(time_s(), before_, poses_);
   ++steps_;
   recorder_.links(positions_, links_);
-  links_current_ = true;
   sharing_groups(links_, scenario_.simulation.map_sharing, groups_);
   maps_.share(groups_);  // applies the sensing
   if (coverage_time_s_ < 0.0 && fully_covered()) coverage_time_s_ = time_s();
-  evaluate_controls();
+  evaluate_controls(&links_);
 }
 
 SimulationRecord Simulator::run(double t_max_s) {

@@ -130,7 +130,8 @@ class Simulator {
   }
 
  private:
-  void evaluate_controls();
+  // Every robot's controls at the current poses; `links`, if given, is the link graph of these positions.
+  void evaluate_controls(const std::vector<std::vector<int>>* links);
 
   Scenario scenario_;
   std::vector<RobotController> controllers_;
@@ -140,8 +141,7 @@ class Simulator {
   std::vector<Pose> poses_;
   std::vector<Vector2d> positions_;
   std::vector<ControlOutput> outputs_;  // controls at the current time
-  std::vector<std::vector<int>> links_;  // link graph at the current positions (once a step has computed it)
-  bool links_current_ = false;           // links_ belongs to positions_
+  std::vector<std::vector<int>> links_;  // link graph at the current positions
   double common_link_radius_m_ = 0.0;    // common_link_radius(scenario_)
   // Storage reused from step to step.
   TeamState team_;
