@@ -157,6 +157,53 @@ TEST(CoverageGrid, DiskEnumerationIsExactlyTheBruteForceDisk) {
   }
 }
 
+TEST(CoverageGrid, AKeptDiskIsTheSameEnumerationAndAStaleOneIsNotUsed) {
+  // GridGeometry::Disk, reused from disk to disk (it grows and shrinks), walks exactly the rows of
+  // for_each_row_in_disk; for_each_row_in_disk(disk, …) uses it only for its own position and radius, and the
+  // coverage direction is the same number with and without it.
+  std::mt19937 rng(34);
+  auto rows_of = [](auto&& walk) {
+    std::vector<std::array<double, 7>> rows;
+    walk([&](const GridGeometry::DiskRow& r) {
+      for (int i = r.i_lo; i <= r.i_hi; ++i) {
+        rows.push_back({double(r.j), double(r.row), double(i), r.dy, r.dy2, r.dx(i), r.dx2(i)});
+      }
+    });
+    return rows;
+  };
+  GridGeometry::Disk disk;
+  const double c_star = 1.0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const double h = uniform(rng, 0.02, 0.3);
+    const GridGeometry g =
+        make_grid({uniform(rng, -5, 5), uniform(rng, -5, 5)}, h, uniform_int(rng, 1, 200), uniform_int(rng, 1, 200));
+    const double radius = h * std::vector<double>{0.3, 1.0, 10.2, 70.0}[static_cast<size_t>(trial % 4)];
+    const Vector2d span = g.point(g.nx - 1, g.ny - 1) - g.origin;
+    const Vector2d p = g.origin + Vector2d(uniform(rng, -0.2, 1.2) * span.x(), uniform(rng, -0.2, 1.2) * span.y());
+    g.make_disk(p, radius, disk);
+    SCOPED_TRACE(::testing::Message() << "trial " << trial << " radius " << radius << " at " << p.transpose());
+    ASSERT_TRUE(disk.is(p, radius));
+    const auto want = rows_of([&](auto&& f) { g.for_each_row_in_disk(p, radius, f); });
+    EXPECT_EQ(rows_of([&](auto&& f) { disk.for_each_row(f); }), want);
+    EXPECT_EQ(rows_of([&](auto&& f) { g.for_each_row_in_disk(&disk, p, radius, f); }), want);
+    // Another position or radius: the kept disk is not this one and is not used.
+    const Vector2d q = p + Vector2d(0.37 * h, -0.21 * h);
+    EXPECT_FALSE(disk.is(q, radius));
+    EXPECT_FALSE(disk.is(p, 1.5 * radius));
+    EXPECT_EQ(rows_of([&](auto&& f) { g.for_each_row_in_disk(&disk, q, radius, f); }),
+              rows_of([&](auto&& f) { g.for_each_row_in_disk(q, radius, f); }));
+    EXPECT_EQ(rows_of([&](auto&& f) { g.for_each_row_in_disk(&disk, p, 1.5 * radius, f); }),
+              rows_of([&](auto&& f) { g.for_each_row_in_disk(p, 1.5 * radius, f); }));
+    CoverageMap map(g, c_star);
+    const CoverageArithmetic arithmetic(c_star);
+    arithmetic.for_each_increment_run(g, q, {1.0, radius}, 0.7, [&](int i0, int j, int count, const double* inc) {
+      map.add_run(i0, j, count, inc, arithmetic.cap());
+    });
+    EXPECT_EQ(coverage_direction(map, p, 1.0, radius, &disk), coverage_direction(map, p, 1.0, radius));
+    EXPECT_EQ(coverage_direction(map, q, 1.0, radius, &disk), coverage_direction(map, q, 1.0, radius));
+  }
+}
+
 TEST(CoverageGrid, InitialErrorOfPaperGrid) {
   const GridGeometry g = paper_grid();
   // SPEC §2: e(0) = 101² · 1³ · 0.1² = 102.01.

@@ -291,6 +291,37 @@ TEST(TeamMaps, MergingIsIdempotentAndOrderIndependent) {
   }
 }
 
+TEST(TeamMaps, SensingFromKeptDisksIsTheSameAndStaleDisksAreNotUsed) {
+  // sense() with the robots' disks (GridGeometry::make_disk, as the simulator keeps them for the coverage
+  // direction) gives bit for bit the maps and union of sense() without them; a disk of another position or
+  // radius, or a list of the wrong length, is not used.
+  std::mt19937 rng(37);
+  const GridGeometry grid = test_grid();
+  TeamMaps plain(grid, kCStar, kSensors);
+  TeamMaps kept(grid, kCStar, kSensors);
+  std::vector<GridGeometry::Disk> disks(4);
+  Walkers walkers(rng);
+  for (int step = 0; step < 60; ++step) {
+    const std::vector<Vector2d> positions = walkers.step();
+    for (int k = 0; k < 4; ++k) {
+      Vector2d at = positions[static_cast<size_t>(k)];
+      double radius = kSensors[static_cast<size_t>(k)].radius_m;
+      if (k == step % 5) at.x() += 0.05;  // stale: another position
+      if (k == (step + 2) % 5) radius *= 1.5;  // stale: another radius
+      grid.make_disk(at, radius, disks[static_cast<size_t>(k)]);
+    }
+    const std::vector<GridGeometry::Disk> short_list(disks.begin(), disks.begin() + 3);
+    plain.sense(positions, kDt);
+    kept.sense(positions, kDt, step % 9 == 4 ? &short_list : &disks);
+    const Groups groups = random_groups(rng, 4);
+    plain.share(groups);
+    kept.share(groups);
+    ASSERT_TRUE(snapshot(kept) == snapshot(plain)) << "step " << step;
+    ASSERT_EQ(kept.union_values(), plain.union_values()) << "step " << step;
+    ASSERT_EQ(kept.union_uncovered_cells(), plain.union_uncovered_cells()) << "step " << step;
+  }
+}
+
 TEST(TeamMaps, CopiesAreIndependent) {
   std::mt19937 rng(38);
   TeamMaps original(test_grid(), kCStar, kSensors);

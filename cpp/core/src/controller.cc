@@ -124,8 +124,8 @@ ControlOutput RobotController::compute(int self, const Pose& pose, const std::ve
 }
 
 ControlOutput RobotController::compute(int self, const Pose& pose, const TeamState& team,
-                                       const std::vector<ObstacleConfig>& obstacles,
-                                       const CoverageMap& own_map) const {
+                                       const std::vector<ObstacleConfig>& obstacles, const CoverageMap& own_map,
+                                       const GridGeometry::Disk* sensing_disk) const {
   const std::vector<Vector2d>& positions = team.positions();
   thread_local std::vector<int> near;  // robots returned by a neighbour query, ascending (reused)
   ControlOutput out;
@@ -182,7 +182,7 @@ ControlOutput RobotController::compute(int self, const Pose& pose, const TeamSta
         }
         break;
       case Objective::kCoverage: {  // (29), (35)–(36): b_3 = −a_i
-        const Vector2d a = coverage_direction(own_map, x, robot_.sensing_peak, robot_.sensing_radius_m);
+        const Vector2d a = coverage_direction(own_map, x, robot_.sensing_peak, robot_.sensing_radius_m, sensing_disk);
         if (options_.coverage_scaling == CoverageScaling::kNormalized) {
           value = out.coverage_error_normalized;
           gradient = -a / initial_error_;

@@ -361,7 +361,7 @@ NearestUncovered euclidean_search(const GridGeometry& grid, const Values& q, dou
 
 template <class Values>
 Vector2d direction(const GridGeometry& grid, const Values& q, double c_star, const Vector2d& position, double peak,
-                   double sensing_radius, const UncoveredBlocks* blocks) {
+                   double sensing_radius, const UncoveredBlocks* blocks, const GridGeometry::Disk* disk = nullptr) {
   if (blocks) {
     // h′(C* − Q) = 0 on covered cells: a disk without uncovered cells contributes nothing.
     const Eigen::Vector2i lo = grid.nearest_cell(position - Vector2d::Constant(sensing_radius));
@@ -372,7 +372,7 @@ Vector2d direction(const GridGeometry& grid, const Values& q, double c_star, con
   const double slope = -2.0 * peak / (r2 * r2);  // dS/dp = slope·(R̃² − p) inside the disk (sensing_derivative)
   double sum_x = 0.0;
   double sum_y = 0.0;
-  grid.for_each_row_in_disk(position, sensing_radius, [&](const GridGeometry::DiskRow& r) {
+  grid.for_each_row_in_disk(disk, position, sensing_radius, [&](const GridGeometry::DiskRow& r) {
     // h′(C* − Q) = 0 on covered cells, so only the uncovered ones are visited (in order: the same sum).
     q.for_each_run(r.i_lo, r.j, r.i_hi - r.i_lo + 1, [&](int i0, int, const double* values, std::uint32_t below) {
       for_each_bit(below, [&](int c) {
@@ -424,8 +424,9 @@ Vector2d coverage_direction(const GridGeometry& grid, const GridValues& values, 
   return direction(grid, FlatValues{values.data(), grid.nx, c_star}, c_star, position, peak, sensing_radius, blocks);
 }
 
-Vector2d coverage_direction(const CoverageMap& map, const Vector2d& position, double peak, double sensing_radius) {
-  return direction(map.grid(), map.chunks(), map.c_star(), position, peak, sensing_radius, &map.blocks());
+Vector2d coverage_direction(const CoverageMap& map, const Vector2d& position, double peak, double sensing_radius,
+                            const GridGeometry::Disk* disk) {
+  return direction(map.grid(), map.chunks(), map.c_star(), position, peak, sensing_radius, &map.blocks(), disk);
 }
 
 NearestUncovered find_nearest_uncovered(const GridGeometry& grid, const GridValues& values, double c_star,

@@ -299,12 +299,14 @@ Simulator::Simulator(const Scenario& scenario)
 
 void Simulator::evaluate_controls(const std::vector<std::vector<int>>* links) {
   outputs_.resize(poses_.size());
+  disks_.resize(poses_.size());
   make_team_state(scenario_, positions_, team_);
   // The link lists of these positions answer the proximity queries (23) when every robot has one R̂.
   if (links != nullptr && common_link_radius_m_ > 0.0) team_.set_links(links, common_link_radius_m_);
   for (size_t i = 0; i < poses_.size(); ++i) {
+    scenario_.domain.grid.make_disk(positions_[i], scenario_.robots[i].sensing_radius_m, disks_[i]);
     outputs_[i] = controllers_[i].compute(static_cast<int>(i), poses_[i], team_, scenario_.obstacles,
-                                          maps_.robot_map(static_cast<int>(i)));
+                                          maps_.robot_map(static_cast<int>(i)), &disks_[i]);
     safety_.apply(static_cast<int>(i), poses_[i], positions_, &outputs_[i], &team_.index());  // what step() applies
   }
 }
@@ -312,7 +314,7 @@ void Simulator::evaluate_controls(const std::vector<std::vector<int>>* links) {
 void Simulator::step() {
   const double dt = scenario_.simulation.dt_s;
   // [R8]: controls (already evaluated at t), coverage with positions at t, motion, sharing at t + dt.
-  maps_.sense(positions_, dt);
+  maps_.sense(positions_, dt, &disks_);
   before_ = poses_;
   for (size_t i = 0; i < poses_.size(); ++i) {
     poses_[i] = unicycle_step(poses_[i], outputs_[i].u1_mps, outputs_[i].u2_radps, dt);

@@ -179,9 +179,10 @@ std::size_t TeamMaps::map_bytes() const {
   return tiles.size() * ChunkedValues::kChunkBytes;
 }
 
-void TeamMaps::sense(const std::vector<Vector2d>& positions, double dt_s) {
+void TeamMaps::sense(const std::vector<Vector2d>& positions, double dt_s, const std::vector<GridGeometry::Disk>* disks) {
   if (!pending_.empty()) share({});
   pending_ = positions;
+  pending_disks_ = disks != nullptr && disks->size() == positions.size() ? disks : nullptr;
   pending_dt_s_ = dt_s;
   for (int k = 0; k < robots(); ++k) sensed_[static_cast<size_t>(k)].push_back({positions[static_cast<size_t>(k)], dt_s});
   ++steps_;
@@ -294,8 +295,9 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
       const SensorModel& sensor = sensors_[static_cast<size_t>(k)];
       const double r2 = sensor.radius_m * sensor.radius_m;
       const double scale = CoverageArithmetic::increment_scale(sensor, pending_dt_s_);
+      const GridGeometry::Disk* disk = pending_disks_ != nullptr ? &(*pending_disks_)[static_cast<size_t>(k)] : nullptr;
       grid_.for_each_row_in_disk(
-          pending_[static_cast<size_t>(k)], sensor.radius_m, [&](const GridGeometry::DiskRow& r) {
+          disk, pending_[static_cast<size_t>(k)], sensor.radius_m, [&](const GridGeometry::DiskRow& r) {
             union_.for_each_run(r.i_lo, r.j, r.i_hi - r.i_lo + 1, [&](int i, int cells, double* row) {
               double increments[ChunkedValues::kTile];
               union_uncovered_ -= arithmetic_.increments_adding(r, i, cells, r2, scale, increments, row);
@@ -305,6 +307,7 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
       v.versions[static_cast<size_t>(k)] += 1;
     }
     pending_.clear();
+    pending_disks_ = nullptr;
   }
   // 2. Merge the distinct views within each group into one, which every member then shares. The base is the
   //    view that lacks the fewest robot steps, so a robot rejoining its group replays only its own absence.

@@ -81,78 +81,94 @@ struct GridGeometry {
             std::max(0, index(gy - rc, ny) - 1), std::min(ny - 1, index(gy + rc, ny) + 1)};
   }
 
+  /// One row's points of a disk: (i, j), i_lo ≤ i ≤ i_hi, with dy = p̃_y − position_y and dy².
+  struct RowSpan {
+    int j, i_lo, i_hi;
+    double dy, dy2;
+  };
+
+  /// A sensing disk's enumeration (its candidate columns and row spans), kept to be walked again: the simulator
+  /// computes a robot's disk once a step for the coverage direction (35) and reuses it for the sensing (28) at the
+  /// same position. Storage is reused from one disk to the next.
+  class Disk {
+   public:
+    /// This is the enumeration of the disk of `radius` about `position` (on the grid it was made for).
+    bool is(const Vector2d& position, double radius) const {
+      return radius == radius_ && position.x() == position_.x() && position.y() == position_.y();
+    }
+    /// Calls f(const DiskRow&) for every row, as GridGeometry::for_each_row_in_disk does.
+    template <class F>
+    void for_each_row(F&& f) const {
+      for (const RowSpan& span : rows_) {
+        f(DiskRow{span.j, span.j * nx_, span.i_lo, span.i_hi, span.dy, span.dy2, column0_, dx_.data(), dx2_.data()});
+      }
+    }
+
+   private:
+    friend struct GridGeometry;
+    Vector2d position_{0.0, 0.0};
+    double radius_ = -1.0;  // no disk yet
+    int nx_ = 0;
+    int column0_ = 0;
+    std::vector<double> dx_;
+    std::vector<double> dx2_;
+    std::vector<RowSpan> rows_;
+  };
+
+  /// Makes `disk` the enumeration of the points strictly closer than `radius` to `position`.
+  void make_disk(const Vector2d& position, double radius, Disk& disk) const {
+    disk.position_ = position;
+    disk.radius_ = radius;
+    disk.nx_ = nx;
+    disk.rows_.clear();
+    const CellBox box = disk_box(position, radius);
+    if (box.empty()) return;
+    disk.column0_ = box.i_lo;
+    disk.dx_.resize(static_cast<std::size_t>(box.width()));
+    disk.dx2_.resize(static_cast<std::size_t>(box.width()));
+    fill_columns(position, box, disk.dx_.data(), disk.dx2_.data());
+    disk.rows_.resize(static_cast<std::size_t>(box.height()));
+    disk.rows_.resize(static_cast<std::size_t>(
+        row_spans(position, radius, box, disk.dx2_.data(), box.j_lo, box.j_hi, disk.rows_.data())));
+  }
+
   /// Calls f(const DiskRow&) for every row of the grid points p̃ strictly closer than `radius` to `position`.
   /// Sensing, copying and coverage-direction sums all use this one enumeration, so they agree on the support
   /// of S (27) exactly; a row is contiguous, so kernels walk it as one run of cells.
   template <class F>
   void for_each_row_in_disk(const Vector2d& position, double radius, F&& f) const {
-    const double r2 = radius * radius;
-    const double inverse_spacing = 1.0 / spacing;
-    const double gx = (position.x() - origin.x()) * inverse_spacing;
     const CellBox box = disk_box(position, radius);
     if (box.empty()) return;
-    const int j_lo = box.j_lo;
-    const int j_hi = box.j_hi;
-    const int c_lo = box.i_lo;
-    const int c_hi = box.i_hi;
-    // index() within the disk's columns: a value outside [c_lo − 1, c_hi + 1] gives the same ends once they are
-    // clipped to [c_lo, c_hi], so clamping first leaves a plain conversion (gx ± half is never NaN here).
-    const double column_min = c_lo - 1.0;
-    const double column_max = c_hi + 1.0;
-    auto column = [&](double v) { return static_cast<int>(std::min(std::max(v, column_min), column_max)); };
     // dx and dx² of every candidate column, once per disk: each row reads them (on the stack unless the disk
     // is very wide).
     constexpr int kStackColumns = 128;
-    const int width = c_hi - c_lo + 1;
+    const int width = box.width();
     double on_stack[2 * kStackColumns];
     std::vector<double> on_heap;
     if (width > kStackColumns) on_heap.resize(2 * static_cast<std::size_t>(width));
     double* const columns = width > kStackColumns ? on_heap.data() : on_stack;
     double* const dx_of = columns;
     double* const dx2_of = columns + width;
-    for (int i = c_lo; i <= c_hi; ++i) {
-      const double dx = origin.x() + spacing * i - position.x();
-      dx_of[i - c_lo] = dx;
-      dx2_of[i - c_lo] = dx * dx;
-    }
+    fill_columns(position, box, dx_of, dx2_of);
     // Rows a batch at a time: first every row's span (independent square roots and tests, which the processor
     // overlaps), then f for each.
     constexpr int kBatch = 64;
-    struct Span {
-      int j, i_lo, i_hi;
-      double dy, dy2;
-    };
-    Span spans[kBatch];
-    for (int j0 = j_lo; j0 <= j_hi; j0 += kBatch) {
-      const int j1 = std::min(j_hi, j0 + kBatch - 1);
-      int count = 0;
-      for (int j = j0; j <= j1; ++j) {
-        const double dy = origin.y() + spacing * j - position.y();
-        const double dy2 = dy * dy;
-        if (!(dy2 < r2)) continue;
-        auto inside = [&](int i) { return dx2_of[i - c_lo] + dy2 < r2; };
-        // The computed squared distance is monotone in |dx| (rounding is monotone), so the points inside form
-        // one run. Its ends in exact arithmetic are the guess; the exact test confirms them (the usual case),
-        // otherwise a widened span is narrowed by it.
-        const double half = std::sqrt(r2 - dy2) * inverse_spacing;
-        int lo = std::max(c_lo, column(gx - half) + 1);
-        int hi = std::min(c_hi, column(gx + half));
-        const bool confirmed =
-            lo <= hi && inside(lo) && (lo == c_lo || !inside(lo - 1)) && inside(hi) && (hi == c_hi || !inside(hi + 1));
-        if (!confirmed) {
-          lo = std::max(c_lo, column(gx - half) - 1);
-          hi = std::min(c_hi, column(gx + half) + 1);
-          while (lo <= hi && !inside(lo)) ++lo;
-          while (hi >= lo && !inside(hi)) --hi;
-          if (lo > hi) continue;
-        }
-        spans[count++] = {j, lo, hi, dy, dy2};
-      }
+    RowSpan spans[kBatch];
+    for (int j0 = box.j_lo; j0 <= box.j_hi; j0 += kBatch) {
+      const int count = row_spans(position, radius, box, dx2_of, j0, std::min(box.j_hi, j0 + kBatch - 1), spans);
       for (int s = 0; s < count; ++s) {
-        const Span& span = spans[s];
-        const DiskRow r{span.j, span.j * nx, span.i_lo, span.i_hi, span.dy, span.dy2, c_lo, dx_of, dx2_of};
-        f(r);
+        const RowSpan& span = spans[s];
+        f(DiskRow{span.j, span.j * nx, span.i_lo, span.i_hi, span.dy, span.dy2, box.i_lo, dx_of, dx2_of});
       }
+    }
+  }
+  /// for_each_row_in_disk from `disk` when it is this disk's enumeration (Disk::is), else computed.
+  template <class F>
+  void for_each_row_in_disk(const Disk* disk, const Vector2d& position, double radius, F&& f) const {
+    if (disk != nullptr && disk->is(position, radius)) {
+      disk->for_each_row(f);
+    } else {
+      for_each_row_in_disk(position, radius, f);
     }
   }
 
@@ -165,6 +181,55 @@ struct GridGeometry {
         f(r.row + i, r.dx2(i) + r.dy2, r.dx(i), r.dy);
       }
     });
+  }
+
+ private:
+  // dx = p̃_x − position_x and dx² of the box's columns i_lo..i_hi, into dx_of[i − i_lo] and dx2_of[i − i_lo].
+  void fill_columns(const Vector2d& position, const CellBox& box, double* dx_of, double* dx2_of) const {
+    for (int i = box.i_lo; i <= box.i_hi; ++i) {
+      const double dx = origin.x() + spacing * i - position.x();
+      dx_of[i - box.i_lo] = dx;
+      dx2_of[i - box.i_lo] = dx * dx;
+    }
+  }
+  // The spans of the box's rows j0..j1 that hold points strictly closer than `radius` to `position`, in order,
+  // into out; returns how many. dx2_of: fill_columns' squares.
+  int row_spans(const Vector2d& position, double radius, const CellBox& box, const double* dx2_of, int j0, int j1,
+                RowSpan* out) const {
+    const double r2 = radius * radius;
+    const double inverse_spacing = 1.0 / spacing;
+    const double gx = (position.x() - origin.x()) * inverse_spacing;
+    const int c_lo = box.i_lo;
+    const int c_hi = box.i_hi;
+    // index() within the disk's columns: a value outside [c_lo − 1, c_hi + 1] gives the same ends once they are
+    // clipped to [c_lo, c_hi], so clamping first leaves a plain conversion (gx ± half is never NaN here).
+    const double column_min = c_lo - 1.0;
+    const double column_max = c_hi + 1.0;
+    auto column = [&](double v) { return static_cast<int>(std::min(std::max(v, column_min), column_max)); };
+    int count = 0;
+    for (int j = j0; j <= j1; ++j) {
+      const double dy = origin.y() + spacing * j - position.y();
+      const double dy2 = dy * dy;
+      if (!(dy2 < r2)) continue;
+      auto inside = [&](int i) { return dx2_of[i - c_lo] + dy2 < r2; };
+      // The computed squared distance is monotone in |dx| (rounding is monotone), so the points inside form
+      // one run. Its ends in exact arithmetic are the guess; the exact test confirms them (the usual case),
+      // otherwise a widened span is narrowed by it.
+      const double half = std::sqrt(r2 - dy2) * inverse_spacing;
+      int lo = std::max(c_lo, column(gx - half) + 1);
+      int hi = std::min(c_hi, column(gx + half));
+      const bool confirmed =
+          lo <= hi && inside(lo) && (lo == c_lo || !inside(lo - 1)) && inside(hi) && (hi == c_hi || !inside(hi + 1));
+      if (!confirmed) {
+        lo = std::max(c_lo, column(gx - half) - 1);
+        hi = std::min(c_hi, column(gx + half) + 1);
+        while (lo <= hi && !inside(lo)) ++lo;
+        while (hi >= lo && !inside(hi)) --hi;
+        if (lo > hi) continue;
+      }
+      out[count++] = {j, lo, hi, dy, dy2};
+    }
+    return count;
   }
 };
 
@@ -246,8 +311,10 @@ double initial_coverage_error(const GridGeometry& grid, double c_star);
 Vector2d coverage_direction(const GridGeometry& grid, const GridValues& values, double c_star,
                             const Vector2d& position, double peak, double sensing_radius,
                             const UncoveredBlocks* blocks = nullptr);
-/// The same on a robot's map, with its uncovered-cell index.
-Vector2d coverage_direction(const CoverageMap& map, const Vector2d& position, double peak, double sensing_radius);
+/// The same on a robot's map, with its uncovered-cell index. `disk`, if given and the enumeration of this sensing
+/// disk (GridGeometry::Disk::is), saves enumerating it again.
+Vector2d coverage_direction(const CoverageMap& map, const Vector2d& position, double peak, double sensing_radius,
+                            const GridGeometry::Disk* disk = nullptr);
 
 /// Sensing model of one robot (27).
 struct SensorModel {

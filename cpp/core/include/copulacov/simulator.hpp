@@ -141,6 +141,9 @@ class Simulator {
   std::vector<Pose> poses_;
   std::vector<Vector2d> positions_;
   std::vector<ControlOutput> outputs_;  // controls at the current time
+  // Each robot's sensing disk at the current position: enumerated once for the coverage direction (35) and
+  // again used for the next step's sensing (28), which happens at the same position.
+  std::vector<GridGeometry::Disk> disks_;
   std::vector<std::vector<int>> links_;  // link graph at the current positions
   double common_link_radius_m_ = 0.0;    // common_link_radius(scenario_)
   // Storage reused from step to step.
