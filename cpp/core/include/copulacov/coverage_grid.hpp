@@ -99,7 +99,8 @@ struct GridGeometry {
     /// Calls f(const DiskRow&) for every row, as GridGeometry::for_each_row_in_disk does.
     template <class F>
     void for_each_row(F&& f) const {
-      for (const RowSpan& span : rows_) {
+      for (int s = 0; s < row_count_; ++s) {
+        const RowSpan& span = rows_[static_cast<std::size_t>(s)];
         f(DiskRow{span.j, span.j * nx_, span.i_lo, span.i_hi, span.dy, span.dy2, column0_, dx_.data(), dx2_.data()});
       }
     }
@@ -110,7 +111,8 @@ struct GridGeometry {
     double radius_ = -1.0;  // no disk yet
     int nx_ = 0;
     int column0_ = 0;
-    std::vector<double> dx_;
+    int row_count_ = 0;
+    std::vector<double> dx_;  // these only grow, so a disk's storage is reused without being cleared
     std::vector<double> dx2_;
     std::vector<RowSpan> rows_;
   };
@@ -120,16 +122,18 @@ struct GridGeometry {
     disk.position_ = position;
     disk.radius_ = radius;
     disk.nx_ = nx;
-    disk.rows_.clear();
+    disk.row_count_ = 0;
     const CellBox box = disk_box(position, radius);
     if (box.empty()) return;
     disk.column0_ = box.i_lo;
-    disk.dx_.resize(static_cast<std::size_t>(box.width()));
-    disk.dx2_.resize(static_cast<std::size_t>(box.width()));
+    const auto width = static_cast<std::size_t>(box.width());
+    if (disk.dx_.size() < width) {
+      disk.dx_.resize(width);
+      disk.dx2_.resize(width);
+    }
     fill_columns(position, box, disk.dx_.data(), disk.dx2_.data());
-    disk.rows_.resize(static_cast<std::size_t>(box.height()));
-    disk.rows_.resize(static_cast<std::size_t>(
-        row_spans(position, radius, box, disk.dx2_.data(), box.j_lo, box.j_hi, disk.rows_.data())));
+    if (disk.rows_.size() < static_cast<std::size_t>(box.height())) disk.rows_.resize(static_cast<std::size_t>(box.height()));
+    disk.row_count_ = row_spans(position, radius, box, disk.dx2_.data(), box.j_lo, box.j_hi, disk.rows_.data());
   }
 
   /// Calls f(const DiskRow&) for every row of the grid points p̃ strictly closer than `radius` to `position`.
