@@ -32,6 +32,12 @@ if(COPULACOV_LTO AND CMAKE_BUILD_TYPE STREQUAL "Release")
   endif()
 endif()
 
+# Thread-local scratch in the Python extension (a shared library) through TLS descriptors: a few instructions an
+# access instead of a call to __tls_get_addr (GCC on x86-64; about 1 % of a run through Python).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  add_compile_options(-mtls-dialect=gnu2)
+endif()
+
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
 add_library(copulacov_warnings INTERFACE)
