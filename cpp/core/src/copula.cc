@@ -243,10 +243,14 @@ double UtilityCopula::generator_sum(const AttributeVector& w, AttributeVector* u
   return s;
 }
 
-double UtilityCopula::sklar_partial(const AttributeVector& u, double s, int k) const {
-  // ∂C/∂u_k = (φ⁻¹)′(Σ φ)·φ′(u_k).
+double UtilityCopula::outer_slope(double s) const {
+  return s != 0.0 && std::isfinite(s) ? generator_->phi_inverse_derivative(s) : 0.0;
+}
+
+double UtilityCopula::sklar_partial(const AttributeVector& u, double s, int k, double outer) const {
+  // ∂C/∂u_k = (φ⁻¹)′(Σ φ)·φ′(u_k), outer = (φ⁻¹)′(Σ φ).
   if (s == 0.0) return 1.0;  // every u_i = 1: C(u_k, 1, …, 1) = u_k
-  if (std::isfinite(s)) return generator_->phi_inverse_derivative(s) * generator_->phi_derivative(u[k]);
+  if (std::isfinite(s)) return outer * generator_->phi_derivative(u[k]);
   // Some u_i = 0, so C = 0. Only u_k = 0 itself can leave a slope: the limit C(ε, u_−k)/ε.
   if (u[k] != 0.0) return 0.0;
   double rest = 0.0;
@@ -268,7 +272,8 @@ AttributeVector UtilityCopula::gradient(const AttributeVector& w) const {
   AttributeVector u(n);
   const double s = generator_sum(w, &u);
   AttributeVector grad(n);
-  for (int k = 0; k < n; ++k) grad[k] = partial_from_sum(u, s, k);
+  const double outer = outer_slope(s);
+  for (int k = 0; k < n; ++k) grad[k] = partial_from_sum(u, s, k, outer);
   return grad;
 }
 
@@ -287,7 +292,8 @@ double UtilityCopula::goal_and_weights(const AttributeVector& v, AttributeVector
   if (weights) {
     // ∂ρ/∂v_k = −(1/C1)·∂C1/∂w_k·∂w_k/∂v_k = (∂C1/∂w_k)·e^{−v_k}/C1 (46).
     weights->resize(n);
-    for (int k = 0; k < n; ++k) (*weights)[k] = c1 > 0.0 ? partial_from_sum(u, s, k) * w[k] / c1 : 0.0;
+    const double outer = c1 > 0.0 ? outer_slope(s) : 0.0;
+    for (int k = 0; k < n; ++k) (*weights)[k] = c1 > 0.0 ? partial_from_sum(u, s, k, outer) * w[k] / c1 : 0.0;
   }
   return c1 > 0.0 ? -std::log(c1) : std::numeric_limits<double>::infinity();
 }

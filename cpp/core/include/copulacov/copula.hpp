@@ -84,13 +84,15 @@ class UtilityCopula {
  private:
   // u = l + (1 − l)∘w and Σ φ(u_i).
   double generator_sum(const AttributeVector& w, AttributeVector* u) const;
-  // ∂C/∂u_k of the Sklar part at u, with s = Σ φ(u_i).
-  double sklar_partial(const AttributeVector& u, double s, int k) const;
+  // ∂C/∂u_k of the Sklar part at u, with s = Σ φ(u_i) and outer = outer_slope(s).
+  double sklar_partial(const AttributeVector& u, double s, int k, double outer) const;
+  // (φ⁻¹)′(s), the factor every ∂C/∂u_k shares, where it is used (s finite and not 0); else 0.
+  double outer_slope(double s) const;
   // C1 (12) and ∂C1/∂w_k from u and s = Σ φ(u_i) of generator_sum: shared by operator(), gradient() and
-  // goal_and_weights(), which compute u and s once.
+  // goal_and_weights(), which compute u, s and outer_slope(s) once.
   double value_from_sum(double s) const { return a_ * generator_->phi_inverse_difference(s, sum_at_l_); }
-  double partial_from_sum(const AttributeVector& u, double s, int k) const {
-    return a_ * (1.0 - l_[k]) * sklar_partial(u, s, k);
+  double partial_from_sum(const AttributeVector& u, double s, int k, double outer) const {
+    return a_ * (1.0 - l_[k]) * sklar_partial(u, s, k, outer);
   }
 
   AttributeVector indifference_;
