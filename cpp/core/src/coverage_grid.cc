@@ -125,30 +125,37 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
   constexpr int kDirectRings = 8;
   const int direct = std::min(kDirectRings, max_ring);
   if (blocks->any_uncovered(x - direct, x + direct, y - direct, y + direct)) {
+    // Rows are read outwards, dj = 0, ±1, ±2, …; each gives the least ring of its uncovered cells (its least
+    // |di|: the robot's column, else the nearest bits on either side; the own cell is never an answer). Once rows |dj| ≤ d are read, a ring ≤ d found
+    // is the first ring holding an uncovered cell (a farther row holds only rings > d), and only it is scanned.
     std::uint32_t box[2 * kDirectRings + 1];
-    std::uint32_t within = 0;  // any uncovered cell in rings 1..direct
     const int i_first = std::max(0, x - kDirectRings);
     const int i_last = std::min(grid.nx - 1, x + kDirectRings);
-    for (int dj = -kDirectRings; dj <= kDirectRings; ++dj) {
+    int first_ring = direct + 1;  // the least ring of an uncovered cell in the rows read, if ≤ direct
+    auto read_row = [&](int dj) {
       std::uint32_t& bits = box[dj + kDirectRings];
       bits = 0;
       const int j = y + dj;
-      if (j < 0 || j >= grid.ny || i_first > i_last) continue;
+      if (j < 0 || j >= grid.ny || i_first > i_last) return;
       q.for_each_run(i_first, j, i_last - i_first + 1, [&](int i0, int, const double*, std::uint32_t below) {
         bits |= below << (i0 - (x - kDirectRings));
       });
-      const int half = direct - std::abs(dj);  // |di| ≤ half within rings ≤ direct
-      if (half < 0) continue;
-      std::uint32_t diamond = ((std::uint32_t{1} << (2 * half + 1)) - 1u) << (kDirectRings - half);
-      if (dj == 0) diamond &= ~(std::uint32_t{1} << kDirectRings);  // the own cell (ring 0) is never scanned
-      within |= bits & diamond;
-    }
-    if (within != 0) {
-      auto uncovered_in_box = [&](int i, int j) {
-        return ((box[j - y + kDirectRings] >> (i - x + kDirectRings)) & 1u) != 0;
-      };
-      for (int d = 1; d <= direct; ++d) {
-        if (scan_ring(d, uncovered_in_box)) return result;
+      const std::uint32_t right = bits >> (kDirectRings + 1);  // di = 1, 2, …
+      const std::uint32_t left = bits & ((std::uint32_t{1} << kDirectRings) - 1u);  // di = −1 at bit 7, …
+      const int dy = std::abs(dj);
+      if (dj != 0 && ((bits >> kDirectRings) & 1u) != 0) first_ring = std::min(first_ring, dy);  // di = 0
+      if (right != 0) first_ring = std::min(first_ring, dy + __builtin_ctz(right) + 1);
+      if (left != 0) first_ring = std::min(first_ring, dy + kDirectRings - (31 - __builtin_clz(left)));
+    };
+    auto uncovered_in_box = [&](int i, int j) {
+      return ((box[j - y + kDirectRings] >> (i - x + kDirectRings)) & 1u) != 0;
+    };
+    for (int d = 0; d <= direct; ++d) {
+      read_row(d);
+      if (d > 0) read_row(-d);
+      if (first_ring <= d) {
+        scan_ring(first_ring, uncovered_in_box);  // finds it: the ring holds an uncovered cell
+        return result;
       }
     }
   }
