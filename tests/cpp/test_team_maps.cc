@@ -306,7 +306,7 @@ TEST(TeamMaps, SensingFromKeptDisksIsTheSameAndStaleDisksAreNotUsed) {
     for (int k = 0; k < 4; ++k) {
       Vector2d at = positions[static_cast<size_t>(k)];
       double radius = kSensors[static_cast<size_t>(k)].radius_m;
-      if (k == step % 5) at.x() += 0.05;  // stale: another position
+      if (k == step % 5) at.x() += 0.05;       // stale: another position
       if (k == (step + 2) % 5) radius *= 1.5;  // stale: another radius
       grid.make_disk(at, radius, disks[static_cast<size_t>(k)]);
     }

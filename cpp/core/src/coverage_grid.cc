@@ -125,9 +125,10 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
   constexpr int kDirectRings = 8;
   const int direct = std::min(kDirectRings, max_ring);
   if (blocks->any_uncovered(x - direct, x + direct, y - direct, y + direct)) {
-    // Rows are read outwards, dj = 0, ±1, ±2, …; each gives the least ring of its uncovered cells (its least
-    // |di|: the robot's column, else the nearest bits on either side; the own cell is never an answer). Once rows |dj| ≤ d are read, a ring ≤ d found
-    // is the first ring holding an uncovered cell (a farther row holds only rings > d), and only it is scanned.
+    // Rows are read outwards, dj = 0, ±1, ±2, …; each gives the least ring of its uncovered cells from its least
+    // |di| (the robot's column, else the nearest bits on either side; the own cell is never an answer). Once the
+    // rows |dj| ≤ d are read, a ring ≤ d found is the first ring holding an uncovered cell (a farther row holds
+    // only rings > d), and only that ring is scanned.
     std::uint32_t box[2 * kDirectRings + 1];
     const int i_first = std::max(0, x - kDirectRings);
     const int i_last = std::min(grid.nx - 1, x + kDirectRings);
@@ -140,7 +141,7 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
       q.for_each_run(i_first, j, i_last - i_first + 1, [&](int i0, int, const double*, std::uint32_t below) {
         bits |= below << (i0 - (x - kDirectRings));
       });
-      const std::uint32_t right = bits >> (kDirectRings + 1);  // di = 1, 2, …
+      const std::uint32_t right = bits >> (kDirectRings + 1);                       // di = 1, 2, …
       const std::uint32_t left = bits & ((std::uint32_t{1} << kDirectRings) - 1u);  // di = −1 at bit 7, …
       const int dy = std::abs(dj);
       if (dj != 0 && ((bits >> kDirectRings) & 1u) != 0) first_ring = std::min(first_ring, dy);  // di = 0

@@ -179,7 +179,8 @@ std::size_t TeamMaps::map_bytes() const {
   return tiles.size() * ChunkedValues::kChunkBytes;
 }
 
-void TeamMaps::sense(const std::vector<Vector2d>& positions, double dt_s, const std::vector<GridGeometry::Disk>* disks) {
+void TeamMaps::sense(const std::vector<Vector2d>& positions, double dt_s,
+                     const std::vector<GridGeometry::Disk>* disks) {
   if (!pending_.empty()) share({});
   pending_ = positions;
   pending_disks_ = disks != nullptr && disks->size() == positions.size() ? disks : nullptr;

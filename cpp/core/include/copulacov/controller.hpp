@@ -56,9 +56,8 @@ class RobotController {
   /// The controller of robot `self` at pose `pose`, given every robot's position (SPEC [R4]), the
   /// obstacles and the robot's own map Q_i. `sensing_disk`, if given, is the enumeration of the robot's
   /// sensing disk at this pose for the coverage direction (else it is computed; the same result).
-  ControlOutput compute(int self, const Pose& pose, const TeamState& team,
-                        const std::vector<ObstacleConfig>& obstacles, const CoverageMap& own_map,
-                        const GridGeometry::Disk* sensing_disk = nullptr) const;
+  ControlOutput compute(int self, const Pose& pose, const TeamState& team, const std::vector<ObstacleConfig>& obstacles,
+                        const CoverageMap& own_map, const GridGeometry::Disk* sensing_disk = nullptr) const;
   /// The same from plain positions (builds the TeamState of make_team_state).
   ControlOutput compute(int self, const Pose& pose, const std::vector<Vector2d>& robot_positions,
                         const std::vector<ObstacleConfig>& obstacles, const CoverageMap& own_map) const;

@@ -132,7 +132,8 @@ struct GridGeometry {
       disk.dx2_.resize(width);
     }
     fill_columns(position, box, disk.dx_.data(), disk.dx2_.data());
-    if (disk.rows_.size() < static_cast<std::size_t>(box.height())) disk.rows_.resize(static_cast<std::size_t>(box.height()));
+    if (disk.rows_.size() < static_cast<std::size_t>(box.height()))
+      disk.rows_.resize(static_cast<std::size_t>(box.height()));
     disk.row_count_ = row_spans(position, radius, box, disk.dx2_.data(), box.j_lo, box.j_hi, disk.rows_.data());
   }
 
