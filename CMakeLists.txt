@@ -32,8 +32,9 @@ if(COPULACOV_LTO AND CMAKE_BUILD_TYPE STREQUAL "Release")
   endif()
 endif()
 
-# Thread-local scratch in the Python extension (a shared library) through TLS descriptors: a few instructions an
-# access instead of a call to __tls_get_addr (GCC on x86-64; about 1 % of a run through Python).
+# Thread-local scratch through TLS descriptors (GCC on x86-64): in the Python extension, a shared library, an
+# access is then a few instructions instead of a call to __tls_get_addr (1.4–1.7 % of a run through Python;
+# executables relax either form to the same direct access).
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   add_compile_options(-mtls-dialect=gnu2)
 endif()

@@ -85,6 +85,10 @@ struct GridGeometry {
   struct RowSpan {
     int j, i_lo, i_hi;
     double dy, dy2;
+    /// Its DiskRow on a grid `nx` points wide, with the disk's column tables (whose first column is column0).
+    DiskRow row(int nx, int column0, const double* dx_of, const double* dx2_of) const {
+      return {j, j * nx, i_lo, i_hi, dy, dy2, column0, dx_of, dx2_of};
+    }
   };
 
   /// A sensing disk's enumeration (its candidate columns and row spans), kept to be walked again: the simulator
@@ -100,8 +104,7 @@ struct GridGeometry {
     template <class F>
     void for_each_row(F&& f) const {
       for (int s = 0; s < row_count_; ++s) {
-        const RowSpan& span = rows_[static_cast<std::size_t>(s)];
-        f(DiskRow{span.j, span.j * nx_, span.i_lo, span.i_hi, span.dy, span.dy2, column0_, dx_.data(), dx2_.data()});
+        f(rows_[static_cast<std::size_t>(s)].row(nx_, column0_, dx_.data(), dx2_.data()));
       }
     }
 
@@ -161,10 +164,7 @@ struct GridGeometry {
     RowSpan spans[kBatch];
     for (int j0 = box.j_lo; j0 <= box.j_hi; j0 += kBatch) {
       const int count = row_spans(position, radius, box, dx2_of, j0, std::min(box.j_hi, j0 + kBatch - 1), spans);
-      for (int s = 0; s < count; ++s) {
-        const RowSpan& span = spans[s];
-        f(DiskRow{span.j, span.j * nx, span.i_lo, span.i_hi, span.dy, span.dy2, box.i_lo, dx_of, dx2_of});
-      }
+      for (int s = 0; s < count; ++s) f(spans[s].row(nx, box.i_lo, dx_of, dx2_of));
     }
   }
   /// for_each_row_in_disk from `disk` when it is this disk's enumeration (Disk::is), else computed.
