@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import csv
 import json
+import threading
 from pathlib import Path
 
+import copulacov.sweep as sweep_module
 import pytest
 from copulacov.sweep import SweepError, load_sweep, run_sweep
 from scenario_texts import SMALL_SCENARIO
@@ -113,10 +115,30 @@ def test_resume_reruns_only_missing_runs(sweep_path, tmp_path):
     assert all(f.stat().st_mtime_ns == m for f, m in before.items())
 
 
-def test_interruption_keeps_finished_runs(sweep_path, tmp_path):
+def test_interruption_keeps_finished_runs(sweep_path, tmp_path, monkeypatch):
     out = tmp_path / "out"
     sweep = load_sweep(sweep_path)
     done = []
+    # The worker thread does not wait for the runs it finished to be written, and a tiny run takes
+    # milliseconds, so it could finish all six before the interruption. Runs after the second therefore
+    # wait until the sweep has cancelled what was queued and stops its pool: the run then in progress is
+    # finished and kept, the queued ones never start.
+    stopping = threading.Event()
+    started = []
+    real_run_one, real_stop = sweep_module.run_one, sweep_module._LocalExecutor.stop
+
+    def gated_run_one(*args):
+        started.append(args)
+        if len(started) > 2:
+            assert stopping.wait(timeout=60), "the sweep never stopped its pool"
+        return real_run_one(*args)
+
+    def stop(self):
+        stopping.set()
+        real_stop(self)
+
+    monkeypatch.setattr(sweep_module, "run_one", gated_run_one)
+    monkeypatch.setattr(sweep_module._LocalExecutor, "stop", stop)
 
     def hook(spec, record):
         done.append((spec.trial.id, spec.run))
@@ -126,7 +148,8 @@ def test_interruption_keeps_finished_runs(sweep_path, tmp_path):
     with pytest.raises(KeyboardInterrupt, match="--resume"):
         run_sweep(sweep, out, workers=1, progress=False, on_run_done=hook)
     kept = _run_files(out)
-    assert 2 <= len(kept) < 6 and not (out / "table.csv").exists()
+    assert len(kept) in (2, 3) and len(started) == len(kept) and not (out / "table.csv").exists()
+    monkeypatch.undo()
     outcome = run_sweep(sweep, out, workers=2, resume=True, progress=False)
     assert len(outcome.skipped) == len(kept) and len(outcome.ran) == 6 - len(kept)
     assert (out / "table.csv").exists()
