@@ -12,6 +12,12 @@ set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+# Hidden symbols: the core is compiled position-independent for the Python extension, a shared library.
+# There every default-visibility function may be interposed, so the compiler and LTO may not inline it and
+# each call goes through the PLT (83 of the core's functions did, the hot kernels among them). Nothing in
+# the extension needs exporting but PyInit__core, which pybind11 marks itself.
+set(CMAKE_CXX_VISIBILITY_PRESET hidden)
+set(CMAKE_VISIBILITY_INLINES_HIDDEN ON)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
