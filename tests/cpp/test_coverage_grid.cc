@@ -204,6 +204,30 @@ TEST(CoverageGrid, AKeptDiskIsTheSameEnumerationAndAStaleOneIsNotUsed) {
   }
 }
 
+TEST(CoverageGrid, NearestCellRoundsHalvesAwayFromZeroExactlyAsLround) {
+  // Cases a naive floor(x + 0.5) gets wrong, halves of both signs, the ends of the exact range, and values
+  // no integer can hold: the inline rounding must give std::lround's value for each.
+  const double inf = std::numeric_limits<double>::infinity();
+  std::vector<double> xs = {0.0, -0.0, 0.5, -0.5, 1.5, -1.5, 2.5, -2.5, 0.49999999999999994, -0.49999999999999994,
+                            0x1p52 - 0.5, -(0x1p52 - 0.5), 0x1p52, -0x1p52, 0x1p52 + 1.0, 0x1p62, -0x1p62, 1e300,
+                            -1e300, inf, -inf, std::numeric_limits<double>::quiet_NaN(), 5e-324, -5e-324};
+  std::mt19937_64 rng(41);
+  std::uniform_real_distribution<double> wide(-1e6, 1e6);
+  std::uniform_int_distribution<int> halves(-4000, 4000);
+  for (int t = 0; t < 20000; ++t) {
+    xs.push_back(wide(rng));
+    const double h = 0.5 * halves(rng);
+    xs.push_back(h);
+    xs.push_back(std::nextafter(h, inf));
+    xs.push_back(std::nextafter(h, -inf));
+  }
+  for (double x : xs) EXPECT_EQ(GridGeometry::round_half_away(x), std::lround(x)) << x;
+  // Through nearest_cell: a point half a spacing past a grid point goes to the farther one, either side.
+  const GridGeometry grid = make_grid({0.0, 0.0}, 0.5, 11, 11);
+  EXPECT_EQ(grid.nearest_cell(Vector2d(1.25, -1.25)), Eigen::Vector2i(3, -3));
+  EXPECT_EQ(grid.nearest_cell(Vector2d(1.2, -1.2)), Eigen::Vector2i(2, -2));
+}
+
 TEST(CoverageGrid, InitialErrorOfPaperGrid) {
   const GridGeometry g = paper_grid();
   // SPEC §2: e(0) = 101² · 1³ · 0.1² = 102.01.

@@ -36,7 +36,15 @@ struct GridGeometry {
   /// Indices of the grid point nearest to `position` (may lie outside the grid).
   Eigen::Vector2i nearest_cell(const Vector2d& position) const {
     const Vector2d q = (position - origin) / spacing;
-    return {static_cast<int>(std::lround(q.x())), static_cast<int>(std::lround(q.y()))};
+    return {static_cast<int>(round_half_away(q.x())), static_cast<int>(round_half_away(q.y()))};
+  }
+  /// std::lround(x) (halves away from zero), inline: the same value for every double, NaN and infinities
+  /// included (they go to std::lround). The library call was 1 % of the paper run's instructions.
+  static long round_half_away(double x) {
+    if (!(std::fabs(x) < 0x1p52)) return std::lround(x);  // NaN, ±∞, or already an integer
+    const long n = static_cast<long>(x);                   // x truncated: exact below 2⁵²
+    const double f = x - static_cast<double>(n);           // exact, in (−1, 1)
+    return n + (f >= 0.5) - (f <= -0.5);
   }
 
   /// One row of a sensing disk: the grid points (i, j), i_lo ≤ i ≤ i_hi, of cells row + i, strictly closer
