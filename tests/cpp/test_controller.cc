@@ -5,9 +5,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 #include <memory>
 #include <random>
+#include <thread>
 #include <tuple>
 #include <vector>
 
@@ -80,6 +83,45 @@ TEST(Controller, HeadingErrorOptions) {
   EXPECT_NEAR(heading_error(1.5 * kPi, 0.25 * kPi, HeadingError::kHalfTurn), 0.25 * kPi, 1e-15);
   EXPECT_NEAR(heading_error(1.5 * kPi, 0.25 * kPi, HeadingError::kWrap), -0.75 * kPi, 1e-15);
   EXPECT_DOUBLE_EQ(heading_error(1.5 * kPi, 0.25 * kPi, HeadingError::kLiteral), 1.25 * kPi);
+}
+
+TEST(Controller, HeadingVectorIsCosAndSinWhateverWasAskedBefore) {
+  // The remembered values must never be another heading's: many headings (more than the 64 entries, so
+  // entries are overwritten), each asked for again at random later times, in several threads at once.
+  auto check = [](unsigned seed, int* failures) {
+    std::mt19937 rng(seed);
+    std::vector<double> headings;
+    for (int k = 0; k < 300; ++k) {
+      // Each with neighbours one ulp and a few bits away, which some entries must hold in turn.
+      const double h = uniform(rng, -10.0, 10.0);
+      headings.push_back(h);
+      headings.push_back(std::nextafter(h, 20.0));
+      std::uint64_t bits;
+      std::memcpy(&bits, &h, sizeof bits);
+      for (std::uint64_t flip : {0x1ull, 0xffull, 0x10000ull}) {
+        const std::uint64_t b = bits ^ flip;
+        double other;
+        std::memcpy(&other, &b, sizeof other);
+        headings.push_back(other);
+      }
+    }
+    headings.push_back(0.0);
+    headings.push_back(-0.0);
+    headings.push_back(std::nextafter(1.0, 2.0));
+    headings.push_back(1.0);
+    for (int t = 0; t < 20000; ++t) {
+      const double h = headings[static_cast<size_t>(uniform_int(rng, 0, static_cast<int>(headings.size()) - 1))];
+      const Vector2d g = heading_vector(h);
+      *failures += !(g.x() == std::cos(h) && g.y() == std::sin(h) && std::signbit(g.y()) == std::signbit(std::sin(h)));
+    }
+    *failures += !heading_vector(std::numeric_limits<double>::quiet_NaN()).array().isNaN().all();
+    *failures += !heading_vector(std::numeric_limits<double>::infinity()).array().isNaN().all();
+  };
+  std::vector<int> failures(4, 0);
+  std::vector<std::thread> threads;
+  for (unsigned t = 0; t < 4; ++t) threads.emplace_back(check, 100 + t, &failures[t]);
+  for (auto& t : threads) t.join();
+  for (int f : failures) EXPECT_EQ(f, 0);
 }
 
 TEST(Controller, UnicycleStepIsExplicitEuler) {

@@ -1,7 +1,10 @@
 #include "copulacov/controller.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 
 #include "copulacov/errors.hpp"
@@ -99,9 +102,32 @@ double heading_error(double heading, double reference, HeadingError option) {
   }
 }
 
+Vector2d heading_vector(double heading_rad) {
+  struct Entry {
+    std::uint64_t bits;
+    Vector2d g;
+  };
+  // Empty entries hold a NaN's bits, whose g is a NaN too, as cos and sin of that NaN would be.
+  auto bits_of = [](double x) {
+    std::uint64_t b;
+    std::memcpy(&b, &x, sizeof b);
+    return b;
+  };
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  thread_local std::array<Entry, 64> memo = [&] {
+    std::array<Entry, 64> m{};
+    for (Entry& e : m) e = {bits_of(kNaN), Vector2d(kNaN, kNaN)};
+    return m;
+  }();
+  const std::uint64_t bits = bits_of(heading_rad);
+  Entry& e = memo[(bits * 0x9E3779B97F4A7C15ull) >> 58];
+  if (e.bits != bits) e = {bits, Vector2d(std::cos(heading_rad), std::sin(heading_rad))};
+  return e.g;
+}
+
 Pose unicycle_step(const Pose& pose, double u1, double u2, double dt) {
   Pose next;
-  next.position_m = pose.position_m + u1 * dt * Vector2d(std::cos(pose.heading_rad), std::sin(pose.heading_rad));
+  next.position_m = pose.position_m + u1 * dt * heading_vector(pose.heading_rad);
   next.heading_rad = wrap_to_two_pi(pose.heading_rad + u2 * dt);
   return next;
 }
@@ -216,7 +242,7 @@ ControlOutput RobotController::compute(int self, const Pose& pose, const TeamSta
   out.goal_gradient = grad;
 
   // (47): u1 = −k·sign(∇ρ·g), g = (cos θ, sin θ); (48)–(49): u2 = −k_θ·sign(E).
-  const Vector2d g(std::cos(pose.heading_rad), std::sin(pose.heading_rad));
+  const Vector2d g = heading_vector(pose.heading_rad);
   out.u1_mps = -robot_.speed_gain_mps * sign(grad.dot(g));
   if (grad.x() != 0.0 || grad.y() != 0.0) {
     const double e = heading_error(pose.heading_rad, heading_reference(grad), options_.heading_error);

@@ -22,7 +22,7 @@ SafeStep SafetyFilter::safe_step(int self, const Pose& pose, double u1, const st
   if (u1 == 0.0) return out;  // turning in place cannot move the robot
   const Vector2d& x = pose.position_m;
   // The whole Euler step of (17): a straight segment x + τ·delta, τ ∈ [0, 1], exactly as unicycle_step moves.
-  const Vector2d delta = u1 * dt_s_ * Vector2d(std::cos(pose.heading_rad), std::sin(pose.heading_rad));
+  const Vector2d delta = u1 * dt_s_ * heading_vector(pose.heading_rad);
   const double margin = config_.margin_m;
   auto limit = [&](double scale, int limiting, bool obstacle, const Vector2d& normal) {
     if (scale < out.scale) out = {std::max(0.0, scale), limiting, obstacle, normal};

@@ -27,6 +27,11 @@ double heading_reference(const Vector2d& goal_gradient);
 /// Heading error E for (48) under the chosen option (SPEC §3).
 double heading_error(double heading_rad, double reference_rad, HeadingError option);
 
+/// g = (cos θ, sin θ), the heading's unit vector of (17) and (47). A robot's heading is needed three times a
+/// step (the controller, the safety layer and the Euler step), so the last values are remembered per thread
+/// (64 entries keyed by the heading's bits): the same numbers as std::cos and std::sin, computed once.
+Vector2d heading_vector(double heading_rad);
+
 /// Explicit Euler step of the unicycle (17); the heading stays in [0, 2π).
 Pose unicycle_step(const Pose& pose, double u1_mps, double u2_radps, double dt_s);
 
