@@ -333,7 +333,7 @@ TEST(Controller, ComputeMatchesGoalBuiltFromObjectives) {
       }
     }
     EXPECT_NEAR(out.goal, copula.goal(v), 1e-12 * (1.0 + out.goal));
-    EXPECT_NEAR(out.copula_value, std::exp(-copula.goal(v)), 1e-12);
+    EXPECT_NEAR(out.copula_value(), std::exp(-copula.goal(v)), 1e-12);
     const AttributeVector c = copula.goal_weights(v);
     ASSERT_EQ(out.weights.size(), c.size());
     for (Eigen::Index k = 0; k < c.size(); ++k) EXPECT_NEAR(out.weights[k], c[k], 1e-12 * (1.0 + c[k]));

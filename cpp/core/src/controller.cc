@@ -236,7 +236,6 @@ ControlOutput RobotController::compute(int self, const Pose& pose, const TeamSta
 
   // (46): ∂ρ/∂x_i = Σ_k c_k b_k.
   out.goal = copula_.goal_and_weights(v, &out.weights);
-  out.copula_value = std::isfinite(out.goal) ? std::exp(-out.goal) : 0.0;
   Vector2d grad = Vector2d::Zero();
   for (int k = 0; k < n; ++k) grad += out.weights[k] * b[static_cast<size_t>(robot_.objectives[static_cast<size_t>(k)])];
   out.goal_gradient = grad;

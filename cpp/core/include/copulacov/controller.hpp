@@ -3,6 +3,7 @@
 /// One robot's controller: objective values, the goal gradient (46) and the unicycle law (47)–(49).
 
 #include <array>
+#include <cmath>
 #include <vector>
 
 #include "copulacov/copula.hpp"
@@ -42,7 +43,6 @@ struct ControlOutput {
   /// Objective values in the paper's order (avoidance, proximity, coverage, global); NaN if unused.
   std::array<double, kNumObjectiveKinds> values{};
   double goal = 0.0;           ///< ρ_i (43)
-  double copula_value = 1.0;   ///< C1(w)
   Vector2d goal_gradient{0.0, 0.0};  ///< ∂ρ_i/∂x_i (46)
   AttributeVector weights;     ///< c_k = ∂ρ/∂v_k, in the robot's objective order
   NearestUncovered nearest;    ///< x̃*_i (Algorithm 1)
@@ -51,6 +51,8 @@ struct ControlOutput {
   /// The safety layer (safety.hpp) shortened u1 of (47) for this step and turned the robot along the
   /// constraint; u1_mps and u2_radps are the command it let through.
   bool safety_intervened = false;
+  /// C1(w) = e^{−ρ_i}, computed on demand (the simulator never needs it; a robot node publishes it).
+  double copula_value() const { return std::isfinite(goal) ? std::exp(-goal) : 0.0; }
 };
 
 class RobotController {
