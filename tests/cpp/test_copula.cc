@@ -6,9 +6,11 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <ostream>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "copulacov/copula.hpp"
@@ -233,6 +235,52 @@ TEST(Copula, HVolumesAreNonNegative) {
     const double v_c1 = h_volume([&](const AttributeVector& w) { return dut(w); }, base, p, q, x0, x1, y0, y1);
     EXPECT_GE(v_sklar, -1e-14) << "trial " << trial;
     EXPECT_GE(v_c1, -1e-14) << "trial " << trial;
+  }
+}
+
+TEST(Copula, ObjectivesAtTheirBestGiveTheSameGoalAndWeightsAsTheGeneratorDirectly) {
+  // v_k = 0 (w_k = 1) is the common case (an objective at its best); the copula keeps φ and φ′ there. The goal
+  // and weights must be the very numbers (46) gives through the generator itself, for every family, any
+  // indifference probabilities, and any mix of objectives at and away from their best.
+  std::mt19937 rng(59);
+  const std::vector<std::pair<std::string, double>> families = {
+      {"frank", 1.0}, {"frank", 7.5}, {"clayton", 2.0}, {"gumbel", 1.5}, {"amh", 0.6}};
+  for (const auto& [family, parameter] : families) {
+    int solvable = 0;
+    for (int trial = 0; trial < 200; ++trial) {
+      const int n = uniform_int(rng, 2, 5);
+      std::unique_ptr<UtilityCopula> made;
+      try {
+        made = std::make_unique<UtilityCopula>(random_indifference(rng, n), make_generator(family, parameter, n));
+      } catch (const InputError&) {
+        continue;  // (16) has no solution for these U with this family (e.g. some for Gumbel)
+      }
+      ++solvable;
+      const UtilityCopula& dut = *made;
+      const ArchimedeanGenerator& g = dut.generator();
+      AttributeVector v(n);
+      for (int k = 0; k < n; ++k) v[k] = uniform_int(rng, 0, 1) == 0 ? 0.0 : uniform(rng, 0.0, 3.0);
+      if (trial == 0) v.setZero();
+      const AttributeVector w = (-v.array()).exp().matrix();
+      AttributeVector u(n);
+      double s = 0.0;
+      double s_l = 0.0;
+      for (int k = 0; k < n; ++k) {
+        u[k] = dut.l()[k] + (1.0 - dut.l()[k]) * w[k];
+        s += g.phi(u[k]);
+        s_l += g.phi(dut.l()[k]);
+      }
+      const double c1 = dut.a() * g.phi_inverse_difference(s, s_l);
+      ASSERT_GT(c1, 0.0);
+      AttributeVector weights;
+      EXPECT_EQ(dut.goal_and_weights(v, &weights), -std::log(c1)) << family << " v = " << v.transpose();
+      const double outer = s != 0.0 ? g.phi_inverse_derivative(s) : 0.0;
+      for (int k = 0; k < n; ++k) {
+        const double sklar_partial = s == 0.0 ? 1.0 : outer * g.phi_derivative(u[k]);
+        EXPECT_EQ(weights[k], dut.a() * (1.0 - dut.l()[k]) * sklar_partial * w[k] / c1) << family << " k = " << k;
+      }
+    }
+    EXPECT_GE(solvable, 50) << family;
   }
 }
 

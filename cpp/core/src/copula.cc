@@ -177,6 +177,7 @@ UtilityCopula::UtilityCopula(const AttributeVector& indifference,
     l_[0] = 0.0;
     a_ = 1.0;
     sum_at_l_ = generator_->phi(0.0);
+    remember_values_at_one();
     return;
   }
   if (!(sum < n - 1.0)) {
@@ -225,6 +226,19 @@ UtilityCopula::UtilityCopula(const AttributeVector& indifference,
                        generator_->family() + " copula (parameter " + format_number(generator_->parameter()) + ")");
     }
   }
+  remember_values_at_one();
+}
+
+void UtilityCopula::remember_values_at_one() {
+  const int n = dimension();
+  u_at_one_.resize(n);
+  phi_at_one_.resize(n);
+  phi_derivative_at_one_.resize(n);
+  for (int i = 0; i < n; ++i) {
+    u_at_one_[i] = l_[i] + (1.0 - l_[i]) * 1.0;  // as generator_sum computes it
+    phi_at_one_[i] = generator_->phi(u_at_one_[i]);
+    phi_derivative_at_one_[i] = generator_->phi_derivative(u_at_one_[i]);
+  }
 }
 
 double UtilityCopula::sklar(const AttributeVector& u) const {
@@ -237,8 +251,9 @@ double UtilityCopula::generator_sum(const AttributeVector& w, AttributeVector* u
   const int n = dimension();
   double s = 0.0;
   for (int i = 0; i < n; ++i) {
-    (*u)[i] = l_[i] + (1.0 - l_[i]) * w[i];
-    s += generator_->phi((*u)[i]);
+    const double ui = l_[i] + (1.0 - l_[i]) * w[i];
+    (*u)[i] = ui;
+    s += ui == u_at_one_[i] ? phi_at_one_[i] : generator_->phi(ui);
   }
   return s;
 }
@@ -250,7 +265,9 @@ double UtilityCopula::outer_slope(double s) const {
 double UtilityCopula::sklar_partial(const AttributeVector& u, double s, int k, double outer) const {
   // ∂C/∂u_k = (φ⁻¹)′(Σ φ)·φ′(u_k), outer = (φ⁻¹)′(Σ φ).
   if (s == 0.0) return 1.0;  // every u_i = 1: C(u_k, 1, …, 1) = u_k
-  if (std::isfinite(s)) return outer * generator_->phi_derivative(u[k]);
+  if (std::isfinite(s)) {
+    return outer * (u[k] == u_at_one_[k] ? phi_derivative_at_one_[k] : generator_->phi_derivative(u[k]));
+  }
   // Some u_i = 0, so C = 0. Only u_k = 0 itself can leave a slope: the limit C(ε, u_−k)/ε.
   if (u[k] != 0.0) return 0.0;
   double rest = 0.0;

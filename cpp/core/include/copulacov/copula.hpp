@@ -100,6 +100,12 @@ class UtilityCopula {
   double a_ = 1.0;
   AttributeVector l_;
   double sum_at_l_ = 0.0;  // Σ φ(l_i)
+  // u_k at w_k = 1 (objective k at its best, v_k = 0: in the paper run 30–83 % of the steps, by objective)
+  // and φ, φ′ there, computed once: generator_sum and sklar_partial take them for that u_k.
+  AttributeVector u_at_one_;
+  AttributeVector phi_at_one_;
+  AttributeVector phi_derivative_at_one_;
+  void remember_values_at_one();
 };
 
 }  // namespace copulacov
