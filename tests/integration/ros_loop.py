@@ -77,6 +77,7 @@ def main() -> int:
     )
 
     statuses = []
+    details = []  # where each robot was and was heading for, to explain a run that does not cover
     lc = lcm.LCM(LCM_URL)
 
     def on_status(channel, data):
@@ -88,6 +89,22 @@ def main() -> int:
             return  # the test's own malformed message (--inject-bad-input)
         statuses.append(
             (s.utime / 1e6, s.robot_id, s.covered_fraction, s.active, s.step, list(s.layer_versions))
+        )
+        details.append(
+            (
+                s.utime / 1e6,
+                s.robot_id,
+                s.active,
+                s.x_m,
+                s.y_m,
+                s.theta_rad,
+                s.u1_mps,
+                s.u2_radps,
+                s.nearest_x_m,
+                s.nearest_y_m,
+                list(s.values),
+                s.goal,
+            )
         )
 
     lc.subscribe("COPULACOV_STATUS_.*", on_status)
@@ -203,6 +220,7 @@ def main() -> int:
                 os.killpg(launch.pid, signal.SIGKILL)
         launch_log.close()
     result["statuses"] = statuses
+    result["status_details"] = details
     result["ros"] = json.loads((work / "ros_record.json").read_text())
     result["roslaunch_log"] = (work / "roslaunch.log").read_text()
     Path(args.out).write_text(json.dumps(result))
