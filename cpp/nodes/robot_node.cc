@@ -173,7 +173,7 @@ class RobotNode {
     status.copula_value = out.copula_value();
     // Bounds (42) at the current C1, in the paper's objective order, and the goal level (44) they imply.
     const UtilityCopula& copula = agent_.controller().copula();
-    const AttributeVector bounds = copula.objective_bounds(out.copula_value());
+    const AttributeVector bounds = copula.objective_bounds(status.copula_value);
     for (int j = 0; j < 4; ++j) status.objective_bounds[j] = std::numeric_limits<double>::quiet_NaN();
     const auto& objectives = scenario_.robots[static_cast<size_t>(self())].objectives;
     bool finite = true;
