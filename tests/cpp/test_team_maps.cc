@@ -322,6 +322,49 @@ TEST(TeamMaps, SensingFromKeptDisksIsTheSameAndStaleDisksAreNotUsed) {
   }
 }
 
+TEST(TeamMaps, TheUnionKeepsSummingExactlyOnceEverythingIsCovered) {
+  // Past full coverage the union is still reported unsaturated (Σ_k own_k, SPEC §5), so every later step must
+  // go on adding to it; views that are fully covered early (a merged group) or late (a robot alone) meet
+  // unsaturated union values. Checked against plain exact sums of the same quantized increments, every step.
+  GridGeometry grid;
+  grid.spacing = 0.1;
+  grid.nx = 13;
+  grid.ny = 11;
+  const CoverageArithmetic arithmetic(kCStar);
+  TeamMaps dut(grid, kCStar, kSensors);
+  GridValues expected = GridValues::Zero(grid.nx, grid.ny);
+  std::mt19937 rng(39);
+  std::vector<Vector2d> positions;
+  for (int k = 0; k < 4; ++k) positions.emplace_back(uniform(rng, 0.0, 1.2), uniform(rng, 0.0, 1.0));
+  int steps_with_a_covered_view = 0;
+  int steps_with_every_view_covered = 0;
+  for (int step = 0; step < 400; ++step) {
+    for (auto& p : positions) {
+      p += Vector2d(uniform(rng, -0.15, 0.15), uniform(rng, -0.15, 0.15));
+      p = p.cwiseMax(Vector2d(-0.3, -0.3)).cwiseMin(Vector2d(1.5, 1.3));
+    }
+    dut.sense(positions, kDt);
+    for (int k = 0; k < 4; ++k) {
+      arithmetic.for_each_increment(grid, positions[static_cast<size_t>(k)], kSensors[static_cast<size_t>(k)], kDt,
+                                    [&](int cell, double increment) { expected.data()[cell] += increment; });
+    }
+    // Robots 0–2 mostly together, robot 3 alone for long stretches (its view is covered last).
+    if (step % 50 < 35) {
+      dut.share({{0, 1, 2}});
+    } else {
+      dut.share({{0, 1, 2, 3}});
+    }
+    ASSERT_EQ(dut.union_values(), expected) << "step " << step;
+    ASSERT_EQ(dut.union_uncovered_cells(), count_uncovered(expected)) << "step " << step;
+    int covered_views = 0;
+    for (int i = 0; i < 4; ++i) covered_views += dut.robot_map(i).uncovered_cells() == 0;
+    steps_with_a_covered_view += covered_views > 0;
+    steps_with_every_view_covered += covered_views == 4;
+  }
+  EXPECT_GT(steps_with_a_covered_view, steps_with_every_view_covered);  // some views were covered before others
+  EXPECT_GE(steps_with_every_view_covered, 100);
+}
+
 TEST(TeamMaps, CopiesAreIndependent) {
   std::mt19937 rng(38);
   TeamMaps original(test_grid(), kCStar, kSensors);

@@ -297,6 +297,18 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
       const double r2 = sensor.radius_m * sensor.radius_m;
       const double scale = CoverageArithmetic::increment_scale(sensor, pending_dt_s_);
       const GridGeometry::Disk* disk = pending_disks_ != nullptr ? &(*pending_disks_)[static_cast<size_t>(k)] : nullptr;
+      if (v.map.uncovered_cells() == 0 && union_uncovered_ == 0) {
+        // Nothing left to cover in k's view or in the union (the paper run's last 150 s): the union still sums
+        // the increments, since it is reported unsaturated, but nothing is counted and the view is not visited.
+        grid_.for_each_row_in_disk(
+            disk, pending_[static_cast<size_t>(k)], sensor.radius_m, [&](const GridGeometry::DiskRow& r) {
+              union_.for_each_run(r.i_lo, r.j, r.i_hi - r.i_lo + 1, [&](int i, int cells, double* row) {
+                arithmetic_.add_unsaturated(r, i, cells, r2, scale, row);
+              });
+            });
+        v.versions[static_cast<size_t>(k)] += 1;
+        continue;
+      }
       grid_.for_each_row_in_disk(
           disk, pending_[static_cast<size_t>(k)], sensor.radius_m, [&](const GridGeometry::DiskRow& r) {
             union_.for_each_run(r.i_lo, r.j, r.i_hi - r.i_lo + 1, [&](int i, int cells, double* row) {
