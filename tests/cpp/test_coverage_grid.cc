@@ -374,7 +374,7 @@ TEST(CoverageGrid, DiamondRingOrderIsTheSpecs) {
   };
   check_ring(ring1, 1);
   check_ring(ring2, 2);
-  for (int d : {3, 4, 7}) check_ring(ring_offsets(d), d);
+  for (int d : {3, 4, 7, 8, 9, 12, 13}) check_ring(ring_offsets(d), d);  // within and beyond the directly read rings
 }
 
 TEST(CoverageGrid, DiamondSkipsOwnCellAndReturnsCentroidBeyondDmax) {

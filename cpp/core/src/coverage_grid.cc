@@ -120,9 +120,10 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
   if (blocks->total() == 0) return result;
   // The first rings directly when the block index says an uncovered cell may lie within them: near an
   // uncovered region that is cheaper than bounding blocks. They are read from a box of the cells' uncovered
-  // bits around the robot's cell (bit di + 8 of box[dj + 8] for cell (x + di, y + dj); cells off the grid are
+  // bits around the robot's cell (bit di + 12 of box[dj + 12] for cell (x + di, y + dj); cells off the grid are
   // covered), by scan_ring.
-  constexpr int kDirectRings = 8;
+  constexpr int kDirectRings = 12;
+  static_assert(2 * kDirectRings + 1 <= 32, "a row of the box is one 32-bit word");
   const int direct = std::min(kDirectRings, max_ring);
   if (blocks->any_uncovered(x - direct, x + direct, y - direct, y + direct)) {
     // Rows are read outwards, dj = 0, ±1, ±2, …; each gives the least ring of its uncovered cells from its least
@@ -142,7 +143,7 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
         bits |= below << (i0 - (x - kDirectRings));
       });
       const std::uint32_t right = bits >> (kDirectRings + 1);                       // di = 1, 2, …
-      const std::uint32_t left = bits & ((std::uint32_t{1} << kDirectRings) - 1u);  // di = −1 at bit 7, …
+      const std::uint32_t left = bits & ((std::uint32_t{1} << kDirectRings) - 1u);  // di = −1 at bit 11, …
       const int dy = std::abs(dj);
       if (dj != 0 && ((bits >> kDirectRings) & 1u) != 0) first_ring = std::min(first_ring, dy);  // di = 0
       if (right != 0) first_ring = std::min(first_ring, dy + __builtin_ctz(right) + 1);
