@@ -365,6 +365,22 @@ TEST(TeamMaps, TheUnionKeepsSummingExactlyOnceEverythingIsCovered) {
   EXPECT_GE(steps_with_every_view_covered, 100);
 }
 
+TEST(TeamMaps, ARobotAloneCountsTheUnionsUncoveredCells) {
+  // A team of one has no groups: its own view is the union saturated, and the union's count is the view's.
+  std::mt19937 rng(40);
+  const GridGeometry grid = test_grid();
+  TeamMaps dut(grid, kCStar, {kSensors[3]});
+  Vector2d p(1.5, 1.4);
+  for (int step = 0; step < 300; ++step) {
+    p += Vector2d(uniform(rng, -0.2, 0.2), uniform(rng, -0.2, 0.2));
+    p = p.cwiseMax(Vector2d(-0.4, -0.4)).cwiseMin(Vector2d(3.3, 3.1));
+    dut.sense({p}, kDt);
+    dut.share({});
+    ASSERT_EQ(dut.union_uncovered_cells(), count_uncovered(dut.union_values())) << "step " << step;
+    ASSERT_EQ(dut.robot_map(0).values(), saturated(dut.union_values())) << "step " << step;
+  }
+}
+
 TEST(TeamMaps, CopiesAreIndependent) {
   std::mt19937 rng(38);
   TeamMaps original(test_grid(), kCStar, kSensors);

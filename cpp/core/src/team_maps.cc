@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <type_traits>
 #include <unordered_set>
 
 #include "copulacov/neighbours.hpp"
@@ -287,7 +288,13 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
   }
   views_.swap(next);
   next.clear();  // drops the old references (a tile is copied on write only while really shared)
-  if (!pending_.empty()) {
+  // With every robot in one group (or a team of one), the group's merged view holds every robot's every step,
+  // so its uncovered cells are the union's: Q = min(Σ_k own_k, cap) with cap ≥ C*, so Q < C* exactly when
+  // Σ_k own_k < C*. The union then adds its increments without counting the cells that reach C*.
+  const bool everyone = n == 1 || (group_of[0] >= 0 && std::all_of(group_of.begin(), group_of.end(),
+                                                                   [&](int g) { return g == group_of[0]; }));
+  const bool sensed = !pending_.empty();
+  if (sensed) {
     // Own sensing and the union, in robot order: per disk row and tile, the increments (28) are computed and
     // added to the union in one pass, then added to the view (tiled like the union).
     const double cap = arithmetic_.cap();
@@ -309,14 +316,25 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
         v.versions[static_cast<size_t>(k)] += 1;
         continue;
       }
-      grid_.for_each_row_in_disk(
-          disk, pending_[static_cast<size_t>(k)], sensor.radius_m, [&](const GridGeometry::DiskRow& r) {
-            union_.for_each_run(r.i_lo, r.j, r.i_hi - r.i_lo + 1, [&](int i, int cells, double* row) {
-              double increments[ChunkedValues::kTile];
-              union_uncovered_ -= arithmetic_.increments_adding(r, i, cells, r2, scale, increments, row);
-              v.map.add_tile_run(i, r.j, cells, increments, cap);
+      auto sense_disk = [&](auto counted) {
+        grid_.for_each_row_in_disk(
+            disk, pending_[static_cast<size_t>(k)], sensor.radius_m, [&](const GridGeometry::DiskRow& r) {
+              union_.for_each_run(r.i_lo, r.j, r.i_hi - r.i_lo + 1, [&](int i, int cells, double* row) {
+                double increments[ChunkedValues::kTile];
+                if constexpr (decltype(counted)::value) {
+                  union_uncovered_ -= arithmetic_.increments_adding(r, i, cells, r2, scale, increments, row);
+                } else {
+                  arithmetic_.increments_added(r, i, cells, r2, scale, increments, row);
+                }
+                v.map.add_tile_run(i, r.j, cells, increments, cap);
+              });
             });
-          });
+      };
+      if (everyone) {
+        sense_disk(std::false_type{});
+      } else {
+        sense_disk(std::true_type{});
+      }
       v.versions[static_cast<size_t>(k)] += 1;
     }
     pending_.clear();
@@ -360,6 +378,7 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
     for (int i : group) views_[static_cast<size_t>(i)] = base;
   }
   distinct.clear();
+  if (sensed && everyone) union_uncovered_ = views_[0]->map.uncovered_cells();
 }
 
 }  // namespace copulacov

@@ -391,6 +391,9 @@ class CoverageArithmetic {
   /// SSE2 on x86-64; the same numbers as one at a time). Returns how many sums rose from below C* to at least it.
   int increments_adding(const GridGeometry::DiskRow& r, int i0, int n, double r2, double scale, double* increments,
                         double* sums) const;
+  /// increments_adding without counting: for a caller that knows the count otherwise.
+  void increments_added(const GridGeometry::DiskRow& r, int i0, int n, double r2, double scale, double* increments,
+                        double* sums) const;
   /// sums[c] += increment for the same cells, unsaturated, two at a time: increments_adding when nothing is left to
   /// count (every sum is at least C* already) and no map needs the increments (the union once a view is covered).
   void add_unsaturated(const GridGeometry::DiskRow& r, int i0, int n, double r2, double scale, double* sums) const;
@@ -467,6 +470,33 @@ inline __attribute__((always_inline)) int CoverageArithmetic::increments_adding(
     count += was_below && !(sums[c] < c_star_);
   }
   return count;
+}
+
+inline __attribute__((always_inline)) void CoverageArithmetic::increments_added(const GridGeometry::DiskRow& r, int i0,
+                                                                                int n, double r2, double scale,
+                                                                                double* increments,
+                                                                                double* sums) const {
+  const Pair two_r2 = {r2, r2};
+  const Pair dy2 = {r.dy2, r.dy2};
+  const Pair two_scale = {scale, scale};
+  const Pair cap = {cap_, cap_};
+  const Pair magic = {magic_, magic_};
+  const double* dx2 = r.dx2_of + (i0 - r.column0);
+  int c = 0;
+  for (; c + 2 <= n; c += 2) {
+    Pair d;
+    std::memcpy(&d, dx2 + c, sizeof d);
+    const Pair v = increments_of(d + dy2, two_r2, two_scale, cap, magic);
+    std::memcpy(increments + c, &v, sizeof v);
+    Pair sum;
+    std::memcpy(&sum, sums + c, sizeof sum);
+    sum += v;
+    std::memcpy(sums + c, &sum, sizeof sum);
+  }
+  for (; c < n; ++c) {
+    increments[c] = increment(r2, scale, dx2[c] + r.dy2);
+    sums[c] += increments[c];
+  }
 }
 
 inline __attribute__((always_inline)) void CoverageArithmetic::add_unsaturated(const GridGeometry::DiskRow& r, int i0,
