@@ -335,6 +335,30 @@ TEST(CoverageGrid, CoverageDirectionPointsTowardsUncoveredRegion) {
   EXPECT_EQ(coverage_direction(g, GridValues::Constant(101, 101, 1.0), 1.0, x, 1.0, 1.0), Vector2d::Zero());
 }
 
+TEST(CoverageGrid, UniformBlockIndexIsTheScanOfAConstantMap) {
+  // A new map's index is made without scanning a grid of zeros: every count, partial blocks and super-blocks at
+  // the grid's edges included, must be what the scan gives.
+  for (const auto& [nx, ny] :
+       std::vector<std::pair<int, int>>{{1, 1}, {7, 9}, {8, 8}, {64, 65}, {101, 101}, {513, 130}}) {
+    const GridGeometry g = make_grid({0.0, 0.0}, 0.1, nx, ny);
+    for (bool uncovered : {true, false}) {
+      const UncoveredBlocks scanned(g, GridValues::Constant(nx, ny, uncovered ? 0.0 : 2.0), 1.0);
+      const UncoveredBlocks uniform = UncoveredBlocks::uniform(g, uncovered);
+      SCOPED_TRACE(::testing::Message() << nx << " x " << ny << (uncovered ? " uncovered" : " covered"));
+      ASSERT_EQ(uniform.total(), scanned.total());
+      ASSERT_EQ(uniform.blocks_x(), scanned.blocks_x());
+      ASSERT_EQ(uniform.blocks_y(), scanned.blocks_y());
+      ASSERT_EQ(uniform.supers_x(), scanned.supers_x());
+      ASSERT_EQ(uniform.supers_y(), scanned.supers_y());
+      for (int by = 0; by < scanned.blocks_y(); ++by)
+        for (int bx = 0; bx < scanned.blocks_x(); ++bx) ASSERT_EQ(uniform.count(bx, by), scanned.count(bx, by));
+      for (int sy = 0; sy < scanned.supers_y(); ++sy)
+        for (int sx = 0; sx < scanned.supers_x(); ++sx)
+          ASSERT_EQ(uniform.super_count(sx, sy), scanned.super_count(sx, sy));
+    }
+  }
+}
+
 TEST(CoverageGrid, DiamondRingOrderIsTheSpecs) {
   // SPEC [R9] prints rings 1 and 2 explicitly.
   const std::vector<Offset> ring1{{-1, 0}, {1, 0}, {0, -1}, {0, 1}};

@@ -19,14 +19,17 @@ int ring_count(double d_max, double spacing) {
 
 }  // namespace
 
-UncoveredBlocks::UncoveredBlocks(const GridGeometry& grid, const GridValues& values, double c_star)
+UncoveredBlocks::UncoveredBlocks(const GridGeometry& grid)
     : nx_(grid.nx),
       bx_(((grid.nx - 1) >> kShift) + 1),
       by_(((grid.ny - 1) >> kShift) + 1),
       sx_(((bx_ - 1) >> kSuperShift) + 1),
       sy_(((by_ - 1) >> kSuperShift) + 1),
       counts_(static_cast<size_t>(bx_) * by_, 0),
-      super_counts_(static_cast<size_t>(sx_) * sy_, 0) {
+      super_counts_(static_cast<size_t>(sx_) * sy_, 0) {}
+
+UncoveredBlocks::UncoveredBlocks(const GridGeometry& grid, const GridValues& values, double c_star)
+    : UncoveredBlocks(grid) {
   for (int j = 0; j < grid.ny; ++j) {
     const double* row = values.data() + static_cast<std::ptrdiff_t>(j) * grid.nx;
     int* counts = counts_.data() + static_cast<std::ptrdiff_t>(j >> kShift) * bx_;
@@ -38,6 +41,22 @@ UncoveredBlocks::UncoveredBlocks(const GridGeometry& grid, const GridValues& val
       total_ += uncovered;
     }
   }
+}
+
+UncoveredBlocks UncoveredBlocks::uniform(const GridGeometry& grid, bool uncovered) {
+  UncoveredBlocks b(grid);  // every count zero
+  if (!uncovered) return b;
+  const int block = 1 << kShift;
+  for (int by = 0; by < b.by_; ++by) {
+    const int height = std::min(block, grid.ny - by * block);
+    for (int bx = 0; bx < b.bx_; ++bx) {
+      const int cells = std::min(block, grid.nx - bx * block) * height;
+      b.counts_[static_cast<size_t>(bx + by * b.bx_)] = cells;
+      b.super_counts_[static_cast<size_t>((bx >> kSuperShift) + (by >> kSuperShift) * b.sx_)] += cells;
+    }
+  }
+  b.total_ = grid.cells();
+  return b;
 }
 
 bool UncoveredBlocks::any_uncovered(int i_lo, int i_hi, int j_lo, int j_hi) const {
@@ -491,7 +510,7 @@ CoverageMap::CoverageMap(const GridGeometry& grid, double c_star)
     : grid_(grid),
       c_star_(c_star),
       values_(grid.nx, grid.ny, 0.0, c_star),
-      blocks_(grid, GridValues::Zero(grid.nx, grid.ny), c_star) {
+      blocks_(UncoveredBlocks::uniform(grid, 0.0 < c_star)) {
   inverse_c_star_ = 1.0 / c_star;
   penalty_sum_ = static_cast<Int128>(penalty_fixed(0.0)) * grid.cells();
 }

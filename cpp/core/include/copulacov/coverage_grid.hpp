@@ -261,6 +261,9 @@ class UncoveredBlocks {
   static constexpr int kSuperShift = 3;  // 8×8 blocks per super-block
   UncoveredBlocks() = default;
   UncoveredBlocks(const GridGeometry& grid, const GridValues& values, double c_star);
+  /// The index of a map whose every cell is uncovered (or, with `uncovered` false, covered), without a map to
+  /// scan: the same counts as from such a map.
+  static UncoveredBlocks uniform(const GridGeometry& grid, bool uncovered);
   void add(int cell, int delta) {
     const int i = cell % nx_;
     const int j = cell / nx_;
@@ -279,6 +282,7 @@ class UncoveredBlocks {
   bool any_uncovered(int i_lo, int i_hi, int j_lo, int j_hi) const;
 
  private:
+  explicit UncoveredBlocks(const GridGeometry& grid);  // sized for the grid, every count zero
   int nx_ = 0;
   int bx_ = 0;
   int by_ = 0;
