@@ -501,6 +501,18 @@ TEST(TeamMaps, SharingGroupsAndConnectedComponents) {
   }
   EXPECT_TRUE(sharing_groups(star, MapSharing::kNone).empty());
 
+  // Everybody linked to everybody (a small team in range), and lists as long as that which are not: repeated
+  // entries ({0, 1} and {2, 3} apart), or a robot listing itself.
+  const Groups complete{{1, 2, 3}, {0, 2, 3}, {0, 1, 3}, {0, 1, 2}};
+  for (MapSharing option : {MapSharing::kComponent, MapSharing::kGlobal, MapSharing::kAll}) {
+    EXPECT_EQ(sharing_groups(complete, option), Groups({{0, 1, 2, 3}})) << static_cast<int>(option);
+  }
+  const Groups repeated{{1, 1, 1}, {0, 0, 0}, {3, 3, 3}, {2, 2, 2}};
+  EXPECT_EQ(sorted(sharing_groups(repeated, MapSharing::kComponent)), sorted({{0, 1}, {2, 3}}));
+  EXPECT_TRUE(sharing_groups(repeated, MapSharing::kGlobal).empty());
+  const Groups with_self{{0, 1}, {0, 1}, {2, 3}, {2, 3}};
+  EXPECT_EQ(sorted(sharing_groups(with_self, MapSharing::kComponent)), sorted({{0, 1}, {2, 3}}));
+
   // No links: only singletons, so nothing to share except under `all`.
   const Groups isolated{{}, {}, {}};
   EXPECT_EQ(sorted(connected_components(isolated)), sorted({{0}, {1}, {2}}));

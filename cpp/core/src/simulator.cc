@@ -212,10 +212,15 @@ void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::ve
   nearest_robot_distances(positions, graph);
   size_t linked = 0;
   for (const auto& neighbours : graph) linked += neighbours.size();
-  thread_local std::vector<std::vector<int>> components;
-  connected_components(graph, components);
-  rec.connected.push_back(components.size() <= 1);
-  rec.all_within_range.push_back(n < 2 || linked == n * (n - 1));
+  const bool all_within_range = n < 2 || linked == n * (n - 1);
+  bool connected = all_within_range;  // every robot linked to every other: one component
+  if (!connected) {
+    thread_local std::vector<std::vector<int>> components;
+    connected_components(graph, components);
+    connected = components.size() <= 1;
+  }
+  rec.connected.push_back(connected);
+  rec.all_within_range.push_back(all_within_range);
   rec.samples += 1;
 }
 

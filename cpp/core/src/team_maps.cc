@@ -102,6 +102,20 @@ void sharing_groups(const std::vector<std::vector<int>>& neighbours, MapSharing 
     for (int i = 0; i < n; ++i) group[static_cast<size_t>(i)] = i;
   };
   thread_local std::vector<std::vector<int>> components;
+  // Every robot's list is every other robot, ascending (a small team in range): one component, everybody. The
+  // check stops at the first list of another length, so it costs O(n) otherwise.
+  auto everybody_linked = [&] {
+    for (int i = 0; i < n; ++i) {
+      const std::vector<int>& list = neighbours[static_cast<size_t>(i)];
+      if (list.size() != static_cast<size_t>(n - 1)) return false;
+      int expected = 0;
+      for (int j : list) {
+        if (expected == i) ++expected;
+        if (j != expected++) return false;
+      }
+    }
+    return true;
+  };
   switch (option) {
     case MapSharing::kNone:
       break;
@@ -110,11 +124,19 @@ void sharing_groups(const std::vector<std::vector<int>>& neighbours, MapSharing 
       break;
     case MapSharing::kGlobal:
       if (n >= 2) {
+        if (everybody_linked()) {
+          add(nullptr);
+          break;
+        }
         connected_components(neighbours, components);
         if (components.size() == 1) add(nullptr);
       }
       break;
     case MapSharing::kComponent:
+      if (n >= 2 && everybody_linked()) {
+        add(nullptr);
+        break;
+      }
       connected_components(neighbours, components);
       for (const auto& component : components) {
         if (component.size() >= 2) add(&component);
