@@ -139,6 +139,29 @@ void check_search_against_brute_force(NearestUncoveredMethod method) {
   }
 }
 
+TEST(GridProperties, WindowBitsAreTheCellsBelowCStar) {
+  // ChunkedValues::window_bits reads up to 32 cells of a row, across a tile edge or not, as one word: bit c is
+  // set exactly when cell (i + c, j) is uncovered.
+  for (unsigned seed : kSeeds) {
+    std::mt19937 rng(seed + 200u);
+    for (int trial = 0; trial < 30; ++trial) {
+      const GridGeometry g = random_grid(rng, trial);
+      const double density = std::vector<double>{0.03, 0.5, 0.97}[static_cast<size_t>(trial % 3)];
+      const CoverageMap map = random_map(rng, g, 1.0, density);
+      const GridValues q = map.values();
+      for (int s = 0; s < 200; ++s) {
+        const int j = uniform_int(rng, 0, g.ny - 1);
+        const int i = uniform_int(rng, 0, g.nx - 1);
+        const int n = uniform_int(rng, 1, std::min(ChunkedValues::kTile, g.nx - i));
+        std::uint32_t want = 0;
+        for (int c = 0; c < n; ++c) want |= static_cast<std::uint32_t>(q(i + c, j) < 1.0) << c;
+        ASSERT_EQ(map.chunks().window_bits(i, j, n), want)
+            << "grid " << g.nx << "x" << g.ny << " cells (" << i << ".." << i + n - 1 << ", " << j << ")";
+      }
+    }
+  }
+}
+
 TEST(GridProperties, DiamondSearchMatchesBruteForceRingScan) {
   check_search_against_brute_force(NearestUncoveredMethod::kDiamond);
 }

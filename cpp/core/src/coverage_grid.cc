@@ -92,6 +92,12 @@ struct FlatValues {
       f(i, n, values, below);
     }
   }
+  // Like ChunkedValues::window_bits (count ≤ 32).
+  std::uint32_t window_bits(int i_lo, int j, int count) const {
+    std::uint32_t below = 0;
+    for_each_run(i_lo, j, count, [&](int i0, int, const double*, std::uint32_t bits) { below |= bits << (i0 - i_lo); });
+    return below;
+  }
 };
 
 // Calls f(c) for every set bit c of `bits`, in increasing order.
@@ -158,9 +164,7 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
       bits = 0;
       const int j = y + dj;
       if (j < 0 || j >= grid.ny || i_first > i_last) return;
-      q.for_each_run(i_first, j, i_last - i_first + 1, [&](int i0, int, const double*, std::uint32_t below) {
-        bits |= below << (i0 - (x - kDirectRings));
-      });
+      bits = q.window_bits(i_first, j, i_last - i_first + 1) << (i_first - (x - kDirectRings));
       const std::uint32_t right = bits >> (kDirectRings + 1);                       // di = 1, 2, …
       const std::uint32_t left = bits & ((std::uint32_t{1} << kDirectRings) - 1u);  // di = −1 at bit 11, …
       const int dy = std::abs(dj);

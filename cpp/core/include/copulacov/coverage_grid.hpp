@@ -569,6 +569,13 @@ class ChunkedValues {
   }
   /// The bits of cells (i, j) .. (i + n − 1, j), within one tile row, as bits 0..n−1.
   std::uint32_t below_bits(int i, int j, int n) const { return bits_of(tile(i, j), i, j, n); }
+  /// The same for any n ≤ kTile cells of the grid's row j, which may lie in two tiles: both tiles' words at once.
+  std::uint32_t window_bits(int i, int j, int n) const {
+    const int offset = i & (kTile - 1);
+    std::uint64_t word = tile(i, j)->below[j & (kTile - 1)];
+    if (offset + n > kTile) word |= std::uint64_t{tile(i + kTile, j)->below[j & (kTile - 1)]} << kTile;
+    return static_cast<std::uint32_t>(word >> offset) & low_bits(n);
+  }
   /// Where cell (i, j) lies within its tile.
   static int tile_offset(int i, int j) { return (i & (kTile - 1)) + ((j & (kTile - 1)) << kTileShift); }
   /// Calls f(i0, n) for the pieces of columns [i_lo, i_lo + count) that lie in one tile column each.
