@@ -3,6 +3,10 @@ peak memory, one fresh process per case (so each peak is that case's own).
 
     .venv/bin/python bench/bench_simulation.py [--repeat N] [--cases a,b,...] [--horizon-scale F]
 
+Each case reports its best run: by default at least 3 runs and as many more as fit in 3 s of runs (at most
+50), so a short case (Section 4 takes about 25 ms) is measured as often as it takes to find a moment when
+the machine's other jobs leave its core alone; --repeat N runs every case exactly N times.
+
 Cases (issue 4): the paper's Section 4 (500 simulated s, no stop at full coverage); 20 robots on 50 m x 50 m;
 100 robots on 100 m x 100 m (1001 x 1001 points, sensing radius 1 m, communication radius 8 m, 20 obstacles);
 500 robots on 300 m x 300 m (1501 x 1501 points). The big scenarios come from bench/make_scenarios.py.
@@ -44,14 +48,19 @@ CASES = {
 }
 
 
-def run_case(name: str, horizon: float, repeat: int) -> dict:
-    """Runs one case in this process; returns its figures."""
+AUTO_MIN_RUNS, AUTO_SECONDS, AUTO_MAX_RUNS = 3, 3.0, 50
+
+
+def run_case(name: str, horizon: float, repeat: int | None) -> dict:
+    """Runs one case in this process `repeat` times (None: AUTO_MIN_RUNS and as many more as fit in
+    AUTO_SECONDS, at most AUTO_MAX_RUNS); returns the figures of the best run."""
     import copulacov
 
     _, path, _ = CASES[name]
     scenario = copulacov.load_scenario(path, {"simulation.stop_at_full_coverage": False})
     best = best_cpu = None
-    for _ in range(max(1, repeat)):
+    runs, spent = 0, 0.0
+    while True:
         start, cpu_start = time.perf_counter(), time.process_time()
         result = copulacov.simulate(scenario, t_max=horizon)
         wall, cpu = time.perf_counter() - start, time.process_time() - cpu_start
@@ -59,8 +68,15 @@ def run_case(name: str, horizon: float, repeat: int) -> dict:
         best_cpu = cpu if best_cpu is None else min(best_cpu, cpu)
         steps = result.summary["steps"]
         del result
+        runs, spent = runs + 1, spent + wall
+        if repeat is not None:
+            if runs >= repeat:
+                break
+        elif runs >= AUTO_MAX_RUNS or (runs >= AUTO_MIN_RUNS and spent >= AUTO_SECONDS):
+            break
     return {
         "case": name,
+        "runs": runs,
         "steps": steps,
         "wall_s": best,
         "sim_per_wall": horizon / best,
@@ -73,13 +89,20 @@ def run_case(name: str, horizon: float, repeat: int) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=3, help="runs per case (the best is reported)")
+    parser.add_argument(
+        "--repeat",
+        type=int,
+        default=None,
+        help="runs per case, the best reported (default: at least 3, more while they fit in 3 s, at most 50)",
+    )
     parser.add_argument("--cases", default=",".join(CASES), help=f"comma-separated, of {', '.join(CASES)}")
     parser.add_argument(
         "--horizon-scale", type=float, default=1.0, help="multiplies every case's simulated time"
     )
     parser.add_argument("--one", help=argparse.SUPPRESS)  # internal: run a single case, print JSON
     args = parser.parse_args()
+    if args.repeat is not None and args.repeat < 1:
+        parser.error(f"--repeat {args.repeat}: must be at least 1")
     if args.one:
         name, horizon = args.one.split(":")
         print(json.dumps(run_case(name, float(horizon), args.repeat)))
@@ -89,22 +112,23 @@ def main() -> None:
     if unknown:
         parser.error(f"--cases: unknown case(s) {', '.join(unknown)}; choose from {', '.join(CASES)}")
     print(
-        f"{'case':42s} {'steps':>6s} {'wall s':>8s} {'sim s/wall s':>13s} {'sim s/CPU s':>12s} "
+        f"{'case':42s} {'runs':>4s} {'steps':>6s} {'wall s':>8s} {'sim s/wall s':>13s} {'sim s/CPU s':>12s} "
         f"{'steps/s':>9s} "
         f"{'us/step':>9s} {'peak MiB':>9s}"
     )
     for name in names:
         label, _, horizon = CASES[name]
         horizon *= args.horizon_scale
+        repeat = [] if args.repeat is None else ["--repeat", str(args.repeat)]
         out = subprocess.run(
-            [sys.executable, __file__, "--one", f"{name}:{horizon}", "--repeat", str(args.repeat)],
+            [sys.executable, __file__, "--one", f"{name}:{horizon}", *repeat],
             check=True,
             capture_output=True,
             text=True,
         )
         r = json.loads(out.stdout.strip().splitlines()[-1])
         print(
-            f"{label:42s} {r['steps']:6d} {r['wall_s']:8.3f} {r['sim_per_wall']:13.0f} "
+            f"{label:42s} {r['runs']:4d} {r['steps']:6d} {r['wall_s']:8.3f} {r['sim_per_wall']:13.0f} "
             f"{r['sim_per_cpu']:12.0f} "
             f"{r['steps_per_s']:9.0f} "
             f"{r['us_per_step']:9.1f} {r['peak_mib']:9.0f}",
