@@ -100,9 +100,15 @@ struct FlatValues {
   }
 };
 
-// Calls f(c) for every set bit c of `bits`, in increasing order.
+// Calls f(c) for every set bit c of `bits`, in increasing order. Bits 0..k−1 (a run wholly uncovered, common
+// while a region is new) are a plain loop.
 template <class F>
 inline void for_each_bit(std::uint32_t bits, F&& f) {
+  if ((bits & (bits + 1)) == 0) {
+    const int k = bits == ~std::uint32_t{0} ? 32 : __builtin_ctz(~bits);
+    for (int c = 0; c < k; ++c) f(c);
+    return;
+  }
   for (; bits != 0; bits &= bits - 1) f(__builtin_ctz(bits));
 }
 
