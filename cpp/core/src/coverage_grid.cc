@@ -550,7 +550,10 @@ void CoverageMap::add_to_uncovered(int i_lo, int j, std::uint32_t uncovered, con
     return true;
   });
   if (out.values == nullptr) return;
-  Int128 penalty_change = 0;
+  // Σ penalty_fixed(old) − penalty_fixed(new): each term is ≥ 0 (a value only grows here, and penalty_fixed
+  // is monotone in it, rounding included), so the sum is unsigned and needs no sign extension.
+  __extension__ using Unsigned128 = unsigned __int128;
+  Unsigned128 removed = 0;
   // penalty_fixed of the old and the new value side by side (the same operations on two lanes).
   using Pair = double __attribute__((vector_size(16)));
   const Pair c_star = {c_star_, c_star_};
@@ -565,13 +568,13 @@ void CoverageMap::add_to_uncovered(int i_lo, int j, std::uint32_t uncovered, con
     Pair r = (c_star - both) * inverse;
     r = zero < r ? r : zero;
     const Pair fixed = r * r * r * unit;
-    penalty_change += static_cast<std::int64_t>(fixed[1]) - static_cast<std::int64_t>(fixed[0]);
+    removed += static_cast<std::uint64_t>(static_cast<std::int64_t>(fixed[0]) - static_cast<std::int64_t>(fixed[1]));
     if (!(value < c_star_)) {
       out.set_below(c, false);
       blocks_.add(grid_.index(i_lo + c, j), -1);
     }
   });
-  penalty_sum_ += penalty_change;
+  penalty_sum_ -= static_cast<Int128>(removed);
 }
 
 double CoverageMap::error() const {
