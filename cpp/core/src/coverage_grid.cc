@@ -489,23 +489,7 @@ CoverageArithmetic::CoverageArithmetic(double c_star) : c_star_(c_star) {
 
 void CoverageArithmetic::add_increments(const GridGeometry::DiskRow& r, int i0, int n, double r2, double scale,
                                         double* sums) const {
-  const Pair two_r2 = {r2, r2};
-  const Pair dy2 = {r.dy2, r.dy2};
-  const Pair two_scale = {scale, scale};
-  const Pair cap = {cap_, cap_};
-  const Pair magic = {magic_, magic_};
-  const double* dx2 = r.dx2_of + (i0 - r.column0);
-  int c = 0;
-  for (; c + 2 <= n; c += 2) {  // increment() and add() two cells at a time
-    Pair d;
-    std::memcpy(&d, dx2 + c, sizeof d);
-    Pair sum;
-    std::memcpy(&sum, sums + c, sizeof sum);
-    sum += increments_of(d + dy2, two_r2, two_scale, cap, magic);
-    sum = cap < sum ? cap : sum;
-    std::memcpy(sums + c, &sum, sizeof sum);
-  }
-  for (; c < n; ++c) sums[c] = add(sums[c], increment(r2, scale, dx2[c] + r.dy2));
+  add_row<false, false, true>(r, i0, n, r2, scale, nullptr, sums);
 }
 
 ChunkedValues::ChunkedValues(int nx, int ny, double fill, double threshold)

@@ -424,6 +424,13 @@ class CoverageArithmetic {
 
  private:
   using Pair = double __attribute__((vector_size(16)));
+  // The one row kernel behind increments_adding, increments_added, add_unsaturated and add_increments: the
+  // increments of the cells (i0 + c, r.j) added to sums[c], two cells at a time, and, as asked, stored into
+  // increments[c] (kStore), saturated at cap (kSaturate) and counted as they reach C* (kCount; the count is
+  // returned, else 0).
+  template <bool kStore, bool kCount, bool kSaturate>
+  int add_row(const GridGeometry::DiskRow& r, int i0, int n, double r2, double scale, double* increments,
+              double* sums) const;
   // increment() of two cells at once, d2 their squared distances (`r2`, `scale`, `cap`, `magic` broadcast):
   // the same operations on two lanes, so the same numbers.
   static Pair increments_of(Pair d2, Pair r2, Pair scale, Pair cap, Pair magic) {
@@ -439,10 +446,10 @@ class CoverageArithmetic {
   double magic_;  // 1.5·2⁵²·q
 };
 
-inline __attribute__((always_inline)) int CoverageArithmetic::increments_adding(const GridGeometry::DiskRow& r, int i0,
-                                                                                int n, double r2, double scale,
-                                                                                double* increments,
-                                                                                double* sums) const {
+template <bool kStore, bool kCount, bool kSaturate>
+inline __attribute__((always_inline)) int CoverageArithmetic::add_row(const GridGeometry::DiskRow& r, int i0, int n,
+                                                                      double r2, double scale, double* increments,
+                                                                      double* sums) const {
   using Mask = std::int64_t __attribute__((vector_size(16)));
   const Pair two_r2 = {r2, r2};
   const Pair dy2 = {r.dy2, r.dy2};
@@ -458,70 +465,46 @@ inline __attribute__((always_inline)) int CoverageArithmetic::increments_adding(
     Pair d;
     std::memcpy(&d, dx2 + c, sizeof d);
     const Pair v = increments_of(d + dy2, two_r2, two_scale, cap, magic);
-    std::memcpy(increments + c, &v, sizeof v);
+    if constexpr (kStore) std::memcpy(increments + c, &v, sizeof v);
     Pair old;
     std::memcpy(&old, sums + c, sizeof old);
-    const Pair sum = old + v;
+    Pair sum = old + v;
+    if constexpr (kSaturate) sum = cap < sum ? cap : sum;  // std::min(sum, cap)
     std::memcpy(sums + c, &sum, sizeof sum);
-    below_before += old < threshold;
-    below_after += sum < threshold;
+    if constexpr (kCount) {
+      below_before += old < threshold;
+      below_after += sum < threshold;
+    }
   }
   int count = static_cast<int>((below_after[0] + below_after[1]) - (below_before[0] + below_before[1]));
   for (; c < n; ++c) {
-    increments[c] = increment(r2, scale, dx2[c] + r.dy2);
+    const double v = increment(r2, scale, dx2[c] + r.dy2);
+    if constexpr (kStore) increments[c] = v;
     const bool was_below = sums[c] < c_star_;
-    sums[c] += increments[c];
-    count += was_below && !(sums[c] < c_star_);
+    sums[c] = kSaturate ? add(sums[c], v) : sums[c] + v;
+    if constexpr (kCount) count += was_below && !(sums[c] < c_star_);
   }
   return count;
+}
+
+inline __attribute__((always_inline)) int CoverageArithmetic::increments_adding(const GridGeometry::DiskRow& r, int i0,
+                                                                                int n, double r2, double scale,
+                                                                                double* increments,
+                                                                                double* sums) const {
+  return add_row<true, true, false>(r, i0, n, r2, scale, increments, sums);
 }
 
 inline __attribute__((always_inline)) void CoverageArithmetic::increments_added(const GridGeometry::DiskRow& r, int i0,
                                                                                 int n, double r2, double scale,
                                                                                 double* increments,
                                                                                 double* sums) const {
-  const Pair two_r2 = {r2, r2};
-  const Pair dy2 = {r.dy2, r.dy2};
-  const Pair two_scale = {scale, scale};
-  const Pair cap = {cap_, cap_};
-  const Pair magic = {magic_, magic_};
-  const double* dx2 = r.dx2_of + (i0 - r.column0);
-  int c = 0;
-  for (; c + 2 <= n; c += 2) {
-    Pair d;
-    std::memcpy(&d, dx2 + c, sizeof d);
-    const Pair v = increments_of(d + dy2, two_r2, two_scale, cap, magic);
-    std::memcpy(increments + c, &v, sizeof v);
-    Pair sum;
-    std::memcpy(&sum, sums + c, sizeof sum);
-    sum += v;
-    std::memcpy(sums + c, &sum, sizeof sum);
-  }
-  for (; c < n; ++c) {
-    increments[c] = increment(r2, scale, dx2[c] + r.dy2);
-    sums[c] += increments[c];
-  }
+  add_row<true, false, false>(r, i0, n, r2, scale, increments, sums);
 }
 
 inline __attribute__((always_inline)) void CoverageArithmetic::add_unsaturated(const GridGeometry::DiskRow& r, int i0,
                                                                                int n, double r2, double scale,
                                                                                double* sums) const {
-  const Pair two_r2 = {r2, r2};
-  const Pair dy2 = {r.dy2, r.dy2};
-  const Pair two_scale = {scale, scale};
-  const Pair cap = {cap_, cap_};
-  const Pair magic = {magic_, magic_};
-  const double* dx2 = r.dx2_of + (i0 - r.column0);
-  int c = 0;
-  for (; c + 2 <= n; c += 2) {
-    Pair d;
-    std::memcpy(&d, dx2 + c, sizeof d);
-    Pair sum;
-    std::memcpy(&sum, sums + c, sizeof sum);
-    sum += increments_of(d + dy2, two_r2, two_scale, cap, magic);
-    std::memcpy(sums + c, &sum, sizeof sum);
-  }
-  for (; c < n; ++c) sums[c] += increment(r2, scale, dx2[c] + r.dy2);
+  add_row<false, false, false>(r, i0, n, r2, scale, nullptr, sums);
 }
 
 /// Q values of an nx × ny grid in copy-on-write square tiles of 32 × 32 cells: copying a map copies tile
