@@ -326,36 +326,34 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
       const double r2 = sensor.radius_m * sensor.radius_m;
       const double scale = CoverageArithmetic::increment_scale(sensor, pending_dt_s_);
       const GridGeometry::Disk* disk = pending_disks_ != nullptr ? &(*pending_disks_)[static_cast<size_t>(k)] : nullptr;
-      if (v.map.uncovered_cells() == 0 && union_uncovered_ == 0) {
-        // Nothing left to cover in k's view or in the union (the paper run's last 150 s): the union still sums
-        // the increments, since it is reported unsaturated, but nothing is counted and the view is not visited.
+      // Per run, the increments go to the union, counted as union cells reach C* unless everyone is in one
+      // group, and then to the view's uncovered cells. Once k's view and the union hold no uncovered cell (the
+      // paper run's last 150 s) the union alone gains them: it is reported unsaturated, so it still sums, but
+      // nothing is counted and the view is not visited.
+      auto sense_disk = [&](auto counted, auto to_view) {
         grid_.for_each_row_in_disk(
             disk, pending_[static_cast<size_t>(k)], sensor.radius_m, [&](const GridGeometry::DiskRow& r) {
               union_.for_each_run(r.i_lo, r.j, r.i_hi - r.i_lo + 1, [&](int i, int cells, double* row) {
-                arithmetic_.add_unsaturated(r, i, cells, r2, scale, row);
-              });
-            });
-        v.versions[static_cast<size_t>(k)] += 1;
-        continue;
-      }
-      auto sense_disk = [&](auto counted) {
-        grid_.for_each_row_in_disk(
-            disk, pending_[static_cast<size_t>(k)], sensor.radius_m, [&](const GridGeometry::DiskRow& r) {
-              union_.for_each_run(r.i_lo, r.j, r.i_hi - r.i_lo + 1, [&](int i, int cells, double* row) {
-                double increments[ChunkedValues::kTile];
-                if constexpr (decltype(counted)::value) {
-                  union_uncovered_ -= arithmetic_.increments_adding(r, i, cells, r2, scale, increments, row);
+                if constexpr (!decltype(to_view)::value) {
+                  arithmetic_.add_unsaturated(r, i, cells, r2, scale, row);
                 } else {
-                  arithmetic_.increments_added(r, i, cells, r2, scale, increments, row);
+                  double increments[ChunkedValues::kTile];
+                  if constexpr (decltype(counted)::value) {
+                    union_uncovered_ -= arithmetic_.increments_adding(r, i, cells, r2, scale, increments, row);
+                  } else {
+                    arithmetic_.increments_added(r, i, cells, r2, scale, increments, row);
+                  }
+                  v.map.add_tile_run(i, r.j, cells, increments, cap);
                 }
-                v.map.add_tile_run(i, r.j, cells, increments, cap);
               });
             });
       };
-      if (everyone) {
-        sense_disk(std::false_type{});
+      if (v.map.uncovered_cells() == 0 && union_uncovered_ == 0) {
+        sense_disk(std::false_type{}, std::false_type{});
+      } else if (everyone) {
+        sense_disk(std::false_type{}, std::true_type{});
       } else {
-        sense_disk(std::true_type{});
+        sense_disk(std::true_type{}, std::true_type{});
       }
       v.versions[static_cast<size_t>(k)] += 1;
     }
