@@ -8,7 +8,8 @@ add_library(copulacov_core
   src/safety.cc
   src/team_maps.cc
   src/simulator.cc
-  src/robot_agent.cc)
+  src/robot_agent.cc
+  src/uncertainty.cc)
 add_library(copulacov::core ALIAS copulacov_core)
 target_include_directories(copulacov_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)

@@ -2,7 +2,7 @@
 find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
 find_package(pybind11 CONFIG REQUIRED)
 pybind11_add_module(copulacov_core_ext MODULE
-  module.cc copula.cc objectives.cc grid.cc scenario.cc simulation.cc)
+  module.cc copula.cc objectives.cc grid.cc scenario.cc simulation.cc uncertainty.cc)
 set_target_properties(copulacov_core_ext PROPERTIES OUTPUT_NAME _core)
 target_link_libraries(copulacov_core_ext PRIVATE copulacov::core copulacov::scenario copulacov_warnings)
 if(SKBUILD)

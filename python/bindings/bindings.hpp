@@ -10,5 +10,6 @@ void bind_objectives(pybind11::module_& m);
 void bind_grid(pybind11::module_& m);
 void bind_scenario(pybind11::module_& m);
 void bind_simulation(pybind11::module_& m);
+void bind_uncertainty(pybind11::module_& m);
 
 }  // namespace copulacov::python

@@ -13,4 +13,5 @@ PYBIND11_MODULE(_core, m) {
   copulacov::python::bind_grid(m);
   copulacov::python::bind_scenario(m);
   copulacov::python::bind_simulation(m);
+  copulacov::python::bind_uncertainty(m);
 }

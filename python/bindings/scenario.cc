@@ -60,6 +60,25 @@ void bind_scenario(py::module_& m) {
       .def_readonly("c_star", &DomainConfig::c_star)
       .def_readonly("d_max_m", &DomainConfig::d_max_m)
       .def_readonly("centroid_m", &DomainConfig::centroid_m);
+  py::class_<UncertaintyConfig>(m, "UncertaintyConfig",
+                                "The testbed's uncertainty, [uncertainty] (read-only; docs/uncertainty.md).")
+      .def_readonly("seed", &UncertaintyConfig::seed)
+      .def_readonly("mocap_rate_hz", &UncertaintyConfig::mocap_rate_hz)
+      .def_readonly("position_noise_m", &UncertaintyConfig::position_noise_m)
+      .def_readonly("heading_noise_rad", &UncertaintyConfig::heading_noise_rad)
+      .def_readonly("dropout_probability", &UncertaintyConfig::dropout_probability)
+      .def_readonly("estimate_timeout_s", &UncertaintyConfig::estimate_timeout_s)
+      .def_readonly("latency_frames", &UncertaintyConfig::latency_frames)
+      .def_readonly("speed_scale_noise", &UncertaintyConfig::speed_scale_noise)
+      .def_readonly("speed_noise_mps", &UncertaintyConfig::speed_noise_mps)
+      .def_readonly("turn_scale_noise", &UncertaintyConfig::turn_scale_noise)
+      .def_readonly("turn_noise_radps", &UncertaintyConfig::turn_noise_radps)
+      .def_readonly("speed_limit_mps", &UncertaintyConfig::speed_limit_mps)
+      .def_readonly("turn_limit_radps", &UncertaintyConfig::turn_limit_radps)
+      .def("frames_per_step", &UncertaintyConfig::frames_per_step, py::arg("dt_s"),
+           "Motion-capture frames per control step.")
+      .def("active", &UncertaintyConfig::active, py::arg("dt_s"),
+           "Whether anything differs from the ideal loop (then the run has a separate true world).");
   py::class_<Scenario>(m, "Scenario", "A validated scenario; make one with copulacov.load_scenario.")
       .def_readonly("name", &Scenario::name)
       .def_readonly("description", &Scenario::description)
@@ -67,6 +86,7 @@ void bind_scenario(py::module_& m) {
       .def_readonly("domain", &Scenario::domain)
       .def_readonly("robots", &Scenario::robots)
       .def_readonly("obstacles", &Scenario::obstacles)
+      .def_readonly("uncertainty", &Scenario::uncertainty)
       .def_property_readonly("dt_s", [](const Scenario& s) { return s.simulation.dt_s; })
       .def_property_readonly("t_max_s", [](const Scenario& s) { return s.simulation.t_max_s; })
       .def_property_readonly("stop_at_full_coverage", [](const Scenario& s) { return s.simulation.stop_at_full_coverage; })

@@ -43,6 +43,13 @@ py::dict record_arrays(SimulationRecord& rec) {
   d["nearest_uncovered"] = to_array(std::move(rec.nearest_uncovered), {s, n, 2});
   d["coverage_error"] = to_array(std::move(rec.coverage_error), {s, n});
   d["covered_fraction"] = to_array(std::move(rec.covered_fraction), {s});
+  d["sensed_covered_fraction"] = to_array(std::move(rec.sensed_covered_fraction), {s});
+  if (!rec.acting.empty()) {  // only under the testbed's uncertainty
+    d["measured_poses"] = to_array(std::move(rec.measured_poses), {s, n, 3});
+    py::array_t<bool> acting({s, n});
+    for (py::ssize_t i = 0; i < s * n; ++i) acting.mutable_data()[i] = rec.acting[static_cast<size_t>(i)] != 0;
+    d["acting"] = acting;
+  }
   d["robot_distances"] = to_array(std::move(rec.robot_distances), {s, pairs});
   d["nearest_robot_distance"] = to_array(std::move(rec.nearest_robot_distance), {s, n});
   d["obstacle_distances"] = to_array(std::move(rec.obstacle_distances), {s, n, k});
@@ -104,6 +111,7 @@ py::dict record_metrics(const SimulationRecord& rec) {
   m["connected_fraction"] = rec.connected_fraction;
   m["collisions"] = rec.collisions;
   m["safety_interventions"] = rec.safety_interventions;
+  m["stale_estimate_steps"] = rec.stale_estimate_steps;
   py::dict inactive;
   const char* names[kNumObjectiveKinds] = {"avoidance", "proximity", "coverage", "global_coverage"};
   for (int k = 0; k < kNumObjectiveKinds; ++k) {

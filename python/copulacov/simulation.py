@@ -15,7 +15,7 @@ import numpy as np
 
 from copulacov._core import Scenario, UtilityCopula, simulate_record
 
-__all__ = ["Result", "simulate", "scenario_arrays", "copula_summary"]
+__all__ = ["Result", "simulate", "scenario_arrays", "copula_summary", "uncertainty_summary"]
 
 
 def scenario_arrays(scenario: Scenario) -> dict[str, np.ndarray]:
@@ -58,6 +58,32 @@ def copula_summary(scenario: Scenario) -> list[dict[str, Any]]:
                 "l": [float(x) for x in c.l],
             }
         )
+    return out
+
+
+UNCERTAINTY_KEYS = (
+    "seed",
+    "mocap_rate_hz",
+    "position_noise_m",
+    "heading_noise_rad",
+    "dropout_probability",
+    "estimate_timeout_s",
+    "latency_frames",
+    "speed_scale_noise",
+    "speed_noise_mps",
+    "turn_scale_noise",
+    "turn_noise_radps",
+    "speed_limit_mps",
+    "turn_limit_radps",
+)
+
+
+def uncertainty_summary(scenario: Scenario) -> dict[str, Any]:
+    """The scenario's [uncertainty] as it ran (docs/uncertainty.md), and whether any of it was active."""
+    u = scenario.uncertainty
+    out: dict[str, Any] = {key: getattr(u, key) for key in UNCERTAINTY_KEYS}
+    out["frames_per_step"] = u.frames_per_step(scenario.dt_s)
+    out["active"] = u.active(scenario.dt_s)
     return out
 
 
@@ -153,6 +179,7 @@ def simulate(scenario: Scenario, t_max: float | None = None) -> Result:
             "safety": scenario.safety,
             "safety_margin_m": scenario.safety_margin_m,
         },
+        "uncertainty": uncertainty_summary(scenario),
         "robots": copula_summary(scenario),
     }
     return Result(scenario, arrays, summary)

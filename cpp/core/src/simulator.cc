@@ -49,8 +49,9 @@ void RunRecorder::reserve(std::int64_t samples) {
   const auto k = static_cast<std::size_t>(record_.obstacles);
   const std::size_t pairs = scenario_.simulation.record_pair_distances && n >= 2 ? n * (n - 1) / 2 : 0;
   // Doubles (and bytes) per sample of every array sample() appends to.
-  const std::size_t doubles = 1 + n * (3 + 2 + kNumObjectiveKinds + 1 + 2 + 1 + 1 + k) + 1 + pairs;
-  const std::size_t bytes = 8 * doubles + 2 + n;
+  const bool belief = scenario_.uncertainty.active(scenario_.simulation.dt_s);
+  const std::size_t doubles = 1 + n * (3 + 2 + kNumObjectiveKinds + 1 + 2 + 1 + 1 + k) + 2 + pairs + (belief ? 3 * n : 0);
+  const std::size_t bytes = 8 * doubles + 2 + n + (belief ? n : 0);
   constexpr std::size_t kLimit = std::size_t{64} << 20;
   const auto s =
       static_cast<std::size_t>(std::clamp<std::int64_t>(samples, 0, static_cast<std::int64_t>(kLimit / bytes)));
@@ -63,6 +64,11 @@ void RunRecorder::reserve(std::int64_t samples) {
   rec.nearest_uncovered.reserve(s * n * 2);
   rec.coverage_error.reserve(s * n);
   rec.covered_fraction.reserve(s);
+  rec.sensed_covered_fraction.reserve(s);
+  if (belief) {
+    rec.measured_poses.reserve(s * n * 3);
+    rec.acting.reserve(s * n);
+  }
   rec.robot_distances.reserve(s * pairs);
   rec.nearest_robot_distance.reserve(s * n);
   rec.obstacle_distances.reserve(s * n * k);
@@ -161,7 +167,8 @@ void RunRecorder::step(double t, const std::vector<Pose>& before, const std::vec
 }
 
 void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::vector<ControlOutput>& outputs,
-                         double covered_fraction, const std::vector<std::vector<int>>* links_now) {
+                         double covered_fraction, const std::vector<std::vector<int>>* links_now,
+                         const Belief* belief) {
   if (!started_) {
     check(t, poses, poses);  // the initial state
     started_ = true;
@@ -196,6 +203,16 @@ void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::ve
     rec.safety_intervened.push_back(o.safety_intervened);
   }
   rec.covered_fraction.push_back(covered_fraction);
+  rec.sensed_covered_fraction.push_back(belief ? belief->sensed_covered_fraction : covered_fraction);
+  if (belief && belief->measured_poses && belief->acting) {
+    for (size_t i = 0; i < n; ++i) {
+      const Pose& p = (*belief->measured_poses)[i];
+      rec.measured_poses.push_back(p.position_m.x());
+      rec.measured_poses.push_back(p.position_m.y());
+      rec.measured_poses.push_back(p.heading_rad);
+      rec.acting.push_back((*belief->acting)[i]);
+    }
+  }
   if (scenario_.simulation.record_pair_distances) {
     for (size_t i = 0; i < n; ++i) {
       for (size_t j = i + 1; j < n; ++j) rec.robot_distances.push_back((positions[i] - positions[j]).norm());
@@ -277,6 +294,9 @@ SimulationRecord RunRecorder::finish(double coverage_time_s, std::int64_t steps,
   const size_t applied = rec.samples > 0 ? static_cast<size_t>(rec.samples - 1) * static_cast<size_t>(rec.robots) : 0;
   rec.safety_interventions = std::count(rec.safety_intervened.begin(),
                                         rec.safety_intervened.begin() + static_cast<std::ptrdiff_t>(applied), 1);
+  if (!rec.acting.empty()) {
+    rec.stale_estimate_steps = std::count(rec.acting.begin(), rec.acting.begin() + static_cast<std::ptrdiff_t>(applied), 0);
+  }
   rec.min_robot_distance_m = min_robot_distance_m_;
   rec.min_obstacle_distance_m = min_obstacle_distance_m_;
   rec.simulated_s = simulated_s;
@@ -296,8 +316,14 @@ Simulator::Simulator(const Scenario& scenario)
     controllers_.emplace_back(robot, scenario_.domain, scenario_.controller);
     poses_.push_back({robot.position_m, wrap_to_two_pi(robot.heading_rad)});
   }
+  if (scenario_.uncertainty.active(scenario_.simulation.dt_s)) {
+    testbed_ = std::make_unique<Testbed>(scenario_);
+    estimates_ = std::make_unique<PoseEstimates>(testbed_->measure());
+    acting_.assign(n, 1);
+    estimate_timeout_frames_ = estimate_timeout_frames(scenario_);
+  }
   positions_.resize(n);
-  for (size_t i = 0; i < n; ++i) positions_[i] = poses_[i].position_m;
+  for (size_t i = 0; i < n; ++i) positions_[i] = believed_poses()[i].position_m;
   common_link_radius_m_ = common_link_radius(scenario_);
   evaluate_controls(nullptr);
 }
@@ -308,15 +334,67 @@ void Simulator::evaluate_controls(const std::vector<std::vector<int>>* links) {
   make_team_state(scenario_, positions_, team_);
   // The link lists of these positions answer the proximity queries (23) when every robot has one R̂.
   if (links != nullptr && common_link_radius_m_ > 0.0) team_.set_links(links, common_link_radius_m_);
+  const std::vector<Pose>& believed = believed_poses();
   for (size_t i = 0; i < poses_.size(); ++i) {
     scenario_.domain.grid.make_disk(positions_[i], scenario_.robots[i].sensing_radius_m, disks_[i]);
-    outputs_[i] = controllers_[i].compute(static_cast<int>(i), poses_[i], team_, scenario_.obstacles,
+    outputs_[i] = controllers_[i].compute(static_cast<int>(i), believed[i], team_, scenario_.obstacles,
                                           maps_.robot_map(static_cast<int>(i)), &disks_[i]);
-    safety_.apply(static_cast<int>(i), poses_[i], positions_, &outputs_[i], &team_.index());  // what step() applies
+    safety_.apply(static_cast<int>(i), believed[i], positions_, &outputs_[i], &team_.index());  // what step() applies
+  }
+  if (estimates_) {
+    // A robot whose own estimate is stale stops (docs/uncertainty.md), as a robot node does.
+    for (size_t i = 0; i < poses_.size(); ++i) {
+      acting_[i] = estimates_->fresh(static_cast<int>(i), estimate_timeout_frames_);
+      if (!acting_[i]) {
+        outputs_[i].u1_mps = 0.0;
+        outputs_[i].u2_radps = 0.0;
+        outputs_[i].safety_intervened = false;
+      }
+    }
   }
 }
 
+void Simulator::step_testbed() {
+  // [R8] with the testbed in between: controls (evaluated at the estimates of frame k·m) are handed to the
+  // drives; each robot senses at its estimate (a stale one senses nothing); the world runs m frames, truly
+  // sensing and moving, and motion capture measures each; maps are shared over the links of the estimates.
+  const double dt = scenario_.simulation.dt_s;
+  const double h = testbed_->frame_period_s();
+  maps_.sense(positions_, dt, &disks_, &acting_);
+  for (size_t i = 0; i < poses_.size(); ++i) {
+    testbed_->command(static_cast<int>(i), outputs_[i].u1_mps, outputs_[i].u2_radps);
+  }
+  for (int f = 0; f < testbed_->frames_per_step(); ++f) {
+    before_ = testbed_->true_poses();
+    testbed_->advance();
+    recorder_.step(time_s() + f * h, before_, testbed_->true_poses());
+    estimates_->update(testbed_->measure());
+  }
+  ++steps_;
+  poses_ = testbed_->true_poses();
+  for (size_t i = 0; i < poses_.size(); ++i) positions_[i] = estimates_->poses()[i].position_m;
+  recorder_.links(positions_, links_);
+  sharing_groups(links_, scenario_.simulation.map_sharing, groups_);
+  maps_.share(groups_);
+  if (coverage_time_s_ < 0.0 && fully_covered()) coverage_time_s_ = time_s();
+  evaluate_controls(&links_);
+}
+
+void Simulator::sample() {
+  if (!testbed_) {
+    recorder_.sample(time_s(), poses_, outputs_, covered_fraction(), &links_);
+    return;
+  }
+  // The metrics of the true poses (their own links); the robots' beliefs beside them.
+  const RunRecorder::Belief belief{&estimates_->poses(), &acting_, sensed_covered_fraction()};
+  recorder_.sample(time_s(), poses_, outputs_, covered_fraction(), nullptr, &belief);
+}
+
 void Simulator::step() {
+  if (testbed_) {
+    step_testbed();
+    return;
+  }
   const double dt = scenario_.simulation.dt_s;
   // [R8]: controls (already evaluated at t), coverage with positions at t, motion, sharing at t + dt.
   maps_.sense(positions_, dt, &disks_);
@@ -339,16 +417,17 @@ SimulationRecord Simulator::run(double t_max_s) {
   const auto max_steps = static_cast<std::int64_t>(std::floor(t_max_s / dt + 1e-9));
   recorder_.reserve(std::max<std::int64_t>(0, max_steps - steps_) + 1);
   links_ = recorder_.links(positions_);
-  recorder_.sample(time_s(), poses_, outputs_, covered_fraction(), &links_);
+  sample();
   while (steps_ < max_steps && !(scenario_.simulation.stop_at_full_coverage && fully_covered())) {
     step();
-    recorder_.sample(time_s(), poses_, outputs_, covered_fraction(), &links_);
+    sample();
   }
   std::vector<GridValues> final_maps;
   if (scenario_.simulation.record_robot_maps) {
     for (size_t i = 0; i < poses_.size(); ++i) final_maps.push_back(maps_.robot_map(static_cast<int>(i)).values());
   }
-  return recorder_.finish(coverage_time_s_, steps_, time_s(), std::move(final_maps), maps_.union_values());
+  return recorder_.finish(coverage_time_s_, steps_, time_s(), std::move(final_maps),
+                          testbed_ ? testbed_->truth().union_values() : maps_.union_values());
 }
 
 SimulationRecord simulate(const Scenario& scenario, double t_max_s) { return Simulator(scenario).run(t_max_s); }
@@ -384,6 +463,65 @@ SimulationRecord evaluate_run(const Scenario& scenario, const std::vector<std::v
     if (coverage_time < 0.0 && world.union_uncovered_cells() == 0) coverage_time = static_cast<double>(s + 1) * dt;
   }
   return recorder.finish(coverage_time, steps, static_cast<double>(steps) * dt, {}, world.union_values());
+}
+
+SimulationRecord evaluate_run(const Scenario& scenario, const RunSamples& samples) {
+  const double dt = scenario.simulation.dt_s;
+  if (!scenario.uncertainty.active(dt)) return evaluate_run(scenario, samples.true_poses, samples.outputs);
+  const size_t n = scenario.robots.size();
+  const int m = Testbed(scenario).frames_per_step();  // checks dt against the frame rate
+  const size_t count = samples.outputs.size();
+  if (count == 0 || samples.true_poses.size() != (count - 1) * static_cast<size_t>(m) + 1 ||
+      samples.measured_poses.size() != count || samples.acting.size() != count) {
+    throw InputError("evaluate_run: need (S - 1)·" + std::to_string(m) + " + 1 true frames and S outputs, " +
+                     "estimates and acting flags, S >= 1");
+  }
+  auto check_robots = [&](size_t size, const char* what, size_t k) {
+    if (size != n) {
+      throw InputError(std::string("evaluate_run: ") + what + " " + std::to_string(k) + " does not have " +
+                       std::to_string(n) + " robots");
+    }
+  };
+  for (size_t f = 0; f < samples.true_poses.size(); ++f) check_robots(samples.true_poses[f].size(), "frame", f);
+  for (size_t s = 0; s < count; ++s) {
+    check_robots(samples.outputs[s].size(), "sample", s);
+    check_robots(samples.measured_poses[s].size(), "sample", s);
+    check_robots(samples.acting[s].size(), "sample", s);
+  }
+  const double h = dt / m;
+  RunRecorder recorder(scenario);
+  std::vector<std::vector<int>> everybody(1);
+  for (size_t i = 0; i < n; ++i) everybody[0].push_back(static_cast<int>(i));
+  TeamMaps truth(scenario.domain.grid, scenario.domain.c_star, sensor_models(scenario));
+  TeamMaps sensed(scenario.domain.grid, scenario.domain.c_star, sensor_models(scenario));  // the union only
+  auto share = [](const TeamMaps& maps) {
+    return 1.0 - static_cast<double>(maps.union_uncovered_cells()) / maps.grid().cells();
+  };
+  auto positions_of = [](const std::vector<Pose>& poses) {
+    std::vector<Vector2d> p;
+    for (const Pose& pose : poses) p.push_back(pose.position_m);
+    return p;
+  };
+  double coverage_time = -1.0;
+  const auto steps = static_cast<std::int64_t>(count) - 1;
+  for (std::int64_t s = 0; s <= steps; ++s) {
+    const auto k = static_cast<size_t>(s);
+    const double t = static_cast<double>(s) * dt;
+    const RunRecorder::Belief belief{&samples.measured_poses[k], &samples.acting[k], share(sensed)};
+    recorder.sample(t, samples.true_poses[k * static_cast<size_t>(m)], samples.outputs[k], share(truth), nullptr,
+                    &belief);
+    if (s == steps) break;
+    sensed.sense(positions_of(samples.measured_poses[k]), dt, nullptr, &samples.acting[k]);
+    sensed.share(everybody);
+    for (int f = 0; f < m; ++f) {
+      const size_t frame = k * static_cast<size_t>(m) + static_cast<size_t>(f);
+      truth.sense(positions_of(samples.true_poses[frame]), h);
+      truth.share(everybody);
+      recorder.step(t + f * h, samples.true_poses[frame], samples.true_poses[frame + 1]);
+    }
+    if (coverage_time < 0.0 && truth.union_uncovered_cells() == 0) coverage_time = static_cast<double>(s + 1) * dt;
+  }
+  return recorder.finish(coverage_time, steps, static_cast<double>(steps) * dt, {}, truth.union_values());
 }
 
 }  // namespace copulacov

@@ -203,12 +203,19 @@ std::size_t TeamMaps::map_bytes() const {
 }
 
 void TeamMaps::sense(const std::vector<Vector2d>& positions, double dt_s,
-                     const std::vector<GridGeometry::Disk>* disks) {
+                     const std::vector<GridGeometry::Disk>* disks, const std::vector<std::uint8_t>* sensing) {
   if (!pending_.empty()) share({});
   pending_ = positions;
   pending_disks_ = disks != nullptr && disks->size() == positions.size() ? disks : nullptr;
-  pending_dt_s_ = dt_s;
-  for (int k = 0; k < robots(); ++k) sensed_[static_cast<size_t>(k)].push_back({positions[static_cast<size_t>(k)], dt_s});
+  pending_dt_s_.assign(positions.size(), dt_s);
+  if (sensing != nullptr) {
+    for (size_t k = 0; k < pending_dt_s_.size() && k < sensing->size(); ++k) {
+      if (!(*sensing)[k]) pending_dt_s_[k] = 0.0;
+    }
+  }
+  for (int k = 0; k < robots(); ++k) {
+    sensed_[static_cast<size_t>(k)].push_back({positions[static_cast<size_t>(k)], pending_dt_s_[static_cast<size_t>(k)]});
+  }
   ++steps_;
 }
 
@@ -324,7 +331,7 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
       View& v = *views_[static_cast<size_t>(k)];
       const SensorModel& sensor = sensors_[static_cast<size_t>(k)];
       const double r2 = sensor.radius_m * sensor.radius_m;
-      const double scale = CoverageArithmetic::increment_scale(sensor, pending_dt_s_);
+      const double scale = CoverageArithmetic::increment_scale(sensor, pending_dt_s_[static_cast<size_t>(k)]);
       const GridGeometry::Disk* disk = pending_disks_ != nullptr ? &(*pending_disks_)[static_cast<size_t>(k)] : nullptr;
       // Per run, the increments go to the union, counted as union cells reach C* unless everyone is in one
       // group, and then to the view's uncovered cells. Once k's view and the union hold no uncovered cell (the

@@ -17,6 +17,7 @@
 #include "copulacov/controller.hpp"
 #include "copulacov/errors.hpp"
 #include "copulacov/objectives.hpp"
+#include "copulacov/uncertainty.hpp"
 
 namespace copulacov {
 namespace {
@@ -475,6 +476,62 @@ double physical_memory_bytes() {
   return pages > 0 && page > 0 ? static_cast<double>(pages) * static_cast<double>(page) : 0.0;
 }
 
+// [uncertainty] (docs/uncertainty.md): everything off unless set.
+UncertaintyConfig read_uncertainty(const Context& ctx, const toml::table& root, double dt_s) {
+  TableReader r(ctx, subtable(ctx, root, "uncertainty"), "uncertainty");
+  UncertaintyConfig u;
+  // A profile fills every key first; the keys given override it, then noise_scale scales its spreads.
+  std::vector<std::pair<std::string, std::string>> names;
+  for (const UncertaintyProfile& p : uncertainty_profiles()) names.emplace_back(p.name, p.name);
+  const std::string profile = r.choice<std::string>("profile", names, "");
+  for (const UncertaintyProfile& p : uncertainty_profiles()) {
+    if (p.name == profile) u = p.config;
+  }
+  {
+    const auto [node, path] = r.find("seed");
+    if (node) {
+      if (!node->is_integer() || *node->value<std::int64_t>() < 0) {
+        ctx.fail(path, node, "expected an integer >= 0");
+      }
+      u.seed = static_cast<std::uint64_t>(*node->value<std::int64_t>());
+    }
+  }
+  // Beyond these a model stops meaning anything (a 10 m noise on a lab, a drive limit of 1e300).
+  const Bounds spread{0.0, 10.0, false, false};
+  const Bounds limit{0.0, 1e6, true, false};
+  u.mocap_rate_hz = r.number("mocap_rate_hz", Bounds{0.0, 1e6, false, false}, u.mocap_rate_hz);
+  if (u.mocap_rate_hz > 0.0) {
+    const double ratio = dt_s * u.mocap_rate_hz;
+    if (std::round(ratio) < 1.0 || std::abs(ratio - std::round(ratio)) > 1e-9 * std::round(ratio)) {
+      ctx.fail("uncertainty.mocap_rate_hz", r.node_of("mocap_rate_hz"),
+               "simulation.dt_s = " + render_number(dt_s) + " s must be a whole number of frame periods (" +
+                   render_number(ratio) + " frames per step); 0 means one frame per control step");
+    }
+  }
+  u.position_noise_m = r.number("position_noise_m", spread, u.position_noise_m);
+  u.heading_noise_rad = r.number("heading_noise_rad", spread, u.heading_noise_rad);
+  u.dropout_probability = r.number("dropout_probability", Bounds{0.0, 1.0, false, true}, u.dropout_probability);
+  u.estimate_timeout_s = r.number("estimate_timeout_s", Bounds{0.0, 1e6, false, false}, u.estimate_timeout_s);
+  {
+    const auto [node, path] = r.find("latency_frames");
+    if (node) {
+      if (!node->is_integer() || *node->value<std::int64_t>() < 0 || *node->value<std::int64_t>() > 100000) {
+        ctx.fail(path, node, "expected a whole number of frames in [0, 100000]");
+      }
+      u.latency_frames = static_cast<int>(*node->value<std::int64_t>());
+    }
+  }
+  u.speed_scale_noise = r.number("speed_scale_noise", spread, u.speed_scale_noise);
+  u.speed_noise_mps = r.number("speed_noise_mps", spread, u.speed_noise_mps);
+  u.turn_scale_noise = r.number("turn_scale_noise", spread, u.turn_scale_noise);
+  u.turn_noise_radps = r.number("turn_noise_radps", spread, u.turn_noise_radps);
+  if (auto v = r.optional_number("speed_limit_mps", limit)) u.speed_limit_mps = *v;
+  if (auto v = r.optional_number("turn_limit_radps", limit)) u.turn_limit_radps = *v;
+  const double noise_scale = r.number("noise_scale", Bounds{0.0, 100.0, false, false}, 1.0);
+  r.finish();
+  return scale_noise(u, noise_scale);
+}
+
 Scenario read_scenario(const Context& ctx, const toml::table& root) {
   Scenario s;
   s.source = ctx.source;
@@ -482,8 +539,8 @@ Scenario read_scenario(const Context& ctx, const toml::table& root) {
   s.name = top.string("name", "");
   s.description = top.string("description", "");
   // Sub-tables are read by their own readers; the top-level reader only needs to know their names.
-  for (const char* table : {"domain", "simulation", "controller", "safety", "robot_defaults", "robots",
-                            "obstacle_defaults", "obstacles"}) {
+  for (const char* table : {"domain", "simulation", "controller", "safety", "uncertainty", "robot_defaults",
+                            "robots", "obstacle_defaults", "obstacles"}) {
     top.find(table);
   }
   top.finish();
@@ -531,6 +588,8 @@ Scenario read_scenario(const Context& ctx, const toml::table& root) {
     s.safety.margin_m = r.number("margin_m", kPositive, 1e-3);
     r.finish();
   }
+
+  s.uncertainty = read_uncertainty(ctx, root, s.simulation.dt_s);
 
   const toml::table* robot_defaults = subtable(ctx, root, "robot_defaults");
   const auto robot_tables = table_array(ctx, root, "robots");

@@ -3,6 +3,9 @@
 /// Plain configuration structs of a scenario (SPEC §6). Filled by the TOML loader (copulacov::scenario)
 /// or by hand; every field has the unit in its name where a reader could doubt it.
 
+#include <cmath>
+#include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -118,6 +121,42 @@ struct SafetyConfig {
   double margin_m = 1e-3;
 };
 
+/// The testbed's uncertainty (docs/uncertainty.md): motion-capture noise, dropouts and rate, and the
+/// actuation's latency, noise and saturation. Every random number is drawn from a counter-based generator
+/// keyed on (seed, frame, robot, quantity) (uncertainty.hpp), so a run depends on nothing but the scenario.
+/// All off by default: then the simulator is exactly the paper's discrete-time loop.
+struct UncertaintyConfig {
+  std::uint64_t seed = 0;
+  /// Motion-capture frames per second; 0: one frame per control step (1/dt). The true motion is integrated
+  /// once per frame, so dt must be a whole number of frame periods (the paper: 100 Hz).
+  double mocap_rate_hz = 0.0;
+  double position_noise_m = 0.0;     ///< standard deviation of each measured coordinate
+  double heading_noise_rad = 0.0;    ///< standard deviation of the measured heading
+  double dropout_probability = 0.0;  ///< per robot and frame (from frame 1 on): the robot is not tracked
+  /// A robot acts on its last tracked pose for at most this long; then it stops (u = 0) and senses nothing
+  /// until motion capture tracks it again.
+  double estimate_timeout_s = 0.2;
+  int latency_frames = 0;            ///< a command reaches the wheels this many frames after its pose
+  double speed_scale_noise = 0.0;    ///< relative standard deviation of u1 (slip), per frame
+  double speed_noise_mps = 0.0;      ///< additive standard deviation of u1, per frame
+  double turn_scale_noise = 0.0;     ///< relative standard deviation of u2, per frame
+  double turn_noise_radps = 0.0;     ///< additive standard deviation of u2, per frame
+  double speed_limit_mps = std::numeric_limits<double>::infinity();    ///< |u1| the drive can apply
+  double turn_limit_radps = std::numeric_limits<double>::infinity();   ///< |u2| the drive can apply
+
+  /// Motion-capture frames per control step (≥ 1).
+  int frames_per_step(double dt_s) const {
+    return mocap_rate_hz > 0.0 ? static_cast<int>(std::llround(dt_s * mocap_rate_hz)) : 1;
+  }
+  /// Whether anything differs from the ideal loop (one exact frame per step, commands applied as issued).
+  bool active(double dt_s) const {
+    return frames_per_step(dt_s) != 1 || position_noise_m > 0.0 || heading_noise_rad > 0.0 ||
+           dropout_probability > 0.0 || latency_frames > 0 || speed_scale_noise > 0.0 || speed_noise_mps > 0.0 ||
+           turn_scale_noise > 0.0 || turn_noise_radps > 0.0 || std::isfinite(speed_limit_mps) ||
+           std::isfinite(turn_limit_radps);
+  }
+};
+
 struct Scenario {
   std::string name;
   std::string description;
@@ -128,6 +167,7 @@ struct Scenario {
   ControllerOptions controller;
   SimulationConfig simulation;
   SafetyConfig safety;
+  UncertaintyConfig uncertainty;
 };
 
 /// Link radius of a robot pair: both must be in range of each other (SPEC §4).

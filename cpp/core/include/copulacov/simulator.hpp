@@ -11,6 +11,7 @@
 #include "copulacov/safety.hpp"
 #include "copulacov/scenario.hpp"
 #include "copulacov/team_maps.hpp"
+#include "copulacov/uncertainty.hpp"
 
 namespace copulacov {
 
@@ -36,7 +37,14 @@ struct SimulationRecord {
   std::vector<double> goal;               ///< (S, N)
   std::vector<double> nearest_uncovered;  ///< (S, N, 2)
   std::vector<double> coverage_error;     ///< (S, N), normalised e_i/e_i(0)
-  std::vector<double> covered_fraction;   ///< (S)
+  std::vector<double> covered_fraction;   ///< (S): the true coverage (at the true poses), which ends a run
+  /// (S): the union of what the robots sensed at the poses they measured; equal to covered_fraction without
+  /// the testbed's uncertainty (docs/uncertainty.md)
+  std::vector<double> sensed_covered_fraction;
+  /// (S, N, 3): each robot's estimate of its own pose, on which it acted; empty without the uncertainty
+  std::vector<double> measured_poses;
+  /// (S, N): the robot's estimate was fresh, so it drove and sensed; empty without the uncertainty
+  std::vector<std::uint8_t> acting;
   std::vector<double> robot_distances;    ///< (S, N(N−1)/2), pairs (0,1), (0,2), …, (1,2), …; empty unless
                                           ///< simulation.record_pair_distances
   std::vector<double> nearest_robot_distance;  ///< (S, N): distance to the nearest other robot (+∞ alone)
@@ -59,6 +67,9 @@ struct SimulationRecord {
   /// Per objective (paper order): (sample, robot) pairs whose weight w = e^{−v} (39) is below the smallest
   /// normal double, so the copula no longer weighs that objective (SPEC §5.3); 0 for unused objectives.
   std::array<std::int64_t, kNumObjectiveKinds> inactive_objective_steps{};
+  /// Commands a robot withheld (u = 0, no sensing) because its pose estimate was older than
+  /// uncertainty.estimate_timeout_s, over samples 0..S−2.
+  std::int64_t stale_estimate_steps = 0;
   double min_robot_distance_m = 0.0;     ///< +∞ with one robot
   double min_obstacle_distance_m = 0.0;  ///< P-weighted; +∞ without obstacles
   double simulated_s = 0.0;
@@ -75,8 +86,15 @@ class RunRecorder {
   void reserve(std::int64_t samples);
   /// Sample at time t (in order): poses, each robot's controller output and the union's covered share.
   /// `links`, if given, is links(positions of `poses`), already computed by the caller.
+  /// `belief`, under the testbed's uncertainty: what the robots believed (see SimulationRecord).
+  struct Belief {
+    const std::vector<Pose>* measured_poses = nullptr;
+    const std::vector<std::uint8_t>* acting = nullptr;
+    double sensed_covered_fraction = 0.0;
+  };
   void sample(double t_s, const std::vector<Pose>& poses, const std::vector<ControlOutput>& outputs,
-              double covered_fraction, const std::vector<std::vector<int>>* links = nullptr);
+              double covered_fraction, const std::vector<std::vector<int>>* links = nullptr,
+              const Belief* belief = nullptr);
   /// The step from `before` (at t_s) to `after`: avoidance-region entries and closest approaches along the
   /// straight Euler segments (SPEC §5 [R3]).
   void step(double t_s, const std::vector<Pose>& before, const std::vector<Pose>& after);
@@ -120,18 +138,28 @@ class Simulator {
   void step();
 
   double time_s() const { return static_cast<double>(steps_) * scenario_.simulation.dt_s; }
+  /// The true poses.
   const std::vector<Pose>& poses() const { return poses_; }
+  /// The poses the robots act on: the true ones, or under the testbed's uncertainty their estimates.
+  const std::vector<Pose>& believed_poses() const { return estimates_ ? estimates_->poses() : poses_; }
+  /// The robots' maps (each Q_i as the robot sensed it).
   const TeamMaps& maps() const { return maps_; }
   const RobotController& controller(int i) const { return controllers_[static_cast<size_t>(i)]; }
   const std::vector<ControlOutput>& outputs() const { return outputs_; }
-  bool fully_covered() const { return maps_.union_uncovered_cells() == 0; }
-  double covered_fraction() const {
+  /// The true coverage (SPEC §5): without the testbed's uncertainty the union of the robots' own sensing.
+  bool fully_covered() const { return testbed_ ? testbed_->fully_covered() : maps_.union_uncovered_cells() == 0; }
+  double covered_fraction() const { return testbed_ ? testbed_->covered_fraction() : sensed_covered_fraction(); }
+  /// The union of what the robots sensed, where they believed they were.
+  double sensed_covered_fraction() const {
     return 1.0 - static_cast<double>(maps_.union_uncovered_cells()) / maps_.grid().cells();
   }
 
  private:
   // Every robot's controls at the current poses; `links`, if given, is the link graph of these positions.
   void evaluate_controls(const std::vector<std::vector<int>>* links);
+  // step() under the testbed's uncertainty.
+  void step_testbed();
+  void sample();
 
   Scenario scenario_;
   std::vector<RobotController> controllers_;
@@ -152,6 +180,12 @@ class Simulator {
   std::vector<std::vector<int>> groups_;
   double coverage_time_s_ = -1.0;
   std::int64_t steps_ = 0;
+  // The testbed's uncertainty (docs/uncertainty.md), when the scenario has any: the true world, the team's
+  // pose estimates (poses_ are then the true poses, positions_ the estimated positions) and which robots act.
+  std::unique_ptr<Testbed> testbed_;
+  std::unique_ptr<PoseEstimates> estimates_;
+  std::vector<std::uint8_t> acting_;
+  std::int64_t estimate_timeout_frames_ = 0;
 };
 
 /// Convenience: build and run.
@@ -162,5 +196,19 @@ SimulationRecord simulate(const Scenario& scenario, double t_max_s);
 /// poses exactly as the simulator builds it, so a lockstep run reproduces `simulate` to the bit.
 SimulationRecord evaluate_run(const Scenario& scenario, const std::vector<std::vector<Pose>>& poses,
                               const std::vector<std::vector<ControlOutput>>& outputs);
+
+/// What a run under the testbed's uncertainty (docs/uncertainty.md) leaves to rebuild its record from.
+struct RunSamples {
+  /// The true poses at every motion-capture frame: (S − 1)·m + 1 frames, m = frames per control step.
+  std::vector<std::vector<Pose>> true_poses;
+  std::vector<std::vector<ControlOutput>> outputs;  ///< per sample (control step), every robot
+  std::vector<std::vector<Pose>> measured_poses;    ///< per sample: each robot's own estimate
+  std::vector<std::vector<std::uint8_t>> acting;    ///< per sample: whether the robot drove and sensed
+};
+
+/// The record of a run under the testbed's uncertainty, rebuilt as the simulator builds it: the true coverage
+/// from the true poses at every frame, the sensed coverage from each acting robot's estimates, collisions along
+/// every frame's segment. With the scenario's uncertainty inactive it is evaluate_run of the poses.
+SimulationRecord evaluate_run(const Scenario& scenario, const RunSamples& samples);
 
 }  // namespace copulacov

@@ -128,9 +128,11 @@ class TeamMaps {
   /// Every robot adds dt·S (27) at its position to its own layer (28), positions at the start of the step.
   /// Takes effect with the following share() (call it even with no groups). `disks`, if given, holds robot
   /// k's sensing disk at disks[k] (GridGeometry::make_disk, used where Disk::is this disk) and must stay
-  /// unchanged until then.
+  /// unchanged until then. `sensing`, if given, marks the robots that sense this step; the others sense for
+  /// 0 s (a robot that does not know where it is integrates nothing, docs/uncertainty.md).
   void sense(const std::vector<Vector2d>& positions, double dt_s,
-             const std::vector<GridGeometry::Disk>* disks = nullptr);
+             const std::vector<GridGeometry::Disk>* disks = nullptr,
+             const std::vector<std::uint8_t>* sensing = nullptr);
   /// Applies the sensing of the last sense() and merges the views within each group (SPEC §4).
   void share(const std::vector<std::vector<int>>& groups);
 
@@ -171,7 +173,7 @@ class TeamMaps {
   std::vector<std::vector<Sensed>> sensed_;  // sensed_[k][s]: robot k's position and dt at its step s
   std::vector<Vector2d> pending_;            // positions of the sense() not yet applied
   const std::vector<GridGeometry::Disk>* pending_disks_ = nullptr;  // and their disks, if given
-  double pending_dt_s_ = 0.0;
+  std::vector<double> pending_dt_s_;  // per robot
   std::int64_t steps_ = 0;
   // share()'s scratch, reused from step to step (not copied).
   std::vector<int> group_of_;

@@ -1,0 +1,333 @@
+// The testbed's uncertainty (uncertainty.hpp, docs/uncertainty.md): the counter-based generator against
+// Random123's known answers, the measurement and actuation models, the robots' pose estimates, and the
+// simulator under uncertainty — the ideal loop when nothing perturbs it, determinism, a run that ends on the
+// true map, and robots that stop when motion capture loses them.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "copulacov/errors.hpp"
+#include "copulacov/scenario_loader.hpp"
+#include "copulacov/simulator.hpp"
+#include "copulacov/uncertainty.hpp"
+
+namespace copulacov {
+namespace {
+
+const std::string kPaperScenario = std::string(COPULACOV_SOURCE_DIR) + "/scenarios/paper_simulation.toml";
+
+bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
+  return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0);
+}
+
+TEST(Philox, MatchesRandom123KnownAnswers) {
+  // kat_vectors of Random123 1.09 (philox4x64, 10 rounds).
+  using Block = std::array<std::uint64_t, 4>;
+  EXPECT_EQ(philox4x64_10({0, 0, 0, 0}, {0, 0}),
+            (Block{0x16554d9eca36314cULL, 0xdb20fe9d672d0fdcULL, 0xd7e772cee186176bULL, 0x7e68b68aec7ba23bULL}));
+  const std::uint64_t ones = ~std::uint64_t{0};
+  EXPECT_EQ(philox4x64_10({ones, ones, ones, ones}, {ones, ones}),
+            (Block{0x87b092c3013fe90bULL, 0x438c3c67be8d0224ULL, 0x9cc7d7c69cd777b6ULL, 0xa09caebf594f0ba0ULL}));
+}
+
+TEST(CounterRandom, EachDrawDependsOnlyOnItsKey) {
+  const CounterRandom dut(7);
+  const double first = dut.normal(12, 3, NoiseQuantity::kHeading);
+  // Other draws in between change nothing: there is no state.
+  for (int k = 0; k < 100; ++k) (void)dut.normal(k, k % 5, NoiseQuantity::kPositionX);
+  EXPECT_EQ(dut.normal(12, 3, NoiseQuantity::kHeading), first);
+  EXPECT_EQ(CounterRandom(7).normal(12, 3, NoiseQuantity::kHeading), first);
+  // Another seed, frame, robot or quantity gives another number.
+  std::set<double> seen{first, CounterRandom(8).normal(12, 3, NoiseQuantity::kHeading),
+                        dut.normal(13, 3, NoiseQuantity::kHeading), dut.normal(12, 4, NoiseQuantity::kHeading),
+                        dut.normal(12, 3, NoiseQuantity::kPositionX)};
+  EXPECT_EQ(seen.size(), 5u);
+}
+
+TEST(CounterRandom, UniformAndNormalHaveTheirDistributions) {
+  const CounterRandom dut(2024);
+  const int n = 200000;
+  double sum = 0.0, sum2 = 0.0, sum4 = 0.0, usum = 0.0;
+  int below_quarter = 0;
+  for (int k = 0; k < n; ++k) {
+    const double z = dut.normal(k, 0, NoiseQuantity::kSpeedScale);
+    sum += z;
+    sum2 += z * z;
+    sum4 += z * z * z * z;
+    const double u = dut.uniform(k, 1, NoiseQuantity::kDropout);
+    ASSERT_GT(u, 0.0);
+    ASSERT_LE(u, 1.0);
+    usum += u;
+    below_quarter += u <= 0.25;
+  }
+  // Standard errors: mean 1/√n ≈ 0.0022, variance √(2/n) ≈ 0.0032, fourth moment √(96/n) ≈ 0.022.
+  EXPECT_NEAR(sum / n, 0.0, 0.012);
+  EXPECT_NEAR(sum2 / n, 1.0, 0.016);
+  EXPECT_NEAR(sum4 / n, 3.0, 0.11);
+  EXPECT_NEAR(usum / n, 0.5, 0.004);
+  EXPECT_NEAR(static_cast<double>(below_quarter) / n, 0.25, 0.005);
+}
+
+std::vector<Pose> three_poses() {
+  return {{Vector2d(1.0, 2.0), 0.5}, {Vector2d(3.0, 1.0), 6.2}, {Vector2d(0.0, 0.0), 0.0}};
+}
+
+TEST(MeasurePoses, WithoutNoiseIsTheTruth) {
+  const MocapFrame dut = measure_poses(UncertaintyConfig{}, 5, three_poses());
+  ASSERT_EQ(dut.poses.size(), 3u);
+  for (size_t k = 0; k < 3; ++k) {
+    EXPECT_EQ(dut.poses[k].position_m, three_poses()[k].position_m);
+    EXPECT_EQ(dut.poses[k].heading_rad, three_poses()[k].heading_rad);
+    EXPECT_TRUE(dut.tracked[k]);
+  }
+}
+
+TEST(MeasurePoses, NoiseHasTheConfiguredSpreadAndHeadingsStayWrapped) {
+  UncertaintyConfig config;
+  config.seed = 3;
+  config.position_noise_m = 0.01;
+  config.heading_noise_rad = 0.5;
+  double sx2 = 0.0;
+  const int frames = 20000;
+  for (int f = 0; f < frames; ++f) {
+    const MocapFrame m = measure_poses(config, f, three_poses());
+    const double dx = m.poses[0].position_m.x() - 1.0;
+    sx2 += dx * dx;
+    for (const Pose& p : m.poses) {
+      ASSERT_GE(p.heading_rad, 0.0);
+      ASSERT_LT(p.heading_rad, 2.0 * M_PI);
+    }
+  }
+  EXPECT_NEAR(std::sqrt(sx2 / frames), 0.01, 0.0003);
+}
+
+TEST(MeasurePoses, DropsRobotsWithTheConfiguredProbabilityButNeverInFrameZero) {
+  UncertaintyConfig config;
+  config.seed = 11;
+  config.dropout_probability = 0.2;
+  int dropped = 0;
+  const int frames = 20000;
+  for (int f = 1; f <= frames; ++f) dropped += !measure_poses(config, f, three_poses()).tracked[1];
+  EXPECT_NEAR(static_cast<double>(dropped) / frames, 0.2, 0.01);
+  config.dropout_probability = 0.999999;
+  const MocapFrame first = measure_poses(config, 0, three_poses());
+  for (std::uint8_t t : first.tracked) EXPECT_TRUE(t);
+}
+
+TEST(PoseEstimates, HoldTheLastTrackedPoseAndAge) {
+  MocapFrame f0{0, three_poses(), {1, 1, 1}};
+  PoseEstimates dut(f0);
+  MocapFrame f1{1, three_poses(), {1, 0, 1}};
+  f1.poses[0].position_m = Vector2d(9.0, 9.0);
+  f1.poses[1].position_m = Vector2d(-5.0, -5.0);  // meaningless: untracked
+  dut.update(f1);
+  EXPECT_EQ(dut.poses()[0].position_m, Vector2d(9.0, 9.0));
+  EXPECT_EQ(dut.poses()[1].position_m, Vector2d(3.0, 1.0));  // held
+  EXPECT_TRUE(dut.fresh(1, 1));
+  EXPECT_FALSE(dut.fresh(1, 0));
+  MocapFrame f3{3, three_poses(), {1, 0, 1}};
+  dut.update(f3);
+  EXPECT_TRUE(dut.fresh(1, 3));
+  EXPECT_FALSE(dut.fresh(1, 2));
+  EXPECT_TRUE(dut.fresh(0, 0));
+}
+
+Scenario one_robot_scenario() {
+  return parse_scenario(R"(
+[domain]
+min_m = [0.0, 0.0]
+max_m = [4.0, 4.0]
+spacing_m = 0.1
+[robot_defaults]
+objectives = ["coverage"]
+indifference = [0.0]
+avoidance_radius_m = 0.1
+detection_radius_m = 0.6
+communication_radius_m = 8.0
+[[robots]]
+position_m = [2.0, 2.0]
+heading_rad = 0.0
+)",
+                        "one_robot.toml");
+}
+
+TEST(Testbed, AppliesCommandsLatencyFramesLateWithinTheLimits) {
+  Scenario scenario = one_robot_scenario();
+  scenario.simulation.dt_s = 0.1;
+  scenario.uncertainty.mocap_rate_hz = 100.0;
+  scenario.uncertainty.latency_frames = 3;
+  scenario.uncertainty.speed_limit_mps = 0.4;
+  Testbed dut(scenario);
+  ASSERT_EQ(dut.frames_per_step(), 10);
+  ASSERT_DOUBLE_EQ(dut.frame_period_s(), 0.01);
+  dut.command(0, 1.0, -0.5);
+  for (int f = 0; f < 3; ++f) {
+    EXPECT_EQ(dut.applied(0).u1_mps, 0.0) << "frame " << f;
+    dut.advance();
+  }
+  EXPECT_EQ(dut.applied(0).u1_mps, 0.4);  // saturated
+  EXPECT_EQ(dut.applied(0).u2_radps, -0.5);
+  const double x = dut.true_poses()[0].position_m.x();
+  dut.advance();
+  EXPECT_DOUBLE_EQ(dut.true_poses()[0].position_m.x(), x + 0.4 * 0.01);
+  EXPECT_EQ(dut.frame(), 4);
+}
+
+TEST(Testbed, ActuationNoiseNeverMovesAStoppedRobot) {
+  Scenario scenario = one_robot_scenario();
+  scenario.uncertainty.speed_noise_mps = 0.05;
+  scenario.uncertainty.turn_noise_radps = 0.05;
+  scenario.uncertainty.speed_scale_noise = 0.1;
+  Testbed dut(scenario);
+  dut.command(0, 0.0, 0.0);
+  for (int f = 0; f < 50; ++f) dut.advance();
+  EXPECT_EQ(dut.true_poses()[0].position_m, Vector2d(2.0, 2.0));
+  dut.command(0, 1.0, 0.0);
+  double sum = 0.0;
+  for (int f = 0; f < 400; ++f) {
+    sum += dut.applied(0).u1_mps;
+    dut.advance();
+  }
+  EXPECT_NE(dut.applied(0).u1_mps, 1.0);
+  EXPECT_NEAR(sum / 400, 1.0, 0.03);
+}
+
+TEST(Testbed, RefusesARateThatDoesNotDivideTheStep) {
+  Scenario scenario = one_robot_scenario();
+  scenario.simulation.dt_s = 0.1;
+  scenario.uncertainty.mocap_rate_hz = 25.0;  // 2.5 frames a step
+  EXPECT_THROW(Testbed{scenario}, InputError);
+}
+
+TEST(UncertaintyLoader, ReadsTheTableAndNamesBadValues) {
+  const std::string base = R"(
+[domain]
+min_m = [0.0, 0.0]
+max_m = [4.0, 4.0]
+spacing_m = 0.1
+[robot_defaults]
+objectives = ["coverage"]
+indifference = [0.0]
+avoidance_radius_m = 0.1
+detection_radius_m = 0.6
+communication_radius_m = 8.0
+[[robots]]
+position_m = [2.0, 2.0]
+heading_rad = 0.0
+)";
+  const Scenario s = parse_scenario(base + "[uncertainty]\nseed = 5\nmocap_rate_hz = 100.0\nlatency_frames = 2\n"
+                                           "position_noise_m = 0.001\nspeed_limit_mps = 0.5\n",
+                                    "u.toml");
+  EXPECT_EQ(s.uncertainty.seed, 5u);
+  EXPECT_EQ(s.uncertainty.frames_per_step(s.simulation.dt_s), 10);
+  EXPECT_EQ(s.uncertainty.latency_frames, 2);
+  EXPECT_EQ(s.uncertainty.speed_limit_mps, 0.5);
+  EXPECT_TRUE(s.uncertainty.active(s.simulation.dt_s));
+  EXPECT_FALSE(parse_scenario(base, "u.toml").uncertainty.active(0.1));
+  auto message = [&](const std::string& table) {
+    try {
+      parse_scenario(base + "[uncertainty]\n" + table, "u.toml");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_NE(message("mocap_rate_hz = 25.0\n").find("uncertainty.mocap_rate_hz = 25.0: simulation.dt_s"),
+            std::string::npos);
+  EXPECT_NE(message("dropout_probability = 1.0\n").find("uncertainty.dropout_probability"), std::string::npos);
+  EXPECT_NE(message("latency_frames = 1.5\n").find("whole number of frames"), std::string::npos);
+  EXPECT_NE(message("seed = -1\n").find("uncertainty.seed"), std::string::npos);
+  EXPECT_NE(message("position_noise = 0.1\n").find("unknown key"), std::string::npos);
+  EXPECT_NE(message("speed_limit_mps = 0\n").find("uncertainty.speed_limit_mps"), std::string::npos);
+}
+
+// With an uncertainty that never acts (a drive limit far above the gains), the testbed's loop — a separate true
+// world, estimates, the truth map — must be the ideal loop to the bit.
+TEST(SimulatorUnderUncertainty, IsTheIdealLoopWhenNothingPerturbsIt) {
+  const Scenario ideal = load_scenario_file(kPaperScenario);
+  Scenario idle = ideal;
+  idle.uncertainty.speed_limit_mps = 1e6;
+  ASSERT_TRUE(idle.uncertainty.active(idle.simulation.dt_s));
+  const SimulationRecord a = simulate(ideal, 60.0);
+  const SimulationRecord b = simulate(idle, 60.0);
+  EXPECT_TRUE(same_bits(a.poses, b.poses));
+  EXPECT_TRUE(same_bits(a.goal, b.goal));
+  EXPECT_TRUE(same_bits(a.covered_fraction, b.covered_fraction));
+  EXPECT_TRUE(same_bits(b.sensed_covered_fraction, b.covered_fraction));
+  EXPECT_TRUE(same_bits(b.measured_poses, b.poses));
+  EXPECT_EQ(b.stale_estimate_steps, 0);
+  EXPECT_TRUE(a.measured_poses.empty());
+}
+
+Scenario noisy_paper_scenario(std::uint64_t seed) {
+  Scenario s = load_scenario_file(kPaperScenario);
+  s.uncertainty.seed = seed;
+  s.uncertainty.mocap_rate_hz = 100.0;
+  s.uncertainty.position_noise_m = 0.02;
+  s.uncertainty.heading_noise_rad = 0.02;
+  s.uncertainty.dropout_probability = 0.05;
+  s.uncertainty.latency_frames = 2;
+  s.uncertainty.speed_scale_noise = 0.05;
+  return s;
+}
+
+TEST(SimulatorUnderUncertainty, IsDeterministicPerSeed) {
+  const SimulationRecord a = simulate(noisy_paper_scenario(1), 40.0);
+  const SimulationRecord b = simulate(noisy_paper_scenario(1), 40.0);
+  const SimulationRecord c = simulate(noisy_paper_scenario(2), 40.0);
+  EXPECT_TRUE(same_bits(a.poses, b.poses));
+  EXPECT_TRUE(same_bits(a.measured_poses, b.measured_poses));
+  EXPECT_TRUE(same_bits(a.covered_fraction, b.covered_fraction));
+  EXPECT_FALSE(same_bits(a.poses, c.poses));
+  // One record per control step; the measurements differ from the truth by about the noise.
+  ASSERT_EQ(a.samples, 401);
+  ASSERT_EQ(a.measured_poses.size(), a.poses.size());
+  double worst = 0.0;
+  for (size_t k = 0; k < a.poses.size(); k += 3) {
+    worst = std::max(worst, std::hypot(a.poses[k] - a.measured_poses[k], a.poses[k + 1] - a.measured_poses[k + 1]));
+  }
+  EXPECT_GT(worst, 0.0);
+  EXPECT_LT(worst, 0.5);  // a held estimate lags at most the timeout's travel plus a few noise deviations
+}
+
+TEST(SimulatorUnderUncertainty, EndsOnTheTrueMap) {
+  Scenario s = noisy_paper_scenario(5);
+  s.uncertainty.position_noise_m = 0.05;
+  const SimulationRecord dut = simulate(s, 500.0);
+  ASSERT_GE(dut.coverage_time_s, 0.0) << "covered " << dut.covered_fraction_final;
+  EXPECT_EQ(dut.covered_fraction.back(), 1.0);
+  // Full coverage is taken on the truth, at the first sample where it is complete.
+  const auto first_full = std::find(dut.covered_fraction.begin(), dut.covered_fraction.end(), 1.0);
+  EXPECT_DOUBLE_EQ(dut.t[static_cast<size_t>(first_full - dut.covered_fraction.begin())], dut.coverage_time_s);
+  // What the robots sensed where they believed they were is another map.
+  EXPECT_FALSE(same_bits(dut.sensed_covered_fraction, dut.covered_fraction));
+}
+
+TEST(SimulatorUnderUncertainty, RobotsStopWhenMotionCaptureLosesThem) {
+  Scenario s = load_scenario_file(kPaperScenario);
+  s.uncertainty.mocap_rate_hz = 100.0;
+  s.uncertainty.dropout_probability = 0.999999;  // lost from frame 1 on
+  s.uncertainty.estimate_timeout_s = 0.3;
+  const SimulationRecord dut = simulate(s, 5.0);
+  const size_t n = 3;
+  // Steps 0..3 act on estimates at most 0.3 s old (frames 0..30); from step 4 on every robot is stopped.
+  for (int k = 0; k + 1 < dut.samples; ++k) {
+    for (size_t i = 0; i < n; ++i) {
+      EXPECT_EQ(dut.acting[static_cast<size_t>(k) * n + i], k <= 3) << "step " << k;
+    }
+  }
+  const std::vector<double> at4(dut.poses.begin() + 4 * 9, dut.poses.begin() + 5 * 9);
+  const std::vector<double> last(dut.poses.end() - 9, dut.poses.end());
+  EXPECT_TRUE(same_bits(at4, last));
+  EXPECT_EQ(dut.stale_estimate_steps, static_cast<std::int64_t>(n) * (dut.samples - 1 - 4));
+  // Stopped robots sense nothing: the sensed map stops growing; the truth keeps integrating where they stand.
+  EXPECT_EQ(dut.sensed_covered_fraction[5], dut.sensed_covered_fraction.back());
+}
+
+}  // namespace
+}  // namespace copulacov
