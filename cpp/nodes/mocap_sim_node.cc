@@ -1,28 +1,33 @@
 // copulacov-mocap-sim: the world of a distributed run. Integrates every robot's unicycle (17) from its latest
 // command and broadcasts all poses like a motion-capture system; keeps the true union coverage to end the run.
+// The world is core's Testbed (uncertainty.hpp): the scenario's [uncertainty] — measurement noise, dropouts,
+// the frame rate, command latency, actuation noise and limits — acts here exactly as in `copulacov run`.
 //
 // Reads   COPULACOV_CMD_<id>  velocity_command_t  each robot's inputs
 //         COPULACOV_STATUS_<id> robot_status_t    real time: a robot reporting a complete map ends the run
-// Writes  COPULACOV_MOCAP     mocap_poses_t       every robot's pose: --rate-hz (real time) or one frame per
-//                                                 control step (lockstep)
+// Writes  COPULACOV_MOCAP     mocap_poses_t       every robot's measured pose, every frame: --rate-hz (real
+//                                                 time) or the scenario's frames (lockstep)
+//         COPULACOV_TRUTH     mocap_poses_t       the true poses of the same frames, under uncertainty only
+//                                                 (for the logger: what really happened)
 //
-// Real time: frames at --rate-hz with optional Gaussian noise and dropout; --pause-at-s/--pause-for-s stop the
-// broadcast for a while (robots must stop within their stale timeout).
-// Lockstep: frame k+1 is sent only when every robot answered frame k; no noise. The run ends at full
+// Real time: frames at --rate-hz (default: the scenario's uncertainty.mocap_rate_hz, else 100 Hz); the noise
+// flags override the scenario's values; --pause-at-s/--pause-for-s stop the broadcast for a while (robots must
+// stop within their stale timeout).
+// Lockstep: frames of the scenario's motion capture (dt / frames per step); a frame that starts a control step
+// is sent only when every robot answered the last one, the frames between follow at once. The run ends at full
 // coverage (if the scenario stops there) or at t_max with a frame marked last_frame.
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
-#include <random>
 #include <set>
 
 #include <CLI/CLI.hpp>
 
 #include "copulacov/errors.hpp"
 #include "copulacov/scenario_loader.hpp"
-#include "copulacov/team_maps.hpp"
+#include "copulacov/uncertainty.hpp"
 #include "lcm_io.hpp"
 
 namespace copulacov::nodes {
@@ -37,11 +42,11 @@ struct Options {
   std::string scenario;
   std::string lcm_url;
   std::string mode = "realtime";
-  double rate_hz = 100.0;
-  double noise_m = 0.0;
-  double noise_rad = 0.0;
-  double dropout = 0.0;
-  unsigned seed = 1;
+  double rate_hz = 0.0;     // 0: the scenario's uncertainty.mocap_rate_hz, else 100 Hz
+  double noise_m = -1.0;    // < 0: the scenario's uncertainty values
+  double noise_rad = -1.0;
+  double dropout = -1.0;
+  std::int64_t seed = -1;
   double t_max_s = -1.0;
   double pause_at_s = -1.0;
   double pause_for_s = 0.0;
@@ -50,6 +55,22 @@ struct Options {
   std::vector<std::string> overrides;
 };
 
+const std::string kTruthChannel = "COPULACOV_TRUTH";
+
+// The scenario with the command line's noise flags applied to its [uncertainty].
+Scenario with_flags(Scenario scenario, const Options& options) {
+  UncertaintyConfig& u = scenario.uncertainty;
+  if (options.noise_m >= 0.0) u.position_noise_m = options.noise_m;
+  if (options.noise_rad >= 0.0) u.heading_noise_rad = options.noise_rad;
+  if (options.dropout >= 0.0) u.dropout_probability = options.dropout;
+  if (options.seed >= 0) u.seed = static_cast<std::uint64_t>(options.seed);
+  return scenario;
+}
+
+double realtime_rate_hz(const Options& options, const Scenario& scenario) {
+  if (options.rate_hz > 0.0) return options.rate_hz;
+  return scenario.uncertainty.mocap_rate_hz > 0.0 ? scenario.uncertainty.mocap_rate_hz : 100.0;
+}
 
 class MocapSim {
  public:
@@ -58,19 +79,15 @@ class MocapSim {
         scenario_(scenario),
         lcm_(options.lcm_url),
         rejections_("copulacov-mocap-sim"),
-        world_(scenario.domain.grid, scenario.domain.c_star, sensor_models(scenario)),
-        everybody_(1),
-        rng_(options.seed) {
+        testbed_(options.mode == "lockstep" ? Testbed(scenario)
+                                            : Testbed(scenario, 1.0 / realtime_rate_hz(options, scenario))),
+        publish_truth_(scenario.uncertainty.active(scenario.simulation.dt_s)) {
     if (!lcm_.good()) throw InputError("--lcm-url " + options.lcm_url + ": LCM could not start");
     const int n = static_cast<int>(scenario.robots.size());
     for (int i = 0; i < n; ++i) {
-      const RobotConfig& r = scenario.robots[static_cast<size_t>(i)];
-      poses_.push_back({r.position_m, wrap_to_two_pi(r.heading_rad)});
-      everybody_[0].push_back(i);
       lcm_.subscribe(command_channel(i), &MocapSim::on_command, this);
       lcm_.subscribe(status_channel(i), &MocapSim::on_status, this);
     }
-    commands_.assign(static_cast<size_t>(n), {0.0, 0.0});
     command_time_.assign(static_cast<size_t>(n), Clock::now());
     answered_.assign(static_cast<size_t>(n), -1);
     t_max_s_ = options.t_max_s > 0.0 ? options.t_max_s : scenario.simulation.t_max_s;
@@ -79,7 +96,7 @@ class MocapSim {
   int run() { return options_.mode == "lockstep" ? run_lockstep() : run_realtime(); }
 
  private:
-  int robots() const { return static_cast<int>(poses_.size()); }
+  int robots() const { return static_cast<int>(scenario_.robots.size()); }
 
   void on_command(const lcm::ReceiveBuffer* buffer, const std::string& channel) {
     copulacov_msgs::velocity_command_t msg;
@@ -87,8 +104,11 @@ class MocapSim {
     try {
       check_command(msg, robots());
       if (channel != command_channel(msg.robot_id)) throw InputError("command for robot " + std::to_string(msg.robot_id) + " on " + channel);
-      if (options_.mode == "lockstep" && msg.step != step_) return;  // an answer to another frame
-      commands_[static_cast<size_t>(msg.robot_id)] = {msg.u1_mps, msg.u2_radps};
+      if (options_.mode == "lockstep") {
+        // Only the answer to the frame being waited on; a repeat of an answer changes nothing.
+        if (msg.step != testbed_.frame() || answered_[static_cast<size_t>(msg.robot_id)] == msg.step) return;
+      }
+      testbed_.command(msg.robot_id, msg.u1_mps, msg.u2_radps);
       command_time_[static_cast<size_t>(msg.robot_id)] = Clock::now();
       answered_[static_cast<size_t>(msg.robot_id)] = msg.step;
     } catch (const InputError& e) {
@@ -104,77 +124,76 @@ class MocapSim {
     if (options_.mode == "realtime" && msg.active && msg.covered_fraction >= 1.0) team_covered_ = true;
   }
 
-  Frame frame(std::int64_t utime, bool last, bool noisy) {
+  // The current frame as measured (MOCAP) and as it truly is (TRUTH).
+  std::pair<copulacov_msgs::mocap_poses_t, copulacov_msgs::mocap_poses_t> frames(std::int64_t utime, bool last) {
+    const MocapFrame measured = testbed_.measure();
     Frame f;
     f.utime = utime;
-    f.step = step_;
+    f.step = testbed_.frame();
     f.last = last;
-    f.covered_fraction = team_covered_ ? 1.0 : 1.0 - static_cast<double>(world_.union_uncovered_cells()) / world_.grid().cells();
-    f.poses = poses_;
-    f.tracked.assign(poses_.size(), true);
-    if (noisy) {
-      std::normal_distribution<double> position_noise(0.0, options_.noise_m);
-      std::normal_distribution<double> heading_noise(0.0, options_.noise_rad);
-      std::uniform_real_distribution<double> coin(0.0, 1.0);
-      for (size_t i = 0; i < f.poses.size(); ++i) {
-        if (options_.noise_m > 0.0) f.poses[i].position_m += Vector2d(position_noise(rng_), position_noise(rng_));
-        if (options_.noise_rad > 0.0) f.poses[i].heading_rad = wrap_to_two_pi(f.poses[i].heading_rad + heading_noise(rng_));
-        if (options_.dropout > 0.0 && coin(rng_) < options_.dropout) f.tracked[i] = false;
-      }
-    }
-    return f;
+    f.covered_fraction = team_covered_ ? 1.0 : testbed_.covered_fraction();
+    f.poses = measured.poses;
+    f.tracked.assign(measured.tracked.begin(), measured.tracked.end());
+    Frame truth = f;
+    truth.poses = testbed_.true_poses();
+    truth.tracked.assign(truth.poses.size(), true);
+    return {to_message(f), to_message(truth)};
   }
 
-  void advance(double dt) {
-    std::vector<Vector2d> positions;
-    for (const Pose& p : poses_) positions.push_back(p.position_m);
-    world_.sense(positions, dt);  // the true union coverage, positions at the start of the step
-    world_.share({everybody_});  // one view: only the union is used
-    for (size_t i = 0; i < poses_.size(); ++i) {
-      poses_[i] = unicycle_step(poses_[i], commands_[i].first, commands_[i].second, dt);
-    }
+  void publish(const std::pair<copulacov_msgs::mocap_poses_t, copulacov_msgs::mocap_poses_t>& frame) {
+    if (publish_truth_) lcm_.publish(kTruthChannel, &frame.second);  // first: a logged pose always has its truth
+    lcm_.publish(kMocapChannel, &frame.first);
   }
 
   bool finished(double t) const {
-    const bool covered = world_.union_uncovered_cells() == 0 || team_covered_;
+    const bool covered = testbed_.fully_covered() || team_covered_;
     return (scenario_.simulation.stop_at_full_coverage && covered) || t >= t_max_s_ - 1e-9;
   }
 
   int run_lockstep() {
     const double dt = scenario_.simulation.dt_s;
+    const int m = testbed_.frames_per_step();
     const auto max_steps = static_cast<std::int64_t>(std::floor(t_max_s_ / dt + 1e-9));
+    // Frames since the last control frame: repeated together, so a robot that lost one still gets them all.
+    std::vector<std::pair<copulacov_msgs::mocap_poses_t, copulacov_msgs::mocap_poses_t>> window;
     while (!g_stop) {
-      const bool last = step_ >= max_steps || (scenario_.simulation.stop_at_full_coverage && world_.union_uncovered_cells() == 0);
-      const copulacov_msgs::mocap_poses_t msg = to_message(frame(static_cast<std::int64_t>(std::llround(static_cast<double>(step_) * dt * 1e6)), last, false));
-      lcm_.publish(kMocapChannel, &msg);
-      const auto deadline = Clock::now() + std::chrono::duration<double>(options_.answer_timeout_s);
-      auto repeat = Clock::now() + std::chrono::milliseconds(500);
-      while (!g_stop && std::count(answered_.begin(), answered_.end(), step_) < robots()) {
-        if (Clock::now() > repeat) {
-          // Robots that start late or lost the frame get it again; those that answered resend their answer.
-          lcm_.publish(kMocapChannel, &msg);
-          repeat = Clock::now() + std::chrono::milliseconds(500);
-        }
-        if (Clock::now() > deadline) {
-          for (int i = 0; i < robots(); ++i) {
-            if (answered_[static_cast<size_t>(i)] != step_) {
-              std::fprintf(stderr, "copulacov-mocap-sim: robot %d did not answer frame %lld within %.0f s\n", i,
-                           static_cast<long long>(step_), options_.answer_timeout_s);
-            }
+      const std::int64_t f = testbed_.frame();
+      const bool control = f % m == 0;
+      const bool last = control && (f / m >= max_steps ||
+                                    (scenario_.simulation.stop_at_full_coverage && testbed_.fully_covered()));
+      const std::int64_t utime = std::llround(static_cast<double>(f) * testbed_.frame_period_s() * 1e6);
+      window.push_back(frames(utime, last));
+      publish(window.back());
+      if (control) {
+        const auto deadline = Clock::now() + std::chrono::duration<double>(options_.answer_timeout_s);
+        auto repeat = Clock::now() + std::chrono::milliseconds(500);
+        while (!g_stop && std::count(answered_.begin(), answered_.end(), f) < robots()) {
+          if (Clock::now() > repeat) {
+            // Robots that start late or lost a frame get them again; those that answered resend their answer.
+            for (const auto& frame : window) publish(frame);
+            repeat = Clock::now() + std::chrono::milliseconds(500);
           }
-          return 1;
+          if (Clock::now() > deadline) {
+            for (int i = 0; i < robots(); ++i) {
+              if (answered_[static_cast<size_t>(i)] != f) {
+                std::fprintf(stderr, "copulacov-mocap-sim: robot %d did not answer frame %lld within %.0f s\n", i,
+                             static_cast<long long>(f), options_.answer_timeout_s);
+              }
+            }
+            return 1;
+          }
+          lcm_.handleTimeout(50);
         }
-        lcm_.handleTimeout(50);
+        window.clear();
       }
       if (last || g_stop) break;
-      advance(dt);
-      ++step_;
+      testbed_.advance();
     }
     return 0;
   }
 
   int run_realtime() {
-    const double period = 1.0 / options_.rate_hz;
+    const double period = testbed_.frame_period_s();
     const auto start = Clock::now();
     auto next = start;
     bool last = false;
@@ -183,12 +202,12 @@ class MocapSim {
       last = finished(t);
       const bool paused = options_.pause_at_s >= 0.0 && t >= options_.pause_at_s && t < options_.pause_at_s + options_.pause_for_s;
       if (!paused || last) {
-        const copulacov_msgs::mocap_poses_t msg = to_message(frame(wall_utime(), last, true));
-        lcm_.publish(kMocapChannel, &msg);
+        const auto frame = frames(wall_utime(), last);
+        publish(frame);
         // The last frame ends every robot's run: repeat it so that a lossy network cannot swallow it.
         for (int repeat = 0; last && repeat < 5; ++repeat) {
           lcm_.handleTimeout(20);
-          lcm_.publish(kMocapChannel, &msg);
+          publish(frame);
         }
       }
       next += std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(period));
@@ -198,11 +217,12 @@ class MocapSim {
         lcm_.handleTimeout(static_cast<int>(left));
       }
       // A robot whose controller went silent stops, as its drive would (real time only).
-      for (size_t i = 0; i < commands_.size(); ++i) {
-        if (Clock::now() - command_time_[i] > std::chrono::duration<double>(options_.command_timeout_s)) commands_[i] = {0.0, 0.0};
+      for (size_t i = 0; i < command_time_.size(); ++i) {
+        if (Clock::now() - command_time_[i] > std::chrono::duration<double>(options_.command_timeout_s)) {
+          testbed_.command(static_cast<int>(i), 0.0, 0.0);
+        }
       }
-      advance(period);
-      ++step_;
+      testbed_.advance();
     }
     return 0;
   }
@@ -211,16 +231,12 @@ class MocapSim {
   Scenario scenario_;
   lcm::LCM lcm_;
   Rejections rejections_;
-  TeamMaps world_;
-  std::vector<std::vector<int>> everybody_;  // the world's robots as one group: one view, the union is what counts
-  std::vector<Pose> poses_;
-  std::vector<std::pair<double, double>> commands_;
+  Testbed testbed_;
+  bool publish_truth_;
   std::vector<std::int64_t> answered_;
   std::vector<Clock::time_point> command_time_;
-  std::int64_t step_ = 0;
   double t_max_s_ = 0.0;
   bool team_covered_ = false;
-  std::mt19937 rng_;
 };
 
 }  // namespace
@@ -233,11 +249,15 @@ int main(int argc, char** argv) {
   app.add_option("--scenario", options.scenario, "scenario TOML file")->required()->check(CLI::ExistingFile);
   app.add_option("--lcm-url", options.lcm_url, "LCM provider URL (default: LCM's own, or $LCM_DEFAULT_URL)");
   app.add_option("--mode", options.mode, "realtime or lockstep")->check(CLI::IsMember({"realtime", "lockstep"}));
-  app.add_option("--rate-hz", options.rate_hz, "real time: frame rate")->check(CLI::PositiveNumber);
-  app.add_option("--noise-m", options.noise_m, "real time: position noise (standard deviation, m)")->check(CLI::NonNegativeNumber);
-  app.add_option("--noise-rad", options.noise_rad, "real time: heading noise (standard deviation, rad)")->check(CLI::NonNegativeNumber);
-  app.add_option("--dropout", options.dropout, "real time: probability that a robot is untracked in a frame")->check(CLI::Range(0.0, 1.0));
-  app.add_option("--seed", options.seed, "seed of the noise and dropout");
+  app.add_option("--rate-hz", options.rate_hz, "real time: frame rate (default: the scenario's uncertainty.mocap_rate_hz, else 100)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--noise-m", options.noise_m, "position noise (standard deviation, m; overrides uncertainty.position_noise_m)")
+      ->check(CLI::Range(0.0, 10.0));
+  app.add_option("--noise-rad", options.noise_rad, "heading noise (standard deviation, rad; overrides uncertainty.heading_noise_rad)")
+      ->check(CLI::Range(0.0, 10.0));
+  app.add_option("--dropout", options.dropout, "probability that a robot is untracked in a frame (overrides uncertainty.dropout_probability)")
+      ->check(CLI::Range(0.0, 0.999999));
+  app.add_option("--seed", options.seed, "seed of the noise and dropout (overrides uncertainty.seed)")->check(CLI::NonNegativeNumber);
   app.add_option("--t-max", options.t_max_s, "time limit in seconds (default: the scenario's)")->check(CLI::PositiveNumber);
   app.add_option("--pause-at-s", options.pause_at_s, "real time: stop broadcasting at this time ...")->check(CLI::NonNegativeNumber);
   app.add_option("--pause-for-s", options.pause_for_s, "... for this long")->check(CLI::NonNegativeNumber);
@@ -246,7 +266,7 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   app.add_option("--set", options.overrides, "override a scenario value, KEY=VALUE (repeatable)");
   return run_node("copulacov-mocap-sim", app, argc, argv, [&] {
-    const copulacov::Scenario scenario = copulacov::load_scenario_file(options.scenario, options.overrides);
+    const copulacov::Scenario scenario = with_flags(copulacov::load_scenario_file(options.scenario, options.overrides), options);
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
     MocapSim sim(options, scenario);

@@ -8,8 +8,12 @@
 //         COPULACOV_STATUS_<id> robot_status_t  objective values, goal, bounds, nearest uncovered point
 //         COPULACOV_MAP       map_sync_t        every sync period (real time) or relay round (lockstep)
 //
-// Real time: a timer at the control rate; with no pose for --stale-timeout-s the robot commands zero speed.
-// Lockstep: the robot answers each frame of the simulator after the map relay rounds of that step.
+// Poses: the robot keeps every robot's last tracked pose (core's PoseEstimates, docs/uncertainty.md) and acts
+// on these estimates; while its own is older than --stale-timeout-s (default: the scenario's
+// uncertainty.estimate_timeout_s) it commands zero speed and senses nothing.
+// Real time: a timer at the control rate; the estimate's age is wall-clock time since a frame tracked the robot.
+// Lockstep: the robot takes every frame in order and answers each frame that starts a control step (every
+// frames-per-step-th), after the map relay rounds of that step; ages are counted in frames.
 #include <atomic>
 #include <chrono>
 #include <csignal>
@@ -25,6 +29,7 @@
 #include "copulacov/errors.hpp"
 #include "copulacov/robot_agent.hpp"
 #include "copulacov/scenario_loader.hpp"
+#include "copulacov/uncertainty.hpp"
 #include "lcm_io.hpp"
 
 namespace copulacov::nodes {
@@ -41,7 +46,7 @@ struct Options {
   std::string lcm_url;
   std::string map_lcm_url;
   std::string mode = "realtime";
-  double stale_timeout_s = 0.2;
+  double stale_timeout_s = -1.0;  // < 0: the scenario's uncertainty.estimate_timeout_s
   double sync_period_s = 0.1;
   double round_timeout_s = 30.0;
   std::vector<std::string> overrides;
@@ -53,6 +58,9 @@ class RobotNode {
       : options_(options),
         scenario_(scenario),
         agent_(scenario, options.robot),
+        frames_per_step_(scenario.uncertainty.frames_per_step(scenario.simulation.dt_s)),
+        estimate_timeout_frames_(estimate_timeout_frames(scenario)),
+        stale_timeout_s_(options.stale_timeout_s >= 0.0 ? options.stale_timeout_s : scenario.uncertainty.estimate_timeout_s),
         lcm_(options.lcm_url),
         rejections_("copulacov-robot[" + std::to_string(options.robot) + "]") {
     if (!lcm_.good()) throw InputError("--lcm-url " + options.lcm_url + ": LCM could not start");
@@ -83,7 +91,6 @@ class RobotNode {
     if (!decode(buffer, channel, msg, rejections_)) return;
     try {
       Frame frame = to_frame(msg, robots());
-      last_pose_time_ = Clock::now();
       if (options_.mode == "lockstep") {
         if (frame.step < next_frame_) {
           // The simulator repeats a frame until everybody answered: our answer was lost or late, send it again.
@@ -92,6 +99,8 @@ class RobotNode {
         }
         frames_.emplace(frame.step, std::move(frame));
       } else {
+        take(frame);
+        if (frame.tracked[static_cast<size_t>(self())]) self_tracked_at_ = Clock::now();
         latest_ = std::move(frame);
       }
     } catch (const InputError& e) {
@@ -110,9 +119,9 @@ class RobotNode {
         pending_syncs_[{sync.step, sync.round}].push_back(std::move(sync));
         return;
       }
-      // Real time: merge only what a robot within range sent (positions from the latest frame).
-      if (!latest_) return;
-      const SharingView view = agent_.sharing(positions(*latest_));
+      // Real time: merge only what a robot within range sent (positions from the estimates).
+      if (!estimates_) return;
+      const SharingView view = agent_.sharing(positions());
       if (std::find(view.neighbours.begin(), view.neighbours.end(), sync.sender) == view.neighbours.end()) return;
       heard_[sync.sender] = Clock::now();
       agent_.merge(sync);
@@ -121,11 +130,22 @@ class RobotNode {
     }
   }
 
-  static std::vector<Vector2d> positions(const Frame& frame) {
+  // The frame into the pose estimates.
+  void take(const Frame& frame) {
+    MocapFrame m{frame.step, frame.poses, std::vector<std::uint8_t>(frame.tracked.begin(), frame.tracked.end())};
+    if (estimates_) {
+      estimates_->update(m);
+    } else {
+      estimates_.emplace(m);
+    }
+  }
+
+  std::vector<Vector2d> positions() const {
     std::vector<Vector2d> p;
-    for (const Pose& pose : frame.poses) p.push_back(pose.position_m);
+    for (const Pose& pose : estimates_->poses()) p.push_back(pose.position_m);
     return p;
   }
+  const Pose& own_estimate() const { return estimates_->poses()[static_cast<size_t>(self())]; }
 
   void publish_sync(const std::vector<int>& neighbours, std::int64_t step, int round) {
     const copulacov_msgs::map_sync_t msg = to_message(agent_.make_sync(neighbours, step, round), wall_utime());
@@ -161,7 +181,7 @@ class RobotNode {
     status.step = frame.step;
     status.robot_id = self();
     status.active = active ? 1 : 0;
-    const Pose& pose = frame.poses[static_cast<size_t>(self())];
+    const Pose& pose = own_estimate();
     status.x_m = pose.position_m.x();
     status.y_m = pose.position_m.y();
     status.theta_rad = pose.heading_rad;
@@ -207,22 +227,24 @@ class RobotNode {
       }
       const Frame frame = it->second;
       frames_.erase(frames_.begin(), std::next(it));
-      if (!frame.tracked[static_cast<size_t>(self())]) {
-        std::fprintf(stderr, "copulacov-robot[%d]: lockstep frame %lld does not track this robot\n", self(),
-                     static_cast<long long>(frame.step));
-        return 1;
+      take(frame);
+      if (frame.step % frames_per_step_ != 0) {  // a frame between control steps: it only updates the estimates
+        ++next;
+        continue;
       }
       if (frame.step > 0) {
-        const SharingView view = agent_.sharing(positions(frame));
+        const SharingView view = agent_.sharing(positions());
         for (int round = 1; round <= view.rounds; ++round) {
           publish_sync(view.neighbours, frame.step, round);
           if (!await_round(view.neighbours, frame.step, round)) return 1;
         }
       }
       pending_syncs_.erase(pending_syncs_.begin(), pending_syncs_.lower_bound({frame.step + 1, -1}));
-      const ControlOutput out = agent_.control(frame.poses);
-      publish_control(frame, out, true);
-      agent_.sense(frame.poses[static_cast<size_t>(self())].position_m, scenario_.simulation.dt_s);
+      const bool acting = estimates_->fresh(self(), estimate_timeout_frames_);
+      const ControlOutput out = agent_.control(estimates_->poses());
+      publish_control(frame, out, acting);
+      // A robot that does not know where it is senses for 0 s, as in copulacov run.
+      agent_.sense(own_estimate().position_m, acting ? scenario_.simulation.dt_s : 0.0);
       if (frame.last) return 0;
       ++next;
     }
@@ -278,29 +300,28 @@ class RobotNode {
       handle(std::max(1, wait_ms));
     }
     // Leave the robot standing still.
-    if (latest_) publish_control(*latest_, ControlOutput{}, false);
+    if (latest_ && estimates_) publish_control(*latest_, ControlOutput{}, false);
     return 0;
   }
 
   void tick() {
-    if (!latest_) return;
-    const bool fresh = Clock::now() - last_pose_time_ <= std::chrono::duration<double>(options_.stale_timeout_s);
-    const bool tracked = latest_->tracked[static_cast<size_t>(self())];
-    if (!fresh || !tracked) {
-      publish_control(*latest_, last_output_, false);  // stale poses: stop until they return
+    if (!latest_ || !estimates_) return;
+    const bool fresh = Clock::now() - self_tracked_at_ <= std::chrono::duration<double>(stale_timeout_s_);
+    if (!fresh) {
+      publish_control(*latest_, last_output_, false);  // a stale estimate: stop until motion capture has us again
       return;
     }
-    last_output_ = agent_.control(latest_->poses);
+    last_output_ = agent_.control(estimates_->poses());
     publish_control(*latest_, last_output_, true);
-    agent_.sense(latest_->poses[static_cast<size_t>(self())].position_m, scenario_.simulation.dt_s);
+    agent_.sense(own_estimate().position_m, scenario_.simulation.dt_s);
     if (latest_->last) g_stop = true;
   }
 
   void sync() {
     std::vector<int> alive;
-    if (latest_) {
+    if (estimates_) {
       const auto now = Clock::now();
-      for (int m : agent_.sharing(positions(*latest_)).neighbours) {
+      for (int m : agent_.sharing(positions()).neighbours) {
         auto it = heard_.find(m);
         if (it != heard_.end() && now - it->second < std::chrono::seconds(2)) alive.push_back(m);
       }
@@ -311,13 +332,17 @@ class RobotNode {
   Options options_;
   Scenario scenario_;
   RobotAgent agent_;
+  int frames_per_step_;
+  std::int64_t estimate_timeout_frames_;
+  double stale_timeout_s_;
   lcm::LCM lcm_;
   std::unique_ptr<lcm::LCM> separate_map_lcm_;
   Rejections rejections_;
   std::map<std::int64_t, Frame> frames_;                                   // lockstep
   std::map<std::pair<std::int64_t, int>, std::vector<MapSync>> pending_syncs_;  // lockstep, by (step, round)
   std::optional<Frame> latest_;                                            // real time
-  Clock::time_point last_pose_time_{};
+  std::optional<PoseEstimates> estimates_;
+  Clock::time_point self_tracked_at_{};                                    // real time
   std::map<int, Clock::time_point> heard_;
   ControlOutput last_output_;
   std::int64_t map_bytes_sent_ = 0;
@@ -340,7 +365,9 @@ int main(int argc, char** argv) {
   app.add_option("--map-lcm-url", options.map_lcm_url, "LCM URL for map synchronisation (default: --lcm-url)");
   app.add_option("--mode", options.mode, "realtime (wall-clock rates) or lockstep (answer each simulator frame)")
       ->check(CLI::IsMember({"realtime", "lockstep"}));
-  app.add_option("--stale-timeout-s", options.stale_timeout_s, "stop when the newest pose is older than this")
+  app.add_option("--stale-timeout-s", options.stale_timeout_s,
+                 "real time: stop while this robot's pose estimate is older than this (default: the scenario's "
+                 "uncertainty.estimate_timeout_s)")
       ->check(CLI::PositiveNumber);
   app.add_option("--sync-period-s", options.sync_period_s, "real time: map synchronisation period")
       ->check(CLI::PositiveNumber);

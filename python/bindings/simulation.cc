@@ -150,7 +150,9 @@ void bind_simulation(py::module_& m) {
   m.def(
       "evaluate_record",
       [](const Scenario& scenario, const Array3& poses, const Array3& controls, const Array3& values, const Array2& goal,
-         const Array3& nearest, const Array2& coverage_error, const std::optional<BoolArray>& safety_intervened) {
+         const Array3& nearest, const Array2& coverage_error, const std::optional<BoolArray>& safety_intervened,
+         const std::optional<Array3>& frame_poses, const std::optional<Array3>& measured_poses,
+         const std::optional<BoolArray>& acting) {
         const py::ssize_t s = poses.shape(0);
         const py::ssize_t n = static_cast<py::ssize_t>(scenario.robots.size());
         auto check = [&](const py::array& a, std::vector<py::ssize_t> shape, const char* name) {
@@ -181,18 +183,51 @@ void bind_simulation(py::module_& m) {
             o[static_cast<size_t>(k)].push_back(out);
           }
         }
+        auto to_poses = [&](const Array3& a, py::ssize_t k) {
+          std::vector<Pose> row;
+          for (py::ssize_t i = 0; i < n; ++i) row.push_back({Vector2d(*a.data(k, i, 0), *a.data(k, i, 1)), *a.data(k, i, 2)});
+          return row;
+        };
         SimulationRecord rec;
+        if (!scenario.uncertainty.active(scenario.simulation.dt_s)) {
+          {
+            py::gil_scoped_release release;
+            rec = evaluate_run(scenario, p, o);
+          }
+          return record_tuple(rec);
+        }
+        // Under the testbed's uncertainty: the true poses of every frame and the robots' own estimates.
+        if (!frame_poses || !measured_poses || !acting) {
+          throw InputError("evaluate_record: the scenario has [uncertainty]: give frame_poses, measured_poses and acting");
+        }
+        const py::ssize_t frames = frame_poses->shape(0);
+        check(*frame_poses, {frames, n, 3}, "frame_poses");
+        check(*measured_poses, {s, n, 3}, "measured_poses");
+        check(*acting, {s, n}, "acting");
+        RunSamples samples;
+        samples.outputs = std::move(o);
+        for (py::ssize_t f = 0; f < frames; ++f) samples.true_poses.push_back(to_poses(*frame_poses, f));
+        for (py::ssize_t k = 0; k < s; ++k) {
+          samples.measured_poses.push_back(to_poses(*measured_poses, k));
+          std::vector<std::uint8_t> row;
+          for (py::ssize_t i = 0; i < n; ++i) row.push_back(*acting->data(k, i) ? 1 : 0);
+          samples.acting.push_back(std::move(row));
+        }
         {
           py::gil_scoped_release release;
-          rec = evaluate_run(scenario, p, o);
+          rec = evaluate_run(scenario, samples);
         }
         return record_tuple(rec);
       },
       py::arg("scenario"), py::arg("poses"), py::arg("controls"), py::arg("values"), py::arg("goal"),
       py::arg("nearest_uncovered"), py::arg("coverage_error"), py::arg("safety_intervened") = py::none(),
+      py::arg("frame_poses") = py::none(), py::arg("measured_poses") = py::none(), py::arg("acting") = py::none(),
       "Rebuilds (arrays, metrics) of a run from its samples (e.g. a distributed run's log), with the union "
       "coverage, distances and collision checks computed exactly as copulacov.simulate computes them; "
-      "safety_intervened (S, N) marks the commands the safety layer shortened (all False when None).");
+      "safety_intervened (S, N) marks the commands the safety layer shortened (all False when None). Under the "
+      "scenario's [uncertainty] (docs/uncertainty.md), also frame_poses (F, N, 3): the true poses of every "
+      "motion-capture frame, F = (S - 1)·frames_per_step + 1; measured_poses (S, N, 3): each robot's own "
+      "estimate; acting (S, N): the robot drove and sensed. `poses` is then ignored.");
 }
 
 }  // namespace copulacov::python

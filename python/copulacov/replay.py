@@ -12,12 +12,14 @@ import numpy as np
 
 from copulacov._core import ScenarioError, evaluate_record
 from copulacov.scenario import load_scenario
-from copulacov.simulation import Result, copula_summary, scenario_arrays
+from copulacov.simulation import Result, copula_summary, scenario_arrays, uncertainty_summary
 
-__all__ = ["SCENARIO_CHANNEL", "replay"]
+__all__ = ["SCENARIO_CHANNEL", "TRUTH_CHANNEL", "replay"]
 
 # The launcher publishes the scenario (text, source and overrides, JSON) so that a log is self-contained.
 SCENARIO_CHANNEL = "COPULACOV_SCENARIO"
+# copulacov-mocap-sim's true poses under the testbed's uncertainty (COPULACOV_MOCAP carries the measurements).
+TRUTH_CHANNEL = "COPULACOV_TRUTH"
 
 
 def _read_events(path: Path):
@@ -64,6 +66,7 @@ def replay(
         scenario, info = _scenario_from_log(path)
     n = len(scenario.robots)
     frames: list[tuple[int, int, np.ndarray]] = []  # (utime, step, poses (N, 3))
+    truth: list[tuple[int, int, np.ndarray]] = []  # the simulator's true poses, under uncertainty
     world_covered: list[float] = []  # the simulator's true covered share, per frame
     statuses: list[list[tuple[int, int, Any]]] = [[] for _ in range(n)]  # per robot: (utime, step, status)
     for event in _read_events(path):
@@ -72,7 +75,7 @@ def replay(
                 info = json.loads(event.data.decode())
             except ValueError:
                 continue
-        elif event.channel == "COPULACOV_MOCAP":
+        elif event.channel in ("COPULACOV_MOCAP", TRUTH_CHANNEL):
             try:
                 m = mocap_poses_t.decode(event.data)
             except Exception:
@@ -83,8 +86,11 @@ def replay(
             for k, rid in enumerate(m.robot_id):
                 if 0 <= rid < n:
                     poses[rid] = (m.x_m[k], m.y_m[k], m.theta_rad[k])
-            frames.append((m.utime, m.step, poses))
-            world_covered.append(m.covered_fraction)
+            if event.channel == TRUTH_CHANNEL:
+                truth.append((m.utime, m.step, poses))
+            else:
+                frames.append((m.utime, m.step, poses))
+                world_covered.append(m.covered_fraction)
         elif event.channel.startswith("COPULACOV_STATUS_"):
             try:
                 st = robot_status_t.decode(event.data)
@@ -98,30 +104,51 @@ def replay(
         mode = info.get("mode", "realtime")
     lockstep = mode == "lockstep"
     dt = scenario.dt_s
+    # Under the testbed's uncertainty the motion-capture frames carry measurements; the truth has its own channel.
+    uncertain = scenario.uncertainty.active(dt)
+    per_step = scenario.uncertainty.frames_per_step(dt)
+    if uncertain and not truth:
+        raise ScenarioError(f"{path}: the scenario has [uncertainty] but the log holds no {TRUTH_CHANNEL} frames")
+    true_frames = truth or frames  # (the simulator's noise flags alone also give a truth channel)
+    frame_poses = None
     if lockstep:
         by_step: dict[int, np.ndarray] = {}
-        for utime, step, poses in frames:
+        for utime, step, poses in true_frames:
             by_step.setdefault(step, poses)
         last = max(by_step)
-        steps = [s for s in range(last + 1) if s in by_step]
         status_at = [{st[1]: st[2] for st in statuses[i]} for i in range(n)]
-        complete = [s for s in steps if all(s in status_at[i] for i in range(n))]
-        if complete != list(range(len(complete))) or not complete:
-            missing = sorted(set(range(last + 1)) - set(complete))[:5]
+        # A sample per control step: the frames k·frames_per_step, which the robots answered.
+        control = range(0, last + 1, per_step)
+        complete = [s for s in control if s in by_step and all(s in status_at[i] for i in range(n))]
+        if complete != list(control)[: len(complete)] or not complete:
+            missing = sorted(set(control) - set(complete))[:5]
             raise ScenarioError(
                 f"{path}: the lockstep log lacks frames or statuses of steps {missing}"
                 " (datagrams dropped while logging?)"
             )
+        if uncertain:
+            needed = range(complete[-1] + 1)
+            lost = [f for f in needed if f not in by_step]
+            if lost:
+                raise ScenarioError(f"{path}: the lockstep log lacks true frames {lost[:5]} (datagrams dropped?)")
+            frame_poses = np.array([by_step[f] for f in needed])
         steps = complete
         sample_poses = np.array([by_step[s] for s in steps])
         sample_status = [[status_at[i][s] for i in range(n)] for s in steps]
     else:
         t0 = frames[0][0]
-        times = np.array([f[0] for f in frames], dtype=float)
+        times = np.array([f[0] for f in true_frames], dtype=float)
         horizon = (times[-1] - t0) / 1e6
         grid = np.arange(0.0, horizon + 1e-9, dt)
+        idx = np.searchsorted(times, t0 + grid * 1e6).clip(0, len(true_frames) - 1)
+        sample_poses = np.array([true_frames[k][2] for k in idx])
+        if uncertain:
+            # The true poses at every frame period h = dt / frames_per_step, nearest in time.
+            fine = np.arange(0.0, (len(grid) - 1) * dt + 1e-9, dt / per_step)[: (len(grid) - 1) * per_step + 1]
+            fine_idx = np.searchsorted(times, t0 + fine * 1e6).clip(0, len(true_frames) - 1)
+            frame_poses = np.array([true_frames[k][2] for k in fine_idx])
+        times = np.array([f[0] for f in frames], dtype=float)
         idx = np.searchsorted(times, t0 + grid * 1e6).clip(0, len(frames) - 1)
-        sample_poses = np.array([frames[k][2] for k in idx])
         sample_world = np.array([world_covered[k] for k in idx])
         sample_status = []
         pointers = [0] * n
@@ -134,6 +161,10 @@ def replay(
                 row.append(seq[pointers[i]][2] if seq else None)
             sample_status.append(row)
         keep = [j for j, row in enumerate(sample_status) if all(r is not None for r in row)]
+        if uncertain and keep and keep != list(range(keep[0], keep[0] + len(keep))):
+            keep = keep[: next(j for j in range(1, len(keep)) if keep[j] != keep[j - 1] + 1)]
+        if uncertain and frame_poses is not None and keep:
+            frame_poses = frame_poses[keep[0] * per_step : (keep[-1]) * per_step + 1]
         sample_poses = sample_poses[keep]
         sample_world = sample_world[keep]
         sample_status = [sample_status[j] for j in keep]
@@ -146,8 +177,13 @@ def replay(
     nearest = np.array([[(st.nearest_x_m, st.nearest_y_m) for st in row] for row in sample_status])
     coverage_error = np.array([[st.coverage_error for st in row] for row in sample_status])
     safety = np.array([[bool(st.safety_intervened) for st in row] for row in sample_status])
+    measured = np.array([[(st.x_m, st.y_m, st.theta_rad) for st in row] for row in sample_status])
+    acting = np.array([[bool(st.active) for st in row] for row in sample_status])
     arrays, metrics = evaluate_record(
-        scenario, sample_poses, controls, values, goal, nearest, coverage_error, safety
+        scenario, sample_poses, controls, values, goal, nearest, coverage_error, safety,
+        frame_poses=frame_poses if uncertain else None,
+        measured_poses=measured if uncertain else None,
+        acting=acting if uncertain else None,
     )
     arrays.update(scenario_arrays(scenario))
     if not lockstep and np.all(np.isfinite(world_covered)):
@@ -178,6 +214,7 @@ def replay(
         "map_sync_bytes_per_robot": map_bytes,
         "map_sync_bytes_per_s_per_robot": [b / span_s for b in map_bytes] if span_s > 0 else None,
         "rejected_messages": [int(st.rejected_messages) for st in last_status],
+        "uncertainty": uncertainty_summary(scenario),
         "robots": copula_summary(scenario),
     }
     if wall_s and wall_s > 0:

@@ -8,7 +8,9 @@ distributions with the paper's single values (Table 4, SPEC §6).
 
 Perturbations depend only on ``(seed, run)``: run r of every trial gets the same noise draws (common random
 numbers, so trials differ by their parameters, not by luck), whatever the number of workers or the order in
-which runs finish.
+which runs finish. ``independent_trials = true`` draws from ``(seed, trial, run)`` instead, so trials are
+independent samples. ``vary_uncertainty_seed = true`` gives every run (run 0 too) its own seed of the testbed's
+uncertainty (docs/uncertainty.md), from the same draws.
 
 Layout of the output folder::
 
@@ -60,7 +62,7 @@ KNOWN_KEYS = (
     "grid",
     "perturbation",
 )
-PERTURBATION_KEYS = ("heading_std_rad", "position_std_m", "seed")
+PERTURBATION_KEYS = ("heading_std_rad", "position_std_m", "seed", "independent_trials", "vary_uncertainty_seed")
 TRIAL_META_KEYS = ("id", "label")
 RUN_FORMAT = 1
 
@@ -104,6 +106,8 @@ class Sweep:
     heading_std_rad: float = 0.0
     position_std_m: float = 0.0
     seed: int | None = None
+    independent_trials: bool = False
+    vary_uncertainty_seed: bool = False
     paper_table: Path | None = None
     runs: list[RunSpec] = field(default_factory=list)
 
@@ -113,6 +117,8 @@ class Sweep:
             "heading_std_rad": self.heading_std_rad,
             "position_std_m": self.position_std_m,
             "seed": self.seed,
+            "independent_trials": self.independent_trials,
+            "vary_uncertainty_seed": self.vary_uncertainty_seed,
         }
 
 
@@ -233,16 +239,24 @@ def perturbation_overrides(
     seed: int | None,
     heading_std_rad: float,
     position_std_m: float,
+    trial: int | None = None,
+    vary_uncertainty_seed: bool = False,
 ) -> dict[str, Any]:
     """The perturbed initial conditions of run ``run`` (SPEC §7): none for run 0, else Gaussian noise drawn
-    from ``SeedSequence([seed, run])`` — the same draws for run r of every trial, on any worker."""
+    from ``SeedSequence([seed, run])`` — the same draws for run r of every trial, on any worker — or from
+    ``SeedSequence([seed, trial, run])`` when ``trial`` is given (independent trials). With
+    ``vary_uncertainty_seed`` every run also gets ``uncertainty.seed``, the first word of the same sequence."""
+    entropy = [int(seed or 0), run] if trial is None else [int(seed or 0), trial, run]
+    sequence = np.random.SeedSequence(entropy)
+    out: dict[str, Any] = {}
+    if vary_uncertainty_seed:
+        out["uncertainty.seed"] = int(sequence.generate_state(1, np.uint64)[0] >> np.uint64(1))  # a TOML integer
     if run == 0 or (heading_std_rad == 0 and position_std_m == 0):
-        return {}
-    rng = np.random.default_rng(np.random.SeedSequence([int(seed or 0), run]))
+        return out
+    rng = np.random.default_rng(sequence)
     n = len(base_headings)
     dh = rng.standard_normal(n)
     dp = rng.standard_normal((n, 2))
-    out: dict[str, Any] = {}
     for i in range(n):
         if heading_std_rad > 0:
             out[f"robots[{i}].heading_rad"] = float(base_headings[i] + heading_std_rad * dh[i])
@@ -321,12 +335,18 @@ def load_sweep(path: str | os.PathLike, overrides: Iterable[str] = ()) -> Sweep:
     seed = pert.get("seed")
     if seed is not None and (not isinstance(seed, int) or isinstance(seed, bool) or seed < 0):
         raise SweepError(f"{path}: perturbation.seed = {seed!r}: expected an integer >= 0")
-    if runs > 1 and seed is None and any(stds.values()):
+    flags = {}
+    for key in ("independent_trials", "vary_uncertainty_seed"):
+        value = pert.get(key, False)
+        if not isinstance(value, bool):
+            raise SweepError(f"{path}: perturbation.{key} = {value!r}: expected true or false")
+        flags[key] = value
+    if runs > 1 and seed is None and (any(stds.values()) or flags["vary_uncertainty_seed"]):
         raise SweepError(f"{path}: perturbation.seed is required so that the perturbations are reproducible")
-    if runs > 1 and not any(stds.values()):
+    if runs > 1 and not any(stds.values()) and not flags["vary_uncertainty_seed"]:
         raise SweepError(
-            f"{path}: runs_per_trial = {runs} needs perturbation.heading_std_rad or position_std_m > 0 "
-            "(the runs would be identical)"
+            f"{path}: runs_per_trial = {runs} needs perturbation.heading_std_rad or position_std_m > 0, or "
+            "vary_uncertainty_seed = true (the runs would be identical)"
         )
 
     paper = None
@@ -344,6 +364,7 @@ def load_sweep(path: str | os.PathLike, overrides: Iterable[str] = ()) -> Sweep:
         seed=seed,
         paper_table=paper,
         **stds,
+        **flags,
     )
     for trial in trials:
         merged = {**common, **trial.overrides, **command_line}
@@ -354,7 +375,11 @@ def load_sweep(path: str | os.PathLike, overrides: Iterable[str] = ()) -> Sweep:
         headings = [float(r.heading_rad) for r in base.robots]
         positions = [[float(x) for x in r.position_m] for r in base.robots]
         for run in range(runs):
-            extra = perturbation_overrides(headings, positions, run, seed, **stds)
+            extra = perturbation_overrides(
+                headings, positions, run, seed, **stds,
+                trial=trial.id if flags["independent_trials"] else None,
+                vary_uncertainty_seed=flags["vary_uncertainty_seed"],
+            )
             spec = RunSpec(trial, run, {**merged, **extra})
             if extra:
                 try:
@@ -676,7 +701,13 @@ def _markdown(sweep: Sweep, rows: list[dict[str, Any]], paper_cols: list[str], p
         lines.append(
             f"Run 0 of each trial is unperturbed; runs 1–{sweep.runs_per_trial - 1} perturb the initial "
             f"headings by N(0, {sweep.heading_std_rad:g} rad) and positions by "
-            f"N(0, {sweep.position_std_m:g} m), seed {sweep.seed} (SPEC §7)."
+            f"N(0, {sweep.position_std_m:g} m), seed {sweep.seed} (SPEC §7), "
+            + (
+                "drawn independently for every trial."
+                if sweep.independent_trials
+                else "with the same draws for run r of every trial (common random numbers)."
+            )
+            + (" Every run has its own uncertainty.seed." if sweep.vary_uncertainty_seed else "")
         )
         lines.append(
             "Times: median (min–max) over runs, a run that does not reach full coverage counted at the cap "

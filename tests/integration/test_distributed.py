@@ -34,6 +34,10 @@ def read_statuses(log_path):
         ("experiment2.toml", 10.0, ["robot_defaults.communication_radius_m=1.6"]),  # multi-hop map relay
         # A wide safety margin makes the safety layer shorten commands (53): the robots apply it alike.
         (Path(__file__).parent / "scenarios" / "small_team.toml", None, ["safety.margin_m=0.12"]),
+        # The testbed's uncertainty (docs/uncertainty.md): 10 frames a step with noise, dropouts, latency and
+        # slip, drawn alike by copulacov-mocap-sim and the in-process world.
+        ("paper_simulation.toml", 40.0, ["uncertainty.profile=optitrack_lab", "uncertainty.seed=3",
+                                         "uncertainty.dropout_probability=0.2", "uncertainty.estimate_timeout_s=0.02"]),
     ],
 )
 def test_lockstep_reproduces_copulacov_run(copulacov_cli, tmp_path, scenario, t_max, overrides):
@@ -48,9 +52,14 @@ def test_lockstep_reproduces_copulacov_run(copulacov_cli, tmp_path, scenario, t_
     expected = copulacov.simulate(copulacov.load_scenario(path, overrides), t_max=t_max)
     got = np.load(tmp_path / "launch" / "run.npz")
     assert got["poses"].shape == expected.poses.shape
-    np.testing.assert_allclose(got["poses"], expected.poses, atol=1e-9, rtol=0)
-    np.testing.assert_allclose(got["goal"], expected.goal, atol=1e-9, rtol=0)
-    np.testing.assert_array_equal(got["covered_fraction"], expected.covered_fraction)
+    # To the bit: the same floating-point operations in the same order, in one process or in many.
+    for name in ("poses", "goal", "controls", "values", "covered_fraction", "sensed_covered_fraction"):
+        np.testing.assert_array_equal(got[name], expected.arrays[name], err_msg=name)
+    if expected.scenario.uncertainty.active(expected.scenario.dt_s):
+        np.testing.assert_array_equal(got["measured_poses"], expected.measured_poses)
+        np.testing.assert_array_equal(got["acting"], expected.acting)
+        assert not expected.acting.all()  # the dropouts made some robot stop
+        assert not np.array_equal(expected.measured_poses, expected.poses)
     summary = json.loads((tmp_path / "launch" / "summary.json").read_text())
     assert summary["coverage_time_s"] == expected.summary["coverage_time_s"]
     assert summary["collisions"] == expected.summary["collisions"]

@@ -255,3 +255,31 @@ def test_dask_executor_matches_local(run_cli, sweep_path, tmp_path):
         assert proc.returncode == 0, proc.stderr
     local, dask = _comparable(tmp_path / "local"), _comparable(tmp_path / "dask")
     assert len(local) == 6 and local == dask == _comparable(tmp_path / "dask-cli")
+
+
+def test_common_draws_by_default_independent_trials_and_uncertainty_seeds(sweep_path):
+    common = load_sweep(sweep_path)
+    by = {(r.trial.id, r.run): r.overrides for r in common.runs}
+    # Common random numbers: run r of both trials starts from the same perturbation.
+    assert by[(1, 1)]["robots[0].heading_rad"] == by[(2, 1)]["robots[0].heading_rad"]
+    assert "uncertainty.seed" not in by[(1, 1)]
+    sweep_path.write_text(
+        SWEEP.replace("seed = 7", "seed = 7\nindependent_trials = true\nvary_uncertainty_seed = true")
+    )
+    independent = load_sweep(sweep_path)
+    by = {(r.trial.id, r.run): r.overrides for r in independent.runs}
+    assert by[(1, 1)]["robots[0].heading_rad"] != by[(2, 1)]["robots[0].heading_rad"]
+    seeds = [by[(t, r)]["uncertainty.seed"] for t in (1, 2) for r in range(3)]
+    assert len(set(seeds)) == 6 and all(0 <= s < 2**63 for s in seeds)
+    assert load_sweep(sweep_path).runs[4].overrides == independent.runs[4].overrides  # reproducible
+    assert "drawn independently for every trial" in sweep_module._markdown(independent, [], [], {})
+
+
+def test_uncertainty_seeds_alone_make_an_ensemble(sweep_path):
+    text = SWEEP.replace("heading_std_rad = 0.05\nposition_std_m = 0.01\n", "vary_uncertainty_seed = true\n")
+    sweep_path.write_text(text)
+    runs = load_sweep(sweep_path).runs
+    assert len({r.overrides["uncertainty.seed"] for r in runs if r.trial.id == 1}) == 3
+    sweep_path.write_text(text.replace("vary_uncertainty_seed = true", "vary_uncertainty_seed = 1"))
+    with pytest.raises(SweepError, match="vary_uncertainty_seed = 1: expected true or false"):
+        load_sweep(sweep_path)

@@ -146,9 +146,9 @@ void PoseEstimates::update(const MocapFrame& frame) {
     throw InputError("a motion-capture frame of " + std::to_string(frame.poses.size()) + " robots for a team of " +
                      std::to_string(poses_.size()));
   }
-  newest_ = std::max(newest_, frame.index);
+  newest_ = frame.index;
   for (size_t k = 0; k < poses_.size(); ++k) {
-    if (frame.tracked[k] && frame.index >= last_tracked_[k]) {
+    if (frame.tracked[k]) {
       poses_[k] = frame.poses[k];
       last_tracked_[k] = frame.index;
     }

@@ -85,7 +85,8 @@ class PoseEstimates {
   /// Starts from a first frame (in a run, frame 0, which tracks every robot); a robot it does not track has
   /// no estimate until a frame does.
   explicit PoseEstimates(const MocapFrame& first);
-  /// Takes a later frame: a tracked robot's pose replaces its estimate; an untracked robot keeps its last one.
+  /// Takes the next frame (frames are taken in the order they come): a tracked robot's pose replaces its
+  /// estimate; an untracked robot keeps its last one.
   void update(const MocapFrame& frame);
   const std::vector<Pose>& poses() const { return poses_; }
   /// Robot i's estimate is at most `timeout_frames` frames older than the newest frame: it may act on it.
