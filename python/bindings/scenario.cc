@@ -80,6 +80,15 @@ void bind_scenario(py::module_& m) {
                                const char* names[] = {"wrap", "half_turn", "literal"};
                                return std::string(names[static_cast<int>(s.controller.heading_error)]);
                              })
+      .def_property_readonly("progress",
+                             [](const Scenario& s) {
+                               return std::string(s.controller.progress == Progress::kPaper ? "paper" : "reach");
+                             })
+      .def_property_readonly("progress_reach_fraction",
+                             [](const Scenario& s) { return s.controller.progress_reach_fraction; })
+      .def_property_readonly("progress_min_cosine", [](const Scenario& s) { return s.controller.progress_min_cosine; })
+      .def_property_readonly("progress_clearance_m",
+                             [](const Scenario& s) { return s.controller.progress_clearance_m; })
       .def_property_readonly("coverage_scaling",
                              [](const Scenario& s) {
                                return std::string(s.controller.coverage_scaling == CoverageScaling::kRaw ? "raw"

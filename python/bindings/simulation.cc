@@ -104,6 +104,7 @@ py::dict record_metrics(const SimulationRecord& rec) {
   m["connected_fraction"] = rec.connected_fraction;
   m["collisions"] = rec.collisions;
   m["safety_interventions"] = rec.safety_interventions;
+  m["progress_changes"] = rec.progress_changes;
   py::dict inactive;
   const char* names[kNumObjectiveKinds] = {"avoidance", "proximity", "coverage", "global_coverage"};
   for (int k = 0; k < kNumObjectiveKinds; ++k) {

@@ -148,6 +148,7 @@ def simulate(scenario: Scenario, t_max: float | None = None) -> Result:
             "t_max_s": horizon,
             "map_sharing": scenario.map_sharing,
             "heading_error": scenario.heading_error,
+            "progress": scenario.progress,
             "coverage_scaling": scenario.coverage_scaling,
             "nearest_uncovered": scenario.nearest_uncovered,
             "safety": scenario.safety,

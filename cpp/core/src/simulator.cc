@@ -69,6 +69,7 @@ void RunRecorder::reserve(std::int64_t samples) {
   rec.connected.reserve(s);
   rec.all_within_range.reserve(s);
   rec.safety_intervened.reserve(s * n);
+  rec.progress_changed.reserve(s * n);
 }
 
 std::vector<std::vector<int>> RunRecorder::links(const std::vector<Vector2d>& positions) const {
@@ -194,6 +195,7 @@ void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::ve
     rec.nearest_uncovered.push_back(o.nearest.point.y());
     rec.coverage_error.push_back(o.coverage_error_normalized);
     rec.safety_intervened.push_back(o.safety_intervened);
+    rec.progress_changed.push_back(o.progress_changed);
   }
   rec.covered_fraction.push_back(covered_fraction);
   if (scenario_.simulation.record_pair_distances) {
@@ -277,6 +279,8 @@ SimulationRecord RunRecorder::finish(double coverage_time_s, std::int64_t steps,
   const size_t applied = rec.samples > 0 ? static_cast<size_t>(rec.samples - 1) * static_cast<size_t>(rec.robots) : 0;
   rec.safety_interventions = std::count(rec.safety_intervened.begin(),
                                         rec.safety_intervened.begin() + static_cast<std::ptrdiff_t>(applied), 1);
+  rec.progress_changes = std::count(rec.progress_changed.begin(),
+                                    rec.progress_changed.begin() + static_cast<std::ptrdiff_t>(applied), 1);
   rec.min_robot_distance_m = min_robot_distance_m_;
   rec.min_obstacle_distance_m = min_obstacle_distance_m_;
   rec.simulated_s = simulated_s;

@@ -521,6 +521,13 @@ Scenario read_scenario(const Context& ctx, const toml::table& root) {
         "proximity_sum",
         {{"auto", ProximitySum::kAuto}, {"direct", ProximitySum::kDirect}, {"moments", ProximitySum::kMoments}},
         ProximitySum::kAuto);
+    // The control law (docs/progress.md): the progress extension unless a scenario asks for the paper's.
+    s.controller.progress =
+        r.choice<Progress>("progress", {{"paper", Progress::kPaper}, {"reach", Progress::kReach}}, Progress::kReach);
+    s.controller.progress_reach_fraction =
+        r.number("progress_reach_fraction", Bounds{0.0, 1.0, false, true}, 0.5);
+    s.controller.progress_min_cosine = r.number("progress_min_cosine", Bounds{0.0, 1.0, true, false}, 0.5);
+    s.controller.progress_clearance_m = r.number("progress_clearance_m", kPositive, 0.05);
     r.finish();
   }
 

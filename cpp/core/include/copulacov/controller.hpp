@@ -51,6 +51,9 @@ struct ControlOutput {
   /// The safety layer (safety.hpp) shortened u1 of (47) for this step and turned the robot along the
   /// constraint; u1_mps and u2_radps are the command it let through.
   bool safety_intervened = false;
+  /// The progress extension (controller.progress = "reach", docs/progress.md) made (u1, u2) differ from what the
+  /// paper's law (47)–(48) commands at the same state and maps (before the safety layer).
+  bool progress_changed = false;
   /// C1(w) = e^{−ρ_i}, computed on demand (the simulator never needs it; a robot node publishes it).
   double copula_value() const { return std::isfinite(goal) ? std::exp(-goal) : 0.0; }
 };
@@ -68,6 +71,17 @@ class RobotController {
   /// The same from plain positions (builds the TeamState of make_team_state).
   ControlOutput compute(int self, const Pose& pose, const std::vector<Vector2d>& robot_positions,
                         const std::vector<ObstacleConfig>& obstacles, const CoverageMap& own_map) const;
+
+  /// Where the progress extension steers robot i (docs/progress.md).
+  struct ProgressTarget {
+    bool found = false;  ///< an uncovered grid point reachable in free space exists
+    Vector2d target{0.0, 0.0};    ///< that point: x̃*_i of Algorithm 1 when the straight way to it is free
+    Vector2d waypoint{0.0, 0.0};  ///< the next point of the way there in straight line of sight
+    double distance_m = 0.0;      ///< length of the way: ‖x_i − waypoint‖ plus the rest of the grid path
+  };
+  /// The progress extension's target from robot position `x` with its map and Algorithm 1's answer `nearest`.
+  ProgressTarget progress_target(const Vector2d& x, const NearestUncovered& nearest,
+                                 const std::vector<ObstacleConfig>& obstacles, const CoverageMap& own_map) const;
 
   const UtilityCopula& copula() const { return copula_; }
   const RobotConfig& config() const { return robot_; }

@@ -24,6 +24,15 @@ enum class CoverageScaling {
   kRaw,         ///< v_i3 = e_i(t)
 };
 
+/// Which control law drives coverage, option `progress` (docs/progress.md).
+enum class Progress {
+  kPaper,  ///< the paper's law (45)–(49) as printed, with (37) zero once x̃*_i lies within R̃_i
+  /// The progress extension: (37) pulls until the nearest uncovered point reachable in free space lies within
+  /// progress_reach_fraction·R̃_i, around obstacles along a grid path, and while it does not, the descent
+  /// direction of (46) is kept within a cone towards that point (docs/progress.md).
+  kReach,
+};
+
 /// Which robots merge maps, SPEC §4 option `map_sharing`.
 enum class MapSharing {
   kComponent,  ///< every connected component of the link graph merges
@@ -87,6 +96,16 @@ struct ControllerOptions {
   CoverageScaling coverage_scaling = CoverageScaling::kNormalized;
   NearestUncoveredMethod nearest_uncovered = NearestUncoveredMethod::kDiamond;
   ProximitySum proximity_sum = ProximitySum::kAuto;
+  /// Control law: the progress extension by default; the paper's scenarios set `paper` (docs/progress.md).
+  Progress progress = Progress::kReach;
+  /// `reach`: (37) is zero only once the target lies within this fraction of R̃_i (the paper: 1), in [0, 1).
+  double progress_reach_fraction = 0.5;
+  /// `reach`: while the target is out of reach, the descent direction −∂ρ/∂x_i makes at least this cosine with
+  /// the direction to the next waypoint, in (0, 1].
+  double progress_min_cosine = 0.5;
+  /// `reach`: grid points closer than r_k + this to obstacle k (P-weighted) are not free space for the path to
+  /// the target (> 0).
+  double progress_clearance_m = 0.05;
 
   static constexpr int kMomentsFromRobots = 16;
   bool proximity_from_moments(int robots) const {

@@ -44,6 +44,7 @@ struct SimulationRecord {
   std::vector<std::uint8_t> connected;    ///< (S)
   std::vector<std::uint8_t> all_within_range;  ///< (S): every pair within its R̂ (proximity share)
   std::vector<std::uint8_t> safety_intervened;  ///< (S, N): the safety layer shortened that command
+  std::vector<std::uint8_t> progress_changed;   ///< (S, N): the progress extension changed the paper's command
   std::vector<AvoidanceEntry> entries;
   std::vector<GridValues> final_maps;     ///< Q_i at the end
   GridValues final_union;                 ///< union coverage at the end
@@ -56,6 +57,8 @@ struct SimulationRecord {
   int collisions = 0;             ///< number of avoidance-region entries
   /// Commands the safety layer shortened, over the commands applied (samples 0..S−2; docs/safety.md).
   std::int64_t safety_interventions = 0;
+  /// Commands the progress extension changed from the paper's law, over the commands applied (docs/progress.md).
+  std::int64_t progress_changes = 0;
   /// Per objective (paper order): (sample, robot) pairs whose weight w = e^{−v} (39) is below the smallest
   /// normal double, so the copula no longer weighs that objective (SPEC §5.3); 0 for unused objectives.
   std::array<std::int64_t, kNumObjectiveKinds> inactive_objective_steps{};
