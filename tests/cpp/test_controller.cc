@@ -281,6 +281,7 @@ TEST(Controller, ComputeMatchesGoalBuiltFromObjectives) {
                              : robot.copula_family == "amh"  ? uniform(rng, 0.0, 0.9)
                                                              : uniform(rng, 0.5, 3.0);
     ControllerOptions options;
+    options.progress = Progress::kPaper;  // the goal assembled here is the paper's (45)–(49)
     options.heading_error = std::vector<HeadingError>{HeadingError::kWrap, HeadingError::kHalfTurn,
                                                       HeadingError::kLiteral}[static_cast<size_t>(uniform_int(rng, 0, 2))];
     options.coverage_scaling = uniform_int(rng, 0, 1) ? CoverageScaling::kRaw : CoverageScaling::kNormalized;
@@ -387,6 +388,7 @@ TEST(Controller, HeadingErrorOptionDecidesTurnDirection) {
   // half_turn: E ≡ θ − π mod π = π/2 + 0.3 − π ↦ (−π/2, π/2]: −π/2 + 0.3 < 0 → u2 = +k_θ as well;
   // literal: same sign here. With θ = π/2 − 0.3, wrap gives E = −π/2 − 0.3 → +k_θ, half_turn E = π/2 − 0.3 → −k_θ.
   ControllerOptions options;
+  options.progress = Progress::kPaper;  // (48)–(49) as printed
   for (auto [heading, option, want] :
        std::vector<std::tuple<double, HeadingError, double>>{{kPi / 2.0 + 0.3, HeadingError::kWrap, 1.0},
                                                              {kPi / 2.0 + 0.3, HeadingError::kHalfTurn, 1.0},
