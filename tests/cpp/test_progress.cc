@@ -22,6 +22,9 @@ const std::string kScenario = R"(name = "progress"
 min_m = [0.0, 0.0]
 max_m = [4.0, 4.0]
 grid_points = [41, 41]
+[robot_defaults]
+objectives = ["avoidance", "proximity", "coverage", "global_coverage"]
+indifference = [0.3, 0.65, 0.01, 0.01]
 [[robots]]
 position_m = [1.0, 1.0]
 heading_rad = 0.0

@@ -249,6 +249,7 @@ stop_at_full_coverage = false
 map_sharing = "none"
 [controller]
 heading_error = "half_turn"
+progress = "paper"
 [domain]
 min_m = [0.0, 0.0]
 max_m = [6.0, 10.0]

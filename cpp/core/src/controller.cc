@@ -395,7 +395,7 @@ ControlOutput RobotController::compute(int self, const Pose& pose, const TeamSta
       robot_.objectives.end()) {
     // Still report the robot's nearest uncovered point for viewers and logs.
     out.nearest = find_nearest_uncovered(own_map, x, domain_.d_max_m, domain_.centroid_m, options_.nearest_uncovered);
-    if (reach) target = progress_target(x, out.nearest, obstacles, own_map);
+    // No (37) to extend: such a robot gets no target and no cone, only the heading reference below.
   }
 
   // (46): ∂ρ/∂x_i = Σ_k c_k b_k.
