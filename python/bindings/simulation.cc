@@ -112,6 +112,7 @@ py::dict record_metrics(const SimulationRecord& rec) {
   m["collisions"] = rec.collisions;
   m["safety_interventions"] = rec.safety_interventions;
   m["stale_estimate_steps"] = rec.stale_estimate_steps;
+  m["progress_changes"] = rec.progress_changes;
   py::dict inactive;
   const char* names[kNumObjectiveKinds] = {"avoidance", "proximity", "coverage", "global_coverage"};
   for (int k = 0; k < kNumObjectiveKinds; ++k) {

@@ -75,6 +75,7 @@ void RunRecorder::reserve(std::int64_t samples) {
   rec.connected.reserve(s);
   rec.all_within_range.reserve(s);
   rec.safety_intervened.reserve(s * n);
+  rec.progress_changed.reserve(s * n);
 }
 
 std::vector<std::vector<int>> RunRecorder::links(const std::vector<Vector2d>& positions) const {
@@ -201,6 +202,7 @@ void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::ve
     rec.nearest_uncovered.push_back(o.nearest.point.y());
     rec.coverage_error.push_back(o.coverage_error_normalized);
     rec.safety_intervened.push_back(o.safety_intervened);
+    rec.progress_changed.push_back(o.progress_changed);
   }
   rec.covered_fraction.push_back(covered_fraction);
   rec.sensed_covered_fraction.push_back(belief ? belief->sensed_covered_fraction : covered_fraction);
@@ -297,6 +299,8 @@ SimulationRecord RunRecorder::finish(double coverage_time_s, std::int64_t steps,
   if (!rec.acting.empty()) {
     rec.stale_estimate_steps = std::count(rec.acting.begin(), rec.acting.begin() + static_cast<std::ptrdiff_t>(applied), 0);
   }
+  rec.progress_changes = std::count(rec.progress_changed.begin(),
+                                    rec.progress_changed.begin() + static_cast<std::ptrdiff_t>(applied), 1);
   rec.min_robot_distance_m = min_robot_distance_m_;
   rec.min_obstacle_distance_m = min_obstacle_distance_m_;
   rec.simulated_s = simulated_s;
@@ -349,6 +353,7 @@ void Simulator::evaluate_controls(const std::vector<std::vector<int>>* links) {
         outputs_[i].u1_mps = 0.0;
         outputs_[i].u2_radps = 0.0;
         outputs_[i].safety_intervened = false;
+        outputs_[i].progress_changed = false;
       }
     }
   }
