@@ -107,6 +107,13 @@ def test_the_robot_senses_where_it_measured_and_the_truth_where_it_was(tmp_path)
     assert np.all(r.controls[:-1][~r.acting[:-1]] == 0.0)
 
 
+def assert_same_pose(got, expected):
+    """Positions to 1e-12 m, headings to 1e-12 rad on the circle (2π − 1e-17 and 0 are the same heading)."""
+    np.testing.assert_allclose(got[:2], expected[:2], rtol=0, atol=1e-12)
+    turn = (got[2] - expected[2] + math.pi) % (2 * math.pi) - math.pi
+    assert abs(turn) <= 1e-12, (got, expected)
+
+
 def test_commands_reach_the_wheels_latency_frames_late(tmp_path):
     scenario = load(tmp_path, LONE_ROBOT, "uncertainty.latency_frames=3")
     r = copulacov.simulate(scenario)
@@ -118,7 +125,7 @@ def test_commands_reach_the_wheels_latency_frames_late(tmp_path):
             p[k, 1] + u1 * dt * math.sin(p[k, 2]),
             (p[k, 2] + u2 * dt) % (2 * math.pi),
         )
-        np.testing.assert_allclose(p[k + 1], expected, rtol=0, atol=1e-12)
+        assert_same_pose(p[k + 1], expected)
 
 
 def test_a_fast_motion_capture_integrates_the_motion_per_frame(tmp_path):
@@ -131,7 +138,7 @@ def test_a_fast_motion_capture_integrates_the_motion_per_frame(tmp_path):
         for _ in range(5):  # five Euler steps of 0.02 s under the command of step k
             x, y = x + u[k, 0] * 0.02 * math.cos(theta), y + u[k, 0] * 0.02 * math.sin(theta)
             theta = (theta + u[k, 1] * 0.02) % (2 * math.pi)
-        np.testing.assert_allclose(p[k + 1], (x, y, theta), rtol=0, atol=1e-12)
+        assert_same_pose(p[k + 1], (x, y, theta))
 
 
 def test_profile_noise_scale_and_summary(tmp_path):
