@@ -629,7 +629,7 @@ def _minimum(values: Iterable[float | None]) -> float | None:
 def trial_row(trial: Trial, summaries: list[dict[str, Any]]) -> dict[str, Any]:
     """One report row. A single run: time (coverage time or the cap), % covered, % proximity (all pairs),
     collisions. An ensemble (SPEC §7): fully covered runs, median and range of the censored coverage time,
-    median and minimum % covered, median % proximity and % connected, minimum distances and collisions; the
+    quartiles, median and minimum % covered, median % proximity and % connected, minimum distances and collisions; the
     commands the safety layer shortened (docs/safety.md)."""
     times = [_time_and_cap(s) for s in summaries]
     cap = max(c for _, _, c in times)
@@ -648,9 +648,12 @@ def trial_row(trial: Trial, summaries: list[dict[str, Any]]) -> dict[str, Any]:
         return row
     t = [x for x, _, _ in times]
     covered = [100.0 * s["covered_fraction"] for s in summaries]
+    q1, _, q3 = statistics.quantiles(t, n=4, method="inclusive")
     row.update(
         covered_runs=sum(r for _, r, _ in times),
         time_median_s=statistics.median(t),
+        time_q1_s=q1,
+        time_q3_s=q3,
         time_min_s=min(t),
         time_max_s=max(t),
         covered_median_pct=statistics.median(covered),
@@ -710,14 +713,14 @@ def _markdown(sweep: Sweep, rows: list[dict[str, Any]], paper_cols: list[str], p
             + (" Every run has its own uncertainty.seed." if sweep.vary_uncertainty_seed else "")
         )
         lines.append(
-            "Times: median (min–max) over runs, a run that does not reach full coverage counted at the cap "
+            "Times: median [quartiles] (min–max) over runs, a run that does not reach full coverage counted at the cap "
             "(shown ≥cap). Proximity: all-pairs share of samples; connected: communication graph connected."
         )
         head = [
             "trial",
             "label",
             "covered runs",
-            "time s: median (range)",
+            "time s: median [quartiles] (range)",
             "covered %: median / min",
             "proximity % (median)",
             "connected % (median)",
@@ -745,7 +748,8 @@ def _markdown(sweep: Sweep, rows: list[dict[str, Any]], paper_cols: list[str], p
                 str(row["trial"]),
                 row["label"],
                 f"{row['covered_runs']}/{row['runs']}",
-                f"{_fmt_time(row['time_median_s'], cap)} ({_fmt_time(row['time_min_s'], cap)}–"
+                f"{_fmt_time(row['time_median_s'], cap)} [{_fmt_time(row['time_q1_s'], cap)}–"
+                f"{_fmt_time(row['time_q3_s'], cap)}] ({_fmt_time(row['time_min_s'], cap)}–"
                 f"{_fmt_time(row['time_max_s'], cap)})",
                 f"{row['covered_median_pct']:.1f} / {row['covered_min_pct']:.1f}",
                 _fmt(row["proximity_median_pct"]),

@@ -73,6 +73,15 @@ def test_sweep_writes_runs_and_report(sweep_path, tmp_path):
     md = (out / "table.md").read_text()
     assert md.count("\n| 1 | delta 1 |") == 1 and md.count("\n| 2 |") == 1 and "paper: time_s" in md
     assert (out / "coverage_times.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # Quartiles of the coverage time, a run that does not cover counted at its time limit.
+    import numpy as np
+
+    for row in rows:
+        summaries = [json.loads(f.read_text())["summary"] for f in files if f.parent.name == f"trial-{int(row['trial']):03d}"]
+        t = [s["coverage_time_s"] if s["coverage_time_s"] is not None else s["simulated_s"] for s in summaries]
+        q1, med, q3 = np.percentile(t, [25, 50, 75])
+        assert float(row["time_q1_s"]) == pytest.approx(q1) and float(row["time_q3_s"]) == pytest.approx(q3)
+        assert float(row["time_median_s"]) == pytest.approx(med)
 
 
 def test_single_run_report(sweep_path, tmp_path):
