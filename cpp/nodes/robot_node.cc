@@ -241,7 +241,8 @@ class RobotNode {
       }
       pending_syncs_.erase(pending_syncs_.begin(), pending_syncs_.lower_bound({frame.step + 1, -1}));
       const bool acting = estimates_->fresh(self(), estimate_timeout_frames_);
-      const ControlOutput out = agent_.control(estimates_->poses());
+      const ControlOutput out = agent_.control(
+          estimates_->poses(), uncertainty_allowance_m(scenario_, self(), estimates_->age_frames(self())));
       publish_control(frame, out, acting);
       // A robot that does not know where it is senses for 0 s, as in copulacov run.
       agent_.sense(own_estimate().position_m, acting ? scenario_.simulation.dt_s : 0.0);
@@ -311,7 +312,12 @@ class RobotNode {
       publish_control(*latest_, last_output_, false);  // a stale estimate: stop until motion capture has us again
       return;
     }
-    last_output_ = agent_.control(estimates_->poses());
+    // The estimate's age in frames of the scenario's motion capture, from the wall clock.
+    const double age_s = std::chrono::duration<double>(Clock::now() - self_tracked_at_).count();
+    const double frame_s = scenario_.simulation.dt_s / frames_per_step_;
+    last_output_ = agent_.control(
+        estimates_->poses(),
+        uncertainty_allowance_m(scenario_, self(), static_cast<std::int64_t>(std::ceil(age_s / frame_s))));
     publish_control(*latest_, last_output_, true);
     agent_.sense(own_estimate().position_m, scenario_.simulation.dt_s);
     if (latest_->last) g_stop = true;

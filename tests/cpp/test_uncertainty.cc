@@ -298,6 +298,7 @@ TEST(SimulatorUnderUncertainty, IsDeterministicPerSeed) {
 TEST(SimulatorUnderUncertainty, EndsOnTheTrueMap) {
   Scenario s = noisy_paper_scenario(5);
   s.uncertainty.position_noise_m = 0.05;
+  s.controller.progress = Progress::kReach;  // a law that finishes (docs/progress.md): the run reaches full coverage
   const SimulationRecord dut = simulate(s, 500.0);
   ASSERT_GE(dut.coverage_time_s, 0.0) << "covered " << dut.covered_fraction_final;
   EXPECT_EQ(dut.covered_fraction.back(), 1.0);

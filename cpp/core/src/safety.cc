@@ -17,13 +17,13 @@ SafetyFilter::SafetyFilter(const Scenario& scenario)
 }
 
 SafeStep SafetyFilter::safe_step(int self, const Pose& pose, double u1, const std::vector<Vector2d>& positions,
-                                 const NeighbourIndex* index) const {
+                                 const NeighbourIndex* index, double allowance_m) const {
   SafeStep out;
   if (u1 == 0.0) return out;  // turning in place cannot move the robot
   const Vector2d& x = pose.position_m;
   // The whole Euler step of (17): a straight segment x + τ·delta, τ ∈ [0, 1], exactly as unicycle_step moves.
   const Vector2d delta = u1 * dt_s_ * heading_vector(pose.heading_rad);
-  const double margin = config_.margin_m;
+  const double margin = config_.margin_m + allowance_m;
   auto limit = [&](double scale, int limiting, bool obstacle, const Vector2d& normal) {
     if (scale < out.scale) out = {std::max(0.0, scale), limiting, obstacle, normal};
   };
@@ -78,9 +78,9 @@ SafeStep SafetyFilter::safe_step(int self, const Pose& pose, double u1, const st
 }
 
 void SafetyFilter::apply(int self, const Pose& pose, const std::vector<Vector2d>& positions, ControlOutput* out,
-                         const NeighbourIndex* index) const {
+                         const NeighbourIndex* index, double allowance_m) const {
   if (!config_.enabled || out->u1_mps == 0.0) return;
-  const SafeStep step = safe_step(self, pose, out->u1_mps, positions, index);
+  const SafeStep step = safe_step(self, pose, out->u1_mps, positions, index, allowance_m);
   if (step.scale >= 1.0) return;
   out->u1_mps = step.scale > 0.0 ? step.scale * out->u1_mps : 0.0;
   out->safety_intervened = true;

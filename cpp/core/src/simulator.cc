@@ -343,7 +343,10 @@ void Simulator::evaluate_controls(const std::vector<std::vector<int>>* links) {
     scenario_.domain.grid.make_disk(positions_[i], scenario_.robots[i].sensing_radius_m, disks_[i]);
     outputs_[i] = controllers_[i].compute(static_cast<int>(i), believed[i], team_, scenario_.obstacles,
                                           maps_.robot_map(static_cast<int>(i)), &disks_[i]);
-    safety_.apply(static_cast<int>(i), believed[i], positions_, &outputs_[i], &team_.index());  // what step() applies
+    const double allowance = estimates_ ? uncertainty_allowance_m(scenario_, static_cast<int>(i),
+                                                                  estimates_->age_frames(static_cast<int>(i)))
+                                        : 0.0;
+    safety_.apply(static_cast<int>(i), believed[i], positions_, &outputs_[i], &team_.index(), allowance);
   }
   if (estimates_) {
     // A robot whose own estimate is stale stops (docs/uncertainty.md), as a robot node does.

@@ -136,6 +136,19 @@ PoseEstimates::PoseEstimates(const MocapFrame& first)
   }
 }
 
+double uncertainty_allowance_m(const Scenario& scenario, int robot, std::int64_t age_frames) {
+  const double dt = scenario.simulation.dt_s;
+  const UncertaintyConfig& u = scenario.uncertainty;
+  if (!u.active(dt)) return 0.0;
+  const double h = dt / u.frames_per_step(dt);
+  const double k = scenario.robots[static_cast<size_t>(robot)].speed_gain_mps;
+  const double fastest = std::min(u.speed_limit_mps, k * (1.0 + 3.0 * u.speed_scale_noise) + 3.0 * u.speed_noise_mps);
+  // Travel the estimate does not know of: since it was measured and until the command reaches the wheels, at the
+  // fastest; within the step, what noise adds to the commanded k·dt; and the measurement's own error.
+  const double unseen_s = static_cast<double>(std::max<std::int64_t>(age_frames, 0) + u.latency_frames) * h;
+  return fastest * unseen_s + (fastest - std::min(k, fastest)) * dt + 3.0 * std::sqrt(2.0) * u.position_noise_m;
+}
+
 std::int64_t estimate_timeout_frames(const Scenario& scenario) {
   const double h = scenario.simulation.dt_s / scenario.uncertainty.frames_per_step(scenario.simulation.dt_s);
   return static_cast<std::int64_t>(std::floor(scenario.uncertainty.estimate_timeout_s / h + 1e-9));

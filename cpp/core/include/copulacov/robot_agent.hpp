@@ -57,7 +57,8 @@ class RobotAgent {
   const Scenario& scenario() const { return scenario_; }
   /// The controller's output from the current maps for these poses of every robot (SPEC [R4]), after the
   /// safety layer (docs/safety.md): the command to apply.
-  ControlOutput control(const std::vector<Pose>& poses) const;
+  /// `allowance_m` widens the safety layer's margin (uncertainty_allowance_m of this robot's estimate).
+  ControlOutput control(const std::vector<Pose>& poses, double allowance_m = 0.0) const;
   /// Adds the robot's own sensing dt·S at `position` (28) and bumps its own layer's version.
   void sense(const Vector2d& position, double dt_s);
 

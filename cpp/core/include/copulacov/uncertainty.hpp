@@ -94,12 +94,20 @@ class PoseEstimates {
     return newest_ - last_tracked_[static_cast<size_t>(robot)] <= timeout_frames;
   }
   std::int64_t newest_frame() const { return newest_; }
+  /// Frames since robot i was last tracked (0: tracked in the newest frame).
+  std::int64_t age_frames(int robot) const { return newest_ - last_tracked_[static_cast<size_t>(robot)]; }
 
  private:
   std::vector<Pose> poses_;
   std::vector<std::int64_t> last_tracked_;
   std::int64_t newest_ = 0;
 };
+
+/// How far robot i's true position may be from its estimate while its next command is applied, which the
+/// safety layer adds to its margin (docs/uncertainty.md): the drive's fastest motion (3 standard deviations of
+/// its noise) over the estimate's age, the command latency and the step, beyond the commanded step itself, plus
+/// 3 standard deviations of the measured position in the plane. 0 when the scenario's uncertainty is inactive.
+double uncertainty_allowance_m(const Scenario& scenario, int robot, std::int64_t age_frames);
 
 /// uncertainty.estimate_timeout_s in frames of the scenario's motion capture (dt / frames per step each).
 std::int64_t estimate_timeout_frames(const Scenario& scenario);
