@@ -3,7 +3,11 @@ starts roscore, copulacov-ros-bridge, one copulacov-robot per robot (real time) 
 copulacov-ros-unicycle-sim; ros_recorder.py (Debian's /usr/bin/python3) records the ROS side and this
 process the robots' LCM status.
 The loop runs until a robot reports full coverage (--until-covered) or for --run-s seconds; then the pose
-stream stops (the simulator is frozen with SIGSTOP) and the robots must stop. Writes one JSON file."""
+stream stops (the simulator is frozen with SIGSTOP) and the robots must stop. Writes one JSON file.
+
+With --inject-bad-input, malformed LCM messages are sent while the robots drive and malformed poses while
+the simulator is frozen (ros_recorder.py says why then), and the loop waits until the bridge has reported
+each kind (BAD_INPUT_REPORTS) before it shuts the bridge down."""
 
 from __future__ import annotations
 
@@ -26,6 +30,19 @@ HERE = Path(__file__).resolve().parent
 LCM_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
 MAP_LCM_URL = "udpm://239.255.76.67:7668?ttl=0&recv_buf_size=4194304"
 
+# What the bridge reports (once per kind, "copulacov-ros-bridge: ignoring <kind> (...)") for the malformed
+# input of --inject-bad-input; {name} is the first robot's ROS name.
+BAD_INPUT_REPORTS = (
+    "PoseStamped of {name} with a non-finite position",
+    "PoseStamped of {name} with a bad quaternion",
+    "PoseStamped of {name} in another frame",
+    "undecodable bytes on COPULACOV_CMD_1",
+    "undecodable bytes on COPULACOV_STATUS_2",
+    "malformed velocity_command_t (command: unknown robot id 7)",
+    "velocity_command_t beyond the speed limits",
+)
+REPORT_DEADLINE_S = 30.0  # generous: the bridge reports within milliseconds unless the machine is starved
+
 
 def children(pid: int) -> dict[str, int]:
     """Our child processes of roslaunch by command name (as /proc shows it, at most 15 characters)."""
@@ -47,6 +64,15 @@ def children(pid: int) -> dict[str, int]:
 def cpu_seconds(pid: int) -> float:
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def wait_for(condition, timeout_s: float) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.05)
+    return True
 
 
 def main() -> int:
@@ -136,6 +162,7 @@ def main() -> int:
         start_new_session=True,
     )
     ready = work / "recorder.ready"
+    injected_file = work / "recorder.injected"
     recorder = subprocess.Popen(
         [
             "/usr/bin/python3",
@@ -146,6 +173,8 @@ def main() -> int:
             str(work / "ros_record.json"),
             "--ready",
             str(ready),
+            "--injected",
+            str(injected_file),
         ],
         env=env,
         stdout=open(work / "recorder.log", "w"),
@@ -173,7 +202,6 @@ def main() -> int:
                 break
             if args.inject_bad_input and not injected and time.time() - t0 > 2.0:
                 injected = True
-                recorder.send_signal(signal.SIGUSR1)
                 lc.publish("COPULACOV_CMD_1", b"\x00not a velocity_command_t")
                 lc.publish("COPULACOV_STATUS_2", b"\x01\x02\x03")
                 wrong = velocity_command_t()
@@ -190,7 +218,19 @@ def main() -> int:
         result["bridge_cpu_share"] = (cpu_seconds(bridge) - cpu0) / (time.time() - t0)
         os.kill(sim, signal.SIGSTOP)  # the pose stream stops
         result["poses_stopped_at"] = time.time()
-        time.sleep(args.stop_phase_s)
+        if args.inject_bad_input:
+            # Malformed poses while no other pose is queued at the bridge: all of them arrive
+            # (ros_recorder.py).
+            time.sleep(args.stop_phase_s / 2)
+            recorder.send_signal(signal.SIGUSR1)
+            wait_for(lambda: injected_file.exists() or recorder.poll() is not None, REPORT_DEADLINE_S)
+            time.sleep(args.stop_phase_s / 2)
+            reports = [f"copulacov-ros-bridge: ignoring {k.format(name=names[0])}" for k in BAD_INPUT_REPORTS]
+            # Each is reported once, as soon as the bridge handled it; a missing one is the test's to report.
+            log = work / "roslaunch.log"
+            wait_for(lambda: all(r in log.read_text() for r in reports), REPORT_DEADLINE_S)
+        else:
+            time.sleep(args.stop_phase_s)
         result["bridge_alive"] = launch.poll() is None and Path(f"/proc/{bridge}").exists()
         # Let the LCM listener catch up with the statuses of the stopped phase (the bridge still sends
         # frames).

@@ -22,6 +22,7 @@ import pytest
 import copulacov
 
 from netns_helpers import SCENARIOS, in_namespace, requires_namespaces
+from ros_loop import BAD_INPUT_REPORTS
 
 HERE = Path(__file__).resolve().parent
 PACKAGE_DIR = os.environ.get("COPULACOV_ROS_PACKAGE_DIR", "")
@@ -194,18 +195,14 @@ def test_experiment1_limits_stale_stop_and_malformed_input(tmp_path):
         f"stop delays {[round(d, 3) for d in delays]} s; "
         f"bridge CPU {100 * result['bridge_cpu_share']:.1f} %"
     )
-    # Malformed input: counted, reported once per kind, ignored.
+    # Malformed input: counted, reported once per kind, ignored. The malformed poses (three of each kind) were
+    # published while the simulator was frozen, to the bridge's connected subscriber, so all of them arrived
+    # (ros_recorder.py); none may count as a pose (a moving Twist after them fails check_stop_on_stale_poses).
     log = result["roslaunch_log"]
-    assert result["ros"]["bad_poses_published"] == 15
-    for kind in (
-        "PoseStamped of robot0 with a non-finite position",
-        "PoseStamped of robot0 with a bad quaternion",
-        "PoseStamped of robot0 in another frame",
-        "undecodable bytes on COPULACOV_CMD_1",
-        "undecodable bytes on COPULACOV_STATUS_2",
-        "malformed velocity_command_t (command: unknown robot id 7)",
-        "velocity_command_t beyond the speed limits",
-    ):
+    assert result["ros"]["bad_pose_connections"] == 1, result["ros"]["bad_pose_connections"]
+    assert result["ros"]["bad_poses_published"] == 9
+    for kind in BAD_INPUT_REPORTS:
+        kind = kind.format(name=result["names"][0])
         assert log.count(f"copulacov-ros-bridge: ignoring {kind}") == 1, (
             f"'{kind}' not reported once:\n{log[-3000:]}"
         )
