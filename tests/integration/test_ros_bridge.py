@@ -107,23 +107,31 @@ def check_stop_on_stale_poses(result: dict) -> list[float]:
 
 
 def check_fused_map(result: dict, cells_expected: int) -> tuple[float, int]:
-    """The OccupancyGrid's covered share against the robots' own fused maps (robot_status_t): never below any
-    robot's map of poses 0.1 s older; and, once the robots stood still and synchronised, equal to the
+    """The OccupancyGrid's covered share against the robots' own fused maps (robot_status_t): it never falls
+    (coverage only grows, in the robots' maps and in the bridge's sums) and it rose while the robots drove;
+    once they stood still and synchronised, it is at least every share a robot ever reported and equal to the
     best-informed robot among those whose digest shows every layer at its owner's final version (their maps
     are then the union). Returns the final share and the number of such robots.
+
+    While the robots drive, the grid lags their maps by the time their statuses take to reach the bridge,
+    which a loaded machine stretches without bound (beyond 0.1 s, seen): how far behind it is then is not
+    checked, only that it catches up.
 
     Only the best of them: robots with equal digests do not always hold equal maps (seen here: one robot a
     few cells short of the others with the same versions, an issue of the robots' map synchronisation, not of
     the bridge), so a robot's map can fall short of the union but never exceed it."""
-    grids = result["ros"]["grids"]
+    grids = sorted(result["ros"]["grids"])  # by time stamp
     statuses = result["statuses"]
     assert grids and statuses
-    for t, covered, cells, *_ in grids:
-        assert cells == cells_expected
-        earlier = [s[2] for s in statuses if s[0] < t - 0.1]
-        if earlier:
-            assert covered / cells >= max(earlier) - 1e-12, (t, covered / cells, max(earlier))
-    final_grid = grids[-1][1] / grids[-1][2]
+    assert all(cells == cells_expected for _, _, cells, *_ in grids), {g[2] for g in grids}
+    shares = [covered / cells for _, covered, cells, *_ in grids]
+    falls = [(grids[i + 1][0], a, b) for i, (a, b) in enumerate(zip(shares, shares[1:])) if b < a]
+    assert not falls, f"the grid's covered share fell: {falls}"
+    driving = [share for (t, *_), share in zip(grids, shares) if t < result["poses_stopped_at"]]
+    assert driving and max(driving) > shares[0], f"the grid did not grow while the robots drove: {shares}"
+    final_grid = shares[-1]
+    best = max(s[2] for s in statuses)
+    assert final_grid >= best - 1e-12, f"final grid {final_grid} below a robot's map {best}"
     last = {robot: (share, versions) for _, robot, share, _, _, versions in statuses}
     assert len(last) == len(result["names"])
     own = [last[k][1][k] for k in range(len(last))]
