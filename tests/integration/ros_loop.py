@@ -5,9 +5,11 @@ process the robots' LCM status.
 The loop runs until a robot reports full coverage (--until-covered) or for --run-s seconds; then the pose
 stream stops (the simulator is frozen with SIGSTOP) and the robots must stop. Writes one JSON file.
 
-With --inject-bad-input, malformed LCM messages are sent while the robots drive and malformed poses while
-the simulator is frozen (ros_recorder.py says why then), and the loop waits until the bridge has reported
-each kind (BAD_INPUT_REPORTS) before it shuts the bridge down."""
+With --start-sim-after-ready the simulator is started by this process, not by copulacov.launch, once the
+recorder is subscribed to every topic: the robots have no poses, and do not move, before the recording
+starts. With --inject-bad-input, malformed LCM messages are sent while the robots drive and malformed poses
+while the simulator is frozen (ros_recorder.py says why then), and the loop waits until the bridge has
+reported each kind (BAD_INPUT_REPORTS) before it shuts the bridge down."""
 
 from __future__ import annotations
 
@@ -85,6 +87,7 @@ def main() -> int:
     )
     parser.add_argument("--run-s", type=float, default=0.0, help="run for S seconds")
     parser.add_argument("--inject-bad-input", action="store_true")
+    parser.add_argument("--start-sim-after-ready", action="store_true")
     parser.add_argument("--stop-phase-s", type=float, default=2.0)
     args = parser.parse_args()
 
@@ -152,7 +155,7 @@ def main() -> int:
             "copulacov.launch",
             f"scenario:={Path(args.scenario).resolve()}",
             f"robots:={len(names)}",
-            "sim:=true",
+            f"sim:={'false' if args.start_sim_after_ready else 'true'}",
             f"lcm_url:={LCM_URL}",
             f"map_lcm_url:={MAP_LCM_URL}",
         ],
@@ -182,14 +185,30 @@ def main() -> int:
     )
     result: dict = {"names": names}
     sim = None
+    sim_process = None
     try:
         deadline = time.monotonic() + 60
         while not ready.exists():
             if launch.poll() is not None or recorder.poll() is not None or time.monotonic() > deadline:
                 raise RuntimeError("the ROS loop did not start: see roslaunch.log and recorder.log")
             time.sleep(0.1)
+        if args.start_sim_after_ready:
+            # As copulacov.launch would start it (sim:=true), with the same parameters.
+            sim_process = subprocess.Popen(
+                [
+                    str(Path(args.package_dir) / "copulacov-ros-unicycle-sim"),
+                    "__name:=copulacov_unicycle_sim",
+                    f"_scenario:={Path(args.scenario).resolve()}",
+                ],
+                env=env,
+                stdout=open(work / "sim.log", "w"),
+                stderr=subprocess.STDOUT,
+            )
+            sim = sim_process.pid
         nodes = children(launch.pid)
-        bridge, sim = nodes.get("copulacov-ros-b"), nodes.get("copulacov-ros-u")
+        bridge = nodes.get("copulacov-ros-b")
+        if not args.start_sim_after_ready:
+            sim = nodes.get("copulacov-ros-u")
         if not bridge or not sim:
             raise RuntimeError(f"bridge or simulator not among roslaunch's children: {sorted(nodes)}")
         t0, cpu0 = time.time(), cpu_seconds(bridge)
@@ -212,6 +231,8 @@ def main() -> int:
                 lc.publish("COPULACOV_CMD_0", huge.encode())
             if launch.poll() is not None:
                 raise RuntimeError("roslaunch ended during the run (a required node died): see roslaunch.log")
+            if sim_process and sim_process.poll() is not None:
+                raise RuntimeError("the simulator ended during the run: see sim.log")
             time.sleep(0.02)
         time.sleep(1.0)
         result["run_s"] = time.time() - t0
@@ -252,6 +273,12 @@ def main() -> int:
         listener.join()
         if sim:
             os.kill(sim, signal.SIGCONT)
+        if sim_process:
+            sim_process.send_signal(signal.SIGINT)
+            try:
+                sim_process.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                sim_process.kill()
         if launch.poll() is None:
             os.killpg(launch.pid, signal.SIGINT)
             try:

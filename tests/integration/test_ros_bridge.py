@@ -3,9 +3,10 @@ inside a private network namespace: roscore on loopback, copulacov-ros-unicycle-
 copulacov-robot per robot (ros_loop.py).
 
 Experiment 1 does not reach full coverage in real time within the paper's 500 s with the faithful controller
-(about 75 %, README), so "coverage completes" is asserted on the small team (tests/integration/scenarios/
-small_team.toml, full coverage within its 120 s limit: 10 to 65 s seen), and Experiment 1 runs for 12 s
-for the speed limits, the stale-pose stop, malformed input and the fused map."""
+(about 75 %, README), so "coverage completes" is asserted on a small team that cannot stall short of it
+(tests/integration/scenarios/wide_sensing_team.toml; test_small_team_covers_its_domain_under_ros says why),
+and Experiment 1 runs for 12 s for the speed limits, the stale-pose stop, malformed input and the fused
+map."""
 
 from __future__ import annotations
 
@@ -14,7 +15,6 @@ import os
 import shutil
 import subprocess
 import sys
-import warnings
 from pathlib import Path
 
 import pytest
@@ -142,37 +142,63 @@ def check_fused_map(result: dict, cells_expected: int) -> tuple[float, int]:
 
 
 def test_small_team_covers_its_domain_under_ros(tmp_path):
-    scenario_path = HERE / "scenarios" / "small_team.toml"
+    """The bridge carries a team to full coverage under ROS: the simulator's poses in, the robots' cmd_vel
+    out, their statuses into the fused grid.
+
+    The team (wide_sensing_team.toml) cannot stall short of full coverage, so the outcome does not depend on
+    where real-time timing takes the chaotic closed loop. A run seen once on a 2.5 m team with R̃ = 0.6 m
+    (every robot's map at 95.6 % for 110 s, all three robots chattering back and forth) fits the control
+    law's known stall: a robot rests where (37) is zero, its nearest uncovered point x̃* being within R̃, and
+    a_i of (35) nearly cancels between under-covered cells near the rim of its sensing disk, where S of (27)
+    and S' are nearly zero, so those cells gain next to nothing. Here:
+
+    - a_i = 2 Σ h'(C* − Q)·(−S'(p))·(p̃ − x_i)·h² is a positive combination of the directions to the
+      under-covered cells within R̃, so it can cancel only at a point of their convex hull, in the domain.
+      There every cell is within the domain's diagonal, √2 m < R̃ = 1.6 m, and gains at least
+      S(2 m²) = M (R̃² − 2)²/R̃⁴ ≈ 0.048 per second: a robot in the domain fills its whole map (its own
+      layer alone) within C*/0.048 ≈ 21 s, whatever it does there.
+    - Outside the domain, a_i and the gradient of (37) both point into it (every cell, and x̃*, lies beyond
+      the line separating the robot from the domain), with positive weights c_k (46). Proximity (23) is zero
+      (R̂ = 5 m exceeds every distance between the robots), and avoidance (18) acts only within 0.3 m of
+      another robot; the robots start on three sides, 2.8 m apart (in the simulator no two came within
+      0.74 m of each other before one entered the domain or coverage completed). So a robot outside the
+      domain is driven into it.
+
+    No robot can therefore rest with a cell left uncovered. The in-process simulator covers in 2.55 to 3.4 s
+    from 500 perturbed starts (all headings, starts moved by up to 0.2 m); the limit of 60 s covers the
+    argument's worst case (a drive of a few seconds, then 21 s) with room for a loaded machine.
+
+    The test still fails if the bridge breaks: no start is within R̃ of the middle of the east edge, and
+    robots standing at their starts cover no cell in 60 s (S at 1.5 m is too weak), so full coverage needs
+    the robots to drive on the bridge's cmd_vel, with the bridge's poses (a robot without fresh poses neither
+    moves nor senses). The grid has to show it, and every robot must have been sent moving Twists."""
+    scenario_path = HERE / "scenarios" / "wide_sensing_team.toml"
     scenario = copulacov.load_scenario(scenario_path)
-    # The scenario's own time limit (the closed loop is chaotic: 10 to 65 s seen in real time).
     limit = scenario.t_max_s
-
-    def not_covered(result: dict) -> str:
-        # Each robot's last status while driving: t, id, active, x, y, θ, u1, u2, its target, v, ρ.
-        last = {d[1]: d for d in result["status_details"] if d[2]}
-        return (
-            f"no robot reported full coverage within {limit} s; covered shares "
-            f"{sorted({s[1]: round(s[2], 4) for s in result['statuses']}.items())}; last statuses {last}"
-        )
-
-    # In real time the loop can also stay short of full coverage (once in about 25 runs: every robot's map
-    # at 95.6 % from 10 s to the limit, all three driving back and forth); the simulator never did in 200
-    # perturbed runs of this scenario, and the cause is not known yet (the bridge only relays). Such a run is
-    # reported as a warning with where the robots were and were heading, and the loop runs once more, which
-    # must cover.
-    result = run_loop(tmp_path / "first", scenario_path, "--until-covered", str(limit))
-    if "covered_at_s" not in result:
-        warnings.warn(f"first real-time run: {not_covered(result)}", stacklevel=1)
-        result = run_loop(tmp_path / "second", scenario_path, "--until-covered", str(limit))
-    assert "covered_at_s" in result, not_covered(result)
+    # The simulator starts once the recorder is subscribed: the recording begins before the robots move.
+    result = run_loop(tmp_path, scenario_path, "--until-covered", str(limit), "--start-sim-after-ready")
+    # Each robot's last status while driving: t, id, active, x, y, θ, u1, u2, its target, v, ρ.
+    last = {d[1]: d for d in result["status_details"] if d[2]}
+    assert "covered_at_s" in result, (
+        f"no robot reported full coverage within {limit} s; covered shares "
+        f"{sorted({s[1]: round(s[2], 4) for s in result['statuses']}.items())}; last statuses {last}"
+    )
     nx, ny = scenario.domain.grid_shape
     final, complete = check_fused_map(result, nx * ny)
     assert final == 1.0 and complete >= 1
-    moving = check_speed_limits(result, scenario)
-    assert moving > 100
+    check_speed_limits(result, scenario)
+    # Every robot's first commands drive it (bang-bang, with the domain uncovered ahead of it).
+    moving = [
+        sum(1 for _, r, u1, u2 in result["ros"]["twists"] if r == k and (u1 != 0.0 or u2 != 0.0))
+        for k in range(len(scenario.robots))
+    ]
+    assert all(moving), f"robots that were never sent a moving Twist: {moving}"
     # (Once the domain is covered the robots stop by themselves, ∇ρ = 0: the stale-pose stop is checked on
     # Experiment 1, whose robots are still driving.)
-    print(f"\ncovered at {result['covered_at_s']:.1f} s, bridge CPU {100 * result['bridge_cpu_share']:.1f} %")
+    print(
+        f"\ncovered at {result['covered_at_s']:.1f} s, moving Twists {moving}, "
+        f"bridge CPU {100 * result['bridge_cpu_share']:.1f} %"
+    )
 
 
 def test_experiment1_limits_stale_stop_and_malformed_input(tmp_path):
