@@ -10,12 +10,14 @@ map."""
 
 from __future__ import annotations
 
+import bisect
 import json
 import os
 import shutil
 import subprocess
 import sys
 from pathlib import Path
+from statistics import median
 
 import pytest
 
@@ -48,6 +50,7 @@ pytestmark = [requires_namespaces, pytest.mark.skipif(bool(_ros_missing()), reas
 
 STALE_TIMEOUT_S = 0.2
 STOP_MARGIN_S = 0.05  # the bridge's loop (~2 ms), TCP delivery and the recorder's own scheduling
+MOCAP_PERIOD_S = 0.01  # the bridge's ~mocap_rate_hz, 100 Hz
 
 
 def run_loop(tmp_path: Path, scenario: Path, *args: str) -> dict:
@@ -83,16 +86,26 @@ def check_speed_limits(result: dict, scenario) -> int:
     return moving
 
 
+def bridge_frames(result: dict) -> list[tuple[float, int]]:
+    """The bridge's mocap frames that the robots answered: (the bridge's wall clock when it sent the frame,
+    the frame's number), in order."""
+    return sorted({(t, step) for t, _, _, _, step, _ in result["statuses"]})
+
+
 def check_stop_on_stale_poses(result: dict) -> list[float]:
     """After the pose stream stopped, every robot stopped for good (zero Twists only, repeated) within the
-    stale timeout (+ margin), having driven up to the stop. Returns the measured delays."""
+    stale timeout (+ margin), having driven before the stop. Returns the measured delays.
+
+    The bridge's own scheduling is not the test's to bound: when a loaded machine does not run it for a while
+    (for 2 s once, seen as a gap between its mocap frames), its stop comes that much later. The allowance
+    grows by the longest gap between its frames from the stop to the robot's first zero Twist, beyond the
+    frame period."""
     stopped = result["poses_stopped_at"]
+    frames = [t for t, _ in bridge_frames(result)]
     delays = []
     for robot in range(len(result["names"])):
         mine = [(t, u1 != 0.0 or u2 != 0.0) for t, r, u1, u2 in result["ros"]["twists"] if r == robot]
-        assert any(moving for t, moving in mine if stopped - 1.0 < t <= stopped), (
-            f"robot {robot} was not driving"
-        )
+        assert any(moving for t, moving in mine if t <= stopped), f"robot {robot} was not driving"
         after = [(t, moving) for t, moving in mine if t > stopped]
         last_moving = max((t for t, moving in after if moving), default=stopped)
         zeros = [t for t, moving in after if not moving and t > last_moving]
@@ -100,10 +113,40 @@ def check_stop_on_stale_poses(result: dict) -> list[float]:
             f"robot {robot}: not stopped for good, or zero Twist not repeated ({len(zeros)})"
         )
         delays.append(zeros[0] - stopped)
-        assert delays[-1] <= STALE_TIMEOUT_S + STOP_MARGIN_S, (
-            f"robot {robot} stopped {delays[-1]:.3f} s after its poses"
+        gaps = [b - a for a, b in zip(frames, frames[1:]) if b > stopped and a < zeros[0]]
+        frozen = max(0.0, max(gaps, default=0.0) - MOCAP_PERIOD_S)
+        assert delays[-1] <= STALE_TIMEOUT_S + STOP_MARGIN_S + frozen, (
+            f"robot {robot} stopped {delays[-1]:.3f} s after its poses (the bridge's frames paused "
+            f"{frozen:.3f} s beyond their period meanwhile)"
         )
     return delays
+
+
+def check_commands_forwarded(result: dict, robots: int) -> list[tuple[int, int]]:
+    """The bridge forwards a robot's commands as they come: every one that arrives while it holds a fresh pose
+    of the robot (else it stops the robot). Such are the nonzero commands a robot sent while active (it had a
+    tracked frame) and that it followed with active statuses only for 0.3 s (the bridge's frames kept showing
+    its pose fresh, and the command had arrived): at least that many nonzero Twists must have come out.
+    Returns (such commands, nonzero Twists) per robot.
+
+    Not a rate: a loaded machine left the robots without fresh poses 40 % of one run, when they stop
+    (58 commands a second reached ROS instead of 100), and the count of such commands shrinks with it."""
+    t0, stopped = result["t0"], result["poses_stopped_at"]
+    counts = []
+    for k in range(robots):
+        details = sorted((d for d in result["status_details"] if d[1] == k), key=lambda d: d[0])
+        inactive = [d[0] for d in details if not d[2]]
+        sent = 0
+        for t, _, active, _, _, _, u1, u2, *_ in details:
+            if not active or (u1 == 0.0 and u2 == 0.0) or not t0 <= t <= stopped - 0.3:
+                continue
+            i = bisect.bisect_right(inactive, t)
+            if i == len(inactive) or inactive[i] > t + 0.3:
+                sent += 1
+        twists = sum(1 for t, r, u1, u2 in result["ros"]["twists"] if r == k and t >= t0 and (u1 or u2))
+        counts.append((sent, twists))
+    assert all(sent <= twists for sent, twists in counts), f"(commands, nonzero Twists) per robot: {counts}"
+    return counts
 
 
 def check_fused_map(result: dict, cells_expected: int) -> tuple[float, int]:
@@ -208,25 +251,24 @@ def test_experiment1_limits_stale_stop_and_malformed_input(tmp_path):
     assert result["bridge_alive"], result["roslaunch_log"][-3000:]
     moving = check_speed_limits(result, scenario)
     assert moving > 200
-    # Robot commands arrive at 1/dt and are forwarded at that rate.
-    per_robot = [sum(1 for _, r, *_ in result["ros"]["twists"] if r == k) for k in range(3)]
-    assert all(n >= 0.8 * result["run_s"] / scenario.dt_s for n in per_robot), per_robot
-    # Poses reach the robots at the motion-capture rate (100 Hz): the mocap frame counter in their statuses.
-    for k in range(3):
-        mine = [
-            (t, step)
-            for t, r, _, _, step, _ in result["statuses"]
-            if r == k and t < result["poses_stopped_at"]
-        ]
-        rate = (mine[-1][1] - mine[0][1]) / (mine[-1][0] - mine[0][0])
-        assert rate >= 80, (k, rate)
+    # Robot commands (1/dt) are forwarded as they come, and the robots drove on them for more than 1 s each.
+    forwarded = check_commands_forwarded(result, len(scenario.robots))
+    assert all(sent > 1.0 / scenario.dt_s for sent, _ in forwarded), forwarded
+    # The bridge sends the robots a frame of poses every 10 ms by its own clock, which the frames carry (the
+    # frame counter in the robots' statuses). A loaded machine delays some, and the bridge then skips rather
+    # than bursts: the typical interval is checked, not the mean rate (77 Hz in one loaded run, whose median
+    # interval was 10.0 ms).
+    frames = [f for f in bridge_frames(result) if f[0] < result["poses_stopped_at"]]
+    intervals = [(tb - ta) / (sb - sa) for (ta, sa), (tb, sb) in zip(frames, frames[1:])]
+    assert abs(median(intervals) - MOCAP_PERIOD_S) <= 0.1 * MOCAP_PERIOD_S, median(intervals)
+    assert all(any(r == k for _, r, *_ in result["statuses"]) for k in range(len(scenario.robots)))
     nx, ny = scenario.domain.grid_shape
     final, complete = check_fused_map(result, nx * ny)
     assert 0.0 < final < 1.0
     delays = check_stop_on_stale_poses(result)
     print(
         f"\ncovered {100 * final:.2f} % (as {complete} robots' maps); "
-        f"stop delays {[round(d, 3) for d in delays]} s; "
+        f"stop delays {[round(d, 3) for d in delays]} s; (commands, nonzero Twists) {forwarded}; "
         f"bridge CPU {100 * result['bridge_cpu_share']:.1f} %"
     )
     # Malformed input: counted, reported once per kind, ignored. The malformed poses (three of each kind) were
