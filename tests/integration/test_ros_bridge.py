@@ -190,10 +190,11 @@ def test_small_team_covers_its_domain_under_ros(tmp_path):
 
     The team (wide_sensing_team.toml) cannot stall short of full coverage, so the outcome does not depend on
     where real-time timing takes the chaotic closed loop. A run seen once on a 2.5 m team with R̃ = 0.6 m
-    (every robot's map at 95.6 % for 110 s, all three robots chattering back and forth) fits the control
-    law's known stall: a robot rests where (37) is zero, its nearest uncovered point x̃* being within R̃, and
-    a_i of (35) nearly cancels between under-covered cells near the rim of its sensing disk, where S of (27)
-    and S' are nearly zero, so those cells gain next to nothing. Here:
+    (every robot's map at 95.6 % for 110 s, all three robots chattering back and forth) fits the paper's
+    law's rim balance (docs/progress.md, "Why the paper's law stalls"): a robot rests where (37) is zero, its
+    nearest uncovered point x̃* being within R̃, and a_i of (35) nearly cancels between under-covered cells
+    near the rim of its sensing disk, where S of (27) and S' are nearly zero, so those cells gain next to
+    nothing. The team runs that law (progress = "paper"), and here:
 
     - a_i = 2 Σ h'(C* − Q)·(−S'(p))·(p̃ − x_i)·h² is a positive combination of the directions to the
       under-covered cells within R̃, so it can cancel only at a point of their convex hull, in the domain.
