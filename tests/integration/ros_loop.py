@@ -3,7 +3,13 @@ starts roscore, copulacov-ros-bridge, one copulacov-robot per robot (real time) 
 copulacov-ros-unicycle-sim; ros_recorder.py (Debian's /usr/bin/python3) records the ROS side and this
 process the robots' LCM status.
 The loop runs until a robot reports full coverage (--until-covered) or for --run-s seconds; then the pose
-stream stops (the simulator is frozen with SIGSTOP) and the robots must stop. Writes one JSON file."""
+stream stops (the simulator is frozen with SIGSTOP) and the robots must stop. Writes one JSON file.
+
+With --start-sim-after-ready the simulator is started by this process, not by copulacov.launch, once the
+recorder is subscribed to every topic: the robots have no poses, and do not move, before the recording
+starts. With --inject-bad-input, malformed LCM messages are sent while the robots drive and malformed poses
+while the simulator is frozen (ros_recorder.py says why then), and the loop waits until the bridge has
+reported each kind (BAD_INPUT_REPORTS) before it shuts the bridge down."""
 
 from __future__ import annotations
 
@@ -25,6 +31,19 @@ import copulacov
 HERE = Path(__file__).resolve().parent
 LCM_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
 MAP_LCM_URL = "udpm://239.255.76.67:7668?ttl=0&recv_buf_size=4194304"
+
+# What the bridge reports (once per kind, "copulacov-ros-bridge: ignoring <kind> (...)") for the malformed
+# input of --inject-bad-input; {name} is the first robot's ROS name.
+BAD_INPUT_REPORTS = (
+    "PoseStamped of {name} with a non-finite position",
+    "PoseStamped of {name} with a bad quaternion",
+    "PoseStamped of {name} in another frame",
+    "undecodable bytes on COPULACOV_CMD_1",
+    "undecodable bytes on COPULACOV_STATUS_2",
+    "malformed velocity_command_t (command: unknown robot id 7)",
+    "velocity_command_t beyond the speed limits",
+)
+REPORT_DEADLINE_S = 30.0  # generous: the bridge reports within milliseconds unless the machine is starved
 
 
 def children(pid: int) -> dict[str, int]:
@@ -49,6 +68,15 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def wait_for(condition, timeout_s: float) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.05)
+    return True
+
+
 def main() -> int:
     parser = argparse.ArgumentParser()
     parser.add_argument("--package-dir", required=True, help="the copulacov ROS package (build tree)")
@@ -59,6 +87,7 @@ def main() -> int:
     )
     parser.add_argument("--run-s", type=float, default=0.0, help="run for S seconds")
     parser.add_argument("--inject-bad-input", action="store_true")
+    parser.add_argument("--start-sim-after-ready", action="store_true")
     parser.add_argument("--stop-phase-s", type=float, default=2.0)
     args = parser.parse_args()
 
@@ -126,7 +155,7 @@ def main() -> int:
             "copulacov.launch",
             f"scenario:={Path(args.scenario).resolve()}",
             f"robots:={len(names)}",
-            "sim:=true",
+            f"sim:={'false' if args.start_sim_after_ready else 'true'}",
             f"lcm_url:={LCM_URL}",
             f"map_lcm_url:={MAP_LCM_URL}",
         ],
@@ -136,6 +165,7 @@ def main() -> int:
         start_new_session=True,
     )
     ready = work / "recorder.ready"
+    injected_file = work / "recorder.injected"
     recorder = subprocess.Popen(
         [
             "/usr/bin/python3",
@@ -146,6 +176,8 @@ def main() -> int:
             str(work / "ros_record.json"),
             "--ready",
             str(ready),
+            "--injected",
+            str(injected_file),
         ],
         env=env,
         stdout=open(work / "recorder.log", "w"),
@@ -153,14 +185,30 @@ def main() -> int:
     )
     result: dict = {"names": names}
     sim = None
+    sim_process = None
     try:
         deadline = time.monotonic() + 60
         while not ready.exists():
             if launch.poll() is not None or recorder.poll() is not None or time.monotonic() > deadline:
                 raise RuntimeError("the ROS loop did not start: see roslaunch.log and recorder.log")
             time.sleep(0.1)
+        if args.start_sim_after_ready:
+            # As copulacov.launch would start it (sim:=true), with the same parameters.
+            sim_process = subprocess.Popen(
+                [
+                    str(Path(args.package_dir) / "copulacov-ros-unicycle-sim"),
+                    "__name:=copulacov_unicycle_sim",
+                    f"_scenario:={Path(args.scenario).resolve()}",
+                ],
+                env=env,
+                stdout=open(work / "sim.log", "w"),
+                stderr=subprocess.STDOUT,
+            )
+            sim = sim_process.pid
         nodes = children(launch.pid)
-        bridge, sim = nodes.get("copulacov-ros-b"), nodes.get("copulacov-ros-u")
+        bridge = nodes.get("copulacov-ros-b")
+        if not args.start_sim_after_ready:
+            sim = nodes.get("copulacov-ros-u")
         if not bridge or not sim:
             raise RuntimeError(f"bridge or simulator not among roslaunch's children: {sorted(nodes)}")
         t0, cpu0 = time.time(), cpu_seconds(bridge)
@@ -173,7 +221,6 @@ def main() -> int:
                 break
             if args.inject_bad_input and not injected and time.time() - t0 > 2.0:
                 injected = True
-                recorder.send_signal(signal.SIGUSR1)
                 lc.publish("COPULACOV_CMD_1", b"\x00not a velocity_command_t")
                 lc.publish("COPULACOV_STATUS_2", b"\x01\x02\x03")
                 wrong = velocity_command_t()
@@ -184,13 +231,27 @@ def main() -> int:
                 lc.publish("COPULACOV_CMD_0", huge.encode())
             if launch.poll() is not None:
                 raise RuntimeError("roslaunch ended during the run (a required node died): see roslaunch.log")
+            if sim_process and sim_process.poll() is not None:
+                raise RuntimeError("the simulator ended during the run: see sim.log")
             time.sleep(0.02)
         time.sleep(1.0)
         result["run_s"] = time.time() - t0
         result["bridge_cpu_share"] = (cpu_seconds(bridge) - cpu0) / (time.time() - t0)
         os.kill(sim, signal.SIGSTOP)  # the pose stream stops
         result["poses_stopped_at"] = time.time()
-        time.sleep(args.stop_phase_s)
+        if args.inject_bad_input:
+            # Malformed poses while no other pose is queued at the bridge: all of them arrive
+            # (ros_recorder.py).
+            time.sleep(args.stop_phase_s / 2)
+            recorder.send_signal(signal.SIGUSR1)
+            wait_for(lambda: injected_file.exists() or recorder.poll() is not None, REPORT_DEADLINE_S)
+            time.sleep(args.stop_phase_s / 2)
+            reports = [f"copulacov-ros-bridge: ignoring {k.format(name=names[0])}" for k in BAD_INPUT_REPORTS]
+            # Each is reported once, as soon as the bridge handled it; a missing one is the test's to report.
+            log = work / "roslaunch.log"
+            wait_for(lambda: all(r in log.read_text() for r in reports), REPORT_DEADLINE_S)
+        else:
+            time.sleep(args.stop_phase_s)
         result["bridge_alive"] = launch.poll() is None and Path(f"/proc/{bridge}").exists()
         # Let the LCM listener catch up with the statuses of the stopped phase (the bridge still sends
         # frames).
@@ -212,6 +273,12 @@ def main() -> int:
         listener.join()
         if sim:
             os.kill(sim, signal.SIGCONT)
+        if sim_process:
+            sim_process.send_signal(signal.SIGINT)
+            try:
+                sim_process.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                sim_process.kill()
         if launch.poll() is None:
             os.killpg(launch.pid, signal.SIGINT)
             try:
