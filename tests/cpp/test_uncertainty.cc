@@ -137,8 +137,8 @@ TEST(PoseEstimates, HoldTheLastTrackedPoseAndAge) {
   EXPECT_TRUE(dut.fresh(0, 0));
 }
 
-Scenario one_robot_scenario() {
-  return parse_scenario(R"(
+// One robot with one objective on a 4 m square.
+const std::string kOneRobot = R"(
 [domain]
 min_m = [0.0, 0.0]
 max_m = [4.0, 4.0]
@@ -152,9 +152,9 @@ communication_radius_m = 8.0
 [[robots]]
 position_m = [2.0, 2.0]
 heading_rad = 0.0
-)",
-                        "one_robot.toml");
-}
+)";
+
+Scenario one_robot_scenario() { return parse_scenario(kOneRobot, "one_robot.toml"); }
 
 TEST(Testbed, AppliesCommandsLatencyFramesLateWithinTheLimits) {
   Scenario scenario = one_robot_scenario();
@@ -205,21 +205,7 @@ TEST(Testbed, RefusesARateThatDoesNotDivideTheStep) {
 }
 
 TEST(UncertaintyLoader, ReadsTheTableAndNamesBadValues) {
-  const std::string base = R"(
-[domain]
-min_m = [0.0, 0.0]
-max_m = [4.0, 4.0]
-spacing_m = 0.1
-[robot_defaults]
-objectives = ["coverage"]
-indifference = [0.0]
-avoidance_radius_m = 0.1
-detection_radius_m = 0.6
-communication_radius_m = 8.0
-[[robots]]
-position_m = [2.0, 2.0]
-heading_rad = 0.0
-)";
+  const std::string base = kOneRobot;
   const Scenario s = parse_scenario(base + "[uncertainty]\nseed = 5\nmocap_rate_hz = 100.0\nlatency_frames = 2\n"
                                            "position_noise_m = 0.001\nspeed_limit_mps = 0.5\n",
                                     "u.toml");
