@@ -186,8 +186,11 @@ int checked_frames_per_step(const Scenario& scenario) {
 
 }  // namespace
 
-Testbed::Testbed(const Scenario& scenario) : Testbed(scenario, scenario.simulation.dt_s / checked_frames_per_step(scenario)) {
-  frames_per_step_ = checked_frames_per_step(scenario);
+Testbed::Testbed(const Scenario& scenario) : Testbed(scenario, checked_frames_per_step(scenario)) {}
+
+Testbed::Testbed(const Scenario& scenario, int frames_per_step)
+    : Testbed(scenario, scenario.simulation.dt_s / frames_per_step) {
+  frames_per_step_ = frames_per_step;
 }
 
 Testbed::Testbed(const Scenario& scenario, double frame_period_s)
@@ -212,8 +215,13 @@ void Testbed::command(int robot, double u1_mps, double u2_radps) {
   const std::int64_t from = frame_ + config_.latency_frames;
   while (!q.empty() && q.back().from_frame >= from) q.pop_back();  // a newer command of the same frame wins
   q.push_back({from, u1_mps, u2_radps});
+  take_due(static_cast<size_t>(robot));
+}
+
+void Testbed::take_due(size_t robot) {
+  std::deque<Queued>& q = queued_[robot];
   while (!q.empty() && q.front().from_frame <= frame_) {
-    current_[static_cast<size_t>(robot)] = {q.front().u1_mps, q.front().u2_radps};
+    current_[robot] = {q.front().u1_mps, q.front().u2_radps};
     q.pop_front();
   }
 }
@@ -244,14 +252,7 @@ void Testbed::advance() {
     positions_[k] = poses_[k].position_m;
   }
   ++frame_;
-  // Commands whose latency has passed reach the wheels.
-  for (size_t k = 0; k < queued_.size(); ++k) {
-    std::deque<Queued>& q = queued_[k];
-    while (!q.empty() && q.front().from_frame <= frame_) {
-      current_[k] = {q.front().u1_mps, q.front().u2_radps};
-      q.pop_front();
-    }
-  }
+  for (size_t k = 0; k < queued_.size(); ++k) take_due(k);  // commands whose latency has passed reach the wheels
 }
 
 }  // namespace copulacov

@@ -167,6 +167,9 @@ class Testbed {
     double u2_radps;
   };
   std::vector<std::deque<Queued>> queued_;
+  // Moves robot k's commands whose frame has come from its queue to the wheels.
+  void take_due(size_t robot);
+  Testbed(const Scenario& scenario, int frames_per_step);  // dt must be that many frames (checked by the caller)
   std::vector<AppliedInput> current_;
   TeamMaps truth_;
   std::vector<std::vector<int>> everybody_;  // one group: the truth is the union of everybody's sensing
