@@ -51,7 +51,7 @@ struct Options {
   double pause_at_s = -1.0;
   double pause_for_s = 0.0;
   double answer_timeout_s = 60.0;
-  double command_timeout_s = 0.5;
+  double command_timeout_s = -1.0;  // < 0: 2 dt
   std::vector<std::string> overrides;
 };
 
@@ -88,7 +88,8 @@ class MocapSim {
       lcm_.subscribe(command_channel(i), &MocapSim::on_command, this);
       lcm_.subscribe(status_channel(i), &MocapSim::on_status, this);
     }
-    command_time_.assign(static_cast<size_t>(n), Clock::now());
+    frames_since_command_.assign(static_cast<size_t>(n), 0);
+    command_timeout_s_ = options.command_timeout_s > 0.0 ? options.command_timeout_s : 2.0 * scenario.simulation.dt_s;
     answered_.assign(static_cast<size_t>(n), -1);
     t_max_s_ = options.t_max_s > 0.0 ? options.t_max_s : scenario.simulation.t_max_s;
   }
@@ -109,7 +110,7 @@ class MocapSim {
         if (msg.step != testbed_.frame() || answered_[static_cast<size_t>(msg.robot_id)] == msg.step) return;
       }
       testbed_.command(msg.robot_id, msg.u1_mps, msg.u2_radps);
-      command_time_[static_cast<size_t>(msg.robot_id)] = Clock::now();
+      frames_since_command_[static_cast<size_t>(msg.robot_id)] = 0;
       answered_[static_cast<size_t>(msg.robot_id)] = msg.step;
     } catch (const InputError& e) {
       rejections_.reject("malformed velocity_command_t", e.what());
@@ -216,9 +217,10 @@ class MocapSim {
         if (left <= 0) break;
         lcm_.handleTimeout(static_cast<int>(left));
       }
-      // A robot whose controller went silent stops, as its drive would (real time only).
-      for (size_t i = 0; i < command_time_.size(); ++i) {
-        if (Clock::now() - command_time_[i] > std::chrono::duration<double>(options_.command_timeout_s)) {
+      // A drive keeps a command for at most --command-timeout-s of motion (default 2 dt), then stops until the
+      // next: a late command cannot carry a robot further than its safety layer allowed for (real time only).
+      for (size_t i = 0; i < frames_since_command_.size(); ++i) {
+        if (static_cast<double>(++frames_since_command_[i]) * period > command_timeout_s_ + 1e-9) {
           testbed_.command(static_cast<int>(i), 0.0, 0.0);
         }
       }
@@ -234,7 +236,8 @@ class MocapSim {
   Testbed testbed_;
   bool publish_truth_;
   std::vector<std::int64_t> answered_;
-  std::vector<Clock::time_point> command_time_;
+  std::vector<std::int64_t> frames_since_command_;  // real time: frames moved on each robot's last command
+  double command_timeout_s_ = 0.0;
   double t_max_s_ = 0.0;
   bool team_covered_ = false;
 };
@@ -262,7 +265,7 @@ int main(int argc, char** argv) {
   app.add_option("--pause-at-s", options.pause_at_s, "real time: stop broadcasting at this time ...")->check(CLI::NonNegativeNumber);
   app.add_option("--pause-for-s", options.pause_for_s, "... for this long")->check(CLI::NonNegativeNumber);
   app.add_option("--answer-timeout-s", options.answer_timeout_s, "lockstep: give up waiting for a robot after this")->check(CLI::PositiveNumber);
-  app.add_option("--command-timeout-s", options.command_timeout_s, "real time: a robot without a command for this long stops")
+  app.add_option("--command-timeout-s", options.command_timeout_s, "real time: a robot keeps a command for this long of motion, then stops until the next (default: 2 dt)")
       ->check(CLI::PositiveNumber);
   app.add_option("--set", options.overrides, "override a scenario value, KEY=VALUE (repeatable)");
   return run_node("copulacov-mocap-sim", app, argc, argv, [&] {

@@ -12,6 +12,9 @@
 // on these estimates; while its own is older than --stale-timeout-s (default: the scenario's
 // uncertainty.estimate_timeout_s) it commands zero speed and senses nothing.
 // Real time: a timer at the control rate; the estimate's age is wall-clock time since a frame tracked the robot.
+// A late command leaves the previous one on the wheels, up to the drive's command timeout (--command-hold-s,
+// default 2 dt, as copulacov-mocap-sim enforces): the safety layer allows for the age and that hold
+// (realtime_allowance_m, docs/safety.md), so no command can carry the robot into an avoidance region.
 // Lockstep: the robot takes every frame in order and answers each frame that starts a control step (every
 // frames-per-step-th), after the map relay rounds of that step; ages are counted in frames.
 #include <atomic>
@@ -47,6 +50,7 @@ struct Options {
   std::string map_lcm_url;
   std::string mode = "realtime";
   double stale_timeout_s = -1.0;  // < 0: the scenario's uncertainty.estimate_timeout_s
+  double command_hold_s = -1.0;   // < 0: 2 dt, copulacov-mocap-sim's default command timeout
   double sync_period_s = 0.1;
   double round_timeout_s = 30.0;
   std::vector<std::string> overrides;
@@ -61,6 +65,7 @@ class RobotNode {
         frames_per_step_(scenario.uncertainty.frames_per_step(scenario.simulation.dt_s)),
         estimate_timeout_frames_(estimate_timeout_frames(scenario)),
         stale_timeout_s_(options.stale_timeout_s >= 0.0 ? options.stale_timeout_s : scenario.uncertainty.estimate_timeout_s),
+        command_hold_s_(options.command_hold_s >= 0.0 ? options.command_hold_s : 2.0 * scenario.simulation.dt_s),
         lcm_(options.lcm_url),
         rejections_("copulacov-robot[" + std::to_string(options.robot) + "]") {
     if (!lcm_.good()) throw InputError("--lcm-url " + options.lcm_url + ": LCM could not start");
@@ -312,12 +317,10 @@ class RobotNode {
       publish_control(*latest_, last_output_, false);  // a stale estimate: stop until motion capture has us again
       return;
     }
-    // The estimate's age in frames of the scenario's motion capture, from the wall clock.
+    // The safety layer widens its margin by what the robot may travel unseen: the estimate's wall-clock age and
+    // the time the drive may keep this command beyond dt (--command-hold-s, the drive's command timeout).
     const double age_s = std::chrono::duration<double>(Clock::now() - self_tracked_at_).count();
-    const double frame_s = scenario_.simulation.dt_s / frames_per_step_;
-    last_output_ = agent_.control(
-        estimates_->poses(),
-        uncertainty_allowance_m(scenario_, self(), static_cast<std::int64_t>(std::ceil(age_s / frame_s))));
+    last_output_ = agent_.control(estimates_->poses(), realtime_allowance_m(scenario_, self(), age_s, command_hold_s_));
     publish_control(*latest_, last_output_, true);
     agent_.sense(own_estimate().position_m, scenario_.simulation.dt_s);
     if (latest_->last) g_stop = true;
@@ -341,6 +344,7 @@ class RobotNode {
   int frames_per_step_;
   std::int64_t estimate_timeout_frames_;
   double stale_timeout_s_;
+  double command_hold_s_;  // real time
   lcm::LCM lcm_;
   std::unique_ptr<lcm::LCM> separate_map_lcm_;
   Rejections rejections_;
@@ -374,6 +378,10 @@ int main(int argc, char** argv) {
   app.add_option("--stale-timeout-s", options.stale_timeout_s,
                  "real time: stop while this robot's pose estimate is older than this (default: the scenario's "
                  "uncertainty.estimate_timeout_s)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--command-hold-s", options.command_hold_s,
+                 "real time: the longest the drive keeps one command, which the safety layer allows for (default: "
+                 "2 dt, the motion-capture simulator's --command-timeout-s)")
       ->check(CLI::PositiveNumber);
   app.add_option("--sync-period-s", options.sync_period_s, "real time: map synchronisation period")
       ->check(CLI::PositiveNumber);

@@ -1,7 +1,7 @@
 // The testbed's uncertainty (uncertainty.hpp, docs/uncertainty.md): the counter-based generator against
 // Random123's known answers, the measurement and actuation models, the robots' pose estimates, and the
 // simulator under uncertainty — the ideal loop when nothing perturbs it, determinism, a run that ends on the
-// true map, and robots that stop when motion capture loses them.
+// true map, and robots that stop when motion capture loses them; the safety layer's real-time allowance.
 
 #include <gtest/gtest.h>
 
@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "copulacov/errors.hpp"
+#include "copulacov/safety.hpp"
 #include "copulacov/scenario_loader.hpp"
 #include "copulacov/simulator.hpp"
 #include "copulacov/uncertainty.hpp"
@@ -314,6 +315,64 @@ TEST(SimulatorUnderUncertainty, RobotsStopWhenMotionCaptureLosesThem) {
   EXPECT_EQ(dut.stale_estimate_steps, static_cast<std::int64_t>(n) * (dut.samples - 1 - 4));
   // Stopped robots sense nothing: the sensed map stops growing; the truth keeps integrating where they stand.
   EXPECT_EQ(dut.sensed_covered_fraction[5], dut.sensed_covered_fraction.back());
+}
+
+// A robot in real time drives straight at an obstacle. Each command is computed from an estimate `age_s` old and
+// stays on the wheels for the drive's whole command timeout `hold_s` (the next command is late every time):
+// the worst case copulacov-robot allows for. Returns the least true distance to the obstacle's centre.
+double least_distance_driving_at_obstacle(const Scenario& scenario, double age_s, double hold_s, double allowance_m) {
+  const SafetyFilter filter(scenario);
+  const double k = scenario.robots[0].speed_gain_mps;
+  const double h = scenario.simulation.dt_s / 20.0;
+  const Vector2d obstacle = scenario.obstacles[0].position_m;
+  std::vector<Pose> history{Pose{scenario.robots[0].position_m, scenario.robots[0].heading_rad}};  // true, every h
+  double least = (history.back().position_m - obstacle).norm();
+  const auto steps = [&](double s) { return static_cast<size_t>(std::lround(s / h)); };
+  while (history.size() * h < 3.0) {
+    const size_t now = history.size() - 1;
+    const Pose estimate = history[now >= steps(age_s) ? now - steps(age_s) : 0];
+    ControlOutput out;
+    out.u1_mps = k;
+    filter.apply(0, estimate, {estimate.position_m}, &out, nullptr, allowance_m);
+    for (size_t f = 0; f < steps(hold_s); ++f) {
+      Pose p = history.back();
+      p.position_m += out.u1_mps * h * Vector2d(std::cos(p.heading_rad), std::sin(p.heading_rad));
+      p.heading_rad += out.u2_radps * h;
+      history.push_back(p);
+      least = std::min(least, (p.position_m - obstacle).norm());
+    }
+  }
+  return least;
+}
+
+TEST(RealtimeAllowance, KeepsALateCommandFromAStaleEstimateOutOfTheAvoidanceRegion) {
+  Scenario scenario = parse_scenario(kOneRobot + R"(
+[[obstacles]]
+position_m = [3.0, 2.0]
+avoidance_radius_m = 0.25
+detection_radius_m = 0.5
+)", "one_robot_and_an_obstacle.toml");
+  scenario.simulation.dt_s = 0.01;
+  scenario.robots[0].speed_gain_mps = 0.7;  // Experiment 1's k: 7 mm a step
+  const double r = scenario.obstacles[0].avoidance_radius_m;
+  for (const double age_s : {0.0, 0.01, 0.05}) {
+    for (const double hold_s : {0.01, 0.02, 0.05}) {
+      const double allowance = realtime_allowance_m(scenario, 0, age_s, hold_s);
+      EXPECT_GE(least_distance_driving_at_obstacle(scenario, age_s, hold_s, allowance), r)
+          << "age " << age_s << " s, hold " << hold_s << " s, allowance " << allowance << " m";
+      if (age_s + hold_s > scenario.simulation.dt_s) {
+        // Without the allowance the same robot enters: the stale estimate and the late command are real.
+        EXPECT_LT(least_distance_driving_at_obstacle(scenario, age_s, hold_s, 0.0), r)
+            << "age " << age_s << " s, hold " << hold_s << " s";
+      }
+    }
+  }
+  // Fresh estimates and commands replaced every dt need nothing beyond the margin.
+  EXPECT_EQ(realtime_allowance_m(scenario, 0, 0.0, scenario.simulation.dt_s), 0.0);
+  // The scenario's modelled noise adds to the real-time terms.
+  Scenario noisy = scenario;
+  noisy.uncertainty.position_noise_m = 0.002;
+  EXPECT_GT(realtime_allowance_m(noisy, 0, 0.01, 0.02), realtime_allowance_m(scenario, 0, 0.01, 0.02));
 }
 
 }  // namespace

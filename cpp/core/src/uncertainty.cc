@@ -136,17 +136,44 @@ PoseEstimates::PoseEstimates(const MocapFrame& first)
   }
 }
 
+namespace {
+
+// The drive's fastest speed for robot i: 3 standard deviations of the actuation noise above k_i (eq. 47), within
+// the saturation; k_i itself when the scenario has no uncertainty model.
+double fastest_speed_mps(const Scenario& scenario, int robot) {
+  const double k = scenario.robots[static_cast<size_t>(robot)].speed_gain_mps;
+  const UncertaintyConfig& u = scenario.uncertainty;
+  if (!u.active(scenario.simulation.dt_s)) return k;
+  return std::min(u.speed_limit_mps, k * (1.0 + 3.0 * u.speed_scale_noise) + 3.0 * u.speed_noise_mps);
+}
+
+// The allowance for `unseen_s` of travel the estimate does not know of, at the fastest speed; what noise adds to
+// the commanded k·dt within the step; and 3 standard deviations of the measured position in the plane.
+double allowance_for_m(const Scenario& scenario, int robot, double unseen_s) {
+  const double dt = scenario.simulation.dt_s;
+  const double k = scenario.robots[static_cast<size_t>(robot)].speed_gain_mps;
+  const double fastest = fastest_speed_mps(scenario, robot);
+  const double sigma = scenario.uncertainty.active(dt) ? scenario.uncertainty.position_noise_m : 0.0;
+  return fastest * unseen_s + (fastest - std::min(k, fastest)) * dt + 3.0 * std::sqrt(2.0) * sigma;
+}
+
+}  // namespace
+
 double uncertainty_allowance_m(const Scenario& scenario, int robot, std::int64_t age_frames) {
   const double dt = scenario.simulation.dt_s;
   const UncertaintyConfig& u = scenario.uncertainty;
   if (!u.active(dt)) return 0.0;
   const double h = dt / u.frames_per_step(dt);
-  const double k = scenario.robots[static_cast<size_t>(robot)].speed_gain_mps;
-  const double fastest = std::min(u.speed_limit_mps, k * (1.0 + 3.0 * u.speed_scale_noise) + 3.0 * u.speed_noise_mps);
-  // Travel the estimate does not know of: since it was measured and until the command reaches the wheels, at the
-  // fastest; within the step, what noise adds to the commanded k·dt; and the measurement's own error.
-  const double unseen_s = static_cast<double>(std::max<std::int64_t>(age_frames, 0) + u.latency_frames) * h;
-  return fastest * unseen_s + (fastest - std::min(k, fastest)) * dt + 3.0 * std::sqrt(2.0) * u.position_noise_m;
+  // Since the estimate was measured and until the command reaches the wheels.
+  return allowance_for_m(scenario, robot, static_cast<double>(std::max<std::int64_t>(age_frames, 0) + u.latency_frames) * h);
+}
+
+double realtime_allowance_m(const Scenario& scenario, int robot, double age_s, double hold_s) {
+  const double dt = scenario.simulation.dt_s;
+  const UncertaintyConfig& u = scenario.uncertainty;
+  const double latency_s = u.active(dt) ? static_cast<double>(u.latency_frames) * dt / u.frames_per_step(dt) : 0.0;
+  // The estimate's age, the modelled latency, and the time the command may stay on the wheels beyond dt.
+  return allowance_for_m(scenario, robot, std::max(age_s, 0.0) + latency_s + std::max(hold_s - dt, 0.0));
 }
 
 std::int64_t estimate_timeout_frames(const Scenario& scenario) {

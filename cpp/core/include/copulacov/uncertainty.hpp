@@ -109,6 +109,13 @@ class PoseEstimates {
 /// 3 standard deviations of the measured position in the plane. 0 when the scenario's uncertainty is inactive.
 double uncertainty_allowance_m(const Scenario& scenario, int robot, std::int64_t age_frames);
 
+/// The same for a robot running against the wall clock (copulacov-robot in real time, on a testbed): the
+/// estimate is `age_s` old, and the drive may keep a command for up to `hold_s` (its command timeout) instead
+/// of dt, because the next command can be late. The allowance covers the fastest motion over the age, the
+/// scenario's modelled latency and hold_s − dt, plus the scenario's measurement noise if it has an uncertainty
+/// model; unlike uncertainty_allowance_m it is not 0 without one, since real time always has an age and a hold.
+double realtime_allowance_m(const Scenario& scenario, int robot, double age_s, double hold_s);
+
 /// uncertainty.estimate_timeout_s in frames of the scenario's motion capture (dt / frames per step each).
 std::int64_t estimate_timeout_frames(const Scenario& scenario);
 
