@@ -236,7 +236,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     try:
         # Validates every trial's overrides before anything runs.
-        sweep = load_sweep(args.sweep, args.set or [])
+        sweep = load_sweep(args.sweep, args.set or [], runs_per_trial=args.runs_per_trial)
         if args.executor == "local" and args.scheduler:
             raise SweepError("--scheduler applies to --executor dask only")
         out = Path(args.out) if args.out else Path("results") / sweep.name
@@ -348,6 +348,8 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("sweep", help="sweep TOML file, e.g. sweeps/paper_table3.toml")
     sw.add_argument("--set", action="append", metavar="KEY=VALUE",
                     help="override a scenario value in every run (repeatable), e.g. safety.enabled=false")
+    sw.add_argument("--runs-per-trial", type=_positive_int, metavar="N",
+                    help="runs of every trial instead of the file's runs_per_trial (run r keeps its draws)")
     sw.add_argument("--workers", type=_positive_int, metavar="N",
                     help="parallel simulations (threads; default: the number of CPUs)")
     sw.add_argument("--out", metavar="DIR", help="output folder (default: results/<sweep name>)")

@@ -282,11 +282,15 @@ def parse_assignments(assignments: Iterable[str]) -> dict[str, Any]:
     return out
 
 
-def load_sweep(path: str | os.PathLike, overrides: Iterable[str] = ()) -> Sweep:
+def load_sweep(
+    path: str | os.PathLike, overrides: Iterable[str] = (), runs_per_trial: int | None = None
+) -> Sweep:
     """Reads and validates a sweep file; every trial's (and run's) overrides are validated by loading the
     scenario, so a mistake is reported before anything runs. ``overrides`` are ``KEY=VALUE`` strings (the
     CLI's ``--set``) applied to every run on top of the file's ``[overrides]`` and trials, e.g.
-    ``safety.enabled=false``. Raises :class:`SweepError` (one line)."""
+    ``safety.enabled=false``. ``runs_per_trial``, if given, replaces the file's (the CLI's
+    ``--runs-per-trial``): run r keeps its draws, so a larger ensemble extends a smaller one. Raises
+    :class:`SweepError` (one line)."""
     from copulacov.scenario import ScenarioError, load_scenario
 
     path = Path(path)
@@ -306,6 +310,10 @@ def load_sweep(path: str | os.PathLike, overrides: Iterable[str] = ()) -> Sweep:
     runs = data.get("runs_per_trial", 1)
     if not isinstance(runs, int) or isinstance(runs, bool) or not 1 <= runs <= 1000:
         raise SweepError(f"{path}: runs_per_trial = {runs!r}: expected an integer in 1..1000")
+    if runs_per_trial is not None:
+        if not 1 <= runs_per_trial <= 1000:
+            raise SweepError(f"--runs-per-trial {runs_per_trial}: expected an integer in 1..1000")
+        runs = runs_per_trial
     common = data.get("overrides", {})
     if not isinstance(common, dict):
         raise SweepError(f"{path}: overrides: expected a table of scenario keys to values")

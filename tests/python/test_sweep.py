@@ -107,6 +107,23 @@ def test_perturbations_are_reproducible(sweep_path):
     assert load_sweep(sweep_path).runs[1].overrides != a.runs[1].overrides
 
 
+def test_runs_per_trial_from_the_command_line_extends_the_ensemble(run_cli, sweep_path, tmp_path):
+    small, large = load_sweep(sweep_path), load_sweep(sweep_path, runs_per_trial=5)
+    assert large.runs_per_trial == 5 and len(large.runs) == 2 * 5
+    # Run r keeps its draws: the file's three runs are the first three of the larger ensemble.
+    by_large = {(s.trial.id, s.run): s.overrides for s in large.runs}
+    for spec in small.runs:
+        assert by_large[(spec.trial.id, spec.run)] == spec.overrides
+    out = tmp_path / "five"
+    proc = run_cli("sweep", sweep_path, "--runs-per-trial", "5", "--out", out, "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    assert len(_run_files(out)) == 10 and "2 trials x 5 runs" in proc.stdout
+    proc = run_cli("sweep", sweep_path, "--runs-per-trial", "0", "--out", tmp_path / "never")
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr and "--runs-per-trial" in proc.stderr
+    with pytest.raises(SweepError, match="--runs-per-trial 1001"):
+        load_sweep(sweep_path, runs_per_trial=1001)
+
+
 def test_resume_reruns_only_missing_runs(sweep_path, tmp_path):
     out = tmp_path / "out"
     sweep = load_sweep(sweep_path)
