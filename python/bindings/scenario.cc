@@ -75,6 +75,7 @@ void bind_scenario(py::module_& m) {
       .def_readonly("turn_noise_radps", &UncertaintyConfig::turn_noise_radps)
       .def_readonly("speed_limit_mps", &UncertaintyConfig::speed_limit_mps)
       .def_readonly("turn_limit_radps", &UncertaintyConfig::turn_limit_radps)
+      .def_readonly("coverage_margin", &UncertaintyConfig::coverage_margin)
       .def("frames_per_step", &UncertaintyConfig::frames_per_step, py::arg("dt_s"),
            "Motion-capture frames per control step.")
       .def("active", &UncertaintyConfig::active, py::arg("dt_s"),

@@ -75,6 +75,7 @@ UNCERTAINTY_KEYS = (
     "turn_noise_radps",
     "speed_limit_mps",
     "turn_limit_radps",
+    "coverage_margin",
 )
 
 

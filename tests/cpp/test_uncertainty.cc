@@ -231,6 +231,13 @@ TEST(UncertaintyLoader, ReadsTheTableAndNamesBadValues) {
   EXPECT_NE(message("seed = -1\n").find("uncertainty.seed"), std::string::npos);
   EXPECT_NE(message("position_noise = 0.1\n").find("unknown key"), std::string::npos);
   EXPECT_NE(message("speed_limit_mps = 0\n").find("uncertainty.speed_limit_mps"), std::string::npos);
+  EXPECT_NE(message("coverage_margin = 1.0\n").find("uncertainty.coverage_margin"), std::string::npos);
+  EXPECT_NE(message("coverage_margin = -0.01\n").find("uncertainty.coverage_margin"), std::string::npos);
+  // A margin alone makes the robots' maps differ from the truth: the run keeps a separate truth map.
+  const Scenario margin = parse_scenario(base + "[uncertainty]\ncoverage_margin = 0.02\n", "u.toml");
+  EXPECT_EQ(margin.uncertainty.coverage_margin, 0.02);
+  EXPECT_TRUE(margin.uncertainty.active(margin.simulation.dt_s));
+  EXPECT_EQ(robots_domain(margin).c_star, 1.02 * margin.domain.c_star);
 }
 
 // With an uncertainty that never acts (a drive limit far above the gains), the testbed's loop — a separate true
@@ -373,6 +380,25 @@ detection_radius_m = 0.5
   Scenario noisy = scenario;
   noisy.uncertainty.position_noise_m = 0.002;
   EXPECT_GT(realtime_allowance_m(noisy, 0, 0.01, 0.02), realtime_allowance_m(scenario, 0, 0.01, 0.02));
+}
+
+// A Table 3 run under the optitrack_lab profile (trial 11 of sweeps/paper_table3_testbed.toml, run 0): the
+// robots sense where they measured, so their fused maps say "covered" while one true cell stays 0.5 % short
+// of C* for the rest of the run. Covering to (1 + margin)·C* in their own maps lets the truth reach C*.
+TEST(CoverageMargin, LetsTheTrueCoverageReachCStarWhenTheRobotsSenseAtMeasuredPoses) {
+  const std::vector<std::string> run = {
+      "uncertainty.profile=optitrack_lab", "uncertainty.seed=8226819957092644655",
+      "robot_defaults.indifference=[0.01, 0.01, 0.01, 0.9]", "robot_defaults.delta=1.0",
+      "controller.progress=reach", "simulation.t_max_s=500"};
+  const SimulationRecord without = simulate(load_scenario_file(kPaperScenario, run), 500.0);
+  EXPECT_LT(without.coverage_time_s, 0.0);
+  EXPECT_LT(without.covered_fraction.back(), 1.0);
+  EXPECT_EQ(without.sensed_covered_fraction.back(), 1.0);  // every robot's map is complete
+  std::vector<std::string> with_margin = run;
+  with_margin.push_back("uncertainty.coverage_margin=0.02");
+  const SimulationRecord with = simulate(load_scenario_file(kPaperScenario, with_margin), 500.0);
+  EXPECT_GT(with.coverage_time_s, 0.0);
+  EXPECT_EQ(with.covered_fraction.back(), 1.0);
 }
 
 }  // namespace

@@ -77,9 +77,9 @@ void check_map_sync(const MapSync& message, int robots, const GridGeometry& grid
 RobotAgent::RobotAgent(const Scenario& scenario, int self)
     : scenario_(scenario),
       self_(self),
-      controller_(checked_robot(scenario, self), scenario.domain, scenario.controller),
+      controller_(checked_robot(scenario, self), robots_domain(scenario), scenario.controller),
       safety_(scenario),
-      maps_(scenario.domain.grid, scenario.domain.c_star, static_cast<int>(scenario.robots.size())),
+      maps_(scenario.domain.grid, robots_domain(scenario).c_star, static_cast<int>(scenario.robots.size())),
       sensors_(sensor_models(scenario)) {
   const size_t n = scenario.robots.size();
   cell_versions_.assign(n, std::vector<std::int64_t>(static_cast<size_t>(scenario.domain.grid.cells()), 0));

@@ -312,12 +312,12 @@ SimulationRecord RunRecorder::finish(double coverage_time_s, std::int64_t steps,
 Simulator::Simulator(const Scenario& scenario)
     : scenario_(scenario),
       safety_(scenario),
-      maps_(scenario.domain.grid, scenario.domain.c_star, sensor_models(scenario)),
+      maps_(scenario.domain.grid, robots_domain(scenario).c_star, sensor_models(scenario)),
       recorder_(scenario) {
   const size_t n = scenario_.robots.size();
   controllers_.reserve(n);
   for (const RobotConfig& robot : scenario_.robots) {
-    controllers_.emplace_back(robot, scenario_.domain, scenario_.controller);
+    controllers_.emplace_back(robot, robots_domain(scenario_), scenario_.controller);
     poses_.push_back({robot.position_m, wrap_to_two_pi(robot.heading_rad)});
   }
   if (scenario_.uncertainty.active(scenario_.simulation.dt_s)) {
@@ -501,7 +501,7 @@ SimulationRecord evaluate_run(const Scenario& scenario, const RunSamples& sample
   std::vector<std::vector<int>> everybody(1);
   for (size_t i = 0; i < n; ++i) everybody[0].push_back(static_cast<int>(i));
   TeamMaps truth(scenario.domain.grid, scenario.domain.c_star, sensor_models(scenario));
-  TeamMaps sensed(scenario.domain.grid, scenario.domain.c_star, sensor_models(scenario));  // the union only
+  TeamMaps sensed(scenario.domain.grid, robots_domain(scenario).c_star, sensor_models(scenario));  // the union only
   auto share = [](const TeamMaps& maps) {
     return 1.0 - static_cast<double>(maps.union_uncovered_cells()) / maps.grid().cells();
   };

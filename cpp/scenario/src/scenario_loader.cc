@@ -527,6 +527,7 @@ UncertaintyConfig read_uncertainty(const Context& ctx, const toml::table& root, 
   u.turn_noise_radps = r.number("turn_noise_radps", spread, u.turn_noise_radps);
   if (auto v = r.optional_number("speed_limit_mps", limit)) u.speed_limit_mps = *v;
   if (auto v = r.optional_number("turn_limit_radps", limit)) u.turn_limit_radps = *v;
+  u.coverage_margin = r.number("coverage_margin", Bounds{0.0, 1.0, false, true}, u.coverage_margin);
   const double noise_scale = r.number("noise_scale", Bounds{0.0, 100.0, false, false}, 1.0);
   r.finish();
   return scale_noise(u, noise_scale);

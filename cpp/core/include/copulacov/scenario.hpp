@@ -162,6 +162,11 @@ struct UncertaintyConfig {
   double turn_noise_radps = 0.0;     ///< additive standard deviation of u2, per frame
   double speed_limit_mps = std::numeric_limits<double>::infinity();    ///< |u1| the drive can apply
   double turn_limit_radps = std::numeric_limits<double>::infinity();   ///< |u2| the drive can apply
+  /// Robots cover every cell to (1 + coverage_margin)·C* in their own maps, so that the true coverage reaches
+  /// C* although they sense where they measured, not where they are. The truth (covered_fraction,
+  /// coverage_time_s) is always measured against C*. In [0, 1); not part of any profile, not scaled by
+  /// noise_scale.
+  double coverage_margin = 0.0;
 
   /// Motion-capture frames per control step (≥ 1).
   int frames_per_step(double dt_s) const {
@@ -172,7 +177,7 @@ struct UncertaintyConfig {
     return frames_per_step(dt_s) != 1 || position_noise_m > 0.0 || heading_noise_rad > 0.0 ||
            dropout_probability > 0.0 || latency_frames > 0 || speed_scale_noise > 0.0 || speed_noise_mps > 0.0 ||
            turn_scale_noise > 0.0 || turn_noise_radps > 0.0 || std::isfinite(speed_limit_mps) ||
-           std::isfinite(turn_limit_radps);
+           std::isfinite(turn_limit_radps) || coverage_margin > 0.0;
   }
 };
 
@@ -188,6 +193,15 @@ struct Scenario {
   SafetyConfig safety;
   UncertaintyConfig uncertainty;
 };
+
+/// The domain as the robots' controllers and maps see it: C* raised by uncertainty.coverage_margin. The truth
+/// map of a run uses scenario.domain itself.
+inline DomainConfig robots_domain(const Scenario& scenario) {
+  DomainConfig domain = scenario.domain;
+  domain.c_star *= 1.0 + scenario.uncertainty.coverage_margin;
+  return domain;
+}
+
 
 /// Link radius of a robot pair: both must be in range of each other (SPEC §4).
 inline double link_radius(const RobotConfig& a, const RobotConfig& b) {
