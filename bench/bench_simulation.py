@@ -1,7 +1,7 @@
 """Whole-run benchmarks of the in-process simulator: simulated seconds per wall second, steps per second and
 peak memory, one fresh process per case (so each peak is that case's own).
 
-    .venv/bin/python bench/bench_simulation.py [--repeat N] [--cases a,b,...] [--horizon-scale F]
+    .venv/bin/python bench/bench_simulation.py [--repeat N] [--cases a,b,...] [--horizon-scale F] [--set K=V ...]
 
 Each case reports its best run: by default at least 3 runs and as many more as fit in 3 s of runs (at most
 50), so a short case (Section 4 takes about 25 ms) is measured as often as it takes to find a moment when
@@ -10,6 +10,9 @@ the machine's other jobs leave its core alone; --repeat N runs every case exactl
 Cases (issue 4): the paper's Section 4 (500 simulated s, no stop at full coverage); 20 robots on 50 m x 50 m;
 100 robots on 100 m x 100 m (1001 x 1001 points, sensing radius 1 m, communication radius 8 m, 20 obstacles);
 500 robots on 300 m x 300 m (1501 x 1501 points). The big scenarios come from bench/make_scenarios.py.
+--set KEY=VALUE overrides a scenario value in every case (as `copulacov run --set`); --compare KEY=V1,V2 runs
+every case once per value, one after the other, and prints the ratio of their CPU times (e.g. the control
+law's cost: --compare controller.progress=paper,reach).
 These machines are shared and noisy: compare ratios measured in one run, never absolute numbers across runs.
 The CPU-time column is what other jobs on the machine inflate least (the simulator runs on one core).
 """
@@ -51,13 +54,13 @@ CASES = {
 AUTO_MIN_RUNS, AUTO_SECONDS, AUTO_MAX_RUNS = 3, 3.0, 50
 
 
-def run_case(name: str, horizon: float, repeat: int | None) -> dict:
+def run_case(name: str, horizon: float, repeat: int | None, overrides: list[str]) -> dict:
     """Runs one case in this process `repeat` times (None: AUTO_MIN_RUNS and as many more as fit in
     AUTO_SECONDS, at most AUTO_MAX_RUNS); returns the figures of the best run."""
     import copulacov
 
     _, path, _ = CASES[name]
-    scenario = copulacov.load_scenario(path, {"simulation.stop_at_full_coverage": False})
+    scenario = copulacov.load_scenario(path, ["simulation.stop_at_full_coverage=false", *overrides])
     best = best_cpu = None
     runs, spent = 0, 0.0
     while True:
@@ -99,14 +102,23 @@ def main() -> None:
     parser.add_argument(
         "--horizon-scale", type=float, default=1.0, help="multiplies every case's simulated time"
     )
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a scenario value in every case (repeatable)")
+    parser.add_argument("--compare", metavar="KEY=V1,V2,...", help="run every case once per value of KEY")
     parser.add_argument("--one", help=argparse.SUPPRESS)  # internal: run a single case, print JSON
     args = parser.parse_args()
     if args.repeat is not None and args.repeat < 1:
         parser.error(f"--repeat {args.repeat}: must be at least 1")
     if args.one:
         name, horizon = args.one.split(":")
-        print(json.dumps(run_case(name, float(horizon), args.repeat)))
+        print(json.dumps(run_case(name, float(horizon), args.repeat, args.set)))
         return
+    variants: list[list[str]] = [[]]
+    if args.compare:
+        key, _, values = args.compare.partition("=")
+        if not key or not values:
+            parser.error(f"--compare {args.compare}: expected KEY=V1,V2,...")
+        variants = [[f"{key}={v}"] for v in values.split(",")]
     names = [c for c in args.cases.split(",") if c]
     unknown = [c for c in names if c not in CASES]
     if unknown:
@@ -120,20 +132,28 @@ def main() -> None:
         label, _, horizon = CASES[name]
         horizon *= args.horizon_scale
         repeat = [] if args.repeat is None else ["--repeat", str(args.repeat)]
-        out = subprocess.run(
-            [sys.executable, __file__, "--one", f"{name}:{horizon}", *repeat],
-            check=True,
-            capture_output=True,
-            text=True,
-        )
-        r = json.loads(out.stdout.strip().splitlines()[-1])
-        print(
-            f"{label:42s} {r['runs']:4d} {r['steps']:6d} {r['wall_s']:8.3f} {r['sim_per_wall']:13.0f} "
-            f"{r['sim_per_cpu']:12.0f} "
-            f"{r['steps_per_s']:9.0f} "
-            f"{r['us_per_step']:9.1f} {r['peak_mib']:9.0f}",
-            flush=True,
-        )
+        cpu = []
+        for variant in variants:
+            sets = [a for kv in [*args.set, *variant] for a in ("--set", kv)]
+            out = subprocess.run(
+                [sys.executable, __file__, "--one", f"{name}:{horizon}", *repeat, *sets],
+                check=True,
+                capture_output=True,
+                text=True,
+            )
+            r = json.loads(out.stdout.strip().splitlines()[-1])
+            cpu.append(horizon / r["sim_per_cpu"])
+            shown = f"{label} {variant[0].partition('=')[2]}" if variant else label
+            print(
+                f"{shown:42s} {r['runs']:4d} {r['steps']:6d} {r['wall_s']:8.3f} {r['sim_per_wall']:13.0f} "
+                f"{r['sim_per_cpu']:12.0f} "
+                f"{r['steps_per_s']:9.0f} "
+                f"{r['us_per_step']:9.1f} {r['peak_mib']:9.0f}",
+                flush=True,
+            )
+        if len(cpu) > 1:
+            ratios = ", ".join(f"{c / cpu[0]:.2f}" for c in cpu[1:])
+            print(f"{'':42s} CPU time against the first value: {ratios}", flush=True)
 
 
 if __name__ == "__main__":
