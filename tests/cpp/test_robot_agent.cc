@@ -233,6 +233,25 @@ TEST(UnionObserver, AMissedReportSwitchesTheLayerToMapSyncCells) {
   EXPECT_EQ(dut.observe_sync(robot.make_sync({0}, -1, -1)), 0);  // idempotent
 }
 
+// With uncertainty.coverage_margin the robots cover to (1 + margin)·C*: the observer holds their sums, above C*.
+TEST(UnionObserver, HoldsTheRobotsSumsAboveCStarUnderACoverageMargin) {
+  const Scenario scenario =
+      load("experiment1.toml", {"simulation.map_sharing=all", "uncertainty.coverage_margin=0.02"});
+  RobotAgent robot(scenario, 1);
+  UnionObserver exact(scenario);
+  UnionObserver missed(scenario);
+  const double dt = scenario.simulation.dt_s;
+  for (int s = 0; s < 300; ++s) {  // 3 s in one place: the cells under the robot pass C*
+    robot.sense({2.0, 2.0}, dt);
+    exact.observe_sensing(1, s, {2.0, 2.0}, dt);
+    if (s != 7) missed.observe_sensing(1, s, {2.0, 2.0}, dt);
+  }
+  ASSERT_GT(robot.maps().map().values().maxCoeff(), scenario.domain.c_star);
+  EXPECT_EQ(exact.map().values(), robot.maps().map().values());
+  EXPECT_GT(missed.observe_sync(robot.make_sync({0}, -1, -1)), 0);
+  EXPECT_EQ(missed.map().values(), robot.maps().map().values());
+}
+
 TEST(UnionObserver, MalformedInputIsRejectedWithoutChangingTheMap) {
   const Scenario scenario = load("experiment1.toml");
   RobotAgent robot(scenario, 0);

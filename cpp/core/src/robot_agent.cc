@@ -191,7 +191,8 @@ int RobotAgent::merge(const MapSync& message) {
 UnionObserver::UnionObserver(const Scenario& scenario)
     : grid_(scenario.domain.grid),
       sensors_(sensor_models(scenario)),
-      maps_(scenario.domain.grid, scenario.domain.c_star, static_cast<int>(scenario.robots.size())),
+      // The robots' maps, so their C* (robots_domain): the observer's sums are theirs to the bit.
+      maps_(scenario.domain.grid, robots_domain(scenario).c_star, static_cast<int>(scenario.robots.size())),
       exact_(scenario.robots.size(), true) {}
 
 UnionObserver::Step UnionObserver::observe_sensing(int k, std::int64_t steps_before, const Vector2d& position,
