@@ -89,7 +89,7 @@ class MocapSim {
       lcm_.subscribe(status_channel(i), &MocapSim::on_status, this);
     }
     frames_since_command_.assign(static_cast<size_t>(n), 0);
-    command_timeout_s_ = options.command_timeout_s > 0.0 ? options.command_timeout_s : 2.0 * scenario.simulation.dt_s;
+    command_timeout_s_ = options.command_timeout_s > 0.0 ? options.command_timeout_s : default_command_hold_s(scenario);
     answered_.assign(static_cast<size_t>(n), -1);
     t_max_s_ = options.t_max_s > 0.0 ? options.t_max_s : scenario.simulation.t_max_s;
   }

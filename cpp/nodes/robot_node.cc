@@ -65,7 +65,7 @@ class RobotNode {
         frames_per_step_(scenario.uncertainty.frames_per_step(scenario.simulation.dt_s)),
         estimate_timeout_frames_(estimate_timeout_frames(scenario)),
         stale_timeout_s_(options.stale_timeout_s >= 0.0 ? options.stale_timeout_s : scenario.uncertainty.estimate_timeout_s),
-        command_hold_s_(options.command_hold_s >= 0.0 ? options.command_hold_s : 2.0 * scenario.simulation.dt_s),
+        command_hold_s_(options.command_hold_s >= 0.0 ? options.command_hold_s : default_command_hold_s(scenario)),
         lcm_(options.lcm_url),
         rejections_("copulacov-robot[" + std::to_string(options.robot) + "]") {
     if (!lcm_.good()) throw InputError("--lcm-url " + options.lcm_url + ": LCM could not start");

@@ -316,8 +316,9 @@ Simulator::Simulator(const Scenario& scenario)
       recorder_(scenario) {
   const size_t n = scenario_.robots.size();
   controllers_.reserve(n);
+  const DomainConfig domain = robots_domain(scenario_);
   for (const RobotConfig& robot : scenario_.robots) {
-    controllers_.emplace_back(robot, robots_domain(scenario_), scenario_.controller);
+    controllers_.emplace_back(robot, domain, scenario_.controller);
     poses_.push_back({robot.position_m, wrap_to_two_pi(robot.heading_rad)});
   }
   if (scenario_.uncertainty.active(scenario_.simulation.dt_s)) {

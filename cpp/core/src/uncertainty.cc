@@ -138,6 +138,12 @@ PoseEstimates::PoseEstimates(const MocapFrame& first)
 
 namespace {
 
+// h: the scenario's motion-capture frame period, dt / frames per step.
+double frame_period_s(const Scenario& scenario) {
+  const double dt = scenario.simulation.dt_s;
+  return dt / scenario.uncertainty.frames_per_step(dt);
+}
+
 // The drive's fastest speed for robot i: 3 standard deviations of the actuation noise above k_i (eq. 47), within
 // the saturation; k_i itself when the scenario has no uncertainty model.
 double fastest_speed_mps(const Scenario& scenario, int robot) {
@@ -163,22 +169,21 @@ double uncertainty_allowance_m(const Scenario& scenario, int robot, std::int64_t
   const double dt = scenario.simulation.dt_s;
   const UncertaintyConfig& u = scenario.uncertainty;
   if (!u.active(dt)) return 0.0;
-  const double h = dt / u.frames_per_step(dt);
   // Since the estimate was measured and until the command reaches the wheels.
-  return allowance_for_m(scenario, robot, static_cast<double>(std::max<std::int64_t>(age_frames, 0) + u.latency_frames) * h);
+  return allowance_for_m(scenario, robot,
+                         static_cast<double>(std::max<std::int64_t>(age_frames, 0) + u.latency_frames) * frame_period_s(scenario));
 }
 
 double realtime_allowance_m(const Scenario& scenario, int robot, double age_s, double hold_s) {
   const double dt = scenario.simulation.dt_s;
   const UncertaintyConfig& u = scenario.uncertainty;
-  const double latency_s = u.active(dt) ? static_cast<double>(u.latency_frames) * dt / u.frames_per_step(dt) : 0.0;
+  const double latency_s = u.active(dt) ? static_cast<double>(u.latency_frames) * frame_period_s(scenario) : 0.0;
   // The estimate's age, the modelled latency, and the time the command may stay on the wheels beyond dt.
   return allowance_for_m(scenario, robot, std::max(age_s, 0.0) + latency_s + std::max(hold_s - dt, 0.0));
 }
 
 std::int64_t estimate_timeout_frames(const Scenario& scenario) {
-  const double h = scenario.simulation.dt_s / scenario.uncertainty.frames_per_step(scenario.simulation.dt_s);
-  return static_cast<std::int64_t>(std::floor(scenario.uncertainty.estimate_timeout_s / h + 1e-9));
+  return static_cast<std::int64_t>(std::floor(scenario.uncertainty.estimate_timeout_s / frame_period_s(scenario) + 1e-9));
 }
 
 void PoseEstimates::update(const MocapFrame& frame) {

@@ -116,6 +116,10 @@ double uncertainty_allowance_m(const Scenario& scenario, int robot, std::int64_t
 /// model; unlike uncertainty_allowance_m it is not 0 without one, since real time always has an age and a hold.
 double realtime_allowance_m(const Scenario& scenario, int robot, double age_s, double hold_s);
 
+/// The longest a drive keeps one command in real time unless told otherwise: 2 dt. copulacov-mocap-sim stops a
+/// command after this much motion, and copulacov-robot's safety layer allows for it; both take it from here.
+inline double default_command_hold_s(const Scenario& scenario) { return 2.0 * scenario.simulation.dt_s; }
+
 /// uncertainty.estimate_timeout_s in frames of the scenario's motion capture (dt / frames per step each).
 std::int64_t estimate_timeout_frames(const Scenario& scenario);
 
