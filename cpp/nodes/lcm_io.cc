@@ -67,8 +67,9 @@ bool array_counts_fit(const copulacov_msgs::map_sync_t*, const void* data, std::
 }
 
 bool array_counts_fit(const copulacov_msgs::robot_status_t*, const void* data, std::size_t size) {
-  static const std::size_t fixed = scalar_bytes<copulacov_msgs::robot_status_t>(1);  // layer_versions int64
-  return groups_fit(data, size, {{fixed, 8}});
+  // layer_versions int64 per robot; then sensed_from_version (int64) and x, y, dt (double) per credit.
+  static const std::size_t fixed = scalar_bytes<copulacov_msgs::robot_status_t>(2) - 8;
+  return groups_fit(data, size, {{fixed, 8}, {8, 3 * 8}});
 }
 
 Frame to_frame(const copulacov_msgs::mocap_poses_t& msg, int robots) {

@@ -10,7 +10,10 @@
 //
 // Poses: the robot keeps every robot's last tracked pose (core's PoseEstimates, docs/uncertainty.md) and acts
 // on these estimates; while its own is older than --stale-timeout-s (default: the scenario's
-// uncertainty.estimate_timeout_s) it commands zero speed and senses nothing.
+// uncertainty.estimate_timeout_s) it commands zero speed. Sensing: in every frame that tracks it, the robot
+// credits itself with the frame's interval of (27) at the measured position (the credited model); a frame that
+// does not track it credits nothing. Its status reports every such credit since the previous status, so an
+// observer (the ROS bridge) rebuilds its layer exactly.
 // Real time: a timer at the control rate; the estimate's age is wall-clock time since a frame tracked the robot.
 // A late command leaves the previous one on the wheels, up to the drive's command timeout (--command-hold-s,
 // default 2 dt, as copulacov-mocap-sim enforces): the safety layer allows for the age and that hold
@@ -63,6 +66,7 @@ class RobotNode {
         scenario_(scenario),
         agent_(scenario, options.robot),
         frames_per_step_(scenario.uncertainty.frames_per_step(scenario.simulation.dt_s)),
+        frame_period_s_(scenario.simulation.dt_s / frames_per_step_),
         estimate_timeout_frames_(estimate_timeout_frames(scenario)),
         stale_timeout_s_(options.stale_timeout_s >= 0.0 ? options.stale_timeout_s : scenario.uncertainty.estimate_timeout_s),
         command_hold_s_(options.command_hold_s >= 0.0 ? options.command_hold_s : default_command_hold_s(scenario)),
@@ -106,6 +110,11 @@ class RobotNode {
       } else {
         take(frame);
         if (frame.tracked[static_cast<size_t>(self())]) self_tracked_at_ = Clock::now();
+        // The interval since the last frame heard (at most a control step), at this frame's position.
+        if (latest_ && frame.utime > latest_->utime) {
+          sense_frame(frame, std::min(1e-6 * static_cast<double>(frame.utime - latest_->utime),
+                                      scenario_.simulation.dt_s));
+        }
         latest_ = std::move(frame);
       }
     } catch (const InputError& e) {
@@ -151,6 +160,15 @@ class RobotNode {
     return p;
   }
   const Pose& own_estimate() const { return estimates_->poses()[static_cast<size_t>(self())]; }
+
+  // A frame that tracks this robot credits it h·S (27) at the measured position; reported in the next status.
+  void sense_frame(const Frame& frame, double h) {
+    if (!frame.tracked[static_cast<size_t>(self())] || h <= 0.0) return;
+    const Vector2d position = frame.poses[static_cast<size_t>(self())].position_m;
+    if (sensed_.empty()) sensed_from_version_ = agent_.maps().version(self());
+    agent_.sense(position, h);
+    sensed_.push_back({position, h});
+  }
 
   void publish_sync(const std::vector<int>& neighbours, std::int64_t step, int round) {
     const copulacov_msgs::map_sync_t msg = to_message(agent_.make_sync(neighbours, step, round), wall_utime());
@@ -217,6 +235,17 @@ class RobotNode {
     const std::vector<std::int64_t> versions = agent_.versions();
     status.num_robots = static_cast<int32_t>(versions.size());
     status.layer_versions.assign(versions.begin(), versions.end());
+    status.sensed_from_version = sensed_from_version_;
+    status.num_sensed = static_cast<int32_t>(sensed_.size());
+    status.sensed_x_m.clear();
+    status.sensed_y_m.clear();
+    status.sensed_dt_s.clear();
+    for (const Sensed& c : sensed_) {
+      status.sensed_x_m.push_back(c.position.x());
+      status.sensed_y_m.push_back(c.position.y());
+      status.sensed_dt_s.push_back(c.dt_s);
+    }
+    sensed_.clear();
     lcm_.publish(status_channel(self()), &status);
   }
 
@@ -233,7 +262,8 @@ class RobotNode {
       const Frame frame = it->second;
       frames_.erase(frames_.begin(), std::next(it));
       take(frame);
-      if (frame.step % frames_per_step_ != 0) {  // a frame between control steps: it only updates the estimates
+      if (frame.step % frames_per_step_ != 0) {  // a frame between control steps: estimates and sensing only
+        sense_frame(frame, frame_period_s_);
         ++next;
         continue;
       }
@@ -249,9 +279,8 @@ class RobotNode {
       const ControlOutput out = agent_.control(
           estimates_->poses(), uncertainty_allowance_m(scenario_, self(), estimates_->age_frames(self())));
       publish_control(frame, out, acting);
-      // A robot that does not know where it is senses for 0 s, as in copulacov run.
-      agent_.sense(own_estimate().position_m, acting ? scenario_.simulation.dt_s : 0.0);
       if (frame.last) return 0;
+      sense_frame(frame, frame_period_s_);
       ++next;
     }
     return 0;
@@ -322,7 +351,6 @@ class RobotNode {
     const double age_s = std::chrono::duration<double>(Clock::now() - self_tracked_at_).count();
     last_output_ = agent_.control(estimates_->poses(), realtime_allowance_m(scenario_, self(), age_s, command_hold_s_));
     publish_control(*latest_, last_output_, true);
-    agent_.sense(own_estimate().position_m, scenario_.simulation.dt_s);
     if (latest_->last) g_stop = true;
   }
 
@@ -338,10 +366,18 @@ class RobotNode {
     publish_sync(alive, -1, -1);  // with nobody alive nearby: our digest only, so they can answer
   }
 
+  struct Sensed {
+    Vector2d position;
+    double dt_s;
+  };
+
   Options options_;
   Scenario scenario_;
   RobotAgent agent_;
   int frames_per_step_;
+  double frame_period_s_;  // lockstep: dt / frames per step
+  std::vector<Sensed> sensed_;              // credits since the last status
+  std::int64_t sensed_from_version_ = 0;    // own layer's version before the first of them
   std::int64_t estimate_timeout_frames_;
   double stale_timeout_s_;
   double command_hold_s_;  // real time

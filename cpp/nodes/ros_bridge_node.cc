@@ -262,14 +262,15 @@ class Bridge {
       if (std::isfinite(msg.nearest_x_m) && std::isfinite(msg.nearest_y_m)) {
         r.nearest_uncovered = Vector2d(msg.nearest_x_m, msg.nearest_y_m);
       }
-      if (msg.active == 0) return;  // a stopped robot does not sense
-      const auto step = observer_.observe_sensing(k, msg.layer_versions[static_cast<size_t>(k)], {msg.x_m, msg.y_m},
-                                                  scenario_.simulation.dt_s);
-      if (step == UnionObserver::Step::kMissed) {
-        rejections_.reject("gap in the sensing steps of robot_status_t",
-                           "robot " + std::to_string(k) + " at step " +
-                               std::to_string(msg.layer_versions[static_cast<size_t>(k)]) +
-                               ": its layer of the fused map now follows map_sync_t cells");
+      // Every credit the robot reports since its previous status, in order (robot_status_t).
+      for (int j = 0; j < msg.num_sensed; ++j) {
+        const std::int64_t before = msg.sensed_from_version + j;
+        const auto step = observer_.observe_sensing(k, before, {msg.sensed_x_m[j], msg.sensed_y_m[j]}, msg.sensed_dt_s[j]);
+        if (step == UnionObserver::Step::kMissed) {
+          rejections_.reject("gap in the sensing steps of robot_status_t",
+                             "robot " + std::to_string(k) + " at step " + std::to_string(before) +
+                                 ": its layer of the fused map now follows map_sync_t cells");
+        }
       }
     } catch (const InputError& e) {
       rejections_.reject("malformed robot_status_t", e.what());

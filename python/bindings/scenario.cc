@@ -76,6 +76,12 @@ void bind_scenario(py::module_& m) {
       .def_readonly("speed_limit_mps", &UncertaintyConfig::speed_limit_mps)
       .def_readonly("turn_limit_radps", &UncertaintyConfig::turn_limit_radps)
       .def_readonly("coverage_margin", &UncertaintyConfig::coverage_margin)
+      .def_property_readonly(
+          "sensing_credit",
+          [](const UncertaintyConfig& u) {
+            return std::string(u.sensing_credit == SensingCredit::kBounded ? "bounded" : "measured");
+          },
+          "What a tracked robot credits itself with: 'bounded' (never more than it truly sensed) or 'measured'.")
       .def("frames_per_step", &UncertaintyConfig::frames_per_step, py::arg("dt_s"),
            "Motion-capture frames per control step.")
       .def("active", &UncertaintyConfig::active, py::arg("dt_s"),

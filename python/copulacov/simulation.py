@@ -76,6 +76,7 @@ UNCERTAINTY_KEYS = (
     "speed_limit_mps",
     "turn_limit_radps",
     "coverage_margin",
+    "sensing_credit",
 )
 
 

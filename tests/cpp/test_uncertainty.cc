@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <random>
 #include <set>
 #include <string>
 #include <vector>
@@ -15,6 +16,7 @@
 #include "copulacov/safety.hpp"
 #include "copulacov/scenario_loader.hpp"
 #include "copulacov/simulator.hpp"
+#include "copulacov/team_maps.hpp"
 #include "copulacov/uncertainty.hpp"
 
 namespace copulacov {
@@ -308,6 +310,7 @@ TEST(SimulatorUnderUncertainty, RobotsStopWhenMotionCaptureLosesThem) {
   s.uncertainty.mocap_rate_hz = 100.0;
   s.uncertainty.dropout_probability = 0.999999;  // lost from frame 1 on
   s.uncertainty.estimate_timeout_s = 0.3;
+  s.simulation.record_robot_maps = true;
   const SimulationRecord dut = simulate(s, 5.0);
   const size_t n = 3;
   // Steps 0..3 act on estimates at most 0.3 s old (frames 0..30); from step 4 on every robot is stopped.
@@ -320,8 +323,14 @@ TEST(SimulatorUnderUncertainty, RobotsStopWhenMotionCaptureLosesThem) {
   const std::vector<double> last(dut.poses.end() - 9, dut.poses.end());
   EXPECT_TRUE(same_bits(at4, last));
   EXPECT_EQ(dut.stale_estimate_steps, static_cast<std::int64_t>(n) * (dut.samples - 1 - 4));
-  // Stopped robots sense nothing: the sensed map stops growing; the truth keeps integrating where they stand.
-  EXPECT_EQ(dut.sensed_covered_fraction[5], dut.sensed_covered_fraction.back());
+  // Untracked robots credit nothing, stopped or not: the sensed map holds frame 0's credit only; the truth keeps
+  // integrating where they are (and covers the cells under them: 1 s of S at the peak M = 1 reaches C* = 1).
+  for (const GridValues& map : dut.final_maps) {
+    EXPECT_GT(map.maxCoeff(), 0.0);
+    EXPECT_LE(map.maxCoeff(), 0.01 * s.robots[0].sensing_peak + 1e-12);  // one frame of h = 0.01 s at the peak
+  }
+  EXPECT_EQ(dut.sensed_covered_fraction.back(), 0.0);
+  EXPECT_GT(dut.covered_fraction.back(), 0.0);
 }
 
 // A robot in real time drives straight at an obstacle. Each command is computed from an estimate `age_s` old and
@@ -382,23 +391,73 @@ detection_radius_m = 0.5
   EXPECT_GT(realtime_allowance_m(noisy, 0, 0.01, 0.02), realtime_allowance_m(scenario, 0, 0.01, 0.02));
 }
 
-// A Table 3 run under the optitrack_lab profile (trial 11 of sweeps/paper_table3_testbed.toml, run 0): the
-// robots sense where they measured, so their fused maps say "covered" while one true cell stays 0.5 % short
-// of C* for the rest of the run. Covering to (1 + margin)·C* in their own maps lets the truth reach C*.
-TEST(CoverageMargin, LetsTheTrueCoverageReachCStarWhenTheRobotsSenseAtMeasuredPoses) {
+// The credited model is a lower bound of the true sensing: for every true position and every measurement within
+// δ of it, each cell's credited increment at the measurement is at most the true increment (both quantized as
+// every map adds them). The nominal model at the same measurements exceeds the truth somewhere.
+TEST(SensingCredit, NeverExceedsWhatTheRobotTrulySensedWithinTheBound) {
+  Scenario s = load_scenario_file(kPaperScenario, {"uncertainty.profile=optitrack_lab"});
+  s.uncertainty.position_noise_m = 0.02;  // δ = 8.5 cm, larger than a cell, so the bound is exercised
+  const double delta = sensing_credit_allowance_m(s);
+  ASSERT_NEAR(delta, 3.0 * std::sqrt(2.0) * 0.02, 1e-15);
+  const SensorModel truth = sensor_models(s)[0];
+  const SensorModel credited = credited_sensor_models(s)[0];
+  EXPECT_NEAR(credited.radius_m, truth.radius_m - delta, 1e-12);
+  const GridGeometry& grid = s.domain.grid;
+  const CoverageArithmetic arithmetic(s.domain.c_star);
+  auto increments = [&](const Vector2d& at, const SensorModel& sensor) {
+    std::vector<double> v(static_cast<size_t>(grid.cells()), 0.0);
+    arithmetic.for_each_increment(grid, at, sensor, 0.01, [&](int cell, double x) { v[static_cast<size_t>(cell)] = x; });
+    return v;
+  };
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> where(1.0, 9.0), angle(0.0, 6.283185307179586), unit(0.0, 1.0);
+  int nominal_ahead = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const Vector2d at(where(rng), where(rng));
+    const double a = angle(rng);
+    const Vector2d measured = at + delta * std::sqrt(unit(rng)) * Vector2d(std::cos(a), std::sin(a));
+    const std::vector<double> sensed = increments(at, truth);
+    const std::vector<double> bound = increments(measured, credited);
+    const std::vector<double> nominal = increments(measured, truth);
+    for (size_t c = 0; c < sensed.size(); ++c) {
+      ASSERT_LE(bound[c], sensed[c]) << "trial " << trial << " cell " << c;
+      if (nominal[c] > sensed[c]) ++nominal_ahead;
+    }
+  }
+  EXPECT_GT(nominal_ahead, 0);
+}
+
+// A Table 3 run under the optitrack_lab profile (trial 11 of sweeps/paper_table3_testbed.toml, run 0) that ended
+// a cell short of C* on the true map while every robot's map was complete, when the robots credited dt·S once
+// per control step at the step's estimate, held through dropouts. Crediting each tracked frame with the bounded
+// model, the union of the robots' maps never exceeds the truth, the cells the robots call covered are truly
+// covered at any moment, and the run finishes.
+TEST(SensingCredit, CellsTheRobotsCallCoveredAreTrulyCovered) {
   const std::vector<std::string> run = {
       "uncertainty.profile=optitrack_lab", "uncertainty.seed=8226819957092644655",
       "robot_defaults.indifference=[0.01, 0.01, 0.01, 0.9]", "robot_defaults.delta=1.0",
       "controller.progress=reach", "simulation.t_max_s=500"};
-  const SimulationRecord without = simulate(load_scenario_file(kPaperScenario, run), 500.0);
-  EXPECT_LT(without.coverage_time_s, 0.0);
-  EXPECT_LT(without.covered_fraction.back(), 1.0);
-  EXPECT_EQ(without.sensed_covered_fraction.back(), 1.0);  // every robot's map is complete
-  std::vector<std::string> with_margin = run;
-  with_margin.push_back("uncertainty.coverage_margin=0.02");
-  const SimulationRecord with = simulate(load_scenario_file(kPaperScenario, with_margin), 500.0);
-  EXPECT_GT(with.coverage_time_s, 0.0);
-  EXPECT_EQ(with.covered_fraction.back(), 1.0);
+  const SimulationRecord bounded = simulate(load_scenario_file(kPaperScenario, run), 500.0);
+  EXPECT_GT(bounded.coverage_time_s, 0.0);
+  EXPECT_EQ(bounded.covered_fraction.back(), 1.0);
+  for (size_t k = 0; k < bounded.covered_fraction.size(); ++k) {
+    ASSERT_LE(bounded.sensed_covered_fraction[k], bounded.covered_fraction[k]) << "sample " << k;
+  }
+  // Cell by cell, midway: every cell some robot's map calls covered is truly covered.
+  Scenario midway = load_scenario_file(kPaperScenario, run);
+  midway.simulation.record_robot_maps = true;
+  const SimulationRecord mid = simulate(midway, 60.0);
+  ASSERT_LT(mid.covered_fraction.back(), 1.0);
+  const double c_star = midway.domain.c_star;
+  int called_covered = 0;
+  for (const GridValues& map : mid.final_maps) {
+    for (Eigen::Index c = 0; c < map.size(); ++c) {
+      if (map.data()[c] < c_star) continue;
+      ++called_covered;
+      ASSERT_GE(mid.final_union.data()[c], c_star) << "cell " << c;
+    }
+  }
+  EXPECT_GT(called_covered, 1000);
 }
 
 }  // namespace

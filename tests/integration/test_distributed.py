@@ -172,6 +172,7 @@ def test_garbage_on_every_channel_is_survived(tmp_path):
 
 
 SMALL_TEAM = Path(__file__).parent / "scenarios" / "small_team.toml"
+MOCAP_RATE_HZ = 100.0  # copulacov-mocap-sim's real-time frame rate for a scenario without [uncertainty]
 
 
 def status_table(statuses, n, step_s=0.1):
@@ -204,6 +205,9 @@ def test_lossy_links_still_cover_and_connected_maps_agree(copulacov_cli, tmp_pat
     scenario = copulacov.load_scenario(SMALL_TEAM)
     r_hat = scenario.robots[0].communication_radius_m
     steps_per_sync = round(0.1 / scenario.dt_s)
+    # A layer's version counts its owner's sensing credits, one per motion-capture frame that tracked it (the
+    # simulator's default 100 Hz): a lag of versions over MOCAP_RATE_HZ / (1 / dt) is a lag of control steps.
+    frames_per_step = MOCAP_RATE_HZ * scenario.dt_s
     lags = []
     connected_for = {}
     for row in rows:
@@ -215,7 +219,8 @@ def test_lossy_links_still_cover_and_connected_maps_agree(copulacov_cli, tmp_pat
                 close = np.hypot(a[1].x_m - b[1].x_m, a[1].y_m - b[1].y_m) <= r_hat
                 connected_for[(i, j)] = connected_for.get((i, j), 0) + 1 if close else 0
                 if connected_for[(i, j)] >= 5:  # linked for half a second: several sync periods
-                    lags.append(max(abs(x - y) for x, y in zip(a[1].layer_versions, b[1].layer_versions)))
+                    lag = max(abs(x - y) for x, y in zip(a[1].layer_versions, b[1].layer_versions))
+                    lags.append(lag / frames_per_step)
     assert len(lags) > 20
     # One sync period plus one control tick of status skew on each side for the typical sample despite 20 %
     # loss; a longer lag only where consecutive updates were lost. The lag of a sample is the worst of several
@@ -245,9 +250,9 @@ def test_killed_robot_restarts_and_recovers_the_team_map(copulacov_cli, tmp_path
     late = [(t, st) for t, st in after if t > restart_t + 2.0]
     assert late
     t, st = late[0]
-    dt = copulacov.load_scenario(SMALL_TEAM).dt_s
-    # Its own layer holds more sensing steps than it took since the restart: it came back from the peers.
-    assert st.layer_versions[1] > (t - restart_t) / dt + 20
+    # Its own layer holds more sensing credits (one a frame) than it took since the restart: it came back from
+    # the peers.
+    assert st.layer_versions[1] > (t - restart_t) * MOCAP_RATE_HZ + 100
     # And it holds the team's coverage again: at some status after that, within 5 points of a peer in range
     # (a restarted map that learnt nothing from the peers trails theirs by seven seconds of team sensing).
     # Which peer is in range when depends on the real-time trajectories, so any linked peer will do.

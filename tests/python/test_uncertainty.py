@@ -74,8 +74,9 @@ def load(tmp_path, text, *overrides):
     return copulacov.load_scenario(path, list(overrides))
 
 
-def integrate(result, poses, weights, dt):
-    """Σ_t weight_t·dt·S(x_t) on the grid, from recorded positions, with numpy."""
+def integrate(result, poses, weights, dt, shrink_m=0.0):
+    """Σ_t weight_t·dt·S(x_t) on the grid, from recorded positions, with numpy; with shrink_m = δ, the credited
+    model (M/R̃⁴)((R̃ − δ)² − d²)² of docs/uncertainty.md instead of (27)."""
     origin = result.grid_origin
     h = float(result.grid_spacing)
     nx, ny = result.union_map.shape
@@ -84,7 +85,11 @@ def integrate(result, poses, weights, dt):
     q = np.zeros((nx, ny))
     radius = float(result.sensing_radius[0])
     for (x, y), w in zip(poses, weights):
-        q += w * dt * copulacov.sensing((px - x) ** 2 + (py - y) ** 2, 1.0, radius)
+        d2 = (px - x) ** 2 + (py - y) ** 2
+        if shrink_m == 0.0:
+            q += w * dt * copulacov.sensing(d2, 1.0, radius)
+        else:
+            q += w * dt * np.maximum((radius - shrink_m) ** 2 - d2, 0.0) ** 2 / radius**4
     return q
 
 
@@ -99,7 +104,13 @@ def test_the_robot_senses_where_it_measured_and_the_truth_where_it_was(tmp_path)
     assert 0 < acting.sum() < len(acting)  # some steps lost the robot for longer than the timeout
     steps = len(r.t) - 1
     truth = integrate(r, r.poses[:steps, 0, :2], np.ones(steps), 0.1)
-    believed = integrate(r, r.measured_poses[:steps, 0, :2], acting.astype(float), 0.1)
+    # One frame a step: the robot credits itself in the steps whose frame tracked it (a new measurement: an
+    # untracked robot's estimate is the one before), with (27) shrunk by 3√2 σ.
+    measured = r.measured_poses[:steps, 0, :2]
+    tracked = np.ones(steps, dtype=bool)
+    tracked[1:] = np.any(measured[1:] != measured[:-1], axis=1)
+    assert 0 < tracked.sum() < steps
+    believed = integrate(r, measured, tracked.astype(float), 0.1, shrink_m=3 * np.sqrt(2) * 0.03)
     np.testing.assert_allclose(r.union_map, truth, rtol=0, atol=1e-9)
     np.testing.assert_allclose(r.maps[0], np.minimum(believed, 1.0), rtol=0, atol=1e-9)
     assert not np.allclose(r.maps[0], r.union_map, atol=1e-3)

@@ -80,7 +80,7 @@ RobotAgent::RobotAgent(const Scenario& scenario, int self)
       controller_(checked_robot(scenario, self), robots_domain(scenario), scenario.controller),
       safety_(scenario),
       maps_(scenario.domain.grid, robots_domain(scenario).c_star, static_cast<int>(scenario.robots.size())),
-      sensors_(sensor_models(scenario)) {
+      sensors_(credited_sensor_models(scenario)) {
   const size_t n = scenario.robots.size();
   cell_versions_.assign(n, std::vector<std::int64_t>(static_cast<size_t>(scenario.domain.grid.cells()), 0));
   peer_versions_.assign(n, std::vector<std::int64_t>(n, 0));
@@ -190,7 +190,7 @@ int RobotAgent::merge(const MapSync& message) {
 
 UnionObserver::UnionObserver(const Scenario& scenario)
     : grid_(scenario.domain.grid),
-      sensors_(sensor_models(scenario)),
+      sensors_(credited_sensor_models(scenario)),  // what the robots credit themselves with
       // The robots' maps, so their C* (robots_domain): the observer's sums are theirs to the bit.
       maps_(scenario.domain.grid, robots_domain(scenario).c_star, static_cast<int>(scenario.robots.size())),
       exact_(scenario.robots.size(), true) {}
@@ -200,6 +200,10 @@ UnionObserver::Step UnionObserver::observe_sensing(int k, std::int64_t steps_bef
   if (k < 0 || k >= robots()) throw InputError("sensing report of unknown robot " + std::to_string(k));
   if (steps_before < 0) throw InputError("sensing report of robot " + std::to_string(k) + ": negative step count");
   if (!position.allFinite()) throw InputError("sensing report of robot " + std::to_string(k) + ": non-finite position");
+  if (!(std::isfinite(dt_s) && dt_s >= 0.0)) {
+    throw InputError("sensing report of robot " + std::to_string(k) + ": sensing time " + std::to_string(dt_s) +
+                     " s is not a finite number >= 0");
+  }
   if (!exact(k)) return Step::kInexact;
   const std::int64_t have = maps_.version(k);
   if (steps_before < have) return Step::kRepeated;

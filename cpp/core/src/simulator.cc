@@ -312,7 +312,7 @@ SimulationRecord RunRecorder::finish(double coverage_time_s, std::int64_t steps,
 Simulator::Simulator(const Scenario& scenario)
     : scenario_(scenario),
       safety_(scenario),
-      maps_(scenario.domain.grid, robots_domain(scenario).c_star, sensor_models(scenario)),
+      maps_(scenario.domain.grid, robots_domain(scenario).c_star, credited_sensor_models(scenario)),
       recorder_(scenario) {
   const size_t n = scenario_.robots.size();
   controllers_.reserve(n);
@@ -325,6 +325,7 @@ Simulator::Simulator(const Scenario& scenario)
     testbed_ = std::make_unique<Testbed>(scenario_);
     estimates_ = std::make_unique<PoseEstimates>(testbed_->measure());
     acting_.assign(n, 1);
+    tracked_.assign(n, 1);
     estimate_timeout_frames_ = estimate_timeout_frames(scenario_);
   }
   positions_.resize(n);
@@ -365,15 +366,20 @@ void Simulator::evaluate_controls(const std::vector<std::vector<int>>* links) {
 
 void Simulator::step_testbed() {
   // [R8] with the testbed in between: controls (evaluated at the estimates of frame k·m) are handed to the
-  // drives; each robot senses at its estimate (a stale one senses nothing); the world runs m frames, truly
-  // sensing and moving, and motion capture measures each; maps are shared over the links of the estimates.
-  const double dt = scenario_.simulation.dt_s;
+  // drives; the world runs m frames, truly sensing and moving, and motion capture measures each. In every
+  // frame that tracks it, a robot credits itself h·S at the pose measured in that frame (the credited model,
+  // docs/uncertainty.md); an untracked robot holds its estimate and credits nothing. Maps are shared over the
+  // links of the estimates at the end of the step.
   const double h = testbed_->frame_period_s();
-  maps_.sense(positions_, dt, &disks_, &acting_);
   for (size_t i = 0; i < poses_.size(); ++i) {
     testbed_->command(static_cast<int>(i), outputs_[i].u1_mps, outputs_[i].u2_radps);
   }
   for (int f = 0; f < testbed_->frames_per_step(); ++f) {
+    for (size_t i = 0; i < poses_.size(); ++i) {
+      tracked_[i] = estimates_->age_frames(static_cast<int>(i)) == 0 ? 1 : 0;
+      positions_[i] = estimates_->poses()[i].position_m;
+    }
+    maps_.sense(positions_, h, nullptr, &tracked_);  // applied by the next sense() or share()
     before_ = testbed_->true_poses();
     testbed_->advance();
     recorder_.step(time_s() + f * h, before_, testbed_->true_poses());
@@ -502,7 +508,7 @@ SimulationRecord evaluate_run(const Scenario& scenario, const RunSamples& sample
   std::vector<std::vector<int>> everybody(1);
   for (size_t i = 0; i < n; ++i) everybody[0].push_back(static_cast<int>(i));
   TeamMaps truth(scenario.domain.grid, scenario.domain.c_star, sensor_models(scenario));
-  TeamMaps sensed(scenario.domain.grid, robots_domain(scenario).c_star, sensor_models(scenario));  // the union only
+  TeamMaps sensed(scenario.domain.grid, robots_domain(scenario).c_star, credited_sensor_models(scenario));  // the union only
   auto share = [](const TeamMaps& maps) {
     return 1.0 - static_cast<double>(maps.union_uncovered_cells()) / maps.grid().cells();
   };
@@ -520,10 +526,14 @@ SimulationRecord evaluate_run(const Scenario& scenario, const RunSamples& sample
     recorder.sample(t, samples.true_poses[k * static_cast<size_t>(m)], samples.outputs[k], share(truth), nullptr,
                     &belief);
     if (s == steps) break;
-    sensed.sense(positions_of(samples.measured_poses[k]), dt, nullptr, &samples.acting[k]);
-    sensed.share(everybody);
     for (int f = 0; f < m; ++f) {
       const size_t frame = k * static_cast<size_t>(m) + static_cast<size_t>(f);
+      // The robots' credit: motion capture's frame of these true poses (a pure function of the seed), each
+      // tracked robot at its measured position (the simulator's rule).
+      const MocapFrame measured =
+          measure_poses(scenario.uncertainty, static_cast<std::int64_t>(frame), samples.true_poses[frame]);
+      sensed.sense(positions_of(measured.poses), h, nullptr, &measured.tracked);
+      sensed.share(everybody);
       truth.sense(positions_of(samples.true_poses[frame]), h);
       truth.share(everybody);
       recorder.step(t + f * h, samples.true_poses[frame], samples.true_poses[frame + 1]);

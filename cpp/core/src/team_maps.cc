@@ -17,6 +17,27 @@ std::vector<SensorModel> sensor_models(const Scenario& scenario) {
   return sensors;
 }
 
+double sensing_credit_allowance_m(const Scenario& scenario) {
+  const UncertaintyConfig& u = scenario.uncertainty;
+  if (!u.active(scenario.simulation.dt_s) || u.sensing_credit == SensingCredit::kMeasured) return 0.0;
+  return 3.0 * std::sqrt(2.0) * u.position_noise_m;
+}
+
+std::vector<SensorModel> credited_sensor_models(const Scenario& scenario) {
+  std::vector<SensorModel> sensors = sensor_models(scenario);
+  const double delta = sensing_credit_allowance_m(scenario);
+  if (delta <= 0.0) return sensors;
+  for (SensorModel& s : sensors) {
+    // (M/R̃⁴)(R′² − d²)² written as a model of radius R′ = R̃ − δ: its peak M′ with M′/R′⁴ = M/R̃⁴.
+    // A noise as large as the disk leaves nothing certain: a small disk of peak 0 credits nothing.
+    const double shrunk = s.radius_m - delta;
+    const double ratio = shrunk > 0.0 ? shrunk / s.radius_m : 0.0;
+    s.peak *= ratio * ratio * ratio * ratio;
+    s.radius_m = shrunk > 0.0 ? shrunk : 1e-3 * s.radius_m;
+  }
+  return sensors;
+}
+
 std::vector<std::vector<int>> link_graph(const Scenario& scenario, const std::vector<Vector2d>& positions) {
   std::vector<std::vector<int>> neighbours;
   link_graph(scenario, positions, neighbours);

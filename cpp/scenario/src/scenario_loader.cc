@@ -528,6 +528,9 @@ UncertaintyConfig read_uncertainty(const Context& ctx, const toml::table& root, 
   if (auto v = r.optional_number("speed_limit_mps", limit)) u.speed_limit_mps = *v;
   if (auto v = r.optional_number("turn_limit_radps", limit)) u.turn_limit_radps = *v;
   u.coverage_margin = r.number("coverage_margin", Bounds{0.0, 1.0, false, true}, u.coverage_margin);
+  u.sensing_credit = r.choice<SensingCredit>(
+      "sensing_credit", {{"bounded", SensingCredit::kBounded}, {"measured", SensingCredit::kMeasured}},
+      u.sensing_credit);
   const double noise_scale = r.number("noise_scale", Bounds{0.0, 100.0, false, false}, 1.0);
   r.finish();
   return scale_noise(u, noise_scale);

@@ -357,7 +357,13 @@ TEST(LcmDecoders, RobotStatusFuzz) {
   valid.covered_fraction = 0.25;
   valid.num_robots = 3;
   valid.layer_versions = {4, 5, 6};
-  const std::vector<size_t> counts = find_int32(encode(valid), 3);
+  valid.sensed_from_version = 4;
+  valid.num_sensed = 2;
+  valid.sensed_x_m = {1.0, 1.1};
+  valid.sensed_y_m = {2.0, 2.1};
+  valid.sensed_dt_s = {0.01, 0.01};
+  std::vector<size_t> counts = find_int32(encode(valid), 3);
+  for (size_t c : find_int32(encode(valid), 2)) counts.push_back(c);
   ASSERT_FALSE(counts.empty());
   auto mutate_fields = [](copulacov_msgs::robot_status_t& m, std::mt19937& rng) {
     m.covered_fraction = odd_double(rng);
@@ -366,6 +372,7 @@ TEST(LcmDecoders, RobotStatusFuzz) {
   };
   auto validate = [](const copulacov_msgs::robot_status_t& m) {
     EXPECT_EQ(m.layer_versions.size(), static_cast<size_t>(m.num_robots));
+    EXPECT_EQ(m.sensed_dt_s.size(), static_cast<size_t>(m.num_sensed));
   };
   const Outcome outcome = fuzz(2028, valid, counts, status_channel(1), mutate_fields, validate);
   EXPECT_GT(outcome.accepted, 700);

@@ -59,7 +59,8 @@ class RobotAgent {
   /// safety layer (docs/safety.md): the command to apply.
   /// `allowance_m` widens the safety layer's margin (uncertainty_allowance_m of this robot's estimate).
   ControlOutput control(const std::vector<Pose>& poses, double allowance_m = 0.0) const;
-  /// Adds the robot's own sensing dt·S at `position` (28) and bumps its own layer's version.
+  /// Adds the robot's own sensing dt·S at `position` (28), with the credited model (credited_sensor_models),
+  /// and bumps its own layer's version.
   void sense(const Vector2d& position, double dt_s);
 
   /// Groups, direct neighbours and relay rounds from the robots' positions and the `map_sharing` option.

@@ -140,6 +140,9 @@ struct SafetyConfig {
   double margin_m = 1e-3;
 };
 
+/// uncertainty.sensing_credit.
+enum class SensingCredit { kBounded, kMeasured };
+
 /// The testbed's uncertainty (docs/uncertainty.md): motion-capture noise, dropouts and rate, and the
 /// actuation's latency, noise and saturation. Every random number is drawn from a counter-based generator
 /// keyed on (seed, frame, robot, quantity) (uncertainty.hpp), so a run depends on nothing but the scenario.
@@ -152,8 +155,8 @@ struct UncertaintyConfig {
   double position_noise_m = 0.0;     ///< standard deviation of each measured coordinate
   double heading_noise_rad = 0.0;    ///< standard deviation of the measured heading
   double dropout_probability = 0.0;  ///< per robot and frame (from frame 1 on): the robot is not tracked
-  /// A robot acts on its last tracked pose for at most this long; then it stops (u = 0) and senses nothing
-  /// until motion capture tracks it again.
+  /// A robot acts on its last tracked pose for at most this long; then it stops (u = 0) until motion capture
+  /// tracks it again. (Sensing is credited only in frames that track the robot.)
   double estimate_timeout_s = 0.2;
   int latency_frames = 0;            ///< a command reaches the wheels this many frames after its pose
   double speed_scale_noise = 0.0;    ///< relative standard deviation of u1 (slip), per frame
@@ -167,6 +170,10 @@ struct UncertaintyConfig {
   /// coverage_time_s) is always measured against C*. In [0, 1); not part of any profile, not scaled by
   /// noise_scale.
   double coverage_margin = 0.0;
+  /// What a robot credits itself with in a frame that tracks it (docs/uncertainty.md, "Sensing credit"):
+  /// kBounded, (27) shrunk by the measurement's 3σ radius, never more than it truly sensed; kMeasured, (27) at
+  /// the measured position as it is, which noise can put ahead of the truth.
+  SensingCredit sensing_credit = SensingCredit::kBounded;
 
   /// Motion-capture frames per control step (≥ 1).
   int frames_per_step(double dt_s) const {

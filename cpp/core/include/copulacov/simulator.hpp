@@ -188,6 +188,7 @@ class Simulator {
   std::unique_ptr<Testbed> testbed_;
   std::unique_ptr<PoseEstimates> estimates_;
   std::vector<std::uint8_t> acting_;
+  std::vector<std::uint8_t> tracked_;  // per robot: tracked in the frame being sensed
   std::int64_t estimate_timeout_frames_ = 0;
 };
 
@@ -206,12 +207,13 @@ struct RunSamples {
   std::vector<std::vector<Pose>> true_poses;
   std::vector<std::vector<ControlOutput>> outputs;  ///< per sample (control step), every robot
   std::vector<std::vector<Pose>> measured_poses;    ///< per sample: each robot's own estimate
-  std::vector<std::vector<std::uint8_t>> acting;    ///< per sample: whether the robot drove and sensed
+  std::vector<std::vector<std::uint8_t>> acting;    ///< per sample: whether the robot drove
 };
 
 /// The record of a run under the testbed's uncertainty, rebuilt as the simulator builds it: the true coverage
-/// from the true poses at every frame, the sensed coverage from each acting robot's estimates, collisions along
-/// every frame's segment. With the scenario's uncertainty inactive it is evaluate_run of the poses.
+/// from the true poses at every frame; the sensed coverage from motion capture's frames of them (measure_poses
+/// with the scenario's seed, frame 0 the run's first), each tracked robot crediting itself at its measured
+/// position; collisions along every frame's segment. With the scenario's uncertainty inactive it is evaluate_run of the poses.
 SimulationRecord evaluate_run(const Scenario& scenario, const RunSamples& samples);
 
 }  // namespace copulacov

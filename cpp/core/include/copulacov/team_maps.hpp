@@ -14,6 +14,18 @@ namespace copulacov {
 /// The sensing model (27) of every robot of a scenario.
 std::vector<SensorModel> sensor_models(const Scenario& scenario);
 
+/// The sensing a robot credits itself with where it measured its position (docs/uncertainty.md, "Sensing
+/// credit"): (27) with the disk shrunk by δ = 3√2·σ, the measured position's 3-standard-deviation radius, and
+/// the same factor M/R̃⁴. For a measurement within δ of the true position this is nowhere more than what the
+/// robot truly sensed: at distance d ≤ R̃ − δ from the measurement the true distance d′ is at most d + δ, and
+/// R̃² − d′² ≥ R̃² − (d + δ)² ≥ (R̃ − δ)² − d² ≥ 0. So a robot's map never runs ahead of the truth, and a cell
+/// the robots call covered is truly covered. Equals sensor_models(scenario) without position noise or with
+/// uncertainty.sensing_credit = "measured".
+std::vector<SensorModel> credited_sensor_models(const Scenario& scenario);
+/// δ of credited_sensor_models: 3√2·σ of the measured position; 0 when the scenario's uncertainty is inactive
+/// or uncertainty.sensing_credit is "measured".
+double sensing_credit_allowance_m(const Scenario& scenario);
+
 /// The communication graph: robots i and j are linked when ‖x_i − x_j‖ ≤ R̂_ij (SPEC §4), as neighbour lists.
 std::vector<std::vector<int>> link_graph(const Scenario& scenario, const std::vector<Vector2d>& positions);
 /// The same into `neighbours`, reusing its storage (for a caller that rebuilds the graph every step).
@@ -129,7 +141,7 @@ class TeamMaps {
   /// Takes effect with the following share() (call it even with no groups). `disks`, if given, holds robot
   /// k's sensing disk at disks[k] (GridGeometry::make_disk, used where Disk::is this disk) and must stay
   /// unchanged until then. `sensing`, if given, marks the robots that sense this step; the others sense for
-  /// 0 s (a robot that does not know where it is integrates nothing, docs/uncertainty.md).
+  /// 0 s (a robot that motion capture did not track in a frame credits nothing, docs/uncertainty.md).
   void sense(const std::vector<Vector2d>& positions, double dt_s,
              const std::vector<GridGeometry::Disk>* disks = nullptr,
              const std::vector<std::uint8_t>* sensing = nullptr);
