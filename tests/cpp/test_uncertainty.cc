@@ -238,6 +238,12 @@ TEST(UncertaintyLoader, ReadsTheTableAndNamesBadValues) {
   // A margin alone makes the robots' maps differ from the truth: the run keeps a separate truth map.
   const Scenario margin = parse_scenario(base + "[uncertainty]\ncoverage_margin = 0.02\n", "u.toml");
   EXPECT_EQ(margin.uncertainty.coverage_margin, 0.02);
+  EXPECT_EQ(margin.uncertainty.sensing_credit, SensingCredit::kBounded);
+  const std::string credit = message("sensing_credit = \"exact\"\n");
+  EXPECT_NE(credit.find("uncertainty.sensing_credit"), std::string::npos) << credit;
+  EXPECT_NE(credit.find("measured"), std::string::npos) << credit;  // names the choices
+  EXPECT_EQ(parse_scenario(base + "[uncertainty]\nsensing_credit = \"measured\"\n", "u.toml").uncertainty.sensing_credit,
+            SensingCredit::kMeasured);
   EXPECT_TRUE(margin.uncertainty.active(margin.simulation.dt_s));
   EXPECT_EQ(robots_domain(margin).c_star, 1.02 * margin.domain.c_star);
 }
