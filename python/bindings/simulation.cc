@@ -228,7 +228,7 @@ void bind_simulation(py::module_& m) {
       "safety_intervened (S, N) marks the commands the safety layer shortened (all False when None). Under the "
       "scenario's [uncertainty] (docs/uncertainty.md), also frame_poses (F, N, 3): the true poses of every "
       "motion-capture frame, F = (S - 1)·frames_per_step + 1; measured_poses (S, N, 3): each robot's own "
-      "estimate; acting (S, N): the robot drove and sensed. `poses` is then ignored.");
+      "estimate; acting (S, N): the robot drove. The robots' sensed map is rebuilt from motion capture's frames of frame_poses (the scenario's seed). `poses` is then ignored.");
 }
 
 }  // namespace copulacov::python

@@ -165,8 +165,8 @@ struct UncertaintyConfig {
   double turn_noise_radps = 0.0;     ///< additive standard deviation of u2, per frame
   double speed_limit_mps = std::numeric_limits<double>::infinity();    ///< |u1| the drive can apply
   double turn_limit_radps = std::numeric_limits<double>::infinity();   ///< |u2| the drive can apply
-  /// Robots cover every cell to (1 + coverage_margin)·C* in their own maps, so that the true coverage reaches
-  /// C* although they sense where they measured, not where they are. The truth (covered_fraction,
+  /// Robots cover every cell to (1 + coverage_margin)·C* in their own maps: a safety factor on coverage for
+  /// what the uncertainty model leaves out (sensing_credit bounds what it includes). The truth (covered_fraction,
   /// coverage_time_s) is always measured against C*. In [0, 1); not part of any profile, not scaled by
   /// noise_scale.
   double coverage_margin = 0.0;

@@ -43,7 +43,7 @@ struct SimulationRecord {
   std::vector<double> sensed_covered_fraction;
   /// (S, N, 3): each robot's estimate of its own pose, on which it acted; empty without the uncertainty
   std::vector<double> measured_poses;
-  /// (S, N): the robot's estimate was fresh, so it drove and sensed; empty without the uncertainty
+  /// (S, N): the robot's estimate was fresh, so it drove; empty without the uncertainty
   std::vector<std::uint8_t> acting;
   std::vector<double> robot_distances;    ///< (S, N(N−1)/2), pairs (0,1), (0,2), …, (1,2), …; empty unless
                                           ///< simulation.record_pair_distances

@@ -2,7 +2,8 @@
 /// @file
 /// The testbed's uncertainty (docs/uncertainty.md): what a real team meets and the paper's equations leave out.
 /// Motion capture measures the true poses with noise, drops robots from frames and may run faster than the
-/// controllers; each robot acts on its own estimate of the poses, senses (28) where it believes it is, and its
+/// controllers; each robot acts on its own estimate of the poses, credits its sensing (28) in every frame that
+/// tracks it at the pose measured there (bounded so it never runs ahead of the truth, team_maps.hpp), and its
 /// command reaches the wheels late, with noise and within the drive's limits. The true poses move by the
 /// unicycle (17) integrated once per frame, and the true coverage — the one a run ends on — is sensed there.
 ///
