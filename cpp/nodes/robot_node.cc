@@ -110,10 +110,11 @@ class RobotNode {
       } else {
         take(frame);
         if (frame.tracked[static_cast<size_t>(self())]) self_tracked_at_ = Clock::now();
-        // The interval since the last frame heard (at most a control step), at this frame's position.
+        // The interval since the last frame heard, at this frame's position; a gap longer than the stale timeout
+        // (the robot stopped meanwhile) is not credited.
         if (latest_ && frame.utime > latest_->utime) {
-          sense_frame(frame, std::min(1e-6 * static_cast<double>(frame.utime - latest_->utime),
-                                      scenario_.simulation.dt_s));
+          const double interval_s = 1e-6 * static_cast<double>(frame.utime - latest_->utime);
+          if (interval_s <= stale_timeout_s_) sense_frame(frame, interval_s);
         }
         latest_ = std::move(frame);
       }
