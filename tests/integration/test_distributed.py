@@ -276,6 +276,12 @@ def test_killed_robot_restarts_and_recovers_the_team_map(copulacov_cli, tmp_path
         ("copulacov-robot", ["--scenario", "{bad}", "--robot", "0"], "dt_s"),
         ("copulacov-mocap-sim", ["--scenario", "{scenario}", "--mode", "sideways"], "--mode"),
         ("copulacov-mocap-sim", ["--scenario", "{scenario}", "--dropout", "2"], "--dropout"),
+        # Not a number is not a positive number, nor is infinity.
+        ("copulacov-mocap-sim", ["--scenario", "{scenario}", "--t-max", "nan"], "--t-max"),
+        ("copulacov-mocap-sim", ["--scenario", "{scenario}", "--t-max", "inf"], "--t-max"),
+        ("copulacov-mocap-sim", ["--scenario", "{scenario}", "--dropout", "nan"], "--dropout"),
+        ("copulacov-robot", ["--scenario", "{scenario}", "--robot", "0", "--stale-timeout-s", "nan"],
+         "--stale-timeout-s"),
     ],
 )
 def test_node_command_line_mistakes_exit_2(tmp_path, node, args, fragment):

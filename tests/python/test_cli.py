@@ -36,6 +36,25 @@ def test_no_plots(run_cli, small_scenario_path, tmp_path):
         (["run", "{small}", "--set", "robots[9].heading_rad=1"], "robots has 3 entries"),
         (["run", "{small}", "--t-max", "-5"], "--t-max"),
         (["run", "{small}", "--t-max", "soon"], "--t-max"),
+        # Ranges that make the arithmetic meaningless: a step count beyond 10^9, gains and positions that
+        # overflow the squared distances.
+        (["run", "{small}", "--t-max", "1e19"], "--t-max 1e+19"),
+        (["run", "{small}", "--set", "simulation.dt_s=1e-17"], "simulation.dt_s"),
+        (["run", "{small}", "--set", "simulation.t_max_s=1e12"], "simulation.t_max_s"),
+        (["run", "{small}", "--set", "robot_defaults.speed_gain_mps=1e300"], "speed_gain_mps"),
+        (["run", "{small}", "--set", "robot_defaults.sensing_radius_m=1e300"], "sensing_radius_m"),
+        (["run", "{small}", "--set", "robots[0].position_m=[1e16, 0.0]"], "outside the domain"),
+        (["run", "{small}", "--set", "domain.max_m=[1e300, 1e300]"], "domain.max_m"),
+        # Files that are no scenario: refused before the TOML parser sees them (a 40,000-part header crashed it
+        # with a stack overflow; /dev/zero never ends; a FIFO blocks).
+        (["run", "{deep}"], "dotted parts"),
+        (["run", "{nested}"], "nested deeper than"),
+        (["run", "/dev/zero"], "not a regular file"),
+        (["run", "{folder}"], "is a directory"),
+        (["run", "{small}", "--set", "robots[0].heading_rad=" + "[" * 5000], "nested deeper than"),
+        # A scenario's name names its output folder: never a path.
+        (["run", "{small}", "--set", 'name="/tmp/copulacov-escape"'], "not a plain name"),
+        (["run", "{small}", "--set", 'name=".."'], "not a plain name"),
         (["fly"], "invalid choice"),
     ],
 )
@@ -46,7 +65,14 @@ def test_mistakes_exit_2_with_one_line_and_no_output(run_cli, tmp_path, args, fr
     bad.write_text(SMALL_SCENARIO.replace("avoidance_radius_m = 0.1\ndetection_radius_m = 0.6",
                                           "avoidance_radius_m = -1\ndetection_radius_m = 0.6", 1))
     out = tmp_path / "out"
-    paths = {"small": small, "bad": bad, "missing": tmp_path / "nope.toml"}
+    deep = tmp_path / "deep.toml"
+    deep.write_text("[" + ".".join(["a"] * 40000) + "]\n")
+    nested = tmp_path / "nested.toml"
+    nested.write_text("x = " + "[" * 100000 + "]" * 100000 + "\n")
+    folder = tmp_path / "folder.toml"
+    folder.mkdir()
+    paths = {"small": small, "bad": bad, "missing": tmp_path / "nope.toml", "deep": deep, "nested": nested,
+             "folder": folder}
     argv = [a.format(**paths) for a in args]
     proc = run_cli(*argv, *(["--out", out] if argv[0] == "run" else []))
     assert proc.returncode == 2

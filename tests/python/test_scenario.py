@@ -65,10 +65,10 @@ def test_heterogeneous_robots(tmp_path):
 
 BAD_CASES = [
     ("[simulation]\ndt_s = 0.1", "[simulation]\ndt_s = 0.1\nstep = 3", "simulation.step", "unknown key"),
-    ("dt_s = 0.1", "dt_s = -0.1", "simulation.dt_s", "must be > 0"),
+    ("dt_s = 0.1", "dt_s = -0.1", "simulation.dt_s", "must be in [1e-06, 10]"),
     ("dt_s = 0.1", 'dt_s = "fast"', "simulation.dt_s", "expected a number"),
     ("avoidance_radius_m = 0.1\ndetection_radius_m = 0.6", "avoidance_radius_m = -0.1\ndetection_radius_m = 0.6",
-     "robot_defaults.avoidance_radius_m", "must be > 0"),
+     "robot_defaults.avoidance_radius_m", "must be in (0, 10000000]"),
     ("avoidance_radius_m = 0.1\ndetection_radius_m = 0.6", "avoidance_radius_m = 0.7\ndetection_radius_m = 0.6",
      "detection_radius_m", "greater than"),
     ("indifference = [0.3, 0.65, 0.01, 0.01]", "indifference = [0.9, 0.9, 0.9, 0.9]\ndelta = 1.0",

@@ -216,6 +216,10 @@ def test_cli_sweep(run_cli, sweep_path, tmp_path):
         (lambda s: s + "\n[grid]\nrobot_defaults.delta = [1.0]\n", "exactly one of"),
         (lambda s: s + "\n[[[oops", "invalid TOML"),
         (lambda s: s.replace('"paper.csv"', '"missing.csv"'), "paper_table"),
+        # A sweep's name names its output folder: never a path.
+        (lambda s: s.replace('name = "tiny"', 'name = "../up"'), "not a plain name"),
+        (lambda s: s.replace('name = "tiny"', 'name = "/tmp/escape"'), "not a plain name"),
+        (lambda s: s + "\nx = " + "[" * 5000 + "]" * 5000 + "\n", "invalid TOML"),
     ],
 )
 def test_cli_rejects_bad_sweep_files(run_cli, sweep_path, tmp_path, edit, fragment):
@@ -309,3 +313,15 @@ def test_uncertainty_seeds_alone_make_an_ensemble(sweep_path):
     sweep_path.write_text(text.replace("vary_uncertainty_seed = true", "vary_uncertainty_seed = 1"))
     with pytest.raises(SweepError, match="vary_uncertainty_seed = 1: expected true or false"):
         load_sweep(sweep_path)
+
+
+def test_a_binary_sweep_file_or_paper_table_is_one_line(run_cli, sweep_path, tmp_path):
+    out = tmp_path / "never"
+    binary = tmp_path / "binary.toml"
+    binary.write_bytes(bytes(range(256)) * 4)
+    proc = run_cli("sweep", binary, "--out", out)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr and "not a UTF-8" in proc.stderr, proc.stderr
+    (sweep_path.parent / "paper.csv").write_bytes(b"trial,x\n\xff\xfe\x00\n")
+    proc = run_cli("sweep", sweep_path, "--out", out)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr and "not a UTF-8" in proc.stderr, proc.stderr
+    assert not out.exists()
