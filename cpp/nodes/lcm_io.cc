@@ -11,6 +11,35 @@
 
 namespace copulacov::nodes {
 
+namespace {
+CLI::Validator finite_number_at_least(double lo, bool open, const char* what) {
+  return CLI::Validator(
+      [lo, open, what](std::string& text) -> std::string {
+        double x = 0.0;
+        std::size_t used = 0;
+        try {
+          x = std::stod(text, &used);
+        } catch (const std::exception&) {
+          used = 0;
+        }
+        if (used != text.size() || text.empty()) return "'" + text + "' is not a number";
+        if (!std::isfinite(x) || (open ? !(x > lo) : !(x >= lo))) return "'" + text + "': must be " + what;
+        return {};
+      },
+      "NUMBER");
+}
+}  // namespace
+
+const CLI::Validator& finite_positive() {
+  static const CLI::Validator v = finite_number_at_least(0.0, true, "a finite number > 0");
+  return v;
+}
+
+const CLI::Validator& finite_non_negative() {
+  static const CLI::Validator v = finite_number_at_least(0.0, false, "a finite number >= 0");
+  return v;
+}
+
 void Rejections::reject(const std::string& kind, const std::string& why) {
   ++total_;
   if (counts_[kind]++ == 0) {

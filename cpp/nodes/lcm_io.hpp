@@ -87,6 +87,11 @@ void handle_any(const std::vector<lcm::LCM*>& instances, int timeout_ms);
 /// Runs a node's main: parses the command line (usage errors exit 2; ROS remapping arguments such as
 /// __name:=NODE, which roslaunch appends, are ignored), then `body()`; a bad input
 /// (InputError: scenario, option, URL) is one line on stderr and exit code 2.
+/// A command-line check for a finite number > 0 (CLI11's PositiveNumber lets "nan" and "inf" through).
+const CLI::Validator& finite_positive();
+/// The same for a finite number >= 0.
+const CLI::Validator& finite_non_negative();
+
 int run_node(const std::string& name, CLI::App& app, int argc, char** argv, const std::function<int()>& body);
 
 /// Wall-clock microseconds since the epoch.

@@ -4,7 +4,6 @@
 // the frame rate, command latency, actuation noise and limits — acts here exactly as in `copulacov run`.
 //
 // Reads   COPULACOV_CMD_<id>  velocity_command_t  each robot's inputs
-//         COPULACOV_STATUS_<id> robot_status_t    real time: a robot reporting a complete map ends the run
 // Writes  COPULACOV_MOCAP     mocap_poses_t       every robot's measured pose, every frame: --rate-hz (real
 //                                                 time) or the scenario's frames (lockstep)
 //         COPULACOV_TRUTH     mocap_poses_t       the true poses of the same frames, under uncertainty only
@@ -86,7 +85,6 @@ class MocapSim {
     const int n = static_cast<int>(scenario.robots.size());
     for (int i = 0; i < n; ++i) {
       lcm_.subscribe(command_channel(i), &MocapSim::on_command, this);
-      lcm_.subscribe(status_channel(i), &MocapSim::on_status, this);
     }
     frames_since_command_.assign(static_cast<size_t>(n), 0);
     command_timeout_s_ = options.command_timeout_s > 0.0 ? options.command_timeout_s : default_command_hold_s(scenario);
@@ -117,14 +115,6 @@ class MocapSim {
     }
   }
 
-  // Real time: a robot whose fused map is complete means the team's own sensing covers everything (a copy
-  // never exceeds its owner's layer), even where the world's 100 Hz integration of the true poses lags a cell.
-  void on_status(const lcm::ReceiveBuffer* buffer, const std::string& channel) {
-    copulacov_msgs::robot_status_t msg;
-    if (!decode(buffer, channel, msg, rejections_)) return;
-    if (options_.mode == "realtime" && msg.active && msg.covered_fraction >= 1.0) team_covered_ = true;
-  }
-
   // The current frame as measured (MOCAP) and as it truly is (TRUTH).
   std::pair<copulacov_msgs::mocap_poses_t, copulacov_msgs::mocap_poses_t> frames(std::int64_t utime, bool last) {
     const MocapFrame measured = testbed_.measure();
@@ -132,7 +122,7 @@ class MocapSim {
     f.utime = utime;
     f.step = testbed_.frame();
     f.last = last;
-    f.covered_fraction = team_covered_ ? 1.0 : testbed_.covered_fraction();
+    f.covered_fraction = testbed_.covered_fraction();  // the truth; a robot's claim never ends a run
     f.poses = measured.poses;
     f.tracked.assign(measured.tracked.begin(), measured.tracked.end());
     Frame truth = f;
@@ -147,8 +137,7 @@ class MocapSim {
   }
 
   bool finished(double t) const {
-    const bool covered = testbed_.fully_covered() || team_covered_;
-    return (scenario_.simulation.stop_at_full_coverage && covered) || t >= t_max_s_ - 1e-9;
+    return (scenario_.simulation.stop_at_full_coverage && testbed_.fully_covered()) || t >= t_max_s_ - 1e-9;
   }
 
   int run_lockstep() {
@@ -239,7 +228,6 @@ class MocapSim {
   std::vector<std::int64_t> frames_since_command_;  // real time: frames moved on each robot's last command
   double command_timeout_s_ = 0.0;
   double t_max_s_ = 0.0;
-  bool team_covered_ = false;
 };
 
 }  // namespace
@@ -253,20 +241,20 @@ int main(int argc, char** argv) {
   app.add_option("--lcm-url", options.lcm_url, "LCM provider URL (default: LCM's own, or $LCM_DEFAULT_URL)");
   app.add_option("--mode", options.mode, "realtime or lockstep")->check(CLI::IsMember({"realtime", "lockstep"}));
   app.add_option("--rate-hz", options.rate_hz, "real time: frame rate (default: the scenario's uncertainty.mocap_rate_hz, else 100)")
-      ->check(CLI::PositiveNumber);
+      ->check(finite_positive());
   app.add_option("--noise-m", options.noise_m, "position noise (standard deviation, m; overrides uncertainty.position_noise_m)")
-      ->check(CLI::Range(0.0, 10.0));
+      ->check(finite_non_negative() & CLI::Range(0.0, 10.0));
   app.add_option("--noise-rad", options.noise_rad, "heading noise (standard deviation, rad; overrides uncertainty.heading_noise_rad)")
-      ->check(CLI::Range(0.0, 10.0));
+      ->check(finite_non_negative() & CLI::Range(0.0, 10.0));
   app.add_option("--dropout", options.dropout, "probability that a robot is untracked in a frame (overrides uncertainty.dropout_probability)")
-      ->check(CLI::Range(0.0, 0.999999));
-  app.add_option("--seed", options.seed, "seed of the noise and dropout (overrides uncertainty.seed)")->check(CLI::NonNegativeNumber);
-  app.add_option("--t-max", options.t_max_s, "time limit in seconds (default: the scenario's)")->check(CLI::PositiveNumber);
-  app.add_option("--pause-at-s", options.pause_at_s, "real time: stop broadcasting at this time ...")->check(CLI::NonNegativeNumber);
-  app.add_option("--pause-for-s", options.pause_for_s, "... for this long")->check(CLI::NonNegativeNumber);
-  app.add_option("--answer-timeout-s", options.answer_timeout_s, "lockstep: give up waiting for a robot after this")->check(CLI::PositiveNumber);
+      ->check(finite_non_negative() & CLI::Range(0.0, 0.999999));
+  app.add_option("--seed", options.seed, "seed of the noise and dropout (overrides uncertainty.seed)")->check(finite_non_negative());
+  app.add_option("--t-max", options.t_max_s, "time limit in seconds (default: the scenario's)")->check(finite_positive());
+  app.add_option("--pause-at-s", options.pause_at_s, "real time: stop broadcasting at this time ...")->check(finite_non_negative());
+  app.add_option("--pause-for-s", options.pause_for_s, "... for this long")->check(finite_non_negative());
+  app.add_option("--answer-timeout-s", options.answer_timeout_s, "lockstep: give up waiting for a robot after this")->check(finite_positive());
   app.add_option("--command-timeout-s", options.command_timeout_s, "real time: a robot keeps a command for this long of motion, then stops until the next (default: 2 dt)")
-      ->check(CLI::PositiveNumber);
+      ->check(finite_positive());
   app.add_option("--set", options.overrides, "override a scenario value, KEY=VALUE (repeatable)");
   return run_node("copulacov-mocap-sim", app, argc, argv, [&] {
     const copulacov::Scenario scenario = with_flags(copulacov::load_scenario_file(options.scenario, options.overrides), options);

@@ -415,15 +415,15 @@ int main(int argc, char** argv) {
   app.add_option("--stale-timeout-s", options.stale_timeout_s,
                  "real time: stop while this robot's pose estimate is older than this (default: the scenario's "
                  "uncertainty.estimate_timeout_s)")
-      ->check(CLI::PositiveNumber);
+      ->check(finite_positive());
   app.add_option("--command-hold-s", options.command_hold_s,
                  "real time: the longest the drive keeps one command, which the safety layer allows for (default: "
                  "2 dt, the motion-capture simulator's --command-timeout-s)")
-      ->check(CLI::PositiveNumber);
+      ->check(finite_positive());
   app.add_option("--sync-period-s", options.sync_period_s, "real time: map synchronisation period")
-      ->check(CLI::PositiveNumber);
+      ->check(finite_positive());
   app.add_option("--round-timeout-s", options.round_timeout_s, "lockstep: give up waiting for a neighbour after this")
-      ->check(CLI::PositiveNumber);
+      ->check(finite_positive());
   app.add_option("--set", options.overrides, "override a scenario value, KEY=VALUE (repeatable)");
   return run_node("copulacov-robot", app, argc, argv, [&] {
     const copulacov::Scenario scenario = copulacov::load_scenario_file(options.scenario, options.overrides);

@@ -87,6 +87,16 @@ def _format_summary(summary: dict) -> str:
     return "\n".join(lines)
 
 
+# As the core's kMaxSimulationSteps (simulator.hpp) and the scenario loader's bound on simulation.t_max_s.
+MAX_STEPS = 1e9
+
+
+def _check_t_max(t_max: float | None, scenario) -> None:
+    if t_max is not None and t_max / scenario.dt_s > MAX_STEPS:
+        raise UserError(f"--t-max {t_max:g}: {t_max / scenario.dt_s:.3g} steps of dt = {scenario.dt_s:g} s; "
+                        f"at most {MAX_STEPS:.0e} steps")
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from copulacov.scenario import load_scenario
     from copulacov.simulation import simulate
@@ -95,6 +105,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("results") / (scenario.name or Path(args.scenario).stem)
     if out.exists() and not out.is_dir():
         raise UserError(f"--out {out}: exists and is not a directory")
+    _check_t_max(args.t_max, scenario)
     result = simulate(scenario, t_max=args.t_max)
     result.summary["overrides"] = list(args.set or [])
     try:
@@ -122,16 +133,45 @@ def cmd_launch(args: argparse.Namespace) -> int:
     from copulacov.scenario import load_scenario
 
     scenario = load_scenario(args.scenario, args.set or [])  # a bad scenario fails here, before anything starts
+    _check_t_max(args.t_max, scenario)
     if args.isolated and not in_isolated_namespace():
         import os
         import subprocess
 
+        import signal
+
+        from copulacov.nodes import die_with_parent
+
         argv = [sys.executable, "-m", "copulacov", *sys.argv[1:]] if args.argv is None else args.argv
         env = dict(os.environ, COPULACOV_ISOLATED="1")
         try:
-            return subprocess.call(isolated_command(argv), env=env)
+            # The namespace dies with us (die_with_parent, and unshare --kill-child ends the launcher inside, which
+            # stops its processes); a SIGTERM or SIGHUP to us is passed on so that it can keep the log so far.
+            # unshare --fork ignores SIGTERM while it waits for its child: it gets SIGKILL if we die.
+            inner = subprocess.Popen(isolated_command(argv, own_pids=True), env=env,
+                                     preexec_fn=lambda: die_with_parent(signal.SIGKILL))
         except FileNotFoundError as e:
             raise UserError(f"--isolated: {e}") from None
+        def pass_on(signum, frame) -> None:
+            # To the launcher inside (unshare's child, which unshare waits for), else to unshare.
+            try:
+                children = Path(f"/proc/{inner.pid}/task/{inner.pid}/children").read_text().split()
+            except OSError:
+                children = []
+            for pid in children or [str(inner.pid)]:
+                try:
+                    os.kill(int(pid), signal.SIGTERM)
+                except ProcessLookupError:
+                    pass
+
+        for s in (signal.SIGTERM, signal.SIGHUP):
+            signal.signal(s, pass_on)
+        while True:
+            try:
+                code = inner.wait()
+                return code if code >= 0 else 128 - code
+            except KeyboardInterrupt:
+                pass_on(signal.SIGINT, None)  # it may have been sent to us alone; wait for the launcher to stop
     out = Path(args.out) if args.out else Path("results") / ((scenario.name or Path(args.scenario).stem) + "-" + args.mode)
     if out.exists() and not out.is_dir():
         raise UserError(f"--out {out}: exists and is not a directory")

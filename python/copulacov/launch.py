@@ -10,11 +10,12 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from copulacov.nodes import node_executable
+from copulacov.nodes import die_with_parent, node_executable
 from copulacov.replay import SCENARIO_CHANNEL, replay
 from copulacov.scenario import load_scenario
 from copulacov.simulation import Result
@@ -39,7 +40,8 @@ class _Process:
 
     def start(self, env: dict[str, str]) -> None:
         self._stderr = open(self.stderr_path, "w")
-        self.popen = subprocess.Popen(self.argv, stdout=subprocess.DEVNULL, stderr=self._stderr, env=env)
+        self.popen = subprocess.Popen(self.argv, stdout=subprocess.DEVNULL, stderr=self._stderr, env=env,
+                                      preexec_fn=die_with_parent)
 
     def exit_code(self) -> int | None:
         return None if self.popen is None else self.popen.poll()
@@ -64,6 +66,10 @@ class _Process:
     def close(self) -> None:
         if hasattr(self, "_stderr"):
             self._stderr.close()
+
+
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt(signal.Signals(signum).name)
 
 
 def _emulate_loss(percent: float) -> None:
@@ -169,6 +175,13 @@ def launch(
         everything.append(view)
     start = time.perf_counter()
     failure: str | None = None
+    # SIGTERM and SIGHUP end the run as Ctrl-C does: every process stopped, the log so far kept (only the main
+    # thread can set handlers; elsewhere the caller's own handling stands).
+    handling = threading.current_thread() is threading.main_thread()
+    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)} if handling else {}
+    if handling:
+        signal.signal(signal.SIGTERM, _interrupt)
+        signal.signal(signal.SIGHUP, _interrupt)
     try:
         logger.start(env)
         deadline = time.monotonic() + 5.0
@@ -215,13 +228,18 @@ def launch(
             late = [r for i, r in enumerate(robots) if i not in killed and r.exit_code() not in (None, 0)]
             if late:
                 failure = "; ".join(r.describe_exit() for r in late)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as e:
+        for s in previous:
+            signal.signal(s, signal.SIG_IGN)  # a second signal must not cut the clean-up short
         for p in reversed(everything):
             p.stop(signal.SIGINT)
         for p in everything:
             p.close()
         kept = out / "interrupted-run"
         shutil.rmtree(kept, ignore_errors=True)
+        why = str(e) or "SIGINT"
+        (staging / "INTERRUPTED").write_text(
+            f"interrupted by {why} after {time.perf_counter() - start:.1f} s; run.lcmlog holds the run so far\n")
         os.replace(staging, kept)  # the log so far, and each process's messages
         raise KeyboardInterrupt(f"interrupted; the log so far is in {kept}") from None
     finally:
@@ -233,6 +251,8 @@ def launch(
         logger.stop(signal.SIGINT)
         for p in everything:
             p.close()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
     if failure:
         kept = out / "failed-run"
         shutil.rmtree(kept, ignore_errors=True)

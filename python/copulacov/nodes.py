@@ -34,13 +34,28 @@ def in_isolated_namespace() -> bool:
     return os.environ.get(ISOLATED_ENV) == "1"
 
 
-def isolated_command(argv: list[str]) -> list[str]:
+def isolated_command(argv: list[str], own_pids: bool = False) -> list[str]:
     """``argv`` wrapped to run in a private network namespace whose loopback carries LCM's multicast, so that
-    nothing leaves the machine (root: ``unshare -n``; other users: ``unshare -rn``)."""
+    nothing leaves the machine (root: ``unshare -n``; other users: ``unshare -rn``). With ``own_pids``, also in a
+    private PID namespace whose init is argv: when it ends, the kernel ends every process it started, and when
+    unshare dies its child gets SIGTERM (--kill-child), so nothing outlives the command. (/proc still shows the
+    host's PIDs there: a program that matches its own PID against /proc must not use it.)"""
     unshare = shutil.which("unshare")
     ip = shutil.which("ip") or "/usr/sbin/ip"
     if not unshare:
         raise FileNotFoundError("unshare not found (Debian package util-linux)")
     flags = "-n" if os.geteuid() == 0 else "-rn"
     inner = f"{ip} link set lo up && {ip} route add 224.0.0.0/4 dev lo && exec \"$@\""
-    return [unshare, flags, "sh", "-c", inner, "sh", *argv]
+    pids = ["--pid", "--fork", "--kill-child=SIGTERM"] if own_pids else []
+    return [unshare, flags, *pids, "sh", "-c", inner, "sh", *argv]
+
+
+def die_with_parent(sig: int = 15) -> None:
+    """For subprocess.Popen(preexec_fn=...): the child gets `sig` (SIGTERM) when the process that started it dies,
+    even by SIGKILL (Linux PR_SET_PDEATHSIG, which follows the starting thread: start children from the main
+    thread)."""
+    import ctypes
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    PR_SET_PDEATHSIG = 1
+    libc.prctl(PR_SET_PDEATHSIG, sig, 0, 0, 0)

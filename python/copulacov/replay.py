@@ -5,6 +5,10 @@ from __future__ import annotations
 import json
 import math
 import os
+import struct
+import sys
+from collections import Counter
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -22,14 +26,103 @@ SCENARIO_CHANNEL = "COPULACOV_SCENARIO"
 TRUTH_CHANNEL = "COPULACOV_TRUTH"
 
 
-def _read_events(path: Path):
-    import lcm
+# LCM's log format (lcm/eventlog.c): per event a sync word, the event number (int64), the timestamp in µs
+# (int64), the channel's and the data's lengths (int32), the channel, the data; big-endian throughout.
+_SYNC = b"\xed\xa1\xda\x01"
+_HEADER = struct.Struct(">IqqII")
+_MAX_CHANNEL = 256  # LCM's own limit on a channel name
 
+
+@dataclass
+class Event:
+    timestamp: int
+    channel: str
+    data: bytes
+
+
+@dataclass
+class LogReading:
+    """What reading a log met: events whose header was sound, and the bytes skipped to find the next one."""
+
+    events: int = 0
+    skipped_bytes: int = 0
+    skipped_stretches: int = 0
+    size: int = 0
+
+
+def _read_events(path: Path, reading: LogReading | None = None):
+    """The events of an LCM log. LCM's own reader stops at the first damaged header; this one skips to the next
+    sync word whose header is plausible (a channel of 1 to 256 printable characters, data within the file), so a
+    damaged stretch costs only the events in it. LCM logs carry no checksums: a damaged payload inside a sound
+    event is caught by the messages' own validation, not here."""
+    reading = reading if reading is not None else LogReading()
     try:
-        log = lcm.EventLog(str(path), "r")
-    except (OSError, ValueError) as e:
-        raise ScenarioError(f"{path}: cannot read the LCM log ({e})") from None
-    yield from log
+        with open(path, "rb") as f:
+            blob = f.read()
+    except OSError as e:
+        raise ScenarioError(f"{path}: cannot read the LCM log ({e.strerror or e})") from None
+    reading.size = len(blob)
+    pos = 0
+    last_good_end = 0
+    while True:
+        at = blob.find(_SYNC, pos)
+        if at < 0:
+            break
+        if at + _HEADER.size <= len(blob):
+            _, _, timestamp, channel_len, data_len = _HEADER.unpack_from(blob, at)
+            start = at + _HEADER.size
+            end = start + channel_len + data_len
+            if 0 < channel_len <= _MAX_CHANNEL and end <= len(blob) and timestamp >= 0:
+                channel_bytes = blob[start : start + channel_len]
+                if all(32 < c < 127 for c in channel_bytes):
+                    if at > last_good_end:
+                        reading.skipped_bytes += at - last_good_end
+                        reading.skipped_stretches += 1
+                    reading.events += 1
+                    last_good_end = end
+                    pos = end
+                    yield Event(timestamp, channel_bytes.decode("ascii"), blob[start + channel_len : end])
+                    continue
+        pos = at + 1
+    if len(blob) > last_good_end:
+        reading.skipped_bytes += len(blob) - last_good_end
+        reading.skipped_stretches += 1
+
+
+def _finite(*values: float) -> bool:
+    return all(math.isfinite(v) for v in values)
+
+
+def _check_frame(m, n: int) -> str | None:
+    """Why a decoded mocap_poses_t is not a frame of this team (the robots' own checks), or None."""
+    ids = list(m.robot_id)
+    if m.num_robots != n or sorted(ids) != list(range(n)):
+        return f"robot ids {ids[:8]} are not 0..{n - 1} once each"
+    if m.step < 0 or m.utime < 0:
+        return f"frame {m.step} at {m.utime} µs"
+    for k in range(n):
+        if m.tracked[k] and not _finite(m.x_m[k], m.y_m[k], m.theta_rad[k]):
+            return f"robot {ids[k]} has a non-finite pose"
+    if not (math.isnan(m.covered_fraction) or 0.0 <= m.covered_fraction <= 1.0):
+        return f"covered_fraction = {m.covered_fraction!r}"
+    return None
+
+
+def _check_status(st, channel: str, n: int) -> str | None:
+    """Why a decoded robot_status_t cannot be a robot's status, or None."""
+    if not (0 <= st.robot_id < n) or channel != f"COPULACOV_STATUS_{st.robot_id}":
+        return f"robot id {st.robot_id} on {channel}"
+    if st.num_robots != n:
+        return f"{st.num_robots} layer versions for a team of {n}"
+    if st.active not in (0, 1) or st.step < 0 or st.utime < 0:
+        return f"active = {st.active}, step {st.step}"
+    if not _finite(st.x_m, st.y_m, st.theta_rad, st.u1_mps, st.u2_radps):
+        return "a non-finite pose or command"
+    if not (0.0 <= st.covered_fraction <= 1.0):
+        return f"covered_fraction = {st.covered_fraction!r}"
+    if any(v < 0 for v in st.layer_versions):
+        return "a negative layer version"
+    return None
 
 
 def _scenario_from_log(path: Path):
@@ -37,7 +130,11 @@ def _scenario_from_log(path: Path):
 
     for event in _read_events(path):
         if event.channel == SCENARIO_CHANNEL:
-            info = json.loads(event.data.decode())
+            try:
+                info = json.loads(event.data.decode())
+                info["text"]
+            except (ValueError, KeyError, TypeError):
+                continue  # a damaged copy: look for another
             with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as f:
                 f.write(info["text"])
                 name = f.name
@@ -65,11 +162,13 @@ def replay(
     if scenario is None:
         scenario, info = _scenario_from_log(path)
     n = len(scenario.robots)
+    reading = LogReading()
+    rejected: Counter[str] = Counter()  # messages of the log that failed validation, by type
     frames: list[tuple[int, int, np.ndarray]] = []  # (utime, step, poses (N, 3))
     truth: list[tuple[int, int, np.ndarray]] = []  # the simulator's true poses, under uncertainty
     world_covered: list[float] = []  # the simulator's true covered share, per frame
     statuses: list[list[tuple[int, int, Any]]] = [[] for _ in range(n)]  # per robot: (utime, step, status)
-    for event in _read_events(path):
+    for event in _read_events(path, reading):
         if event.channel == SCENARIO_CHANNEL and not info:
             try:
                 info = json.loads(event.data.decode())
@@ -79,8 +178,10 @@ def replay(
             try:
                 m = mocap_poses_t.decode(event.data)
             except Exception:
+                rejected["mocap_poses_t"] += 1
                 continue
-            if m.num_robots != n:
+            if _check_frame(m, n) is not None:
+                rejected["mocap_poses_t"] += 1
                 continue
             poses = np.full((n, 3), np.nan)
             for k, rid in enumerate(m.robot_id):
@@ -95,9 +196,12 @@ def replay(
             try:
                 st = robot_status_t.decode(event.data)
             except Exception:
+                rejected["robot_status_t"] += 1
                 continue
-            if 0 <= st.robot_id < n:
-                statuses[st.robot_id].append((st.utime, st.step, st))
+            if _check_status(st, event.channel, n) is not None:
+                rejected["robot_status_t"] += 1
+                continue
+            statuses[st.robot_id].append((st.utime, st.step, st))
     if not frames:
         raise ScenarioError(f"{path}: the log holds no motion-capture frames")
     if mode is None:
@@ -120,6 +224,11 @@ def replay(
         # A sample per control step: the frames k·frames_per_step, which the robots answered.
         control = range(0, last + 1, per_step)
         complete = [s for s in control if s in by_step and all(s in status_at[i] for i in range(n))]
+        damaged = reading.skipped_bytes > 0 or bool(rejected)
+        if damaged and complete:
+            # A damaged log: the steps before the first one it lost (the result is marked partial).
+            prefix = next((j for j, s in enumerate(complete) if s != control[j]), len(complete))
+            complete = complete[:prefix]
         if complete != list(control)[: len(complete)] or not complete:
             missing = sorted(set(control) - set(complete))[:5]
             raise ScenarioError(
@@ -190,16 +299,12 @@ def replay(
         # Real time: the coverage is the simulator's truth at its frame rate, not a re-integration at dt.
         arrays["covered_fraction"] = sample_world
         metrics["covered_fraction"] = float(world_covered[-1])
-        # Full coverage: the world's union, or (reported by the simulator in its frames, and seen in the
-        # robots' statuses) the first robot whose fused map is complete: its copies never exceed their owners'
-        # layers, so the team's own sensing covers everything then.
+        # Full coverage: the world's truth only, never a robot's claim.
         reached = [f[0] for f, c in zip(frames, world_covered) if c >= 1.0]
-        reached += [t for i in range(n) for t, _, st in statuses[i] if st.active and st.covered_fraction >= 1.0]
         metrics["coverage_time_s"] = (min(reached) - frames[0][0]) / 1e6 if reached else None
-        if reached:
-            metrics["covered_fraction"] = 1.0
     cov = metrics["coverage_time_s"]
     arrays["coverage_time_s"] = np.asarray(np.nan if cov is None else cov)
+    log_summary = _log_summary(path, reading, rejected, statuses, frames, world_covered, s_count, dt)
     # Map traffic as each robot counted it (its last status), per second of the run's own time.
     last_status = [statuses[i][-1][2] for i in range(n)]
     map_bytes = [int(st.map_bytes_sent) for st in last_status]
@@ -214,6 +319,7 @@ def replay(
         "map_sync_bytes_per_robot": map_bytes,
         "map_sync_bytes_per_s_per_robot": [b / span_s for b in map_bytes] if span_s > 0 else None,
         "rejected_messages": [int(st.rejected_messages) for st in last_status],
+        "log": log_summary,
         "uncertainty": uncertainty_summary(scenario),
         "robots": copula_summary(scenario),
     }
@@ -221,3 +327,50 @@ def replay(
         summary["realtime_factor"] = metrics["simulated_s"] / wall_s
     summary["overrides"] = list(info.get("overrides", []))
     return Result(scenario, arrays, {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in summary.items()})
+
+
+# A robot's own map may trail the truth (it has not heard every copy yet) and, with the nominal sensing credit,
+# run a little ahead of it; a claim beyond this share of the grid's points above the truth is implausible.
+CLAIM_TOLERANCE = 0.01
+
+
+def _log_summary(path, reading, rejected, statuses, frames, world_covered, samples, dt) -> dict[str, Any]:
+    """What of the log the replay used, and what it refused (summary["log"]); says so on stderr when the log
+    was damaged or held messages that failed validation."""
+    # Claims of coverage checked against the truth of the frame the status was computed from.
+    utimes = np.array([f[0] for f in frames], dtype=float)
+    truth = np.asarray(world_covered, dtype=float)
+    implausible = 0
+    if np.all(np.isfinite(truth)):
+        for seq in statuses:
+            for utime, _, st in seq:
+                k = int(np.searchsorted(utimes, utime, side="right")) - 1
+                if k >= 0 and st.covered_fraction > truth[k] + CLAIM_TOLERANCE:
+                    implausible += 1
+    log_span = (frames[-1][0] - frames[0][0]) / 1e6 if frames else 0.0
+    used_span = max(samples - 1, 0) * dt
+    # Damage, or samples that stop short of the log's frames by more than a step.
+    partial = reading.skipped_bytes > 0 or used_span < log_span - 2 * dt
+    out = {
+        "events": reading.events,
+        "bytes": reading.size,
+        "skipped_bytes": reading.skipped_bytes,
+        "skipped_stretches": reading.skipped_stretches,
+        "rejected": dict(sorted(rejected.items())),
+        "implausible_coverage_claims": implausible,
+        "span_s": log_span,
+        "used_s": used_span,
+        "partial": partial,
+    }
+    problems = []
+    if reading.skipped_bytes:
+        problems.append(f"skipped {reading.skipped_bytes} damaged bytes in {reading.skipped_stretches} stretch(es)")
+    if rejected:
+        problems.append("refused " + ", ".join(f"{v} {k}" for k, v in sorted(rejected.items())))
+    if implausible:
+        problems.append(f"{implausible} robot status(es) claimed more coverage than the truth")
+    if problems:
+        print(f"copulacov replay: {path}: " + "; ".join(problems) +
+              f"; used {used_span:.2f} s of the log's {log_span:.2f} s" + (" (partial result)" if partial else ""),
+              file=sys.stderr)
+    return out

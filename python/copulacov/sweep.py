@@ -165,16 +165,40 @@ def _tomllib(what: str) -> Any:
     return tomllib
 
 
+MAX_FILE_BYTES = 16 << 20  # as the scenario loader's limit
+
+
+def _read_text(path: Path, what: str = "file") -> str:
+    """A regular UTF-8 text file of at most MAX_FILE_BYTES, or one SweepError saying why not."""
+    import stat
+
+    try:
+        info = path.stat()
+    except OSError as e:
+        raise SweepError(f"{path}: cannot read the {what} ({e.strerror or e})") from None
+    if stat.S_ISDIR(info.st_mode):
+        raise SweepError(f"{path}: is a directory, not a {what}")
+    if not stat.S_ISREG(info.st_mode):
+        raise SweepError(f"{path}: is not a regular file (a FIFO or a device?)")
+    if info.st_size > MAX_FILE_BYTES:
+        raise SweepError(f"{path}: {info.st_size} bytes is not a {what} (at most {MAX_FILE_BYTES >> 20} MiB)")
+    try:
+        return path.read_bytes()[: MAX_FILE_BYTES + 1].decode("utf-8")
+    except OSError as e:
+        raise SweepError(f"{path}: cannot read the {what} ({e.strerror or e})") from None
+    except UnicodeDecodeError as e:
+        raise SweepError(f"{path}: not a UTF-8 text {what} (byte {e.start}: {e.reason})") from None
+
+
 def _read_toml(path: Path) -> dict[str, Any]:
     tomllib = _tomllib(str(path))
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as e:
-        raise SweepError(f"{path}: cannot read ({e.strerror or e})") from None
+    text = _read_text(path, "sweep file")
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise SweepError(f"{path}: invalid TOML: {e}") from None
+    except RecursionError:
+        raise SweepError(f"{path}: invalid TOML: nested too deeply") from None
 
 
 def _label(overrides: Mapping[str, Any]) -> str:
@@ -216,11 +240,12 @@ def _parse_grid(path: Path, value: Any) -> list[Trial]:
 
 def _read_paper_table(path: Path) -> dict[int, dict[str, str]]:
     """Rows of a CSV with a ``trial`` column, by trial id: the paper's values (e.g. Table 4, SPEC §6)."""
+    import io
+
     try:
-        with path.open(newline="", encoding="utf-8") as f:
-            rows = list(csv.DictReader(f))
-    except OSError as e:
-        raise SweepError(f"{path}: cannot read paper_table ({e.strerror or e})") from None
+        rows = list(csv.DictReader(io.StringIO(_read_text(path, "paper_table CSV"), newline="")))
+    except csv.Error as e:
+        raise SweepError(f"{path}: paper_table is not a CSV ({e})") from None
     if not rows or "trial" not in rows[0]:
         raise SweepError(f"{path}: paper_table must be a CSV with a 'trial' column")
     table = {}
@@ -302,6 +327,10 @@ def load_sweep(
     for key in ("name", "description", "scenario", "paper_table"):
         if key in data and not isinstance(data[key], str):
             raise SweepError(f"{path}: {key} = {data[key]!r}: expected a string")
+    name = data.get("name", path.stem)
+    if name in ("", ".", "..") or len(name) > 200 or any(c in name for c in "/\\\0"):
+        raise SweepError(f"{path}: name = {name!r}: not a plain name for an output folder "
+                         "(no '/', '\\', '.' or '..', at most 200 characters)")
     if "scenario" not in data:
         raise SweepError(f"{path}: missing key 'scenario' (the base scenario, relative to the sweep file)")
     scenario_path = Path(os.path.normpath(path.parent / data["scenario"]))

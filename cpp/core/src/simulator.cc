@@ -429,6 +429,11 @@ void Simulator::step() {
 
 SimulationRecord Simulator::run(double t_max_s) {
   const double dt = scenario_.simulation.dt_s;
+  if (!(t_max_s >= 0.0) || t_max_s / dt > kMaxSimulationSteps) {
+    throw InputError("t_max = " + std::to_string(t_max_s) + " s is more than " +
+                     std::to_string(static_cast<long long>(kMaxSimulationSteps)) + " steps of dt = " +
+                     std::to_string(dt) + " s");
+  }
   const auto max_steps = static_cast<std::int64_t>(std::floor(t_max_s / dt + 1e-9));
   recorder_.reserve(std::max<std::int64_t>(0, max_steps - steps_) + 1);
   links_ = recorder_.links(positions_);

@@ -1,6 +1,10 @@
 #include "copulacov/scenario_loader.hpp"
 
+#include <sys/stat.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 
 #include <algorithm>
 #include <cctype>
@@ -83,6 +87,63 @@ struct Bounds {
 const Bounds kAny{};
 const Bounds kPositive{0.0, std::numeric_limits<double>::infinity(), true, false};
 const Bounds kNonNegative{0.0, std::numeric_limits<double>::infinity(), false, false};
+// Beyond these the arithmetic stops meaning anything (a step count past 2^53, lengths whose squares overflow):
+// a lab robot is far inside them.
+const Bounds kLength{0.0, 1e7, true, false};       // m: radii and gains of distance
+const Bounds kRate{0.0, 1e4, true, false};         // m/s and rad/s: the inputs' gains
+constexpr double kMaxSteps = 1e9;                  // t_max / dt
+constexpr double kMaxCoordinate = 1e7;             // m: |x|, |y| of the domain's corners
+
+// The TOML parser recurses on dotted keys and nested arrays and tables: a header of 40,000 dotted parts
+// overflows the stack. No scenario comes near these limits.
+constexpr int kMaxNesting = 64;     // [ and { open at once, outside strings and comments
+constexpr int kMaxKeyParts = 64;    // dots in one key or table header
+constexpr std::size_t kMaxScenarioBytes = 16u << 20;
+
+void check_shape(const std::string& text, const std::string& source_name) {
+  int depth = 0;
+  int line = 1;
+  int key_dots = 0;
+  bool in_key = true;  // before the line's first '=' (or in a header)
+  auto fail = [&](const std::string& why) { throw InputError(source_name + ":" + std::to_string(line) + ": " + why); };
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (c == '\n') {
+      ++line;
+      key_dots = 0;
+      in_key = depth == 0;
+    } else if (c == '#') {
+      while (i + 1 < text.size() && text[i + 1] != '\n') ++i;
+    } else if (c == '"' || c == '\'') {
+      const bool multi = text.compare(i, 3, std::string(3, c)) == 0;
+      const std::string end = multi ? std::string(3, c) : std::string(1, c);
+      std::size_t j = i + (multi ? 3 : 1);
+      for (; j < text.size(); ++j) {
+        if (c == '"' && text[j] == '\\') {
+          ++j;
+        } else if (text.compare(j, end.size(), end) == 0) {
+          break;
+        } else if (text[j] == '\n') {
+          if (!multi) break;  // an unterminated string: the parser reports it
+          ++line;
+        }
+      }
+      i = j + (multi ? 2 : 0);
+    } else if (c == '[' || c == '{') {
+      if (++depth > kMaxNesting) fail("nested deeper than " + std::to_string(kMaxNesting) + " levels");
+      if (c == '{') in_key = true;
+    } else if (c == ']' || c == '}') {
+      depth = std::max(depth - 1, 0);
+    } else if (c == '=') {
+      in_key = false;
+    } else if (c == ',' && depth > 0) {
+      in_key = true;  // the next key of an inline table (harmless in an array: no dots counted there)
+    } else if (c == '.' && in_key) {
+      if (++key_dots > kMaxKeyParts) fail("a key of more than " + std::to_string(kMaxKeyParts) + " dotted parts");
+    }
+  }
+}
+
 
 /// Reads the keys of one table (optionally with a table of defaults behind it), checking type and range;
 /// `finish()` rejects keys that were never asked for, naming the keys the table takes.
@@ -295,6 +356,12 @@ DomainConfig read_domain(const Context& ctx, const toml::table& root) {
   DomainConfig d;
   d.min_m = r.vector2("min_m", std::nullopt);
   d.max_m = r.vector2("max_m", std::nullopt);
+  for (const auto& [key, corner] : {std::pair{"min_m", d.min_m}, std::pair{"max_m", d.max_m}}) {
+    if (corner.cwiseAbs().maxCoeff() > kMaxCoordinate) {
+      ctx.fail(std::string("domain.") + key, r.node_of(key),
+               "coordinates beyond " + render_number(kMaxCoordinate) + " m are not a domain this model can grid");
+    }
+  }
   if (!(d.max_m.x() > d.min_m.x() && d.max_m.y() > d.min_m.y())) {
     ctx.fail("domain.max_m", r.node_of("max_m"), "must be above and right of domain.min_m");
   }
@@ -412,17 +479,17 @@ RobotConfig read_robot(const Context& ctx, const toml::table* table, const std::
   for (const std::string& f : generator_families()) families.emplace_back(f, f);
   robot.copula_family = r.choice<std::string>("copula", families, "frank");
   robot.copula_parameter = r.number("delta", kAny, 1.0);
-  robot.speed_gain_mps = r.number("speed_gain_mps", kPositive, 1.0);
-  robot.turn_gain_radps = r.number("turn_gain_radps", kPositive, 1.0);
-  robot.sensing_radius_m = r.number("sensing_radius_m", kPositive, 1.0);
+  robot.speed_gain_mps = r.number("speed_gain_mps", kRate, 1.0);
+  robot.turn_gain_radps = r.number("turn_gain_radps", kRate, 1.0);
+  robot.sensing_radius_m = r.number("sensing_radius_m", kLength, 1.0);
   robot.sensing_peak = r.number("sensing_peak", kPositive, 1.0);
-  robot.avoidance_radius_m = r.number("avoidance_radius_m", kPositive, std::nullopt);
-  robot.detection_radius_m = r.number("detection_radius_m", kPositive, std::nullopt);
+  robot.avoidance_radius_m = r.number("avoidance_radius_m", kLength, std::nullopt);
+  robot.detection_radius_m = r.number("detection_radius_m", kLength, std::nullopt);
   if (!(robot.detection_radius_m > robot.avoidance_radius_m)) {
     const auto [node, p] = r.find("detection_radius_m");
     ctx.fail(p, node, "must be greater than avoidance_radius_m = " + render_number(robot.avoidance_radius_m));
   }
-  robot.communication_radius_m = r.number("communication_radius_m", kPositive, std::nullopt);
+  robot.communication_radius_m = r.number("communication_radius_m", kLength, std::nullopt);
   robot.weight_matrix = r.weight_matrix("weight_matrix", Matrix2d::Identity());
   r.finish();
   // The copula must exist for these indifference probabilities (16) and this parameter.
@@ -444,8 +511,8 @@ ObstacleConfig read_obstacle(const Context& ctx, const toml::table* table, const
   TableReader r(ctx, table, path, defaults, "obstacle_defaults");
   ObstacleConfig o;
   o.position_m = r.vector2("position_m", std::nullopt);
-  o.avoidance_radius_m = r.number("avoidance_radius_m", kPositive, std::nullopt);
-  o.detection_radius_m = r.number("detection_radius_m", kPositive, std::nullopt);
+  o.avoidance_radius_m = r.number("avoidance_radius_m", kLength, std::nullopt);
+  o.detection_radius_m = r.number("detection_radius_m", kLength, std::nullopt);
   if (!(o.detection_radius_m > o.avoidance_radius_m)) {
     const auto [node, p] = r.find("detection_radius_m");
     ctx.fail(p, node, "must be greater than avoidance_radius_m = " + render_number(o.avoidance_radius_m));
@@ -541,6 +608,12 @@ Scenario read_scenario(const Context& ctx, const toml::table& root) {
   s.source = ctx.source;
   TableReader top(ctx, &root, "");
   s.name = top.string("name", "");
+  // The name names the output folder (results/<name>): one plain path component, never a path.
+  if (s.name == "." || s.name == ".." || s.name.size() > 200 ||
+      s.name.find_first_of(std::string("/\\\0", 3)) != std::string::npos) {
+    ctx.fail("name", top.node_of("name"),
+             "'" + s.name + "' is not a plain name for an output folder (no '/', '\\', '.' or '..', at most 200 characters)");
+  }
   s.description = top.string("description", "");
   // Sub-tables are read by their own readers; the top-level reader only needs to know their names.
   for (const char* table : {"domain", "simulation", "controller", "safety", "uncertainty", "robot_defaults",
@@ -553,8 +626,13 @@ Scenario read_scenario(const Context& ctx, const toml::table& root) {
 
   {
     TableReader r(ctx, subtable(ctx, root, "simulation"), "simulation");
-    s.simulation.dt_s = r.number("dt_s", kPositive, 0.1);
+    s.simulation.dt_s = r.number("dt_s", Bounds{1e-6, 10.0, false, false}, 0.1);
     s.simulation.t_max_s = r.number("t_max_s", kPositive, 500.0);
+    if (s.simulation.t_max_s / s.simulation.dt_s > kMaxSteps) {
+      ctx.fail("simulation.t_max_s", r.node_of("t_max_s"),
+               "is " + render_number(s.simulation.t_max_s / s.simulation.dt_s) + " steps of dt_s = " +
+                   render_number(s.simulation.dt_s) + " s; at most " + render_number(kMaxSteps) + " steps");
+    }
     s.simulation.stop_at_full_coverage = r.boolean("stop_at_full_coverage", true);
     s.simulation.map_sharing = r.choice<MapSharing>(
         "map_sharing",
@@ -614,9 +692,19 @@ Scenario read_scenario(const Context& ctx, const toml::table& root) {
     s.obstacles.push_back(read_obstacle(ctx, obstacle_tables[k], join_indices("obstacles", k), obstacle_defaults));
   }
 
-  // Cross-checks: unique names, nobody starts inside an avoidance region, the maps fit in memory.
+  // Cross-checks: robots near the domain, unique names, nobody starts inside an avoidance region, the maps fit.
+  const Vector2d domain_size = s.domain.max_m - s.domain.min_m;
   for (size_t i = 0; i < s.robots.size(); ++i) {
     const std::string path = join_indices("robots", i);
+    // A robot may start outside the domain and drive in, but one more than ten diagonals away is a typo or a
+    // unit mistake (millimetres for metres), not a start.
+    const Vector2d p = s.robots[i].position_m;
+    const Vector2d outside = (s.domain.min_m - p).cwiseMax(p - s.domain.max_m).cwiseMax(0.0);
+    if (outside.norm() > 10.0 * domain_size.norm()) {
+      ctx.fail(path + ".position_m", robot_tables[i]->get("position_m"),
+               "is " + render_number(outside.norm()) + " m outside the domain, more than ten times its diagonal (" +
+                   render_number(domain_size.norm()) + " m)");
+    }
     for (size_t j = 0; j < i; ++j) {
       if (s.robots[i].name == s.robots[j].name) {
         ctx.fail(path + ".name", robot_tables[i]->get("name"), "robots[" + std::to_string(j) + "] has this name too");
@@ -680,6 +768,10 @@ void apply_override(Context& ctx, toml::table& root, const std::string& assignme
   }
   if (!current.empty()) segments.push_back(current);
   if (segments.empty()) throw InputError("--set " + assignment + ": empty key");
+  if (segments.size() > static_cast<size_t>(kMaxKeyParts)) {
+    throw InputError("--set: a key of more than " + std::to_string(kMaxKeyParts) + " dotted parts");
+  }
+  check_shape("v = " + text, "--set " + segments.front());
   toml::node* value_node = nullptr;
   toml::table parsed;
   try {
@@ -743,6 +835,11 @@ Scenario parse_scenario(const std::string& text, const std::string& source_name,
                         const std::vector<std::string>& overrides) {
   Context ctx;
   ctx.source = source_name;
+  if (text.size() > kMaxScenarioBytes) {
+    throw InputError(source_name + ": " + std::to_string(text.size()) + " bytes is not a scenario (at most " +
+                     std::to_string(kMaxScenarioBytes >> 20) + " MiB)");
+  }
+  check_shape(text, source_name);
   toml::table root;
   try {
     root = toml::parse(text, source_name);
@@ -754,11 +851,24 @@ Scenario parse_scenario(const std::string& text, const std::string& source_name,
 }
 
 Scenario load_scenario_file(const std::string& path, const std::vector<std::string>& overrides) {
+  // Only a regular file of bounded size: a directory, a FIFO (which blocks) or /dev/zero (which never ends) is
+  // refused before anything is read.
+  struct stat info {};
+  if (::stat(path.c_str(), &info) != 0) {
+    throw InputError(path + ": cannot read the scenario file (" + std::strerror(errno) + ")");
+  }
+  if (S_ISDIR(info.st_mode)) throw InputError(path + ": is a directory, not a scenario file");
+  if (!S_ISREG(info.st_mode)) throw InputError(path + ": is not a regular file (a FIFO or a device?)");
+  if (static_cast<std::size_t>(info.st_size) > kMaxScenarioBytes) {
+    throw InputError(path + ": " + std::to_string(info.st_size) + " bytes is not a scenario (at most " +
+                     std::to_string(kMaxScenarioBytes >> 20) + " MiB)");
+  }
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot read the scenario file (does it exist?)");
-  std::ostringstream buffer;
-  buffer << in.rdbuf();
-  return parse_scenario(buffer.str(), path, overrides);
+  if (!in) throw InputError(path + ": cannot read the scenario file (" + std::strerror(errno) + ")");
+  std::string text(kMaxScenarioBytes + 1, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  text.resize(static_cast<std::size_t>(in.gcount()));
+  return parse_scenario(text, path, overrides);
 }
 
 }  // namespace copulacov

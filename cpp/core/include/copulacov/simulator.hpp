@@ -192,6 +192,9 @@ class Simulator {
   std::int64_t estimate_timeout_frames_ = 0;
 };
 
+/// The most steps one run may take (t_max / dt): beyond it a step count no longer means a duration.
+inline constexpr double kMaxSimulationSteps = 1e9;
+
 /// Convenience: build and run.
 SimulationRecord simulate(const Scenario& scenario, double t_max_s);
 
