@@ -27,6 +27,16 @@ def test_no_plots(run_cli, small_scenario_path, tmp_path):
     assert {p.name for p in out.iterdir()} == {"summary.json", "run.npz"}
 
 
+def test_no_plots_into_a_folder_of_an_earlier_run_leaves_no_stale_figure(run_cli, small_scenario_path, tmp_path):
+    out = tmp_path / "out"
+    proc = run_cli("run", small_scenario_path, "--out", out, "--t-max", "2")
+    assert proc.returncode == 0 and (out / "trajectories.png").exists(), proc.stderr
+    (out / "notes.txt").write_text("mine")  # the user's own files stay
+    proc = run_cli("run", small_scenario_path, "--out", out, "--t-max", "3", "--no-plots")
+    assert proc.returncode == 0, proc.stderr
+    assert {p.name for p in out.iterdir()} == {"summary.json", "run.npz", "notes.txt"}
+
+
 @pytest.mark.parametrize(
     "args, fragment",
     [

@@ -325,3 +325,22 @@ def test_a_binary_sweep_file_or_paper_table_is_one_line(run_cli, sweep_path, tmp
     proc = run_cli("sweep", sweep_path, "--out", out)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr and "not a UTF-8" in proc.stderr, proc.stderr
     assert not out.exists()
+
+
+def test_sweep_files_follow_the_users_umask(run_cli, sweep_path, tmp_path):
+    import os
+    import stat
+    import subprocess
+    import sys
+
+    out = tmp_path / "out"
+    # A child with umask 027 (group may read, others nothing): its files are 0640, not mkstemp's 0600.
+    proc = subprocess.run(
+        [sys.executable, "-c", "import os, sys; os.umask(0o027); from copulacov.cli import main; "
+         "sys.exit(main(sys.argv[1:]))", "sweep", str(sweep_path), "--out", str(out), "--no-progress"],
+        capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    files = [p for p in out.rglob("*") if p.is_file()]
+    assert files
+    for p in files:
+        assert stat.S_IMODE(p.stat().st_mode) == 0o640, (p, oct(p.stat().st_mode))
