@@ -26,14 +26,9 @@ from matplotlib.patches import Ellipse, Rectangle
 
 __all__ = ["FIGURE_FILES", "REQUIRED_KEYS", "plot_run"]
 
-#: File names written by :func:`plot_run`, in the order of the returned paths.
-FIGURE_FILES: tuple[str, ...] = (
-    "trajectories.png",
-    "distances.png",
-    "coverage_error.png",
-    "coverage_map.png",
-    "goal.png",
-)
+#: File names written by :func:`plot_run`, in the order of the returned paths (defined beside Result.save,
+#: which removes a previous run's figures that a new save does not write).
+from copulacov.simulation import FIGURE_FILES  # noqa: E402
 
 #: Keys of docs/run_format.md that the figures need. The ``entries_*`` arrays are optional (absent = E = 0).
 REQUIRED_KEYS: tuple[str, ...] = (

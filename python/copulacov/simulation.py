@@ -101,6 +101,16 @@ def _json_ready(value: Any) -> Any:
     return value
 
 
+#: The figures of a run (copulacov.plots.plot_run writes them), in the order plot_run returns them.
+FIGURE_FILES: tuple[str, ...] = (
+    "trajectories.png",
+    "distances.png",
+    "coverage_error.png",
+    "coverage_map.png",
+    "goal.png",
+)
+
+
 class Result:
     """One run: the recorded arrays (see docs/run_format.md), a summary and ``save``.
 
@@ -146,6 +156,10 @@ class Result:
             for f in sorted(staging.iterdir()):
                 os.replace(f, out / f.name)
                 written.append(out / f.name)
+            # A previous run's figures that this save did not write would sit beside results they do not show.
+            for name in FIGURE_FILES:
+                if out / name not in written:
+                    (out / name).unlink(missing_ok=True)
             return written
         finally:
             shutil.rmtree(staging, ignore_errors=True)

@@ -440,11 +440,18 @@ def run_one(scenario_path: str, overrides: dict[str, Any]) -> dict[str, Any]:
     return _json_ready(simulate(load_scenario(scenario_path, overrides)).summary)
 
 
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def _write_atomic(path: Path, data: str | bytes) -> None:
     """Writes ``data`` into a temporary file beside ``path`` and moves it into place (never half-written)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp's 0600 would hide the results from the user's group
         with os.fdopen(fd, "wb") as f:
             f.write(data.encode("utf-8") if isinstance(data, str) else data)
             f.flush()
