@@ -84,14 +84,14 @@ void check_command(const copulacov_msgs::velocity_command_t& msg, int robots);
 /// Waits up to `timeout_ms` for traffic on any of these LCM instances and handles what arrived.
 void handle_any(const std::vector<lcm::LCM*>& instances, int timeout_ms);
 
-/// Runs a node's main: parses the command line (usage errors exit 2; ROS remapping arguments such as
-/// __name:=NODE, which roslaunch appends, are ignored), then `body()`; a bad input
-/// (InputError: scenario, option, URL) is one line on stderr and exit code 2.
 /// A command-line check for a finite number > 0 (CLI11's PositiveNumber lets "nan" and "inf" through).
 const CLI::Validator& finite_positive();
 /// The same for a finite number >= 0.
 const CLI::Validator& finite_non_negative();
 
+/// Runs a node's main: parses the command line (usage errors exit 2; ROS remapping arguments such as
+/// __name:=NODE, which roslaunch appends, are ignored), then `body()`; a bad input
+/// (InputError: scenario, option, URL) is one line on stderr and exit code 2.
 int run_node(const std::string& name, CLI::App& app, int argc, char** argv, const std::function<int()>& body);
 
 /// Wall-clock microseconds since the epoch.

@@ -236,6 +236,20 @@ TEST(ScenarioLoader, BadScenariosNameSourceAndKey) {
   expect_error("this is = = not toml", {});
 }
 
+// The shape check before the TOML parser counts dots in keys only: a long array of numbers on one line, with a
+// dot in every value, is not a key of many dotted parts (the loader then reports what is really wrong).
+TEST(ScenarioLoader, LongArraysOfNumbersAreNotDottedKeys) {
+  std::string values;
+  for (int k = 0; k < 200; ++k) values += (k ? ", " : "") + std::to_string(k) + ".5";
+  expect_error(with("dt_s = 0.1", "dt_s = 0.1\nfoo = [" + values + "]"), {"simulation.foo"});
+  expect_error(with("dt_s = 0.1", "dt_s = 0.1\nfoo = [[" + values + "], {a = 1.5, b = 2.5}]"), {"simulation.foo"});
+  try {
+    parse_scenario(with("dt_s = 0.1", "dt_s = 0.1\nfoo = [" + values + "]"), kSource);
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()).find("dotted"), std::string::npos) << e.what();
+  }
+}
+
 TEST(ScenarioLoader, RosNamesDefaultToRobotIdAndAreChecked) {
   const Scenario defaults = parse_scenario(kBase, kSource);
   EXPECT_EQ(defaults.robots[0].ros_name, "robot0");  // the 0-based id of the LCM channels, not the name

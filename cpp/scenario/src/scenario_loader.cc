@@ -21,6 +21,7 @@
 #include "copulacov/controller.hpp"
 #include "copulacov/errors.hpp"
 #include "copulacov/objectives.hpp"
+#include "copulacov/simulator.hpp"
 #include "copulacov/uncertainty.hpp"
 
 namespace copulacov {
@@ -91,7 +92,6 @@ const Bounds kNonNegative{0.0, std::numeric_limits<double>::infinity(), false, f
 // a lab robot is far inside them.
 const Bounds kLength{0.0, 1e7, true, false};       // m: radii and gains of distance
 const Bounds kRate{0.0, 1e4, true, false};         // m/s and rad/s: the inputs' gains
-constexpr double kMaxSteps = 1e9;                  // t_max / dt
 constexpr double kMaxCoordinate = 1e7;             // m: |x|, |y| of the domain's corners
 
 // The TOML parser recurses on dotted keys and nested arrays and tables: a header of 40,000 dotted parts
@@ -101,17 +101,17 @@ constexpr int kMaxKeyParts = 64;    // dots in one key or table header
 constexpr std::size_t kMaxScenarioBytes = 16u << 20;
 
 void check_shape(const std::string& text, const std::string& source_name) {
-  int depth = 0;
+  std::string open;  // the [ and { open now, innermost last
   int line = 1;
   int key_dots = 0;
-  bool in_key = true;  // before the line's first '=' (or in a header)
+  bool in_key = true;  // in a key: before a top-level line's '=', in a header, or after { or an inline table's ,
   auto fail = [&](const std::string& why) { throw InputError(source_name + ":" + std::to_string(line) + ": " + why); };
   for (std::size_t i = 0; i < text.size(); ++i) {
     const char c = text[i];
     if (c == '\n') {
       ++line;
       key_dots = 0;
-      in_key = depth == 0;
+      in_key = open.empty();
     } else if (c == '#') {
       while (i + 1 < text.size() && text[i + 1] != '\n') ++i;
     } else if (c == '"' || c == '\'') {
@@ -130,14 +130,17 @@ void check_shape(const std::string& text, const std::string& source_name) {
       }
       i = j + (multi ? 2 : 0);
     } else if (c == '[' || c == '{') {
-      if (++depth > kMaxNesting) fail("nested deeper than " + std::to_string(kMaxNesting) + " levels");
+      open += c;
+      if (open.size() > static_cast<std::size_t>(kMaxNesting)) {
+        fail("nested deeper than " + std::to_string(kMaxNesting) + " levels");
+      }
       if (c == '{') in_key = true;
     } else if (c == ']' || c == '}') {
-      depth = std::max(depth - 1, 0);
+      if (!open.empty()) open.pop_back();
     } else if (c == '=') {
       in_key = false;
-    } else if (c == ',' && depth > 0) {
-      in_key = true;  // the next key of an inline table (harmless in an array: no dots counted there)
+    } else if (c == ',') {
+      in_key = !open.empty() && open.back() == '{';  // the next key of an inline table; an array's next value
     } else if (c == '.' && in_key) {
       if (++key_dots > kMaxKeyParts) fail("a key of more than " + std::to_string(kMaxKeyParts) + " dotted parts");
     }
@@ -628,10 +631,10 @@ Scenario read_scenario(const Context& ctx, const toml::table& root) {
     TableReader r(ctx, subtable(ctx, root, "simulation"), "simulation");
     s.simulation.dt_s = r.number("dt_s", Bounds{1e-6, 10.0, false, false}, 0.1);
     s.simulation.t_max_s = r.number("t_max_s", kPositive, 500.0);
-    if (s.simulation.t_max_s / s.simulation.dt_s > kMaxSteps) {
+    if (s.simulation.t_max_s / s.simulation.dt_s > kMaxSimulationSteps) {
       ctx.fail("simulation.t_max_s", r.node_of("t_max_s"),
                "is " + render_number(s.simulation.t_max_s / s.simulation.dt_s) + " steps of dt_s = " +
-                   render_number(s.simulation.dt_s) + " s; at most " + render_number(kMaxSteps) + " steps");
+                   render_number(s.simulation.dt_s) + " s; at most " + render_number(kMaxSimulationSteps) + " steps");
     }
     s.simulation.stop_at_full_coverage = r.boolean("stop_at_full_coverage", true);
     s.simulation.map_sharing = r.choice<MapSharing>(
