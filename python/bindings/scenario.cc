@@ -130,7 +130,9 @@ void bind_scenario(py::module_& m) {
       .def_property_readonly("safety", [](const Scenario& s) { return s.safety.enabled; },
                              "The safety layer is on ([safety] enabled; docs/safety.md).")
       .def_property_readonly("safety_margin_m", [](const Scenario& s) { return s.safety.margin_m; },
-                             "Clearance the safety layer keeps beyond the avoidance radii ([safety] margin_m).");
+                             "Clearance the safety layer keeps beyond the avoidance radii ([safety] margin_m).")
+      .def("to_toml", &scenario_to_toml,
+           "The resolved scenario as TOML with every key written out; parse_scenario reads it back equal.");
   m.def("load_scenario_file", &load_scenario_file, py::arg("path"), py::arg("overrides") = std::vector<std::string>{},
         "Reads and validates a TOML scenario; overrides are 'key=value' strings. Raises ScenarioError.");
   m.def("parse_scenario", &parse_scenario, py::arg("text"), py::arg("source_name"),

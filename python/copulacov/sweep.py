@@ -14,7 +14,8 @@ uncertainty (docs/uncertainty.md), from the same draws.
 
 Layout of the output folder::
 
-    OUT/runs/trial-XXX/run-YYY.json   one finished run each (summary + what produced it), written atomically
+    OUT/runs/trial-XXX/run-YYY.json   one finished run each, written atomically: its summary and the resolved
+                                      scenario it ran (TOML, every key written out) with its SHA-256
     OUT/table.csv, OUT/table.md       one row per trial, with the paper's values beside ours
     OUT/coverage_times.png            coverage-time distribution per trial
 
@@ -24,6 +25,7 @@ See ``sweeps/paper_table3.toml`` for a commented example (the paper's Table 3).
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import itertools
 import json
@@ -64,7 +66,7 @@ KNOWN_KEYS = (
 )
 PERTURBATION_KEYS = ("heading_std_rad", "position_std_m", "seed", "independent_trials", "vary_uncertainty_seed")
 TRIAL_META_KEYS = ("id", "label")
-RUN_FORMAT = 1
+RUN_FORMAT = 2  # 2: each run records the resolved scenario it ran and its SHA-256
 
 
 class SweepError(ValueError):
@@ -82,11 +84,18 @@ class Trial:
 
 @dataclass(frozen=True)
 class RunSpec:
-    """One run of a trial: the complete overrides (sweep + trial + perturbation) it is simulated with."""
+    """One run of a trial: the complete overrides (sweep + trial + perturbation) and the resolved scenario they
+    give (:meth:`copulacov.Scenario.to_toml`), which is what is simulated and what a finished run records, so a
+    run can be told apart from another sweep's even when its overrides are the same."""
 
     trial: Trial
     run: int
     overrides: dict[str, Any]
+    scenario_toml: str = ""
+
+    @property
+    def fingerprint(self) -> str:
+        return hashlib.sha256(self.scenario_toml.encode("utf-8")).hexdigest()
 
     @property
     def relpath(self) -> Path:
@@ -417,13 +426,13 @@ def load_sweep(
                 trial=trial.id if flags["independent_trials"] else None,
                 vary_uncertainty_seed=flags["vary_uncertainty_seed"],
             )
-            spec = RunSpec(trial, run, {**merged, **extra})
+            resolved = base
             if extra:
                 try:
-                    load_scenario(scenario_path, spec.overrides)
+                    resolved = load_scenario(scenario_path, {**merged, **extra})
                 except ScenarioError as e:
                     raise SweepError(f"{path}: trial {trial.id}, run {run} (perturbed): {e}") from None
-            sweep.runs.append(spec)
+            sweep.runs.append(RunSpec(trial, run, {**merged, **extra}, resolved.to_toml()))
     return sweep
 
 
@@ -431,13 +440,15 @@ def load_sweep(
 # Running
 
 
-def run_one(scenario_path: str, overrides: dict[str, Any]) -> dict[str, Any]:
-    """Loads and simulates one run; returns its summary (JSON-ready). A top-level function of plain
-    arguments, so thread pools and Dask workers can call it (scenario objects do not pickle)."""
-    from copulacov.scenario import load_scenario
+def run_one(scenario_toml: str, source: str = "sweep") -> dict[str, Any]:
+    """Simulates one resolved scenario (:attr:`RunSpec.scenario_toml`); returns its summary (JSON-ready).
+    A top-level function of plain arguments, so thread pools and Dask workers can call it (scenario objects do
+    not pickle). It runs the text resolved when the sweep was loaded, so editing the base scenario while a
+    sweep runs changes none of its runs."""
+    from copulacov._core import parse_scenario
     from copulacov.simulation import _json_ready, simulate
 
-    return _json_ready(simulate(load_scenario(scenario_path, overrides)).summary)
+    return _json_ready(simulate(parse_scenario(scenario_toml, source)).summary)
 
 
 def _umask() -> int:
@@ -471,28 +482,94 @@ def _record(sweep: Sweep, spec: RunSpec, summary: dict[str, Any]) -> dict[str, A
         "run": spec.run,
         "overrides": spec.overrides,
         "perturbation": sweep.perturbation,
+        "scenario_sha256": spec.fingerprint,
+        "scenario": spec.scenario_toml,
         "summary": summary,
     }
 
 
-def _read_valid(out: Path, spec: RunSpec) -> dict[str, Any] | None:
-    """The stored record of ``spec`` if its file exists, parses and was produced by the same overrides."""
+def _read_record(path: Path) -> dict[str, Any] | None:
+    """A run file's record, or None if it cannot be read as one (never half-written: see _write_atomic)."""
     try:
-        record = json.loads((out / spec.relpath).read_text(encoding="utf-8"))
+        record = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
-    expected = json.loads(json.dumps(spec.overrides))
+    if not isinstance(record, dict) or not isinstance(record.get("summary"), dict):
+        return None
+    return record
+
+
+def _read_valid(out: Path, spec: RunSpec) -> dict[str, Any] | None:
+    """The stored record of ``spec`` if its file exists, parses and ran the same resolved scenario."""
+    record = _read_record(out / spec.relpath)
     if (
-        not isinstance(record, dict)
+        record is None
         or record.get("format") != RUN_FORMAT
         or record.get("trial") != spec.trial.id
         or record.get("run") != spec.run
-        or record.get("overrides") != expected
-        or not isinstance(record.get("summary"), dict)
+        or record.get("scenario_sha256") != spec.fingerprint
         or "covered_fraction" not in record["summary"]
     ):
         return None
     return record
+
+
+def _first_difference(old: Any, new: Any, path: str = "") -> tuple[str, Any, Any] | None:
+    """The first dotted key (``robots[0].heading_rad``) at which two parsed scenarios differ."""
+    if isinstance(old, dict) and isinstance(new, dict):
+        for key in sorted(set(old) | set(new)):
+            sub = f"{path}.{key}" if path else key
+            if key not in old or key not in new:
+                return sub, old.get(key, "(absent)"), new.get(key, "(absent)")
+            found = _first_difference(old[key], new[key], sub)
+            if found:
+                return found
+        return None
+    if isinstance(old, list) and isinstance(new, list) and len(old) == len(new) and old and isinstance(old[0], dict):
+        for i, (a, b) in enumerate(zip(old, new)):
+            found = _first_difference(a, b, f"{path}[{i}]")
+            if found:
+                return found
+        return None
+    return None if old == new else (path, old, new)
+
+
+def _describe_mismatch(record: dict[str, Any], spec: RunSpec, sweep: Sweep) -> str:
+    """Why a finished run file is not this sweep's run (for the one-line refusal of --resume)."""
+    if record.get("format") != RUN_FORMAT or not isinstance(record.get("scenario"), str):
+        return f"was written in run format {record.get('format')!r} without the scenario it ran, so it cannot be checked"
+    if record.get("sweep") != sweep.name:
+        return f"belongs to sweep {record.get('sweep')!r}, not {sweep.name!r}"
+    tomllib = _tomllib("--resume")
+    try:
+        difference = _first_difference(tomllib.loads(record["scenario"]), tomllib.loads(spec.scenario_toml))
+    except tomllib.TOMLDecodeError:
+        difference = None
+    if difference is None:
+        return "ran another scenario (its fingerprint differs)"
+    key, old, new = difference
+    return f"ran {key} = {old!r}, this sweep has {new!r} (the sweep file or its base scenario changed)"
+
+
+def _check_resumable(out: Path, sweep: Sweep) -> None:
+    """Refuses, in one line, a folder holding a run file that is not one of this sweep's runs as resolved now:
+    --resume must never mix two sweeps' results or relabel old ones with a new base."""
+    specs = {spec.relpath: spec for spec in sweep.runs}
+    runs = out / "runs"
+    files = sorted(runs.glob("trial-*/run-*.json")) if runs.is_dir() else []
+    for path in files:
+        rel = path.relative_to(out)
+        record = _read_record(path)
+        if record is None:
+            continue  # unreadable: it is run again and replaced
+        spec = specs.get(rel)
+        if spec is None:
+            raise SweepError(
+                f"--resume: {path} is not a run of this sweep ({len(sweep.trials)} trials x "
+                f"{sweep.runs_per_trial} runs); choose another --out"
+            )
+        if record.get("scenario_sha256") != spec.fingerprint or record.get("sweep") != sweep.name:
+            raise SweepError(f"--resume: {path} {_describe_mismatch(record, spec, sweep)}; choose another --out")
 
 
 class _LocalExecutor:
@@ -566,7 +643,8 @@ def run_sweep(
 
     Each finished run is written atomically to ``out/runs/trial-XXX/run-YYY.json`` as soon as it finishes.
     Without ``resume``, an ``out`` that already holds runs is refused (nothing is overwritten); with it, runs
-    whose file exists and was made with the same overrides are kept. On ``KeyboardInterrupt`` (Ctrl-C, or
+    whose file exists and ran the same resolved scenario are kept, and a folder holding any other run (another
+    sweep's, or this one's before its sweep file or base scenario changed) is refused. On ``KeyboardInterrupt`` (Ctrl-C, or
     raised by ``on_run_done``, called after each written run) the runs still queued are cancelled, the ones
     already finished are written, and ``KeyboardInterrupt`` is raised again with a message.
     ``executor`` is ``"local"`` (``workers`` threads) or ``"dask"`` (``scheduler``: an address or a Client).
@@ -576,6 +654,8 @@ def run_sweep(
         raise SweepError(f"--out {out}: exists and is not a directory")
     if workers < 1:
         raise SweepError(f"--workers {workers}: must be at least 1")
+    if resume:
+        _check_resumable(out, sweep)
     pending: list[RunSpec] = []
     skipped: list[tuple[int, int]] = []
     existing = 0
@@ -625,7 +705,7 @@ def run_sweep(
 
     try:
         for spec in pending:
-            futures[pool.submit(run_one, os.fspath(sweep.scenario_path), spec.overrides)] = spec
+            futures[pool.submit(run_one, spec.scenario_toml, os.fspath(sweep.scenario_path))] = spec
         for fut in pool.as_completed(list(futures)):
             finish(fut)
     except BaseException as error:

@@ -266,6 +266,167 @@ TEST(ScenarioLoader, RosNamesDefaultToRobotIdAndAreChecked) {
   expect_error(with("[robot_defaults]", "[robot_defaults]\nros_name = \"tb3\""), {"robots[1].ros_name", "ROS name"});
 }
 
+// Every field of two scenarios, compared exactly (source aside: it names the file, not the scenario).
+void expect_same_scenario(const Scenario& a, const Scenario& b) {
+  EXPECT_EQ(a.name, b.name);
+  EXPECT_EQ(a.description, b.description);
+  EXPECT_EQ(a.domain.min_m, b.domain.min_m);
+  EXPECT_EQ(a.domain.max_m, b.domain.max_m);
+  EXPECT_EQ(a.domain.grid.origin, b.domain.grid.origin);
+  EXPECT_EQ(a.domain.grid.spacing, b.domain.grid.spacing);
+  EXPECT_EQ(a.domain.grid.nx, b.domain.grid.nx);
+  EXPECT_EQ(a.domain.grid.ny, b.domain.grid.ny);
+  EXPECT_EQ(a.domain.c_star, b.domain.c_star);
+  EXPECT_EQ(a.domain.d_max_m, b.domain.d_max_m);
+  EXPECT_EQ(a.domain.centroid_m, b.domain.centroid_m);
+  EXPECT_EQ(a.simulation.dt_s, b.simulation.dt_s);
+  EXPECT_EQ(a.simulation.t_max_s, b.simulation.t_max_s);
+  EXPECT_EQ(a.simulation.stop_at_full_coverage, b.simulation.stop_at_full_coverage);
+  EXPECT_EQ(a.simulation.map_sharing, b.simulation.map_sharing);
+  EXPECT_EQ(a.simulation.record_robot_maps, b.simulation.record_robot_maps);
+  EXPECT_EQ(a.simulation.record_pair_distances, b.simulation.record_pair_distances);
+  EXPECT_EQ(a.controller.heading_error, b.controller.heading_error);
+  EXPECT_EQ(a.controller.coverage_scaling, b.controller.coverage_scaling);
+  EXPECT_EQ(a.controller.nearest_uncovered, b.controller.nearest_uncovered);
+  EXPECT_EQ(a.controller.proximity_sum, b.controller.proximity_sum);
+  EXPECT_EQ(a.controller.progress, b.controller.progress);
+  EXPECT_EQ(a.controller.progress_reach_fraction, b.controller.progress_reach_fraction);
+  EXPECT_EQ(a.controller.progress_min_cosine, b.controller.progress_min_cosine);
+  EXPECT_EQ(a.controller.progress_clearance_m, b.controller.progress_clearance_m);
+  EXPECT_EQ(a.safety.enabled, b.safety.enabled);
+  EXPECT_EQ(a.safety.margin_m, b.safety.margin_m);
+  const UncertaintyConfig& u = a.uncertainty;
+  const UncertaintyConfig& v = b.uncertainty;
+  EXPECT_EQ(u.seed, v.seed);
+  EXPECT_EQ(u.mocap_rate_hz, v.mocap_rate_hz);
+  EXPECT_EQ(u.position_noise_m, v.position_noise_m);
+  EXPECT_EQ(u.heading_noise_rad, v.heading_noise_rad);
+  EXPECT_EQ(u.dropout_probability, v.dropout_probability);
+  EXPECT_EQ(u.estimate_timeout_s, v.estimate_timeout_s);
+  EXPECT_EQ(u.latency_frames, v.latency_frames);
+  EXPECT_EQ(u.speed_scale_noise, v.speed_scale_noise);
+  EXPECT_EQ(u.speed_noise_mps, v.speed_noise_mps);
+  EXPECT_EQ(u.turn_scale_noise, v.turn_scale_noise);
+  EXPECT_EQ(u.turn_noise_radps, v.turn_noise_radps);
+  EXPECT_EQ(u.speed_limit_mps, v.speed_limit_mps);
+  EXPECT_EQ(u.turn_limit_radps, v.turn_limit_radps);
+  EXPECT_EQ(u.coverage_margin, v.coverage_margin);
+  EXPECT_EQ(u.sensing_credit, v.sensing_credit);
+  ASSERT_EQ(a.robots.size(), b.robots.size());
+  for (size_t i = 0; i < a.robots.size(); ++i) {
+    const RobotConfig& r = a.robots[i];
+    const RobotConfig& q = b.robots[i];
+    EXPECT_EQ(r.name, q.name);
+    EXPECT_EQ(r.ros_name, q.ros_name);
+    EXPECT_EQ(r.position_m, q.position_m);
+    EXPECT_EQ(r.heading_rad, q.heading_rad);
+    EXPECT_EQ(r.objectives, q.objectives);
+    EXPECT_EQ(r.indifference, q.indifference);
+    EXPECT_EQ(r.copula_family, q.copula_family);
+    EXPECT_EQ(r.copula_parameter, q.copula_parameter);
+    EXPECT_EQ(r.speed_gain_mps, q.speed_gain_mps);
+    EXPECT_EQ(r.turn_gain_radps, q.turn_gain_radps);
+    EXPECT_EQ(r.sensing_radius_m, q.sensing_radius_m);
+    EXPECT_EQ(r.sensing_peak, q.sensing_peak);
+    EXPECT_EQ(r.avoidance_radius_m, q.avoidance_radius_m);
+    EXPECT_EQ(r.detection_radius_m, q.detection_radius_m);
+    EXPECT_EQ(r.communication_radius_m, q.communication_radius_m);
+    EXPECT_EQ(r.weight_matrix, q.weight_matrix);
+  }
+  ASSERT_EQ(a.obstacles.size(), b.obstacles.size());
+  for (size_t k = 0; k < a.obstacles.size(); ++k) {
+    EXPECT_EQ(a.obstacles[k].position_m, b.obstacles[k].position_m);
+    EXPECT_EQ(a.obstacles[k].avoidance_radius_m, b.obstacles[k].avoidance_radius_m);
+    EXPECT_EQ(a.obstacles[k].detection_radius_m, b.obstacles[k].detection_radius_m);
+    EXPECT_EQ(a.obstacles[k].weight_matrix, b.obstacles[k].weight_matrix);
+  }
+}
+
+// scenario_to_toml is the record of what a run ran (summaries, sweeps, logs): read back, it is the same
+// scenario to the bit, and writing that again gives the same text.
+void expect_round_trip(const Scenario& s) {
+  const std::string text = scenario_to_toml(s);
+  const Scenario back = parse_scenario(text, "written");
+  expect_same_scenario(s, back);
+  EXPECT_EQ(scenario_to_toml(back), text);
+}
+
+TEST(ScenarioToToml, ShippedScenariosReadBackEqual) {
+  for (const char* file : {"paper_simulation.toml", "experiment1.toml", "experiment2.toml"}) {
+    SCOPED_TRACE(file);
+    expect_round_trip(load_scenario_file(scenario_path(file)));
+  }
+}
+
+TEST(ScenarioToToml, EveryOptionAwayFromItsDefaultReadsBackEqual) {
+  // A profile with noise_scale, grid_points (the spacing is computed), an awkward spacing, limits, every enum
+  // away from its default, a rotated weight matrix and a description needing escapes.
+  const std::vector<std::string> set{
+      "description=\"two \\\"quoted\\\" words\\nand a line\"",
+      "domain.max_m=[3.3, 2.2]", "domain.grid_points=[34, 23]", "domain.c_star=0.7", "domain.d_max_m=2.5",
+      "domain.centroid_m=[1.1, 0.3]",
+      "simulation.dt_s=0.01", "simulation.t_max_s=12.5", "simulation.stop_at_full_coverage=false",
+      "simulation.map_sharing=global", "simulation.record_robot_maps=false", "simulation.record_pair_distances=false",
+      "controller.heading_error=literal", "controller.coverage_scaling=raw", "controller.nearest_uncovered=euclidean",
+      "controller.proximity_sum=moments", "controller.progress=paper", "controller.progress_reach_fraction=0.25",
+      "controller.progress_min_cosine=0.75", "controller.progress_clearance_m=0.125",
+      "safety.enabled=false", "safety.margin_m=0.003",
+      "uncertainty.profile=optitrack_lab", "uncertainty.noise_scale=0.3", "uncertainty.seed=9007199254740993",
+      "uncertainty.speed_limit_mps=0.21", "uncertainty.coverage_margin=0.02", "uncertainty.sensing_credit=measured",
+      "robots[0].position_m=[0.1, 0.2]", "robots[0].heading_rad=-3.0000000000000004",
+      "robots[0].objectives=[\"coverage\", \"avoidance\"]", "robots[0].indifference=[0.1, 0.2]",
+      "robots[0].copula=clayton", "robots[0].delta=2.5", "robots[0].ros_name=lab/tb3_7",
+      "robots[0].weight_matrix=[[2.0, 0.30000000000000004], [0.30000000000000004, 1.0]]",
+      "obstacles[0].position_m=[1.5, 1.5]", "obstacles[0].detection_radius_m=0.7",
+  };
+  const std::string base = R"(name = "every"
+[domain]
+min_m = [0.0, 0.0]
+max_m = [1.0, 1.0]
+[[robots]]
+position_m = [0.5, 0.5]
+heading_rad = 0.0
+avoidance_radius_m = 0.1
+detection_radius_m = 0.6
+communication_radius_m = 8.0
+indifference = [0.3, 0.65, 0.01, 0.01]
+[[robots]]
+position_m = [0.9, 0.9]
+heading_rad = 1.0
+avoidance_radius_m = 0.1
+detection_radius_m = 0.6
+communication_radius_m = 8.0
+indifference = [0.3, 0.65, 0.01, 0.01]
+[[obstacles]]
+position_m = [0.2, 0.8]
+avoidance_radius_m = 0.1
+detection_radius_m = 0.6
+)";
+  const Scenario s = parse_scenario(base, kSource, set);
+  // The overrides did take effect, so the round trip below covers them.
+  ASSERT_EQ(s.domain.grid.nx, 34);
+  ASSERT_EQ(s.uncertainty.seed, 9007199254740993u);
+  ASSERT_EQ(s.controller.proximity_sum, ProximitySum::kMoments);
+  ASSERT_GT(s.uncertainty.position_noise_m, 0.0);
+  ASSERT_EQ(s.robots[0].copula_family, "clayton");
+  expect_round_trip(s);
+}
+
+TEST(ScenarioLoader, WeightMatrixSymmetricUpToRoundingIsAcceptedAndMadeSymmetric) {
+  // R·D·Rᵀ in doubles: off-diagonal entries one ulp apart.
+  const double b = 0.30000000000000004;
+  const double c = 0.3;
+  ASSERT_NE(b, c);
+  const Scenario s = parse_scenario(kBase, kSource,
+                                    {"robots[0].weight_matrix=[[2.0, 0.30000000000000004], [0.3, 1.0]]"});
+  const Matrix2d& P = s.robots[0].weight_matrix;
+  EXPECT_EQ(P(0, 1), P(1, 0));
+  EXPECT_NEAR(P(0, 1), 0.3, 1e-15);
+  // Beyond a relative 1e-12 of the largest entry it is not symmetric.
+  expect_error(kBase, {"robots[0].weight_matrix", "symmetric"},
+               {"robots[0].weight_matrix=[[2.0, 0.3], [0.30000001, 1.0]]"});
+}
+
 TEST(ScenarioLoader, OverridesTakeEffect) {
   const Scenario s = load_scenario_file(scenario_path("paper_simulation.toml"),
                                         {"simulation.dt_s=0.05", "robots[1].heading_rad=1.5"});

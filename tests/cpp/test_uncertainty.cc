@@ -350,7 +350,7 @@ double least_distance_driving_at_obstacle(const Scenario& scenario, double age_s
   std::vector<Pose> history{Pose{scenario.robots[0].position_m, scenario.robots[0].heading_rad}};  // true, every h
   double least = (history.back().position_m - obstacle).norm();
   const auto steps = [&](double s) { return static_cast<size_t>(std::lround(s / h)); };
-  while (history.size() * h < 3.0) {
+  while (static_cast<double>(history.size()) * h < 3.0) {
     const size_t now = history.size() - 1;
     const Pose estimate = history[now >= steps(age_s) ? now - steps(age_s) : 0];
     ControlOutput out;

@@ -344,3 +344,59 @@ def test_sweep_files_follow_the_users_umask(run_cli, sweep_path, tmp_path):
     assert files
     for p in files:
         assert stat.S_IMODE(p.stat().st_mode) == 0o640, (p, oct(p.stat().st_mode))
+
+
+def _mtimes(out: Path) -> dict[Path, int]:
+    return {f: f.stat().st_mtime_ns for f in out.rglob("*") if f.is_file()}
+
+
+def test_resume_refuses_a_folder_of_another_sweep_or_of_a_changed_base(run_cli, sweep_path, tmp_path):
+    out = tmp_path / "out"
+    run_sweep(load_sweep(sweep_path), out, workers=2, progress=False)
+    before = _mtimes(out)
+    record = json.loads((out / "runs" / "trial-001" / "run-000.json").read_text())
+    assert 'name = "small"' in record["scenario"]
+    assert len(record["scenario_sha256"]) == 64
+
+    # Another sweep file (same name, other parameters): same overrides keys, other values.
+    other = sweep_path.with_name("other.toml")
+    other.write_text(SWEEP.replace("robot_defaults.delta = 1.0", "robot_defaults.delta = 3.0"))
+    with pytest.raises(SweepError, match=r"trial-001.*robots\[0\]\.delta = 1\.0, this sweep has 3\.0"):
+        run_sweep(load_sweep(other), out, resume=True, progress=False)
+
+    # The same sweep file after its base scenario changed: the overrides are the same, the runs are not.
+    base = sweep_path.with_name("small.toml")
+    base.write_text(base.read_text().replace("communication_radius_m = 3.0", "communication_radius_m = 2.5"))
+    with pytest.raises(SweepError, match=r"communication_radius_m = 3\.0, this sweep has 2\.5.*base scenario"):
+        run_sweep(load_sweep(sweep_path), out, resume=True, progress=False)
+    proc = run_cli("sweep", sweep_path, "--out", out, "--resume", "--no-progress")
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+    assert "communication_radius_m" in proc.stderr and "choose another --out" in proc.stderr
+    assert _mtimes(out) == before  # nothing was overwritten, the old table keeps its own runs
+
+
+def test_resume_refuses_runs_the_sweep_does_not_have_or_cannot_check(sweep_path, tmp_path):
+    out = tmp_path / "out"
+    sweep = load_sweep(sweep_path)
+    run_sweep(sweep, out, workers=2, progress=False)
+    with pytest.raises(SweepError, match="run-002.json is not a run of this sweep"):
+        run_sweep(load_sweep(sweep_path, runs_per_trial=2), out, resume=True, progress=False)
+    # A record that does not say what it ran (an older run format) cannot be kept as this sweep's.
+    path = out / "runs" / "trial-002" / "run-001.json"
+    record = json.loads(path.read_text())
+    del record["scenario"], record["scenario_sha256"]
+    record["format"] = 1
+    path.write_text(json.dumps(record))
+    with pytest.raises(SweepError, match="without the scenario it ran"):
+        run_sweep(sweep, out, resume=True, progress=False)
+
+
+def test_a_run_simulates_the_scenario_resolved_when_the_sweep_was_read(sweep_path, tmp_path):
+    out = tmp_path / "out"
+    sweep = load_sweep(sweep_path)
+    # Edited while the sweep runs: the runs still simulate what was resolved, and record it.
+    base = sweep_path.with_name("small.toml")
+    base.write_text(base.read_text().replace("dt_s = 0.1", "dt_s = 0.05"))
+    run_sweep(sweep, out, workers=2, progress=False)
+    for f in _run_files(out):
+        assert json.loads(f.read_text())["summary"]["options"]["dt_s"] == 0.1

@@ -14,6 +14,7 @@
 #include <optional>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 
 #include <Eigen/Eigenvalues>
 #include <toml++/toml.h>
@@ -93,6 +94,7 @@ const Bounds kNonNegative{0.0, std::numeric_limits<double>::infinity(), false, f
 const Bounds kLength{0.0, 1e7, true, false};       // m: radii and gains of distance
 const Bounds kRate{0.0, 1e4, true, false};         // m/s and rad/s: the inputs' gains
 constexpr double kMaxCoordinate = 1e7;             // m: |x|, |y| of the domain's corners
+constexpr double kSymmetryTolerance = 1e-12;       // |P12 − P21| relative to P's largest entry
 
 // The TOML parser recurses on dotted keys and nested arrays and tables: a header of 40,000 dotted parts
 // overflows the stack. No scenario comes near these limits.
@@ -255,7 +257,13 @@ class TableReader {
         P(r, c) = *x;
       }
     }
-    if (P(0, 1) != P(1, 0) || !(P(0, 0) > 0.0) || !(P.determinant() > 0.0)) ctx_.fail(path, node, expected);
+    // Symmetric up to rounding is symmetric: R·D·Rᵀ computed in doubles differs from its transpose by an ulp.
+    // The mean of the two off-diagonal entries is used, so P is exactly symmetric from here on.
+    if (std::abs(P(0, 1) - P(1, 0)) > kSymmetryTolerance * P.cwiseAbs().maxCoeff()) {
+      ctx_.fail(path, node, std::string(expected) + " (symmetric within a relative 1e-12)");
+    }
+    P(0, 1) = P(1, 0) = 0.5 * (P(0, 1) + P(1, 0));
+    if (!(P(0, 0) > 0.0) || !(P.determinant() > 0.0)) ctx_.fail(path, node, expected);
     return P;
   }
 
@@ -352,6 +360,31 @@ const std::vector<std::pair<std::string, Objective>>& objective_names() {
       {"coverage", Objective::kCoverage},
       {"global_coverage", Objective::kGlobalCoverage}};
   return names;
+}
+
+// The names of every enumerated option, shared by the reader and scenario_to_toml.
+template <typename E>
+using Names = std::vector<std::pair<std::string, E>>;
+const Names<MapSharing> kMapSharingNames{{"component", MapSharing::kComponent}, {"global", MapSharing::kGlobal},
+                                         {"all", MapSharing::kAll},             {"none", MapSharing::kNone}};
+const Names<HeadingError> kHeadingErrorNames{
+    {"wrap", HeadingError::kWrap}, {"half_turn", HeadingError::kHalfTurn}, {"literal", HeadingError::kLiteral}};
+const Names<CoverageScaling> kCoverageScalingNames{{"normalized", CoverageScaling::kNormalized},
+                                                   {"raw", CoverageScaling::kRaw}};
+const Names<NearestUncoveredMethod> kNearestUncoveredNames{{"diamond", NearestUncoveredMethod::kDiamond},
+                                                           {"euclidean", NearestUncoveredMethod::kEuclidean}};
+const Names<ProximitySum> kProximitySumNames{
+    {"auto", ProximitySum::kAuto}, {"direct", ProximitySum::kDirect}, {"moments", ProximitySum::kMoments}};
+const Names<Progress> kProgressNames{{"paper", Progress::kPaper}, {"reach", Progress::kReach}};
+const Names<SensingCredit> kSensingCreditNames{{"bounded", SensingCredit::kBounded},
+                                               {"measured", SensingCredit::kMeasured}};
+
+template <typename E>
+std::string name_of(const Names<E>& names, E value) {
+  for (const auto& [name, v] : names) {
+    if (v == value) return name;
+  }
+  throw std::logic_error("an enumerated option without a name");
 }
 
 DomainConfig read_domain(const Context& ctx, const toml::table& root) {
@@ -598,9 +631,7 @@ UncertaintyConfig read_uncertainty(const Context& ctx, const toml::table& root, 
   if (auto v = r.optional_number("speed_limit_mps", limit)) u.speed_limit_mps = *v;
   if (auto v = r.optional_number("turn_limit_radps", limit)) u.turn_limit_radps = *v;
   u.coverage_margin = r.number("coverage_margin", Bounds{0.0, 1.0, false, true}, u.coverage_margin);
-  u.sensing_credit = r.choice<SensingCredit>(
-      "sensing_credit", {{"bounded", SensingCredit::kBounded}, {"measured", SensingCredit::kMeasured}},
-      u.sensing_credit);
+  u.sensing_credit = r.choice<SensingCredit>("sensing_credit", kSensingCreditNames, u.sensing_credit);
   const double noise_scale = r.number("noise_scale", Bounds{0.0, 100.0, false, false}, 1.0);
   r.finish();
   return scale_noise(u, noise_scale);
@@ -637,35 +668,22 @@ Scenario read_scenario(const Context& ctx, const toml::table& root) {
                    render_number(s.simulation.dt_s) + " s; at most " + render_number(kMaxSimulationSteps) + " steps");
     }
     s.simulation.stop_at_full_coverage = r.boolean("stop_at_full_coverage", true);
-    s.simulation.map_sharing = r.choice<MapSharing>(
-        "map_sharing",
-        {{"component", MapSharing::kComponent}, {"global", MapSharing::kGlobal}, {"all", MapSharing::kAll},
-         {"none", MapSharing::kNone}},
-        MapSharing::kComponent);
+    s.simulation.map_sharing = r.choice<MapSharing>("map_sharing", kMapSharingNames, MapSharing::kComponent);
     s.simulation.record_robot_maps = r.boolean("record_robot_maps", true);
     s.simulation.record_pair_distances = r.boolean("record_pair_distances", true);
     r.finish();
   }
   {
     TableReader r(ctx, subtable(ctx, root, "controller"), "controller");
-    s.controller.heading_error = r.choice<HeadingError>(
-        "heading_error",
-        {{"wrap", HeadingError::kWrap}, {"half_turn", HeadingError::kHalfTurn}, {"literal", HeadingError::kLiteral}},
-        HeadingError::kWrap);
-    s.controller.coverage_scaling = r.choice<CoverageScaling>(
-        "coverage_scaling", {{"normalized", CoverageScaling::kNormalized}, {"raw", CoverageScaling::kRaw}},
-        CoverageScaling::kNormalized);
-    s.controller.nearest_uncovered = r.choice<NearestUncoveredMethod>(
-        "nearest_uncovered",
-        {{"diamond", NearestUncoveredMethod::kDiamond}, {"euclidean", NearestUncoveredMethod::kEuclidean}},
-        NearestUncoveredMethod::kDiamond);
-    s.controller.proximity_sum = r.choice<ProximitySum>(
-        "proximity_sum",
-        {{"auto", ProximitySum::kAuto}, {"direct", ProximitySum::kDirect}, {"moments", ProximitySum::kMoments}},
-        ProximitySum::kAuto);
+    s.controller.heading_error = r.choice<HeadingError>("heading_error", kHeadingErrorNames, HeadingError::kWrap);
+    s.controller.coverage_scaling = r.choice<CoverageScaling>("coverage_scaling", kCoverageScalingNames,
+                                                            CoverageScaling::kNormalized);
+    s.controller.nearest_uncovered = r.choice<NearestUncoveredMethod>("nearest_uncovered", kNearestUncoveredNames,
+                                                                    NearestUncoveredMethod::kDiamond);
+    s.controller.proximity_sum = r.choice<ProximitySum>("proximity_sum", kProximitySumNames, ProximitySum::kAuto);
     // The control law (docs/progress.md): the progress extension unless a scenario asks for the paper's.
     s.controller.progress =
-        r.choice<Progress>("progress", {{"paper", Progress::kPaper}, {"reach", Progress::kReach}}, Progress::kReach);
+        r.choice<Progress>("progress", kProgressNames, Progress::kReach);
     s.controller.progress_reach_fraction =
         r.number("progress_reach_fraction", Bounds{0.0, 1.0, false, true}, 0.5);
     s.controller.progress_min_cosine = r.number("progress_min_cosine", Bounds{0.0, 1.0, true, false}, 0.5);
@@ -827,7 +845,102 @@ Scenario parse_with_overrides(toml::table root, Context& ctx, const std::vector<
   return read_scenario(ctx, root);
 }
 
+toml::array toml_vector(const Vector2d& v) { return toml::array{v.x(), v.y()}; }
+
+toml::array toml_matrix(const Matrix2d& m) {
+  return toml::array{toml::array{m(0, 0), m(0, 1)}, toml::array{m(1, 0), m(1, 1)}};
+}
+
+template <typename T>
+toml::array toml_list(const std::vector<T>& values) {
+  toml::array out;
+  for (const T& v : values) out.push_back(v);
+  return out;
+}
+
 }  // namespace
+
+std::string scenario_to_toml(const Scenario& s) {
+  toml::table root;
+  root.insert("name", s.name);
+  root.insert("description", s.description);
+  const GridGeometry& g = s.domain.grid;
+  root.insert("domain", toml::table{{"min_m", toml_vector(s.domain.min_m)},
+                                    {"max_m", toml_vector(s.domain.max_m)},
+                                    {"spacing_m", g.spacing},  // the exact spacing: grid_points would recompute it
+                                    {"c_star", s.domain.c_star},
+                                    {"d_max_m", s.domain.d_max_m},
+                                    {"centroid_m", toml_vector(s.domain.centroid_m)}});
+  root.insert("simulation", toml::table{{"dt_s", s.simulation.dt_s},
+                                        {"t_max_s", s.simulation.t_max_s},
+                                        {"stop_at_full_coverage", s.simulation.stop_at_full_coverage},
+                                        {"map_sharing", name_of(kMapSharingNames, s.simulation.map_sharing)},
+                                        {"record_robot_maps", s.simulation.record_robot_maps},
+                                        {"record_pair_distances", s.simulation.record_pair_distances}});
+  const ControllerOptions& c = s.controller;
+  root.insert("controller", toml::table{{"heading_error", name_of(kHeadingErrorNames, c.heading_error)},
+                                        {"coverage_scaling", name_of(kCoverageScalingNames, c.coverage_scaling)},
+                                        {"nearest_uncovered", name_of(kNearestUncoveredNames, c.nearest_uncovered)},
+                                        {"proximity_sum", name_of(kProximitySumNames, c.proximity_sum)},
+                                        {"progress", name_of(kProgressNames, c.progress)},
+                                        {"progress_reach_fraction", c.progress_reach_fraction},
+                                        {"progress_min_cosine", c.progress_min_cosine},
+                                        {"progress_clearance_m", c.progress_clearance_m}});
+  root.insert("safety", toml::table{{"enabled", s.safety.enabled}, {"margin_m", s.safety.margin_m}});
+  const UncertaintyConfig& u = s.uncertainty;
+  toml::table uncertainty{{"seed", static_cast<std::int64_t>(u.seed)},
+                          {"mocap_rate_hz", u.mocap_rate_hz},
+                          {"position_noise_m", u.position_noise_m},
+                          {"heading_noise_rad", u.heading_noise_rad},
+                          {"dropout_probability", u.dropout_probability},
+                          {"estimate_timeout_s", u.estimate_timeout_s},
+                          {"latency_frames", u.latency_frames},
+                          {"speed_scale_noise", u.speed_scale_noise},
+                          {"speed_noise_mps", u.speed_noise_mps},
+                          {"turn_scale_noise", u.turn_scale_noise},
+                          {"turn_noise_radps", u.turn_noise_radps},
+                          {"coverage_margin", u.coverage_margin},
+                          {"sensing_credit", name_of(kSensingCreditNames, u.sensing_credit)}};
+  // No limit is written as no key: the loader's default is +inf, which its bounds do not take as a value.
+  if (std::isfinite(u.speed_limit_mps)) uncertainty.insert("speed_limit_mps", u.speed_limit_mps);
+  if (std::isfinite(u.turn_limit_radps)) uncertainty.insert("turn_limit_radps", u.turn_limit_radps);
+  root.insert("uncertainty", std::move(uncertainty));
+  toml::array robots;
+  for (const RobotConfig& r : s.robots) {
+    toml::array objectives;
+    for (const Objective o : r.objectives) objectives.push_back(name_of(objective_names(), o));
+    robots.push_back(toml::table{{"name", r.name},
+                                 {"ros_name", r.ros_name},
+                                 {"position_m", toml_vector(r.position_m)},
+                                 {"heading_rad", r.heading_rad},
+                                 {"objectives", std::move(objectives)},
+                                 {"indifference", toml_list(r.indifference)},
+                                 {"copula", r.copula_family},
+                                 {"delta", r.copula_parameter},
+                                 {"speed_gain_mps", r.speed_gain_mps},
+                                 {"turn_gain_radps", r.turn_gain_radps},
+                                 {"sensing_radius_m", r.sensing_radius_m},
+                                 {"sensing_peak", r.sensing_peak},
+                                 {"avoidance_radius_m", r.avoidance_radius_m},
+                                 {"detection_radius_m", r.detection_radius_m},
+                                 {"communication_radius_m", r.communication_radius_m},
+                                 {"weight_matrix", toml_matrix(r.weight_matrix)}});
+  }
+  root.insert("robots", std::move(robots));
+  if (!s.obstacles.empty()) {
+    toml::array obstacles;
+    for (const ObstacleConfig& o : s.obstacles) {
+      obstacles.push_back(toml::table{{"position_m", toml_vector(o.position_m)},
+                                      {"avoidance_radius_m", o.avoidance_radius_m},
+                                      {"detection_radius_m", o.detection_radius_m},
+                                      {"weight_matrix", toml_matrix(o.weight_matrix)}});
+    }
+    root.insert("obstacles", std::move(obstacles));
+  }
+  std::ostringstream os;
+  os << toml::toml_formatter(root, toml::format_flags::none) << "\n";
+  return os.str();
+}
 
 double coverage_memory_bytes(int robots, long long cells) {
   const double n = robots;

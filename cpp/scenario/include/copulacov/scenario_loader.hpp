@@ -20,6 +20,11 @@ Scenario load_scenario_file(const std::string& path, const std::vector<std::stri
 Scenario parse_scenario(const std::string& toml_text, const std::string& source_name,
                         const std::vector<std::string>& overrides = {});
 
+/// The scenario as TOML text with every key written out (no defaults, profiles or noise_scale left to
+/// resolve), which parse_scenario reads back into an equal scenario: the record of exactly what a run ran.
+/// `source` is not part of it.
+std::string scenario_to_toml(const Scenario& scenario);
+
 /// Bytes the in-process simulation needs for its coverage maps at worst: one view per robot plus the union
 /// (TeamMaps). Each robot node holds N layers of its own.
 double coverage_memory_bytes(int robots, long long cells);
