@@ -136,6 +136,7 @@ py::tuple record_tuple(SimulationRecord& rec) {
 }  // namespace
 
 void bind_simulation(py::module_& m) {
+  m.attr("MAX_SIMULATION_STEPS") = kMaxSimulationSteps;
   m.def(
       "simulate_record",
       [](const Scenario& scenario, double t_max_s) {

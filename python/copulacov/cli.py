@@ -87,14 +87,44 @@ def _format_summary(summary: dict) -> str:
     return "\n".join(lines)
 
 
-# As the core's kMaxSimulationSteps (simulator.hpp) and the scenario loader's bound on simulation.t_max_s.
-MAX_STEPS = 1e9
-
-
 def _check_t_max(t_max: float | None, scenario) -> None:
-    if t_max is not None and t_max / scenario.dt_s > MAX_STEPS:
+    # The core's kMaxSimulationSteps (simulator.hpp), the scenario loader's bound on simulation.t_max_s too.
+    from copulacov._core import MAX_SIMULATION_STEPS
+
+    if t_max is not None and t_max / scenario.dt_s > MAX_SIMULATION_STEPS:
         raise UserError(f"--t-max {t_max:g}: {t_max / scenario.dt_s:.3g} steps of dt = {scenario.dt_s:g} s; "
-                        f"at most {MAX_STEPS:.0e} steps")
+                        f"at most {MAX_SIMULATION_STEPS:.0e} steps")
+
+
+def _shorten(text: str, limit: int = 80) -> str:
+    return text if len(text) <= limit else text[: limit - 30] + "..." + text[-27:]
+
+
+def _check_out(out: Path, option: str = "--out") -> None:
+    """Refuses, before anything runs, an output folder that cannot be made or written: a file in its place, a
+    name too long for the file system, or an existing ancestor that is not a writable directory."""
+    import os
+
+    shown = _shorten(str(out))
+    # The nearest existing ancestor, walking down from the root (stat of a too-long name raises, not False).
+    ancestor = Path(out.absolute().anchor)
+    for part in out.absolute().parts[1:]:
+        try:
+            name_max = os.pathconf(ancestor, "PC_NAME_MAX") if ancestor.is_dir() else 255
+        except (OSError, ValueError):
+            name_max = 255
+        if len(os.fsencode(part)) > name_max:
+            raise UserError(f"{option} {shown}: a name of {len(os.fsencode(part))} bytes; this file system takes "
+                            f"at most {name_max}")
+        if not (ancestor / part).exists():
+            break
+        ancestor = ancestor / part
+    if out.exists() and not out.is_dir():
+        raise UserError(f"{option} {shown}: exists and is not a directory")
+    if not ancestor.is_dir():
+        raise UserError(f"{option} {shown}: {_shorten(str(ancestor))} is not a directory")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise UserError(f"{option} {shown}: cannot write in {_shorten(str(ancestor))} (permission denied)")
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -103,8 +133,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario, args.set or [])
     out = Path(args.out) if args.out else Path("results") / (scenario.name or Path(args.scenario).stem)
-    if out.exists() and not out.is_dir():
-        raise UserError(f"--out {out}: exists and is not a directory")
+    _check_out(out)
     _check_t_max(args.t_max, scenario)
     result = simulate(scenario, t_max=args.t_max)
     result.summary["overrides"] = list(args.set or [])
@@ -173,8 +202,16 @@ def cmd_launch(args: argparse.Namespace) -> int:
             except KeyboardInterrupt:
                 pass_on(signal.SIGINT, None)  # it may have been sent to us alone; wait for the launcher to stop
     out = Path(args.out) if args.out else Path("results") / ((scenario.name or Path(args.scenario).stem) + "-" + args.mode)
-    if out.exists() and not out.is_dir():
-        raise UserError(f"--out {out}: exists and is not a directory")
+    _check_out(out)
+    import os
+
+    from copulacov.launch import DEFAULT_LCM_URL
+    from copulacov.nodes import check_lcm_url
+
+    try:
+        check_lcm_url(args.lcm_url or os.environ.get("LCM_DEFAULT_URL") or DEFAULT_LCM_URL)
+    except ValueError as e:
+        raise UserError(str(e)) from None
     sim_args: list[str] = []
     for flag, value in (
         ("--noise-m", args.mocap_noise_m), ("--noise-rad", args.mocap_noise_rad), ("--dropout", args.mocap_dropout),
@@ -226,6 +263,12 @@ def cmd_view(args: argparse.Namespace) -> int:
     import os
 
     url = args.lcm_url or os.environ.get("LCM_DEFAULT_URL") or DEFAULT_LCM_URL
+    from copulacov.nodes import check_lcm_url
+
+    try:
+        check_lcm_url(url)
+    except ValueError as e:
+        raise UserError(str(e)) from None
     view = live(scenario, url, frames_dir=args.frames, every_s=args.every, duration_s=args.duration)
     print(f"view ended at t = {view.t_s:.1f} s, {100 * view.covered_fraction():.1f} % covered")
     return 0
@@ -238,9 +281,20 @@ def cmd_replay(args: argparse.Namespace) -> int:
     log = Path(args.log)
     if not log.is_file():
         raise UserError(f"{log}: no such log file")
+    if args.set and not args.scenario:
+        raise UserError("--set applies to --scenario (for a log without its own); a log's own scenario is "
+                        "replayed as it ran")
+    out = Path(args.out) if args.out else log.with_suffix("").parent / (log.stem + "-replay")
+    _check_out(out)
+    if args.video:
+        from copulacov.viewer import check_video_path
+
+        try:
+            check_video_path(args.video)
+        except ValueError as e:
+            raise UserError(str(e)) from None
     scenario = load_scenario(args.scenario, args.set or []) if args.scenario else None
     result = replay(log, scenario=scenario)
-    out = Path(args.out) if args.out else log.with_suffix("").parent / (log.stem + "-replay")
     try:
         written = result.save(out, plots=not args.no_plots)
     except OSError as e:
@@ -280,6 +334,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         if args.executor == "local" and args.scheduler:
             raise SweepError("--scheduler applies to --executor dask only")
         out = Path(args.out) if args.out else Path("results") / sweep.name
+        _check_out(out)
         outcome = run_sweep(
             sweep, out, workers=args.workers or os.cpu_count() or 1, resume=args.resume,
             executor=args.executor, scheduler=args.scheduler, progress=not args.no_progress,
@@ -416,6 +471,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt as e:
         print(f"copulacov: {e or 'interrupted'}", file=sys.stderr)
         return 130
+    except OSError as e:
+        # A path the checks above did not foresee (a full disk, a folder removed meanwhile): still one line.
+        where = _shorten(str(e.filename)) + ": " if e.filename else ""
+        print(f"copulacov: error: {where}{e.strerror or e}", file=sys.stderr)
+        return EXIT_USAGE
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@ and an LCM logger, then the same outputs as ``copulacov run`` rebuilt from the l
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import shutil
@@ -15,10 +16,10 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from copulacov.nodes import die_with_parent, node_executable
+from copulacov.nodes import check_lcm_url, die_with_parent, node_executable
 from copulacov.replay import SCENARIO_CHANNEL, replay
 from copulacov.scenario import load_scenario
-from copulacov.simulation import Result
+from copulacov.simulation import FIGURE_FILES, Result
 
 __all__ = ["DEFAULT_LCM_URL", "LaunchError", "launch"]
 
@@ -66,6 +67,44 @@ class _Process:
     def close(self) -> None:
         if hasattr(self, "_stderr"):
             self._stderr.close()
+
+
+STAGING_PREFIX = ".partial-"
+LOCK_NAME = ".lock"
+# A staging folder without a lock file is younger than this only while its launcher is creating the lock.
+UNLOCKED_GRACE_S = 60.0
+
+
+def _hold_lock(folder: Path) -> int:
+    fd = os.open(folder / LOCK_NAME, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o600)
+    fcntl.flock(fd, fcntl.LOCK_EX)
+    return fd
+
+
+def _remove_abandoned_staging(out: Path) -> None:
+    """Removes the staging folders (``.partial-*``) of launches into ``out`` that died before cleaning up
+    (SIGKILL, a power cut): those whose lock no live launcher holds."""
+    for folder in out.glob(STAGING_PREFIX + "*"):
+        if not folder.is_dir():
+            continue
+        try:
+            fd = os.open(folder / LOCK_NAME, os.O_RDWR | os.O_CLOEXEC)
+        except FileNotFoundError:
+            try:
+                if time.time() - folder.stat().st_mtime > UNLOCKED_GRACE_S:
+                    shutil.rmtree(folder, ignore_errors=True)
+            except OSError:
+                pass
+            continue
+        except OSError:
+            continue
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            continue  # a launch in progress
+        finally:
+            os.close(fd)
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 def _interrupt(signum, frame) -> None:
@@ -135,15 +174,22 @@ def launch(
     overrides = list(overrides or [])
     scenario = load_scenario(scenario_path, overrides)  # reject a bad scenario before anything runs
     text = Path(scenario_path).read_text()
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=".partial-", dir=out))
     env = dict(os.environ)
     # Map synchronisation sends bursts of large datagrams: give every socket a large receive buffer so that
     # poses, commands and statuses are not dropped beside them (the kernel caps it at net.core.rmem_max).
     lcm_url = lcm_url or env.get("LCM_DEFAULT_URL") or DEFAULT_LCM_URL
     env["LCM_DEFAULT_URL"] = lcm_url
     map_lcm_url = map_lcm_url or DEFAULT_MAP_LCM_URL
+    check_lcm_url(lcm_url, "--lcm-url")  # before anything is created or started
+    check_lcm_url(map_lcm_url, "--map-lcm-url")
+    robot_exe, sim_exe = node_executable("copulacov-robot"), node_executable("copulacov-mocap-sim")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    _remove_abandoned_staging(out)
+    staging = Path(tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=out))
+    # Held until this process ends (however it ends): a later launch into `out` removes only folders whose
+    # lock nobody holds.
+    staging_lock = _hold_lock(staging)
     common = ["--scenario", str(scenario_path), "--mode", mode]
     for o in overrides:
         common += ["--set", o]
@@ -153,13 +199,13 @@ def launch(
     robots = [
         _Process(
             f"robot {i} (copulacov-robot --robot {i})",
-            [node_executable("copulacov-robot"), *common, "--robot", str(i), "--map-lcm-url", map_lcm_url,
+            [robot_exe, *common, "--robot", str(i), "--map-lcm-url", map_lcm_url,
              *(robot_args or [])],
             staging / f"robot{i}.stderr",
         )
         for i in range(len(scenario.robots))
     ]
-    sim_argv = [node_executable("copulacov-mocap-sim"), *common, *(sim_args or [])]
+    sim_argv = [sim_exe, *common, *(sim_args or [])]
     if t_max is not None:
         sim_argv += ["--t-max", repr(float(t_max))]
     sim = _Process("motion-capture simulator (copulacov-mocap-sim)", sim_argv, staging / "mocap-sim.stderr")
@@ -241,6 +287,7 @@ def launch(
         (staging / "INTERRUPTED").write_text(
             f"interrupted by {why} after {time.perf_counter() - start:.1f} s; run.lcmlog holds the run so far\n")
         os.replace(staging, kept)  # the log so far, and each process's messages
+        os.close(staging_lock)
         raise KeyboardInterrupt(f"interrupted; the log so far is in {kept}") from None
     finally:
         for r in robots:
@@ -257,15 +304,20 @@ def launch(
         kept = out / "failed-run"
         shutil.rmtree(kept, ignore_errors=True)
         os.replace(staging, kept)
+        os.close(staging_lock)
         raise LaunchError(f"{failure} (logs in {kept})")
     try:
         result = replay(log_path, scenario=scenario, wall_s=wall, mode=mode)
         result.summary["mode"] = mode
         result.summary["overrides"] = overrides
-        result.save(staging / "results", plots=plots)
+        written = result.save(staging / "results", plots=plots)
         for f in sorted((staging / "results").iterdir()):
             os.replace(f, out / f.name)
+        for name in FIGURE_FILES:  # an earlier run's figures this run did not draw (--no-plots)
+            if not any(w.name == name for w in written):
+                (out / name).unlink(missing_ok=True)
         os.replace(log_path, out / "run.lcmlog")
         return result
     finally:
         shutil.rmtree(staging, ignore_errors=True)
+        os.close(staging_lock)

@@ -7,7 +7,7 @@ import shutil
 import sys
 from pathlib import Path
 
-__all__ = ["node_executable", "isolated_command", "in_isolated_namespace"]
+__all__ = ["check_lcm_url", "node_executable", "isolated_command", "in_isolated_namespace"]
 
 ISOLATED_ENV = "COPULACOV_ISOLATED"
 
@@ -59,3 +59,35 @@ def die_with_parent(sig: int = 15) -> None:
     libc = ctypes.CDLL(None, use_errno=True)
     PR_SET_PDEATHSIG = 1
     libc.prctl(PR_SET_PDEATHSIG, sig, 0, 0, 0)
+
+
+LCM_PROVIDERS = ("udpm", "mpudpm", "tcpq", "memq", "file")
+
+
+def check_lcm_url(url: str, option: str = "--lcm-url") -> None:
+    """Raises ValueError (one line naming the option and the URL) unless LCM can open ``url`` here."""
+    import lcm
+
+    scheme, sep, _ = url.partition("://")
+    if not sep or scheme not in LCM_PROVIDERS:
+        raise ValueError(f"{option} {url}: not an LCM provider URL (one of {', '.join(p + '://' for p in LCM_PROVIDERS)},"
+                         " e.g. udpm://239.255.76.67:7667?ttl=0)")
+    import tempfile
+
+    # LCM's C library says why on file descriptor 2: keep its words for the one line.
+    with tempfile.TemporaryFile() as said:
+        sys.stderr.flush()
+        saved = os.dup(2)
+        os.dup2(said.fileno(), 2)
+        try:
+            lcm.LCM(url)
+            failed = False
+        except RuntimeError:
+            failed = True
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        said.seek(0)
+        words = " ".join(said.read().decode(errors="replace").split())
+    if failed:
+        raise ValueError(f"{option} {url}: LCM cannot open it ({words or 'no reason given'})")

@@ -15,10 +15,10 @@ from typing import Any
 import numpy as np
 
 from copulacov._core import ScenarioError, evaluate_record
-from copulacov.scenario import load_scenario
+from copulacov.scenario import scenario_difference
 from copulacov.simulation import Result, copula_summary, scenario_arrays, uncertainty_summary
 
-__all__ = ["SCENARIO_CHANNEL", "TRUTH_CHANNEL", "replay"]
+__all__ = ["SCENARIO_CHANNEL", "TRUTH_CHANNEL", "replay", "scenario_from_log"]
 
 # The launcher publishes the scenario (text, source and overrides, JSON) so that a log is self-contained.
 SCENARIO_CHANNEL = "COPULACOV_SCENARIO"
@@ -125,25 +125,42 @@ def _check_status(st, channel: str, n: int) -> str | None:
     return None
 
 
-def _scenario_from_log(path: Path):
-    import tempfile
+def scenario_from_log(path: str | os.PathLike):
+    """The scenario a log ran (the launcher publishes it on COPULACOV_SCENARIO: text, source, overrides) and
+    that message's fields, or (None, {}) for a log without one."""
+    from copulacov._core import parse_scenario
 
+    path = Path(path)
     for event in _read_events(path):
         if event.channel == SCENARIO_CHANNEL:
             try:
                 info = json.loads(event.data.decode())
-                info["text"]
-            except (ValueError, KeyError, TypeError):
+                text, overrides = info["text"], [str(o) for o in info.get("overrides", [])]
+                if not isinstance(text, str):
+                    raise TypeError
+            except (ValueError, KeyError, TypeError, AttributeError):
                 continue  # a damaged copy: look for another
-            with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as f:
-                f.write(info["text"])
-                name = f.name
-            try:
-                scenario = load_scenario(name, info.get("overrides", []))
-            finally:
-                os.unlink(name)
-            return scenario, info
-    raise ScenarioError(f"{path}: the log holds no {SCENARIO_CHANNEL} message; pass the scenario with --scenario")
+            source = f"{path} (its scenario, from {info.get('source', '?')})"
+            return parse_scenario(text, source, overrides), info
+    return None, {}
+
+
+def _matching_scenario(path: Path, given):
+    """The scenario to replay ``path`` with: the log's own, or ``given``, which must be the same scenario."""
+    embedded, info = scenario_from_log(path)
+    if given is None:
+        if embedded is None:
+            raise ScenarioError(
+                f"{path}: the log holds no {SCENARIO_CHANNEL} message; pass the scenario with --scenario")
+        return embedded, info
+    if embedded is not None:
+        difference = scenario_difference(embedded, given, ignore=("name", "description"))
+        if difference is not None:
+            key, logged, other = difference
+            raise ScenarioError(
+                f"{given.source}: is not the scenario {path} ran: {key} = {other!r}, the log's is {logged!r}"
+                " (replay without --scenario uses the log's own)")
+    return given, info
 
 
 def replay(
@@ -158,12 +175,11 @@ def replay(
     from copulacov_msgs import mocap_poses_t, robot_status_t
 
     path = Path(log_path)
-    info: dict[str, Any] = {}
-    if scenario is None:
-        scenario, info = _scenario_from_log(path)
+    scenario, info = _matching_scenario(path, scenario)
     n = len(scenario.robots)
     reading = LogReading()
     rejected: Counter[str] = Counter()  # messages of the log that failed validation, by type
+    first_reason: dict[str, str] = {}  # why the first of each type was refused
     frames: list[tuple[int, int, np.ndarray]] = []  # (utime, step, poses (N, 3))
     truth: list[tuple[int, int, np.ndarray]] = []  # the simulator's true poses, under uncertainty
     world_covered: list[float] = []  # the simulator's true covered share, per frame
@@ -180,8 +196,10 @@ def replay(
             except Exception:
                 rejected["mocap_poses_t"] += 1
                 continue
-            if _check_frame(m, n) is not None:
+            why = _check_frame(m, n)
+            if why is not None:
                 rejected["mocap_poses_t"] += 1
+                first_reason.setdefault("mocap_poses_t", why)
                 continue
             poses = np.full((n, 3), np.nan)
             for k, rid in enumerate(m.robot_id):
@@ -198,11 +216,17 @@ def replay(
             except Exception:
                 rejected["robot_status_t"] += 1
                 continue
-            if _check_status(st, event.channel, n) is not None:
+            why = _check_status(st, event.channel, n)
+            if why is not None:
                 rejected["robot_status_t"] += 1
+                first_reason.setdefault("robot_status_t", why)
                 continue
             statuses[st.robot_id].append((st.utime, st.step, st))
     if not frames:
+        if rejected["mocap_poses_t"]:
+            raise ScenarioError(
+                f"{path}: none of its {rejected['mocap_poses_t']} motion-capture frames fits the scenario of "
+                f"{n} robots (the first: {first_reason.get('mocap_poses_t', 'undecodable')})")
         raise ScenarioError(f"{path}: the log holds no motion-capture frames")
     if mode is None:
         mode = info.get("mode", "realtime")
@@ -304,7 +328,7 @@ def replay(
         metrics["coverage_time_s"] = (min(reached) - frames[0][0]) / 1e6 if reached else None
     cov = metrics["coverage_time_s"]
     arrays["coverage_time_s"] = np.asarray(np.nan if cov is None else cov)
-    log_summary = _log_summary(path, reading, rejected, statuses, frames, world_covered, s_count, dt)
+    log_summary = _log_summary(path, reading, rejected, first_reason, statuses, frames, world_covered, s_count, dt)
     # Map traffic as each robot counted it (its last status), per second of the run's own time.
     last_status = [statuses[i][-1][2] for i in range(n)]
     map_bytes = [int(st.map_bytes_sent) for st in last_status]
@@ -334,7 +358,8 @@ def replay(
 CLAIM_TOLERANCE = 0.01
 
 
-def _log_summary(path, reading, rejected, statuses, frames, world_covered, samples, dt) -> dict[str, Any]:
+def _log_summary(path, reading, rejected, first_reason, statuses, frames, world_covered, samples,
+                 dt) -> dict[str, Any]:
     """What of the log the replay used, and what it refused (summary["log"]); says so on stderr when the log
     was damaged or held messages that failed validation."""
     # Claims of coverage checked against the truth of the frame the status was computed from.
@@ -357,6 +382,7 @@ def _log_summary(path, reading, rejected, statuses, frames, world_covered, sampl
         "skipped_bytes": reading.skipped_bytes,
         "skipped_stretches": reading.skipped_stretches,
         "rejected": dict(sorted(rejected.items())),
+        "first_rejected": dict(sorted(first_reason.items())),  # why the first of each type was refused
         "implausible_coverage_claims": implausible,
         "span_s": log_span,
         "used_s": used_span,
@@ -366,7 +392,8 @@ def _log_summary(path, reading, rejected, statuses, frames, world_covered, sampl
     if reading.skipped_bytes:
         problems.append(f"skipped {reading.skipped_bytes} damaged bytes in {reading.skipped_stretches} stretch(es)")
     if rejected:
-        problems.append("refused " + ", ".join(f"{v} {k}" for k, v in sorted(rejected.items())))
+        problems.append("refused " + ", ".join(
+            f"{v} {k}" + (f" (first: {first_reason[k]})" if k in first_reason else "") for k, v in sorted(rejected.items())))
     if implausible:
         problems.append(f"{implausible} robot status(es) claimed more coverage than the truth")
     if problems:

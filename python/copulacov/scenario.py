@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 from copulacov._core import Scenario, ScenarioError, load_scenario_file
 
-__all__ = ["Scenario", "ScenarioError", "load_scenario", "format_override"]
+__all__ = ["Scenario", "ScenarioError", "load_scenario", "format_override", "scenario_difference"]
 
 
 def _toml_value(value: object) -> str:
@@ -43,6 +44,46 @@ def load_scenario(
     else:
         items = [str(o) for o in overrides]
     return load_scenario_file(os.fspath(path), items)
+
+
+def _first_difference(old: Any, new: Any, path: str) -> tuple[str, Any, Any] | None:
+    if isinstance(old, dict) and isinstance(new, dict):
+        for key in sorted(set(old) | set(new)):
+            sub = f"{path}.{key}" if path else key
+            if key not in old or key not in new:
+                return sub, old.get(key, "(absent)"), new.get(key, "(absent)")
+            found = _first_difference(old[key], new[key], sub)
+            if found:
+                return found
+        return None
+    if isinstance(old, list) and isinstance(new, list) and len(old) == len(new) and old and isinstance(old[0], dict):
+        for i, (a, b) in enumerate(zip(old, new)):
+            found = _first_difference(a, b, f"{path}[{i}]")
+            if found:
+                return found
+        return None
+    if isinstance(old, list) and isinstance(new, list) and len(old) != len(new) and (old or new):
+        if isinstance((old or new)[0], dict):
+            return f"{path} (entries)", len(old), len(new)
+    return None if old == new else (path, old, new)
+
+
+def scenario_difference(
+    old: Scenario | str, new: Scenario | str, ignore: Sequence[str] = ()
+) -> tuple[str, Any, Any] | None:
+    """The first key (``robots[0].heading_rad``) at which two resolved scenarios differ, with the two values,
+    or None if they are the same scenario. Either side is a :class:`Scenario` or its :meth:`Scenario.to_toml`
+    text; top-level keys in ``ignore`` (e.g. ``"name"``) are not compared."""
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python < 3.11
+        import tomli as tomllib  # type: ignore[no-redef]
+
+    a, b = (tomllib.loads(x if isinstance(x, str) else x.to_toml()) for x in (old, new))
+    for key in ignore:
+        a.pop(key, None)
+        b.pop(key, None)
+    return _first_difference(a, b, "")
 
 
 # Keep the exception's home visible in tracebacks and docs.

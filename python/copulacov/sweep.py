@@ -514,36 +514,17 @@ def _read_valid(out: Path, spec: RunSpec) -> dict[str, Any] | None:
     return record
 
 
-def _first_difference(old: Any, new: Any, path: str = "") -> tuple[str, Any, Any] | None:
-    """The first dotted key (``robots[0].heading_rad``) at which two parsed scenarios differ."""
-    if isinstance(old, dict) and isinstance(new, dict):
-        for key in sorted(set(old) | set(new)):
-            sub = f"{path}.{key}" if path else key
-            if key not in old or key not in new:
-                return sub, old.get(key, "(absent)"), new.get(key, "(absent)")
-            found = _first_difference(old[key], new[key], sub)
-            if found:
-                return found
-        return None
-    if isinstance(old, list) and isinstance(new, list) and len(old) == len(new) and old and isinstance(old[0], dict):
-        for i, (a, b) in enumerate(zip(old, new)):
-            found = _first_difference(a, b, f"{path}[{i}]")
-            if found:
-                return found
-        return None
-    return None if old == new else (path, old, new)
-
-
 def _describe_mismatch(record: dict[str, Any], spec: RunSpec, sweep: Sweep) -> str:
     """Why a finished run file is not this sweep's run (for the one-line refusal of --resume)."""
     if record.get("format") != RUN_FORMAT or not isinstance(record.get("scenario"), str):
         return f"was written in run format {record.get('format')!r} without the scenario it ran, so it cannot be checked"
     if record.get("sweep") != sweep.name:
         return f"belongs to sweep {record.get('sweep')!r}, not {sweep.name!r}"
-    tomllib = _tomllib("--resume")
+    from copulacov.scenario import scenario_difference
+
     try:
-        difference = _first_difference(tomllib.loads(record["scenario"]), tomllib.loads(spec.scenario_toml))
-    except tomllib.TOMLDecodeError:
+        difference = scenario_difference(record["scenario"], spec.scenario_toml)
+    except ValueError:  # the recorded text is not TOML (tomllib.TOMLDecodeError is a ValueError)
         difference = None
     if difference is None:
         return "ran another scenario (its fingerprint differs)"

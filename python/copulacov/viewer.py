@@ -147,6 +147,19 @@ def _statuses_from_log(log_path: Path) -> Iterable:
                 continue
 
 
+def check_video_path(video_path: str | os.PathLike) -> None:
+    """Raises ValueError (one line) unless ``video_path`` names a video this machine can write: a ``.gif``, or a
+    ``.mp4`` with ffmpeg installed. Called before anything else is written."""
+    video_path = Path(video_path)
+    suffix = video_path.suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        raise ValueError(f"--video {video_path}: use a .gif or .mp4 file name")
+    if suffix == ".mp4" and not shutil.which("ffmpeg"):
+        raise ValueError("--video *.mp4 needs ffmpeg (apt-get install ffmpeg); use a .gif instead")
+    if video_path.is_dir():
+        raise ValueError(f"--video {video_path}: is a directory")
+
+
 def export_video(log_path: str | os.PathLike, scenario, video_path: str | os.PathLike, every_s: float = 2.0,
                  fps: int = 10) -> Path:
     """Renders a run's log as a GIF (``.gif``, Pillow) or MP4 (``.mp4``, needs ffmpeg), one frame every
@@ -155,16 +168,10 @@ def export_video(log_path: str | os.PathLike, scenario, video_path: str | os.Pat
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     video_path = Path(video_path)
+    check_video_path(video_path)
     suffix = video_path.suffix.lower()
     video_path.parent.mkdir(parents=True, exist_ok=True)
-    if suffix == ".mp4":
-        if not shutil.which("ffmpeg"):
-            raise FileNotFoundError("--video *.mp4 needs ffmpeg (apt-get install ffmpeg); use a .gif instead")
-        writer = FFMpegWriter(fps=fps)
-    elif suffix == ".gif":
-        writer = PillowWriter(fps=fps)
-    else:
-        raise ValueError(f"--video {video_path}: use a .gif or .mp4 file name")
+    writer = FFMpegWriter(fps=fps) if suffix == ".mp4" else PillowWriter(fps=fps)
     view = CoverageView(scenario)
     FigureCanvasAgg(view.figure)
     partial = video_path.with_name("." + video_path.name + ".partial" + suffix)

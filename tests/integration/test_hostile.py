@@ -85,10 +85,13 @@ def test_a_robots_claim_never_ends_a_run_or_reports_coverage(tmp_path):
     assert summary["log"]["implausible_coverage_claims"] >= 10, summary["log"]
 
 
-def lockstep_run(copulacov_cli, tmp_path):
-    out = tmp_path / "clean"
-    proc = copulacov_cli("launch", SMALL_TEAM, "--mode", "lockstep", "--isolated", "--out", out, "--t-max", "6",
-                         "--no-plots")
+@pytest.fixture(scope="module")
+def clean_lockstep(tmp_path_factory):
+    """One clean lockstep run of SMALL_TEAM, shared (read only) by the tests of damaged and forged logs."""
+    out = tmp_path_factory.mktemp("lockstep") / "clean"
+    proc = subprocess.run(
+        [sys.executable, "-m", "copulacov", "launch", str(SMALL_TEAM), "--mode", "lockstep", "--isolated", "--out",
+         str(out), "--t-max", "6", "--no-plots"], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     return out
 
@@ -98,8 +101,8 @@ def replay_summary(copulacov_cli, log, out):
     return proc, (json.loads((out / "summary.json").read_text()) if proc.returncode == 0 else None)
 
 
-def test_a_damaged_log_gives_the_clean_result_or_one_marked_partial(copulacov_cli, tmp_path):
-    clean_out = lockstep_run(copulacov_cli, tmp_path)
+def test_a_damaged_log_gives_the_clean_result_or_one_marked_partial(copulacov_cli, clean_lockstep, tmp_path):
+    clean_out = clean_lockstep
     log = clean_out / "run.lcmlog"
     proc, clean = replay_summary(copulacov_cli, log, tmp_path / "clean-replay")
     assert proc.returncode == 0, proc.stderr
@@ -128,8 +131,8 @@ def test_a_damaged_log_gives_the_clean_result_or_one_marked_partial(copulacov_cl
             assert "copulacov replay:" in proc.stderr and "used" in proc.stderr, proc.stderr[-500:]
 
 
-def test_a_broken_event_header_is_skipped_and_the_rest_of_the_log_is_used(copulacov_cli, tmp_path):
-    clean_out = lockstep_run(copulacov_cli, tmp_path)
+def test_a_broken_event_header_is_skipped_and_the_rest_of_the_log_is_used(copulacov_cli, clean_lockstep, tmp_path):
+    clean_out = clean_lockstep
     log = clean_out / "run.lcmlog"
     proc, clean = replay_summary(copulacov_cli, log, tmp_path / "clean-replay")
     assert proc.returncode == 0, proc.stderr
@@ -149,11 +152,11 @@ def test_a_broken_event_header_is_skipped_and_the_rest_of_the_log_is_used(copula
     assert got["log"]["used_s"] > 0.0
 
 
-def test_forged_messages_in_a_log_are_refused_not_counted(copulacov_cli, tmp_path):
+def test_forged_messages_in_a_log_are_refused_not_counted(copulacov_cli, clean_lockstep, tmp_path):
     import lcm
     from copulacov_msgs import mocap_poses_t, robot_status_t
 
-    clean_out = lockstep_run(copulacov_cli, tmp_path)
+    clean_out = clean_lockstep
     proc, clean = replay_summary(copulacov_cli, clean_out / "run.lcmlog", tmp_path / "clean-replay")
     assert proc.returncode == 0, proc.stderr
     # A copy of the log with forged messages among the real ones: NaN poses and duplicate ids (which the
@@ -182,6 +185,61 @@ def test_forged_messages_in_a_log_are_refused_not_counted(copulacov_cli, tmp_pat
     a, b = np.load(clean_out / "run.npz"), np.load(tmp_path / "forged-replay" / "run.npz")
     np.testing.assert_array_equal(a["poses"], b["poses"])
 
+
+
+def test_replay_uses_the_logs_own_scenario_and_refuses_another(copulacov_cli, clean_lockstep, tmp_path):
+    log = clean_lockstep / "run.lcmlog"
+    proc, own = replay_summary(copulacov_cli, log, tmp_path / "own")
+    assert proc.returncode == 0, proc.stderr
+    # The same scenario given by its file: accepted, the same result.
+    proc = copulacov_cli("replay", log, "--scenario", SMALL_TEAM, "--out", tmp_path / "same", "--no-plots")
+    assert proc.returncode == 0, proc.stderr
+    same = json.loads((tmp_path / "same" / "summary.json").read_text())
+    assert all(same[k] == own[k] for k in ("coverage_time_s", "covered_fraction", "samples", "collisions"))
+    # Another scenario (a fourth robot; another C*) is refused in one line naming what differs; nothing is written.
+    four = tmp_path / "four.toml"
+    four.write_text(SMALL_TEAM.read_text() + "\n[[robots]]\nposition_m = [2.0, 2.0]\nheading_rad = 0.0\n")
+    for args, fragment in (
+        (["--scenario", four], "robots (entries) = 4, the log's is 3"),
+        (["--scenario", SMALL_TEAM, "--set", "domain.c_star=0.9"], "domain.c_star = 0.9, the log's is 1.0"),
+    ):
+        out = tmp_path / "other"
+        proc = copulacov_cli("replay", log, *args, "--out", out, "--no-plots")
+        assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+        assert fragment in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+        assert not out.exists()
+
+
+def test_a_launch_into_an_old_folder_leaves_only_its_own_results(copulacov_cli, tmp_path):
+    import fcntl
+
+    out = tmp_path / "out"
+    out.mkdir()
+    # Staging folders of earlier launches: one whose launcher died (its lock free), one from before locks whose
+    # launcher is long gone, and one of a launch still running (its lock held, here by this test).
+    dead = out / ".partial-dead"
+    dead.mkdir()
+    (dead / ".lock").touch()
+    (dead / "run.lcmlog").write_bytes(b"x" * 1_000_000)
+    old = out / ".partial-old"
+    old.mkdir()
+    (old / "run.lcmlog").write_bytes(b"x" * 1000)
+    os.utime(old, (time.time() - 7200, time.time() - 7200))
+    alive = out / ".partial-alive"
+    alive.mkdir()
+    held = os.open(alive / ".lock", os.O_CREAT | os.O_RDWR)
+    fcntl.flock(held, fcntl.LOCK_EX)
+    # An earlier run's figures: a run with --no-plots draws none, so none may be left beside its results.
+    for name in ("trajectories.png", "goal.png", "coverage_map.png"):
+        (out / name).write_bytes(b"an earlier run's figure")
+    try:
+        proc = copulacov_cli("launch", SMALL_TEAM, "--mode", "lockstep", "--isolated", "--out", out, "--t-max", "2",
+                             "--no-plots")
+        assert proc.returncode == 0, proc.stderr
+        assert not dead.exists() and not old.exists() and alive.is_dir()
+        assert {p.name for p in out.iterdir()} == {"summary.json", "run.npz", "run.lcmlog", ".partial-alive"}
+    finally:
+        os.close(held)
 
 
 def processes_mentioning(text):

@@ -100,3 +100,48 @@ def test_out_pointing_at_a_file_is_a_user_error(run_cli, small_scenario_path, tm
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert target.read_text() == "keep me"
+
+
+SWEEP_OF_SMALL = 'name = "tiny"\nscenario = "small.toml"\n[overrides]\nsimulation.t_max_s = 1.0\n[[trials]]\nid = 1\n'
+
+
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        # An output folder that cannot be made: refused before anything runs, with the name shortened.
+        (["run", "{small}", "--out", "{long}"], "at most 255"),
+        (["sweep", "{sweep}", "--out", "{long}", "--no-progress"], "at most 255"),
+        (["launch", "{small}", "--out", "{long}"], "at most 255"),
+        (["replay", "{log}", "--out", "{long}"], "at most 255"),
+        (["run", "{small}", "--out", "{file}/sub"], "is not a directory"),
+        # LCM URLs the launcher cannot open: refused before any folder or process exists.
+        (["launch", "{small}", "--out", "{out}", "--lcm-url", "garbage://x"], "not an LCM provider URL"),
+        (["launch", "{small}", "--out", "{out}", "--lcm-url", "udpm://no-such-address:7667"], "LCM cannot open it"),
+        (["view", "{small}", "--lcm-url", "garbage://x"], "not an LCM provider URL"),
+        # Replay checks its options before it reads the log or writes anything.
+        (["replay", "{log}", "--out", "{out}", "--set", "domain.c_star=0.9"], "--set applies to --scenario"),
+        (["replay", "{log}", "--out", "{out}", "--video", "{out}.avi"], "use a .gif or .mp4"),
+    ],
+)
+def test_outputs_and_urls_that_cannot_work_are_one_line_before_anything_runs(run_cli, tmp_path, args, fragment):
+    small = tmp_path / "small.toml"
+    small.write_text(SMALL_SCENARIO)
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(SWEEP_OF_SMALL)
+    log = tmp_path / "run.lcmlog"
+    log.write_bytes(b"not looked at")
+    file = tmp_path / "file.txt"
+    file.write_text("keep me")
+    long = tmp_path / ("x" * 300)
+    out = tmp_path / "out"
+    paths = {"small": small, "sweep": sweep, "log": log, "file": file, "long": long, "out": out}
+    argv = [a.format(**paths) for a in args]
+    if argv[0] == "view":
+        argv[1:2] = ["--scenario", argv[1]]
+    proc = run_cli(*argv)
+    assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr and fragment in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and len(proc.stderr) < 400, proc.stderr
+    names = {p.name for p in tmp_path.iterdir()}  # (stat of the 300-byte name itself raises)
+    assert "out" not in names and long.name not in names and file.read_text() == "keep me"
+    assert not list(tmp_path.glob(".partial-*")) and not list(tmp_path.glob("*.avi"))
