@@ -6,12 +6,12 @@
 // Reads   COPULACOV_CMD_<id>  velocity_command_t  each robot's inputs
 // Writes  COPULACOV_MOCAP     mocap_poses_t       every robot's measured pose, every frame: --rate-hz (real
 //                                                 time) or the scenario's frames (lockstep)
-//         COPULACOV_TRUTH     mocap_poses_t       the true poses of the same frames, under uncertainty only
-//                                                 (for the logger: what really happened)
+//         COPULACOV_TRUTH     mocap_poses_t       the true poses of the same frames, under uncertainty or with a
+//                                                 pause only (for the logger: what really happened)
 //
 // Real time: frames at --rate-hz (default: the scenario's uncertainty.mocap_rate_hz, else 100 Hz); the noise
 // flags override the scenario's values; --pause-at-s/--pause-for-s stop the broadcast for a while (robots must
-// stop within their stale timeout).
+// stop within their stale timeout) while COPULACOV_TRUTH goes on, so the log records the world through it.
 // Lockstep: frames of the scenario's motion capture (dt / frames per step); a frame that starts a control step
 // is sent only when every robot answered the last one, the frames between follow at once. The run ends at full
 // coverage (if the scenario stops there) or at t_max with a frame marked last_frame.
@@ -80,7 +80,10 @@ class MocapSim {
         rejections_("copulacov-mocap-sim"),
         testbed_(options.mode == "lockstep" ? Testbed(scenario)
                                             : Testbed(scenario, 1.0 / realtime_rate_hz(options, scenario))),
-        publish_truth_(scenario.uncertainty.active(scenario.simulation.dt_s)) {
+        // The truth goes on its own channel whenever motion capture may differ from it: under uncertainty, and
+        // during a pause, when motion capture is silent but the world goes on (the log still records it).
+        publish_truth_(scenario.uncertainty.active(scenario.simulation.dt_s) ||
+                       (options.pause_at_s >= 0.0 && options.pause_for_s > 0.0)) {
     if (!lcm_.good()) throw InputError("--lcm-url " + options.lcm_url + ": LCM could not start");
     const int n = static_cast<int>(scenario.robots.size());
     for (int i = 0; i < n; ++i) {
@@ -191,7 +194,10 @@ class MocapSim {
       const double t = std::chrono::duration<double>(Clock::now() - start).count();
       last = finished(t);
       const bool paused = options_.pause_at_s >= 0.0 && t >= options_.pause_at_s && t < options_.pause_at_s + options_.pause_for_s;
-      if (!paused || last) {
+      if (paused && !last) {
+        const auto frame = frames(wall_utime(), false);
+        if (publish_truth_) lcm_.publish(kTruthChannel, &frame.second);
+      } else {
         const auto frame = frames(wall_utime(), last);
         publish(frame);
         // The last frame ends every robot's run: repeat it so that a lossy network cannot swallow it.

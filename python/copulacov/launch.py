@@ -107,6 +107,38 @@ def _remove_abandoned_staging(out: Path) -> None:
         shutil.rmtree(folder, ignore_errors=True)
 
 
+def _flag_values(args: list[str]) -> dict[str, object]:
+    """``["--pause-at-s", "2", "--x"]`` as ``{"pause_at_s": 2.0, "x": True}``."""
+    out: dict[str, object] = {}
+    i = 0
+    while i < len(args):
+        key = args[i].lstrip("-").replace("-", "_")
+        if i + 1 < len(args) and not args[i + 1].startswith("--"):
+            try:
+                out[key] = float(args[i + 1])
+            except ValueError:
+                out[key] = args[i + 1]
+            i += 2
+        else:
+            out[key] = True
+            i += 1
+    return out
+
+
+def _fault_record(happened: list[dict], planned: list[tuple[str, int, float]], loss_percent: float,
+                  sim_args: list[str], robot_args: list[str]) -> dict[str, object]:
+    """summary["faults"]: what was injected and when it happened (mission seconds since the simulator started).
+    The scenario's own uncertainty is summary["uncertainty"]; these are the launch's additions."""
+    done = {(h["action"], h["robot"], h["planned_s"]) for h in happened}
+    return {
+        "robot_processes": happened,
+        "not_reached": [{"action": a, "robot": r, "planned_s": t} for a, r, t in planned if (a, r, t) not in done],
+        "emulated_loss_percent": loss_percent,
+        "mocap_sim": _flag_values(sim_args),
+        "robot": _flag_values(robot_args),
+    }
+
+
 def _interrupt(signum, frame) -> None:
     raise KeyboardInterrupt(signal.Signals(signum).name)
 
@@ -244,9 +276,12 @@ def launch(
         started = time.monotonic()
         killed: set[int] = set()
         pending = list(faults)
+        happened: list[dict] = []
         while True:
             while pending and time.monotonic() - started >= pending[0][2]:
-                action, robot, _ = pending.pop(0)
+                action, robot, planned = pending.pop(0)
+                happened.append({"action": action, "robot": robot, "planned_s": planned,
+                                 "at_s": round(time.monotonic() - started, 3)})
                 if action == "kill":
                     robots[robot].stop(signal.SIGKILL)
                     killed.add(robot)
@@ -310,6 +345,7 @@ def launch(
         result = replay(log_path, scenario=scenario, wall_s=wall, mode=mode)
         result.summary["mode"] = mode
         result.summary["overrides"] = overrides
+        result.summary["faults"] = _fault_record(happened, faults, loss_percent, sim_args or [], robot_args or [])
         written = result.save(staging / "results", plots=plots)
         for f in sorted((staging / "results").iterdir()):
             os.replace(f, out / f.name)

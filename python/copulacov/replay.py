@@ -183,6 +183,8 @@ def replay(
     frames: list[tuple[int, int, np.ndarray]] = []  # (utime, step, poses (N, 3))
     truth: list[tuple[int, int, np.ndarray]] = []  # the simulator's true poses, under uncertainty
     world_covered: list[float] = []  # the simulator's true covered share, per frame
+    truth_covered: list[float] = []  # the same, per true frame (these go on while motion capture pauses)
+    frame_tracked: list[np.ndarray] = []  # per frame: which robots motion capture measured
     statuses: list[list[tuple[int, int, Any]]] = [[] for _ in range(n)]  # per robot: (utime, step, status)
     for event in _read_events(path, reading):
         if event.channel == SCENARIO_CHANNEL and not info:
@@ -202,13 +204,17 @@ def replay(
                 first_reason.setdefault("mocap_poses_t", why)
                 continue
             poses = np.full((n, 3), np.nan)
+            seen = np.zeros(n, dtype=bool)
             for k, rid in enumerate(m.robot_id):
                 if 0 <= rid < n:
                     poses[rid] = (m.x_m[k], m.y_m[k], m.theta_rad[k])
+                    seen[rid] = bool(m.tracked[k])
             if event.channel == TRUTH_CHANNEL:
                 truth.append((m.utime, m.step, poses))
+                truth_covered.append(m.covered_fraction)
             else:
                 frames.append((m.utime, m.step, poses))
+                frame_tracked.append(seen)
                 world_covered.append(m.covered_fraction)
         elif event.channel.startswith("COPULACOV_STATUS_"):
             try:
@@ -268,6 +274,9 @@ def replay(
         steps = complete
         sample_poses = np.array([by_step[s] for s in steps])
         sample_status = [[status_at[i][s] for i in range(n)] for s in steps]
+        tracked_at = {step: seen for (_, step, _), seen in zip(frames, frame_tracked)}
+        sample_tracked = np.array([tracked_at.get(s, np.zeros(n, dtype=bool)) for s in steps])
+        sample_reporting = np.ones((len(steps), n), dtype=bool)
     else:
         t0 = frames[0][0]
         times = np.array([f[0] for f in true_frames], dtype=float)
@@ -275,6 +284,8 @@ def replay(
         grid = np.arange(0.0, horizon + 1e-9, dt)
         idx = np.searchsorted(times, t0 + grid * 1e6).clip(0, len(true_frames) - 1)
         sample_poses = np.array([true_frames[k][2] for k in idx])
+        reference = [true_frames[k][0] for k in idx]  # the time each sample stands for (true frames go on in a pause)
+        true_idx = idx
         if uncertain:
             # The true poses at every frame period h = dt / frames_per_step, nearest in time.
             fine = np.arange(0.0, (len(grid) - 1) * dt + 1e-9, dt / per_step)[: (len(grid) - 1) * per_step + 1]
@@ -282,17 +293,31 @@ def replay(
             frame_poses = np.array([true_frames[k][2] for k in fine_idx])
         times = np.array([f[0] for f in frames], dtype=float)
         idx = np.searchsorted(times, t0 + grid * 1e6).clip(0, len(frames) - 1)
-        sample_world = np.array([world_covered[k] for k in idx])
+        if truth and len(truth_covered) == len(truth):
+            sample_world = np.array([truth_covered[k] for k in true_idx])
+        else:
+            sample_world = np.array([world_covered[k] for k in idx])
+        # Motion capture measured a robot at a sample if a frame at most 1.5 periods old tracked it.
+        period = float(np.median(np.diff(times))) if len(times) > 1 else dt * 1e6
+        latest = (np.searchsorted(times, np.asarray(reference, dtype=float), side="right") - 1).clip(0, len(frames) - 1)
+        fresh = np.asarray(reference, dtype=float) - times[latest] <= 1.5 * period
+        sample_tracked = np.array([frame_tracked[k] & f for k, f in zip(latest, fresh)])
+        # A robot reports at a sample if its latest status is at most STATUS_STALE_S old (a killed robot does not).
+        stale_us = max(STATUS_STALE_STEPS * dt, STATUS_STALE_S) * 1e6
         sample_status = []
+        reporting_rows = []
         pointers = [0] * n
-        for k in idx:
-            row = []
+        for ref in reference:
+            row, fresh_row = [], []
             for i in range(n):
                 seq = statuses[i]
-                while pointers[i] + 1 < len(seq) and seq[pointers[i] + 1][0] <= frames[k][0]:
+                while pointers[i] + 1 < len(seq) and seq[pointers[i] + 1][0] <= ref:
                     pointers[i] += 1
-                row.append(seq[pointers[i]][2] if seq else None)
+                ok = bool(seq) and seq[pointers[i]][0] <= ref
+                row.append(seq[pointers[i]][2] if ok else None)
+                fresh_row.append(ok and ref - seq[pointers[i]][0] <= stale_us)
             sample_status.append(row)
+            reporting_rows.append(fresh_row)
         keep = [j for j, row in enumerate(sample_status) if all(r is not None for r in row)]
         if uncertain and keep and keep != list(range(keep[0], keep[0] + len(keep))):
             keep = keep[: next(j for j in range(1, len(keep)) if keep[j] != keep[j - 1] + 1)]
@@ -301,6 +326,8 @@ def replay(
         sample_poses = sample_poses[keep]
         sample_world = sample_world[keep]
         sample_status = [sample_status[j] for j in keep]
+        sample_tracked = sample_tracked[keep] if len(keep) else np.zeros((0, n), dtype=bool)
+        sample_reporting = np.array([reporting_rows[j] for j in keep], dtype=bool).reshape(len(keep), n)
     if len(sample_status) == 0:
         raise ScenarioError(f"{path}: no step where every robot reported its status")
     s_count = len(sample_status)
@@ -309,7 +336,7 @@ def replay(
     goal = np.array([[st.goal for st in row] for row in sample_status])
     nearest = np.array([[(st.nearest_x_m, st.nearest_y_m) for st in row] for row in sample_status])
     coverage_error = np.array([[st.coverage_error for st in row] for row in sample_status])
-    safety = np.array([[bool(st.safety_intervened) for st in row] for row in sample_status])
+    safety = np.array([[bool(st.safety_intervened) for st in row] for row in sample_status]) & sample_reporting
     measured = np.array([[(st.x_m, st.y_m, st.theta_rad) for st in row] for row in sample_status])
     acting = np.array([[bool(st.active) for st in row] for row in sample_status])
     arrays, metrics = evaluate_record(
@@ -319,6 +346,13 @@ def replay(
         acting=acting if uncertain else None,
     )
     arrays.update(scenario_arrays(scenario))
+    # What was not measured or not reported is not recorded as if it were (docs/run_format.md).
+    arrays["tracked"] = sample_tracked
+    arrays["reporting"] = sample_reporting
+    silent = ~sample_reporting
+    for key in ("controls", "values", "goal", "nearest_uncovered", "coverage_error"):
+        arrays[key] = np.asarray(arrays[key], dtype=float)
+        arrays[key][silent] = np.nan
     if not lockstep and np.all(np.isfinite(world_covered)):
         # Real time: the coverage is the simulator's truth at its frame rate, not a re-integration at dt.
         arrays["covered_fraction"] = sample_world
@@ -352,6 +386,11 @@ def replay(
     summary["overrides"] = list(info.get("overrides", []))
     return Result(scenario, arrays, {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in summary.items()})
 
+
+# A robot reports every control step; a status older than this many steps (and this many seconds) at a sample
+# means the robot was not reporting (killed, or its process stalled): its columns of that sample are NaN.
+STATUS_STALE_STEPS = 5
+STATUS_STALE_S = 0.25
 
 # A robot's own map may trail the truth (it has not heard every copy yet) and, with the nominal sensing credit,
 # run a little ahead of it; a claim beyond this share of the grid's points above the truth is implausible.

@@ -123,6 +123,20 @@ def test_robots_stop_while_motion_capture_is_paused(copulacov_cli, tmp_path):
         # ... and the robot drives again once poses return.
         after = times > pause_end + 0.1
         assert active[after].any()
+    # run.npz records the pause as it happened: nobody tracked during it, the true poses throughout (the robots
+    # coast up to 0.2 s into the pause, so early pause samples are not where they stand once poses return).
+    run = np.load(out / "run.npz")
+    t = run["t"]
+    start, end = pause_start - frame_times[0], pause_end - frame_times[0]
+    inside = (t > start + 0.05) & (t < end - 0.05)
+    assert inside.any() and not run["tracked"][inside].any()
+    assert run["tracked"][(t > 0.5) & (t < start - 0.1)].mean() > 0.9  # (a loaded machine may delay a frame)
+    assert np.isfinite(run["poses"]).all()
+    early = np.flatnonzero((t > start) & (t < start + 0.1))
+    first_after = np.flatnonzero(t > end + 0.02)[0]
+    assert early.size and np.abs(run["poses"][early, :, :2] - run["poses"][first_after, :, :2]).max() > 1e-4
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["faults"]["mocap_sim"] == {"pause_at_s": 2.0, "pause_for_s": 1.0}
 
 
 GARBAGE = r'''
@@ -266,6 +280,18 @@ def test_killed_robot_restarts_and_recovers_the_team_map(copulacov_cli, tmp_path
     assert any(agrees_with_a_linked_peer(tt, s) for tt, s in late[::10]), [
         (round(tt, 2), round(s.covered_fraction, 3)) for tt, s in late[::50]
     ]
+    # The summary records the faults as they happened, and run.npz does not carry a dead robot's last command on.
+    summary = json.loads((out / "summary.json").read_text())
+    done = summary["faults"]["robot_processes"]
+    assert [(f["action"], f["robot"], f["planned_s"]) for f in done] == [("kill", 1, 4.0), ("restart", 1, 7.0)]
+    assert 4.0 <= done[0]["at_s"] < 4.5 and 7.0 <= done[1]["at_s"] < 7.5, done
+    run = np.load(out / "run.npz")
+    t = run["t"]
+    dead = (t > 4.6) & (t < 6.5)
+    assert dead.any() and not run["reporting"][dead, 1].any() and run["reporting"][dead][:, [0, 2]].mean() > 0.9
+    assert np.isnan(run["controls"][dead, 1]).all() and np.isnan(run["goal"][dead, 1]).all()
+    assert (np.isfinite(run["controls"][dead][:, [0, 2]]).all(axis=-1) == run["reporting"][dead][:, [0, 2]]).all()
+    assert run["reporting"][t > restart_t + 1.0, 1].mean() > 0.9
 
 
 @pytest.mark.parametrize(
