@@ -96,6 +96,19 @@ def _check_t_max(t_max: float | None, scenario) -> None:
                         f"at most {MAX_SIMULATION_STEPS:.0e} steps")
 
 
+def _warn(scenario) -> None:
+    from copulacov.scenario import scenario_warnings
+
+    for line in scenario_warnings(scenario):
+        print(f"copulacov: warning: {line}", file=sys.stderr)
+
+
+def _in_isolated() -> bool:
+    from copulacov.nodes import in_isolated_namespace
+
+    return in_isolated_namespace()
+
+
 def _shorten(text: str, limit: int = 80) -> str:
     return text if len(text) <= limit else text[: limit - 30] + "..." + text[-27:]
 
@@ -134,6 +147,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, args.set or [])
     out = Path(args.out) if args.out else Path("results") / (scenario.name or Path(args.scenario).stem)
     _check_out(out)
+    _warn(scenario)
     _check_t_max(args.t_max, scenario)
     result = simulate(scenario, t_max=args.t_max)
     result.summary["overrides"] = list(args.set or [])
@@ -163,6 +177,8 @@ def cmd_launch(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario, args.set or [])  # a bad scenario fails here, before anything starts
     _check_t_max(args.t_max, scenario)
+    if not (args.isolated and not _in_isolated()):
+        _warn(scenario)  # once: by the launcher that runs it, not also by the one that isolates it
     if args.isolated and not in_isolated_namespace():
         import os
         import subprocess

@@ -8,7 +8,7 @@ from typing import Any
 
 from copulacov._core import Scenario, ScenarioError, load_scenario_file
 
-__all__ = ["Scenario", "ScenarioError", "load_scenario", "format_override", "scenario_difference"]
+__all__ = ["Scenario", "ScenarioError", "load_scenario", "format_override", "scenario_difference", "scenario_warnings"]
 
 
 def _toml_value(value: object) -> str:
@@ -84,6 +84,19 @@ def scenario_difference(
         a.pop(key, None)
         b.pop(key, None)
     return _first_difference(a, b, "")
+
+
+def scenario_warnings(scenario: Scenario) -> list[str]:
+    """What is allowed but probably not meant, one line each: robots that start outside the domain (the loader
+    refuses them only beyond ten diagonals)."""
+    lo, hi = scenario.domain.min_m, scenario.domain.max_m
+    out = []
+    for i, robot in enumerate(scenario.robots):
+        x, y = (float(v) for v in robot.position_m)
+        if not (lo[0] <= x <= hi[0] and lo[1] <= y <= hi[1]):
+            out.append(f"{scenario.source}: robots[{i}].position_m = [{x:g}, {y:g}] is outside the domain "
+                       f"[{lo[0]:g}, {hi[0]:g}] x [{lo[1]:g}, {hi[1]:g}]: its sensing counts only inside it")
+    return out
 
 
 # Keep the exception's home visible in tracebacks and docs.

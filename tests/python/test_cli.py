@@ -145,3 +145,13 @@ def test_outputs_and_urls_that_cannot_work_are_one_line_before_anything_runs(run
     names = {p.name for p in tmp_path.iterdir()}  # (stat of the 300-byte name itself raises)
     assert "out" not in names and long.name not in names and file.read_text() == "keep me"
     assert not list(tmp_path.glob(".partial-*")) and not list(tmp_path.glob("*.avi"))
+
+
+def test_a_robot_outside_the_domain_runs_with_one_warning(run_cli, small_scenario_path, tmp_path):
+    proc = run_cli("run", small_scenario_path, "--set", "robots[0].position_m=[5.0, 1.0]", "--t-max", "1",
+                   "--no-plots", "--out", tmp_path / "out")
+    assert proc.returncode == 0, proc.stderr
+    warnings = [line for line in proc.stderr.splitlines() if "warning" in line]
+    assert len(warnings) == 1 and "robots[0].position_m = [5, 1] is outside the domain [0, 4] x [0, 4]" in warnings[0]
+    proc = run_cli("run", small_scenario_path, "--t-max", "1", "--no-plots", "--out", tmp_path / "inside")
+    assert proc.returncode == 0 and "warning" not in proc.stderr
