@@ -7,6 +7,7 @@ option(COPULACOV_BUILD_PYTHON "Build the copulacov._core Python extension (pybin
 option(COPULACOV_BUILD_NODES "Build the LCM executables (needs LCM, GLib, CLI11; skipped with a warning if missing)" OFF)
 option(COPULACOV_REQUIRE_NODES "Fail instead of skipping the nodes when their dependencies are missing" OFF)
 option(COPULACOV_BUILD_BENCHMARKS "Build the Google Benchmark micro-benchmarks" OFF)
+option(COPULACOV_BUILD_FUZZERS "Build the libFuzzer targets (Clang; tools/fuzz.sh)" OFF)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -103,6 +104,9 @@ if(COPULACOV_BUILD_TESTS)
 endif()
 if(COPULACOV_BUILD_BENCHMARKS)
   add_subdirectory(bench)
+endif()
+if(COPULACOV_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
 endif()
 
 # Exported targets: find_package(copulacov) gives copulacov::core and copulacov::scenario.

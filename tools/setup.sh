@@ -21,7 +21,7 @@ done
 
 packages=(g++ make cmake ninja-build pkg-config libeigen3-dev libtomlplusplus-dev libcli11-dev libglib2.0-dev iproute2 nftables)
 if [[ $dev == 1 ]]; then
-  packages+=(libgtest-dev libgmock-dev libbenchmark-dev)
+  packages+=(libgtest-dev libgmock-dev libbenchmark-dev clang)  # clang: libFuzzer (tools/fuzz.sh)
 fi
 python=${PYTHON:-python3}
 if ! command -v "$python" >/dev/null 2>&1; then

@@ -2,7 +2,9 @@
 # Sets up everything (tools/setup.sh --dev --ros) and runs every test: the GoogleTest suite and pytest, both
 # through one ctest (with ROS 1 installed, the build includes the ROS bridge and its tests), then the C++ tests
 # once more under AddressSanitizer and UndefinedBehaviorSanitizer (tools/test_sanitizers.sh;
-# COPULACOV_SKIP_SANITIZERS=1 skips that). Idempotent; the builds are incremental.
+# COPULACOV_SKIP_SANITIZERS=1 skips that), then fuzzes the scenario loader and the LCM decoders for a bounded
+# time (tools/fuzz.sh, COPULACOV_FUZZ_SECONDS per target, default 60; COPULACOV_SKIP_FUZZ=1 skips it).
+# Idempotent; the builds are incremental.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./tools/setup.sh --dev --ros
@@ -13,4 +15,7 @@ cmake --build "$build"
 ctest --test-dir "$build" --output-on-failure -j "$(nproc)"
 if [[ "${COPULACOV_SKIP_SANITIZERS:-0}" != 1 ]]; then
   ./tools/test_sanitizers.sh
+fi
+if [[ "${COPULACOV_SKIP_FUZZ:-0}" != 1 ]]; then
+  ./tools/fuzz.sh
 fi

@@ -88,7 +88,6 @@ struct Bounds {
 };
 const Bounds kAny{};
 const Bounds kPositive{0.0, std::numeric_limits<double>::infinity(), true, false};
-const Bounds kNonNegative{0.0, std::numeric_limits<double>::infinity(), false, false};
 // Beyond these the arithmetic stops meaning anything (a step count past 2^53, lengths whose squares overflow):
 // a lab robot is far inside them.
 const Bounds kLength{0.0, 1e7, true, false};       // m: radii and gains of distance

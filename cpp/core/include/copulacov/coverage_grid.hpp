@@ -93,9 +93,9 @@ struct GridGeometry {
   struct RowSpan {
     int j, i_lo, i_hi;
     double dy, dy2;
-    /// Its DiskRow on a grid `nx` points wide, with the disk's column tables (whose first column is column0).
-    DiskRow row(int nx, int column0, const double* dx_of, const double* dx2_of) const {
-      return {j, j * nx, i_lo, i_hi, dy, dy2, column0, dx_of, dx2_of};
+    /// Its DiskRow on a grid `width` points wide, with the disk's column tables (whose first column is column0).
+    DiskRow row(int width, int column0, const double* dx_of, const double* dx2_of) const {
+      return {j, j * width, i_lo, i_hi, dy, dy2, column0, dx_of, dx2_of};
     }
   };
 

@@ -1,0 +1,110 @@
+// Coverage-guided fuzzing (libFuzzer) of every LCM message the nodes take from the network. The first byte
+// picks the message type, the rest is the datagram; each is decoded as the nodes decode it (array counts
+// checked against the bytes, then the generated decoder) and, when it decodes, checked as the nodes check it
+// (to_frame for motion capture, to_map_sync and a merge into a robot's maps for map sync, check_command for
+// commands, the array sizes of a status). Any outcome but acceptance, a rejection or InputError is a finding.
+// Built and run by tools/fuzz.sh.
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include "copulacov/errors.hpp"
+#include "copulacov/robot_agent.hpp"
+#include "copulacov/scenario_loader.hpp"
+#include "lcm_io.hpp"
+
+namespace {
+
+using namespace copulacov;
+using namespace copulacov::nodes;
+
+const Scenario& scenario() {
+  static const Scenario s = parse_scenario(R"(name = "fuzz"
+[domain]
+min_m = [0.0, 0.0]
+max_m = [4.0, 4.0]
+grid_points = [41, 41]
+[robot_defaults]
+indifference = [0.3, 0.65, 0.01, 0.01]
+avoidance_radius_m = 0.1
+detection_radius_m = 0.6
+communication_radius_m = 3.0
+[[robots]]
+position_m = [1.0, 1.0]
+heading_rad = 0.5
+[[robots]]
+position_m = [3.0, 1.0]
+heading_rad = 2.0
+[[robots]]
+position_m = [2.0, 3.0]
+heading_rad = 4.0
+)", "fuzz.toml");
+  return s;
+}
+
+void finding(const char* what) {
+  std::fprintf(stderr, "fuzz_lcm_messages: %s\n", what);
+  std::abort();
+}
+
+template <class Message, class Check>
+void run(const std::uint8_t* data, std::size_t size, const std::string& channel, Check check) {
+  static Rejections rejections("fuzz");
+  lcm::ReceiveBuffer buffer{const_cast<std::uint8_t*>(data), static_cast<std::uint32_t>(size), 0};
+  Message msg;
+  if (!decode(&buffer, channel, msg, rejections)) return;
+  try {
+    check(msg);
+  } catch (const InputError&) {
+  }
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  if (size < 1) return 0;
+  const int robots = static_cast<int>(scenario().robots.size());
+  const std::uint8_t kind = data[0] % 4;
+  ++data;
+  --size;
+  switch (kind) {
+    case 0:
+      run<copulacov_msgs::mocap_poses_t>(data, size, kMocapChannel, [&](const auto& m) {
+        const Frame f = to_frame(m, robots);
+        for (std::size_t i = 0; i < f.poses.size(); ++i) {
+          const Pose& p = f.poses[i];
+          if (f.tracked[i] && !(std::isfinite(p.position_m.x()) && std::isfinite(p.position_m.y()) &&
+                                std::isfinite(p.heading_rad))) {
+            finding("a non-finite tracked pose accepted");
+          }
+        }
+      });
+      break;
+    case 1: {
+      static RobotAgent agent(scenario(), 0);
+      run<copulacov_msgs::map_sync_t>(data, size, kMapChannel, [&](const auto& m) {
+        agent.merge(to_map_sync(m));  // what robot_node does with a message from a robot in range
+        if (!std::isfinite(agent.maps().map().error())) finding("a merge made the coverage error non-finite");
+      });
+      break;
+    }
+    case 2:
+      run<copulacov_msgs::velocity_command_t>(data, size, command_channel(1), [&](const auto& m) {
+        check_command(m, robots);
+        if (!std::isfinite(m.u1_mps) || !std::isfinite(m.u2_radps)) finding("a non-finite command accepted");
+      });
+      break;
+    default:
+      run<copulacov_msgs::robot_status_t>(data, size, status_channel(1), [&](const auto& m) {
+        if (m.layer_versions.size() != static_cast<std::size_t>(m.num_robots) ||
+            m.sensed_dt_s.size() != static_cast<std::size_t>(m.num_sensed)) {
+          finding("a status whose arrays disagree with their counts decoded");
+        }
+      });
+  }
+  return 0;
+}
