@@ -113,9 +113,10 @@ def _shorten(text: str, limit: int = 80) -> str:
     return text if len(text) <= limit else text[: limit - 30] + "..." + text[-27:]
 
 
-def _check_out(out: Path, option: str = "--out") -> None:
-    """Refuses, before anything runs, an output folder that cannot be made or written: a file in its place, a
-    name too long for the file system, or an existing ancestor that is not a writable directory."""
+def _check_out(out: Path, option: str = "--out", file: bool = False) -> None:
+    """Refuses, before anything runs, an output folder (or with ``file``, an output file) that cannot be made or
+    written: a file in a folder's place (a folder in a file's), a name too long for the file system, or an
+    existing ancestor that is not a writable directory."""
     import os
 
     shown = _shorten(str(out))
@@ -132,8 +133,12 @@ def _check_out(out: Path, option: str = "--out") -> None:
         if not (ancestor / part).exists():
             break
         ancestor = ancestor / part
-    if out.exists() and not out.is_dir():
+    if file and out.is_dir():
+        raise UserError(f"{option} {shown}: is a directory")
+    if not file and out.exists() and not out.is_dir():
         raise UserError(f"{option} {shown}: exists and is not a directory")
+    if file and ancestor == out.absolute():
+        ancestor = ancestor.parent
     if not ancestor.is_dir():
         raise UserError(f"{option} {shown}: {_shorten(str(ancestor))} is not a directory")
     if not os.access(ancestor, os.W_OK | os.X_OK):
@@ -279,6 +284,8 @@ def cmd_view(args: argparse.Namespace) -> int:
     import os
 
     url = args.lcm_url or os.environ.get("LCM_DEFAULT_URL") or DEFAULT_LCM_URL
+    if args.frames:
+        _check_out(Path(args.frames), "--frames")
     from copulacov.nodes import check_lcm_url
 
     try:
@@ -305,6 +312,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     if args.video:
         from copulacov.viewer import check_video_path
 
+        _check_out(Path(args.video), "--video", file=True)
         try:
             check_video_path(args.video)
         except ValueError as e:

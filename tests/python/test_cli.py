@@ -121,6 +121,8 @@ SWEEP_OF_SMALL = 'name = "tiny"\nscenario = "small.toml"\n[overrides]\nsimulatio
         # Replay checks its options before it reads the log or writes anything.
         (["replay", "{log}", "--out", "{out}", "--set", "domain.c_star=0.9"], "--set applies to --scenario"),
         (["replay", "{log}", "--out", "{out}", "--video", "{out}.avi"], "use a .gif or .mp4"),
+        (["replay", "{log}", "--out", "{out}", "--video", "{long}.gif"], "at most 255"),
+        (["view", "{small}", "--frames", "{long}"], "at most 255"),
     ],
 )
 def test_outputs_and_urls_that_cannot_work_are_one_line_before_anything_runs(run_cli, tmp_path, args, fragment):
