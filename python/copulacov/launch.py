@@ -342,7 +342,7 @@ def launch(
         os.close(staging_lock)
         raise LaunchError(f"{failure} (logs in {kept})")
     try:
-        result = replay(log_path, scenario=scenario, wall_s=wall, mode=mode)
+        result = replay(log_path, scenario=scenario, wall_s=wall, mode=mode, check_scenario=False)
         result.summary["mode"] = mode
         result.summary["overrides"] = overrides
         result.summary["faults"] = _fault_record(happened, faults, loss_percent, sim_args or [], robot_args or [])

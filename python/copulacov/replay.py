@@ -131,6 +131,7 @@ def scenario_from_log(path: str | os.PathLike):
     from copulacov._core import parse_scenario
 
     path = Path(path)
+    refused: ScenarioError | None = None
     for event in _read_events(path):
         if event.channel == SCENARIO_CHANNEL:
             try:
@@ -141,12 +142,21 @@ def scenario_from_log(path: str | os.PathLike):
             except (ValueError, KeyError, TypeError, AttributeError):
                 continue  # a damaged copy: look for another
             source = f"{path} (its scenario, from {info.get('source', '?')})"
-            return parse_scenario(text, source, overrides), info
+            try:
+                return parse_scenario(text, source, overrides), info
+            except ScenarioError as e:
+                refused = refused or e  # a damaged or forged copy: look for another
+    if refused is not None:
+        raise refused
     return None, {}
 
 
-def _matching_scenario(path: Path, given):
-    """The scenario to replay ``path`` with: the log's own, or ``given``, which must be the same scenario."""
+def _matching_scenario(path: Path, given, check: bool = True):
+    """The scenario to replay ``path`` with: the log's own, or ``given``, which must be the same scenario unless
+    ``check`` is false (the launcher, which ran ``given`` itself: a message on the log's scenario channel is
+    not authenticated, so a forged one must not stop it from evaluating its own run)."""
+    if given is not None and not check:
+        return given, {}
     embedded, info = scenario_from_log(path)
     if given is None:
         if embedded is None:
@@ -164,7 +174,8 @@ def _matching_scenario(path: Path, given):
 
 
 def replay(
-    log_path: str | os.PathLike, scenario=None, wall_s: float | None = None, mode: str | None = None
+    log_path: str | os.PathLike, scenario=None, wall_s: float | None = None, mode: str | None = None,
+    check_scenario: bool = True,
 ) -> Result:
     """Reads a log written by ``copulacov launch`` and returns the same kind of Result as ``simulate``.
 
@@ -175,7 +186,7 @@ def replay(
     from copulacov_msgs import mocap_poses_t, robot_status_t
 
     path = Path(log_path)
-    scenario, info = _matching_scenario(path, scenario)
+    scenario, info = _matching_scenario(path, scenario, check_scenario)
     n = len(scenario.robots)
     reading = LogReading()
     rejected: Counter[str] = Counter()  # messages of the log that failed validation, by type

@@ -140,7 +140,7 @@ def test_robots_stop_while_motion_capture_is_paused(copulacov_cli, tmp_path):
 
 
 GARBAGE = r'''
-import random, sys, threading, time
+import json, random, sys, threading, time
 sys.path[:0] = [{paths!r}]
 import lcm
 from copulacov.launch import launch
@@ -164,9 +164,23 @@ def spam():
         lc.publish("COPULACOV_MAP", s.encode())
         c = velocity_command_t(); c.robot_id = 42; c.u1_mps = float("inf")
         lc.publish("COPULACOV_CMD_0", c.encode())
+        # Channels only the logger and the launcher read: statuses, the truth and the scenario (a forged one
+        # that parses, too: the launcher evaluates the scenario it ran, not the log's copy).
+        for ch in [f"COPULACOV_STATUS_{{i}}" for i in range(3)] + ["COPULACOV_TRUTH", "COPULACOV_SCENARIO"]:
+            lc.publish(ch, bytes(rng.getrandbits(8) for _ in range(rng.randint(0, 300))))
+        lc.publish("COPULACOV_SCENARIO", json.dumps({{"text": "name = 1", "overrides": []}}).encode())
         time.sleep(0.01)
 
+def forge_scenario():
+    # From the start, before the launcher publishes its own: the log's first scenario is another one.
+    lc = lcm.LCM()
+    end = time.time() + 2.0
+    while time.time() < end:
+        lc.publish("COPULACOV_SCENARIO", json.dumps({{"text": {other_text!r}, "overrides": []}}).encode())
+        time.sleep(0.02)
+
 threading.Thread(target=spam, daemon=True).start()
+threading.Thread(target=forge_scenario, daemon=True).start()
 result = launch({scenario!r}, {out!r}, mode="realtime", t_max=6.0, plots=False)
 print("REJECTED", result.summary["rejected_messages"])
 '''
@@ -177,12 +191,15 @@ def test_garbage_on_every_channel_is_survived(tmp_path):
 
     script = tmp_path / "garbage.py"
     script.write_text(GARBAGE.format(paths=str(Path(pkg.__file__).parents[1]), scenario=str(SCENARIOS / "experiment1.toml"),
-                                     out=str(tmp_path / "out")))
+                                     out=str(tmp_path / "out"), other_text=(SCENARIOS / "experiment2.toml").read_text()))
     proc = in_namespace([sys.executable, str(script)])
     assert proc.returncode == 0, proc.stderr[-2000:]
     rejected = eval(proc.stdout.split("REJECTED", 1)[1].strip())
     assert all(r > 0 for r in rejected), rejected
-    assert json.loads((tmp_path / "out" / "summary.json").read_text())["covered_fraction"] > 0.0
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["covered_fraction"] > 0.0 and summary["scenario"] == "experiment1"
+    # The garbage that reached the log was refused by its reader too, and counted.
+    assert summary["log"]["rejected"].get("robot_status_t", 0) > 0 and summary["log"]["rejected"].get("mocap_poses_t", 0) > 0
 
 
 SMALL_TEAM = Path(__file__).parent / "scenarios" / "small_team.toml"
