@@ -529,7 +529,7 @@ def _describe_mismatch(record: dict[str, Any], spec: RunSpec, sweep: Sweep) -> s
     if difference is None:
         return "ran another scenario (its fingerprint differs)"
     key, old, new = difference
-    return f"ran {key} = {old!r}, this sweep has {new!r} (the sweep file or its base scenario changed)"
+    return f"ran {key} = {old!r}, this sweep has {new!r} (the sweep file, its base scenario or --set changed)"
 
 
 def _check_resumable(out: Path, sweep: Sweep) -> None:
