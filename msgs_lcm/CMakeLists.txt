@@ -6,7 +6,7 @@ lcm_wrap_types(
   PYTHON_SOURCES copulacov_msgs_python
   ${COPULACOV_LCM_TYPES})
 lcm_add_library(copulacov_msgs CPP ${copulacov_msgs_cpp})
-target_include_directories(copulacov_msgs INTERFACE $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}>)
+target_include_directories(copulacov_msgs SYSTEM INTERFACE $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}>)
 add_custom_target(copulacov_msgs_python ALL DEPENDS ${copulacov_msgs_python})
 if(SKBUILD)
   # The generated Python package is importable as `copulacov_msgs` next to `copulacov`.

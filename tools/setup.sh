@@ -19,7 +19,7 @@ for arg in "$@"; do
   esac
 done
 
-packages=(g++ make cmake ninja-build pkg-config libeigen3-dev libtomlplusplus-dev libcli11-dev libglib2.0-dev iproute2 nftables)
+packages=(g++ make cmake ninja-build pkg-config libeigen3-dev libtomlplusplus-dev libcli11-dev libglib2.0-dev libsodium-dev iproute2 nftables)
 if [[ $dev == 1 ]]; then
   packages+=(libgtest-dev libgmock-dev libbenchmark-dev clang)  # clang: libFuzzer (tools/fuzz.sh)
 fi

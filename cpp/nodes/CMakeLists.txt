@@ -1,8 +1,15 @@
 # LCM executables: thin adapters between messages and the core (robot_agent.hpp, simulator.hpp).
 
+# Signed envelopes (docs/security.md): libsodium's Ed25519; the generated message headers need no liblcm.
+pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
+find_package(tomlplusplus REQUIRED)
+add_library(copulacov_signing STATIC signing.cc)
+target_link_libraries(copulacov_signing PUBLIC copulacov::core copulacov_msgs PkgConfig::SODIUM
+                      PRIVATE tomlplusplus::tomlplusplus copulacov_warnings)
+
 add_library(copulacov_node_common STATIC lcm_io.cc)
 target_link_libraries(copulacov_node_common PUBLIC copulacov::core copulacov::scenario copulacov_msgs lcm-static
-                      CLI11::CLI11 PRIVATE copulacov_warnings)
+                      copulacov_signing CLI11::CLI11 PRIVATE copulacov_warnings)
 
 foreach(node robot mocap_sim)
   string(REPLACE "_" "-" exe "copulacov-${node}")

@@ -16,7 +16,7 @@ endif()
 
 # The nodes' message decoding and validation (cpp/nodes/lcm_io), when the nodes are built.
 if(TARGET copulacov_node_common)
-  add_executable(copulacov_node_tests nodes/test_lcm_decoders.cc)
+  add_executable(copulacov_node_tests nodes/test_lcm_decoders.cc nodes/test_signing.cc)
   target_link_libraries(copulacov_node_tests PRIVATE copulacov_node_common GTest::gtest_main copulacov_warnings)
   target_include_directories(copulacov_node_tests PRIVATE ${PROJECT_SOURCE_DIR}/cpp/nodes)
   target_compile_definitions(copulacov_node_tests PRIVATE COPULACOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
