@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <initializer_list>
 
 #include "copulacov/errors.hpp"
@@ -46,6 +47,72 @@ void Rejections::reject(const std::string& kind, const std::string& why) {
     std::fprintf(stderr, "%s: ignoring %s (%s); further ones are counted silently\n", node_.c_str(), kind.c_str(),
                  why.c_str());
   }
+}
+
+Security::Security(const Team& team, const PrivateKey& key)
+    : signer_(std::make_shared<Signer>(team, key)), verifier_(std::make_shared<Verifier>(team)) {}
+
+namespace {
+
+// The ttl of a udpm:// URL (LCM's default is 0: the datagrams stay on this machine).
+int url_ttl(const std::string& url) {
+  const auto at = url.find("ttl=");
+  if (url.rfind("udpm://", 0) != 0 && url.rfind("mpudpm://", 0) != 0) return 0;
+  if (at == std::string::npos) return 0;
+  try {
+    return std::stoi(url.substr(at + 4));
+  } catch (const std::exception&) {
+    return 1;  // unreadable: assume it may leave
+  }
+}
+
+}  // namespace
+
+Security Security::from_options(const std::string& node, const std::string& team_file, const std::string& key_file,
+                                const std::vector<std::string>& lcm_urls, bool insecure) {
+  if (team_file.empty() != key_file.empty()) throw InputError("--team and --key: give both or neither");
+  if (!team_file.empty()) return Security(Team::load(team_file), PrivateKey::load(key_file));
+  for (std::string url : lcm_urls) {
+    if (url.empty() && std::getenv("LCM_DEFAULT_URL")) url = std::getenv("LCM_DEFAULT_URL");
+    if (url_ttl(url) > 0 && !insecure) {
+      throw InputError("LCM URL " + url + ": ttl > 0 sends unsigned messages off this machine, where anybody "
+                       "could forge them; give --team and --key (docs/security.md), or --insecure");
+    }
+  }
+  std::fprintf(stderr, "%s: warning: messages are not signed (no --team/--key): any process on this machine's LCM "
+               "group could forge them (docs/security.md)\n", node.c_str());
+  return Security();
+}
+
+bool Security::open(const lcm::ReceiveBuffer* buffer, const std::string& channel, const std::uint8_t*& data,
+                    std::size_t& size, Rejections& rejections) {
+  const auto* bytes = static_cast<const std::uint8_t*>(buffer->data);
+  if (!verifier_) {
+    data = bytes;
+    size = buffer->data_size;
+    return true;
+  }
+  const std::optional<Refusal> refused = verifier_->open(channel, bytes, buffer->data_size, payload_);
+  if (refused) {
+    rejections.reject(std::string(refusal_name(*refused)) + " on " + channel,
+                      std::to_string(buffer->data_size) + " bytes");
+    return false;
+  }
+  data = payload_.data();
+  size = payload_.size();
+  return true;
+}
+
+void add_security_options(CLI::App& app, std::string& team_file, std::string& key_file, bool& insecure) {
+  app.add_option("--team", team_file, "team file: every sender's id, role and public key (docs/security.md)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--key", key_file, "this process's private key file (readable by its owner only)")
+      ->check(CLI::ExistingFile);
+  app.add_flag("--insecure", insecure, "without --team/--key, run even when the LCM URL can leave this machine");
+}
+
+std::array<std::int64_t, kNumRefusals> Security::refused() const {
+  return verifier_ ? verifier_->refused() : std::array<std::int64_t, kNumRefusals>{};
 }
 
 namespace {

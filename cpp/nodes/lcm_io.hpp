@@ -7,6 +7,8 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -19,6 +21,7 @@
 #include "copulacov_msgs/mocap_poses_t.hpp"
 #include "copulacov_msgs/robot_status_t.hpp"
 #include "copulacov_msgs/velocity_command_t.hpp"
+#include "signing.hpp"
 
 namespace copulacov::nodes {
 
@@ -50,15 +53,72 @@ bool array_counts_fit(const copulacov_msgs::map_sync_t*, const void* data, std::
 bool array_counts_fit(const copulacov_msgs::robot_status_t*, const void* data, std::size_t size);
 inline bool array_counts_fit(const copulacov_msgs::velocity_command_t*, const void*, std::size_t) { return true; }
 
-/// Decodes a raw buffer into `msg`; false (and a rejection) when the bytes are not a valid message.
+/// How a node signs what it publishes and checks what it receives (docs/security.md). Without a team it
+/// publishes and takes bare messages, as LCM does; with one, it publishes signed envelopes and takes only
+/// envelopes that a Verifier opens, counting refusals by kind.
+class Security {
+ public:
+  Security() = default;
+  Security(const Team& team, const PrivateKey& key);
+
+  /// From a node's options: --team FILE and --key FILE, both or neither. Without them the node warns once, and
+  /// refuses to start (InputError) when one of `lcm_urls` can leave the machine (ttl > 0) unless `insecure`
+  /// (an empty URL is $LCM_DEFAULT_URL or LCM's default, ttl 0).
+  static Security from_options(const std::string& node, const std::string& team_file, const std::string& key_file,
+                               const std::vector<std::string>& lcm_urls, bool insecure);
+
+  bool signing() const { return signer_ != nullptr; }
+
+  template <class Message>
+  void publish(lcm::LCM& lcm, const std::string& channel, const Message& msg) {
+    if (!signer_) {
+      lcm.publish(channel, &msg);
+      return;
+    }
+    std::vector<std::uint8_t> bytes(static_cast<std::size_t>(msg.getEncodedSize()));
+    msg.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
+    const std::vector<std::uint8_t> envelope = signer_->wrap(channel, bytes.data(), bytes.size());
+    lcm.publish(channel, envelope.data(), static_cast<unsigned int>(envelope.size()));
+  }
+
+  /// The bytes of the message in `buffer` as the node may decode them: the payload of a genuine, fresh envelope
+  /// (signed; valid until the next call), or the datagram itself (unsigned). False, counted and reported once
+  /// per kind, when refused.
+  bool open(const lcm::ReceiveBuffer* buffer, const std::string& channel, const std::uint8_t*& data,
+            std::size_t& size, Rejections& rejections);
+
+  /// Refusals by kind (Refusal), all zero without a team.
+  std::array<std::int64_t, kNumRefusals> refused() const;
+
+ private:
+  std::shared_ptr<Signer> signer_;
+  std::shared_ptr<Verifier> verifier_;
+  std::vector<std::uint8_t> payload_;
+};
+
+/// --team FILE, --key FILE and --insecure, as every node takes them (Security::from_options).
+void add_security_options(CLI::App& app, std::string& team_file, std::string& key_file, bool& insecure);
+
+/// Decodes a raw buffer into `msg`; false (and a rejection) when the bytes are not a valid message, or when
+/// `security` refuses them.
 template <class Message>
-bool decode(const lcm::ReceiveBuffer* buffer, const std::string& channel, Message& msg, Rejections& rejections) {
-  if (!array_counts_fit(&msg, buffer->data, buffer->data_size) ||
-      msg.decode(buffer->data, 0, static_cast<int>(buffer->data_size)) < 0) {
-    rejections.reject("undecodable bytes on " + channel, std::to_string(buffer->data_size) + " bytes");
+bool decode(const lcm::ReceiveBuffer* buffer, const std::string& channel, Message& msg, Rejections& rejections,
+            Security& security) {
+  const std::uint8_t* data = nullptr;
+  std::size_t size = 0;
+  if (!security.open(buffer, channel, data, size, rejections)) return false;
+  if (!array_counts_fit(&msg, data, size) || msg.decode(data, 0, static_cast<int>(size)) < 0) {
+    rejections.reject("undecodable bytes on " + channel, std::to_string(size) + " bytes");
     return false;
   }
   return true;
+}
+
+/// The same for a node that takes only bare messages (tests, tools).
+template <class Message>
+bool decode(const lcm::ReceiveBuffer* buffer, const std::string& channel, Message& msg, Rejections& rejections) {
+  static Security unsigned_messages;
+  return decode(buffer, channel, msg, rejections, unsigned_messages);
 }
 
 /// A motion-capture frame as the core sees it.

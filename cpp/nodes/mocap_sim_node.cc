@@ -52,6 +52,9 @@ struct Options {
   double answer_timeout_s = 60.0;
   double command_timeout_s = -1.0;  // < 0: 2 dt
   std::vector<std::string> overrides;
+  std::string team_file;
+  std::string key_file;
+  bool insecure = false;
 };
 
 const std::string kTruthChannel = "COPULACOV_TRUTH";
@@ -78,6 +81,8 @@ class MocapSim {
         scenario_(scenario),
         lcm_(options.lcm_url),
         rejections_("copulacov-mocap-sim"),
+        security_(Security::from_options("copulacov-mocap-sim", options.team_file, options.key_file,
+                                         {options.lcm_url}, options.insecure)),
         testbed_(options.mode == "lockstep" ? Testbed(scenario)
                                             : Testbed(scenario, 1.0 / realtime_rate_hz(options, scenario))),
         // The truth goes on its own channel whenever motion capture may differ from it: under uncertainty, and
@@ -102,7 +107,7 @@ class MocapSim {
 
   void on_command(const lcm::ReceiveBuffer* buffer, const std::string& channel) {
     copulacov_msgs::velocity_command_t msg;
-    if (!decode(buffer, channel, msg, rejections_)) return;
+    if (!decode(buffer, channel, msg, rejections_, security_)) return;
     try {
       check_command(msg, robots());
       if (channel != command_channel(msg.robot_id)) throw InputError("command for robot " + std::to_string(msg.robot_id) + " on " + channel);
@@ -135,8 +140,8 @@ class MocapSim {
   }
 
   void publish(const std::pair<copulacov_msgs::mocap_poses_t, copulacov_msgs::mocap_poses_t>& frame) {
-    if (publish_truth_) lcm_.publish(kTruthChannel, &frame.second);  // first: a logged pose always has its truth
-    lcm_.publish(kMocapChannel, &frame.first);
+    if (publish_truth_) security_.publish(lcm_, kTruthChannel, frame.second);  // first: a logged pose has its truth
+    security_.publish(lcm_, kMocapChannel, frame.first);
   }
 
   bool finished(double t) const {
@@ -196,7 +201,7 @@ class MocapSim {
       const bool paused = options_.pause_at_s >= 0.0 && t >= options_.pause_at_s && t < options_.pause_at_s + options_.pause_for_s;
       if (paused && !last) {
         const auto frame = frames(wall_utime(), false);
-        if (publish_truth_) lcm_.publish(kTruthChannel, &frame.second);
+        if (publish_truth_) security_.publish(lcm_, kTruthChannel, frame.second);
       } else {
         const auto frame = frames(wall_utime(), last);
         publish(frame);
@@ -228,6 +233,7 @@ class MocapSim {
   Scenario scenario_;
   lcm::LCM lcm_;
   Rejections rejections_;
+  Security security_;
   Testbed testbed_;
   bool publish_truth_;
   std::vector<std::int64_t> answered_;
@@ -262,6 +268,7 @@ int main(int argc, char** argv) {
   app.add_option("--command-timeout-s", options.command_timeout_s, "real time: a robot keeps a command for this long of motion, then stops until the next (default: 2 dt)")
       ->check(finite_positive());
   app.add_option("--set", options.overrides, "override a scenario value, KEY=VALUE (repeatable)");
+  add_security_options(app, options.team_file, options.key_file, options.insecure);
   return run_node("copulacov-mocap-sim", app, argc, argv, [&] {
     const copulacov::Scenario scenario = with_flags(copulacov::load_scenario_file(options.scenario, options.overrides), options);
     std::signal(SIGINT, on_signal);

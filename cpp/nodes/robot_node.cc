@@ -57,6 +57,9 @@ struct Options {
   double sync_period_s = 0.1;
   double round_timeout_s = 30.0;
   std::vector<std::string> overrides;
+  std::string team_file;
+  std::string key_file;
+  bool insecure = false;
 };
 
 class RobotNode {
@@ -71,7 +74,9 @@ class RobotNode {
         stale_timeout_s_(options.stale_timeout_s >= 0.0 ? options.stale_timeout_s : scenario.uncertainty.estimate_timeout_s),
         command_hold_s_(options.command_hold_s >= 0.0 ? options.command_hold_s : default_command_hold_s(scenario)),
         lcm_(options.lcm_url),
-        rejections_("copulacov-robot[" + std::to_string(options.robot) + "]") {
+        rejections_("copulacov-robot[" + std::to_string(options.robot) + "]"),
+        security_(Security::from_options("copulacov-robot[" + std::to_string(options.robot) + "]", options.team_file,
+                                         options.key_file, {options.lcm_url, options.map_lcm_url}, options.insecure)) {
     if (!lcm_.good()) throw InputError("--lcm-url " + options.lcm_url + ": LCM could not start");
     lcm_.subscribe(kMocapChannel, &RobotNode::on_poses, this);
     if (!options.map_lcm_url.empty() && options.map_lcm_url != options.lcm_url) {
@@ -97,13 +102,13 @@ class RobotNode {
 
   void on_poses(const lcm::ReceiveBuffer* buffer, const std::string& channel) {
     copulacov_msgs::mocap_poses_t msg;
-    if (!decode(buffer, channel, msg, rejections_)) return;
+    if (!decode(buffer, channel, msg, rejections_, security_)) return;
     try {
       Frame frame = to_frame(msg, robots());
       if (options_.mode == "lockstep") {
         if (frame.step < next_frame_) {
           // The simulator repeats a frame until everybody answered: our answer was lost or late, send it again.
-          if (last_command_ && last_command_->step == frame.step) lcm_.publish(command_channel(self()), &*last_command_);
+          if (last_command_ && last_command_->step == frame.step) security_.publish(lcm_, command_channel(self()), *last_command_);
           return;
         }
         frames_.emplace(frame.step, std::move(frame));
@@ -125,7 +130,7 @@ class RobotNode {
 
   void on_map(const lcm::ReceiveBuffer* buffer, const std::string& channel) {
     copulacov_msgs::map_sync_t msg;
-    if (!decode(buffer, channel, msg, rejections_)) return;
+    if (!decode(buffer, channel, msg, rejections_, security_)) return;
     if (msg.sender_id == self()) return;
     try {
       MapSync sync = to_map_sync(msg);
@@ -174,7 +179,7 @@ class RobotNode {
   void publish_sync(const std::vector<int>& neighbours, std::int64_t step, int round) {
     const copulacov_msgs::map_sync_t msg = to_message(agent_.make_sync(neighbours, step, round), wall_utime());
     map_bytes_sent_ += msg.getEncodedSize();
-    map_lcm().publish(kMapChannel, &msg);
+    security_.publish(map_lcm(), kMapChannel, msg);
     if (step >= 0) {
       // Lockstep: keep this step's round messages to repeat them while waiting (a neighbour may have lost one:
       // UDP multicast drops datagrams when a receive buffer overflows). Merging a repeat changes nothing.
@@ -187,7 +192,7 @@ class RobotNode {
     const auto now = Clock::now();
     if (now < next_repeat_) return;
     next_repeat_ = now + std::chrono::milliseconds(200);
-    for (const auto& [key, msg] : sent_rounds_) map_lcm().publish(kMapChannel, &msg);
+    for (const auto& [key, msg] : sent_rounds_) security_.publish(map_lcm(), kMapChannel, msg);
   }
 
   void publish_control(const Frame& frame, const ControlOutput& out, bool active) {
@@ -197,7 +202,7 @@ class RobotNode {
     cmd.robot_id = self();
     cmd.u1_mps = active ? out.u1_mps : 0.0;
     cmd.u2_radps = active ? out.u2_radps : 0.0;
-    lcm_.publish(command_channel(self()), &cmd);
+    security_.publish(lcm_, command_channel(self()), cmd);
     last_command_ = cmd;
 
     copulacov_msgs::robot_status_t status;
@@ -233,6 +238,8 @@ class RobotNode {
     status.covered_fraction = 1.0 - static_cast<double>(map.uncovered_cells()) / map.grid().cells();
     status.map_bytes_sent = map_bytes_sent_;
     status.rejected_messages = rejections_.total();
+    const auto refused = security_.refused();
+    std::copy(refused.begin(), refused.end(), status.envelope_refused);
     const std::vector<std::int64_t> versions = agent_.versions();
     status.num_robots = static_cast<int32_t>(versions.size());
     status.layer_versions.assign(versions.begin(), versions.end());
@@ -247,7 +254,7 @@ class RobotNode {
       status.sensed_dt_s.push_back(c.dt_s);
     }
     sensed_.clear();
-    lcm_.publish(status_channel(self()), &status);
+    security_.publish(lcm_, status_channel(self()), status);
   }
 
   // Lockstep: frame k → relay rounds over the link graph of frame k (k ≥ 1) → control → own sensing at x(k).
@@ -385,6 +392,7 @@ class RobotNode {
   lcm::LCM lcm_;
   std::unique_ptr<lcm::LCM> separate_map_lcm_;
   Rejections rejections_;
+  Security security_;
   std::map<std::int64_t, Frame> frames_;                                   // lockstep
   std::map<std::pair<std::int64_t, int>, std::vector<MapSync>> pending_syncs_;  // lockstep, by (step, round)
   std::optional<Frame> latest_;                                            // real time
@@ -425,6 +433,7 @@ int main(int argc, char** argv) {
   app.add_option("--round-timeout-s", options.round_timeout_s, "lockstep: give up waiting for a neighbour after this")
       ->check(finite_positive());
   app.add_option("--set", options.overrides, "override a scenario value, KEY=VALUE (repeatable)");
+  add_security_options(app, options.team_file, options.key_file, options.insecure);
   return run_node("copulacov-robot", app, argc, argv, [&] {
     const copulacov::Scenario scenario = copulacov::load_scenario_file(options.scenario, options.overrides);
     if (options.robot < 0 || options.robot >= static_cast<int>(scenario.robots.size())) {

@@ -59,6 +59,9 @@ struct Options {
   double marker_rate_hz = 10.0;
   double stale_timeout_s = 0.2;
   double command_timeout_s = 0.3;
+  std::string team_file;  // ~team_file and ~key_file: signed envelopes (docs/security.md), as the bridge role
+  std::string key_file;
+  bool insecure = false;  // ~insecure: "true" runs unsigned even when an LCM URL can leave the machine
 };
 
 // The bridge's knowledge of one robot.
@@ -81,7 +84,9 @@ class Bridge {
         robots_(scenario.robots.size()),
         observer_(scenario),
         lcm_(options.lcm_url),
-        rejections_("copulacov-ros-bridge") {
+        rejections_("copulacov-ros-bridge"),
+        security_(Security::from_options("copulacov-ros-bridge", options.team_file, options.key_file,
+                                         {options.lcm_url, options.map_lcm_url}, options.insecure)) {
     if (!lcm_.good()) throw InputError("~lcm_url " + options.lcm_url + ": LCM could not start");
     if (!options.map_lcm_url.empty() && options.map_lcm_url != options.lcm_url) {
       map_lcm_ = std::make_unique<lcm::LCM>(options.map_lcm_url);
@@ -191,13 +196,13 @@ class Bridge {
     }
     if (!any) return next;  // no motion capture yet
     const copulacov_msgs::mocap_poses_t msg = to_message(frame);
-    lcm_.publish(kMocapChannel, &msg);
+    security_.publish(lcm_, kMocapChannel, msg);
     return next;
   }
 
   void on_command(const lcm::ReceiveBuffer* buffer, const std::string& channel) {
     copulacov_msgs::velocity_command_t msg;
-    if (!decode(buffer, channel, msg, rejections_)) return;
+    if (!decode(buffer, channel, msg, rejections_, security_)) return;
     try {
       check_command(msg, robots());
       if (channel != command_channel(msg.robot_id)) {
@@ -247,7 +252,7 @@ class Bridge {
 
   void on_status(const lcm::ReceiveBuffer* buffer, const std::string& channel) {
     copulacov_msgs::robot_status_t msg;
-    if (!decode(buffer, channel, msg, rejections_)) return;
+    if (!decode(buffer, channel, msg, rejections_, security_)) return;
     try {
       const int k = msg.robot_id;
       if (k < 0 || k >= robots() || channel != status_channel(k)) {
@@ -279,7 +284,7 @@ class Bridge {
 
   void on_map(const lcm::ReceiveBuffer* buffer, const std::string& channel) {
     copulacov_msgs::map_sync_t msg;
-    if (!decode(buffer, channel, msg, rejections_)) return;
+    if (!decode(buffer, channel, msg, rejections_, security_)) return;
     try {
       observer_.observe_sync(to_map_sync(msg));
     } catch (const InputError& e) {
@@ -413,6 +418,7 @@ class Bridge {
   lcm::LCM lcm_;
   std::unique_ptr<lcm::LCM> map_lcm_;
   Rejections rejections_;
+  Security security_;
   std::vector<ros::Subscriber> pose_subscribers_;
   std::vector<ros::Publisher> twist_publishers_;
   ros::Publisher grid_publisher_;
@@ -433,6 +439,9 @@ int main(int argc, char** argv) {
                         options.cmd_vel_topic = parameters.string("cmd_vel_topic", options.cmd_vel_topic);
                         options.lcm_url = parameters.string("lcm_url", options.lcm_url);
                         options.map_lcm_url = parameters.string("map_lcm_url", options.map_lcm_url);
+                        options.team_file = parameters.string("team_file", "");
+                        options.key_file = parameters.string("key_file", "");
+                        options.insecure = parameters.string("insecure", "false") == "true";
                         options.mocap_rate_hz = parameters.positive("mocap_rate_hz", options.mocap_rate_hz);
                         options.grid_rate_hz = parameters.positive("grid_rate_hz", options.grid_rate_hz);
                         options.marker_rate_hz = parameters.positive("marker_rate_hz", options.marker_rate_hz);
