@@ -65,7 +65,7 @@ if [[ ! -x .venv/bin/python ]]; then
   "$python" -m venv .venv
 fi
 pip=(.venv/bin/python -m pip install --quiet --disable-pip-version-check)
-requirements=(scikit-build-core pybind11 numpy matplotlib lcm==1.5.3 tqdm)
+requirements=(scikit-build-core pybind11 numpy matplotlib lcm==1.5.3 tqdm pynacl)
 if [[ $dev == 1 ]]; then
   requirements+=(pytest hypothesis "dask[distributed]")
 fi

@@ -245,8 +245,9 @@ std::vector<std::uint8_t> Signer::wrap(const std::string& channel, const std::ui
   e.epoch = epoch_;
   e.sequence = ++sequence_;
   e.channel = channel;
-  e.payload_type = 0;
-  for (std::size_t i = 0; i < 8 && i < size; ++i) e.payload_type = (e.payload_type << 8) | payload[i];
+  std::uint64_t type = 0;  // the payload's first 8 bytes, its type's fingerprint
+  for (std::size_t i = 0; i < 8 && i < size; ++i) type = (type << 8) | payload[i];
+  e.payload_type = static_cast<std::int64_t>(type);
   e.payload_size = static_cast<std::int32_t>(size);
   e.payload.assign(payload, payload + size);
   std::memset(e.signature, 0, sizeof e.signature);

@@ -263,7 +263,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
         result = launch(
             args.scenario, out, mode=args.mode, t_max=args.t_max, overrides=args.set or [], lcm_url=args.lcm_url,
             plots=not args.no_plots, sim_args=sim_args, faults=faults, loss_percent=args.emulate_loss or 0.0,
-            viewer=args.viewer,
+            viewer=args.viewer, signed=not args.insecure, keys_dir=args.keys,
         )
     except LaunchError as e:
         print(f"copulacov: launch failed: {e}", file=sys.stderr)
@@ -292,7 +292,7 @@ def cmd_view(args: argparse.Namespace) -> int:
         check_lcm_url(url)
     except ValueError as e:
         raise UserError(str(e)) from None
-    view = live(scenario, url, frames_dir=args.frames, every_s=args.every, duration_s=args.duration)
+    view = live(scenario, url, frames_dir=args.frames, every_s=args.every, duration_s=args.duration, team=args.team)
     print(f"view ended at t = {view.t_s:.1f} s, {100 * view.covered_fraction():.1f} % covered")
     return 0
 
@@ -318,7 +318,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
         except ValueError as e:
             raise UserError(str(e)) from None
     scenario = load_scenario(args.scenario, args.set or []) if args.scenario else None
-    result = replay(log, scenario=scenario)
+    result = replay(log, scenario=scenario, team=args.team)
     try:
         written = result.save(out, plots=not args.no_plots)
     except OSError as e:
@@ -328,10 +328,23 @@ def cmd_replay(args: argparse.Namespace) -> int:
         from copulacov.viewer import export_video
 
         try:
-            video = export_video(log, result.scenario, args.video, every_s=args.video_every)
+            video = export_video(log, result.scenario, args.video, every_s=args.video_every, team=args.team)
         except (FileNotFoundError, ValueError) as e:
             raise UserError(str(e)) from None
         print(f"wrote video {video}")
+    return 0
+
+
+def cmd_keys(args: argparse.Namespace) -> int:
+    from copulacov.signing import make_team
+
+    out = Path(args.out)
+    _check_out(out)
+    if (out / "team.toml").exists() or (out / "keys").exists():
+        raise UserError(f"--out {out}: already holds a team (team.toml or keys/); choose another folder")
+    team, keys = make_team(args.robots, out, bridge=args.bridge)
+    print(f"wrote {team} (public: every host) and {len(keys)} private keys in {out / 'keys'}/ "
+          "(each only to the host that runs that process; docs/security.md)")
     return 0
 
 
@@ -420,6 +433,10 @@ def build_parser() -> argparse.ArgumentParser:
     la.add_argument("--out", metavar="DIR", help="output folder (default: results/<scenario>-<mode>)")
     la.add_argument("--lcm-url", metavar="URL", help="LCM provider URL, e.g. udpm://239.255.76.67:7667?ttl=1")
     la.add_argument("--no-plots", action="store_true", help="skip the figures")
+    la.add_argument("--insecure", action="store_true",
+                    help="run unsigned (by default each process gets fresh keys and only the team's signed messages "
+                    "count, docs/security.md); needed for an unsigned run whose --lcm-url leaves the machine")
+    la.add_argument("--keys", metavar="DIR", help="a lab's keys (copulacov keys) instead of fresh ones for the run")
     mocap = la.add_argument_group("motion-capture simulator (real time)")
     mocap.add_argument("--mocap-rate-hz", type=_positive_seconds, metavar="HZ", help="frame rate (default 100)")
     mocap.add_argument("--mocap-noise-m", type=_non_negative, metavar="M", help="Gaussian position noise, standard deviation")
@@ -441,6 +458,7 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario value (repeatable)")
     rp.add_argument("--out", metavar="DIR", help="output folder (default: <log name>-replay next to the log)")
     rp.add_argument("--no-plots", action="store_true", help="skip the figures")
+    rp.add_argument("--team", metavar="FILE", help="a signed run's team file (default: team.toml beside the log)")
     rp.add_argument("--video", metavar="FILE", help="also render the run as FILE.gif (or FILE.mp4 with ffmpeg)")
     rp.add_argument("--video-every", type=_positive_seconds, default=2.0, metavar="S",
                     help="mission seconds between video frames (default 2)")
@@ -455,7 +473,17 @@ def build_parser() -> argparse.ArgumentParser:
     vw.add_argument("--frames", metavar="DIR", help="write PNG frames into DIR instead of opening a window")
     vw.add_argument("--every", type=_positive_seconds, default=1.0, metavar="S", help="seconds between frames")
     vw.add_argument("--duration", type=_positive_seconds, metavar="S", help="stop after this many seconds")
+    vw.add_argument("--team", metavar="FILE", help="show only what this team signed (a signed run's team.toml)")
     vw.set_defaults(handler=cmd_view)
+
+    ks = sub.add_parser("keys", help="make a team's keys for a lab (several hosts): team.toml and one key per process",
+                        description="Writes DIR/team.toml (every sender's id, role and public key; give it to every "
+                        "host) and DIR/keys/<name>.key (private, mode 0600; give each only to the host that runs that "
+                        "process): robot0 … robotN-1, mocap, launcher and, with --bridge, bridge (docs/security.md).")
+    ks.add_argument("--robots", type=_positive_int, required=True, help="number of robots")
+    ks.add_argument("--out", metavar="DIR", required=True, help="folder to write into (must not hold keys yet)")
+    ks.add_argument("--bridge", action="store_true", help="also a key for the ROS bridge")
+    ks.set_defaults(handler=cmd_keys)
 
     sw = sub.add_parser(
         "sweep", help="run a parameter sweep (trials x seeded perturbed runs) and write a report table",

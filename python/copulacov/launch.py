@@ -162,12 +162,13 @@ def _emulate_loss(percent: float) -> None:
         raise LaunchError(f"could not set up loss emulation with nftables: {detail.strip()}") from None
 
 
-def _publish_scenario(lcm_url: str | None, text: str, source: str, overrides: list[str], mode: str) -> None:
+def _publish_scenario(lcm_url: str | None, text: str, source: str, overrides: list[str], mode: str,
+                      signer=None) -> None:
     import lcm
 
     lc = lcm.LCM(lcm_url) if lcm_url else lcm.LCM()
     payload = json.dumps({"text": text, "source": source, "overrides": overrides, "mode": mode}).encode()
-    lc.publish(SCENARIO_CHANNEL, payload)
+    lc.publish(SCENARIO_CHANNEL, signer.wrap(SCENARIO_CHANNEL, payload) if signer else payload)
 
 
 def launch(
@@ -185,6 +186,8 @@ def launch(
     faults: list[tuple[str, int, float]] | None = None,
     loss_percent: float = 0.0,
     viewer: bool = False,
+    signed: bool = True,
+    keys_dir: str | os.PathLike | None = None,
 ) -> Result:
     """Starts the logger, the robots and the motion-capture simulator; waits for full coverage or the time
     limit; stops everything; writes ``summary.json``, ``run.npz``, the figures and ``run.lcmlog`` into ``out``.
@@ -194,6 +197,11 @@ def launch(
     process t seconds after the start, ``("restart", robot, t)`` starts it again (with empty maps: it must
     recover them from its peers). ``loss_percent`` drops that share of all UDP datagrams arriving in this
     network namespace (nftables; only inside ``--isolated``).
+
+    ``signed`` (the default) makes fresh keys for the run: every process signs what it publishes and takes only
+    envelopes its team signed (docs/security.md); ``OUT/team.toml`` keeps the public keys, with which the log is
+    replayed. ``keys_dir`` uses a lab's keys instead (``copulacov keys``: ``team.toml`` and ``keys/<name>.key``).
+    ``signed=False`` runs unsigned (and lets the nodes use an LCM URL that leaves the machine).
 
     Raises :class:`copulacov.ScenarioError` for a bad scenario (before anything starts) and
     :class:`LaunchError` when a process fails (naming it, with its last words).
@@ -222,6 +230,25 @@ def launch(
     # Held until this process ends (however it ends): a later launch into `out` removes only folders whose
     # lock nobody holds.
     staging_lock = _hold_lock(staging)
+    team_file, keys, signer = None, {}, None
+    if signed:
+        from copulacov.signing import Signer, load_key, load_team, make_team
+
+        if keys_dir is None:
+            team_file, keys = make_team(len(scenario.robots), staging)
+        else:
+            lab = Path(keys_dir)
+            team_file = staging / "team.toml"
+            shutil.copyfile(lab / "team.toml", team_file)
+            names = [f"robot{i}" for i in range(len(scenario.robots))] + ["mocap", "launcher"]
+            keys = {name: lab / "keys" / f"{name}.key" for name in names}
+            missing = [str(p) for p in keys.values() if not p.is_file()]
+            if missing:
+                raise LaunchError(f"keys {keys_dir}: no key file {missing[0]} (copulacov keys --robots N --out DIR)")
+        signer = Signer(load_team(team_file), load_key(keys["launcher"]))
+
+    def identity(name: str) -> list[str]:
+        return ["--team", str(team_file), "--key", str(keys[name])] if signed else ["--insecure"]
     common = ["--scenario", str(scenario_path), "--mode", mode]
     for o in overrides:
         common += ["--set", o]
@@ -231,20 +258,21 @@ def launch(
     robots = [
         _Process(
             f"robot {i} (copulacov-robot --robot {i})",
-            [robot_exe, *common, "--robot", str(i), "--map-lcm-url", map_lcm_url,
+            [robot_exe, *common, *identity(f"robot{i}"), "--robot", str(i), "--map-lcm-url", map_lcm_url,
              *(robot_args or [])],
             staging / f"robot{i}.stderr",
         )
         for i in range(len(scenario.robots))
     ]
-    sim_argv = [sim_exe, *common, *(sim_args or [])]
+    sim_argv = [sim_exe, *common, *identity("mocap"), *(sim_args or [])]
     if t_max is not None:
         sim_argv += ["--t-max", repr(float(t_max))]
     sim = _Process("motion-capture simulator (copulacov-mocap-sim)", sim_argv, staging / "mocap-sim.stderr")
     everything = [logger, *robots, sim]
     view = None
     if viewer:
-        view_argv = [sys.executable, "-m", "copulacov", "view", "--scenario", str(scenario_path), "--lcm-url", lcm_url]
+        view_argv = [sys.executable, "-m", "copulacov", "view", "--scenario", str(scenario_path), "--lcm-url", lcm_url,
+                     *(["--team", str(team_file)] if signed else [])]
         for o in overrides:
             view_argv += ["--set", o]
         if not os.environ.get("DISPLAY"):
@@ -266,7 +294,7 @@ def launch(
         while not log_path.exists() and time.monotonic() < deadline and logger.exit_code() is None:
             time.sleep(0.02)
         time.sleep(0.2)
-        _publish_scenario(lcm_url, text, str(scenario_path), overrides, mode)
+        _publish_scenario(lcm_url, text, str(scenario_path), overrides, mode, signer)
         for r in robots:
             r.start(env)
         if view is not None:
@@ -321,6 +349,7 @@ def launch(
         why = str(e) or "SIGINT"
         (staging / "INTERRUPTED").write_text(
             f"interrupted by {why} after {time.perf_counter() - start:.1f} s; run.lcmlog holds the run so far\n")
+        shutil.rmtree(staging / "keys", ignore_errors=True)  # private: no use beyond the run
         os.replace(staging, kept)  # the log so far, and each process's messages
         os.close(staging_lock)
         raise KeyboardInterrupt(f"interrupted; the log so far is in {kept}") from None
@@ -338,11 +367,13 @@ def launch(
     if failure:
         kept = out / "failed-run"
         shutil.rmtree(kept, ignore_errors=True)
+        shutil.rmtree(staging / "keys", ignore_errors=True)
         os.replace(staging, kept)
         os.close(staging_lock)
         raise LaunchError(f"{failure} (logs in {kept})")
     try:
-        result = replay(log_path, scenario=scenario, wall_s=wall, mode=mode, check_scenario=False)
+        result = replay(log_path, scenario=scenario, wall_s=wall, mode=mode, check_scenario=False, team=team_file)
+        result.summary["signed"] = signed
         result.summary["mode"] = mode
         result.summary["overrides"] = overrides
         result.summary["faults"] = _fault_record(happened, faults, loss_percent, sim_args or [], robot_args or [])
@@ -352,6 +383,10 @@ def launch(
         for name in FIGURE_FILES:  # an earlier run's figures this run did not draw (--no-plots)
             if not any(w.name == name for w in written):
                 (out / name).unlink(missing_ok=True)
+        if team_file is not None:
+            os.replace(team_file, out / "team.toml")  # the public keys: `copulacov replay` verifies the log with them
+        else:
+            (out / "team.toml").unlink(missing_ok=True)  # an earlier signed run's, not this log's
         os.replace(log_path, out / "run.lcmlog")
         return result
     finally:

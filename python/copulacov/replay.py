@@ -89,6 +89,39 @@ def _read_events(path: Path, reading: LogReading | None = None):
         reading.skipped_stretches += 1
 
 
+def _opened_events(path: Path, reading: LogReading | None = None, verifier=None):
+    """The events of a log with their messages as the nodes take them: with a team's ``verifier`` (a signed run,
+    docs/security.md) only the payloads of genuine, fresh envelopes, refusals counted in ``verifier.refused``;
+    without one, the bare messages (a log of signed envelopes then needs the team file)."""
+    from copulacov.signing import Refused, is_envelope
+
+    for event in _read_events(path, reading):
+        if verifier is None:
+            if is_envelope(event.data):
+                raise ScenarioError(f"{path}: the log holds signed messages; pass the run's team file (--team; "
+                                    "copulacov launch writes team.toml beside run.lcmlog)")
+            yield event
+            continue
+        try:
+            payload, _ = verifier.open(event.channel, event.data)
+        except Refused:
+            continue
+        yield Event(event.timestamp, event.channel, payload)
+
+
+def team_verifier(log_path: str | os.PathLike, team: str | os.PathLike | None = None):
+    """A Verifier for a log: of ``team`` (a team file), else of the team.toml beside the log, else None."""
+    from copulacov.signing import Verifier, load_team
+
+    path = Path(team) if team is not None else Path(log_path).parent / "team.toml"
+    if team is None and not path.is_file():
+        return None
+    try:
+        return Verifier(load_team(path))
+    except ValueError as e:
+        raise ScenarioError(str(e)) from None
+
+
 def _finite(*values: float) -> bool:
     return all(math.isfinite(v) for v in values)
 
@@ -125,14 +158,14 @@ def _check_status(st, channel: str, n: int) -> str | None:
     return None
 
 
-def scenario_from_log(path: str | os.PathLike):
+def scenario_from_log(path: str | os.PathLike, verifier=None):
     """The scenario a log ran (the launcher publishes it on COPULACOV_SCENARIO: text, source, overrides) and
-    that message's fields, or (None, {}) for a log without one."""
+    that message's fields, or (None, {}) for a log without one. In a signed log only the launcher's counts."""
     from copulacov._core import parse_scenario
 
     path = Path(path)
     refused: ScenarioError | None = None
-    for event in _read_events(path):
+    for event in _opened_events(path, None, verifier):
         if event.channel == SCENARIO_CHANNEL:
             try:
                 info = json.loads(event.data.decode())
@@ -151,13 +184,13 @@ def scenario_from_log(path: str | os.PathLike):
     return None, {}
 
 
-def _matching_scenario(path: Path, given, check: bool = True):
+def _matching_scenario(path: Path, given, check: bool = True, verifier=None):
     """The scenario to replay ``path`` with: the log's own, or ``given``, which must be the same scenario unless
     ``check`` is false (the launcher, which ran ``given`` itself: a message on the log's scenario channel is
     not authenticated, so a forged one must not stop it from evaluating its own run)."""
     if given is not None and not check:
         return given, {}
-    embedded, info = scenario_from_log(path)
+    embedded, info = scenario_from_log(path, verifier.__class__(verifier.team) if verifier else None)
     if given is None:
         if embedded is None:
             raise ScenarioError(
@@ -175,7 +208,7 @@ def _matching_scenario(path: Path, given, check: bool = True):
 
 def replay(
     log_path: str | os.PathLike, scenario=None, wall_s: float | None = None, mode: str | None = None,
-    check_scenario: bool = True,
+    check_scenario: bool = True, team: str | os.PathLike | None = None,
 ) -> Result:
     """Reads a log written by ``copulacov launch`` and returns the same kind of Result as ``simulate``.
 
@@ -186,7 +219,8 @@ def replay(
     from copulacov_msgs import mocap_poses_t, robot_status_t
 
     path = Path(log_path)
-    scenario, info = _matching_scenario(path, scenario, check_scenario)
+    verifier = team_verifier(path, team)
+    scenario, info = _matching_scenario(path, scenario, check_scenario, verifier)
     n = len(scenario.robots)
     reading = LogReading()
     rejected: Counter[str] = Counter()  # messages of the log that failed validation, by type
@@ -197,7 +231,7 @@ def replay(
     truth_covered: list[float] = []  # the same, per true frame (these go on while motion capture pauses)
     frame_tracked: list[np.ndarray] = []  # per frame: which robots motion capture measured
     statuses: list[list[tuple[int, int, Any]]] = [[] for _ in range(n)]  # per robot: (utime, step, status)
-    for event in _read_events(path, reading):
+    for event in _opened_events(path, reading, verifier):
         if event.channel == SCENARIO_CHANNEL and not info:
             try:
                 info = json.loads(event.data.decode())
@@ -374,6 +408,10 @@ def replay(
     cov = metrics["coverage_time_s"]
     arrays["coverage_time_s"] = np.asarray(np.nan if cov is None else cov)
     log_summary = _log_summary(path, reading, rejected, first_reason, statuses, frames, world_covered, s_count, dt)
+    # Signed runs (docs/security.md): the envelopes this replay refused, and those each robot refused.
+    log_summary["signed"] = verifier is not None
+    if verifier is not None:
+        log_summary["refused_envelopes"] = {k: v for k, v in verifier.refused.items() if v}
     # Map traffic as each robot counted it (its last status), per second of the run's own time.
     last_status = [statuses[i][-1][2] for i in range(n)]
     map_bytes = [int(st.map_bytes_sent) for st in last_status]
@@ -388,6 +426,7 @@ def replay(
         "map_sync_bytes_per_robot": map_bytes,
         "map_sync_bytes_per_s_per_robot": [b / span_s for b in map_bytes] if span_s > 0 else None,
         "rejected_messages": [int(st.rejected_messages) for st in last_status],
+        "refused_envelopes": _refused_by_robot(last_status),
         "log": log_summary,
         "uncertainty": uncertainty_summary(scenario),
         "robots": copula_summary(scenario),
@@ -396,6 +435,12 @@ def replay(
         summary["realtime_factor"] = metrics["simulated_s"] / wall_s
     summary["overrides"] = list(info.get("overrides", []))
     return Result(scenario, arrays, {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in summary.items()})
+
+
+def _refused_by_robot(last_status) -> list[dict[str, int]]:
+    from copulacov.signing import REFUSALS
+
+    return [{k: int(n) for k, n in zip(REFUSALS, st.envelope_refused) if n} for st in last_status]
 
 
 # A robot reports every control step; a status older than this many steps (and this many seconds) at a sample

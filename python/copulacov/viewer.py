@@ -135,11 +135,11 @@ class CoverageView:
         self.figure.savefig(path)
 
 
-def _statuses_from_log(log_path: Path) -> Iterable:
-    import lcm
+def _statuses_from_log(log_path: Path, team: str | os.PathLike | None = None) -> Iterable:
+    from copulacov.replay import _opened_events, team_verifier
     from copulacov_msgs import robot_status_t
 
-    for event in lcm.EventLog(str(log_path), "r"):
+    for event in _opened_events(log_path, None, team_verifier(log_path, team)):
         if event.channel.startswith("COPULACOV_STATUS_"):
             try:
                 yield robot_status_t.decode(event.data)
@@ -161,7 +161,7 @@ def check_video_path(video_path: str | os.PathLike) -> None:
 
 
 def export_video(log_path: str | os.PathLike, scenario, video_path: str | os.PathLike, every_s: float = 2.0,
-                 fps: int = 10) -> Path:
+                 fps: int = 10, team: str | os.PathLike | None = None) -> Path:
     """Renders a run's log as a GIF (``.gif``, Pillow) or MP4 (``.mp4``, needs ffmpeg), one frame every
     ``every_s`` seconds of mission time. Returns the written path."""
     from matplotlib.animation import FFMpegWriter, PillowWriter
@@ -177,7 +177,7 @@ def export_video(log_path: str | os.PathLike, scenario, video_path: str | os.Pat
     partial = video_path.with_name("." + video_path.name + ".partial" + suffix)
     next_frame = 0.0
     with writer.saving(view.figure, str(partial), dpi=view.figure.dpi):
-        for status in _statuses_from_log(Path(log_path)):
+        for status in _statuses_from_log(Path(log_path), team):
             view.add_status(status)
             if view.t_s >= next_frame:
                 view.render()
@@ -190,10 +190,10 @@ def export_video(log_path: str | os.PathLike, scenario, video_path: str | os.Pat
 
 
 def live(scenario, lcm_url: str | None = None, frames_dir: str | os.PathLike | None = None,
-         every_s: float = 1.0, duration_s: float | None = None) -> CoverageView:
+         every_s: float = 1.0, duration_s: float | None = None, team: str | os.PathLike | None = None) -> CoverageView:
     """Shows the running system: an interactive window when a display is available, else (or with
     ``frames_dir``) PNG frames every ``every_s`` seconds of wall time. Stops on Ctrl-C or after
-    ``duration_s``."""
+    ``duration_s``. With ``team`` (a signed run's team file) it shows only what the team signed."""
     import time
 
     import lcm
@@ -201,16 +201,29 @@ def live(scenario, lcm_url: str | None = None, frames_dir: str | os.PathLike | N
 
     view = CoverageView(scenario)
     lc = lcm.LCM(lcm_url) if lcm_url else lcm.LCM()
+    verifier = None
+    if team is not None:
+        from copulacov.signing import Refused, Verifier, load_team
+
+        verifier = Verifier(load_team(team))
+
+    def opened(channel, data):
+        if verifier is None:
+            return data
+        try:
+            return verifier.open(channel, data)[0]
+        except Refused:
+            return None
 
     def on_status(channel, data):
         try:
-            view.add_status(robot_status_t.decode(data))
+            view.add_status(robot_status_t.decode(opened(channel, data)))
         except Exception:
             pass
 
     def on_poses(channel, data):
         try:
-            view.add_poses(mocap_poses_t.decode(data))
+            view.add_poses(mocap_poses_t.decode(opened(channel, data)))
         except Exception:
             pass
 

@@ -1,0 +1,268 @@
+"""Signed messages in Python (docs/security.md): the same envelopes, team files and key files as the nodes'
+(cpp/nodes/signing.hpp), with PyNaCl (libsodium's Ed25519).
+
+The launcher uses it to make a run's keys and to sign what it publishes; replay and the viewer verify logs and
+live traffic with it; a lab's own motion-capture client (VRPN, NatNet, …) can publish its poses as the
+motion-capture role::
+
+    from copulacov.signing import Signer, load_key, load_team
+    from copulacov_msgs import mocap_poses_t
+
+    signer = Signer(load_team("team.toml"), load_key("keys/mocap.key"))
+    lc = lcm.LCM()
+    frame = mocap_poses_t()  # … filled from the client's rigid bodies
+    signer.publish(lc, "COPULACOV_MOCAP", frame)
+"""
+
+from __future__ import annotations
+
+import base64
+import os
+import stat
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "REFUSALS",
+    "ROLES",
+    "Refused",
+    "Sender",
+    "Signer",
+    "Team",
+    "Verifier",
+    "load_key",
+    "load_team",
+    "is_envelope",
+    "make_team",
+    "may_publish",
+]
+
+ROLES = ("robot", "mocap", "bridge", "launcher")  # in the order of signed_envelope_t.role
+REFUSALS = ("unsigned", "bad signature", "unknown sender", "wrong role for the channel", "replay", "stale epoch")
+REPLAY_WINDOW = 256
+
+
+class Refused(ValueError):
+    """An envelope refused; ``kind`` is one of REFUSALS."""
+
+    def __init__(self, kind: str):
+        super().__init__(kind)
+        self.kind = kind
+
+
+@dataclass(frozen=True)
+class Sender:
+    id: int
+    name: str
+    role: str
+    public_key: bytes
+    robot: int = -1
+
+
+@dataclass
+class Team:
+    senders: list[Sender] = field(default_factory=list)
+
+    def find(self, sender_id: int) -> Sender | None:
+        return next((s for s in self.senders if s.id == sender_id), None)
+
+    def to_toml(self) -> str:
+        lines = []
+        for s in self.senders:
+            lines += ["[[senders]]", f"id = {s.id}", f'name = "{s.name}"', f'role = "{s.role}"']
+            if s.role == "robot":
+                lines.append(f"robot = {s.robot}")
+            lines += [f'public_key = "{base64.b64encode(s.public_key).decode()}"', ""]
+        return "\n".join(lines)
+
+
+def _tomllib() -> Any:
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python < 3.11
+        import tomli as tomllib  # type: ignore[no-redef]
+    return tomllib
+
+
+def load_team(path: str | os.PathLike) -> Team:
+    """Reads a team file; raises ValueError (one line naming the file and key) when it is malformed."""
+    path = Path(path)
+    try:
+        data = _tomllib().loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as e:
+        raise ValueError(f"{path}: cannot read the team file ({e})") from None
+    team = Team()
+    for k, s in enumerate(data.get("senders", [])):
+        where = f"{path}: senders[{k}]"
+        try:
+            key = base64.b64decode(s["public_key"], validate=True)
+            sender = Sender(int(s["id"]), str(s["name"]), str(s["role"]), key, int(s.get("robot", -1)))
+        except (KeyError, TypeError, ValueError):
+            raise ValueError(f"{where}: expected id, name, role and public_key (base64)") from None
+        if sender.role not in ROLES or len(key) != 32 or (sender.role == "robot" and sender.robot < 0):
+            raise ValueError(f"{where}: a role of {', '.join(ROLES)}, a 32-byte key, and robot for a robot")
+        if team.find(sender.id):
+            raise ValueError(f"{where}: id {sender.id} is listed twice")
+        team.senders.append(sender)
+    if not team.senders:
+        raise ValueError(f"{path}: the team file lists no [[senders]]")
+    return team
+
+
+def load_key(path: str | os.PathLike) -> tuple[int, bytes]:
+    """A private key file: (sender id, libsodium's 64-byte secret key). Refused when others may read it."""
+    path = Path(path)
+    info = path.stat()
+    if info.st_mode & 0o077:
+        raise ValueError(f"{path}: a private key readable by others is refused (chmod 600 {path})")
+    data = _tomllib().loads(path.read_text(encoding="utf-8"))
+    secret = base64.b64decode(data["secret_key"], validate=True)
+    if len(secret) != 64:
+        raise ValueError(f"{path}: secret_key: expected 64 bytes in base64")
+    return int(data["sender"]), secret
+
+
+def _write_private(path: Path, text: str) -> None:
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    with os.fdopen(fd, "w", encoding="utf-8") as f:
+        os.fchmod(f.fileno(), 0o600)
+        f.write(text)
+
+
+def make_team(robots: int, folder: str | os.PathLike, *, bridge: bool = False) -> tuple[Path, dict[str, Path]]:
+    """Fresh keys for a team of ``robots`` robot controllers, a motion-capture source, a launcher (and a ROS
+    bridge): ``folder/team.toml`` (public keys) and ``folder/keys/<name>.key`` (each 0600, in a 0700 folder).
+    Returns the team file and the key file of each sender by name (``robot0``, …, ``mocap``, ``launcher``)."""
+    from nacl.signing import SigningKey
+
+    folder = Path(folder)
+    keys_dir = folder / "keys"
+    keys_dir.mkdir(parents=True, exist_ok=True)
+    os.chmod(keys_dir, stat.S_IRWXU)
+    names = [(f"robot{k}", "robot", k) for k in range(robots)] + [("mocap", "mocap", -1), ("launcher", "launcher", -1)]
+    if bridge:
+        names.append(("bridge", "bridge", -1))
+    team = Team()
+    files: dict[str, Path] = {}
+    for sender_id, (name, role, robot) in enumerate(names):
+        key = SigningKey.generate()
+        public = bytes(key.verify_key)
+        team.senders.append(Sender(sender_id, name, role, public, robot))
+        files[name] = keys_dir / f"{name}.key"
+        secret = base64.b64encode(bytes(key) + public).decode()
+        _write_private(files[name], f"sender = {sender_id}\nsecret_key = \"{secret}\"\n")
+    team_file = folder / "team.toml"
+    team_file.write_text(team.to_toml(), encoding="utf-8")
+    return team_file, files
+
+
+def may_publish(sender: Sender, channel: str) -> bool:
+    """As cpp/nodes/signing.cc: who may publish on which channel."""
+    if channel in ("COPULACOV_MOCAP", "COPULACOV_TRUTH"):
+        return sender.role in ("mocap", "bridge")
+    if channel == "COPULACOV_SCENARIO":
+        return sender.role == "launcher"
+    if sender.role != "robot":
+        return False
+    if channel == "COPULACOV_MAP":
+        return True
+    for prefix in ("COPULACOV_CMD_", "COPULACOV_STATUS_"):
+        if channel.startswith(prefix):
+            return channel[len(prefix):] == str(sender.robot)
+    return False
+
+
+def is_envelope(data: bytes) -> bool:
+    """Whether ``data`` is an encoded signed_envelope_t (by its type fingerprint)."""
+    from copulacov_msgs import signed_envelope_t
+
+    return data[:8] == signed_envelope_t._get_packed_fingerprint()
+
+
+class Signer:
+    """Signs envelopes as one sender of a team (a new epoch per Signer: a restarted process is newer)."""
+
+    def __init__(self, team: Team, key: tuple[int, bytes]):
+        from nacl.signing import SigningKey
+
+        sender_id, secret = key
+        sender = team.find(sender_id)
+        self._key = SigningKey(secret[:32])
+        if sender is None or bytes(self._key.verify_key) != sender.public_key:
+            raise ValueError(f"key of sender {sender_id}: not the team file's public key for it")
+        self.sender = sender
+        self.epoch = time.time_ns() // 1000
+        self.sequence = 0
+
+    def wrap(self, channel: str, payload: bytes) -> bytes:
+        from copulacov_msgs import signed_envelope_t
+
+        self.sequence += 1
+        e = signed_envelope_t()
+        e.sender, e.role, e.epoch, e.sequence = self.sender.id, ROLES.index(self.sender.role), self.epoch, self.sequence
+        e.channel = channel
+        e.payload_type = int.from_bytes(payload[:8], "big", signed=len(payload) >= 8)  # its type's fingerprint
+        e.payload_size = len(payload)
+        e.payload = payload
+        e.signature = b"\0" * 64
+        unsigned = e.encode()[:-64]
+        return unsigned + self._key.sign(unsigned).signature
+
+    def publish(self, lc: Any, channel: str, msg: Any) -> None:
+        lc.publish(channel, self.wrap(channel, msg.encode()))
+
+
+class Verifier:
+    """Opens envelopes from any sender of a team, refusing forgeries and replays by kind (``refused``)."""
+
+    def __init__(self, team: Team):
+        self.team = team
+        self.refused = {kind: 0 for kind in REFUSALS}
+        self._seen: dict[int, tuple[int, int, int]] = {}  # sender: (epoch, highest sequence, window bits)
+
+    def _refuse(self, kind: str) -> Refused:
+        self.refused[kind] += 1
+        return Refused(kind)
+
+    def open(self, channel: str, data: bytes) -> tuple[bytes, Sender]:
+        from nacl.exceptions import BadSignatureError
+        from nacl.signing import VerifyKey
+
+        from copulacov_msgs import signed_envelope_t
+
+        if len(data) < 8 + 64 or data[:8] != signed_envelope_t._get_packed_fingerprint():
+            raise self._refuse("unsigned")
+        try:
+            e = signed_envelope_t.decode(data)
+        except Exception:
+            raise self._refuse("unsigned") from None
+        if len(data) != len(e.encode()):
+            raise self._refuse("unsigned")
+        sender = self.team.find(e.sender)
+        if sender is None:
+            raise self._refuse("unknown sender")
+        try:
+            VerifyKey(sender.public_key).verify(data[:-64], data[-64:])
+        except BadSignatureError:
+            raise self._refuse("bad signature") from None
+        if e.role != ROLES.index(sender.role) or e.channel != channel or not may_publish(sender, channel):
+            raise self._refuse("wrong role for the channel")
+        epoch, highest, window = self._seen.get(sender.id, (-1, 0, 0))
+        if e.epoch < epoch:
+            raise self._refuse("stale epoch")
+        if e.sequence < 1:
+            raise self._refuse("replay")
+        if e.epoch > epoch:
+            epoch, highest, window = e.epoch, 0, 0
+        if e.sequence > highest:
+            window = ((window << min(e.sequence - highest, REPLAY_WINDOW)) | 1) & ((1 << REPLAY_WINDOW) - 1)
+            highest = e.sequence
+        else:
+            back = highest - e.sequence
+            if back >= REPLAY_WINDOW or window >> back & 1:
+                raise self._refuse("replay")
+            window |= 1 << back
+        self._seen[sender.id] = (epoch, highest, window)
+        return bytes(e.payload), sender

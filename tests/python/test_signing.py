@@ -1,0 +1,83 @@
+"""Signed messages in Python (copulacov.signing, docs/security.md): keys are private, genuine envelopes open to
+their payload, and every forgery is refused by kind."""
+
+from __future__ import annotations
+
+import os
+import stat
+
+import pytest
+from copulacov.signing import REPLAY_WINDOW, Refused, Signer, Verifier, load_key, load_team, make_team
+
+PAYLOAD = bytes(range(40))
+
+
+@pytest.fixture
+def team(tmp_path):
+    team_file, keys = make_team(3, tmp_path / "lab")
+    return load_team(team_file), keys
+
+
+def test_keys_are_private_and_a_key_readable_by_others_is_refused(tmp_path):
+    team_file, keys = make_team(2, tmp_path / "lab", bridge=True)
+    assert sorted(keys) == ["bridge", "launcher", "mocap", "robot0", "robot1"]
+    assert stat.S_IMODE((tmp_path / "lab" / "keys").stat().st_mode) == 0o700
+    for path in keys.values():
+        assert stat.S_IMODE(path.stat().st_mode) == 0o600
+    assert "secret" not in team_file.read_text()
+    os.chmod(keys["robot0"], 0o640)
+    with pytest.raises(ValueError, match="chmod 600"):
+        load_key(keys["robot0"])
+
+
+def test_a_genuine_envelope_opens_and_forgeries_are_refused_by_kind(team, tmp_path):
+    t, keys = team
+    robot0 = Signer(t, load_key(keys["robot0"]))
+    mocap = Signer(t, load_key(keys["mocap"]))
+    v = Verifier(t)
+    payload, sender = v.open("COPULACOV_CMD_0", robot0.wrap("COPULACOV_CMD_0", PAYLOAD))
+    assert payload == PAYLOAD and sender.name == "robot0"
+
+    def refused(channel, data):
+        with pytest.raises(Refused) as e:
+            v.open(channel, data)
+        return e.value.kind
+
+    assert refused("COPULACOV_CMD_0", PAYLOAD) == "unsigned"
+    flipped = bytearray(robot0.wrap("COPULACOV_CMD_0", PAYLOAD))
+    flipped[-70] ^= 1
+    assert refused("COPULACOV_CMD_0", bytes(flipped)) == "bad signature"
+    stranger_team, stranger_keys = make_team(3, tmp_path / "strangers")
+    stranger = Signer(load_team(stranger_team), load_key(stranger_keys["robot0"]))
+    assert refused("COPULACOV_CMD_0", stranger.wrap("COPULACOV_CMD_0", PAYLOAD)) == "bad signature"
+    assert refused("COPULACOV_CMD_1", robot0.wrap("COPULACOV_CMD_1", PAYLOAD)) == "wrong role for the channel"
+    assert refused("COPULACOV_MOCAP", robot0.wrap("COPULACOV_MOCAP", PAYLOAD)) == "wrong role for the channel"
+    assert refused("COPULACOV_CMD_0", robot0.wrap("COPULACOV_STATUS_0", PAYLOAD)) == "wrong role for the channel"
+    genuine = mocap.wrap("COPULACOV_MOCAP", PAYLOAD)
+    v.open("COPULACOV_MOCAP", genuine)
+    assert refused("COPULACOV_MOCAP", genuine) == "replay"
+    assert v.refused == {"unsigned": 1, "bad signature": 2, "unknown sender": 0, "wrong role for the channel": 3,
+                         "replay": 1, "stale epoch": 0}
+
+
+def test_reordering_within_the_window_and_a_restart(team):
+    t, keys = team
+    v = Verifier(t)
+    first = Signer(t, load_key(keys["robot2"]))
+    sent = [first.wrap("COPULACOV_MAP", PAYLOAD) for _ in range(REPLAY_WINDOW + 10)]
+    v.open("COPULACOV_MAP", sent[-1])
+    accepted = 0
+    for data in sent[:-1]:
+        try:
+            v.open("COPULACOV_MAP", data)
+            accepted += 1
+        except Refused as e:
+            assert e.kind == "replay"
+    assert accepted == REPLAY_WINDOW - 1
+    import time
+
+    time.sleep(0.002)
+    restarted = Signer(t, load_key(keys["robot2"]))  # a new process: a newer epoch
+    v.open("COPULACOV_MAP", restarted.wrap("COPULACOV_MAP", PAYLOAD))
+    with pytest.raises(Refused, match="stale epoch"):
+        v.open("COPULACOV_MAP", sent[3])
