@@ -38,6 +38,13 @@ r.layer_versions = [4, 5, 6]; r.num_sensed = 2; r.sensed_x_m = [1.0, 1.1]; r.sen
 r.sensed_dt_s = [0.01, 0.01]
 for kind, msg in enumerate((m, s, c, r)):
     (out / f"{type(msg).__name__}.bin").write_bytes(bytes([kind]) + msg.encode())
+# An envelope (kind 4) around a frame: well formed, signed by a key the fuzzer's team does not hold.
+from copulacov.signing import Signer, load_key, load_team, make_team
+import tempfile
+with tempfile.TemporaryDirectory() as lab:
+    team_file, keys = make_team(1, lab)
+    signer = Signer(load_team(team_file), load_key(keys["mocap"]))
+    (out / "signed_envelope_t.bin").write_bytes(bytes([4]) + signer.wrap("COPULACOV_MOCAP", m.encode()))
 PY
 
 export ASAN_OPTIONS="detect_leaks=1:strict_string_checks=1"

@@ -18,7 +18,7 @@ from copulacov._core import ScenarioError, evaluate_record
 from copulacov.scenario import scenario_difference
 from copulacov.simulation import Result, copula_summary, scenario_arrays, uncertainty_summary
 
-__all__ = ["SCENARIO_CHANNEL", "TRUTH_CHANNEL", "replay", "scenario_from_log"]
+__all__ = ["SCENARIO_CHANNEL", "TRUTH_CHANNEL", "log_events", "replay", "scenario_from_log"]
 
 # The launcher publishes the scenario (text, source and overrides, JSON) so that a log is self-contained.
 SCENARIO_CHANNEL = "COPULACOV_SCENARIO"
@@ -107,6 +107,14 @@ def _opened_events(path: Path, reading: LogReading | None = None, verifier=None)
         except Refused:
             continue
         yield Event(event.timestamp, event.channel, payload)
+
+
+def log_events(log_path: str | os.PathLike, team: str | os.PathLike | None = None):
+    """The events of a launch's log with each message's bytes as the nodes take them: in a signed log (one with
+    team.toml beside it, or ``team``) only the payloads of the team's genuine, fresh envelopes. Decode them with
+    the types of ``copulacov_msgs``, e.g. ``robot_status_t.decode(event.data)``."""
+    path = Path(log_path)
+    yield from _opened_events(path, None, team_verifier(path, team))
 
 
 def team_verifier(log_path: str | os.PathLike, team: str | os.PathLike | None = None):
@@ -407,11 +415,11 @@ def replay(
         metrics["coverage_time_s"] = (min(reached) - frames[0][0]) / 1e6 if reached else None
     cov = metrics["coverage_time_s"]
     arrays["coverage_time_s"] = np.asarray(np.nan if cov is None else cov)
-    log_summary = _log_summary(path, reading, rejected, first_reason, statuses, frames, world_covered, s_count, dt)
-    # Signed runs (docs/security.md): the envelopes this replay refused, and those each robot refused.
+    # Signed runs (docs/security.md): the envelopes this replay refused (and, below, those each robot refused).
+    refused_envelopes = {k: v for k, v in verifier.refused.items() if v} if verifier is not None else {}
+    log_summary = _log_summary(path, reading, rejected, first_reason, refused_envelopes, statuses, frames,
+                               world_covered, s_count, dt)
     log_summary["signed"] = verifier is not None
-    if verifier is not None:
-        log_summary["refused_envelopes"] = {k: v for k, v in verifier.refused.items() if v}
     # Map traffic as each robot counted it (its last status), per second of the run's own time.
     last_status = [statuses[i][-1][2] for i in range(n)]
     map_bytes = [int(st.map_bytes_sent) for st in last_status]
@@ -453,8 +461,8 @@ STATUS_STALE_S = 0.25
 CLAIM_TOLERANCE = 0.01
 
 
-def _log_summary(path, reading, rejected, first_reason, statuses, frames, world_covered, samples,
-                 dt) -> dict[str, Any]:
+def _log_summary(path, reading, rejected, first_reason, refused_envelopes, statuses, frames, world_covered,
+                 samples, dt) -> dict[str, Any]:
     """What of the log the replay used, and what it refused (summary["log"]); says so on stderr when the log
     was damaged or held messages that failed validation."""
     # Claims of coverage checked against the truth of the frame the status was computed from.
@@ -478,6 +486,7 @@ def _log_summary(path, reading, rejected, first_reason, statuses, frames, world_
         "skipped_stretches": reading.skipped_stretches,
         "rejected": dict(sorted(rejected.items())),
         "first_rejected": dict(sorted(first_reason.items())),  # why the first of each type was refused
+        "refused_envelopes": refused_envelopes,  # a signed log's envelopes refused, by kind
         "implausible_coverage_claims": implausible,
         "span_s": log_span,
         "used_s": used_span,
@@ -489,6 +498,8 @@ def _log_summary(path, reading, rejected, first_reason, statuses, frames, world_
     if rejected:
         problems.append("refused " + ", ".join(
             f"{v} {k}" + (f" (first: {first_reason[k]})" if k in first_reason else "") for k, v in sorted(rejected.items())))
+    if refused_envelopes:
+        problems.append("refused envelopes: " + ", ".join(f"{n} {k}" for k, n in refused_envelopes.items()))
     if implausible:
         problems.append(f"{implausible} robot status(es) claimed more coverage than the truth")
     if problems:

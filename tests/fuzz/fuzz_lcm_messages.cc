@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 #include "copulacov/errors.hpp"
 #include "copulacov/robot_agent.hpp"
@@ -68,7 +69,7 @@ void run(const std::uint8_t* data, std::size_t size, const std::string& channel,
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size < 1) return 0;
   const int robots = static_cast<int>(scenario().robots.size());
-  const std::uint8_t kind = data[0] % 4;
+  const std::uint8_t kind = data[0] % 5;
   ++data;
   --size;
   switch (kind) {
@@ -98,6 +99,21 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         if (!std::isfinite(m.u1_mps) || !std::isfinite(m.u2_radps)) finding("a non-finite command accepted");
       });
       break;
+    case 4: {
+      // A signed envelope as every node opens it first (signing.hpp): parsed, sized and verified, never trusted.
+      static Verifier verifier = [] {
+        Team team;
+        for (int id = 0; id < 4; ++id) {
+          Sender s{id, "s" + std::to_string(id), id == 0 ? Role::kMocap : Role::kRobot, id - 1, {}};
+          generate_key(s);
+          team.senders.push_back(s);
+        }
+        return Verifier(team);
+      }();
+      std::vector<std::uint8_t> payload;
+      verifier.open(kMocapChannel, data, size, payload);
+      break;
+    }
     default:
       run<copulacov_msgs::robot_status_t>(data, size, status_channel(1), [&](const auto& m) {
         if (m.layer_versions.size() != static_cast<std::size_t>(m.num_robots) ||

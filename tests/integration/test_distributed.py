@@ -15,11 +15,11 @@ pytestmark = requires_namespaces
 
 
 def read_statuses(log_path):
-    import lcm
+    from copulacov.replay import log_events
     from copulacov_msgs import mocap_poses_t, robot_status_t
 
     statuses, frames = [], []
-    for event in lcm.EventLog(str(log_path), "r"):
+    for event in log_events(log_path):  # a signed run's log, verified with the team.toml beside it
         if event.channel.startswith("COPULACOV_STATUS_"):
             statuses.append((event.timestamp, robot_status_t.decode(event.data)))
         elif event.channel == "COPULACOV_MOCAP":
@@ -198,8 +198,9 @@ def test_garbage_on_every_channel_is_survived(tmp_path):
     assert all(r > 0 for r in rejected), rejected
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["covered_fraction"] > 0.0 and summary["scenario"] == "experiment1"
-    # The garbage that reached the log was refused by its reader too, and counted.
-    assert summary["log"]["rejected"].get("robot_status_t", 0) > 0 and summary["log"]["rejected"].get("mocap_poses_t", 0) > 0
+    # The garbage that reached the (signed) log was refused by its reader too, and counted; and by every robot.
+    assert summary["log"]["refused_envelopes"].get("unsigned", 0) > 0, summary["log"]
+    assert all(r.get("unsigned", 0) > 0 for r in summary["refused_envelopes"]), summary["refused_envelopes"]
 
 
 SMALL_TEAM = Path(__file__).parent / "scenarios" / "small_team.toml"

@@ -44,16 +44,17 @@ def forge():
         time.sleep(0.05)
 
 threading.Thread(target=forge, daemon=True).start()
-result = launch({scenario!r}, {out!r}, mode="realtime", t_max=8.0, plots=False)
+# Unsigned, so that the claims reach the launcher's checks (a signed run refuses them before: test_security.py).
+result = launch({scenario!r}, {out!r}, mode="realtime", t_max=8.0, plots=False, signed=False)
 '''
 
 
 def frames_of(log_path):
-    import lcm
+    from copulacov.replay import log_events
     from copulacov_msgs import mocap_poses_t
 
     out = []
-    for event in lcm.EventLog(str(log_path), "r"):
+    for event in log_events(log_path):
         if event.channel == "COPULACOV_MOCAP":
             m = mocap_poses_t.decode(event.data)
             out.append((m.utime, m.covered_fraction))
@@ -87,11 +88,12 @@ def test_a_robots_claim_never_ends_a_run_or_reports_coverage(tmp_path):
 
 @pytest.fixture(scope="module")
 def clean_lockstep(tmp_path_factory):
-    """One clean lockstep run of SMALL_TEAM, shared (read only) by the tests of damaged and forged logs."""
+    """One clean lockstep run of SMALL_TEAM, shared (read only) by the tests of damaged and forged logs. Unsigned:
+    these tests are of the log reader's own checks, which a signed log's envelopes would shield."""
     out = tmp_path_factory.mktemp("lockstep") / "clean"
     proc = subprocess.run(
         [sys.executable, "-m", "copulacov", "launch", str(SMALL_TEAM), "--mode", "lockstep", "--isolated", "--out",
-         str(out), "--t-max", "6", "--no-plots"], capture_output=True, text=True, timeout=600)
+         str(out), "--t-max", "6", "--no-plots", "--insecure"], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     return out
 
@@ -237,7 +239,7 @@ def test_a_launch_into_an_old_folder_leaves_only_its_own_results(copulacov_cli, 
                              "--no-plots")
         assert proc.returncode == 0, proc.stderr
         assert not dead.exists() and not old.exists() and alive.is_dir()
-        assert {p.name for p in out.iterdir()} == {"summary.json", "run.npz", "run.lcmlog", ".partial-alive"}
+        assert {p.name for p in out.iterdir()} == {"summary.json", "run.npz", "run.lcmlog", "team.toml", ".partial-alive"}
     finally:
         os.close(held)
 
