@@ -123,18 +123,25 @@ def test_robots_stop_while_motion_capture_is_paused(copulacov_cli, tmp_path):
         # ... and the robot drives again once poses return.
         after = times > pause_end + 0.1
         assert active[after].any()
-    # run.npz records the pause as it happened: nobody tracked during it, the true poses throughout (the robots
-    # coast up to 0.2 s into the pause, so early pause samples are not where they stand once poses return).
+    # run.npz records the pause as it happened: nobody tracked during it, and the true poses throughout, which
+    # the simulator keeps publishing on COPULACOV_TRUTH while motion capture is silent.
+    from copulacov.replay import log_events
+    from copulacov_msgs import mocap_poses_t
+
+    truth = [(e.timestamp, mocap_poses_t.decode(e.data)) for e in log_events(out / "run.lcmlog")
+             if e.channel == "COPULACOV_TRUTH"]
+    truth_times = np.array([ts for ts, _ in truth]) / 1e6
+    assert ((truth_times > pause_start + 0.1) & (truth_times < pause_end - 0.1)).sum() > 50  # 100 Hz through it
     run = np.load(out / "run.npz")
     t = run["t"]
     start, end = pause_start - frame_times[0], pause_end - frame_times[0]
-    inside = (t > start + 0.05) & (t < end - 0.05)
-    assert inside.any() and not run["tracked"][inside].any()
+    inside = np.flatnonzero((t > start + 0.05) & (t < end - 0.05))
+    assert inside.size and not run["tracked"][inside].any()
     assert run["tracked"][(t > 0.5) & (t < start - 0.1)].mean() > 0.9  # (a loaded machine may delay a frame)
     assert np.isfinite(run["poses"]).all()
-    early = np.flatnonzero((t > start) & (t < start + 0.1))
-    first_after = np.flatnonzero(t > end + 0.02)[0]
-    assert early.size and np.abs(run["poses"][early, :, :2] - run["poses"][first_after, :, :2]).max() > 1e-4
+    during = [np.asarray(m.x_m) for ts, m in truth if pause_start <= ts / 1e6 <= pause_end]
+    for k in inside:  # each pause sample is one of the pause's true frames, not the first frame after it
+        assert any(np.array_equal(run["poses"][k, :, 0], x) for x in during), t[k]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["faults"]["mocap_sim"] == {"pause_at_s": 2.0, "pause_for_s": 1.0}
 

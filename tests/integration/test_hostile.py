@@ -31,10 +31,11 @@ from copulacov.launch import launch
 from copulacov_msgs import robot_status_t
 
 def forge():
+    # Through the whole run, however long a loaded machine takes to start it (claims before the first frame have
+    # no truth to be checked against).
     lc = lcm.LCM()
     time.sleep(0.5)
-    end = time.time() + 4.0
-    while time.time() < end:
+    while not done.is_set():
         for claim in (5.0, 0.99):
             s = robot_status_t()
             s.robot_id = 1; s.active = 1; s.step = 1; s.utime = int(time.time() * 1e6)
@@ -43,9 +44,11 @@ def forge():
             lc.publish("COPULACOV_STATUS_1", s.encode())
         time.sleep(0.05)
 
+done = threading.Event()
 threading.Thread(target=forge, daemon=True).start()
 # Unsigned, so that the claims reach the launcher's checks (a signed run refuses them before: test_security.py).
 result = launch({scenario!r}, {out!r}, mode="realtime", t_max=8.0, plots=False, signed=False)
+done.set()
 '''
 
 
