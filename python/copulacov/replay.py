@@ -96,6 +96,8 @@ def _opened_events(path: Path, reading: LogReading | None = None, verifier=None)
     from copulacov.signing import Refused, is_envelope
 
     for event in _read_events(path, reading):
+        if verifier is not None and not event.channel.startswith("COPULACOV_"):
+            continue  # not the team's traffic (LCM's own LCM_SELF_TEST, another program's channels)
         if verifier is None:
             if is_envelope(event.data):
                 raise ScenarioError(f"{path}: the log holds signed messages; pass the run's team file (--team; "

@@ -75,6 +75,9 @@ def test_forged_and_replayed_messages_change_nothing_and_are_counted(tmp_path):
     assert proc.returncode == 0, proc.stderr
     clean_summary = json.loads((clean / "summary.json").read_text())
     assert clean_summary["signed"] is True and (clean / "team.toml").is_file()
+    # A clean signed run refuses nothing (LCM's own LCM_SELF_TEST datagrams in the log are not the team's).
+    assert clean_summary["log"]["refused_envelopes"] == {}
+    assert all(r == {} for r in clean_summary["refused_envelopes"]), clean_summary["refused_envelopes"]
     assert not list(clean.rglob("*.key"))  # the run's private keys do not outlive it
 
     lab = tmp_path / "lab"
