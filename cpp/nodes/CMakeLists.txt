@@ -1,7 +1,7 @@
 # LCM executables: thin adapters between messages and the core (robot_agent.hpp, simulator.hpp).
 
 # Signed envelopes (docs/security.md): libsodium's Ed25519; the generated message headers need no liblcm.
-pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
+# (PkgConfig::SODIUM: found by the top-level CMakeLists, which skips the nodes without it.)
 find_package(tomlplusplus REQUIRED)
 add_library(copulacov_signing STATIC signing.cc)
 target_link_libraries(copulacov_signing PUBLIC copulacov::core copulacov_msgs PkgConfig::SODIUM
