@@ -200,7 +200,10 @@ def _matching_scenario(path: Path, given, check: bool = True, verifier=None):
     not authenticated, so a forged one must not stop it from evaluating its own run)."""
     if given is not None and not check:
         return given, {}
-    embedded, info = scenario_from_log(path, verifier.__class__(verifier.team) if verifier else None)
+    from copulacov.signing import Verifier
+
+    # A verifier of its own: the main pass must not take the scenario's envelope for a replay of this pass's.
+    embedded, info = scenario_from_log(path, Verifier(verifier.team) if verifier else None)
     if given is None:
         if embedded is None:
             raise ScenarioError(

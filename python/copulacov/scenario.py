@@ -46,6 +46,15 @@ def load_scenario(
     return load_scenario_file(os.fspath(path), items)
 
 
+def toml_module() -> Any:
+    """The standard library's TOML reader (Python >= 3.11), else tomli (a dependency on older Pythons)."""
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python < 3.11
+        import tomli as tomllib  # type: ignore[no-redef]
+    return tomllib
+
+
 def _first_difference(old: Any, new: Any, path: str) -> tuple[str, Any, Any] | None:
     if isinstance(old, dict) and isinstance(new, dict):
         for key in sorted(set(old) | set(new)):
@@ -74,11 +83,7 @@ def scenario_difference(
     """The first key (``robots[0].heading_rad``) at which two resolved scenarios differ, with the two values,
     or None if they are the same scenario. Either side is a :class:`Scenario` or its :meth:`Scenario.to_toml`
     text; top-level keys in ``ignore`` (e.g. ``"name"``) are not compared."""
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python < 3.11
-        import tomli as tomllib  # type: ignore[no-redef]
-
+    tomllib = toml_module()
     a, b = (tomllib.loads(x if isinstance(x, str) else x.to_toml()) for x in (old, new))
     for key in ignore:
         a.pop(key, None)

@@ -24,6 +24,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from copulacov.scenario import toml_module
+
 __all__ = [
     "REFUSALS",
     "ROLES",
@@ -78,19 +80,11 @@ class Team:
         return "\n".join(lines)
 
 
-def _tomllib() -> Any:
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python < 3.11
-        import tomli as tomllib  # type: ignore[no-redef]
-    return tomllib
-
-
 def load_team(path: str | os.PathLike) -> Team:
     """Reads a team file; raises ValueError (one line naming the file and key) when it is malformed."""
     path = Path(path)
     try:
-        data = _tomllib().loads(path.read_text(encoding="utf-8"))
+        data = toml_module().loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, ValueError) as e:
         raise ValueError(f"{path}: cannot read the team file ({e})") from None
     team = Team()
@@ -117,7 +111,7 @@ def load_key(path: str | os.PathLike) -> tuple[int, bytes]:
     info = path.stat()
     if info.st_mode & 0o077:
         raise ValueError(f"{path}: a private key readable by others is refused (chmod 600 {path})")
-    data = _tomllib().loads(path.read_text(encoding="utf-8"))
+    data = toml_module().loads(path.read_text(encoding="utf-8"))
     secret = base64.b64decode(data["secret_key"], validate=True)
     if len(secret) != 64:
         raise ValueError(f"{path}: secret_key: expected 64 bytes in base64")

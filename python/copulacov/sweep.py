@@ -162,16 +162,12 @@ def _is_number(value: Any) -> bool:
 
 
 def _tomllib(what: str) -> Any:
+    from copulacov.scenario import toml_module
+
     try:
-        import tomllib  # Python >= 3.11
-    except ModuleNotFoundError:  # pragma: no cover - Python 3.9/3.10
-        try:
-            import tomli as tomllib  # type: ignore[no-redef]
-        except ModuleNotFoundError:
-            raise SweepError(
-                f"{what}: reading sweep files needs Python >= 3.11 or `pip install tomli`"
-            ) from None
-    return tomllib
+        return toml_module()
+    except ModuleNotFoundError:  # pragma: no cover - Python 3.9/3.10 without tomli
+        raise SweepError(f"{what}: reading sweep files needs Python >= 3.11 or `pip install tomli`") from None
 
 
 MAX_FILE_BYTES = 16 << 20  # as the scenario loader's limit
