@@ -23,27 +23,8 @@ namespace {
 using namespace copulacov;
 using namespace copulacov::nodes;
 
-const Scenario& scenario() {
-  static const Scenario s = parse_scenario(R"(name = "fuzz"
-[domain]
-min_m = [0.0, 0.0]
-max_m = [4.0, 4.0]
-grid_points = [41, 41]
-[robot_defaults]
-indifference = [0.3, 0.65, 0.01, 0.01]
-avoidance_radius_m = 0.1
-detection_radius_m = 0.6
-communication_radius_m = 3.0
-[[robots]]
-position_m = [1.0, 1.0]
-heading_rad = 0.5
-[[robots]]
-position_m = [3.0, 1.0]
-heading_rad = 2.0
-[[robots]]
-position_m = [2.0, 3.0]
-heading_rad = 4.0
-)", "fuzz.toml");
+const Scenario& scenario() {  // three robots, as the messages' seeds (tools/fuzz.sh)
+  static const Scenario s = load_scenario_file(std::string(COPULACOV_SOURCE_DIR) + "/scenarios/paper_simulation.toml");
   return s;
 }
 
