@@ -40,11 +40,11 @@ def uptime() -> float:
     return float(Path("/proc/uptime").read_text().split()[0])
 
 
-def launch_shares(scenario: str, t_max: float, insecure: bool) -> list[float]:
+def launch_shares(scenario: str, t_max: float, insecure: bool, extra: list[str]) -> list[float]:
     seen: dict[int, tuple[float, float, float]] = {}  # pid: (cpu s, start, last seen)
     with tempfile.TemporaryDirectory() as out:
         argv = [sys.executable, "-m", "copulacov", "launch", scenario, "--isolated", "--t-max", str(t_max),
-                "--no-plots", "--out", out] + (["--insecure"] if insecure else [])
+                "--no-plots", "--out", out, *extra] + (["--insecure"] if insecure else [])
         proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         while proc.poll() is None:
             now = uptime()
@@ -61,14 +61,16 @@ def main() -> None:
     parser.add_argument("--scenario", default="scenarios/experiment1.toml")
     parser.add_argument("--t-max", type=float, default=20.0)
     parser.add_argument("--repeats", type=int, default=1)
+    parser.add_argument("--lcm-url", help="passed to copulacov launch")
     args = parser.parse_args()
     cpu = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
                 if line.startswith("model name")), "?")
     print(f"CPU: {cpu}, {os.cpu_count()} cores; {args.scenario}, {args.t_max:g} s real time each")
+    extra = ["--lcm-url", args.lcm_url] if args.lcm_url else []
     results = {"unsigned": [], "signed": []}
     for _ in range(args.repeats):  # alternated, so that a change of load hits both alike
-        results["unsigned"] += launch_shares(args.scenario, args.t_max, insecure=True)
-        results["signed"] += launch_shares(args.scenario, args.t_max, insecure=False)
+        results["unsigned"] += launch_shares(args.scenario, args.t_max, insecure=True, extra=extra)
+        results["signed"] += launch_shares(args.scenario, args.t_max, insecure=False, extra=extra)
     for name, shares in results.items():
         print(f"{name:9s} robot processes: median {100 * statistics.median(shares):.2f} % of a core, "
               f"max {100 * max(shares):.2f} % ({len(shares)} processes)")

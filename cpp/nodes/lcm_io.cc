@@ -92,15 +92,19 @@ bool Security::open(const lcm::ReceiveBuffer* buffer, const std::string& channel
     size = buffer->data_size;
     return true;
   }
-  const std::optional<Refusal> refused = verifier_->open(channel, bytes, buffer->data_size, payload_);
+  const std::optional<Refusal> refused = verifier_->open(channel, bytes, buffer->data_size, data, size);
   if (refused) {
     rejections.reject(std::string(refusal_name(*refused)) + " on " + channel,
                       std::to_string(buffer->data_size) + " bytes");
     return false;
   }
-  data = payload_.data();
-  size = payload_.size();
   return true;
+}
+
+bool Security::from_self(const lcm::ReceiveBuffer* buffer) const {
+  if (!signer_) return false;
+  const std::optional<int> sender = claimed_sender(static_cast<const std::uint8_t*>(buffer->data), buffer->data_size);
+  return sender && *sender == signer_->sender();
 }
 
 void add_security_options(CLI::App& app, std::string& team_file, std::string& key_file, bool& insecure) {

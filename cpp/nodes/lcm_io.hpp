@@ -75,14 +75,33 @@ class Security {
       lcm.publish(channel, &msg);
       return;
     }
-    std::vector<std::uint8_t> bytes(static_cast<std::size_t>(msg.getEncodedSize()));
-    msg.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
+    const std::vector<std::uint8_t> bytes = encoded(msg);
     const std::vector<std::uint8_t> envelope = signer_->wrap(channel, bytes.data(), bytes.size());
     lcm.publish(channel, envelope.data(), static_cast<unsigned int>(envelope.size()));
   }
 
+  /// Two messages published at the same instant, under one signature when signing.
+  template <class First, class Second>
+  void publish(lcm::LCM& lcm, const std::string& first_channel, const First& first, const std::string& second_channel,
+               const Second& second) {
+    if (!signer_) {
+      lcm.publish(first_channel, &first);
+      lcm.publish(second_channel, &second);
+      return;
+    }
+    const std::vector<std::uint8_t> a = encoded(first);
+    const std::vector<std::uint8_t> b = encoded(second);
+    const auto envelopes = signer_->wrap({{&first_channel, a.data(), a.size()}, {&second_channel, b.data(), b.size()}});
+    lcm.publish(first_channel, envelopes[0].data(), static_cast<unsigned int>(envelopes[0].size()));
+    lcm.publish(second_channel, envelopes[1].data(), static_cast<unsigned int>(envelopes[1].size()));
+  }
+
+  /// Whether `buffer` is an envelope that claims to come from this node itself (its own multicast echo, which
+  /// it has no use for: skipped before anything is verified). Always false without a team.
+  bool from_self(const lcm::ReceiveBuffer* buffer) const;
+
   /// The bytes of the message in `buffer` as the node may decode them: the payload of a genuine, fresh envelope
-  /// (signed; valid until the next call), or the datagram itself (unsigned). False, counted and reported once
+  /// (signed; inside `buffer`), or the datagram itself (unsigned). False, counted and reported once
   /// per kind, when refused.
   bool open(const lcm::ReceiveBuffer* buffer, const std::string& channel, const std::uint8_t*& data,
             std::size_t& size, Rejections& rejections);
@@ -93,7 +112,13 @@ class Security {
  private:
   std::shared_ptr<Signer> signer_;
   std::shared_ptr<Verifier> verifier_;
-  std::vector<std::uint8_t> payload_;
+
+  template <class Message>
+  static std::vector<std::uint8_t> encoded(const Message& msg) {
+    std::vector<std::uint8_t> bytes(static_cast<std::size_t>(msg.getEncodedSize()));
+    msg.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
+    return bytes;
+  }
 };
 
 /// --team FILE, --key FILE and --insecure, as every node takes them (Security::from_options).

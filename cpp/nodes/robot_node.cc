@@ -129,6 +129,7 @@ class RobotNode {
   }
 
   void on_map(const lcm::ReceiveBuffer* buffer, const std::string& channel) {
+    if (security_.from_self(buffer)) return;  // our own message, back from the multicast group
     copulacov_msgs::map_sync_t msg;
     if (!decode(buffer, channel, msg, rejections_, security_)) return;
     if (msg.sender_id == self()) return;
@@ -202,7 +203,6 @@ class RobotNode {
     cmd.robot_id = self();
     cmd.u1_mps = active ? out.u1_mps : 0.0;
     cmd.u2_radps = active ? out.u2_radps : 0.0;
-    security_.publish(lcm_, command_channel(self()), cmd);
     last_command_ = cmd;
 
     copulacov_msgs::robot_status_t status;
@@ -254,7 +254,8 @@ class RobotNode {
       status.sensed_dt_s.push_back(c.dt_s);
     }
     sensed_.clear();
-    security_.publish(lcm_, status_channel(self()), status);
+    // One signature for both (docs/security.md): they leave at the same instant.
+    security_.publish(lcm_, command_channel(self()), cmd, status_channel(self()), status);
   }
 
   // Lockstep: frame k → relay rounds over the link graph of frame k (k ≥ 1) → control → own sensing at x(k).

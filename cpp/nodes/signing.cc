@@ -9,6 +9,7 @@
 #include <cstring>
 #include <fstream>
 #include <sstream>
+#include <stdexcept>
 
 #include <toml++/toml.h>
 
@@ -79,26 +80,88 @@ std::int64_t now_us() {
       .count();
 }
 
-// Offsets in an envelope's encoding (big-endian LCM): fingerprint, sender, role, epoch, sequence, the channel
-// (int32 length with its NUL, bytes), payload_type, payload_size, payload, signature. Read before decoding,
-// so that a payload_size the datagram cannot hold is refused before anything is allocated.
+// An envelope's encoding (big-endian LCM, msgs_lcm/signed_envelope_t.lcm): fingerprint, sender, role, epoch,
+// sequence, the channel (int32 length with its NUL, then the bytes), payload_type, payload_size, payload,
+// batch_size, batch_index, batch (32 bytes each), signature. Read in place: nothing is copied or allocated
+// before the signature verifies, and a size the datagram cannot hold is refused up front.
 std::int64_t be(const std::uint8_t* p, int bytes) {
   std::uint64_t v = 0;
   for (int i = 0; i < bytes; ++i) v = (v << 8) | p[i];
   if (bytes == 4) return static_cast<std::int32_t>(static_cast<std::uint32_t>(v));
+  if (bytes == 1) return static_cast<std::int8_t>(static_cast<std::uint8_t>(v));
   return static_cast<std::int64_t>(v);
 }
 
-bool well_formed(const std::uint8_t* data, std::size_t size) {
-  std::size_t at = 8 + 4 + 1 + 8 + 8;
-  if (size < at + 4) return false;
+void put_be(std::uint8_t* p, std::uint64_t v, int bytes) {
+  for (int i = bytes - 1; i >= 0; --i, v >>= 8) p[i] = static_cast<std::uint8_t>(v & 0xff);
+}
+
+constexpr std::size_t kDigest = 32;
+constexpr std::size_t kSignature = 64;
+constexpr char kSignedTag[] = "copulacov-envelope-v2";  // what the signature covers starts with this
+constexpr std::size_t kHeader = 8 + 4 + 1 + 8 + 8;      // through sequence
+
+struct EnvelopeView {
+  int sender = 0;
+  int role = 0;
+  std::int64_t epoch = 0;
+  std::int64_t sequence = 0;
+  const char* channel = nullptr;
+  std::size_t channel_size = 0;  // without the NUL
+  const std::uint8_t* payload = nullptr;
+  std::size_t payload_size = 0;
+  std::size_t digested = 0;  // bytes through the payload: what the digest covers
+  int batch_size = 0;
+  int batch_index = 0;
+  const std::uint8_t* batch = nullptr;
+  const std::uint8_t* signature = nullptr;
+};
+
+std::optional<EnvelopeView> parse_envelope(const std::uint8_t* data, std::size_t size) {
+  static const std::int64_t hash = signed_envelope_t::getHash();
+  if (size < kHeader + 4 || be(data, 8) != hash) return std::nullopt;
+  EnvelopeView v;
+  v.sender = static_cast<int>(be(data + 8, 4));
+  v.role = static_cast<int>(be(data + 12, 1));
+  v.epoch = be(data + 13, 8);
+  v.sequence = be(data + 21, 8);
+  std::size_t at = kHeader;
   const std::int64_t channel_bytes = be(data + at, 4);
-  if (channel_bytes < 1 || channel_bytes > 256) return false;
-  at += 4 + static_cast<std::size_t>(channel_bytes) + 8;
-  if (size < at + 4) return false;
+  if (channel_bytes < 1 || channel_bytes > 256) return std::nullopt;
+  at += 4;
+  if (size < at + static_cast<std::size_t>(channel_bytes) + 8 + 4) return std::nullopt;
+  v.channel = reinterpret_cast<const char*>(data + at);
+  v.channel_size = static_cast<std::size_t>(channel_bytes) - 1;
+  if (data[at + v.channel_size] != 0) return std::nullopt;
+  at += static_cast<std::size_t>(channel_bytes) + 8;  // and payload_type
   const std::int64_t payload = be(data + at, 4);
   at += 4;
-  return payload >= 0 && static_cast<std::size_t>(payload) + 64 == size - at;
+  if (payload < 0 || static_cast<std::size_t>(payload) > size - at) return std::nullopt;
+  v.payload = data + at;
+  v.payload_size = static_cast<std::size_t>(payload);
+  at += v.payload_size;
+  v.digested = at;
+  if (size < at + 2) return std::nullopt;
+  v.batch_size = static_cast<int>(be(data + at, 1));
+  v.batch_index = static_cast<int>(be(data + at + 1, 1));
+  at += 2;
+  if (v.batch_size < 1 || v.batch_size > kMaxBatch || v.batch_index < 0 || v.batch_index >= v.batch_size) {
+    return std::nullopt;
+  }
+  v.batch = data + at;
+  at += kDigest * static_cast<std::size_t>(v.batch_size);
+  if (size != at + kSignature) return std::nullopt;
+  v.signature = data + at;
+  return v;
+}
+
+// The bytes the signature covers: the tag, then the batch's digests.
+std::vector<std::uint8_t> signed_bytes(const std::uint8_t* batch, int batch_size) {
+  constexpr std::size_t tag = sizeof kSignedTag - 1;
+  std::vector<std::uint8_t> out(tag + kDigest * static_cast<std::size_t>(batch_size));
+  std::memcpy(out.data(), kSignedTag, tag);
+  std::memcpy(out.data() + tag, batch, out.size() - tag);
+  return out;
 }
 
 }  // namespace
@@ -239,56 +302,105 @@ Signer::Signer(const Team& team, const PrivateKey& key) : secret_(key.secret), e
 }
 
 std::vector<std::uint8_t> Signer::wrap(const std::string& channel, const std::uint8_t* payload, std::size_t size) {
-  signed_envelope_t e;
-  e.sender = sender_.id;
-  e.role = static_cast<std::int8_t>(sender_.role);
-  e.epoch = epoch_;
-  e.sequence = ++sequence_;
-  e.channel = channel;
-  std::uint64_t type = 0;  // the payload's first 8 bytes, its type's fingerprint
-  for (std::size_t i = 0; i < 8 && i < size; ++i) type = (type << 8) | payload[i];
-  e.payload_type = static_cast<std::int64_t>(type);
-  e.payload_size = static_cast<std::int32_t>(size);
-  e.payload.assign(payload, payload + size);
-  std::memset(e.signature, 0, sizeof e.signature);
-  std::vector<std::uint8_t> bytes(static_cast<std::size_t>(e.getEncodedSize()));
-  e.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
-  crypto_sign_detached(bytes.data() + bytes.size() - 64, nullptr, bytes.data(), bytes.size() - 64, secret_.data());
-  return bytes;
+  return std::move(wrap({Outgoing{&channel, payload, size}}).front());
+}
+
+std::vector<std::vector<std::uint8_t>> Signer::wrap(const std::vector<Outgoing>& batch) {
+  if (batch.empty() || batch.size() > static_cast<std::size_t>(kMaxBatch)) {
+    throw std::invalid_argument("Signer::wrap: a batch of 1 to " + std::to_string(kMaxBatch) + " messages");
+  }
+  const int n = static_cast<int>(batch.size());
+  std::vector<std::vector<std::uint8_t>> out;
+  std::vector<std::uint8_t> digests(kDigest * batch.size());
+  for (int i = 0; i < n; ++i) {
+    const Outgoing& m = batch[static_cast<std::size_t>(i)];
+    const std::size_t channel_bytes = m.channel->size() + 1;
+    const std::size_t digested = kHeader + 4 + channel_bytes + 8 + 4 + m.size;
+    std::vector<std::uint8_t> bytes(digested + 2 + kDigest * batch.size() + kSignature, 0);
+    std::uint8_t* p = bytes.data();
+    put_be(p, static_cast<std::uint64_t>(signed_envelope_t::getHash()), 8);
+    put_be(p + 8, static_cast<std::uint32_t>(sender_.id), 4);
+    put_be(p + 12, static_cast<std::uint8_t>(sender_.role), 1);
+    put_be(p + 13, static_cast<std::uint64_t>(epoch_), 8);
+    put_be(p + 21, static_cast<std::uint64_t>(++sequence_), 8);
+    std::size_t at = kHeader;
+    put_be(p + at, channel_bytes, 4);
+    std::memcpy(p + at + 4, m.channel->data(), m.channel->size());  // and the NUL, already 0
+    at += 4 + channel_bytes;
+    std::uint64_t type = 0;  // the payload's first 8 bytes, its type's fingerprint
+    for (std::size_t k = 0; k < 8 && k < m.size; ++k) type = (type << 8) | m.payload[k];
+    put_be(p + at, type, 8);
+    put_be(p + at + 8, m.size, 4);
+    at += 12;
+    if (m.size > 0) std::memcpy(p + at, m.payload, m.size);
+    at += m.size;
+    p[at] = static_cast<std::uint8_t>(n);
+    p[at + 1] = static_cast<std::uint8_t>(i);
+    crypto_generichash(digests.data() + kDigest * static_cast<std::size_t>(i), kDigest, p, digested, nullptr, 0);
+    out.push_back(std::move(bytes));
+  }
+  const std::vector<std::uint8_t> message = signed_bytes(digests.data(), n);
+  std::array<std::uint8_t, kSignature> signature{};
+  crypto_sign_detached(signature.data(), nullptr, message.data(), message.size(), secret_.data());
+  for (std::vector<std::uint8_t>& bytes : out) {
+    std::uint8_t* tail = bytes.data() + bytes.size() - kSignature - digests.size();
+    std::memcpy(tail, digests.data(), digests.size());
+    std::memcpy(tail + digests.size(), signature.data(), kSignature);
+  }
+  return out;
+}
+
+std::optional<int> claimed_sender(const std::uint8_t* data, std::size_t size) {
+  const std::optional<EnvelopeView> v = parse_envelope(data, size);
+  if (!v) return std::nullopt;
+  return v->sender;
 }
 
 Verifier::Verifier(Team team) : team_(std::move(team)) { init_sodium(); }
 
 std::optional<Refusal> Verifier::open(const std::string& channel, const std::uint8_t* data, std::size_t size,
-                                      std::vector<std::uint8_t>& payload, const Sender** from) {
-  const std::int64_t hash = signed_envelope_t::getHash();
-  if (size < 8 || be(data, 8) != hash || !well_formed(data, size)) return refuse(Refusal::kUnsigned);
-  signed_envelope_t e;
-  if (e.decode(data, 0, static_cast<int>(size)) < 0) return refuse(Refusal::kUnsigned);
-  const Sender* s = team_.find(e.sender);
+                                      const std::uint8_t*& payload, std::size_t& payload_size, const Sender** from) {
+  const std::optional<EnvelopeView> e = parse_envelope(data, size);
+  if (!e) return refuse(Refusal::kUnsigned);
+  const Sender* s = team_.find(e->sender);
   if (!s) return refuse(Refusal::kUnknownSender);
-  if (crypto_sign_verify_detached(data + size - 64, data, size - 64, s->public_key.data()) != 0) {
-    return refuse(Refusal::kBadSignature);
-  }
-  if (e.role != static_cast<std::int8_t>(s->role) || e.channel != channel || !may_publish(*s, channel)) {
+  if (e->role != static_cast<int>(s->role) || channel.size() != e->channel_size ||
+      std::memcmp(channel.data(), e->channel, e->channel_size) != 0 || !may_publish(*s, channel)) {
     return refuse(Refusal::kWrongRole);
   }
+  std::array<std::uint8_t, kDigest> digest{};
+  crypto_generichash(digest.data(), kDigest, data, e->digested, nullptr, 0);
+  const std::vector<std::uint8_t> message = signed_bytes(e->batch, e->batch_size);
+  if (std::memcmp(digest.data(), e->batch + kDigest * static_cast<std::size_t>(e->batch_index), kDigest) != 0 ||
+      crypto_sign_verify_detached(e->signature, message.data(), message.size(), s->public_key.data()) != 0) {
+    return refuse(Refusal::kBadSignature);
+  }
   Seen& seen = seen_[s->id];
-  if (e.epoch < seen.epoch) return refuse(Refusal::kStaleEpoch);
-  if (e.sequence < 1) return refuse(Refusal::kReplay);
-  if (e.epoch > seen.epoch) seen = Seen{e.epoch, 0, {}};
-  if (e.sequence > seen.highest) {
-    seen.window <<= static_cast<std::size_t>(std::min<std::int64_t>(e.sequence - seen.highest, kReplayWindow));
+  if (e->epoch < seen.epoch) return refuse(Refusal::kStaleEpoch);
+  if (e->sequence < 1) return refuse(Refusal::kReplay);
+  if (e->epoch > seen.epoch) seen = Seen{e->epoch, 0, {}};
+  if (e->sequence > seen.highest) {
+    seen.window <<= static_cast<std::size_t>(std::min<std::int64_t>(e->sequence - seen.highest, kReplayWindow));
     seen.window.set(0);
-    seen.highest = e.sequence;
+    seen.highest = e->sequence;
   } else {
-    const std::int64_t back = seen.highest - e.sequence;  // bit `back` stands for sequence highest − back
+    const std::int64_t back = seen.highest - e->sequence;  // bit `back` stands for sequence highest − back
     if (back >= kReplayWindow || seen.window.test(static_cast<std::size_t>(back))) return refuse(Refusal::kReplay);
     seen.window.set(static_cast<std::size_t>(back));
   }
-  payload = std::move(e.payload);
+  payload = e->payload;
+  payload_size = e->payload_size;
   if (from) *from = s;
   return std::nullopt;
+}
+
+std::optional<Refusal> Verifier::open(const std::string& channel, const std::uint8_t* data, std::size_t size,
+                                      std::vector<std::uint8_t>& payload, const Sender** from) {
+  const std::uint8_t* p = nullptr;
+  std::size_t n = 0;
+  const std::optional<Refusal> refused = open(channel, data, size, p, n, from);
+  if (!refused) payload.assign(p, p + n);
+  return refused;
 }
 
 }  // namespace copulacov::nodes

@@ -4,7 +4,9 @@
 /// lists each sender's id, role and public key. A message travels inside a signed_envelope_t on its own channel.
 /// A receiver accepts it only if the signature verifies for a sender of the team whose role may publish on that
 /// channel, and if it is not a replay: a sequence number already seen for that sender and epoch (a window of
-/// kReplayWindow numbers allows reordering), or an epoch older than the sender's newest.
+/// kReplayWindow numbers allows reordering), or an epoch older than the sender's newest. Messages published at
+/// the same instant (a robot's command and status) may share one signature over their digests (Signer::wrap of
+/// a batch), which halves the signing cost of a control step.
 
 #include <array>
 #include <bitset>
@@ -65,6 +67,17 @@ inline constexpr int kNumRefusals = 6;
 const char* refusal_name(Refusal refusal);
 
 inline constexpr int kReplayWindow = 256;
+inline constexpr int kMaxBatch = 8;  ///< messages one signature may cover
+
+/// One message to sign: its channel and its encoding.
+struct Outgoing {
+  const std::string* channel;
+  const std::uint8_t* payload;
+  std::size_t size;
+};
+
+/// The sender id an encoded envelope claims (unverified), or nullopt when `data` is not an envelope.
+std::optional<int> claimed_sender(const std::uint8_t* data, std::size_t size);
 
 /// Signs envelopes for one sender. Not thread-safe (one per process).
 class Signer {
@@ -72,6 +85,8 @@ class Signer {
   Signer(const Team& team, const PrivateKey& key);
   /// The envelope carrying `payload` (an encoded message) on `channel`, encoded and signed.
   std::vector<std::uint8_t> wrap(const std::string& channel, const std::uint8_t* payload, std::size_t size);
+  /// The envelopes of up to kMaxBatch messages under one signature, in order.
+  std::vector<std::vector<std::uint8_t>> wrap(const std::vector<Outgoing>& batch);
   int sender() const { return sender_.id; }
   std::int64_t epoch() const { return epoch_; }
 
@@ -86,7 +101,12 @@ class Signer {
 class Verifier {
  public:
   explicit Verifier(Team team);
-  /// The payload of a genuine, fresh envelope on `channel`, or why it is refused. `from` names the sender.
+  /// Opens a genuine, fresh envelope on `channel`: `payload` and `payload_size` then point at its payload inside
+  /// `data`, and `from` (when given) at its sender. Otherwise says why it is refused. Cheap refusals (not an
+  /// envelope, an unknown sender, a wrong role) come before the signature is verified.
+  std::optional<Refusal> open(const std::string& channel, const std::uint8_t* data, std::size_t size,
+                              const std::uint8_t*& payload, std::size_t& payload_size, const Sender** from = nullptr);
+  /// The same, copying the payload out.
   std::optional<Refusal> open(const std::string& channel, const std::uint8_t* data, std::size_t size,
                               std::vector<std::uint8_t>& payload, const Sender** from = nullptr);
   const std::array<std::int64_t, kNumRefusals>& refused() const { return refused_; }

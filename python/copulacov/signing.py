@@ -17,8 +17,11 @@ motion-capture role::
 from __future__ import annotations
 
 import base64
+import functools
+import hashlib
 import os
 import stat
+import struct
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -44,6 +47,15 @@ __all__ = [
 ROLES = ("robot", "mocap", "bridge", "launcher")  # in the order of signed_envelope_t.role
 REFUSALS = ("unsigned", "bad signature", "unknown sender", "wrong role for the channel", "replay", "stale epoch")
 REPLAY_WINDOW = 256
+MAX_BATCH = 8  # messages one signature may cover
+SIGNED_TAG = b"copulacov-envelope-v2"  # what a signature covers starts with this, then the batch's digests
+
+
+@functools.cache
+def _envelope_hash() -> bytes:
+    from copulacov_msgs import signed_envelope_t
+
+    return signed_envelope_t._get_packed_fingerprint()
 
 
 class Refused(ValueError):
@@ -170,9 +182,7 @@ def may_publish(sender: Sender, channel: str) -> bool:
 
 def is_envelope(data: bytes) -> bool:
     """Whether ``data`` is an encoded signed_envelope_t (by its type fingerprint)."""
-    from copulacov_msgs import signed_envelope_t
-
-    return data[:8] == signed_envelope_t._get_packed_fingerprint()
+    return data[:8] == _envelope_hash()
 
 
 class Signer:
@@ -191,18 +201,25 @@ class Signer:
         self.sequence = 0
 
     def wrap(self, channel: str, payload: bytes) -> bytes:
-        from copulacov_msgs import signed_envelope_t
+        """The signed envelope carrying ``payload`` (an encoded message) on ``channel``."""
+        return self.wrap_batch([(channel, payload)])[0]
 
-        self.sequence += 1
-        e = signed_envelope_t()
-        e.sender, e.role, e.epoch, e.sequence = self.sender.id, ROLES.index(self.sender.role), self.epoch, self.sequence
-        e.channel = channel
-        e.payload_type = int.from_bytes(payload[:8], "big", signed=len(payload) >= 8)  # its type's fingerprint
-        e.payload_size = len(payload)
-        e.payload = payload
-        e.signature = b"\0" * 64
-        unsigned = e.encode()[:-64]
-        return unsigned + self._key.sign(unsigned).signature
+    def wrap_batch(self, batch: list[tuple[str, bytes]]) -> list[bytes]:
+        """Envelopes of up to MAX_BATCH messages (channel, encoded payload) under one signature, in order."""
+        if not 1 <= len(batch) <= MAX_BATCH:
+            raise ValueError(f"a batch of 1 to {MAX_BATCH} messages")
+        heads = []
+        for index, (channel, payload) in enumerate(batch):
+            self.sequence += 1
+            type_hash = payload[:8].rjust(8, b"\0")  # the payload's type fingerprint
+            name = channel.encode() + b"\0"
+            heads.append(_envelope_hash() + struct.pack(">iBqq", self.sender.id, ROLES.index(self.sender.role),
+                                                       self.epoch, self.sequence)
+                         + struct.pack(">i", len(name)) + name + type_hash + struct.pack(">i", len(payload))
+                         + payload + bytes([len(batch), index]))
+        digests = b"".join(_digest(head[:-2]) for head in heads)
+        signature = self._key.sign(SIGNED_TAG + digests).signature
+        return [head + digests + signature for head in heads]
 
     def publish(self, lc: Any, channel: str, msg: Any) -> None:
         lc.publish(channel, self.wrap(channel, msg.encode()))
@@ -221,28 +238,24 @@ class Verifier:
         return Refused(kind)
 
     def open(self, channel: str, data: bytes) -> tuple[bytes, Sender]:
+        """The payload and sender of a genuine, fresh envelope on ``channel``; raises Refused otherwise."""
         from nacl.exceptions import BadSignatureError
         from nacl.signing import VerifyKey
 
-        from copulacov_msgs import signed_envelope_t
-
-        if len(data) < 8 + 64 or data[:8] != signed_envelope_t._get_packed_fingerprint():
-            raise self._refuse("unsigned")
-        try:
-            e = signed_envelope_t.decode(data)
-        except Exception:
-            raise self._refuse("unsigned") from None
-        if len(data) != len(e.encode()):
+        e = _parse(data)
+        if e is None:
             raise self._refuse("unsigned")
         sender = self.team.find(e.sender)
         if sender is None:
             raise self._refuse("unknown sender")
-        try:
-            VerifyKey(sender.public_key).verify(data[:-64], data[-64:])
-        except BadSignatureError:
-            raise self._refuse("bad signature") from None
         if e.role != ROLES.index(sender.role) or e.channel != channel or not may_publish(sender, channel):
             raise self._refuse("wrong role for the channel")
+        try:
+            if _digest(data[:e.digested]) != e.batch[32 * e.batch_index:32 * e.batch_index + 32]:
+                raise BadSignatureError
+            VerifyKey(sender.public_key).verify(SIGNED_TAG + e.batch, e.signature)
+        except BadSignatureError:
+            raise self._refuse("bad signature") from None
         epoch, highest, window = self._seen.get(sender.id, (-1, 0, 0))
         if e.epoch < epoch:
             raise self._refuse("stale epoch")
@@ -259,4 +272,51 @@ class Verifier:
                 raise self._refuse("replay")
             window |= 1 << back
         self._seen[sender.id] = (epoch, highest, window)
-        return bytes(e.payload), sender
+        return e.payload, sender
+
+
+@dataclass(frozen=True)
+class _Envelope:
+    sender: int
+    role: int
+    epoch: int
+    sequence: int
+    channel: str
+    payload: bytes
+    digested: int  # bytes through the payload: what its digest covers
+    batch_index: int
+    batch: bytes
+    signature: bytes
+
+
+def _digest(data: bytes) -> bytes:
+    return hashlib.blake2b(data, digest_size=32).digest()
+
+
+def _parse(data: bytes) -> _Envelope | None:
+    """An encoded signed_envelope_t read in place (msgs_lcm/signed_envelope_t.lcm), or None when it is not one."""
+    if len(data) < 33 or data[:8] != _envelope_hash():
+        return None
+    sender, role, epoch, sequence, channel_bytes = struct.unpack_from(">ibqqi", data, 8)
+    at = 33
+    if not 1 <= channel_bytes <= 256 or len(data) < at + channel_bytes + 12 or data[at + channel_bytes - 1] != 0:
+        return None
+    try:
+        channel = data[at:at + channel_bytes - 1].decode()
+    except UnicodeDecodeError:
+        return None
+    at += channel_bytes + 8
+    (size,) = struct.unpack_from(">i", data, at)
+    at += 4
+    if size < 0 or len(data) < at + size + 2:
+        return None
+    payload = bytes(data[at:at + size])
+    digested = at + size
+    batch_size, batch_index = struct.unpack_from(">bb", data, digested)
+    if not 1 <= batch_size <= MAX_BATCH or not 0 <= batch_index < batch_size:
+        return None
+    at = digested + 2 + 32 * batch_size
+    if len(data) != at + 64:
+        return None
+    return _Envelope(sender, role, epoch, sequence, channel, payload, digested, batch_index,
+                     bytes(data[digested + 2:at]), bytes(data[at:]))

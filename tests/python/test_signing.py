@@ -45,7 +45,7 @@ def test_a_genuine_envelope_opens_and_forgeries_are_refused_by_kind(team, tmp_pa
 
     assert refused("COPULACOV_CMD_0", PAYLOAD) == "unsigned"
     flipped = bytearray(robot0.wrap("COPULACOV_CMD_0", PAYLOAD))
-    flipped[-70] ^= 1
+    flipped[-64 - 32 - 2 - 1] ^= 1  # the payload's last byte
     assert refused("COPULACOV_CMD_0", bytes(flipped)) == "bad signature"
     stranger_team, stranger_keys = make_team(3, tmp_path / "strangers")
     stranger = Signer(load_team(stranger_team), load_key(stranger_keys["robot0"]))
@@ -81,3 +81,28 @@ def test_reordering_within_the_window_and_a_restart(team):
     v.open("COPULACOV_MAP", restarted.wrap("COPULACOV_MAP", PAYLOAD))
     with pytest.raises(Refused, match="stale epoch"):
         v.open("COPULACOV_MAP", sent[3])
+
+
+def test_one_signature_covers_a_batch_and_the_envelope_is_its_lcm_type(team):
+    from copulacov_msgs import signed_envelope_t
+
+    t, keys = team
+    robot1 = Signer(t, load_key(keys["robot1"]))
+    v = Verifier(t)
+    command, status = robot1.wrap_batch([("COPULACOV_CMD_1", PAYLOAD), ("COPULACOV_STATUS_1", PAYLOAD[:5])])
+    assert command[-64:] == status[-64:]  # one signature
+    for index, (data, channel, payload) in enumerate([(command, "COPULACOV_CMD_1", PAYLOAD),
+                                                       (status, "COPULACOV_STATUS_1", PAYLOAD[:5])]):
+        e = signed_envelope_t.decode(data)
+        assert (e.sender, e.channel, e.payload, e.batch_size, e.batch_index) == (1, channel, payload, 2, index)
+        assert e.encode() == data
+    with pytest.raises(Refused, match="wrong role"):
+        v.open("COPULACOV_CMD_1", status)  # moved to its sibling's channel
+    changed = bytearray(status)
+    changed[-64 - 64] ^= 1  # the command's digest
+    with pytest.raises(Refused, match="bad signature"):
+        v.open("COPULACOV_STATUS_1", bytes(changed))
+    assert v.open("COPULACOV_CMD_1", command)[0] == PAYLOAD
+    assert v.open("COPULACOV_STATUS_1", status)[0] == PAYLOAD[:5]
+    with pytest.raises(ValueError, match="a batch of 1 to 8"):
+        robot1.wrap_batch([])

@@ -6,6 +6,7 @@
 
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <chrono>
 #include <fstream>
@@ -14,6 +15,7 @@
 #include <vector>
 
 #include "copulacov/errors.hpp"
+#include "copulacov_msgs/signed_envelope_t.hpp"
 #include "signing.hpp"
 
 namespace copulacov::nodes {
@@ -58,7 +60,67 @@ TEST(Signing, AGenuineEnvelopeOpensToItsPayload) {
   EXPECT_EQ(out, kPayload);
   ASSERT_NE(from, nullptr);
   EXPECT_EQ(from->robot, 1);
-  EXPECT_EQ(bytes.size() - kPayload.size(), 8u + 4 + 1 + 8 + 8 + 4 + 16 + 8 + 4 + 64);  // the bytes it adds
+  // The bytes it adds: the header, the channel, the type and size, a batch of one digest, the signature.
+  EXPECT_EQ(bytes.size() - kPayload.size(), 8u + 4 + 1 + 8 + 8 + 4 + 16 + 8 + 4 + 2 + 32 + 64);
+  EXPECT_EQ(claimed_sender(bytes.data(), bytes.size()), 2);
+  EXPECT_EQ(claimed_sender(kPayload.data(), kPayload.size()), std::nullopt);
+}
+
+TEST(Signing, TheEnvelopeIsTheLcmTypeItsSchemaDeclares) {
+  TestTeam t = make_team();
+  Signer robot1(t.team, t.keys[2]);
+  const std::string cmd = "COPULACOV_CMD_1";
+  const std::string status = "COPULACOV_STATUS_1";
+  const auto batch = robot1.wrap({{&cmd, kPayload.data(), kPayload.size()}, {&status, kPayload.data(), 3}});
+  for (int i = 0; i < 2; ++i) {
+    copulacov_msgs::signed_envelope_t e;
+    const auto& bytes = batch[static_cast<size_t>(i)];
+    ASSERT_EQ(e.decode(bytes.data(), 0, static_cast<int>(bytes.size())), static_cast<int>(bytes.size()));
+    EXPECT_EQ(e.sender, 2);
+    EXPECT_EQ(e.role, static_cast<std::int8_t>(Role::kRobot));
+    EXPECT_EQ(e.epoch, robot1.epoch());
+    EXPECT_EQ(e.sequence, i + 1);
+    EXPECT_EQ(e.channel, i == 0 ? cmd : status);
+    EXPECT_EQ(e.payload_type, i == 0 ? 0x123456789abcdef0 : 0x123456);
+    EXPECT_EQ(e.payload.size(), i == 0 ? kPayload.size() : 3u);
+    EXPECT_EQ(e.batch_size, 2);
+    EXPECT_EQ(e.batch_index, i);
+  }
+}
+
+TEST(Signing, OneSignatureCoversABatchAndBindsEachMessageToItsChannel) {
+  TestTeam t = make_team();
+  Signer robot0(t.team, t.keys[1]);
+  Verifier v(t.team);
+  const std::string cmd = "COPULACOV_CMD_0";
+  const std::string status = "COPULACOV_STATUS_0";
+  const std::vector<std::uint8_t> other{9, 8, 7};
+  auto batch = robot0.wrap({{&cmd, kPayload.data(), kPayload.size()}, {&status, other.data(), other.size()}});
+  ASSERT_EQ(batch.size(), 2u);
+  // The same signature in both.
+  EXPECT_TRUE(std::equal(batch[0].end() - 64, batch[0].end(), batch[1].end() - 64));
+  // Each moved to its sibling's channel: refused.
+  EXPECT_EQ(open(v, status, batch[0]), Refusal::kWrongRole);
+  EXPECT_EQ(open(v, cmd, batch[1]), Refusal::kWrongRole);
+  // A payload byte changed, or the sibling's digest changed: the signature no longer covers it.
+  auto changed = batch[1];
+  changed[changed.size() - 64 - 2 * 32 - 2 - 1] ^= 1;
+  EXPECT_EQ(open(v, status, changed), Refusal::kBadSignature);
+  changed = batch[1];
+  changed[changed.size() - 64 - 2 * 32] ^= 1;  // batch[0], the command's digest
+  EXPECT_EQ(open(v, status, changed), Refusal::kBadSignature);
+  // Claiming the sibling's place in the batch.
+  changed = batch[1];
+  changed[changed.size() - 64 - 2 * 32 - 1] = 0;
+  EXPECT_EQ(open(v, status, changed), Refusal::kBadSignature);
+  std::vector<std::uint8_t> payload;
+  EXPECT_EQ(open(v, cmd, batch[0], &payload), std::nullopt);
+  EXPECT_EQ(payload, kPayload);
+  EXPECT_EQ(open(v, status, batch[1], &payload), std::nullopt);
+  EXPECT_EQ(payload, other);
+  EXPECT_EQ(open(v, status, batch[1]), Refusal::kReplay);
+  std::vector<Outgoing> too_many(kMaxBatch + 1, Outgoing{&cmd, kPayload.data(), kPayload.size()});
+  EXPECT_THROW(robot0.wrap(too_many), std::invalid_argument);
 }
 
 TEST(Signing, EveryForgeryIsRefusedByKind) {
@@ -70,7 +132,7 @@ TEST(Signing, EveryForgeryIsRefusedByKind) {
   EXPECT_EQ(open(v, "COPULACOV_CMD_0", kPayload), Refusal::kUnsigned);
   // A flipped payload byte, or a stranger's key under a team member's id: bad signature.
   auto flipped = robot0.wrap("COPULACOV_CMD_0", kPayload.data(), kPayload.size());
-  flipped[flipped.size() - 70] ^= 1;
+  flipped[flipped.size() - 64 - 32 - 2 - 1] ^= 1;  // the payload's last byte
   EXPECT_EQ(open(v, "COPULACOV_CMD_0", flipped), Refusal::kBadSignature);
   TestTeam strangers = make_team();
   // The stranger signs as sender 1 with its own key.
