@@ -441,7 +441,7 @@ int main(int argc, char** argv) {
                         options.map_lcm_url = parameters.string("map_lcm_url", options.map_lcm_url);
                         options.team_file = parameters.string("team_file", "");
                         options.key_file = parameters.string("key_file", "");
-                        options.insecure = parameters.string("insecure", "false") == "true";
+                        options.insecure = parameters.boolean("insecure", false);
                         options.mocap_rate_hz = parameters.positive("mocap_rate_hz", options.mocap_rate_hz);
                         options.grid_rate_hz = parameters.positive("grid_rate_hz", options.grid_rate_hz);
                         options.marker_rate_hz = parameters.positive("marker_rate_hz", options.marker_rate_hz);

@@ -75,6 +75,17 @@ std::string Parameters::required_string(const std::string& key) const {
   return string(key, "");
 }
 
+bool Parameters::boolean(const std::string& key, bool fallback) const {
+  XmlRpc::XmlRpcValue value;
+  if (!node_.getParam(key, value)) return fallback;
+  if (value.getType() == XmlRpc::XmlRpcValue::TypeBoolean) return static_cast<bool>(value);
+  if (value.getType() == XmlRpc::XmlRpcValue::TypeString) {
+    const std::string s = static_cast<std::string>(value);
+    if (s == "true" || s == "false") return s == "true";
+  }
+  throw InputError("parameter " + name(key) + " = " + value.toXml() + ": expected true or false");
+}
+
 double Parameters::positive(const std::string& key, double fallback) const {
   XmlRpc::XmlRpcValue value;
   if (!node_.getParam(key, value)) return fallback;

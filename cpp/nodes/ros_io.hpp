@@ -39,6 +39,8 @@ class Parameters {
   std::string string(const std::string& key, const std::string& fallback) const;
   /// A required string (throws InputError when missing).
   std::string required_string(const std::string& key) const;
+  /// A boolean (true/false, as YAML and roslaunch give it, or the strings "true"/"false").
+  bool boolean(const std::string& key, bool fallback) const;
   /// A number > 0 (integers accepted).
   double positive(const std::string& key, double fallback) const;
   std::vector<std::string> strings(const std::string& key) const;

@@ -9,7 +9,10 @@ With --start-sim-after-ready the simulator is started by this process, not by co
 recorder is subscribed to every topic: the robots have no poses, and do not move, before the recording
 starts. With --inject-bad-input, malformed LCM messages are sent while the robots drive and malformed poses
 while the simulator is frozen (ros_recorder.py says why then), and the loop waits until the bridge has
-reported each kind (BAD_INPUT_REPORTS) before it shuts the bridge down."""
+reported each kind (BAD_INPUT_REPORTS) before it shuts the bridge down. With --keys DIR (copulacov keys
+--bridge) the team runs signed (copulacov.launch keys:=DIR): the statuses are opened with DIR/team.toml, and
+--forge publishes, while the robots drive, an unsigned command for robot 0 and one for robot 1 signed with
+robot 0's key, both with the speed FORGED_SPEED_MPS."""
 
 from __future__ import annotations
 
@@ -43,6 +46,7 @@ BAD_INPUT_REPORTS = (
     "malformed velocity_command_t (command: unknown robot id 7)",
     "velocity_command_t beyond the speed limits",
 )
+FORGED_SPEED_MPS = 0.0123  # no genuine command of the test scenarios has it; a Twist with it was forged
 REPORT_DEADLINE_S = 30.0  # generous: the bridge reports within milliseconds unless the machine is starved
 
 
@@ -89,7 +93,16 @@ def main() -> int:
     parser.add_argument("--inject-bad-input", action="store_true")
     parser.add_argument("--start-sim-after-ready", action="store_true")
     parser.add_argument("--stop-phase-s", type=float, default=2.0)
+    parser.add_argument("--keys", help="the team's keys: run signed")
+    parser.add_argument("--forge", action="store_true", help="with --keys: publish forged commands")
     args = parser.parse_args()
+    verifier = forger = None
+    if args.keys:
+        from copulacov.signing import Signer, Verifier, load_key, load_team
+
+        team = load_team(Path(args.keys) / "team.toml")
+        verifier = Verifier(team)
+        forger = Signer(team, load_key(Path(args.keys) / "keys" / "robot0.key"))
 
     scenario = copulacov.load_scenario(args.scenario)
     names = [r.ros_name for r in scenario.robots]
@@ -113,9 +126,11 @@ def main() -> int:
         # Stamped with the time of the poses it answers (the bridge's wall clock), not with its arrival here:
         # under load this listener may fall behind. s.step: the mocap frame counter.
         try:
+            if verifier:
+                data = verifier.open(channel, data)[0]
             s = robot_status_t.decode(data)
         except ValueError:
-            return  # the test's own malformed message (--inject-bad-input)
+            return  # the test's own malformed message (--inject-bad-input), or a refused envelope
         statuses.append(
             (s.utime / 1e6, s.robot_id, s.covered_fraction, s.active, s.step, list(s.layer_versions))
         )
@@ -158,6 +173,7 @@ def main() -> int:
             f"sim:={'false' if args.start_sim_after_ready else 'true'}",
             f"lcm_url:={LCM_URL}",
             f"map_lcm_url:={MAP_LCM_URL}",
+            *([f"keys:={Path(args.keys).resolve()}"] if args.keys else []),
         ],
         env=env,
         stdout=launch_log,
@@ -213,7 +229,7 @@ def main() -> int:
             raise RuntimeError(f"bridge or simulator not among roslaunch's children: {sorted(nodes)}")
         t0, cpu0 = time.time(), cpu_seconds(bridge)
         result["t0"] = t0
-        injected = False
+        injected = forged = False
         limit = args.until_covered or args.run_s
         while time.time() - t0 < limit:
             if args.until_covered and any(s[2] >= 1.0 for s in statuses):
@@ -229,6 +245,13 @@ def main() -> int:
                 huge = velocity_command_t()
                 huge.robot_id, huge.u1_mps = 0, 50.0
                 lc.publish("COPULACOV_CMD_0", huge.encode())
+            if args.forge and not forged and time.time() - t0 > 1.0:
+                forged = True
+                for robot in (0, 1):
+                    c = velocity_command_t()
+                    c.robot_id, c.u1_mps = robot, FORGED_SPEED_MPS
+                    channel = f"COPULACOV_CMD_{robot}"
+                    lc.publish(channel, c.encode() if robot == 0 else forger.wrap(channel, c.encode()))
             if launch.poll() is not None:
                 raise RuntimeError("roslaunch ended during the run (a required node died): see roslaunch.log")
             if sim_process and sim_process.poll() is not None:
@@ -287,6 +310,7 @@ def main() -> int:
                 os.killpg(launch.pid, signal.SIGKILL)
         launch_log.close()
     result["statuses"] = statuses
+    result["refused_statuses"] = verifier.refused if verifier else {}
     result["status_details"] = details
     result["ros"] = json.loads((work / "ros_record.json").read_text())
     result["roslaunch_log"] = (work / "roslaunch.log").read_text()

@@ -24,7 +24,7 @@ import pytest
 import copulacov
 
 from netns_helpers import SCENARIOS, in_namespace, requires_namespaces
-from ros_loop import BAD_INPUT_REPORTS
+from ros_loop import BAD_INPUT_REPORTS, FORGED_SPEED_MPS
 
 HERE = Path(__file__).resolve().parent
 PACKAGE_DIR = os.environ.get("COPULACOV_ROS_PACKAGE_DIR", "")
@@ -186,7 +186,9 @@ def check_fused_map(result: dict, cells_expected: int) -> tuple[float, int]:
 
 def test_small_team_covers_its_domain_under_ros(tmp_path):
     """The bridge carries a team to full coverage under ROS: the simulator's poses in, the robots' cmd_vel
-    out, their statuses into the fused grid.
+    out, their statuses into the fused grid. The team runs signed (copulacov.launch keys:=DIR, docs/security.md):
+    the bridge signs its frames as the bridge role, and a forged command (unsigned, or signed by robot 0 for
+    robot 1) reaches no cmd_vel.
 
     The team (wide_sensing_team.toml) cannot stall short of full coverage, so the outcome does not depend on
     where real-time timing takes the chaotic closed loop. A run seen once on a 2.5 m team with R̃ = 0.6 m
@@ -219,8 +221,12 @@ def test_small_team_covers_its_domain_under_ros(tmp_path):
     scenario_path = HERE / "scenarios" / "wide_sensing_team.toml"
     scenario = copulacov.load_scenario(scenario_path)
     limit = scenario.t_max_s
+    from copulacov.signing import make_team
+
+    make_team(len(scenario.robots), tmp_path / "lab", bridge=True)
     # The simulator starts once the recorder is subscribed: the recording begins before the robots move.
-    result = run_loop(tmp_path, scenario_path, "--until-covered", str(limit), "--start-sim-after-ready")
+    result = run_loop(tmp_path, scenario_path, "--until-covered", str(limit), "--start-sim-after-ready",
+                      "--keys", str(tmp_path / "lab"), "--forge")
     # Each robot's last status while driving: t, id, active, x, y, θ, u1, u2, its target, v, ρ.
     last = {d[1]: d for d in result["status_details"] if d[2]}
     assert "covered_at_s" in result, (
@@ -237,6 +243,13 @@ def test_small_team_covers_its_domain_under_ros(tmp_path):
         for k in range(len(scenario.robots))
     ]
     assert all(moving), f"robots that were never sent a moving Twist: {moving}"
+    # Signed: every status the listener took was the team's, and the forgeries were refused, not forwarded.
+    assert result["refused_statuses"] == {kind: 0 for kind in result["refused_statuses"]}
+    log = result["roslaunch_log"]
+    for report in ("unsigned on COPULACOV_CMD_0", "wrong role for the channel on COPULACOV_CMD_1"):
+        assert log.count(f"copulacov-ros-bridge: ignoring {report}") == 1, f"'{report}' not reported once:\n{log[-3000:]}"
+    assert not [t for t in result["ros"]["twists"] if abs(t[2] - FORGED_SPEED_MPS) < 1e-12]
+    assert "messages are not signed" not in log
     # (Once the domain is covered the robots stop by themselves, ∇ρ = 0: the stale-pose stop is checked on
     # Experiment 1, whose robots are still driving.)
     print(

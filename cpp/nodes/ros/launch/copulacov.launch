@@ -4,7 +4,9 @@
        roslaunch copulacov copulacov.launch scenario:=/abs/path/experiment1.toml robots:=3 sim:=true
 
      `robots` must be the scenario's robot count (the bridge warns about robots it never hears from).
-     Real robots: sim:=false, and point pose_topic/cmd_vel_topic at the mocap driver and the bases. -->
+     Real robots: sim:=false, and point pose_topic/cmd_vel_topic at the mocap driver and the bases.
+     Signed messages (docs/security.md): keys:=DIR, the folder that `copulacov keys` made with its bridge option
+     (docs/ros.md); the bridge signs with DIR/keys/bridge.key and robot k with DIR/keys/robotK.key. -->
 <launch>
   <arg name="scenario" doc="scenario TOML file (absolute path)"/>
   <arg name="robots" default="0" doc="number of robots in the scenario (needed with start_robots)"/>
@@ -18,6 +20,8 @@
   <arg name="map_lcm_url" default="udpm://239.255.76.67:7668?ttl=0&amp;recv_buf_size=4194304"
        doc="LCM URL of the robots' map synchronisation"/>
   <arg name="stale_timeout_s" default="0.2" doc="a robot whose pose is older than this stops"/>
+  <arg name="keys" default="" doc="the team's keys, from copulacov keys with its bridge option: DIR with team.toml and keys/; empty: unsigned"/>
+  <arg name="insecure" default="false" doc="true: run unsigned even when an LCM URL has ttl > 0"/>
 
   <node name="copulacov_bridge" pkg="copulacov" type="copulacov-ros-bridge" output="screen" required="true">
     <param name="scenario" value="$(arg scenario)"/>
@@ -27,6 +31,9 @@
     <param name="lcm_url" value="$(arg lcm_url)"/>
     <param name="map_lcm_url" value="$(arg map_lcm_url)"/>
     <param name="stale_timeout_s" value="$(arg stale_timeout_s)"/>
+    <param if="$(eval arg('keys') != '')" name="team_file" value="$(arg keys)/team.toml"/>
+    <param if="$(eval arg('keys') != '')" name="key_file" value="$(arg keys)/keys/bridge.key"/>
+    <param name="insecure" value="$(arg insecure)"/>
   </node>
 
   <include if="$(arg start_robots)" file="$(dirname)/robots.launch">
@@ -35,6 +42,8 @@
     <arg name="lcm_url" value="$(arg lcm_url)"/>
     <arg name="map_lcm_url" value="$(arg map_lcm_url)"/>
     <arg name="stale_timeout_s" value="$(arg stale_timeout_s)"/>
+    <arg name="keys" value="$(arg keys)"/>
+    <arg name="insecure" value="$(arg insecure)"/>
   </include>
 
   <node if="$(arg sim)" name="copulacov_unicycle_sim" pkg="copulacov" type="copulacov-ros-unicycle-sim"
