@@ -2,16 +2,17 @@
 (cpp/nodes/signing.hpp), with PyNaCl (libsodium's Ed25519).
 
 The launcher uses it to make a run's keys and to sign what it publishes; replay and the viewer verify logs and
-live traffic with it; a lab's own motion-capture client (VRPN, NatNet, …) can publish its poses as the
-motion-capture role::
+live traffic with it. A lab's own motion-capture client (VRPN, NatNet, …) publishes its poses to the robots as
+the motion-capture role with MocapSource, once per frame of the tracker::
 
-    from copulacov.signing import Signer, load_key, load_team
-    from copulacov_msgs import mocap_poses_t
+    from copulacov.signing import MocapSource
 
-    signer = Signer(load_team("team.toml"), load_key("keys/mocap.key"))
-    lc = lcm.LCM()
-    frame = mocap_poses_t()  # … filled from the client's rigid bodies
-    signer.publish(lc, "COPULACOV_MOCAP", frame)
+    source = MocapSource("team.toml", "keys/mocap.key", robots=3)  # the key of the team's "mocap" sender
+    while True:
+        bodies = client.poll()                 # the client's rigid bodies, in the scenario's frame
+        source.publish({k: (b.x, b.y, b.yaw) for k, b in bodies.items()})  # untracked robots: leave them out
+
+Signer.publish signs any other message.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from copulacov.scenario import toml_module
 __all__ = [
     "REFUSALS",
     "ROLES",
+    "MocapSource",
     "Refused",
     "Sender",
     "Signer",
@@ -320,3 +322,56 @@ def _parse(data: bytes) -> _Envelope | None:
         return None
     return _Envelope(sender, role, epoch, sequence, channel, payload, digested, batch_index,
                      bytes(data[digested + 2:at]), bytes(data[at:]))
+
+
+class MocapSource:
+    """A motion-capture source of the team (docs/security.md): publishes each frame of poses, signed with the key
+    of a ``mocap`` sender, on ``COPULACOV_MOCAP``, as copulacov-mocap-sim does. The robots take these frames as
+    they come (real time): a frame's ``utime`` is the wall clock when it was taken, from which a robot credits
+    the sensing of the interval since the previous frame.
+
+    ``team`` and ``key`` are a team file and a private key file (or a loaded Team and key); ``lcm_url`` the
+    robots' LCM URL (LCM's default when None)."""
+
+    def __init__(self, team: Team | str | os.PathLike, key: tuple[int, bytes] | str | os.PathLike, robots: int,
+                 lcm_url: str | None = None):
+        import lcm
+
+        team = team if isinstance(team, Team) else load_team(team)
+        key = key if isinstance(key, tuple) else load_key(key)
+        self.signer = Signer(team, key)
+        if self.signer.sender.role != "mocap":
+            raise ValueError(f"key of sender {self.signer.sender.id} ({self.signer.sender.name}): the team file "
+                             f"gives it the role {self.signer.sender.role}, not mocap")
+        if robots < 1:
+            raise ValueError(f"robots = {robots}: a frame holds at least one robot")
+        self.robots = robots
+        self.lcm = lcm.LCM(lcm_url) if lcm_url else lcm.LCM()
+        self.step = 0
+
+    def publish(self, poses: dict[int, tuple[float, float, float]], utime: int | None = None) -> None:
+        """One frame: ``poses`` maps a robot id (0 … robots − 1) to its (x [m], y [m], heading [rad]); a robot not
+        in it is untracked in this frame (the robot stops once its estimate is stale). ``utime``: when the frame
+        was taken, microseconds since 1970 (default: now)."""
+        import math
+
+        from copulacov_msgs import mocap_poses_t
+
+        for k, pose in poses.items():
+            if not (isinstance(k, int) and 0 <= k < self.robots):
+                raise ValueError(f"poses: robot id {k!r}: expected 0 to {self.robots - 1}")
+            if len(pose) != 3 or not all(math.isfinite(v) for v in pose):
+                raise ValueError(f"poses[{k}] = {pose!r}: expected finite (x, y, heading)")
+        m = mocap_poses_t()
+        m.utime = time.time_ns() // 1000 if utime is None else int(utime)
+        m.step = self.step
+        m.last_frame = 0
+        m.covered_fraction = float("nan")  # only a simulator knows the truth
+        m.num_robots = self.robots
+        m.robot_id = list(range(self.robots))
+        m.x_m = [float(poses[k][0]) if k in poses else 0.0 for k in range(self.robots)]
+        m.y_m = [float(poses[k][1]) if k in poses else 0.0 for k in range(self.robots)]
+        m.theta_rad = [float(poses[k][2]) if k in poses else 0.0 for k in range(self.robots)]
+        m.tracked = [1 if k in poses else 0 for k in range(self.robots)]
+        self.signer.publish(self.lcm, "COPULACOV_MOCAP", m)
+        self.step += 1

@@ -130,3 +130,101 @@ def test_without_keys_an_lcm_url_that_leaves_the_machine_is_refused(tmp_path):
     for node, args in (("copulacov-robot", ["--robot", "0"]), ("copulacov-mocap-sim", [])):
         proc = in_namespace([node_executable(node), "--scenario", str(SMALL_TEAM), *args, "--lcm-url", url])
         assert proc.returncode == 2 and "ttl > 0" in proc.stderr and "--insecure" in proc.stderr, proc.stderr
+
+
+CLIENT = r'''
+import json, math, subprocess, sys, time
+sys.path[:0] = [{paths!r}]
+import lcm
+from copulacov.nodes import node_executable
+from copulacov.signing import MocapSource, Refused, Signer, Verifier, load_key, load_team
+from copulacov_msgs import mocap_poses_t, robot_status_t, velocity_command_t
+
+lab, scenario, starts = {lab!r}, {scenario!r}, {starts!r}
+team = load_team(lab + "/team.toml")
+robots = [subprocess.Popen([node_executable("copulacov-robot"), "--scenario", scenario, "--robot", str(k),
+                            "--team", lab + "/team.toml", "--key", lab + f"/keys/robot{{k}}.key"],
+                           stderr=subprocess.DEVNULL) for k in range(len(starts))]
+source = MocapSource(lab + "/team.toml", lab + "/keys/mocap.key", robots=len(starts))  # the lab's client
+verifier = Verifier(team)
+robot0 = Signer(team, load_key(lab + "/keys/robot0.key"))
+poses = {{k: tuple(p) for k, p in enumerate(starts)}}
+sent = {{k: set() for k in poses}}
+commands = {{k: (0.0, 0.0) for k in poses}}
+statuses, refused_here = [], []
+
+def on_message(channel, data):
+    try:
+        payload, sender = verifier.open(channel, data)
+    except Refused as e:
+        refused_here.append(e.kind)
+        return
+    if channel.startswith("COPULACOV_CMD_"):
+        c = velocity_command_t.decode(payload)
+        commands[c.robot_id] = (c.u1_mps, c.u2_radps)
+    else:
+        s = robot_status_t.decode(payload)
+        statuses.append((s.robot_id, s.active, s.x_m, s.y_m, s.u1_mps, list(s.envelope_refused)))
+
+source.lcm.subscribe("COPULACOV_(CMD|STATUS)_.*", on_message)
+stranger = lcm.LCM()
+def forged_frame():  # every robot 5 m east of where it is
+    m = mocap_poses_t(); m.utime = time.time_ns() // 1000; m.num_robots = len(poses); m.robot_id = list(poses)
+    m.x_m = [p[0] + 5.0 for p in poses.values()]; m.y_m = [p[1] for p in poses.values()]
+    m.theta_rad = [p[2] for p in poses.values()]; m.tracked = [1] * len(poses); m.covered_fraction = 0.0
+    return m
+
+last = time.monotonic()
+end = last + 6.0
+while time.monotonic() < end:
+    now = time.monotonic()
+    h, last = now - last, now
+    for k, (x, y, theta) in poses.items():  # the unicycles (17) on the latest commands
+        u1, u2 = commands[k]
+        poses[k] = (x + h * u1 * math.cos(theta), y + h * u1 * math.sin(theta), (theta + h * u2) % (2 * math.pi))
+        sent[k].add(poses[k][:2])
+    source.publish(poses)
+    stranger.publish("COPULACOV_MOCAP", forged_frame().encode())                                   # unsigned
+    stranger.publish("COPULACOV_MOCAP", robot0.wrap("COPULACOV_MOCAP", forged_frame().encode()))  # wrong role
+    deadline = now + 0.01
+    while (left := deadline - time.monotonic()) > 0:
+        source.lcm.handle_timeout(max(1, int(1000 * left)))
+for r in robots:
+    r.terminate()
+    r.wait(timeout=30)
+print(json.dumps({{"statuses": statuses, "refused_here": refused_here, "final": poses, "starts": starts,
+                   "sent": {{k: sorted(v) for k, v in sent.items()}}}}))
+'''
+
+
+def test_a_third_party_motion_capture_client_drives_the_robots(tmp_path):
+    """A lab's own tracker client (here a Python loop integrating the unicycles) publishes its frames with
+    copulacov.signing.MocapSource; real-time robots act on them and on nothing else: every pose a robot reports
+    is one the client sent, though a stranger publishes frames 5 m away, unsigned and signed with a robot's key."""
+    import copulacov as pkg
+    from copulacov.signing import make_team
+
+    lab = tmp_path / "lab"
+    make_team(3, lab)
+    scenario = pkg.load_scenario(SMALL_TEAM)
+    starts = [(float(r.position_m[0]), float(r.position_m[1]), float(r.heading_rad)) for r in scenario.robots]
+    script = tmp_path / "client.py"
+    script.write_text(CLIENT.format(paths=str(Path(pkg.__file__).parents[1]), lab=str(lab), scenario=str(SMALL_TEAM),
+                                    starts=starts))
+    proc = in_namespace([sys.executable, str(script)])
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout)
+    assert result["refused_here"] == [], "the client refused a robot's message"
+    sent = {int(k): {tuple(p) for p in v} for k, v in result["sent"].items()}
+    for k in range(3):
+        mine = [s for s in result["statuses"] if s[0] == k]
+        active = [s for s in mine if s[1]]
+        assert len(active) > 20, f"robot {k}: {len(active)} active statuses"
+        # Every pose it reports while acting is one of the client's (exactly: the frames' own doubles).
+        assert all((s[2], s[3]) in sent[k] for s in active), f"robot {k} reported a pose the client never sent"
+        assert any(s[4] != 0.0 for s in active), f"robot {k} never drove"
+        # And it counted the stranger's frames by kind (robot_status_t.envelope_refused: unsigned, …, wrong role).
+        assert mine[-1][5][0] > 0 and mine[-1][5][3] > 0, mine[-1][5]
+        moved = np.hypot(result["final"][str(k)][0] - result["starts"][k][0],
+                         result["final"][str(k)][1] - result["starts"][k][1])
+        assert moved > 0.1, f"robot {k} moved {moved:.3f} m on the client's frames"

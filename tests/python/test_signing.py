@@ -106,3 +106,27 @@ def test_one_signature_covers_a_batch_and_the_envelope_is_its_lcm_type(team):
     assert v.open("COPULACOV_STATUS_1", status)[0] == PAYLOAD[:5]
     with pytest.raises(ValueError, match="a batch of 1 to 8"):
         robot1.wrap_batch([])
+
+
+def test_a_mocap_source_signs_frames_as_the_motion_capture_role(team):
+    from copulacov.signing import MocapSource
+    from copulacov_msgs import mocap_poses_t
+
+    t, keys = team
+    with pytest.raises(ValueError, match="role robot, not mocap"):
+        MocapSource(t, load_key(keys["robot0"]), robots=3)
+    source = MocapSource(t, load_key(keys["mocap"]), robots=3, lcm_url="memq://")
+    got = []
+    source.lcm.subscribe("COPULACOV_MOCAP", lambda channel, data: got.append(data))
+    source.publish({0: (1.0, 2.0, 0.5), 2: (3.0, 4.0, 6.0)}, utime=123)
+    source.publish({1: (0.5, 0.5, 0.0)})
+    for _ in range(2):
+        source.lcm.handle_timeout(100)
+    v = Verifier(t)
+    first, second = (mocap_poses_t.decode(v.open("COPULACOV_MOCAP", data)[0]) for data in got)
+    assert (first.utime, first.step, second.step) == (123, 0, 1)
+    assert list(first.tracked) == [1, 0, 1] and list(second.tracked) == [0, 1, 0]
+    assert (first.x_m[2], first.y_m[2], first.theta_rad[2]) == (3.0, 4.0, 6.0)
+    for bad, match in (({3: (0.0, 0.0, 0.0)}, "robot id 3"), ({0: (float("nan"), 0.0, 0.0)}, "finite")):
+        with pytest.raises(ValueError, match=match):
+            source.publish(bad)
