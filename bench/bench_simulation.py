@@ -99,11 +99,14 @@ def main() -> None:
         help="runs per case, the best reported (default: at least 3, more while they fit in 3 s, at most 50)",
     )
     parser.add_argument("--cases", default=",".join(CASES), help=f"comma-separated, of {', '.join(CASES)}")
+    parser.add_argument("--horizon-scale", type=float, default=1.0, help="multiplies every case's simulated time")
     parser.add_argument(
-        "--horizon-scale", type=float, default=1.0, help="multiplies every case's simulated time"
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario value in every case (repeatable)",
     )
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="override a scenario value in every case (repeatable)")
     parser.add_argument("--compare", metavar="KEY=V1,V2,...", help="run every case once per value of KEY")
     parser.add_argument("--one", help=argparse.SUPPRESS)  # internal: run a single case, print JSON
     args = parser.parse_args()

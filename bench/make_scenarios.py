@@ -57,7 +57,7 @@ def scenario_text(
         "record_pair_distances = false # robots^2/2 doubles a sample: not for a benchmark",
         "",
         "[controller]",
-        'progress = "paper"           # the paper\'s law, as the benchmark\'s history measured it (docs/progress.md)',
+        "progress = \"paper\"           # the paper's law, as the benchmark's history measured it (docs/progress.md)",
         "",
         "[domain]",
         "min_m = [0.0, 0.0]",

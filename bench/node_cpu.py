@@ -43,8 +43,20 @@ def uptime() -> float:
 def launch_shares(scenario: str, t_max: float, insecure: bool, extra: list[str]) -> list[float]:
     seen: dict[int, tuple[float, float, float]] = {}  # pid: (cpu s, start, last seen)
     with tempfile.TemporaryDirectory() as out:
-        argv = [sys.executable, "-m", "copulacov", "launch", scenario, "--isolated", "--t-max", str(t_max),
-                "--no-plots", "--out", out, *extra] + (["--insecure"] if insecure else [])
+        argv = [
+            sys.executable,
+            "-m",
+            "copulacov",
+            "launch",
+            scenario,
+            "--isolated",
+            "--t-max",
+            str(t_max),
+            "--no-plots",
+            "--out",
+            out,
+            *extra,
+        ] + (["--insecure"] if insecure else [])
         proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         while proc.poll() is None:
             now = uptime()
@@ -63,8 +75,14 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--lcm-url", help="passed to copulacov launch")
     args = parser.parse_args()
-    cpu = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
-                if line.startswith("model name")), "?")
+    cpu = next(
+        (
+            line.split(":", 1)[1].strip()
+            for line in Path("/proc/cpuinfo").read_text().splitlines()
+            if line.startswith("model name")
+        ),
+        "?",
+    )
     print(f"CPU: {cpu}, {os.cpu_count()} cores; {args.scenario}, {args.t_max:g} s real time each")
     extra = ["--lcm-url", args.lcm_url] if args.lcm_url else []
     results = {"unsigned": [], "signed": []}
@@ -72,9 +90,13 @@ def main() -> None:
         results["unsigned"] += launch_shares(args.scenario, args.t_max, insecure=True, extra=extra)
         results["signed"] += launch_shares(args.scenario, args.t_max, insecure=False, extra=extra)
     for name, shares in results.items():
-        print(f"{name:9s} robot processes: median {100 * statistics.median(shares):.2f} % of a core, "
-              f"max {100 * max(shares):.2f} % ({len(shares)} processes)")
-    print(f"signed / unsigned (medians): {statistics.median(results['signed']) / statistics.median(results['unsigned']):.2f}")
+        print(
+            f"{name:9s} robot processes: median {100 * statistics.median(shares):.2f} % of a core, "
+            f"max {100 * max(shares):.2f} % ({len(shares)} processes)"
+        )
+    print(
+        f"signed / unsigned (medians): {statistics.median(results['signed']) / statistics.median(results['unsigned']):.2f}"
+    )
 
 
 if __name__ == "__main__":

@@ -82,8 +82,10 @@ def _format_summary(summary: dict) -> str:
     ]
     inactive = {k: n for k, n in (summary.get("inactive_objective_steps") or {}).items() if n}
     if inactive:  # SPEC §5.3: w = exp(-v) underflowed, the copula ignored these objectives
-        lines.append("warning            objectives inactive (exp(-v) underflowed) in robot-samples: "
-                     + ", ".join(f"{k} {n}" for k, n in inactive.items()))
+        lines.append(
+            "warning            objectives inactive (exp(-v) underflowed) in robot-samples: "
+            + ", ".join(f"{k} {n}" for k, n in inactive.items())
+        )
     return "\n".join(lines)
 
 
@@ -92,8 +94,10 @@ def _check_t_max(t_max: float | None, scenario) -> None:
     from copulacov._core import MAX_SIMULATION_STEPS
 
     if t_max is not None and t_max / scenario.dt_s > MAX_SIMULATION_STEPS:
-        raise UserError(f"--t-max {t_max:g}: {t_max / scenario.dt_s:.3g} steps of dt = {scenario.dt_s:g} s; "
-                        f"at most {MAX_SIMULATION_STEPS:.0e} steps")
+        raise UserError(
+            f"--t-max {t_max:g}: {t_max / scenario.dt_s:.3g} steps of dt = {scenario.dt_s:g} s; "
+            f"at most {MAX_SIMULATION_STEPS:.0e} steps"
+        )
 
 
 def _warn(scenario) -> None:
@@ -128,8 +132,9 @@ def _check_out(out: Path, option: str = "--out", file: bool = False) -> None:
         except (OSError, ValueError):
             name_max = 255
         if len(os.fsencode(part)) > name_max:
-            raise UserError(f"{option} {shown}: a name of {len(os.fsencode(part))} bytes; this file system takes "
-                            f"at most {name_max}")
+            raise UserError(
+                f"{option} {shown}: a name of {len(os.fsencode(part))} bytes; this file system takes at most {name_max}"
+            )
         if not (ancestor / part).exists():
             break
         ancestor = ancestor / part
@@ -198,10 +203,12 @@ def cmd_launch(args: argparse.Namespace) -> int:
             # The namespace dies with us (die_with_parent, and unshare --kill-child ends the launcher inside, which
             # stops its processes); a SIGTERM or SIGHUP to us is passed on so that it can keep the log so far.
             # unshare --fork ignores SIGTERM while it waits for its child: it gets SIGKILL if we die.
-            inner = subprocess.Popen(isolated_command(argv, own_pids=True), env=env,
-                                     preexec_fn=lambda: die_with_parent(signal.SIGKILL))
+            inner = subprocess.Popen(
+                isolated_command(argv, own_pids=True), env=env, preexec_fn=lambda: die_with_parent(signal.SIGKILL)
+            )
         except FileNotFoundError as e:
             raise UserError(f"--isolated: {e}") from None
+
         def pass_on(signum, frame) -> None:
             # To the launcher inside (unshare's child, which unshare waits for), else to unshare.
             try:
@@ -222,7 +229,11 @@ def cmd_launch(args: argparse.Namespace) -> int:
                 return code if code >= 0 else 128 - code
             except KeyboardInterrupt:
                 pass_on(signal.SIGINT, None)  # it may have been sent to us alone; wait for the launcher to stop
-    out = Path(args.out) if args.out else Path("results") / ((scenario.name or Path(args.scenario).stem) + "-" + args.mode)
+    out = (
+        Path(args.out)
+        if args.out
+        else Path("results") / ((scenario.name or Path(args.scenario).stem) + "-" + args.mode)
+    )
     _check_out(out)
     import os
 
@@ -235,8 +246,12 @@ def cmd_launch(args: argparse.Namespace) -> int:
         raise UserError(str(e)) from None
     sim_args: list[str] = []
     for flag, value in (
-        ("--noise-m", args.mocap_noise_m), ("--noise-rad", args.mocap_noise_rad), ("--dropout", args.mocap_dropout),
-        ("--pause-at-s", args.mocap_pause_at), ("--pause-for-s", args.mocap_pause_for), ("--rate-hz", args.mocap_rate_hz),
+        ("--noise-m", args.mocap_noise_m),
+        ("--noise-rad", args.mocap_noise_rad),
+        ("--dropout", args.mocap_dropout),
+        ("--pause-at-s", args.mocap_pause_at),
+        ("--pause-for-s", args.mocap_pause_for),
+        ("--rate-hz", args.mocap_rate_hz),
     ):
         if value is not None:
             sim_args += [flag, repr(value)]
@@ -261,9 +276,19 @@ def cmd_launch(args: argparse.Namespace) -> int:
         raise UserError("--kill-robot, --restart-robot and --emulate-loss apply to --mode realtime only")
     try:
         result = launch(
-            args.scenario, out, mode=args.mode, t_max=args.t_max, overrides=args.set or [], lcm_url=args.lcm_url,
-            plots=not args.no_plots, sim_args=sim_args, faults=faults, loss_percent=args.emulate_loss or 0.0,
-            viewer=args.viewer, signed=not args.insecure, keys_dir=args.keys,
+            args.scenario,
+            out,
+            mode=args.mode,
+            t_max=args.t_max,
+            overrides=args.set or [],
+            lcm_url=args.lcm_url,
+            plots=not args.no_plots,
+            sim_args=sim_args,
+            faults=faults,
+            loss_percent=args.emulate_loss or 0.0,
+            viewer=args.viewer,
+            signed=not args.insecure,
+            keys_dir=args.keys,
         )
     except LaunchError as e:
         print(f"copulacov: launch failed: {e}", file=sys.stderr)
@@ -305,8 +330,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
     if not log.is_file():
         raise UserError(f"{log}: no such log file")
     if args.set and not args.scenario:
-        raise UserError("--set applies to --scenario (for a log without its own); a log's own scenario is "
-                        "replayed as it ran")
+        raise UserError(
+            "--set applies to --scenario (for a log without its own); a log's own scenario is replayed as it ran"
+        )
     out = Path(args.out) if args.out else log.with_suffix("").parent / (log.stem + "-replay")
     _check_out(out)
     if args.video:
@@ -343,8 +369,10 @@ def cmd_keys(args: argparse.Namespace) -> int:
     if (out / "team.toml").exists() or (out / "keys").exists():
         raise UserError(f"--out {out}: already holds a team (team.toml or keys/); choose another folder")
     team, keys = make_team(args.robots, out, bridge=args.bridge)
-    print(f"wrote {team} (public: every host) and {len(keys)} private keys in {out / 'keys'}/ "
-          "(each only to the host that runs that process; docs/security.md)")
+    print(
+        f"wrote {team} (public: every host) and {len(keys)} private keys in {out / 'keys'}/ "
+        "(each only to the host that runs that process; docs/security.md)"
+    )
     return 0
 
 
@@ -373,8 +401,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         out = Path(args.out) if args.out else Path("results") / sweep.name
         _check_out(out)
         outcome = run_sweep(
-            sweep, out, workers=args.workers or os.cpu_count() or 1, resume=args.resume,
-            executor=args.executor, scheduler=args.scheduler, progress=not args.no_progress,
+            sweep,
+            out,
+            workers=args.workers or os.cpu_count() or 1,
+            resume=args.resume,
+            executor=args.executor,
+            scheduler=args.scheduler,
+            progress=not args.no_progress,
         )
     except SweepError as e:
         raise UserError(str(e)) from None
@@ -421,38 +454,64 @@ def build_parser() -> argparse.ArgumentParser:
         "coverage or the time limit; stop everything; write summary.json, run.npz, the figures and run.lcmlog.",
     )
     la.add_argument("scenario", help="scenario TOML file")
-    la.add_argument("--mode", choices=["realtime", "lockstep"], default="realtime",
-                    help="realtime: wall-clock rates, as on the testbed; lockstep: the simulator waits for every "
-                    "robot each step (reproduces `copulacov run` exactly)")
-    la.add_argument("--isolated", action="store_true",
-                    help="run everything inside a private network namespace so no LCM traffic leaves the machine")
-    la.add_argument("--viewer", action="store_true",
-                    help="show the live view (a window with a display, else PNG frames in OUT/view)")
+    la.add_argument(
+        "--mode",
+        choices=["realtime", "lockstep"],
+        default="realtime",
+        help="realtime: wall-clock rates, as on the testbed; lockstep: the simulator waits for every "
+        "robot each step (reproduces `copulacov run` exactly)",
+    )
+    la.add_argument(
+        "--isolated",
+        action="store_true",
+        help="run everything inside a private network namespace so no LCM traffic leaves the machine",
+    )
+    la.add_argument(
+        "--viewer",
+        action="store_true",
+        help="show the live view (a window with a display, else PNG frames in OUT/view)",
+    )
     la.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario value (repeatable)")
     la.add_argument("--t-max", type=_positive_seconds, metavar="S", help="time limit in seconds")
     la.add_argument("--out", metavar="DIR", help="output folder (default: results/<scenario>-<mode>)")
     la.add_argument("--lcm-url", metavar="URL", help="LCM provider URL, e.g. udpm://239.255.76.67:7667?ttl=1")
     la.add_argument("--no-plots", action="store_true", help="skip the figures")
-    la.add_argument("--insecure", action="store_true",
-                    help="run unsigned (by default each process gets fresh keys and only the team's signed messages "
-                    "count, docs/security.md); needed for an unsigned run whose --lcm-url leaves the machine")
+    la.add_argument(
+        "--insecure",
+        action="store_true",
+        help="run unsigned (by default each process gets fresh keys and only the team's signed messages "
+        "count, docs/security.md); needed for an unsigned run whose --lcm-url leaves the machine",
+    )
     la.add_argument("--keys", metavar="DIR", help="a lab's keys (copulacov keys) instead of fresh ones for the run")
     mocap = la.add_argument_group("motion-capture simulator (real time)")
     mocap.add_argument("--mocap-rate-hz", type=_positive_seconds, metavar="HZ", help="frame rate (default 100)")
-    mocap.add_argument("--mocap-noise-m", type=_non_negative, metavar="M", help="Gaussian position noise, standard deviation")
-    mocap.add_argument("--mocap-noise-rad", type=_non_negative, metavar="RAD", help="Gaussian heading noise, standard deviation")
-    mocap.add_argument("--mocap-dropout", type=_probability, metavar="P", help="probability a robot is untracked in a frame")
+    mocap.add_argument(
+        "--mocap-noise-m", type=_non_negative, metavar="M", help="Gaussian position noise, standard deviation"
+    )
+    mocap.add_argument(
+        "--mocap-noise-rad", type=_non_negative, metavar="RAD", help="Gaussian heading noise, standard deviation"
+    )
+    mocap.add_argument(
+        "--mocap-dropout", type=_probability, metavar="P", help="probability a robot is untracked in a frame"
+    )
     mocap.add_argument("--mocap-pause-at", type=_non_negative, metavar="S", help="stop broadcasting at this time ...")
     mocap.add_argument("--mocap-pause-for", type=_non_negative, metavar="S", help="... for this long")
     faults = la.add_argument_group("fault injection (real time)")
-    faults.add_argument("--emulate-loss", type=_probability_percent, metavar="PERCENT",
-                        help="drop this share of all UDP datagrams (nftables, with --isolated)")
+    faults.add_argument(
+        "--emulate-loss",
+        type=_probability_percent,
+        metavar="PERCENT",
+        help="drop this share of all UDP datagrams (nftables, with --isolated)",
+    )
     faults.add_argument("--kill-robot", action="append", metavar="ID@S", help="kill robot ID's process at S seconds")
     faults.add_argument("--restart-robot", action="append", metavar="ID@S", help="start robot ID again at S seconds")
     la.set_defaults(handler=cmd_launch, argv=None)
 
-    rp = sub.add_parser("replay", help="rebuild summary, arrays and figures from a run.lcmlog",
-                        description="Rebuild summary.json, run.npz and the figures from an LCM log of `copulacov launch`.")
+    rp = sub.add_parser(
+        "replay",
+        help="rebuild summary, arrays and figures from a run.lcmlog",
+        description="Rebuild summary.json, run.npz and the figures from an LCM log of `copulacov launch`.",
+    )
     rp.add_argument("log", help="LCM log file (run.lcmlog)")
     rp.add_argument("--scenario", help="scenario file (default: the one recorded in the log)")
     rp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario value (repeatable)")
@@ -460,13 +519,21 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--no-plots", action="store_true", help="skip the figures")
     rp.add_argument("--team", metavar="FILE", help="a signed run's team file (default: team.toml beside the log)")
     rp.add_argument("--video", metavar="FILE", help="also render the run as FILE.gif (or FILE.mp4 with ffmpeg)")
-    rp.add_argument("--video-every", type=_positive_seconds, default=2.0, metavar="S",
-                    help="mission seconds between video frames (default 2)")
+    rp.add_argument(
+        "--video-every",
+        type=_positive_seconds,
+        default=2.0,
+        metavar="S",
+        help="mission seconds between video frames (default 2)",
+    )
     rp.set_defaults(handler=cmd_replay)
 
-    vw = sub.add_parser("view", help="live view of a running system (fused coverage, robots, radii)",
-                        description="Live view like the paper's Fig. 12: an interactive window when a display is "
-                        "available, otherwise PNG frames (--frames DIR).")
+    vw = sub.add_parser(
+        "view",
+        help="live view of a running system (fused coverage, robots, radii)",
+        description="Live view like the paper's Fig. 12: an interactive window when a display is "
+        "available, otherwise PNG frames (--frames DIR).",
+    )
     vw.add_argument("--scenario", required=True, help="the scenario the robots run")
     vw.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario value (repeatable)")
     vw.add_argument("--lcm-url", metavar="URL", help="LCM provider URL (default: the launcher's)")
@@ -476,34 +543,54 @@ def build_parser() -> argparse.ArgumentParser:
     vw.add_argument("--team", metavar="FILE", help="show only what this team signed (a signed run's team.toml)")
     vw.set_defaults(handler=cmd_view)
 
-    ks = sub.add_parser("keys", help="make a team's keys for a lab (several hosts): team.toml and one key per process",
-                        description="Writes DIR/team.toml (every sender's id, role and public key; give it to every "
-                        "host) and DIR/keys/<name>.key (private, mode 0600; give each only to the host that runs that "
-                        "process): robot0 … robotN-1, mocap, launcher and, with --bridge, bridge (docs/security.md).")
+    ks = sub.add_parser(
+        "keys",
+        help="make a team's keys for a lab (several hosts): team.toml and one key per process",
+        description="Writes DIR/team.toml (every sender's id, role and public key; give it to every "
+        "host) and DIR/keys/<name>.key (private, mode 0600; give each only to the host that runs that "
+        "process): robot0 … robotN-1, mocap, launcher and, with --bridge, bridge (docs/security.md).",
+    )
     ks.add_argument("--robots", type=_positive_int, required=True, help="number of robots")
     ks.add_argument("--out", metavar="DIR", required=True, help="folder to write into (must not hold keys yet)")
     ks.add_argument("--bridge", action="store_true", help="also a key for the ROS bridge")
     ks.set_defaults(handler=cmd_keys)
 
     sw = sub.add_parser(
-        "sweep", help="run a parameter sweep (trials x seeded perturbed runs) and write a report table",
+        "sweep",
+        help="run a parameter sweep (trials x seeded perturbed runs) and write a report table",
         description="Run every trial of a sweep file (a list of trials or a grid of scenario overrides), "
         "runs_per_trial times each with seeded perturbations of the initial conditions; write each run to "
         "OUT/runs/trial-XXX/run-YYY.json as it finishes and the report OUT/table.csv, OUT/table.md and "
         "OUT/coverage_times.png at the end. Ctrl-C stops cleanly; --resume continues.",
     )
     sw.add_argument("sweep", help="sweep TOML file, e.g. sweeps/paper_table3.toml")
-    sw.add_argument("--set", action="append", metavar="KEY=VALUE",
-                    help="override a scenario value in every run (repeatable), e.g. safety.enabled=false")
-    sw.add_argument("--runs-per-trial", type=_positive_int, metavar="N",
-                    help="runs of every trial instead of the file's runs_per_trial (run r keeps its draws)")
-    sw.add_argument("--workers", type=_positive_int, metavar="N",
-                    help="parallel simulations (threads; default: the number of CPUs)")
+    sw.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="override a scenario value in every run (repeatable), e.g. safety.enabled=false",
+    )
+    sw.add_argument(
+        "--runs-per-trial",
+        type=_positive_int,
+        metavar="N",
+        help="runs of every trial instead of the file's runs_per_trial (run r keeps its draws)",
+    )
+    sw.add_argument(
+        "--workers", type=_positive_int, metavar="N", help="parallel simulations (threads; default: the number of CPUs)"
+    )
     sw.add_argument("--out", metavar="DIR", help="output folder (default: results/<sweep name>)")
-    sw.add_argument("--resume", action="store_true",
-                    help="keep the runs already finished in OUT and run only the missing or invalid ones")
-    sw.add_argument("--executor", choices=["local", "dask"], default="local",
-                    help="local threads (default) or a Dask cluster (pip install copulacov[dask])")
+    sw.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep the runs already finished in OUT and run only the missing or invalid ones",
+    )
+    sw.add_argument(
+        "--executor",
+        choices=["local", "dask"],
+        default="local",
+        help="local threads (default) or a Dask cluster (pip install copulacov[dask])",
+    )
     sw.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786")
     sw.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     sw.set_defaults(handler=cmd_sweep)

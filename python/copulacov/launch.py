@@ -41,8 +41,9 @@ class _Process:
 
     def start(self, env: dict[str, str]) -> None:
         self._stderr = open(self.stderr_path, "w")
-        self.popen = subprocess.Popen(self.argv, stdout=subprocess.DEVNULL, stderr=self._stderr, env=env,
-                                      preexec_fn=die_with_parent)
+        self.popen = subprocess.Popen(
+            self.argv, stdout=subprocess.DEVNULL, stderr=self._stderr, env=env, preexec_fn=die_with_parent
+        )
 
     def exit_code(self) -> int | None:
         return None if self.popen is None else self.popen.poll()
@@ -125,8 +126,13 @@ def _flag_values(args: list[str]) -> dict[str, object]:
     return out
 
 
-def _fault_record(happened: list[dict], planned: list[tuple[str, int, float]], loss_percent: float,
-                  sim_args: list[str], robot_args: list[str]) -> dict[str, object]:
+def _fault_record(
+    happened: list[dict],
+    planned: list[tuple[str, int, float]],
+    loss_percent: float,
+    sim_args: list[str],
+    robot_args: list[str],
+) -> dict[str, object]:
     """summary["faults"]: what was injected and when it happened (mission seconds since the simulator started).
     The scenario's own uncertainty is summary["uncertainty"]; these are the launch's additions."""
     done = {(h["action"], h["robot"], h["planned_s"]) for h in happened}
@@ -162,8 +168,9 @@ def _emulate_loss(percent: float) -> None:
         raise LaunchError(f"could not set up loss emulation with nftables: {detail.strip()}") from None
 
 
-def _publish_scenario(lcm_url: str | None, text: str, source: str, overrides: list[str], mode: str,
-                      signer=None) -> None:
+def _publish_scenario(
+    lcm_url: str | None, text: str, source: str, overrides: list[str], mode: str, signer=None
+) -> None:
     import lcm
 
     lc = lcm.LCM(lcm_url) if lcm_url else lcm.LCM()
@@ -249,17 +256,29 @@ def launch(
 
     def identity(name: str) -> list[str]:
         return ["--team", str(team_file), "--key", str(keys[name])] if signed else ["--insecure"]
+
     common = ["--scenario", str(scenario_path), "--mode", mode]
     for o in overrides:
         common += ["--set", o]
     log_path = staging / "run.lcmlog"
-    logger = _Process("LCM logger (python -m copulacov.logger)",
-                      [sys.executable, "-m", "copulacov.logger", str(log_path)], staging / "logger.stderr")
+    logger = _Process(
+        "LCM logger (python -m copulacov.logger)",
+        [sys.executable, "-m", "copulacov.logger", str(log_path)],
+        staging / "logger.stderr",
+    )
     robots = [
         _Process(
             f"robot {i} (copulacov-robot --robot {i})",
-            [robot_exe, *common, *identity(f"robot{i}"), "--robot", str(i), "--map-lcm-url", map_lcm_url,
-             *(robot_args or [])],
+            [
+                robot_exe,
+                *common,
+                *identity(f"robot{i}"),
+                "--robot",
+                str(i),
+                "--map-lcm-url",
+                map_lcm_url,
+                *(robot_args or []),
+            ],
             staging / f"robot{i}.stderr",
         )
         for i in range(len(scenario.robots))
@@ -271,8 +290,17 @@ def launch(
     everything = [logger, *robots, sim]
     view = None
     if viewer:
-        view_argv = [sys.executable, "-m", "copulacov", "view", "--scenario", str(scenario_path), "--lcm-url", lcm_url,
-                     *(["--team", str(team_file)] if signed else [])]
+        view_argv = [
+            sys.executable,
+            "-m",
+            "copulacov",
+            "view",
+            "--scenario",
+            str(scenario_path),
+            "--lcm-url",
+            lcm_url,
+            *(["--team", str(team_file)] if signed else []),
+        ]
         for o in overrides:
             view_argv += ["--set", o]
         if not os.environ.get("DISPLAY"):
@@ -308,8 +336,14 @@ def launch(
         while True:
             while pending and time.monotonic() - started >= pending[0][2]:
                 action, robot, planned = pending.pop(0)
-                happened.append({"action": action, "robot": robot, "planned_s": planned,
-                                 "at_s": round(time.monotonic() - started, 3)})
+                happened.append(
+                    {
+                        "action": action,
+                        "robot": robot,
+                        "planned_s": planned,
+                        "at_s": round(time.monotonic() - started, 3),
+                    }
+                )
                 if action == "kill":
                     robots[robot].stop(signal.SIGKILL)
                     killed.add(robot)
@@ -348,7 +382,8 @@ def launch(
         shutil.rmtree(kept, ignore_errors=True)
         why = str(e) or "SIGINT"
         (staging / "INTERRUPTED").write_text(
-            f"interrupted by {why} after {time.perf_counter() - start:.1f} s; run.lcmlog holds the run so far\n")
+            f"interrupted by {why} after {time.perf_counter() - start:.1f} s; run.lcmlog holds the run so far\n"
+        )
         shutil.rmtree(staging / "keys", ignore_errors=True)  # private: no use beyond the run
         os.replace(staging, kept)  # the log so far, and each process's messages
         os.close(staging_lock)

@@ -45,7 +45,7 @@ def isolated_command(argv: list[str], own_pids: bool = False) -> list[str]:
     if not unshare:
         raise FileNotFoundError("unshare not found (Debian package util-linux)")
     flags = "-n" if os.geteuid() == 0 else "-rn"
-    inner = f"{ip} link set lo up && {ip} route add 224.0.0.0/4 dev lo && exec \"$@\""
+    inner = f'{ip} link set lo up && {ip} route add 224.0.0.0/4 dev lo && exec "$@"'
     pids = ["--pid", "--fork", "--kill-child=SIGTERM"] if own_pids else []
     return [unshare, flags, *pids, "sh", "-c", inner, "sh", *argv]
 
@@ -70,8 +70,10 @@ def check_lcm_url(url: str, option: str = "--lcm-url") -> None:
 
     scheme, sep, _ = url.partition("://")
     if not sep or scheme not in LCM_PROVIDERS:
-        raise ValueError(f"{option} {url}: not an LCM provider URL (one of {', '.join(p + '://' for p in LCM_PROVIDERS)},"
-                         " e.g. udpm://239.255.76.67:7667?ttl=0)")
+        raise ValueError(
+            f"{option} {url}: not an LCM provider URL (one of {', '.join(p + '://' for p in LCM_PROVIDERS)},"
+            " e.g. udpm://239.255.76.67:7667?ttl=0)"
+        )
     import tempfile
 
     # LCM's C library says why on file descriptor 2: keep its words for the one line.

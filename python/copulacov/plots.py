@@ -120,9 +120,7 @@ class _Run:
         return self.entries_time.shape[0]
 
 
-def plot_run(
-    run: Mapping[str, np.ndarray], out_dir: str | os.PathLike, title: str | None = None
-) -> list[pathlib.Path]:
+def plot_run(run: Mapping[str, np.ndarray], out_dir: str | os.PathLike, title: str | None = None) -> list[pathlib.Path]:
     """Write the five figures of one run into ``out_dir`` and return their paths (order of FIGURE_FILES).
 
     ``run`` holds the arrays of docs/run_format.md, e.g. ``dict(np.load("run.npz"))``. ``title`` (e.g. the
@@ -307,9 +305,7 @@ def _figure_legend(fig: Figure, ax: Axes, handles: list, side: str, **kwargs: ob
         )
     except ValueError:  # no "outside" locations before matplotlib 3.7
         if side == "right":
-            ax.legend(
-                handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, **kwargs
-            )
+            ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, **kwargs)
         else:
             ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.09), **kwargs)
 
@@ -542,9 +538,7 @@ def _fig_trajectories(r: _Run, colours: Sequence[tuple], title: str | None) -> F
     ax.grid(True, alpha=0.3)
     _title(ax, "robot trajectories (cf. Fig. 2)", title)
     ax.set_anchor("E")  # the equal-aspect axes sit next to the figure legend
-    _figure_legend(
-        fig, ax, handles, "right", ncol=legend_cols, fontsize="small" if legend_cols == 1 else "x-small"
-    )
+    _figure_legend(fig, ax, handles, "right", ncol=legend_cols, fontsize="small" if legend_cols == 1 else "x-small")
     return fig
 
 
@@ -635,18 +629,14 @@ def _fig_distances(r: _Run, colours: Sequence[tuple], title: str | None) -> Figu
         else:  # pair (i, j): solid in robot i's colour, dashed overlay in robot j's colour
             for c, (i, j) in enumerate(r.robot_pairs):
                 d = r.robot_distances[:, c]
-                (solid,) = ax.plot(
-                    r.t, d, color=colours[i], lw=1.8, label=f"{r.robot_names[i]}–{r.robot_names[j]}"
-                )
+                (solid,) = ax.plot(r.t, d, color=colours[i], lw=1.8, label=f"{r.robot_names[i]}–{r.robot_names[j]}")
                 (dash,) = ax.plot(r.t, d, color=colours[j], lw=1.8, ls=(0, (6, 6)))
                 overlay[solid] = dash
         top = _finite_max(distances)
         shown = [
             _radius_line(ax, r.avoidance_radius, "avoidance", "$r$", _AVOID_COLOUR, "-", "robots", top),
             _radius_line(ax, r.detection_radius, "detection", "$R$", _DETECT_COLOUR, "--", "robots", top),
-            _radius_line(
-                ax, r.communication_radius, "communication", r"$\hat{R}$", _COMM_COLOUR, "-.", "robots", top
-            ),
+            _radius_line(ax, r.communication_radius, "communication", r"$\hat{R}$", _COMM_COLOUR, "-.", "robots", top),
         ]
         ymax = max([top] + [v for v in shown if v is not None])
         ax.set_ylim(0.0, 1.06 * ymax if ymax > 0 else 1.0)
@@ -666,21 +656,15 @@ def _fig_distances(r: _Run, colours: Sequence[tuple], title: str | None) -> Figu
         styles_cycle = ["-", "--", ":", "-."]
         line_colours = [colours[i] for i in range(n) for _ in range(k)]
         styles = [styles_cycle[o % 4] for _ in range(n) for o in range(k)]
-        n_lab = _distance_curves(
-            ax, r.t, d, labels, line_colours, styles, "minimum over robot–obstacle pairs"
-        )
+        n_lab = _distance_curves(ax, r.t, d, labels, line_colours, styles, "minimum over robot–obstacle pairs")
         if n * k > _MAX_LABELLED_LINES:  # colour key for the thin curves
             for i in range(min(n, 20)):
                 ax.plot([], [], color=colours[i], lw=1.3, label=f"{r.robot_names[i]} (all obstacles)")
             n_lab += min(n, 20)
         top = _finite_max(d)
         shown = [
-            _radius_line(
-                ax, r.obstacle_avoidance_radius, "avoidance", "$r$", _AVOID_COLOUR, "-", "obstacles", top
-            ),
-            _radius_line(
-                ax, r.obstacle_detection_radius, "detection", "$R$", _DETECT_COLOUR, "--", "obstacles", top
-            ),
+            _radius_line(ax, r.obstacle_avoidance_radius, "avoidance", "$r$", _AVOID_COLOUR, "-", "obstacles", top),
+            _radius_line(ax, r.obstacle_detection_radius, "detection", "$R$", _DETECT_COLOUR, "--", "obstacles", top),
         ]
         ymax = max([top] + [v for v in shown if v is not None])
         ax.set_ylim(0.0, 1.06 * ymax if ymax > 0 else 1.0)
@@ -714,9 +698,7 @@ def _fig_coverage_error(r: _Run, colours: Sequence[tuple], title: str | None) ->
     ax2.set_ylabel(r"covered ($Q \geq C^*$) [%]")
     ax2.set_xlabel("time [s]")
     final = _finite_max(r.covered_fraction[-1:]) * 100.0
-    ax2.set_title(
-        f"share of grid points with union coverage $Q \\geq C^* = {_fmt(r.c_star)}$ (final {final:.1f} %)"
-    )
+    ax2.set_title(f"share of grid points with union coverage $Q \\geq C^* = {_fmt(r.c_star)}$ (final {final:.1f} %)")
     ax2.grid(True, alpha=0.3)
     _legend_outside(ax2, 1)
     _set_time_limits(ax2, r.t)
@@ -815,9 +797,7 @@ def _fig_coverage_map(r: _Run, colours: Sequence[tuple], title: str | None) -> F
     h2, _ = ax.get_legend_handles_labels()
     handles = h2 + handles
     n = len(handles)
-    _figure_legend(
-        fig, ax, handles, "bottom", ncol=min(n, legend_cols), fontsize="small" if n <= 12 else "x-small"
-    )
+    _figure_legend(fig, ax, handles, "bottom", ncol=min(n, legend_cols), fontsize="small" if n <= 12 else "x-small")
     return fig
 
 

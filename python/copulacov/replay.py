@@ -100,8 +100,10 @@ def _opened_events(path: Path, reading: LogReading | None = None, verifier=None)
             continue  # not the team's traffic (LCM's own LCM_SELF_TEST, another program's channels)
         if verifier is None:
             if is_envelope(event.data):
-                raise ScenarioError(f"{path}: the log holds signed messages; pass the run's team file (--team; "
-                                    "copulacov launch writes team.toml beside run.lcmlog)")
+                raise ScenarioError(
+                    f"{path}: the log holds signed messages; pass the run's team file (--team; "
+                    "copulacov launch writes team.toml beside run.lcmlog)"
+                )
             yield event
             continue
         try:
@@ -207,7 +209,8 @@ def _matching_scenario(path: Path, given, check: bool = True, verifier=None):
     if given is None:
         if embedded is None:
             raise ScenarioError(
-                f"{path}: the log holds no {SCENARIO_CHANNEL} message; pass the scenario with --scenario")
+                f"{path}: the log holds no {SCENARIO_CHANNEL} message; pass the scenario with --scenario"
+            )
         return embedded, info
     if embedded is not None:
         difference = scenario_difference(embedded, given, ignore=("name", "description"))
@@ -215,13 +218,18 @@ def _matching_scenario(path: Path, given, check: bool = True, verifier=None):
             key, logged, other = difference
             raise ScenarioError(
                 f"{given.source}: is not the scenario {path} ran: {key} = {other!r}, the log's is {logged!r}"
-                " (replay without --scenario uses the log's own)")
+                " (replay without --scenario uses the log's own)"
+            )
     return given, info
 
 
 def replay(
-    log_path: str | os.PathLike, scenario=None, wall_s: float | None = None, mode: str | None = None,
-    check_scenario: bool = True, team: str | os.PathLike | None = None,
+    log_path: str | os.PathLike,
+    scenario=None,
+    wall_s: float | None = None,
+    mode: str | None = None,
+    check_scenario: bool = True,
+    team: str | os.PathLike | None = None,
 ) -> Result:
     """Reads a log written by ``copulacov launch`` and returns the same kind of Result as ``simulate``.
 
@@ -290,7 +298,8 @@ def replay(
         if rejected["mocap_poses_t"]:
             raise ScenarioError(
                 f"{path}: none of its {rejected['mocap_poses_t']} motion-capture frames fits the scenario of "
-                f"{n} robots (the first: {first_reason.get('mocap_poses_t', 'undecodable')})")
+                f"{n} robots (the first: {first_reason.get('mocap_poses_t', 'undecodable')})"
+            )
         raise ScenarioError(f"{path}: the log holds no motion-capture frames")
     if mode is None:
         mode = info.get("mode", "realtime")
@@ -398,7 +407,14 @@ def replay(
     measured = np.array([[(st.x_m, st.y_m, st.theta_rad) for st in row] for row in sample_status])
     acting = np.array([[bool(st.active) for st in row] for row in sample_status])
     arrays, metrics = evaluate_record(
-        scenario, sample_poses, controls, values, goal, nearest, coverage_error, safety,
+        scenario,
+        sample_poses,
+        controls,
+        values,
+        goal,
+        nearest,
+        coverage_error,
+        safety,
         frame_poses=frame_poses if uncertain else None,
         measured_poses=measured if uncertain else None,
         acting=acting if uncertain else None,
@@ -422,8 +438,9 @@ def replay(
     arrays["coverage_time_s"] = np.asarray(np.nan if cov is None else cov)
     # Signed runs (docs/security.md): the envelopes this replay refused (and, below, those each robot refused).
     refused_envelopes = {k: v for k, v in verifier.refused.items() if v} if verifier is not None else {}
-    log_summary = _log_summary(path, reading, rejected, first_reason, refused_envelopes, statuses, frames,
-                               world_covered, s_count, dt)
+    log_summary = _log_summary(
+        path, reading, rejected, first_reason, refused_envelopes, statuses, frames, world_covered, s_count, dt
+    )
     log_summary["signed"] = verifier is not None
     # Map traffic as each robot counted it (its last status), per second of the run's own time.
     last_status = [statuses[i][-1][2] for i in range(n)]
@@ -447,7 +464,11 @@ def replay(
     if wall_s and wall_s > 0:
         summary["realtime_factor"] = metrics["simulated_s"] / wall_s
     summary["overrides"] = list(info.get("overrides", []))
-    return Result(scenario, arrays, {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in summary.items()})
+    return Result(
+        scenario,
+        arrays,
+        {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in summary.items()},
+    )
 
 
 def _refused_by_robot(last_status) -> list[dict[str, int]]:
@@ -466,8 +487,9 @@ STATUS_STALE_S = 0.25
 CLAIM_TOLERANCE = 0.01
 
 
-def _log_summary(path, reading, rejected, first_reason, refused_envelopes, statuses, frames, world_covered,
-                 samples, dt) -> dict[str, Any]:
+def _log_summary(
+    path, reading, rejected, first_reason, refused_envelopes, statuses, frames, world_covered, samples, dt
+) -> dict[str, Any]:
     """What of the log the replay used, and what it refused (summary["log"]); says so on stderr when the log
     was damaged or held messages that failed validation."""
     # Claims of coverage checked against the truth of the frame the status was computed from.
@@ -501,14 +523,23 @@ def _log_summary(path, reading, rejected, first_reason, refused_envelopes, statu
     if reading.skipped_bytes:
         problems.append(f"skipped {reading.skipped_bytes} damaged bytes in {reading.skipped_stretches} stretch(es)")
     if rejected:
-        problems.append("refused " + ", ".join(
-            f"{v} {k}" + (f" (first: {first_reason[k]})" if k in first_reason else "") for k, v in sorted(rejected.items())))
+        problems.append(
+            "refused "
+            + ", ".join(
+                f"{v} {k}" + (f" (first: {first_reason[k]})" if k in first_reason else "")
+                for k, v in sorted(rejected.items())
+            )
+        )
     if refused_envelopes:
         problems.append("refused envelopes: " + ", ".join(f"{n} {k}" for k, n in refused_envelopes.items()))
     if implausible:
         problems.append(f"{implausible} robot status(es) claimed more coverage than the truth")
     if problems:
-        print(f"copulacov replay: {path}: " + "; ".join(problems) +
-              f"; used {used_span:.2f} s of the log's {log_span:.2f} s" + (" (partial result)" if partial else ""),
-              file=sys.stderr)
+        print(
+            f"copulacov replay: {path}: "
+            + "; ".join(problems)
+            + f"; used {used_span:.2f} s of the log's {log_span:.2f} s"
+            + (" (partial result)" if partial else ""),
+            file=sys.stderr,
+        )
     return out

@@ -28,9 +28,7 @@ def format_override(key: str, value: object) -> str:
     return f"{key}={_toml_value(value)}"
 
 
-def load_scenario(
-    path: str | os.PathLike, overrides: Mapping[str, object] | Sequence[str] | None = None
-) -> Scenario:
+def load_scenario(path: str | os.PathLike, overrides: Mapping[str, object] | Sequence[str] | None = None) -> Scenario:
     """Reads and validates a scenario.
 
     ``overrides`` is either a list of ``"key=value"`` strings (as ``copulacov run --set``) or a mapping of
@@ -99,8 +97,10 @@ def scenario_warnings(scenario: Scenario) -> list[str]:
     for i, robot in enumerate(scenario.robots):
         x, y = (float(v) for v in robot.position_m)
         if not (lo[0] <= x <= hi[0] and lo[1] <= y <= hi[1]):
-            out.append(f"{scenario.source}: robots[{i}].position_m = [{x:g}, {y:g}] is outside the domain "
-                       f"[{lo[0]:g}, {hi[0]:g}] x [{lo[1]:g}, {hi[1]:g}]: its sensing counts only inside it")
+            out.append(
+                f"{scenario.source}: robots[{i}].position_m = [{x:g}, {y:g}] is outside the domain "
+                f"[{lo[0]:g}, {hi[0]:g}] x [{lo[1]:g}, {hi[1]:g}]: its sensing counts only inside it"
+            )
     return out
 
 

@@ -160,7 +160,7 @@ def make_team(robots: int, folder: str | os.PathLike, *, bridge: bool = False) -
         team.senders.append(Sender(sender_id, name, role, public, robot))
         files[name] = keys_dir / f"{name}.key"
         secret = base64.b64encode(bytes(key) + public).decode()
-        _write_private(files[name], f"sender = {sender_id}\nsecret_key = \"{secret}\"\n")
+        _write_private(files[name], f'sender = {sender_id}\nsecret_key = "{secret}"\n')
     team_file = folder / "team.toml"
     team_file.write_text(team.to_toml(), encoding="utf-8")
     return team_file, files
@@ -178,7 +178,7 @@ def may_publish(sender: Sender, channel: str) -> bool:
         return True
     for prefix in ("COPULACOV_CMD_", "COPULACOV_STATUS_"):
         if channel.startswith(prefix):
-            return channel[len(prefix):] == str(sender.robot)
+            return channel[len(prefix) :] == str(sender.robot)
     return False
 
 
@@ -215,10 +215,16 @@ class Signer:
             self.sequence += 1
             type_hash = payload[:8].rjust(8, b"\0")  # the payload's type fingerprint
             name = channel.encode() + b"\0"
-            heads.append(_envelope_hash() + struct.pack(">iBqq", self.sender.id, ROLES.index(self.sender.role),
-                                                       self.epoch, self.sequence)
-                         + struct.pack(">i", len(name)) + name + type_hash + struct.pack(">i", len(payload))
-                         + payload + bytes([len(batch), index]))
+            heads.append(
+                _envelope_hash()
+                + struct.pack(">iBqq", self.sender.id, ROLES.index(self.sender.role), self.epoch, self.sequence)
+                + struct.pack(">i", len(name))
+                + name
+                + type_hash
+                + struct.pack(">i", len(payload))
+                + payload
+                + bytes([len(batch), index])
+            )
         digests = b"".join(_digest(head[:-2]) for head in heads)
         signature = self._key.sign(SIGNED_TAG + digests).signature
         return [head + digests + signature for head in heads]
@@ -253,7 +259,7 @@ class Verifier:
         if e.role != ROLES.index(sender.role) or e.channel != channel or not may_publish(sender, channel):
             raise self._refuse("wrong role for the channel")
         try:
-            if _digest(data[:e.digested]) != e.batch[32 * e.batch_index:32 * e.batch_index + 32]:
+            if _digest(data[: e.digested]) != e.batch[32 * e.batch_index : 32 * e.batch_index + 32]:
                 raise BadSignatureError
             VerifyKey(sender.public_key).verify(SIGNED_TAG + e.batch, e.signature)
         except BadSignatureError:
@@ -304,7 +310,7 @@ def _parse(data: bytes) -> _Envelope | None:
     if not 1 <= channel_bytes <= 256 or len(data) < at + channel_bytes + 12 or data[at + channel_bytes - 1] != 0:
         return None
     try:
-        channel = data[at:at + channel_bytes - 1].decode()
+        channel = data[at : at + channel_bytes - 1].decode()
     except UnicodeDecodeError:
         return None
     at += channel_bytes + 8
@@ -312,7 +318,7 @@ def _parse(data: bytes) -> _Envelope | None:
     at += 4
     if size < 0 or len(data) < at + size + 2:
         return None
-    payload = bytes(data[at:at + size])
+    payload = bytes(data[at : at + size])
     digested = at + size
     batch_size, batch_index = struct.unpack_from(">bb", data, digested)
     if not 1 <= batch_size <= MAX_BATCH or not 0 <= batch_index < batch_size:
@@ -320,8 +326,18 @@ def _parse(data: bytes) -> _Envelope | None:
     at = digested + 2 + 32 * batch_size
     if len(data) != at + 64:
         return None
-    return _Envelope(sender, role, epoch, sequence, channel, payload, digested, batch_index,
-                     bytes(data[digested + 2:at]), bytes(data[at:]))
+    return _Envelope(
+        sender,
+        role,
+        epoch,
+        sequence,
+        channel,
+        payload,
+        digested,
+        batch_index,
+        bytes(data[digested + 2 : at]),
+        bytes(data[at:]),
+    )
 
 
 class MocapSource:
@@ -333,16 +349,23 @@ class MocapSource:
     ``team`` and ``key`` are a team file and a private key file (or a loaded Team and key); ``lcm_url`` the
     robots' LCM URL (LCM's default when None)."""
 
-    def __init__(self, team: Team | str | os.PathLike, key: tuple[int, bytes] | str | os.PathLike, robots: int,
-                 lcm_url: str | None = None):
+    def __init__(
+        self,
+        team: Team | str | os.PathLike,
+        key: tuple[int, bytes] | str | os.PathLike,
+        robots: int,
+        lcm_url: str | None = None,
+    ):
         import lcm
 
         team = team if isinstance(team, Team) else load_team(team)
         key = key if isinstance(key, tuple) else load_key(key)
         self.signer = Signer(team, key)
         if self.signer.sender.role != "mocap":
-            raise ValueError(f"key of sender {self.signer.sender.id} ({self.signer.sender.name}): the team file "
-                             f"gives it the role {self.signer.sender.role}, not mocap")
+            raise ValueError(
+                f"key of sender {self.signer.sender.id} ({self.signer.sender.name}): the team file "
+                f"gives it the role {self.signer.sender.role}, not mocap"
+            )
         if robots < 1:
             raise ValueError(f"robots = {robots}: a frame holds at least one robot")
         self.robots = robots

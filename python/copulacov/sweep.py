@@ -291,9 +291,7 @@ def perturbation_overrides(
         if heading_std_rad > 0:
             out[f"robots[{i}].heading_rad"] = float(base_headings[i] + heading_std_rad * dh[i])
         if position_std_m > 0:
-            out[f"robots[{i}].position_m"] = [
-                float(base_positions[i][k] + position_std_m * dp[i, k]) for k in (0, 1)
-            ]
+            out[f"robots[{i}].position_m"] = [float(base_positions[i][k] + position_std_m * dp[i, k]) for k in (0, 1)]
     return out
 
 
@@ -312,9 +310,7 @@ def parse_assignments(assignments: Iterable[str]) -> dict[str, Any]:
     return out
 
 
-def load_sweep(
-    path: str | os.PathLike, overrides: Iterable[str] = (), runs_per_trial: int | None = None
-) -> Sweep:
+def load_sweep(path: str | os.PathLike, overrides: Iterable[str] = (), runs_per_trial: int | None = None) -> Sweep:
     """Reads and validates a sweep file; every trial's (and run's) overrides are validated by loading the
     scenario, so a mistake is reported before anything runs. ``overrides`` are ``KEY=VALUE`` strings (the
     CLI's ``--set``) applied to every run on top of the file's ``[overrides]`` and trials, e.g.
@@ -334,8 +330,10 @@ def load_sweep(
             raise SweepError(f"{path}: {key} = {data[key]!r}: expected a string")
     name = data.get("name", path.stem)
     if name in ("", ".", "..") or len(name) > 200 or any(c in name for c in "/\\\0"):
-        raise SweepError(f"{path}: name = {name!r}: not a plain name for an output folder "
-                         "(no '/', '\\', '.' or '..', at most 200 characters)")
+        raise SweepError(
+            f"{path}: name = {name!r}: not a plain name for an output folder "
+            "(no '/', '\\', '.' or '..', at most 200 characters)"
+        )
     if "scenario" not in data:
         raise SweepError(f"{path}: missing key 'scenario' (the base scenario, relative to the sweep file)")
     scenario_path = Path(os.path.normpath(path.parent / data["scenario"]))
@@ -365,9 +363,7 @@ def load_sweep(
         raise SweepError(f"{path}: perturbation: expected a table")
     unknown = [k for k in pert if k not in PERTURBATION_KEYS]
     if unknown:
-        raise SweepError(
-            f"{path}: perturbation: unknown key '{unknown[0]}' (known: {', '.join(PERTURBATION_KEYS)})"
-        )
+        raise SweepError(f"{path}: perturbation: unknown key '{unknown[0]}' (known: {', '.join(PERTURBATION_KEYS)})")
     stds = {}
     for key in ("heading_std_rad", "position_std_m"):
         value = pert.get(key, 0.0)
@@ -418,7 +414,11 @@ def load_sweep(
         positions = [[float(x) for x in r.position_m] for r in base.robots]
         for run in range(runs):
             extra = perturbation_overrides(
-                headings, positions, run, seed, **stds,
+                headings,
+                positions,
+                run,
+                seed,
+                **stds,
                 trial=trial.id if flags["independent_trials"] else None,
                 vary_uncertainty_seed=flags["vary_uncertainty_seed"],
             )
@@ -513,7 +513,9 @@ def _read_valid(out: Path, spec: RunSpec) -> dict[str, Any] | None:
 def _describe_mismatch(record: dict[str, Any], spec: RunSpec, sweep: Sweep) -> str:
     """Why a finished run file is not this sweep's run (for the one-line refusal of --resume)."""
     if record.get("format") != RUN_FORMAT or not isinstance(record.get("scenario"), str):
-        return f"was written in run format {record.get('format')!r} without the scenario it ran, so it cannot be checked"
+        return (
+            f"was written in run format {record.get('format')!r} without the scenario it ran, so it cannot be checked"
+        )
     if record.get("sweep") != sweep.name:
         return f"belongs to sweep {record.get('sweep')!r}, not {sweep.name!r}"
     from copulacov.scenario import scenario_difference
@@ -798,9 +800,7 @@ def _markdown(sweep: Sweep, rows: list[dict[str, Any]], paper_cols: list[str], p
     lines = [f"# Sweep {sweep.name}", ""]
     if sweep.description:
         lines += [sweep.description, ""]
-    lines.append(
-        f"Base scenario `{sweep.scenario_path.name}`; {len(rows)} trials × {sweep.runs_per_trial} runs."
-    )
+    lines.append(f"Base scenario `{sweep.scenario_path.name}`; {len(rows)} trials × {sweep.runs_per_trial} runs.")
     if ensemble:
         lines.append(
             f"Run 0 of each trial is unperturbed; runs 1–{sweep.runs_per_trial - 1} perturb the initial "
@@ -913,14 +913,10 @@ def _figure(
         for t, reached, _ in (_time_and_cap(s) for s in by_trial[trial.id]):
             jx = x + (rng.uniform(-0.18, 0.18) if sweep.runs_per_trial > 1 else 0.0)
             if reached:
-                ax.plot(
-                    jx, t, "o", ms=3.5, color="tab:blue", alpha=0.7, label="run" if reached_label else None
-                )
+                ax.plot(jx, t, "o", ms=3.5, color="tab:blue", alpha=0.7, label="run" if reached_label else None)
                 reached_label = False
             else:
-                ax.plot(
-                    jx, t, "x", ms=5, color="tab:red", label="not covered (at cap)" if not_label else None
-                )
+                ax.plot(jx, t, "x", ms=5, color="tab:red", label="not covered (at cap)" if not_label else None)
                 not_label = False
     time_col = next((c for c in paper_cols if "time" in c), None)
     if time_col:

@@ -23,7 +23,16 @@ from copulacov._core import CoverageGrid
 __all__ = ["CoverageView", "export_video", "live"]
 
 COLOURS = [
-    "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf",
+    "#1f77b4",
+    "#ff7f0e",
+    "#2ca02c",
+    "#d62728",
+    "#9467bd",
+    "#8c564b",
+    "#e377c2",
+    "#7f7f7f",
+    "#bcbd22",
+    "#17becf",
 ]
 
 
@@ -85,8 +94,14 @@ class CoverageView:
         nx, ny = q.shape
         extent = (x0 - h / 2, x0 + (nx - 0.5) * h, y0 - h / 2, y0 + (ny - 0.5) * h)
         qmax = max(float(q.max()), self.c_star * 1.001)
-        im = ax.imshow(q.T, origin="lower", extent=extent, cmap="RdYlGn", interpolation="nearest",
-                       norm=TwoSlopeNorm(vmin=0.0, vcenter=self.c_star, vmax=qmax))
+        im = ax.imshow(
+            q.T,
+            origin="lower",
+            extent=extent,
+            cmap="RdYlGn",
+            interpolation="nearest",
+            norm=TwoSlopeNorm(vmin=0.0, vcenter=self.c_star, vmax=qmax),
+        )
         cbar = fig.colorbar(im, ax=ax, shrink=0.8, pad=0.02)
         cbar.set_label("fused coverage Q (C* at the centre of the scale)")
         for o in self.scenario.obstacles:
@@ -94,8 +109,18 @@ class CoverageView:
             w, v = np.linalg.eigh(P)
             angle = math.degrees(math.atan2(v[1, 0], v[0, 0]))
             for radius, style, colour in ((o.avoidance_radius_m, "-", "k"), (o.detection_radius_m, "--", "k")):
-                ax.add_patch(Ellipse(o.position_m, 2 * radius / math.sqrt(w[0]), 2 * radius / math.sqrt(w[1]),
-                                     angle=angle, fill=False, ls=style, ec=colour, lw=1.0))
+                ax.add_patch(
+                    Ellipse(
+                        o.position_m,
+                        2 * radius / math.sqrt(w[0]),
+                        2 * radius / math.sqrt(w[1]),
+                        angle=angle,
+                        fill=False,
+                        ls=style,
+                        ec=colour,
+                        lw=1.0,
+                    )
+                )
             ax.plot(*o.position_m, "ko", ms=4)
         for i, robot in enumerate(self.scenario.robots):
             x, y, th = self.poses[i]
@@ -108,9 +133,15 @@ class CoverageView:
                 Circle((x, y), robot.communication_radius_m, fill=False, ls=":", ec=colour, lw=0.8),
             ]
             ax.add_collection(PatchCollection(circles, match_original=True))
-            ax.annotate("", xy=(x + 0.4 * robot.detection_radius_m * math.cos(th),
-                                y + 0.4 * robot.detection_radius_m * math.sin(th)),
-                        xytext=(x, y), arrowprops={"arrowstyle": "->", "color": "k", "lw": 1.2})
+            ax.annotate(
+                "",
+                xy=(
+                    x + 0.4 * robot.detection_radius_m * math.cos(th),
+                    y + 0.4 * robot.detection_radius_m * math.sin(th),
+                ),
+                xytext=(x, y),
+                arrowprops={"arrowstyle": "->", "color": "k", "lw": 1.2},
+            )
             ax.plot(x, y, "o", color=colour, mec="k", ms=6, label=robot.name + ("" if self.active[i] else " (stopped)"))
             nxp, nyp = self.nearest[i]
             if np.isfinite(nxp):
@@ -123,8 +154,11 @@ class CoverageView:
         ax.set_aspect("equal")
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
-        ax.set_title(f"{self.scenario.name}: t = {self.t_s:6.1f} s, covered {100 * self.covered_fraction():5.1f} %"
-                     "\n(x: nearest uncovered point; circles: r filled, R dashed, R̂ dotted)", fontsize=10)
+        ax.set_title(
+            f"{self.scenario.name}: t = {self.t_s:6.1f} s, covered {100 * self.covered_fraction():5.1f} %"
+            "\n(x: nearest uncovered point; circles: r filled, R dashed, R̂ dotted)",
+            fontsize=10,
+        )
         ax.legend(loc="upper right", fontsize=8, framealpha=0.8)
         return fig
 
@@ -160,8 +194,14 @@ def check_video_path(video_path: str | os.PathLike) -> None:
         raise ValueError(f"--video {video_path}: is a directory")
 
 
-def export_video(log_path: str | os.PathLike, scenario, video_path: str | os.PathLike, every_s: float = 2.0,
-                 fps: int = 10, team: str | os.PathLike | None = None) -> Path:
+def export_video(
+    log_path: str | os.PathLike,
+    scenario,
+    video_path: str | os.PathLike,
+    every_s: float = 2.0,
+    fps: int = 10,
+    team: str | os.PathLike | None = None,
+) -> Path:
     """Renders a run's log as a GIF (``.gif``, Pillow) or MP4 (``.mp4``, needs ffmpeg), one frame every
     ``every_s`` seconds of mission time. Returns the written path."""
     from matplotlib.animation import FFMpegWriter, PillowWriter
@@ -189,8 +229,14 @@ def export_video(log_path: str | os.PathLike, scenario, video_path: str | os.Pat
     return video_path
 
 
-def live(scenario, lcm_url: str | None = None, frames_dir: str | os.PathLike | None = None,
-         every_s: float = 1.0, duration_s: float | None = None, team: str | os.PathLike | None = None) -> CoverageView:
+def live(
+    scenario,
+    lcm_url: str | None = None,
+    frames_dir: str | os.PathLike | None = None,
+    every_s: float = 1.0,
+    duration_s: float | None = None,
+    team: str | os.PathLike | None = None,
+) -> CoverageView:
     """Shows the running system: an interactive window when a display is available, else (or with
     ``frames_dir``) PNG frames every ``every_s`` seconds of wall time. Stops on Ctrl-C or after
     ``duration_s``. With ``team`` (a signed run's team file) it shows only what the team signed."""

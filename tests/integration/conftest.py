@@ -17,5 +17,3 @@ def copulacov_cli():
         )
 
     return run
-
-

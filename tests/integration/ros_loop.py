@@ -86,9 +86,7 @@ def main() -> int:
     parser.add_argument("--package-dir", required=True, help="the copulacov ROS package (build tree)")
     parser.add_argument("--scenario", required=True)
     parser.add_argument("--out", required=True)
-    parser.add_argument(
-        "--until-covered", type=float, default=0.0, help="run until full coverage, at most S s"
-    )
+    parser.add_argument("--until-covered", type=float, default=0.0, help="run until full coverage, at most S s")
     parser.add_argument("--run-s", type=float, default=0.0, help="run for S seconds")
     parser.add_argument("--inject-bad-input", action="store_true")
     parser.add_argument("--start-sim-after-ready", action="store_true")
@@ -131,9 +129,7 @@ def main() -> int:
             s = robot_status_t.decode(data)
         except ValueError:
             return  # the test's own malformed message (--inject-bad-input), or a refused envelope
-        statuses.append(
-            (s.utime / 1e6, s.robot_id, s.covered_fraction, s.active, s.step, list(s.layer_versions))
-        )
+        statuses.append((s.utime / 1e6, s.robot_id, s.covered_fraction, s.active, s.step, list(s.layer_versions)))
         details.append(
             (
                 s.utime / 1e6,

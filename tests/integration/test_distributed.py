@@ -36,8 +36,16 @@ def read_statuses(log_path):
         (Path(__file__).parent / "scenarios" / "small_team.toml", None, ["safety.margin_m=0.12"]),
         # The testbed's uncertainty (docs/uncertainty.md): 10 frames a step with noise, dropouts, latency and
         # slip, drawn alike by copulacov-mocap-sim and the in-process world.
-        ("paper_simulation.toml", 40.0, ["uncertainty.profile=optitrack_lab", "uncertainty.seed=3",
-                                         "uncertainty.dropout_probability=0.2", "uncertainty.estimate_timeout_s=0.02"]),
+        (
+            "paper_simulation.toml",
+            40.0,
+            [
+                "uncertainty.profile=optitrack_lab",
+                "uncertainty.seed=3",
+                "uncertainty.dropout_probability=0.2",
+                "uncertainty.estimate_timeout_s=0.02",
+            ],
+        ),
     ],
 )
 def test_lockstep_reproduces_copulacov_run(copulacov_cli, tmp_path, scenario, t_max, overrides):
@@ -71,8 +79,18 @@ def test_lockstep_reproduces_copulacov_run(copulacov_cli, tmp_path, scenario, t_
 
 def test_replay_rebuilds_the_same_outputs(copulacov_cli, tmp_path):
     out = tmp_path / "launch"
-    proc = copulacov_cli("launch", SCENARIOS / "experiment1.toml", "--mode", "lockstep", "--isolated", "--out", out,
-                         "--t-max", "3", "--no-plots")
+    proc = copulacov_cli(
+        "launch",
+        SCENARIOS / "experiment1.toml",
+        "--mode",
+        "lockstep",
+        "--isolated",
+        "--out",
+        out,
+        "--t-max",
+        "3",
+        "--no-plots",
+    )
     assert proc.returncode == 0, proc.stderr
     proc = copulacov_cli("replay", out / "run.lcmlog", "--out", tmp_path / "replay")
     assert proc.returncode == 0, proc.stderr
@@ -84,8 +102,9 @@ def test_replay_rebuilds_the_same_outputs(copulacov_cli, tmp_path):
 @pytest.mark.parametrize("name, robots", [("experiment1.toml", 3), ("experiment2.toml", 4)])
 def test_realtime_run_respects_limits_and_covers(copulacov_cli, tmp_path, name, robots):
     out = tmp_path / "rt"
-    proc = copulacov_cli("launch", SCENARIOS / name, "--isolated", "--out", out, "--t-max", "6",
-                         "--no-plots", "--mocap-noise-m", "0.002")
+    proc = copulacov_cli(
+        "launch", SCENARIOS / name, "--isolated", "--out", out, "--t-max", "6", "--no-plots", "--mocap-noise-m", "0.002"
+    )
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["mode"] == "realtime"
@@ -105,8 +124,20 @@ def test_realtime_run_respects_limits_and_covers(copulacov_cli, tmp_path, name, 
 
 def test_robots_stop_while_motion_capture_is_paused(copulacov_cli, tmp_path):
     out = tmp_path / "pause"
-    proc = copulacov_cli("launch", SCENARIOS / "experiment1.toml", "--isolated", "--out", out, "--t-max", "5",
-                         "--no-plots", "--mocap-pause-at", "2", "--mocap-pause-for", "1")
+    proc = copulacov_cli(
+        "launch",
+        SCENARIOS / "experiment1.toml",
+        "--isolated",
+        "--out",
+        out,
+        "--t-max",
+        "5",
+        "--no-plots",
+        "--mocap-pause-at",
+        "2",
+        "--mocap-pause-for",
+        "1",
+    )
     assert proc.returncode == 0, proc.stderr
     statuses, frames = read_statuses(out / "run.lcmlog")
     frame_times = np.array([t for t, _ in frames]) / 1e6
@@ -128,8 +159,11 @@ def test_robots_stop_while_motion_capture_is_paused(copulacov_cli, tmp_path):
     from copulacov.replay import log_events
     from copulacov_msgs import mocap_poses_t
 
-    truth = [(e.timestamp, mocap_poses_t.decode(e.data)) for e in log_events(out / "run.lcmlog")
-             if e.channel == "COPULACOV_TRUTH"]
+    truth = [
+        (e.timestamp, mocap_poses_t.decode(e.data))
+        for e in log_events(out / "run.lcmlog")
+        if e.channel == "COPULACOV_TRUTH"
+    ]
     truth_times = np.array([ts for ts, _ in truth]) / 1e6
     assert ((truth_times > pause_start + 0.1) & (truth_times < pause_end - 0.1)).sum() > 50  # 100 Hz through it
     run = np.load(out / "run.npz")
@@ -146,7 +180,7 @@ def test_robots_stop_while_motion_capture_is_paused(copulacov_cli, tmp_path):
     assert summary["faults"]["mocap_sim"] == {"pause_at_s": 2.0, "pause_for_s": 1.0}
 
 
-GARBAGE = r'''
+GARBAGE = r"""
 import json, random, sys, threading, time
 sys.path[:0] = [{paths!r}]
 import lcm
@@ -190,15 +224,21 @@ threading.Thread(target=spam, daemon=True).start()
 threading.Thread(target=forge_scenario, daemon=True).start()
 result = launch({scenario!r}, {out!r}, mode="realtime", t_max=6.0, plots=False)
 print("REJECTED", result.summary["rejected_messages"])
-'''
+"""
 
 
 def test_garbage_on_every_channel_is_survived(tmp_path):
     import copulacov as pkg
 
     script = tmp_path / "garbage.py"
-    script.write_text(GARBAGE.format(paths=str(Path(pkg.__file__).parents[1]), scenario=str(SCENARIOS / "experiment1.toml"),
-                                     out=str(tmp_path / "out"), other_text=(SCENARIOS / "experiment2.toml").read_text()))
+    script.write_text(
+        GARBAGE.format(
+            paths=str(Path(pkg.__file__).parents[1]),
+            scenario=str(SCENARIOS / "experiment1.toml"),
+            out=str(tmp_path / "out"),
+            other_text=(SCENARIOS / "experiment2.toml").read_text(),
+        )
+    )
     proc = in_namespace([sys.executable, str(script)])
     assert proc.returncode == 0, proc.stderr[-2000:]
     rejected = eval(proc.stdout.split("REJECTED", 1)[1].strip())
@@ -234,8 +274,9 @@ def status_table(statuses, n, step_s=0.1):
 
 def test_lossy_links_still_cover_and_connected_maps_agree(copulacov_cli, tmp_path):
     out = tmp_path / "loss"
-    proc = copulacov_cli("launch", SMALL_TEAM, "--isolated", "--emulate-loss", "20", "--out", out, "--t-max", "90",
-                         "--no-plots")
+    proc = copulacov_cli(
+        "launch", SMALL_TEAM, "--isolated", "--emulate-loss", "20", "--out", out, "--t-max", "90", "--no-plots"
+    )
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["coverage_time_s"] is not None, summary
@@ -273,10 +314,24 @@ def test_lossy_links_still_cover_and_connected_maps_agree(copulacov_cli, tmp_pat
 
 def test_killed_robot_restarts_and_recovers_the_team_map(copulacov_cli, tmp_path):
     out = tmp_path / "kill"
-    proc = copulacov_cli("launch", SMALL_TEAM, "--isolated", "--out", out, "--t-max", "14", "--no-plots",
-                         "--set", "simulation.stop_at_full_coverage=false",
-                         "--set", "robot_defaults.communication_radius_m=5",
-                         "--kill-robot", "1@4", "--restart-robot", "1@7")
+    proc = copulacov_cli(
+        "launch",
+        SMALL_TEAM,
+        "--isolated",
+        "--out",
+        out,
+        "--t-max",
+        "14",
+        "--no-plots",
+        "--set",
+        "simulation.stop_at_full_coverage=false",
+        "--set",
+        "robot_defaults.communication_radius_m=5",
+        "--kill-robot",
+        "1@4",
+        "--restart-robot",
+        "1@7",
+    )
     assert proc.returncode == 0, proc.stderr
     statuses, _ = read_statuses(out / "run.lcmlog")
     t0 = min(t for t, _ in statuses)
@@ -292,6 +347,7 @@ def test_killed_robot_restarts_and_recovers_the_team_map(copulacov_cli, tmp_path
     # Its own layer holds more sensing credits (one a frame) than it took since the restart: it came back from
     # the peers.
     assert st.layer_versions[1] > (t - restart_t) * MOCAP_RATE_HZ + 100
+
     # And it holds the team's coverage again: at some status after that, within 5 points of a peer in range
     # (a restarted map that learnt nothing from the peers trails theirs by seven seconds of team sensing).
     # Which peer is in range when depends on the real-time trajectories, so any linked peer will do.
@@ -331,8 +387,11 @@ def test_killed_robot_restarts_and_recovers_the_team_map(copulacov_cli, tmp_path
         ("copulacov-mocap-sim", ["--scenario", "{scenario}", "--t-max", "nan"], "--t-max"),
         ("copulacov-mocap-sim", ["--scenario", "{scenario}", "--t-max", "inf"], "--t-max"),
         ("copulacov-mocap-sim", ["--scenario", "{scenario}", "--dropout", "nan"], "--dropout"),
-        ("copulacov-robot", ["--scenario", "{scenario}", "--robot", "0", "--stale-timeout-s", "nan"],
-         "--stale-timeout-s"),
+        (
+            "copulacov-robot",
+            ["--scenario", "{scenario}", "--robot", "0", "--stale-timeout-s", "nan"],
+            "--stale-timeout-s",
+        ),
     ],
 )
 def test_node_command_line_mistakes_exit_2(tmp_path, node, args, fragment):

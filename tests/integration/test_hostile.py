@@ -23,7 +23,7 @@ SMALL_TEAM = Path(__file__).parent / "scenarios" / "small_team.toml"
 
 # A forger on the network claims, as robot 1, that the domain is covered: once impossibly (500 %), once
 # plausibly in form (99 %) but far beyond the truth.
-FORGER = r'''
+FORGER = r"""
 import sys, threading, time
 sys.path[:0] = [{paths!r}]
 import lcm
@@ -49,7 +49,7 @@ threading.Thread(target=forge, daemon=True).start()
 # Unsigned, so that the claims reach the launcher's checks (a signed run refuses them before: test_security.py).
 result = launch({scenario!r}, {out!r}, mode="realtime", t_max=8.0, plots=False, signed=False)
 done.set()
-'''
+"""
 
 
 def frames_of(log_path):
@@ -95,8 +95,26 @@ def clean_lockstep(tmp_path_factory):
     these tests are of the log reader's own checks, which a signed log's envelopes would shield."""
     out = tmp_path_factory.mktemp("lockstep") / "clean"
     proc = subprocess.run(
-        [sys.executable, "-m", "copulacov", "launch", str(SMALL_TEAM), "--mode", "lockstep", "--isolated", "--out",
-         str(out), "--t-max", "6", "--no-plots", "--insecure"], capture_output=True, text=True, timeout=600)
+        [
+            sys.executable,
+            "-m",
+            "copulacov",
+            "launch",
+            str(SMALL_TEAM),
+            "--mode",
+            "lockstep",
+            "--isolated",
+            "--out",
+            str(out),
+            "--t-max",
+            "6",
+            "--no-plots",
+            "--insecure",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stderr
     return out
 
@@ -174,11 +192,21 @@ def test_forged_messages_in_a_log_are_refused_not_counted(copulacov_cli, clean_l
         sink.write_event(event.timestamp, event.channel, event.data)
         if k % 50 == 25:
             m = mocap_poses_t()
-            m.num_robots = 3; m.robot_id = [0, 0, 2]; m.step = 7; m.utime = event.timestamp
-            m.x_m = [1.0, 1.0, float("nan")]; m.y_m = [1.0, 1.0, 1.0]; m.theta_rad = [0.0] * 3; m.tracked = [1, 1, 1]
+            m.num_robots = 3
+            m.robot_id = [0, 0, 2]
+            m.step = 7
+            m.utime = event.timestamp
+            m.x_m = [1.0, 1.0, float("nan")]
+            m.y_m = [1.0, 1.0, 1.0]
+            m.theta_rad = [0.0] * 3
+            m.tracked = [1, 1, 1]
             sink.write_event(event.timestamp, "COPULACOV_MOCAP", m.encode())
             s = robot_status_t()
-            s.robot_id = 1; s.active = 1; s.covered_fraction = 1.5e223; s.num_robots = 3; s.layer_versions = [0, 0, 0]
+            s.robot_id = 1
+            s.active = 1
+            s.covered_fraction = 1.5e223
+            s.num_robots = 3
+            s.layer_versions = [0, 0, 0]
             sink.write_event(event.timestamp, "COPULACOV_STATUS_1", s.encode())
             forged += 2
     sink.close()
@@ -189,7 +217,6 @@ def test_forged_messages_in_a_log_are_refused_not_counted(copulacov_cli, clean_l
         assert got[key] == clean[key], key
     a, b = np.load(clean_out / "run.npz"), np.load(tmp_path / "forged-replay" / "run.npz")
     np.testing.assert_array_equal(a["poses"], b["poses"])
-
 
 
 def test_replay_uses_the_logs_own_scenario_and_refuses_another(copulacov_cli, clean_lockstep, tmp_path):
@@ -238,11 +265,18 @@ def test_a_launch_into_an_old_folder_leaves_only_its_own_results(copulacov_cli, 
     for name in ("trajectories.png", "goal.png", "coverage_map.png"):
         (out / name).write_bytes(b"an earlier run's figure")
     try:
-        proc = copulacov_cli("launch", SMALL_TEAM, "--mode", "lockstep", "--isolated", "--out", out, "--t-max", "2",
-                             "--no-plots")
+        proc = copulacov_cli(
+            "launch", SMALL_TEAM, "--mode", "lockstep", "--isolated", "--out", out, "--t-max", "2", "--no-plots"
+        )
         assert proc.returncode == 0, proc.stderr
         assert not dead.exists() and not old.exists() and alive.is_dir()
-        assert {p.name for p in out.iterdir()} == {"summary.json", "run.npz", "run.lcmlog", "team.toml", ".partial-alive"}
+        assert {p.name for p in out.iterdir()} == {
+            "summary.json",
+            "run.npz",
+            "run.lcmlog",
+            "team.toml",
+            ".partial-alive",
+        }
     finally:
         os.close(held)
 
@@ -269,8 +303,26 @@ def test_a_signal_to_the_launcher_leaves_no_process_behind(tmp_path, sig):
     scenario.write_text(SMALL_TEAM.read_text())
     out = tmp_path / "out"
     launcher = subprocess.Popen(
-        [sys.executable, "-m", "copulacov", "launch", str(scenario), "--isolated", "--t-max", "120", "--out", str(out),
-         "--no-plots", "--set", "simulation.stop_at_full_coverage=false"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
+        [
+            sys.executable,
+            "-m",
+            "copulacov",
+            "launch",
+            str(scenario),
+            "--isolated",
+            "--t-max",
+            "120",
+            "--out",
+            str(out),
+            "--no-plots",
+            "--set",
+            "simulation.stop_at_full_coverage=false",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     try:
         deadline = time.monotonic() + 60
         # Running: the launcher, the logger, three robots and the motion-capture simulator.

@@ -109,9 +109,7 @@ def check_stop_on_stale_poses(result: dict) -> list[float]:
         after = [(t, moving) for t, moving in mine if t > stopped]
         last_moving = max((t for t, moving in after if moving), default=stopped)
         zeros = [t for t, moving in after if not moving and t > last_moving]
-        assert len(zeros) >= 10, (
-            f"robot {robot}: not stopped for good, or zero Twist not repeated ({len(zeros)})"
-        )
+        assert len(zeros) >= 10, f"robot {robot}: not stopped for good, or zero Twist not repeated ({len(zeros)})"
         delays.append(zeros[0] - stopped)
         gaps = [b - a for a, b in zip(frames, frames[1:]) if b > stopped and a < zeros[0]]
         frozen = max(0.0, max(gaps, default=0.0) - MOCAP_PERIOD_S)
@@ -225,8 +223,16 @@ def test_small_team_covers_its_domain_under_ros(tmp_path):
 
     make_team(len(scenario.robots), tmp_path / "lab", bridge=True)
     # The simulator starts once the recorder is subscribed: the recording begins before the robots move.
-    result = run_loop(tmp_path, scenario_path, "--until-covered", str(limit), "--start-sim-after-ready",
-                      "--keys", str(tmp_path / "lab"), "--forge")
+    result = run_loop(
+        tmp_path,
+        scenario_path,
+        "--until-covered",
+        str(limit),
+        "--start-sim-after-ready",
+        "--keys",
+        str(tmp_path / "lab"),
+        "--forge",
+    )
     # Each robot's last status while driving: t, id, active, x, y, θ, u1, u2, its target, v, ρ.
     last = {d[1]: d for d in result["status_details"] if d[2]}
     assert "covered_at_s" in result, (
@@ -247,7 +253,9 @@ def test_small_team_covers_its_domain_under_ros(tmp_path):
     assert result["refused_statuses"] == {kind: 0 for kind in result["refused_statuses"]}
     log = result["roslaunch_log"]
     for report in ("unsigned on COPULACOV_CMD_0", "wrong role for the channel on COPULACOV_CMD_1"):
-        assert log.count(f"copulacov-ros-bridge: ignoring {report}") == 1, f"'{report}' not reported once:\n{log[-3000:]}"
+        assert log.count(f"copulacov-ros-bridge: ignoring {report}") == 1, (
+            f"'{report}' not reported once:\n{log[-3000:]}"
+        )
     assert not [t for t in result["ros"]["twists"] if abs(t[2] - FORGED_SPEED_MPS) < 1e-12]
     assert "messages are not signed" not in log
     # (Once the domain is covered the robots stop by themselves, ∇ρ = 0: the stale-pose stop is checked on
@@ -293,7 +301,5 @@ def test_experiment1_limits_stale_stop_and_malformed_input(tmp_path):
     assert result["ros"]["bad_poses_published"] == 9
     for kind in BAD_INPUT_REPORTS:
         kind = kind.format(name=result["names"][0])
-        assert log.count(f"copulacov-ros-bridge: ignoring {kind}") == 1, (
-            f"'{kind}' not reported once:\n{log[-3000:]}"
-        )
+        assert log.count(f"copulacov-ros-bridge: ignoring {kind}") == 1, f"'{kind}' not reported once:\n{log[-3000:]}"
     assert "norm 0" in log and "frame 'elsewhere'" in log

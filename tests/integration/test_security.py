@@ -17,7 +17,7 @@ pytestmark = requires_namespaces
 
 SMALL_TEAM = Path(__file__).parent / "scenarios" / "small_team.toml"
 
-FORGER = r'''
+FORGER = r"""
 import sys, threading, time
 sys.path[:0] = [{paths!r}]
 import lcm
@@ -61,7 +61,7 @@ done = threading.Event()
 threading.Thread(target=forge, daemon=True).start()
 result = launch({scenario!r}, {out!r}, mode="lockstep", t_max=8.0, plots=False, keys_dir=lab)
 done.set()
-'''
+"""
 
 
 def test_forged_and_replayed_messages_change_nothing_and_are_counted(tmp_path):
@@ -69,9 +69,26 @@ def test_forged_and_replayed_messages_change_nothing_and_are_counted(tmp_path):
     from copulacov.signing import make_team
 
     clean = tmp_path / "clean"
-    proc = subprocess.run([sys.executable, "-m", "copulacov", "launch", str(SMALL_TEAM), "--mode", "lockstep",
-                           "--isolated", "--out", str(clean), "--t-max", "8", "--no-plots"],
-                          capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "copulacov",
+            "launch",
+            str(SMALL_TEAM),
+            "--mode",
+            "lockstep",
+            "--isolated",
+            "--out",
+            str(clean),
+            "--t-max",
+            "8",
+            "--no-plots",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stderr
     clean_summary = json.loads((clean / "summary.json").read_text())
     assert clean_summary["signed"] is True and (clean / "team.toml").is_file()
@@ -84,8 +101,15 @@ def test_forged_and_replayed_messages_change_nothing_and_are_counted(tmp_path):
     make_team(3, lab)
     out = tmp_path / "forged"
     script = tmp_path / "forger.py"
-    script.write_text(FORGER.format(paths=str(Path(pkg.__file__).parents[1]), lab=str(lab), tmp=str(tmp_path),
-                                    scenario=str(SMALL_TEAM), out=str(out)))
+    script.write_text(
+        FORGER.format(
+            paths=str(Path(pkg.__file__).parents[1]),
+            lab=str(lab),
+            tmp=str(tmp_path),
+            scenario=str(SMALL_TEAM),
+            out=str(out),
+        )
+    )
     proc = in_namespace([sys.executable, str(script)])
     assert proc.returncode == 0, proc.stderr[-3000:]
     summary = json.loads((out / "summary.json").read_text())
@@ -102,8 +126,21 @@ def test_forged_and_replayed_messages_change_nothing_and_are_counted(tmp_path):
     for kind in ("unsigned", "bad signature", "wrong role for the channel", "replay"):
         assert summary["log"]["refused_envelopes"].get(kind, 0) > 0, summary["log"]
     # A later replay verifies the log with the team file beside it and gives the same result.
-    proc = subprocess.run([sys.executable, "-m", "copulacov", "replay", str(out / "run.lcmlog"), "--out",
-                           str(tmp_path / "again"), "--no-plots"], capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "copulacov",
+            "replay",
+            str(out / "run.lcmlog"),
+            "--out",
+            str(tmp_path / "again"),
+            "--no-plots",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stderr
     again = json.loads((tmp_path / "again" / "summary.json").read_text())
     assert again["coverage_time_s"] == summary["coverage_time_s"] and again["samples"] == summary["samples"]
@@ -111,9 +148,30 @@ def test_forged_and_replayed_messages_change_nothing_and_are_counted(tmp_path):
 
 def test_a_restarted_robot_starts_a_new_epoch_and_is_accepted(tmp_path):
     out = tmp_path / "restart"
-    proc = subprocess.run([sys.executable, "-m", "copulacov", "launch", str(SMALL_TEAM), "--isolated", "--out",
-                           str(out), "--t-max", "8", "--no-plots", "--set", "simulation.stop_at_full_coverage=false",
-                           "--kill-robot", "1@2", "--restart-robot", "1@3"], capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "copulacov",
+            "launch",
+            str(SMALL_TEAM),
+            "--isolated",
+            "--out",
+            str(out),
+            "--t-max",
+            "8",
+            "--no-plots",
+            "--set",
+            "simulation.stop_at_full_coverage=false",
+            "--kill-robot",
+            "1@2",
+            "--restart-robot",
+            "1@3",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((out / "summary.json").read_text())
     run = np.load(out / "run.npz")
@@ -132,7 +190,7 @@ def test_without_keys_an_lcm_url_that_leaves_the_machine_is_refused(tmp_path):
         assert proc.returncode == 2 and "ttl > 0" in proc.stderr and "--insecure" in proc.stderr, proc.stderr
 
 
-CLIENT = r'''
+CLIENT = r"""
 import json, math, subprocess, sys, time
 sys.path[:0] = [{paths!r}]
 import lcm
@@ -194,7 +252,7 @@ for r in robots:
     r.wait(timeout=30)
 print(json.dumps({{"statuses": statuses, "refused_here": refused_here, "final": poses, "starts": starts,
                    "sent": {{k: sorted(v) for k, v in sent.items()}}}}))
-'''
+"""
 
 
 def test_a_third_party_motion_capture_client_drives_the_robots(tmp_path):
@@ -209,8 +267,9 @@ def test_a_third_party_motion_capture_client_drives_the_robots(tmp_path):
     scenario = pkg.load_scenario(SMALL_TEAM)
     starts = [(float(r.position_m[0]), float(r.position_m[1]), float(r.heading_rad)) for r in scenario.robots]
     script = tmp_path / "client.py"
-    script.write_text(CLIENT.format(paths=str(Path(pkg.__file__).parents[1]), lab=str(lab), scenario=str(SMALL_TEAM),
-                                    starts=starts))
+    script.write_text(
+        CLIENT.format(paths=str(Path(pkg.__file__).parents[1]), lab=str(lab), scenario=str(SMALL_TEAM), starts=starts)
+    )
     proc = in_namespace([sys.executable, str(script)])
     assert proc.returncode == 0, proc.stderr
     result = json.loads(proc.stdout)
@@ -225,6 +284,7 @@ def test_a_third_party_motion_capture_client_drives_the_robots(tmp_path):
         assert any(s[4] != 0.0 for s in active), f"robot {k} never drove"
         # And it counted the stranger's frames by kind (robot_status_t.envelope_refused: unsigned, …, wrong role).
         assert mine[-1][5][0] > 0 and mine[-1][5][3] > 0, mine[-1][5]
-        moved = np.hypot(result["final"][str(k)][0] - result["starts"][k][0],
-                         result["final"][str(k)][1] - result["starts"][k][1])
+        moved = np.hypot(
+            result["final"][str(k)][0] - result["starts"][k][0], result["final"][str(k)][1] - result["starts"][k][1]
+        )
         assert moved > 0.1, f"robot {k} moved {moved:.3f} m on the client's frames"

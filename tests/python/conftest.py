@@ -32,9 +32,6 @@ def run_cli():
     return run
 
 
-
-
-
 @pytest.fixture
 def small_scenario_path(tmp_path: Path) -> Path:
     path = tmp_path / "small.toml"

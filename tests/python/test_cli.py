@@ -12,8 +12,15 @@ def test_run_writes_summary_arrays_and_figures(run_cli, small_scenario_path, tmp
     proc = run_cli("run", small_scenario_path, "--out", out, "--t-max", "8", "--set", "robots[0].heading_rad=1.0")
     assert proc.returncode == 0, proc.stderr
     names = {p.name for p in out.iterdir()}
-    assert {"summary.json", "run.npz", "trajectories.png", "distances.png", "coverage_error.png",
-            "coverage_map.png", "goal.png"} <= names
+    assert {
+        "summary.json",
+        "run.npz",
+        "trajectories.png",
+        "distances.png",
+        "coverage_error.png",
+        "coverage_map.png",
+        "goal.png",
+    } <= names
     summary = json.loads((out / "summary.json").read_text())
     assert summary["simulated_s"] == pytest.approx(8.0)
     assert summary["overrides"] == ["robots[0].heading_rad=1.0"]
@@ -72,8 +79,11 @@ def test_mistakes_exit_2_with_one_line_and_no_output(run_cli, tmp_path, args, fr
     small = tmp_path / "small.toml"
     small.write_text(SMALL_SCENARIO)
     bad = tmp_path / "bad.toml"
-    bad.write_text(SMALL_SCENARIO.replace("avoidance_radius_m = 0.1\ndetection_radius_m = 0.6",
-                                          "avoidance_radius_m = -1\ndetection_radius_m = 0.6", 1))
+    bad.write_text(
+        SMALL_SCENARIO.replace(
+            "avoidance_radius_m = 0.1\ndetection_radius_m = 0.6", "avoidance_radius_m = -1\ndetection_radius_m = 0.6", 1
+        )
+    )
     out = tmp_path / "out"
     deep = tmp_path / "deep.toml"
     deep.write_text("[" + ".".join(["a"] * 40000) + "]\n")
@@ -81,8 +91,14 @@ def test_mistakes_exit_2_with_one_line_and_no_output(run_cli, tmp_path, args, fr
     nested.write_text("x = " + "[" * 100000 + "]" * 100000 + "\n")
     folder = tmp_path / "folder.toml"
     folder.mkdir()
-    paths = {"small": small, "bad": bad, "missing": tmp_path / "nope.toml", "deep": deep, "nested": nested,
-             "folder": folder}
+    paths = {
+        "small": small,
+        "bad": bad,
+        "missing": tmp_path / "nope.toml",
+        "deep": deep,
+        "nested": nested,
+        "folder": folder,
+    }
     argv = [a.format(**paths) for a in args]
     proc = run_cli(*argv, *(["--out", out] if argv[0] == "run" else []))
     assert proc.returncode == 2
@@ -150,8 +166,17 @@ def test_outputs_and_urls_that_cannot_work_are_one_line_before_anything_runs(run
 
 
 def test_a_robot_outside_the_domain_runs_with_one_warning(run_cli, small_scenario_path, tmp_path):
-    proc = run_cli("run", small_scenario_path, "--set", "robots[0].position_m=[5.0, 1.0]", "--t-max", "1",
-                   "--no-plots", "--out", tmp_path / "out")
+    proc = run_cli(
+        "run",
+        small_scenario_path,
+        "--set",
+        "robots[0].position_m=[5.0, 1.0]",
+        "--t-max",
+        "1",
+        "--no-plots",
+        "--out",
+        tmp_path / "out",
+    )
     assert proc.returncode == 0, proc.stderr
     warnings = [line for line in proc.stderr.splitlines() if "warning" in line]
     assert len(warnings) == 1 and "robots[0].position_m = [5, 1] is outside the domain [0, 4] x [0, 4]" in warnings[0]

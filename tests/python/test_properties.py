@@ -261,9 +261,7 @@ def test_coverage_never_decreases(seed, steps):
     g = copulacov.CoverageGrid([0.0, 0.0], 0.1, (45, 38))
     before, error_before = g.values.copy(), g.error(1.0)
     for _ in range(steps):
-        g.add_sensing(
-            rng.uniform(-1, 5.5, size=2), rng.uniform(0.1, 3), rng.uniform(0.05, 1.5), rng.uniform(0, 0.3)
-        )
+        g.add_sensing(rng.uniform(-1, 5.5, size=2), rng.uniform(0.1, 3), rng.uniform(0.05, 1.5), rng.uniform(0, 0.3))
         assert np.all(g.values >= before)
         assert g.error(1.0) <= error_before
         before, error_before = g.values.copy(), g.error(1.0)

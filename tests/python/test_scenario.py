@@ -50,7 +50,7 @@ def test_heterogeneous_robots(tmp_path):
     text = SMALL_SCENARIO.replace(
         "[[robots]]\nposition_m = [2.0, 3.0]",
         '[[robots]]\nobjectives = ["avoidance", "coverage"]\nindifference = [0.2, 0.1]\n'
-        'sensing_radius_m = 0.5\nspeed_gain_mps = 0.3\nposition_m = [2.0, 3.0]',
+        "sensing_radius_m = 0.5\nspeed_gain_mps = 0.3\nposition_m = [2.0, 3.0]",
     )
     path = tmp_path / "hetero.toml"
     path.write_text(text)
@@ -67,20 +67,36 @@ BAD_CASES = [
     ("[simulation]\ndt_s = 0.1", "[simulation]\ndt_s = 0.1\nstep = 3", "simulation.step", "unknown key"),
     ("dt_s = 0.1", "dt_s = -0.1", "simulation.dt_s", "must be in [1e-06, 10]"),
     ("dt_s = 0.1", 'dt_s = "fast"', "simulation.dt_s", "expected a number"),
-    ("avoidance_radius_m = 0.1\ndetection_radius_m = 0.6", "avoidance_radius_m = -0.1\ndetection_radius_m = 0.6",
-     "robot_defaults.avoidance_radius_m", "must be in (0, 10000000]"),
-    ("avoidance_radius_m = 0.1\ndetection_radius_m = 0.6", "avoidance_radius_m = 0.7\ndetection_radius_m = 0.6",
-     "detection_radius_m", "greater than"),
-    ("indifference = [0.3, 0.65, 0.01, 0.01]", "indifference = [0.9, 0.9, 0.9, 0.9]\ndelta = 1.0",
-     "robot_defaults.indifference", "(16)"),
-    ("indifference = [0.3, 0.65, 0.01, 0.01]", "indifference = [0.3, 0.65, 0.01, 0.01]\ndelta = 0.0",
-     "robot_defaults.delta", "delta"),
+    (
+        "avoidance_radius_m = 0.1\ndetection_radius_m = 0.6",
+        "avoidance_radius_m = -0.1\ndetection_radius_m = 0.6",
+        "robot_defaults.avoidance_radius_m",
+        "must be in (0, 10000000]",
+    ),
+    (
+        "avoidance_radius_m = 0.1\ndetection_radius_m = 0.6",
+        "avoidance_radius_m = 0.7\ndetection_radius_m = 0.6",
+        "detection_radius_m",
+        "greater than",
+    ),
+    (
+        "indifference = [0.3, 0.65, 0.01, 0.01]",
+        "indifference = [0.9, 0.9, 0.9, 0.9]\ndelta = 1.0",
+        "robot_defaults.indifference",
+        "(16)",
+    ),
+    (
+        "indifference = [0.3, 0.65, 0.01, 0.01]",
+        "indifference = [0.3, 0.65, 0.01, 0.01]\ndelta = 0.0",
+        "robot_defaults.delta",
+        "delta",
+    ),
     ("position_m = [3.0, 1.0]", "position_m = [1.05, 1.0]", "robots[1].position_m", "avoidance region"),
     ("position_m = [2.0, 3.0]", "position_m = [2.0, 2.05]", "robots[2].position_m", "obstacles[0]"),
     ("grid_points = [41, 41]", "grid_points = [30001, 30001]", "domain.grid_points", "GiB"),
     ("grid_points = [41, 41]", "grid_points = [41, 30]", "domain.grid_points", "square cells"),
-    ('[simulation]', '[controller]\nheading_error = "sideways"\n[simulation]', "controller.heading_error", "wrap"),
-    ('[simulation]', '[controller]\nproximity_sum = "fast"\n[simulation]', "controller.proximity_sum", "moments"),
+    ("[simulation]", '[controller]\nheading_error = "sideways"\n[simulation]', "controller.heading_error", "wrap"),
+    ("[simulation]", '[controller]\nproximity_sum = "fast"\n[simulation]', "controller.proximity_sum", "moments"),
 ]
 
 

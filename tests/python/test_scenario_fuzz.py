@@ -40,9 +40,7 @@ def mutate(text: str, rng: random.Random) -> str:
         elif kind == 4 and assignments:  # a random value into a key
             i = rng.choice(assignments)
             lines[i] = lines[i][: lines[i].index("=") + 1] + " " + rng.choice(ODD_VALUES)
-        elif (
-            kind == 5 and assignments
-        ):  # type change: quote the value, or unquote a string, or keep one element
+        elif kind == 5 and assignments:  # type change: quote the value, or unquote a string, or keep one element
             i = rng.choice(assignments)
             key, value = lines[i].split("=", 1)
             value = value.split(" #")[0].strip()

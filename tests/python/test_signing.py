@@ -56,8 +56,14 @@ def test_a_genuine_envelope_opens_and_forgeries_are_refused_by_kind(team, tmp_pa
     genuine = mocap.wrap("COPULACOV_MOCAP", PAYLOAD)
     v.open("COPULACOV_MOCAP", genuine)
     assert refused("COPULACOV_MOCAP", genuine) == "replay"
-    assert v.refused == {"unsigned": 1, "bad signature": 2, "unknown sender": 0, "wrong role for the channel": 3,
-                         "replay": 1, "stale epoch": 0}
+    assert v.refused == {
+        "unsigned": 1,
+        "bad signature": 2,
+        "unknown sender": 0,
+        "wrong role for the channel": 3,
+        "replay": 1,
+        "stale epoch": 0,
+    }
 
 
 def test_reordering_within_the_window_and_a_restart(team):
@@ -91,8 +97,9 @@ def test_one_signature_covers_a_batch_and_the_envelope_is_its_lcm_type(team):
     v = Verifier(t)
     command, status = robot1.wrap_batch([("COPULACOV_CMD_1", PAYLOAD), ("COPULACOV_STATUS_1", PAYLOAD[:5])])
     assert command[-64:] == status[-64:]  # one signature
-    for index, (data, channel, payload) in enumerate([(command, "COPULACOV_CMD_1", PAYLOAD),
-                                                       (status, "COPULACOV_STATUS_1", PAYLOAD[:5])]):
+    for index, (data, channel, payload) in enumerate(
+        [(command, "COPULACOV_CMD_1", PAYLOAD), (status, "COPULACOV_STATUS_1", PAYLOAD[:5])]
+    ):
         e = signed_envelope_t.decode(data)
         assert (e.sender, e.channel, e.payload, e.batch_size, e.batch_index) == (1, channel, payload, 2, index)
         assert e.encode() == data

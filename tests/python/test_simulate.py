@@ -174,8 +174,17 @@ def test_save_writes_summary_and_arrays(small_result, tmp_path):
     assert {p.name for p in written} == {"summary.json", "run.npz"}
     summary = json.loads((out / "summary.json").read_text())
     for key in (
-        "coverage_time_s", "covered_fraction", "proximity_fraction", "connected_fraction", "collisions",
-        "min_robot_distance", "min_obstacle_distance", "simulated_s", "wall_s", "steps", "robots",
+        "coverage_time_s",
+        "covered_fraction",
+        "proximity_fraction",
+        "connected_fraction",
+        "collisions",
+        "min_robot_distance",
+        "min_obstacle_distance",
+        "simulated_s",
+        "wall_s",
+        "steps",
+        "robots",
     ):
         assert key in summary
     assert summary["robots"][0]["a"] == pytest.approx(copulacov.UtilityCopula([0.3, 0.65, 0.01, 0.01], 1.0).a)

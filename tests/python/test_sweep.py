@@ -67,9 +67,7 @@ def test_sweep_writes_runs_and_report(sweep_path, tmp_path):
     with (out / "table.csv").open() as f:
         rows = list(csv.DictReader(f))
     assert [r["trial"] for r in rows] == ["1", "2"]
-    assert (
-        rows[0]["runs"] == "3" and rows[0]["paper_time_s"] == "8.5" and rows[1]["paper_covered_pct"] == "97.5"
-    )
+    assert rows[0]["runs"] == "3" and rows[0]["paper_time_s"] == "8.5" and rows[1]["paper_covered_pct"] == "97.5"
     md = (out / "table.md").read_text()
     assert md.count("\n| 1 | delta 1 |") == 1 and md.count("\n| 2 |") == 1 and "paper: time_s" in md
     assert (out / "coverage_times.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -77,7 +75,9 @@ def test_sweep_writes_runs_and_report(sweep_path, tmp_path):
     import numpy as np
 
     for row in rows:
-        summaries = [json.loads(f.read_text())["summary"] for f in files if f.parent.name == f"trial-{int(row['trial']):03d}"]
+        summaries = [
+            json.loads(f.read_text())["summary"] for f in files if f.parent.name == f"trial-{int(row['trial']):03d}"
+        ]
         t = [s["coverage_time_s"] if s["coverage_time_s"] is not None else s["simulated_s"] for s in summaries]
         q1, med, q3 = np.percentile(t, [25, 50, 75])
         assert float(row["time_q1_s"]) == pytest.approx(q1) and float(row["time_q3_s"]) == pytest.approx(q3)
@@ -268,9 +268,7 @@ def test_dask_executor_matches_local(run_cli, sweep_path, tmp_path):
         scheduler_port=0,
         dashboard_address=None,
     ) as cluster:
-        run_sweep(
-            sweep, tmp_path / "dask", executor="dask", scheduler=cluster.scheduler_address, progress=False
-        )
+        run_sweep(sweep, tmp_path / "dask", executor="dask", scheduler=cluster.scheduler_address, progress=False)
         proc = run_cli(
             "sweep",
             sweep_path,
@@ -336,9 +334,20 @@ def test_sweep_files_follow_the_users_umask(run_cli, sweep_path, tmp_path):
     out = tmp_path / "out"
     # A child with umask 027 (group may read, others nothing): its files are 0640, not mkstemp's 0600.
     proc = subprocess.run(
-        [sys.executable, "-c", "import os, sys; os.umask(0o027); from copulacov.cli import main; "
-         "sys.exit(main(sys.argv[1:]))", "sweep", str(sweep_path), "--out", str(out), "--no-progress"],
-        capture_output=True, text=True, timeout=600)
+        [
+            sys.executable,
+            "-c",
+            "import os, sys; os.umask(0o027); from copulacov.cli import main; sys.exit(main(sys.argv[1:]))",
+            "sweep",
+            str(sweep_path),
+            "--out",
+            str(out),
+            "--no-progress",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stderr
     files = [p for p in out.rglob("*") if p.is_file()]
     assert files

@@ -95,7 +95,10 @@ def integrate(result, poses, weights, dt, shrink_m=0.0):
 
 def test_the_robot_senses_where_it_measured_and_the_truth_where_it_was(tmp_path):
     scenario = load(
-        tmp_path, LONE_ROBOT, "uncertainty.position_noise_m=0.03", "uncertainty.dropout_probability=0.3",
+        tmp_path,
+        LONE_ROBOT,
+        "uncertainty.position_noise_m=0.03",
+        "uncertainty.dropout_probability=0.3",
         "uncertainty.estimate_timeout_s=0.1",
     )
     r = copulacov.simulate(scenario)
