@@ -102,7 +102,8 @@ void TeamMapsStep(benchmark::State& state) {
     maps.sense(positions, 1e-6);
     maps.share(everybody);
   }
-  state.counters["per_robot_us"] = benchmark::Counter(static_cast<double>(n), benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+  state.counters["per_robot_us"] = benchmark::Counter(
+      static_cast<double>(n), benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
 }
 BENCHMARK(TeamMapsStep)->Arg(3)->Arg(100)->Unit(benchmark::kMicrosecond);
 

@@ -1,8 +1,8 @@
 // Runs one scenario in C++ alone and prints simulated seconds per wall second: the core's speed without
 // Python around it. Usage: copulacov_bench_simulate SCENARIO [T_MAX_S] [KEY=VALUE ...]
 #include <chrono>
-#include <ctime>
 #include <cstdio>
+#include <ctime>
 #include <exception>
 #include <string>
 #include <vector>
@@ -26,10 +26,11 @@ int main(int argc, char** argv) {
     const double cpu = static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     // CPU time is what a shared machine's other jobs inflate least.
-    std::printf("%s: %lld steps, %.1f simulated s in %.4f wall s (%.4f CPU s): %.0fx real time (%.0fx per CPU s), "
-                "%.1f us/step\n",
-                scenario.name.c_str(), static_cast<long long>(rec.steps), rec.simulated_s, wall, cpu,
-                rec.simulated_s / wall, rec.simulated_s / cpu, 1e6 * wall / static_cast<double>(rec.steps));
+    std::printf(
+        "%s: %lld steps, %.1f simulated s in %.4f wall s (%.4f CPU s): %.0fx real time (%.0fx per CPU s), "
+        "%.1f us/step\n",
+        scenario.name.c_str(), static_cast<long long>(rec.steps), rec.simulated_s, wall, cpu, rec.simulated_s / wall,
+        rec.simulated_s / cpu, 1e6 * wall / static_cast<double>(rec.steps));
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s\n", e.what());
     return 2;

@@ -75,12 +75,15 @@ Security Security::from_options(const std::string& node, const std::string& team
   for (std::string url : lcm_urls) {
     if (url.empty() && std::getenv("LCM_DEFAULT_URL")) url = std::getenv("LCM_DEFAULT_URL");
     if (url_ttl(url) > 0 && !insecure) {
-      throw InputError("LCM URL " + url + ": ttl > 0 sends unsigned messages off this machine, where anybody "
+      throw InputError("LCM URL " + url +
+                       ": ttl > 0 sends unsigned messages off this machine, where anybody "
                        "could forge them; give --team and --key (docs/security.md), or --insecure");
     }
   }
-  std::fprintf(stderr, "%s: warning: messages are not signed (no --team/--key): any process on this machine's LCM "
-               "group could forge them (docs/security.md)\n", node.c_str());
+  std::fprintf(stderr,
+               "%s: warning: messages are not signed (no --team/--key): any process on this machine's LCM "
+               "group could forge them (docs/security.md)\n",
+               node.c_str());
   return Security();
 }
 
@@ -269,7 +272,8 @@ copulacov_msgs::map_sync_t to_message(const MapSync& sync, std::int64_t utime) {
 }
 
 void check_command(const copulacov_msgs::velocity_command_t& msg, int robots) {
-  if (msg.robot_id < 0 || msg.robot_id >= robots) throw InputError("command: unknown robot id " + std::to_string(msg.robot_id));
+  if (msg.robot_id < 0 || msg.robot_id >= robots)
+    throw InputError("command: unknown robot id " + std::to_string(msg.robot_id));
   if (!std::isfinite(msg.u1_mps) || !std::isfinite(msg.u2_radps)) throw InputError("command: non-finite speeds");
 }
 

@@ -103,8 +103,8 @@ class Security {
   /// The bytes of the message in `buffer` as the node may decode them: the payload of a genuine, fresh envelope
   /// (signed; inside `buffer`), or the datagram itself (unsigned). False, counted and reported once
   /// per kind, when refused.
-  bool open(const lcm::ReceiveBuffer* buffer, const std::string& channel, const std::uint8_t*& data,
-            std::size_t& size, Rejections& rejections);
+  bool open(const lcm::ReceiveBuffer* buffer, const std::string& channel, const std::uint8_t*& data, std::size_t& size,
+            Rejections& rejections);
 
   /// Refusals by kind (Refusal), all zero without a team.
   std::array<std::int64_t, kNumRefusals> refused() const;
@@ -152,8 +152,8 @@ struct Frame {
   std::int64_t step = 0;
   bool last = false;
   double covered_fraction = std::numeric_limits<double>::quiet_NaN();
-  std::vector<Pose> poses;       // by robot id
-  std::vector<bool> tracked;     // by robot id
+  std::vector<Pose> poses;    // by robot id
+  std::vector<bool> tracked;  // by robot id
 };
 
 /// Checks a poses message against the scenario's robot count; throws InputError naming the problem.

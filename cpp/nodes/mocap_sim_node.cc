@@ -41,8 +41,8 @@ struct Options {
   std::string scenario;
   std::string lcm_url;
   std::string mode = "realtime";
-  double rate_hz = 0.0;     // 0: the scenario's uncertainty.mocap_rate_hz, else 100 Hz
-  double noise_m = -1.0;    // < 0: the scenario's uncertainty values
+  double rate_hz = 0.0;   // 0: the scenario's uncertainty.mocap_rate_hz, else 100 Hz
+  double noise_m = -1.0;  // < 0: the scenario's uncertainty values
   double noise_rad = -1.0;
   double dropout = -1.0;
   std::int64_t seed = -1;
@@ -81,8 +81,8 @@ class MocapSim {
         scenario_(scenario),
         lcm_(options.lcm_url),
         rejections_("copulacov-mocap-sim"),
-        security_(Security::from_options("copulacov-mocap-sim", options.team_file, options.key_file,
-                                         {options.lcm_url}, options.insecure)),
+        security_(Security::from_options("copulacov-mocap-sim", options.team_file, options.key_file, {options.lcm_url},
+                                         options.insecure)),
         testbed_(options.mode == "lockstep" ? Testbed(scenario)
                                             : Testbed(scenario, 1.0 / realtime_rate_hz(options, scenario))),
         // The truth goes on its own channel whenever motion capture may differ from it: under uncertainty, and
@@ -110,7 +110,8 @@ class MocapSim {
     if (!decode(buffer, channel, msg, rejections_, security_)) return;
     try {
       check_command(msg, robots());
-      if (channel != command_channel(msg.robot_id)) throw InputError("command for robot " + std::to_string(msg.robot_id) + " on " + channel);
+      if (channel != command_channel(msg.robot_id))
+        throw InputError("command for robot " + std::to_string(msg.robot_id) + " on " + channel);
       if (options_.mode == "lockstep") {
         // Only the answer to the frame being waited on; a repeat of an answer changes nothing.
         if (msg.step != testbed_.frame() || answered_[static_cast<size_t>(msg.robot_id)] == msg.step) return;
@@ -157,8 +158,8 @@ class MocapSim {
     while (!g_stop) {
       const std::int64_t f = testbed_.frame();
       const bool control = f % m == 0;
-      const bool last = control && (f / m >= max_steps ||
-                                    (scenario_.simulation.stop_at_full_coverage && testbed_.fully_covered()));
+      const bool last =
+          control && (f / m >= max_steps || (scenario_.simulation.stop_at_full_coverage && testbed_.fully_covered()));
       const std::int64_t utime = std::llround(static_cast<double>(f) * testbed_.frame_period_s() * 1e6);
       window.push_back(frames(utime, last));
       publish(window.back());
@@ -198,7 +199,8 @@ class MocapSim {
     while (!g_stop && !last) {
       const double t = std::chrono::duration<double>(Clock::now() - start).count();
       last = finished(t);
-      const bool paused = options_.pause_at_s >= 0.0 && t >= options_.pause_at_s && t < options_.pause_at_s + options_.pause_for_s;
+      const bool paused =
+          options_.pause_at_s >= 0.0 && t >= options_.pause_at_s && t < options_.pause_at_s + options_.pause_for_s;
       if (paused && !last) {
         const auto frame = frames(wall_utime(), false);
         if (publish_truth_) security_.publish(lcm_, kTruthChannel, frame.second);
@@ -252,25 +254,36 @@ int main(int argc, char** argv) {
   app.add_option("--scenario", options.scenario, "scenario TOML file")->required()->check(CLI::ExistingFile);
   app.add_option("--lcm-url", options.lcm_url, "LCM provider URL (default: LCM's own, or $LCM_DEFAULT_URL)");
   app.add_option("--mode", options.mode, "realtime or lockstep")->check(CLI::IsMember({"realtime", "lockstep"}));
-  app.add_option("--rate-hz", options.rate_hz, "real time: frame rate (default: the scenario's uncertainty.mocap_rate_hz, else 100)")
+  app.add_option("--rate-hz", options.rate_hz,
+                 "real time: frame rate (default: the scenario's uncertainty.mocap_rate_hz, else 100)")
       ->check(finite_positive());
-  app.add_option("--noise-m", options.noise_m, "position noise (standard deviation, m; overrides uncertainty.position_noise_m)")
+  app.add_option("--noise-m", options.noise_m,
+                 "position noise (standard deviation, m; overrides uncertainty.position_noise_m)")
       ->check(finite_non_negative() & CLI::Range(0.0, 10.0));
-  app.add_option("--noise-rad", options.noise_rad, "heading noise (standard deviation, rad; overrides uncertainty.heading_noise_rad)")
+  app.add_option("--noise-rad", options.noise_rad,
+                 "heading noise (standard deviation, rad; overrides uncertainty.heading_noise_rad)")
       ->check(finite_non_negative() & CLI::Range(0.0, 10.0));
-  app.add_option("--dropout", options.dropout, "probability that a robot is untracked in a frame (overrides uncertainty.dropout_probability)")
+  app.add_option("--dropout", options.dropout,
+                 "probability that a robot is untracked in a frame (overrides uncertainty.dropout_probability)")
       ->check(finite_non_negative() & CLI::Range(0.0, 0.999999));
-  app.add_option("--seed", options.seed, "seed of the noise and dropout (overrides uncertainty.seed)")->check(finite_non_negative());
-  app.add_option("--t-max", options.t_max_s, "time limit in seconds (default: the scenario's)")->check(finite_positive());
-  app.add_option("--pause-at-s", options.pause_at_s, "real time: stop broadcasting at this time ...")->check(finite_non_negative());
+  app.add_option("--seed", options.seed, "seed of the noise and dropout (overrides uncertainty.seed)")
+      ->check(finite_non_negative());
+  app.add_option("--t-max", options.t_max_s, "time limit in seconds (default: the scenario's)")
+      ->check(finite_positive());
+  app.add_option("--pause-at-s", options.pause_at_s, "real time: stop broadcasting at this time ...")
+      ->check(finite_non_negative());
   app.add_option("--pause-for-s", options.pause_for_s, "... for this long")->check(finite_non_negative());
-  app.add_option("--answer-timeout-s", options.answer_timeout_s, "lockstep: give up waiting for a robot after this")->check(finite_positive());
-  app.add_option("--command-timeout-s", options.command_timeout_s, "real time: a robot keeps a command for this long of motion, then stops until the next (default: 2 dt)")
+  app.add_option("--answer-timeout-s", options.answer_timeout_s, "lockstep: give up waiting for a robot after this")
+      ->check(finite_positive());
+  app.add_option(
+         "--command-timeout-s", options.command_timeout_s,
+         "real time: a robot keeps a command for this long of motion, then stops until the next (default: 2 dt)")
       ->check(finite_positive());
   app.add_option("--set", options.overrides, "override a scenario value, KEY=VALUE (repeatable)");
   add_security_options(app, options.team_file, options.key_file, options.insecure);
   return run_node("copulacov-mocap-sim", app, argc, argv, [&] {
-    const copulacov::Scenario scenario = with_flags(copulacov::load_scenario_file(options.scenario, options.overrides), options);
+    const copulacov::Scenario scenario =
+        with_flags(copulacov::load_scenario_file(options.scenario, options.overrides), options);
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
     MocapSim sim(options, scenario);

@@ -71,7 +71,8 @@ class RobotNode {
         frames_per_step_(scenario.uncertainty.frames_per_step(scenario.simulation.dt_s)),
         frame_period_s_(scenario.simulation.dt_s / frames_per_step_),
         estimate_timeout_frames_(estimate_timeout_frames(scenario)),
-        stale_timeout_s_(options.stale_timeout_s >= 0.0 ? options.stale_timeout_s : scenario.uncertainty.estimate_timeout_s),
+        stale_timeout_s_(options.stale_timeout_s >= 0.0 ? options.stale_timeout_s
+                                                        : scenario.uncertainty.estimate_timeout_s),
         command_hold_s_(options.command_hold_s >= 0.0 ? options.command_hold_s : default_command_hold_s(scenario)),
         lcm_(options.lcm_url),
         rejections_("copulacov-robot[" + std::to_string(options.robot) + "]"),
@@ -81,7 +82,8 @@ class RobotNode {
     lcm_.subscribe(kMocapChannel, &RobotNode::on_poses, this);
     if (!options.map_lcm_url.empty() && options.map_lcm_url != options.lcm_url) {
       separate_map_lcm_ = std::make_unique<lcm::LCM>(options.map_lcm_url);
-      if (!separate_map_lcm_->good()) throw InputError("--map-lcm-url " + options.map_lcm_url + ": LCM could not start");
+      if (!separate_map_lcm_->good())
+        throw InputError("--map-lcm-url " + options.map_lcm_url + ": LCM could not start");
     }
     map_lcm().subscribe(kMapChannel, &RobotNode::on_map, this);
   }
@@ -108,7 +110,8 @@ class RobotNode {
       if (options_.mode == "lockstep") {
         if (frame.step < next_frame_) {
           // The simulator repeats a frame until everybody answered: our answer was lost or late, send it again.
-          if (last_command_ && last_command_->step == frame.step) security_.publish(lcm_, command_channel(self()), *last_command_);
+          if (last_command_ && last_command_->step == frame.step)
+            security_.publish(lcm_, command_channel(self()), *last_command_);
           return;
         }
         frames_.emplace(frame.step, std::move(frame));
@@ -135,7 +138,8 @@ class RobotNode {
     if (msg.sender_id == self()) return;
     try {
       MapSync sync = to_map_sync(msg);
-      if (sync.sender < 0 || sync.sender >= robots()) throw InputError("unknown sender id " + std::to_string(sync.sender));
+      if (sync.sender < 0 || sync.sender >= robots())
+        throw InputError("unknown sender id " + std::to_string(sync.sender));
       if (options_.mode == "lockstep") {
         pending_syncs_[{sync.step, sync.round}].push_back(std::move(sync));
         return;
@@ -339,8 +343,8 @@ class RobotNode {
         sync();
       }
       const auto wake = std::min(next_tick, next_sync);
-      const int wait_ms = static_cast<int>(std::max<long long>(
-          0, std::chrono::duration_cast<std::chrono::milliseconds>(wake - Clock::now()).count()));
+      const int wait_ms = static_cast<int>(
+          std::max<long long>(0, std::chrono::duration_cast<std::chrono::milliseconds>(wake - Clock::now()).count()));
       handle(std::max(1, wait_ms));
     }
     // Leave the robot standing still.
@@ -384,9 +388,9 @@ class RobotNode {
   Scenario scenario_;
   RobotAgent agent_;
   int frames_per_step_;
-  double frame_period_s_;  // lockstep: dt / frames per step
-  std::vector<Sensed> sensed_;              // credits since the last status
-  std::int64_t sensed_from_version_ = 0;    // own layer's version before the first of them
+  double frame_period_s_;                 // lockstep: dt / frames per step
+  std::vector<Sensed> sensed_;            // credits since the last status
+  std::int64_t sensed_from_version_ = 0;  // own layer's version before the first of them
   std::int64_t estimate_timeout_frames_;
   double stale_timeout_s_;
   double command_hold_s_;  // real time
@@ -394,11 +398,11 @@ class RobotNode {
   std::unique_ptr<lcm::LCM> separate_map_lcm_;
   Rejections rejections_;
   Security security_;
-  std::map<std::int64_t, Frame> frames_;                                   // lockstep
+  std::map<std::int64_t, Frame> frames_;                                        // lockstep
   std::map<std::pair<std::int64_t, int>, std::vector<MapSync>> pending_syncs_;  // lockstep, by (step, round)
-  std::optional<Frame> latest_;                                            // real time
+  std::optional<Frame> latest_;                                                 // real time
   std::optional<PoseEstimates> estimates_;
-  Clock::time_point self_tracked_at_{};                                    // real time
+  Clock::time_point self_tracked_at_{};  // real time
   std::map<int, Clock::time_point> heard_;
   ControlOutput last_output_;
   std::int64_t map_bytes_sent_ = 0;

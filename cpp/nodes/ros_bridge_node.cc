@@ -270,7 +270,8 @@ class Bridge {
       // Every credit the robot reports since its previous status, in order (robot_status_t).
       for (int j = 0; j < msg.num_sensed; ++j) {
         const std::int64_t before = msg.sensed_from_version + j;
-        const auto step = observer_.observe_sensing(k, before, {msg.sensed_x_m[j], msg.sensed_y_m[j]}, msg.sensed_dt_s[j]);
+        const auto step =
+            observer_.observe_sensing(k, before, {msg.sensed_x_m[j], msg.sensed_y_m[j]}, msg.sensed_dt_s[j]);
         if (step == UnionObserver::Step::kMissed) {
           rejections_.reject("gap in the sensing steps of robot_status_t",
                              "robot " + std::to_string(k) + " at step " + std::to_string(before) +

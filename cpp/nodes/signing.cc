@@ -53,8 +53,8 @@ toml::table parse_toml(const std::string& text, const std::string& source) {
   try {
     return toml::parse(text, source);
   } catch (const toml::parse_error& e) {
-    throw InputError(source + ":" + std::to_string(e.source().begin.line) + ": not valid TOML: " +
-                     std::string(e.description()));
+    throw InputError(source + ":" + std::to_string(e.source().begin.line) +
+                     ": not valid TOML: " + std::string(e.description()));
   }
 }
 
@@ -75,8 +75,7 @@ int robot_of(const std::string& channel, const char* prefix) {
 }
 
 std::int64_t now_us() {
-  return std::chrono::duration_cast<std::chrono::microseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
+  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch())
       .count();
 }
 
@@ -168,22 +167,32 @@ std::vector<std::uint8_t> signed_bytes(const std::uint8_t* batch, int batch_size
 
 const char* role_name(Role role) {
   switch (role) {
-    case Role::kRobot: return "robot";
-    case Role::kMocap: return "mocap";
-    case Role::kBridge: return "bridge";
-    case Role::kLauncher: return "launcher";
+    case Role::kRobot:
+      return "robot";
+    case Role::kMocap:
+      return "mocap";
+    case Role::kBridge:
+      return "bridge";
+    case Role::kLauncher:
+      return "launcher";
   }
   return "?";
 }
 
 const char* refusal_name(Refusal refusal) {
   switch (refusal) {
-    case Refusal::kUnsigned: return "unsigned";
-    case Refusal::kBadSignature: return "bad signature";
-    case Refusal::kUnknownSender: return "unknown sender";
-    case Refusal::kWrongRole: return "wrong role for the channel";
-    case Refusal::kReplay: return "replay";
-    case Refusal::kStaleEpoch: return "stale epoch";
+    case Refusal::kUnsigned:
+      return "unsigned";
+    case Refusal::kBadSignature:
+      return "bad signature";
+    case Refusal::kUnknownSender:
+      return "unknown sender";
+    case Refusal::kWrongRole:
+      return "wrong role for the channel";
+    case Refusal::kReplay:
+      return "replay";
+    case Refusal::kStaleEpoch:
+      return "stale epoch";
   }
   return "?";
 }
@@ -211,7 +220,8 @@ Team Team::parse(const std::string& text, const std::string& source) {
     s.role = *role_of(*role);
     if (s.role == Role::kRobot) {
       const auto robot = (*t)["robot"].value<std::int64_t>();
-      if (!robot || *robot < 0 || *robot > 100000) throw InputError(where + ".robot: a robot sender names its robot id");
+      if (!robot || *robot < 0 || *robot > 100000)
+        throw InputError(where + ".robot: a robot sender names its robot id");
       s.robot = static_cast<int>(*robot);
     }
     if (team.find(s.id)) throw InputError(where + ".id: " + std::to_string(s.id) + " is listed twice");
@@ -225,7 +235,9 @@ Team Team::load(const std::string& path) { return parse(read_file(path, "team fi
 std::string Team::to_toml() const {
   toml::array list;
   for (const Sender& s : senders) {
-    toml::table t{{"id", s.id}, {"name", s.name}, {"role", role_name(s.role)},
+    toml::table t{{"id", s.id},
+                  {"name", s.name},
+                  {"role", role_name(s.role)},
                   {"public_key", base64(s.public_key.data(), s.public_key.size())}};
     if (s.role == Role::kRobot) t.insert("robot", s.robot);
     list.push_back(std::move(t));
@@ -243,7 +255,7 @@ const Sender* Team::find(int id) const {
 }
 
 PrivateKey PrivateKey::load(const std::string& path) {
-  struct stat info {};
+  struct stat info{};
   if (::stat(path.c_str(), &info) != 0) {
     throw InputError(path + ": cannot read the key file (" + std::strerror(errno) + ")");
   }
@@ -296,7 +308,8 @@ Signer::Signer(const Team& team, const PrivateKey& key) : secret_(key.secret), e
   std::array<std::uint8_t, 32> public_key{};
   crypto_sign_ed25519_sk_to_pk(public_key.data(), secret_.data());
   if (public_key != s->public_key) {
-    throw InputError("key of sender " + std::to_string(key.sender) + ": does not match its public key in the team file");
+    throw InputError("key of sender " + std::to_string(key.sender) +
+                     ": does not match its public key in the team file");
   }
   sender_ = *s;
 }

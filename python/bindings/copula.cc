@@ -129,8 +129,7 @@ Methods accept one attribute vector of shape (n,) or a batch of shape (m, n).)do
       .def(
           "epsilon",
           [](const UtilityCopula& c, const std::vector<double>& eps) { return c.epsilon(to_attributes(eps)); },
-          py::arg("eps_per_objective"),
-          "Goal level ε of (44): ρ ≤ ε implies v_j ≤ ε_j for every objective j.")
+          py::arg("eps_per_objective"), "Goal level ε of (44): ρ ≤ ε implies v_j ≤ ε_j for every objective j.")
       .def("__repr__", [](const UtilityCopula& c) {
         std::string s = "UtilityCopula(indifference=[";
         for (int i = 0; i < c.dimension(); ++i) s += (i ? ", " : "") + std::to_string(c.indifference()[i]);

@@ -46,7 +46,8 @@ origin + (i, j) * spacing; `values` is Q as a writable numpy array indexed [i, j
            py::arg("origin"), py::arg("spacing"), py::arg("shape"))
       .def_property_readonly("origin", [](const CoverageGrid& g) { return g.geometry.origin; })
       .def_property_readonly("spacing", [](const CoverageGrid& g) { return g.geometry.spacing; })
-      .def_property_readonly("shape", [](const CoverageGrid& g) { return py::make_tuple(g.geometry.nx, g.geometry.ny); })
+      .def_property_readonly("shape",
+                             [](const CoverageGrid& g) { return py::make_tuple(g.geometry.nx, g.geometry.ny); })
       .def_property(
           "values", [](CoverageGrid& g) -> GridValues& { return g.values; },
           [](CoverageGrid& g, const GridValues& v) {
@@ -87,12 +88,11 @@ origin + (i, j) * spacing; `values` is Q as a writable numpy array indexed [i, j
           [](const CoverageGrid& g, const Vector2d& position, double c_star, double d_max, const Vector2d& centroid,
              const std::string& method) {
             const UncoveredBlocks blocks(g.geometry, g.values, c_star);
-            return find_nearest_uncovered(g.geometry, g.values, c_star, position, d_max, centroid,
-                                          parse_method(method), &blocks)
+            return find_nearest_uncovered(g.geometry, g.values, c_star, position, d_max, centroid, parse_method(method),
+                                          &blocks)
                 .point;
           },
-          py::arg("position"), py::arg("c_star"), py::arg("d_max"), py::arg("centroid"),
-          py::arg("method") = "diamond",
+          py::arg("position"), py::arg("c_star"), py::arg("d_max"), py::arg("centroid"), py::arg("method") = "diamond",
           "Nearest uncovered point (Algorithm 1, SPEC [R9]); `centroid` when none lies within d_max. "
           "method: 'diamond' (the paper's L1 rings) or 'euclidean' (exact nearest).");
 }

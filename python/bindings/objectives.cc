@@ -33,9 +33,8 @@ void bind_objectives(py::module_& m) {
         "Proximity value (23)-(24): max{0, ‖x_i − x_j‖² − R̂²}².");
   m.def("proximity_gradient", &proximity_gradient, py::arg("x_i"), py::arg("x_j"), py::arg("R_hat"),
         "Gradient (26) of the proximity value with respect to x_i.");
-  m.def("global_coverage_value", &global_coverage_value, py::arg("x_i"), py::arg("target"),
-        py::arg("sensing_radius"), py::arg("d_max"),
-        "Global coverage value (37): max{0, ‖x_i − x̃*‖² − R̃²}² / d_max².");
+  m.def("global_coverage_value", &global_coverage_value, py::arg("x_i"), py::arg("target"), py::arg("sensing_radius"),
+        py::arg("d_max"), "Global coverage value (37): max{0, ‖x_i − x̃*‖² − R̃²}² / d_max².");
   m.def("global_coverage_gradient", &global_coverage_gradient, py::arg("x_i"), py::arg("target"),
         py::arg("sensing_radius"), py::arg("d_max"), "Gradient (38) of the global coverage value.");
   m.def("sensing", py::vectorize(&sensing), py::arg("distance_sq"), py::arg("peak"), py::arg("sensing_radius"),

@@ -13,10 +13,14 @@ namespace {
 
 std::string objective_name(Objective o) {
   switch (o) {
-    case Objective::kAvoidance: return "avoidance";
-    case Objective::kProximity: return "proximity";
-    case Objective::kCoverage: return "coverage";
-    case Objective::kGlobalCoverage: return "global_coverage";
+    case Objective::kAvoidance:
+      return "avoidance";
+    case Objective::kProximity:
+      return "proximity";
+    case Objective::kCoverage:
+      return "coverage";
+    case Objective::kGlobalCoverage:
+      return "global_coverage";
   }
   return "?";
 }
@@ -96,7 +100,8 @@ void bind_scenario(py::module_& m) {
       .def_readonly("uncertainty", &Scenario::uncertainty)
       .def_property_readonly("dt_s", [](const Scenario& s) { return s.simulation.dt_s; })
       .def_property_readonly("t_max_s", [](const Scenario& s) { return s.simulation.t_max_s; })
-      .def_property_readonly("stop_at_full_coverage", [](const Scenario& s) { return s.simulation.stop_at_full_coverage; })
+      .def_property_readonly("stop_at_full_coverage",
+                             [](const Scenario& s) { return s.simulation.stop_at_full_coverage; })
       .def_property_readonly("map_sharing",
                              [](const Scenario& s) {
                                const char* names[] = {"component", "global", "all", "none"};
@@ -107,30 +112,31 @@ void bind_scenario(py::module_& m) {
                                const char* names[] = {"wrap", "half_turn", "literal"};
                                return std::string(names[static_cast<int>(s.controller.heading_error)]);
                              })
-      .def_property_readonly("progress",
-                             [](const Scenario& s) {
-                               return std::string(s.controller.progress == Progress::kPaper ? "paper" : "reach");
-                             })
+      .def_property_readonly(
+          "progress",
+          [](const Scenario& s) { return std::string(s.controller.progress == Progress::kPaper ? "paper" : "reach"); })
       .def_property_readonly("progress_reach_fraction",
                              [](const Scenario& s) { return s.controller.progress_reach_fraction; })
       .def_property_readonly("progress_min_cosine", [](const Scenario& s) { return s.controller.progress_min_cosine; })
       .def_property_readonly("progress_clearance_m",
                              [](const Scenario& s) { return s.controller.progress_clearance_m; })
-      .def_property_readonly("coverage_scaling",
-                             [](const Scenario& s) {
-                               return std::string(s.controller.coverage_scaling == CoverageScaling::kRaw ? "raw"
-                                                                                                        : "normalized");
-                             })
+      .def_property_readonly(
+          "coverage_scaling",
+          [](const Scenario& s) {
+            return std::string(s.controller.coverage_scaling == CoverageScaling::kRaw ? "raw" : "normalized");
+          })
       .def_property_readonly("nearest_uncovered",
                              [](const Scenario& s) {
                                return std::string(s.controller.nearest_uncovered == NearestUncoveredMethod::kEuclidean
                                                       ? "euclidean"
                                                       : "diamond");
                              })
-      .def_property_readonly("safety", [](const Scenario& s) { return s.safety.enabled; },
-                             "The safety layer is on ([safety] enabled; docs/safety.md).")
-      .def_property_readonly("safety_margin_m", [](const Scenario& s) { return s.safety.margin_m; },
-                             "Clearance the safety layer keeps beyond the avoidance radii ([safety] margin_m).")
+      .def_property_readonly(
+          "safety", [](const Scenario& s) { return s.safety.enabled; },
+          "The safety layer is on ([safety] enabled; docs/safety.md).")
+      .def_property_readonly(
+          "safety_margin_m", [](const Scenario& s) { return s.safety.margin_m; },
+          "Clearance the safety layer keeps beyond the avoidance radii ([safety] margin_m).")
       .def("to_toml", &scenario_to_toml,
            "The resolved scenario as TOML with every key written out; parse_scenario reads it back equal.");
   m.def("load_scenario_file", &load_scenario_file, py::arg("path"), py::arg("overrides") = std::vector<std::string>{},

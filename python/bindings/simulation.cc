@@ -151,10 +151,10 @@ void bind_simulation(py::module_& m) {
       "Runs the closed loop in C++ and returns (arrays, metrics) as dicts; use copulacov.simulate.");
   m.def(
       "evaluate_record",
-      [](const Scenario& scenario, const Array3& poses, const Array3& controls, const Array3& values, const Array2& goal,
-         const Array3& nearest, const Array2& coverage_error, const std::optional<BoolArray>& safety_intervened,
-         const std::optional<Array3>& frame_poses, const std::optional<Array3>& measured_poses,
-         const std::optional<BoolArray>& acting) {
+      [](const Scenario& scenario, const Array3& poses, const Array3& controls, const Array3& values,
+         const Array2& goal, const Array3& nearest, const Array2& coverage_error,
+         const std::optional<BoolArray>& safety_intervened, const std::optional<Array3>& frame_poses,
+         const std::optional<Array3>& measured_poses, const std::optional<BoolArray>& acting) {
         const py::ssize_t s = poses.shape(0);
         const py::ssize_t n = static_cast<py::ssize_t>(scenario.robots.size());
         auto check = [&](const py::array& a, std::vector<py::ssize_t> shape, const char* name) {
@@ -173,7 +173,8 @@ void bind_simulation(py::module_& m) {
         std::vector<std::vector<ControlOutput>> o(static_cast<size_t>(s));
         for (py::ssize_t k = 0; k < s; ++k) {
           for (py::ssize_t i = 0; i < n; ++i) {
-            p[static_cast<size_t>(k)].push_back({Vector2d(*poses.data(k, i, 0), *poses.data(k, i, 1)), *poses.data(k, i, 2)});
+            p[static_cast<size_t>(k)].push_back(
+                {Vector2d(*poses.data(k, i, 0), *poses.data(k, i, 1)), *poses.data(k, i, 2)});
             ControlOutput out;
             out.u1_mps = *controls.data(k, i, 0);
             out.u2_radps = *controls.data(k, i, 1);
@@ -187,7 +188,8 @@ void bind_simulation(py::module_& m) {
         }
         auto to_poses = [&](const Array3& a, py::ssize_t k) {
           std::vector<Pose> row;
-          for (py::ssize_t i = 0; i < n; ++i) row.push_back({Vector2d(*a.data(k, i, 0), *a.data(k, i, 1)), *a.data(k, i, 2)});
+          for (py::ssize_t i = 0; i < n; ++i)
+            row.push_back({Vector2d(*a.data(k, i, 0), *a.data(k, i, 1)), *a.data(k, i, 2)});
           return row;
         };
         SimulationRecord rec;
@@ -200,7 +202,8 @@ void bind_simulation(py::module_& m) {
         }
         // Under the testbed's uncertainty: the true poses of every frame and the robots' own estimates.
         if (!frame_poses || !measured_poses || !acting) {
-          throw InputError("evaluate_record: the scenario has [uncertainty]: give frame_poses, measured_poses and acting");
+          throw InputError(
+              "evaluate_record: the scenario has [uncertainty]: give frame_poses, measured_poses and acting");
         }
         const py::ssize_t frames = frame_poses->shape(0);
         check(*frame_poses, {frames, n, 3}, "frame_poses");
@@ -229,7 +232,8 @@ void bind_simulation(py::module_& m) {
       "safety_intervened (S, N) marks the commands the safety layer shortened (all False when None). Under the "
       "scenario's [uncertainty] (docs/uncertainty.md), also frame_poses (F, N, 3): the true poses of every "
       "motion-capture frame, F = (S - 1)·frames_per_step + 1; measured_poses (S, N, 3): each robot's own "
-      "estimate; acting (S, N): the robot drove. The robots' sensed map is rebuilt from motion capture's frames of frame_poses (the scenario's seed). `poses` is then ignored.");
+      "estimate; acting (S, N): the robot drove. The robots' sensed map is rebuilt from motion capture's frames of "
+      "frame_poses (the scenario's seed). `poses` is then ignored.");
 }
 
 }  // namespace copulacov::python

@@ -79,7 +79,7 @@ TEST(Controller, HeadingErrorOptions) {
   EXPECT_DOUBLE_EQ(heading_error(0.0, kPi, HeadingError::kWrap), kPi);  // −π ↦ π
   EXPECT_DOUBLE_EQ(heading_error(kPi / 2.0, 0.0, HeadingError::kHalfTurn), kPi / 2.0);
   EXPECT_DOUBLE_EQ(heading_error(0.0, kPi / 2.0, HeadingError::kHalfTurn), kPi / 2.0);  // −π/2 ↦ π/2
-  EXPECT_NEAR(heading_error(kPi, 0.0, HeadingError::kHalfTurn), 0.0, 1e-15);  // φ + π is as good as φ
+  EXPECT_NEAR(heading_error(kPi, 0.0, HeadingError::kHalfTurn), 0.0, 1e-15);            // φ + π is as good as φ
   EXPECT_NEAR(heading_error(1.5 * kPi, 0.25 * kPi, HeadingError::kHalfTurn), 0.25 * kPi, 1e-15);
   EXPECT_NEAR(heading_error(1.5 * kPi, 0.25 * kPi, HeadingError::kWrap), -0.75 * kPi, 1e-15);
   EXPECT_DOUBLE_EQ(heading_error(1.5 * kPi, 0.25 * kPi, HeadingError::kLiteral), 1.25 * kPi);
@@ -205,7 +205,8 @@ struct World {
 World random_world(std::mt19937& rng, const DomainConfig& domain, bool covered_near_robot) {
   World w;
   const Vector2d x(uniform(rng, 1.6, 2.4), uniform(rng, 1.6, 2.4));
-  w.robots = {x, x + uniform(rng, 0.2, 0.55) * random_direction(rng), x + uniform(rng, 1.6, 2.2) * random_direction(rng)};
+  w.robots = {x, x + uniform(rng, 0.2, 0.55) * random_direction(rng),
+              x + uniform(rng, 1.6, 2.2) * random_direction(rng)};
   ObstacleConfig o;
   o.weight_matrix = testing::random_spd(rng);
   const Vector2d u = random_direction(rng);
@@ -217,8 +218,8 @@ World random_world(std::mt19937& rng, const DomainConfig& domain, bool covered_n
   for (int j = 0; j < domain.grid.ny; ++j) {
     for (int i = 0; i < domain.grid.nx; ++i) {
       const double d = (domain.grid.point(i, j) - x).norm();
-      const double q = covered_near_robot ? (d < 0.8 ? uniform(rng, 1.0, 1.5) : uniform(rng, 0.0, 1.2))
-                                          : uniform(rng, 0.0, 1.3);
+      const double q =
+          covered_near_robot ? (d < 0.8 ? uniform(rng, 1.0, 1.5) : uniform(rng, 0.0, 1.2)) : uniform(rng, 0.0, 1.3);
       w.map.set(domain.grid.index(i, j), q);
     }
   }
@@ -282,8 +283,9 @@ TEST(Controller, ComputeMatchesGoalBuiltFromObjectives) {
                                                              : uniform(rng, 0.5, 3.0);
     ControllerOptions options;
     options.progress = Progress::kPaper;  // the goal assembled here is the paper's (45)–(49)
-    options.heading_error = std::vector<HeadingError>{HeadingError::kWrap, HeadingError::kHalfTurn,
-                                                      HeadingError::kLiteral}[static_cast<size_t>(uniform_int(rng, 0, 2))];
+    options.heading_error =
+        std::vector<HeadingError>{HeadingError::kWrap, HeadingError::kHalfTurn,
+                                  HeadingError::kLiteral}[static_cast<size_t>(uniform_int(rng, 0, 2))];
     options.coverage_scaling = uniform_int(rng, 0, 1) ? CoverageScaling::kRaw : CoverageScaling::kNormalized;
     const World world = random_world(rng, domain, trial % 2 == 0);
     Pose pose;
@@ -316,10 +318,9 @@ TEST(Controller, ComputeMatchesGoalBuiltFromObjectives) {
     EXPECT_NEAR((out.nearest.point - nearest.point).norm(), 0.0, 1e-12);
 
     // Values, goal (43) and weights against an independently built copula.
-    const UtilityCopula copula(Eigen::Map<const Eigen::VectorXd>(set.indifference.data(),
-                                                                 static_cast<Eigen::Index>(set.indifference.size())),
-                               make_generator(robot.copula_family, robot.copula_parameter,
-                                              static_cast<int>(set.indifference.size())));
+    const UtilityCopula copula(
+        Eigen::Map<const Eigen::VectorXd>(set.indifference.data(), static_cast<Eigen::Index>(set.indifference.size())),
+        make_generator(robot.copula_family, robot.copula_parameter, static_cast<int>(set.indifference.size())));
     auto goal_at = [&](const Vector2d& x) {
       return copula.goal(objective_values(robot, domain, world, x, nearest.point, coverage_value));
     };
@@ -363,8 +364,8 @@ TEST(Controller, ComputeMatchesGoalBuiltFromObjectives) {
     const Vector2d g(std::cos(pose.heading_rad), std::sin(pose.heading_rad));
     const Vector2d grad = out.goal_gradient;
     EXPECT_EQ(out.u1_mps, -robot.speed_gain_mps * sign(grad.dot(g)));
-    const double phi = grad.y() == 0.0 ? kPi / 2.0 - sign(grad.x()) * kPi / 2.0
-                                       : kPi / 2.0 - std::atan(grad.x() / grad.y());
+    const double phi =
+        grad.y() == 0.0 ? kPi / 2.0 - sign(grad.x()) * kPi / 2.0 : kPi / 2.0 - std::atan(grad.x() / grad.y());
     const double E = heading_error(pose.heading_rad, phi, options.heading_error);
     EXPECT_EQ(out.u2_radps, -robot.turn_gain_radps * sign(E));
     EXPECT_EQ(std::abs(out.u2_radps), robot.turn_gain_radps);
@@ -401,7 +402,8 @@ TEST(Controller, HeadingErrorOptionDecidesTurnDirection) {
     pose.heading_rad = heading;
     const RobotController dut(robot, domain, options);
     const ControlOutput out = dut.compute(0, pose, positions, {}, map);
-    EXPECT_EQ(out.u2_radps, want * robot.turn_gain_radps) << "heading " << heading << " option " << static_cast<int>(option);
+    EXPECT_EQ(out.u2_radps, want * robot.turn_gain_radps)
+        << "heading " << heading << " option " << static_cast<int>(option);
     // Moving along g = (cos θ, sin θ) with cos θ > 0 approaches robot 1: forward; cos θ < 0: reverse.
     EXPECT_EQ(out.u1_mps, std::cos(heading) > 0.0 ? robot.speed_gain_mps : -robot.speed_gain_mps);
     EXPECT_TRUE(std::isnan(out.values[0]));

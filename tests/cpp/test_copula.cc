@@ -230,8 +230,7 @@ TEST(Copula, HVolumesAreNonNegative) {
     if (y0 > y1) std::swap(y0, y1);
     AttributeVector base(n);
     for (int i = 0; i < n; ++i) base[i] = uniform(rng, 0.0, 1.0);
-    const double v_sklar =
-        h_volume([&](const AttributeVector& u) { return dut.sklar(u); }, base, p, q, x0, x1, y0, y1);
+    const double v_sklar = h_volume([&](const AttributeVector& u) { return dut.sklar(u); }, base, p, q, x0, x1, y0, y1);
     const double v_c1 = h_volume([&](const AttributeVector& w) { return dut(w); }, base, p, q, x0, x1, y0, y1);
     EXPECT_GE(v_sklar, -1e-14) << "trial " << trial;
     EXPECT_GE(v_c1, -1e-14) << "trial " << trial;
@@ -293,7 +292,7 @@ TEST(Copula, InvalidInputsThrowInputError) {
   EXPECT_THROW(UtilityCopula(attributes({1.0, 0.0}), frank2), InputError);            // U outside [0, 1)
   EXPECT_THROW(UtilityCopula(attributes({-0.1, 0.2}), frank2), InputError);
   EXPECT_THROW(UtilityCopula(attributes({0.2, std::nan("")}), frank2), InputError);
-  EXPECT_THROW(make_generator("frank", 0.0, 2), InputError);   // δ = 0
+  EXPECT_THROW(make_generator("frank", 0.0, 2), InputError);  // δ = 0
   EXPECT_THROW(make_frank_generator(0.0), InputError);
   EXPECT_THROW(make_generator("frank", -1.0, 4), InputError);  // δ < 0 with four objectives
   EXPECT_NO_THROW(make_generator("frank", -1.0, 2));           // fine in two dimensions
@@ -472,8 +471,8 @@ std::string family_name(const ::testing::TestParamInfo<FamilyCase>& info) {
 INSTANTIATE_TEST_SUITE_P(Copula, OtherFamily,
                          ::testing::Values(FamilyCase{"clayton", 0.5}, FamilyCase{"clayton", 2.0},
                                            FamilyCase{"gumbel", 1.0}, FamilyCase{"gumbel", 1.5},
-                                           FamilyCase{"gumbel", 3.0}, FamilyCase{"amh", 0.0},
-                                           FamilyCase{"amh", 0.5}, FamilyCase{"amh", 0.9}),
+                                           FamilyCase{"gumbel", 3.0}, FamilyCase{"amh", 0.0}, FamilyCase{"amh", 0.5},
+                                           FamilyCase{"amh", 0.9}),
                          family_name);
 
 TEST(Copula, FamilyNames) {

@@ -208,9 +208,30 @@ TEST(CoverageGrid, NearestCellRoundsHalvesAwayFromZeroExactlyAsLround) {
   // Cases a naive floor(x + 0.5) gets wrong, halves of both signs, the ends of the exact range, and values
   // no integer can hold: the inline rounding must give std::lround's value for each.
   const double inf = std::numeric_limits<double>::infinity();
-  std::vector<double> xs = {0.0, -0.0, 0.5, -0.5, 1.5, -1.5, 2.5, -2.5, 0.49999999999999994, -0.49999999999999994,
-                            0x1p52 - 0.5, -(0x1p52 - 0.5), 0x1p52, -0x1p52, 0x1p52 + 1.0, 0x1p62, -0x1p62, 1e300,
-                            -1e300, inf, -inf, std::numeric_limits<double>::quiet_NaN(), 5e-324, -5e-324};
+  std::vector<double> xs = {0.0,
+                            -0.0,
+                            0.5,
+                            -0.5,
+                            1.5,
+                            -1.5,
+                            2.5,
+                            -2.5,
+                            0.49999999999999994,
+                            -0.49999999999999994,
+                            0x1p52 - 0.5,
+                            -(0x1p52 - 0.5),
+                            0x1p52,
+                            -0x1p52,
+                            0x1p52 + 1.0,
+                            0x1p62,
+                            -0x1p62,
+                            1e300,
+                            -1e300,
+                            inf,
+                            -inf,
+                            std::numeric_limits<double>::quiet_NaN(),
+                            5e-324,
+                            -5e-324};
   std::mt19937_64 rng(41);
   std::uniform_real_distribution<double> wide(-1e6, 1e6);
   std::uniform_int_distribution<int> halves(-4000, 4000);
@@ -255,8 +276,8 @@ TEST(CoverageGrid, AddSensingAddsDtTimesSWithinRadiusOnly) {
     const double radius = uniform(rng, 0.2, 1.2);
     const double dt = uniform(rng, 0.01, 0.2);
     // Anywhere near or on the grid, including beyond its edges.
-    const Vector2d pos = g.origin + Vector2d(uniform(rng, -1.0, g.nx * g.spacing + 1.0),
-                                             uniform(rng, -1.0, g.ny * g.spacing + 1.0));
+    const Vector2d pos =
+        g.origin + Vector2d(uniform(rng, -1.0, g.nx * g.spacing + 1.0), uniform(rng, -1.0, g.ny * g.spacing + 1.0));
     GridValues q(g.nx, g.ny);
     for (int c = 0; c < g.cells(); ++c) q.data()[c] = uniform(rng, 0.0, 1.0);
     const GridValues before = q;
@@ -276,10 +297,10 @@ TEST(CoverageGrid, AddSensingAddsDtTimesSWithinRadiusOnly) {
   const GridGeometry g = paper_grid();
   GridValues q = GridValues::Zero(101, 101);
   add_sensing(g, q, {5.0, 5.0}, 1.0, 1.0, 0.1);
-  EXPECT_NEAR(q(50, 50), 0.1, 1e-15);             // S(0) = M
-  EXPECT_NEAR(q(55, 50), 0.1 * 0.5625, 1e-15);    // p = 0.25: (1 − 0.25)² = 0.5625
-  EXPECT_NEAR(q(53, 54), 0.1 * 0.5625, 1e-15);    // p = 0.09 + 0.16
-  EXPECT_NEAR(q(56, 58), 0.0, 1e-15);             // p = 0.36 + 0.64 = 1: on the rim, S = 0
+  EXPECT_NEAR(q(50, 50), 0.1, 1e-15);           // S(0) = M
+  EXPECT_NEAR(q(55, 50), 0.1 * 0.5625, 1e-15);  // p = 0.25: (1 − 0.25)² = 0.5625
+  EXPECT_NEAR(q(53, 54), 0.1 * 0.5625, 1e-15);  // p = 0.09 + 0.16
+  EXPECT_NEAR(q(56, 58), 0.0, 1e-15);           // p = 0.36 + 0.64 = 1: on the rim, S = 0
   EXPECT_EQ(q(60, 50), 0.0);
   EXPECT_EQ(q(50, 61), 0.0);
 }
@@ -406,7 +427,8 @@ TEST(CoverageGrid, DiamondSkipsOwnCellAndReturnsCentroidBeyondDmax) {
   const Vector2d centroid(2.0, 2.0);
   GridValues q = GridValues::Constant(41, 41, 1.0);
   q(20, 20) = 0.0;  // only the robot's own cell is uncovered: rings start at d = 1
-  NearestUncovered got = find_nearest_uncovered(g, q, 1.0, {2.0, 2.0}, 4.05, centroid, NearestUncoveredMethod::kDiamond);
+  NearestUncovered got =
+      find_nearest_uncovered(g, q, 1.0, {2.0, 2.0}, 4.05, centroid, NearestUncoveredMethod::kDiamond);
   EXPECT_FALSE(got.found);
   EXPECT_EQ(got.point, centroid);
   // An uncovered cell at L1 distance 10 cells: found with d_max = 1.05 m, not with d_max = 0.95 m.
@@ -432,8 +454,8 @@ TEST(CoverageGrid, DiamondMatchesBruteForceRingScanOnRandomMaps) {
   std::mt19937 rng(12);
   for (int trial = 0; trial < 400; ++trial) {
     const double h = uniform(rng, 0.05, 0.3);
-    const GridGeometry g = make_grid({uniform(rng, -3, 3), uniform(rng, -3, 3)}, h, uniform_int(rng, 3, 45),
-                                     uniform_int(rng, 3, 45));
+    const GridGeometry g =
+        make_grid({uniform(rng, -3, 3), uniform(rng, -3, 3)}, h, uniform_int(rng, 3, 45), uniform_int(rng, 3, 45));
     const double c_star = uniform(rng, 0.5, 2.0);
     const double density = std::vector<double>{0.0005, 0.005, 0.05, 0.3, 0.9}[static_cast<size_t>(trial % 5)];
     const GridValues q = random_map(rng, g, c_star, density);
@@ -447,11 +469,10 @@ TEST(CoverageGrid, DiamondMatchesBruteForceRingScanOnRandomMaps) {
                                                uniform(rng, -margin, (g.ny - 1) * h + margin));
       SCOPED_TRACE(::testing::Message() << "trial " << trial << " pos " << pos.transpose());
       const NearestUncovered want = diamond_reference(g, q, c_star, pos, d_max, centroid);
-      expect_same(find_nearest_uncovered(g, q, c_star, pos, d_max, centroid, NearestUncoveredMethod::kDiamond),
-                  want, "diamond");
-      expect_same(
-          find_nearest_uncovered(g, q, c_star, pos, d_max, centroid, NearestUncoveredMethod::kDiamond, &blocks),
-          want, "diamond with blocks");
+      expect_same(find_nearest_uncovered(g, q, c_star, pos, d_max, centroid, NearestUncoveredMethod::kDiamond), want,
+                  "diamond");
+      expect_same(find_nearest_uncovered(g, q, c_star, pos, d_max, centroid, NearestUncoveredMethod::kDiamond, &blocks),
+                  want, "diamond with blocks");
     }
   }
 }
@@ -474,17 +495,18 @@ TEST(CoverageGrid, EuclideanMatchesBruteForceNearestOnRandomMaps) {
     for (int s = 0; s < 5; ++s) {
       Vector2d pos;
       if (dyadic) {
-        pos = g.origin + 0.25 * h * Vector2d(uniform_int(rng, -20, 4 * g.nx + 20), uniform_int(rng, -20, 4 * g.ny + 20));
+        pos =
+            g.origin + 0.25 * h * Vector2d(uniform_int(rng, -20, 4 * g.nx + 20), uniform_int(rng, -20, 4 * g.ny + 20));
       } else {
         pos = g.origin + Vector2d(uniform(rng, -1.0, g.nx * h + 1.0), uniform(rng, -1.0, g.ny * h + 1.0));
       }
       SCOPED_TRACE(::testing::Message() << "trial " << trial << " pos " << pos.transpose());
       const NearestUncovered want = euclidean_reference(g, q, c_star, pos, d_max, centroid);
-      expect_same(find_nearest_uncovered(g, q, c_star, pos, d_max, centroid, NearestUncoveredMethod::kEuclidean),
-                  want, "euclidean");
+      expect_same(find_nearest_uncovered(g, q, c_star, pos, d_max, centroid, NearestUncoveredMethod::kEuclidean), want,
+                  "euclidean");
       expect_same(
-          find_nearest_uncovered(g, q, c_star, pos, d_max, centroid, NearestUncoveredMethod::kEuclidean, &blocks),
-          want, "euclidean with blocks");
+          find_nearest_uncovered(g, q, c_star, pos, d_max, centroid, NearestUncoveredMethod::kEuclidean, &blocks), want,
+          "euclidean with blocks");
     }
   }
 }
@@ -504,12 +526,10 @@ TEST(CoverageGrid, SearchesOnLargeSparseGridsMatchBruteForce) {
     for (int s = 0; s < 4; ++s) {
       const Vector2d pos = g.origin + Vector2d(uniform(rng, -1.0, g.nx * h + 1.0), uniform(rng, -1.0, g.ny * h + 1.0));
       SCOPED_TRACE(::testing::Message() << "trial " << trial << " pos " << pos.transpose());
-      expect_same(
-          find_nearest_uncovered(g, q, 1.0, pos, d_max, centroid, NearestUncoveredMethod::kDiamond, &blocks),
-          diamond_reference(g, q, 1.0, pos, d_max, centroid), "diamond with blocks");
-      expect_same(
-          find_nearest_uncovered(g, q, 1.0, pos, d_max, centroid, NearestUncoveredMethod::kEuclidean, &blocks),
-          euclidean_reference(g, q, 1.0, pos, d_max, centroid), "euclidean with blocks");
+      expect_same(find_nearest_uncovered(g, q, 1.0, pos, d_max, centroid, NearestUncoveredMethod::kDiamond, &blocks),
+                  diamond_reference(g, q, 1.0, pos, d_max, centroid), "diamond with blocks");
+      expect_same(find_nearest_uncovered(g, q, 1.0, pos, d_max, centroid, NearestUncoveredMethod::kEuclidean, &blocks),
+                  euclidean_reference(g, q, 1.0, pos, d_max, centroid), "euclidean with blocks");
     }
   }
 }
@@ -573,8 +593,8 @@ TEST(CoverageGrid, EuclideanTieTakesLowestCellIndex) {
 TEST(CoverageGrid, CoverageMapTracksErrorAndUncoveredCells) {
   std::mt19937 rng(14);
   for (int trial = 0; trial < 20; ++trial) {
-    const GridGeometry g = make_grid({0.0, 0.0}, uniform(rng, 0.02, 0.2), uniform_int(rng, 5, 70),
-                                     uniform_int(rng, 5, 70));
+    const GridGeometry g =
+        make_grid({0.0, 0.0}, uniform(rng, 0.02, 0.2), uniform_int(rng, 5, 70), uniform_int(rng, 5, 70));
     const double c_star = uniform(rng, 0.5, 2.0);
     CoverageMap dut(g, c_star);
     GridValues mirror = GridValues::Zero(g.nx, g.ny);
@@ -583,13 +603,23 @@ TEST(CoverageGrid, CoverageMapTracksErrorAndUncoveredCells) {
       const int cell = uniform_int(rng, 0, g.cells() - 1);
       double value = 0.0;
       switch (uniform_int(rng, 0, 4)) {
-        case 0: value = c_star; break;                                 // exactly covered
-        case 1: value = std::nextafter(c_star, 0.0); break;            // just uncovered
-        case 2: value = mirror.data()[cell] + uniform(rng, 0.0, 0.3); break;  // coverage grows
-        case 3: value = uniform(rng, 0.0, c_star); break;              // anything, also decreasing
-        default: value = uniform(rng, c_star, 2.0 * c_star); break;
+        case 0:
+          value = c_star;
+          break;  // exactly covered
+        case 1:
+          value = std::nextafter(c_star, 0.0);
+          break;  // just uncovered
+        case 2:
+          value = mirror.data()[cell] + uniform(rng, 0.0, 0.3);
+          break;  // coverage grows
+        case 3:
+          value = uniform(rng, 0.0, c_star);
+          break;  // anything, also decreasing
+        default:
+          value = uniform(rng, c_star, 2.0 * c_star);
+          break;
       }
-      if (uniform_int(rng, 0, 2) == 0) value = mirror.data()[cell];    // no change
+      if (uniform_int(rng, 0, 2) == 0) value = mirror.data()[cell];  // no change
       dut.set(cell, value);
       mirror.data()[cell] = value;
       if (u % 97 == 0 || u == updates - 1) {
@@ -622,7 +652,9 @@ TEST(CoverageGrid, CoverageMapKernelsAgreeWithItsValuesAfterRunsSetsAndCopies) {
     const SensorModel sensor{uniform(rng, 0.5, 3.0), uniform(rng, 0.1, 1.5)};
     const Vector2d lo = g.origin;
     const Vector2d hi = g.point(g.nx - 1, g.ny - 1);
-    auto somewhere = [&] { return Vector2d(uniform(rng, lo.x() - 1, hi.x() + 1), uniform(rng, lo.y() - 1, hi.y() + 1)); };
+    auto somewhere = [&] {
+      return Vector2d(uniform(rng, lo.x() - 1, hi.x() + 1), uniform(rng, lo.y() - 1, hi.y() + 1));
+    };
     std::vector<CoverageMap> maps{CoverageMap(g, c_star)};
     for (int u = 0; u < 300; ++u) {
       CoverageMap& map = maps[static_cast<size_t>(uniform_int(rng, 0, static_cast<int>(maps.size()) - 1))];

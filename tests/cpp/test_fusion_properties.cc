@@ -71,7 +71,7 @@ void expect_matches_definitions(const RobotAgent& dut, const OwnHistory& history
     const double cap = maps.arithmetic().cap();
     const double gap = (maps.layer(k) - own[static_cast<size_t>(version)].cwiseMin(cap)).cwiseAbs().maxCoeff();
     EXPECT_LT(gap, 1e-9) << when << ": robot " << dut.self() << " layer " << k << " is not robot " << k
-                          << "'s own layer at version " << version;
+                         << "'s own layer at version " << version;
     q += own[static_cast<size_t>(version)];
   }
   EXPECT_LT((maps.map().values() - q.cwiseMin(maps.arithmetic().cap())).cwiseAbs().maxCoeff(), 1e-9)
@@ -131,8 +131,7 @@ TEST(FusionProperties, LossyDuplicatingReorderingNetworkKeepsEveryLayerAVersionO
                       static_cast<size_t>(uniform_int(rng, 0, std::min(n, static_cast<int>(in_flight.size())) - 1));
         const auto& [message, addressees] = in_flight[pick];
         if (addressees.empty()) continue;
-        int receiver =
-            addressees[static_cast<size_t>(uniform_int(rng, 0, static_cast<int>(addressees.size()) - 1))];
+        int receiver = addressees[static_cast<size_t>(uniform_int(rng, 0, static_cast<int>(addressees.size()) - 1))];
         if (uniform_int(rng, 0, 2) == 0) {  // overheard by a robot it was not meant for
           receiver = (message.sender + uniform_int(rng, 1, n - 1)) % n;
         }

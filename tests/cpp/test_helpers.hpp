@@ -24,13 +24,10 @@ inline double uniform(std::mt19937& rng, double lo, double hi) {
   return std::uniform_real_distribution<double>(lo, hi)(rng);
 }
 
-inline int uniform_int(std::mt19937& rng, int lo, int hi) {
-  return std::uniform_int_distribution<int>(lo, hi)(rng);
-}
+inline int uniform_int(std::mt19937& rng, int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng); }
 
 /// Central finite-difference gradient of a scalar function of a 2-D point.
-inline Vector2d central_gradient(const std::function<double(const Vector2d&)>& f, const Vector2d& x,
-                                 double step) {
+inline Vector2d central_gradient(const std::function<double(const Vector2d&)>& f, const Vector2d& x, double step) {
   Vector2d g;
   for (int k = 0; k < 2; ++k) {
     Vector2d plus = x;

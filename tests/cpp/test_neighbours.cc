@@ -46,8 +46,9 @@ TEST(NeighbourIndex, WithinEqualsBruteForce) {
     const NeighbourIndex dut(points, uniform(rng, 0.2, 10.0));
     std::vector<int> got;
     for (int q = 0; q < 20; ++q) {
-      const Vector2d center = q < 5 && n > 0 ? points[static_cast<size_t>(uniform_int(rng, 0, n - 1))]
-                                             : Vector2d(uniform(rng, -1.5 * side, 1.5 * side), uniform(rng, -1.5 * side, 1.5 * side));
+      const Vector2d center =
+          q < 5 && n > 0 ? points[static_cast<size_t>(uniform_int(rng, 0, n - 1))]
+                         : Vector2d(uniform(rng, -1.5 * side, 1.5 * side), uniform(rng, -1.5 * side, 1.5 * side));
       const double radius = q == 0 ? 1.0 : uniform(rng, 0.0, q % 4 == 0 ? 4.0 * side : 0.5 * side);
       dut.within(center, radius, got);
       std::vector<int> want;
@@ -63,8 +64,8 @@ TEST(NeighbourIndex, ExtremeCoordinatesAndBucketsStayExact) {
   // Far-out, infinite and NaN positions (a fuzzed scenario can make them) and absurd bucket sizes: no
   // overflow, and the same answers as brute force.
   const double inf = std::numeric_limits<double>::infinity();
-  const std::vector<Vector2d> with_non_finite{{0.0, 0.0},   {1e300, 1.0},  {-1e300, -1e300}, {inf, 0.0},
-                                              {2.0, -inf},  {std::nan(""), 1.0}, {1.0, 1.0}, {1e-300, 0.0}};
+  const std::vector<Vector2d> with_non_finite{{0.0, 0.0},  {1e300, 1.0},        {-1e300, -1e300}, {inf, 0.0},
+                                              {2.0, -inf}, {std::nan(""), 1.0}, {1.0, 1.0},       {1e-300, 0.0}};
   // Finite but far apart, with a cluster: the buckets must widen without losing anyone.
   std::vector<Vector2d> finite{{0.0, 0.0}, {1e300, 1.0}, {-1e300, -1e300}, {1e-300, 0.0}, {1.0, 1.0}};
   for (int k = 0; k < 12; ++k) finite.emplace_back(0.1 * k, -0.05 * k);
@@ -157,7 +158,8 @@ TEST(Controller, AvoidanceOverTheIndexIsBitForBitTheSumOverEveryRobot) {
     for (int i = 0; i < static_cast<int>(s.robots.size()); ++i) {
       const RobotConfig& r = s.robots[static_cast<size_t>(i)];
       const RobotController dut(r, s.domain, s.controller);
-      const ControlOutput out = dut.compute(i, {r.position_m, r.heading_rad}, make_team_state(s, positions), s.obstacles, map);
+      const ControlOutput out =
+          dut.compute(i, {r.position_m, r.heading_rad}, make_team_state(s, positions), s.obstacles, map);
       double want = 0.0;  // (18)–(22) over every other robot and obstacle, in index order
       for (int j = 0; j < static_cast<int>(positions.size()); ++j) {
         if (j != i) {
@@ -166,7 +168,8 @@ TEST(Controller, AvoidanceOverTheIndexIsBitForBitTheSumOverEveryRobot) {
         }
       }
       for (const ObstacleConfig& o : s.obstacles) {
-        want += avoidance_value(r.position_m, o.position_m, o.avoidance_radius_m, o.detection_radius_m, o.weight_matrix);
+        want +=
+            avoidance_value(r.position_m, o.position_m, o.avoidance_radius_m, o.detection_radius_m, o.weight_matrix);
       }
       EXPECT_EQ(out.values[static_cast<size_t>(Objective::kAvoidance)], want) << "trial " << trial << " robot " << i;
     }
@@ -187,10 +190,10 @@ TEST(Controller, ProximityFromMomentsMatchesTheDirectSum) {
     for (int i = 0; i < n; ++i) {
       const RobotConfig& r = direct.robots[static_cast<size_t>(i)];
       const Pose pose{r.position_m, r.heading_rad};
-      const ControlOutput want =
-          RobotController(r, direct.domain, direct.controller).compute(i, pose, make_team_state(direct, positions), direct.obstacles, map);
-      const ControlOutput got =
-          RobotController(r, moments.domain, moments.controller).compute(i, pose, make_team_state(moments, positions), moments.obstacles, map);
+      const ControlOutput want = RobotController(r, direct.domain, direct.controller)
+                                     .compute(i, pose, make_team_state(direct, positions), direct.obstacles, map);
+      const ControlOutput got = RobotController(r, moments.domain, moments.controller)
+                                    .compute(i, pose, make_team_state(moments, positions), moments.obstacles, map);
       const double v = want.values[static_cast<size_t>(Objective::kProximity)];
       const double scale = n * std::pow(2.0 * side * side, 2);  // size of the moments' terms
       EXPECT_NEAR(got.values[static_cast<size_t>(Objective::kProximity)], v, 1e-12 * scale) << "trial " << trial;

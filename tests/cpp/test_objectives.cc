@@ -111,8 +111,8 @@ TEST(Objectives, ProximityValueAndGradient) {
       EXPECT_EQ(g, Vector2d::Zero());
       EXPECT_EQ(proximity_value(x_i, x_j, R_hat), 0.0);
     } else {
-      const Vector2d fd = central_gradient([&](const Vector2d& x) { return proximity_value(x, x_j, R_hat); },
-                                           x_i, 1e-6);
+      const Vector2d fd =
+          central_gradient([&](const Vector2d& x) { return proximity_value(x, x_j, R_hat); }, x_i, 1e-6);
       EXPECT_LT(relative_gap(g, fd), 1e-6) << "trial " << trial;
     }
   }
@@ -128,14 +128,13 @@ TEST(Objectives, GlobalCoverageValueAndGradient) {
     const double d = uniform(rng, 0.0, d_max);
     const Vector2d x = target + d * Vector2d(std::cos(angle), std::sin(angle));
     const double m = std::max(0.0, (x - target).squaredNorm() - radius * radius);
-    EXPECT_NEAR(global_coverage_value(x, target, radius, d_max), m * m / (d_max * d_max),
-                1e-12 * (1.0 + m * m));
+    EXPECT_NEAR(global_coverage_value(x, target, radius, d_max), m * m / (d_max * d_max), 1e-12 * (1.0 + m * m));
     const Vector2d g = global_coverage_gradient(x, target, radius, d_max);
     if (d < radius) {
       EXPECT_EQ(g, Vector2d::Zero());
     } else {
-      const Vector2d fd = central_gradient(
-          [&](const Vector2d& p) { return global_coverage_value(p, target, radius, d_max); }, x, 1e-6);
+      const Vector2d fd =
+          central_gradient([&](const Vector2d& p) { return global_coverage_value(p, target, radius, d_max); }, x, 1e-6);
       EXPECT_LT(relative_gap(g, fd), 1e-6) << "trial " << trial;
       // Pulls the robot towards the target.
       EXPECT_GT(g.dot(x - target), 0.0);

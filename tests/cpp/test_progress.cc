@@ -115,7 +115,7 @@ Ring make_ring() {
   s.robots.push_back(robot);
   r.map = CoverageMap(s.domain.grid, 1.0);
   const int offsets[12][2] = {{10, 0}, {-10, 0}, {0, 10}, {0, -10}, {6, 8},  {-6, 8},
-                              {6, -8}, {-6, -8}, {8, 6}, {-8, 6},  {8, -6}, {-8, -6}};
+                              {6, -8}, {-6, -8}, {8, 6},  {-8, 6},  {8, -6}, {-8, -6}};
   for (int c = 0; c < s.domain.grid.cells(); ++c) r.map.set(c, 1.0);
   for (const auto& o : offsets) {
     const int cell = s.domain.grid.index(20 + o[0], 20 + o[1]);
@@ -142,8 +142,8 @@ double run_alone(const Scenario& s, CoverageMap& map, Pose& pose, double dt_s, d
       const double q = map.value(c);
       if (q >= s.domain.c_star) continue;
       const Vector2d p = grid.point(c % grid.nx, c / grid.nx);
-      const double increment = dt_s * sensing((p - pose.position_m).squaredNorm(), robot.sensing_peak,
-                                              robot.sensing_radius_m);
+      const double increment =
+          dt_s * sensing((p - pose.position_m).squaredNorm(), robot.sensing_peak, robot.sensing_radius_m);
       if (increment > 0.0) map.set(c, std::min(s.domain.c_star, q + increment));
     }
     pose = unicycle_step(pose, out.u1_mps, out.u2_radps, dt_s);
@@ -221,8 +221,8 @@ TEST(Progress, TargetBehindAnObstacleIsReachedAlongAFreePath) {
   r.scenario.controller.progress = Progress::kReach;
   RobotController controller(r.scenario.robots.front(), r.scenario.domain, r.scenario.controller);
   const Vector2d x(2.5, 2.5);
-  const NearestUncovered nearest = find_nearest_uncovered(r.map, x, r.scenario.domain.d_max_m,
-                                                          r.scenario.domain.centroid_m, NearestUncoveredMethod::kDiamond);
+  const NearestUncovered nearest = find_nearest_uncovered(
+      r.map, x, r.scenario.domain.d_max_m, r.scenario.domain.centroid_m, NearestUncoveredMethod::kDiamond);
   ASSERT_TRUE(nearest.found);
   const auto target = controller.progress_target(x, nearest, obstacles, r.map);
   ASSERT_TRUE(target.found);

@@ -36,10 +36,12 @@ std::vector<std::vector<Pose>> run_agents(const Scenario& scenario, int steps, d
   for (int s = 0; s < steps; ++s) {
     std::vector<ControlOutput> outputs;
     for (int i = 0; i < n; ++i) outputs.push_back(agents[static_cast<size_t>(i)].control(poses));
-    for (int i = 0; i < n; ++i) agents[static_cast<size_t>(i)].sense(poses[static_cast<size_t>(i)].position_m, scenario.simulation.dt_s);
+    for (int i = 0; i < n; ++i)
+      agents[static_cast<size_t>(i)].sense(poses[static_cast<size_t>(i)].position_m, scenario.simulation.dt_s);
     for (int i = 0; i < n; ++i) {
-      poses[static_cast<size_t>(i)] = unicycle_step(poses[static_cast<size_t>(i)], outputs[static_cast<size_t>(i)].u1_mps,
-                                                   outputs[static_cast<size_t>(i)].u2_radps, scenario.simulation.dt_s);
+      poses[static_cast<size_t>(i)] =
+          unicycle_step(poses[static_cast<size_t>(i)], outputs[static_cast<size_t>(i)].u1_mps,
+                        outputs[static_cast<size_t>(i)].u2_radps, scenario.simulation.dt_s);
     }
     std::vector<Vector2d> positions;
     for (const Pose& p : poses) positions.push_back(p.position_m);
@@ -52,7 +54,8 @@ std::vector<std::vector<Pose>> run_agents(const Scenario& scenario, int steps, d
     if (most_rounds) *most_rounds = std::max(*most_rounds, rounds);
     for (int r = 1; r <= rounds + extra_rounds; ++r) {
       std::vector<MapSync> messages;
-      for (int i = 0; i < n; ++i) messages.push_back(agents[static_cast<size_t>(i)].make_sync(views[static_cast<size_t>(i)].neighbours, s, r));
+      for (int i = 0; i < n; ++i)
+        messages.push_back(agents[static_cast<size_t>(i)].make_sync(views[static_cast<size_t>(i)].neighbours, s, r));
       for (int i = 0; i < n; ++i) {
         for (int j : views[static_cast<size_t>(i)].neighbours) {
           if (drop > 0.0 && coin(rng) < drop) continue;
@@ -98,8 +101,8 @@ TEST(RobotAgent, MultiHopRelayReproducesTheSimulator) {
 
 TEST(RobotAgent, ProximityFromMomentsReproducesTheSimulator) {
   // The moments change the last bits of (23); nodes and simulator build the same TeamState, so they agree.
-  expect_same_trajectory(load("experiment2.toml", {"controller.proximity_sum=moments",
-                                                   "robot_defaults.communication_radius_m=1.6"}), 600);
+  expect_same_trajectory(
+      load("experiment2.toml", {"controller.proximity_sum=moments", "robot_defaults.communication_radius_m=1.6"}), 600);
 }
 
 TEST(RobotAgent, OtherSharingOptionsReproduceTheSimulator) {
@@ -133,7 +136,7 @@ TEST(RobotAgent, OverheardPartialUpdateKeepsAskingForTheRest) {
     sender.sense(at, 0.1);
     at += Vector2d(0.05, 0.0);
     if (step == 9) partner.merge(sender.make_sync({1}, -1, -1));  // partner holds version 10
-    if (step == 9) sender.merge(partner.make_sync({}, -1, -1));  // and sender hears partner's digest
+    if (step == 9) sender.merge(partner.make_sync({}, -1, -1));   // and sender hears partner's digest
   }
   const MapSync partial = sender.make_sync({1}, -1, -1);  // steps 11..20 only, for the partner
   ASSERT_EQ(partial.layers.size(), 1u);
@@ -181,7 +184,7 @@ TEST(RobotAgent, RestartedRobotRecoversItsLayerFromPeers) {
   RobotAgent peer(scenario, 1);
   for (int s = 0; s < 20; ++s) original.sense({5.0 + 0.1 * s, 5.0}, 0.1);
   peer.merge(original.make_sync({1}, -1, -1));
-  RobotAgent restarted(scenario, 0);  // a new process: empty maps
+  RobotAgent restarted(scenario, 0);             // a new process: empty maps
   peer.merge(restarted.make_sync({1}, -1, -1));  // its digest shows the loss
   restarted.merge(peer.make_sync({0}, -1, -1));
   EXPECT_EQ(restarted.maps().layer(0), original.maps().layer(0));
@@ -221,8 +224,9 @@ TEST(UnionObserver, AMissedReportSwitchesTheLayerToMapSyncCells) {
     robot.sense(at, dt);
     if (s == 4) continue;  // lost
     const auto step = dut.observe_sensing(1, s, at, dt);
-    EXPECT_EQ(step, s < 4 ? UnionObserver::Step::kApplied
-                          : s == 5 ? UnionObserver::Step::kMissed : UnionObserver::Step::kInexact);
+    EXPECT_EQ(step, s < 4    ? UnionObserver::Step::kApplied
+                    : s == 5 ? UnionObserver::Step::kMissed
+                             : UnionObserver::Step::kInexact);
   }
   EXPECT_TRUE(dut.exact(0));
   EXPECT_FALSE(dut.exact(1));

@@ -117,7 +117,7 @@ TEST(SafeStep, RobotPairsShareTheGapAndBothMayMoveAtOnce) {
   EXPECT_NEAR(0.3 - 0.1 * (a.scale + b.scale), 0.102, 1e-12);
   // Only the approach along the pair's axis counts: at 60° off the axis the approach is half the step.
   EXPECT_EQ(dut.safe_step(0, {at[0], kPi / 3.0}, 1.0, at).scale, 1.0);  // 0.05 m approach < 0.099 m
-  const std::vector<Vector2d> close{{0.0, 0.0}, {0.16, 0.0}};        // free: (0.16 − 0.1)/2 − 0.001 = 0.029
+  const std::vector<Vector2d> close{{0.0, 0.0}, {0.16, 0.0}};           // free: (0.16 − 0.1)/2 − 0.001 = 0.029
   EXPECT_NEAR(SafetyFilter(world(close, 0.1)).safe_step(0, {close[0], kPi / 3.0}, 1.0, close).scale, 0.58, 1e-12);
   // Sideways or away: untouched.
   EXPECT_EQ(dut.safe_step(0, {at[0], kPi / 2.0}, 1.0, at).scale, 1.0);
@@ -154,11 +154,11 @@ TEST(SafetyFilter, ApplyShortensU1TurnsTowardsTheNearerTangentAndFlagsIt) {
   left.u2_radps = -1.0;
   const Pose heading_left{{0.85, 0.0}, 0.3};
   dut.apply(0, heading_left, {heading_left.position_m}, &left);
-  const double b = -0.15 * 0.1 * std::cos(0.3);       // d0·Δ
-  const double a = 0.01;                               // Δ·Δ
-  const double c = 0.15 * 0.15 - 0.101 * 0.101;        // |d0|² − ρ²
+  const double b = -0.15 * 0.1 * std::cos(0.3);                          // d0·Δ
+  const double a = 0.01;                                                 // Δ·Δ
+  const double c = 0.15 * 0.15 - 0.101 * 0.101;                          // |d0|² − ρ²
   EXPECT_NEAR(left.u1_mps, (-b - std::sqrt(b * b - a * c)) / a, 1e-12);  // ≈ 0.5255
-  EXPECT_EQ(left.u2_radps, 1.0);  // k_θ = 1, counter-clockwise
+  EXPECT_EQ(left.u2_radps, 1.0);                                         // k_θ = 1, counter-clockwise
   EXPECT_TRUE(left.safety_intervened);
   // Heading right of the centre: turn right, towards −π/2.
   ControlOutput right;
@@ -274,7 +274,8 @@ TEST(SafetyFilter, PaperRunIsRawUntilTheFirstDetectionRegion) {
   size_t first = static_cast<size_t>(off.samples);
   for (size_t k = 0; k < static_cast<size_t>(off.samples) && first == static_cast<size_t>(off.samples); ++k) {
     for (size_t p = 0; p < n * (n - 1) / 2; ++p) first = off.robot_distances[k * 3 + p] < 0.6 ? k : first;
-    for (size_t q = 0; q < n * k_obstacles; ++q) first = off.obstacle_distances[k * n * k_obstacles + q] < 0.6 ? k : first;
+    for (size_t q = 0; q < n * k_obstacles; ++q)
+      first = off.obstacle_distances[k * n * k_obstacles + q] < 0.6 ? k : first;
   }
   ASSERT_GT(first, 0u);
   ASSERT_LT(first, static_cast<size_t>(off.samples)) << "the raw run never comes near anything";
@@ -326,7 +327,8 @@ Scenario random_scenario(std::mt19937& rng) {
     if (robot.objectives.empty()) robot.objectives.push_back(all[static_cast<size_t>(uniform_int(rng, 1, 3))]);
     robot.indifference.clear();
     const size_t m = robot.objectives.size();
-    for (size_t j = 0; j < m; ++j) robot.indifference.push_back(m == 1 ? 0.0 : uniform(rng, 0.001, 0.9 / static_cast<double>(m)));
+    for (size_t j = 0; j < m; ++j)
+      robot.indifference.push_back(m == 1 ? 0.0 : uniform(rng, 0.001, 0.9 / static_cast<double>(m)));
     robot.copula_parameter = uniform(rng, 0.5, 3.0);
     robot.speed_gain_mps = uniform(rng, 0.2, 2.0);
     robot.turn_gain_radps = uniform(rng, 0.5, 3.0);
@@ -338,8 +340,8 @@ Scenario random_scenario(std::mt19937& rng) {
   }
   const int k_obstacles = uniform_int(rng, 0, 6);
   for (int k = 0; k < k_obstacles; ++k) {
-    ObstacleConfig o = obstacle({uniform(rng, 0.0, side), uniform(rng, 0.0, side)}, uniform(rng, 0.05, 0.4),
-                                testing::random_spd(rng));
+    ObstacleConfig o =
+        obstacle({uniform(rng, 0.0, side), uniform(rng, 0.0, side)}, uniform(rng, 0.05, 0.4), testing::random_spd(rng));
     o.detection_radius_m = o.avoidance_radius_m + uniform(rng, 0.02, 0.6);
     s.obstacles.push_back(o);
   }

@@ -49,8 +49,8 @@ TEST(ScenarioLoader, PaperSimulationMatchesSpec) {
     EXPECT_EQ(r.position_m, starts[i]);
     EXPECT_NEAR(r.heading_rad, 3.0 * kPi / 4.0, 1e-15);
     EXPECT_EQ(r.indifference, (std::vector<double>{0.3, 0.65, 0.01, 0.01}));
-    EXPECT_EQ(r.objectives, (std::vector<Objective>{Objective::kAvoidance, Objective::kProximity,
-                                                    Objective::kCoverage, Objective::kGlobalCoverage}));
+    EXPECT_EQ(r.objectives, (std::vector<Objective>{Objective::kAvoidance, Objective::kProximity, Objective::kCoverage,
+                                                    Objective::kGlobalCoverage}));
     EXPECT_EQ(r.copula_family, "frank");
     EXPECT_EQ(r.copula_parameter, 1.0);
     EXPECT_EQ(r.speed_gain_mps, 1.0);
@@ -184,7 +184,7 @@ TEST(ScenarioLoader, BaseScenarioLoadsWithDefaults) {
   EXPECT_EQ(s.name, "base");
   EXPECT_NEAR(s.domain.grid.spacing, 0.1, 1e-12);
   EXPECT_NEAR(s.domain.d_max_m, 4.0 * std::sqrt(2.0), 1e-12);  // default: the diagonal
-  EXPECT_EQ(s.domain.centroid_m, Vector2d(2.0, 2.0));           // default: the centre
+  EXPECT_EQ(s.domain.centroid_m, Vector2d(2.0, 2.0));          // default: the centre
   ASSERT_EQ(s.robots.size(), 2u);
   EXPECT_EQ(s.robots[1].name, "b");
   EXPECT_EQ(s.robots[1].heading_rad, 1.0);
@@ -215,15 +215,14 @@ TEST(ScenarioLoader, BadScenariosNameSourceAndKey) {
   expect_error(with("delta = 1.0", "delta = 0.0"), {"delta"});
   expect_error(with("delta = 1.0", "delta = -1.0"), {"delta"});
   // No robots.
-  expect_error(kBase.substr(0, kBase.find("[[robots]]")) + kBase.substr(kBase.find("[obstacle_defaults]")),
-               {"robots"});
+  expect_error(kBase.substr(0, kBase.find("[[robots]]")) + kBase.substr(kBase.find("[obstacle_defaults]")), {"robots"});
   // dt ≤ 0.
   expect_error(with("dt_s = 0.1", "dt_s = 0.0"), {"simulation.dt_s"});
   expect_error(with("dt_s = 0.1", "dt_s = -0.1"), {"simulation.dt_s"});
   // Unsolvable indifference probabilities (Σ U ≥ n − 1).
-  expect_error(with("indifference = [0.3, 0.65, 0.01, 0.01]", "indifference = [0.9, 0.9, 0.9, 0.9]"),
-               {"indifference"});
-  expect_error(with("indifference = [0.3, 0.65, 0.01, 0.01]", "indifference = [0.5, 0.5]\nobjectives = [\"coverage\", \"proximity\"]",
+  expect_error(with("indifference = [0.3, 0.65, 0.01, 0.01]", "indifference = [0.9, 0.9, 0.9, 0.9]"), {"indifference"});
+  expect_error(with("indifference = [0.3, 0.65, 0.01, 0.01]",
+                    "indifference = [0.5, 0.5]\nobjectives = [\"coverage\", \"proximity\"]",
                     with("objectives = [\"avoidance\", \"proximity\", \"coverage\", \"global_coverage\"]\n", "")),
                {"indifference"});
   // Starting inside another robot's avoidance region.
@@ -258,7 +257,8 @@ TEST(ScenarioLoader, RosNamesDefaultToRobotIdAndAreChecked) {
   EXPECT_EQ(named.robots[0].ros_name, "robot0");
   EXPECT_EQ(named.robots[1].ros_name, "lab/tb3_1");
   EXPECT_EQ(parse_scenario(kBase, kSource, {"robots[0].ros_name=tb3_0"}).robots[0].ros_name, "tb3_0");
-  for (const char* bad : {"\"\"", "\"0robot\"", "\"/tb3_0\"", "\"tb3 0\"", "\"lab//tb3\"", "\"tb3/\"", "\"tb3-0\"", "3"}) {
+  for (const char* bad :
+       {"\"\"", "\"0robot\"", "\"/tb3_0\"", "\"tb3 0\"", "\"lab//tb3\"", "\"tb3/\"", "\"tb3-0\"", "3"}) {
     expect_error(with("name = \"b\"", std::string("name = \"b\"\nros_name = ") + bad), {"robots[1].ros_name"});
   }
   // Two robots on the same topics; the same name for everybody through the defaults.
@@ -363,21 +363,43 @@ TEST(ScenarioToToml, EveryOptionAwayFromItsDefaultReadsBackEqual) {
   // away from its default, a rotated weight matrix and a description needing escapes.
   const std::vector<std::string> set{
       "description=\"two \\\"quoted\\\" words\\nand a line\"",
-      "domain.max_m=[3.3, 2.2]", "domain.grid_points=[34, 23]", "domain.c_star=0.7", "domain.d_max_m=2.5",
+      "domain.max_m=[3.3, 2.2]",
+      "domain.grid_points=[34, 23]",
+      "domain.c_star=0.7",
+      "domain.d_max_m=2.5",
       "domain.centroid_m=[1.1, 0.3]",
-      "simulation.dt_s=0.01", "simulation.t_max_s=12.5", "simulation.stop_at_full_coverage=false",
-      "simulation.map_sharing=global", "simulation.record_robot_maps=false", "simulation.record_pair_distances=false",
-      "controller.heading_error=literal", "controller.coverage_scaling=raw", "controller.nearest_uncovered=euclidean",
-      "controller.proximity_sum=moments", "controller.progress=paper", "controller.progress_reach_fraction=0.25",
-      "controller.progress_min_cosine=0.75", "controller.progress_clearance_m=0.125",
-      "safety.enabled=false", "safety.margin_m=0.003",
-      "uncertainty.profile=optitrack_lab", "uncertainty.noise_scale=0.3", "uncertainty.seed=9007199254740993",
-      "uncertainty.speed_limit_mps=0.21", "uncertainty.coverage_margin=0.02", "uncertainty.sensing_credit=measured",
-      "robots[0].position_m=[0.1, 0.2]", "robots[0].heading_rad=-3.0000000000000004",
-      "robots[0].objectives=[\"coverage\", \"avoidance\"]", "robots[0].indifference=[0.1, 0.2]",
-      "robots[0].copula=clayton", "robots[0].delta=2.5", "robots[0].ros_name=lab/tb3_7",
+      "simulation.dt_s=0.01",
+      "simulation.t_max_s=12.5",
+      "simulation.stop_at_full_coverage=false",
+      "simulation.map_sharing=global",
+      "simulation.record_robot_maps=false",
+      "simulation.record_pair_distances=false",
+      "controller.heading_error=literal",
+      "controller.coverage_scaling=raw",
+      "controller.nearest_uncovered=euclidean",
+      "controller.proximity_sum=moments",
+      "controller.progress=paper",
+      "controller.progress_reach_fraction=0.25",
+      "controller.progress_min_cosine=0.75",
+      "controller.progress_clearance_m=0.125",
+      "safety.enabled=false",
+      "safety.margin_m=0.003",
+      "uncertainty.profile=optitrack_lab",
+      "uncertainty.noise_scale=0.3",
+      "uncertainty.seed=9007199254740993",
+      "uncertainty.speed_limit_mps=0.21",
+      "uncertainty.coverage_margin=0.02",
+      "uncertainty.sensing_credit=measured",
+      "robots[0].position_m=[0.1, 0.2]",
+      "robots[0].heading_rad=-3.0000000000000004",
+      "robots[0].objectives=[\"coverage\", \"avoidance\"]",
+      "robots[0].indifference=[0.1, 0.2]",
+      "robots[0].copula=clayton",
+      "robots[0].delta=2.5",
+      "robots[0].ros_name=lab/tb3_7",
       "robots[0].weight_matrix=[[2.0, 0.30000000000000004], [0.30000000000000004, 1.0]]",
-      "obstacles[0].position_m=[1.5, 1.5]", "obstacles[0].detection_radius_m=0.7",
+      "obstacles[0].position_m=[1.5, 1.5]",
+      "obstacles[0].detection_radius_m=0.7",
   };
   const std::string base = R"(name = "every"
 [domain]
@@ -417,8 +439,8 @@ TEST(ScenarioLoader, WeightMatrixSymmetricUpToRoundingIsAcceptedAndMadeSymmetric
   const double b = 0.30000000000000004;
   const double c = 0.3;
   ASSERT_NE(b, c);
-  const Scenario s = parse_scenario(kBase, kSource,
-                                    {"robots[0].weight_matrix=[[2.0, 0.30000000000000004], [0.3, 1.0]]"});
+  const Scenario s =
+      parse_scenario(kBase, kSource, {"robots[0].weight_matrix=[[2.0, 0.30000000000000004], [0.3, 1.0]]"});
   const Matrix2d& P = s.robots[0].weight_matrix;
   EXPECT_EQ(P(0, 1), P(1, 0));
   EXPECT_NEAR(P(0, 1), 0.3, 1e-15);
@@ -428,8 +450,8 @@ TEST(ScenarioLoader, WeightMatrixSymmetricUpToRoundingIsAcceptedAndMadeSymmetric
 }
 
 TEST(ScenarioLoader, OverridesTakeEffect) {
-  const Scenario s = load_scenario_file(scenario_path("paper_simulation.toml"),
-                                        {"simulation.dt_s=0.05", "robots[1].heading_rad=1.5"});
+  const Scenario s =
+      load_scenario_file(scenario_path("paper_simulation.toml"), {"simulation.dt_s=0.05", "robots[1].heading_rad=1.5"});
   EXPECT_EQ(s.simulation.dt_s, 0.05);
   EXPECT_EQ(s.robots[1].heading_rad, 1.5);
   EXPECT_NEAR(s.robots[0].heading_rad, 3.0 * kPi / 4.0, 1e-15);

@@ -429,8 +429,8 @@ TEST(Simulator, HeadOnRobotsWithTheSafetyLayerStopShortOfEveryAvoidanceRegion) {
   EXPECT_NEAR(rec.poses[last + 3], 2.651, 1e-12);
   // Without the obstacle the robots meet head on, both moving at once: 0.1 m steps while each half of the free
   // gap, (d − 0.1)/2 − 0.001, is at least 0.1 (d = 2.0, 1.8, …, 0.4, 0.2), then 0.049 m each: d = 0.102 = r + 2·margin.
-  const SimulationRecord pair =
-      simulate(parse_scenario(kHeadOn, "head_on.toml", {"safety.enabled=true", "obstacles[0].position_m=[2.55, 9.0]"}), 3.0);
+  const SimulationRecord pair = simulate(
+      parse_scenario(kHeadOn, "head_on.toml", {"safety.enabled=true", "obstacles[0].position_m=[2.55, 9.0]"}), 3.0);
   EXPECT_EQ(pair.collisions, 0);
   EXPECT_NEAR(pair.poses[last], 2.949, 1e-12);
   EXPECT_NEAR(pair.poses[last + 3], 3.051, 1e-12);

@@ -40,7 +40,8 @@ constexpr double kDt = 0.1;
 class Model {
  public:
   Model(const GridGeometry& grid, int n)
-      : grid_(grid), snapshots_(static_cast<size_t>(n), {GridValues::Zero(grid.nx, grid.ny)}),
+      : grid_(grid),
+        snapshots_(static_cast<size_t>(n), {GridValues::Zero(grid.nx, grid.ny)}),
         heard_(static_cast<size_t>(n), std::vector<std::int64_t>(static_cast<size_t>(n), 0)) {}
 
   void sense(const std::vector<Vector2d>& positions) {
@@ -62,7 +63,8 @@ class Model {
     }
   }
   const GridValues& layer(int i, int k) const {
-    return snapshots_[static_cast<size_t>(k)][static_cast<size_t>(heard_[static_cast<size_t>(i)][static_cast<size_t>(k)])];
+    return snapshots_[static_cast<size_t>(k)]
+                     [static_cast<size_t>(heard_[static_cast<size_t>(i)][static_cast<size_t>(k)])];
   }
   std::int64_t heard(int i, int k) const { return heard_[static_cast<size_t>(i)][static_cast<size_t>(k)]; }
   GridValues map(int i) const {
@@ -83,7 +85,8 @@ class Model {
     RobotMaps maps(grid_, kCStar, robots());
     for (int k = 0; k < robots(); ++k) {
       for (std::int64_t s = 0; s < heard(i, k); ++s) {
-        maps.add_sensing(k, history_[static_cast<size_t>(s)][static_cast<size_t>(k)], kSensors[static_cast<size_t>(k)], kDt);
+        maps.add_sensing(k, history_[static_cast<size_t>(s)][static_cast<size_t>(k)], kSensors[static_cast<size_t>(k)],
+                         kDt);
       }
     }
     return maps;
@@ -208,7 +211,8 @@ TEST(TeamMaps, OneGroupGivesEveryRobotTheUnion) {
     const GridValues expected = model.union_values();  // Σ of own layers, accumulated independently
     EXPECT_LT(max_abs_diff(dut.union_values(), expected), kQuantization);
     for (int i = 0; i < 4; ++i) {
-      EXPECT_LT(max_abs_diff(dut.robot_map(i).values(), saturated(expected)), kQuantization) << "robot " << i << " step " << step;
+      EXPECT_LT(max_abs_diff(dut.robot_map(i).values(), saturated(expected)), kQuantization)
+          << "robot " << i << " step " << step;
       EXPECT_EQ(dut.robot_map(i).values(), saturated(dut.union_values()));  // the same exact sum
       EXPECT_EQ(dut.robot_map(i).uncovered_cells(), dut.union_uncovered_cells());
     }
@@ -262,7 +266,7 @@ TEST(TeamMaps, MergingIsIdempotentAndOrderIndependent) {
     const auto& positions = walkers.step();
     for (auto& t : teams) t.sense(positions, kDt);
     std::vector<Groups> calls[4];  // the share() calls of each team this step
-    if (step % 7 == 3) {  // now and then nobody talks
+    if (step % 7 == 3) {           // now and then nobody talks
       for (auto& c : calls) c = {{}};
     } else if (step % 2 == 0) {  // two disjoint pairs, listed in either order or one after the other
       calls[0] = {{{0, 1}, {2, 3}}};

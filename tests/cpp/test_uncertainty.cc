@@ -209,8 +209,9 @@ TEST(Testbed, RefusesARateThatDoesNotDivideTheStep) {
 
 TEST(UncertaintyLoader, ReadsTheTableAndNamesBadValues) {
   const std::string base = kOneRobot;
-  const Scenario s = parse_scenario(base + "[uncertainty]\nseed = 5\nmocap_rate_hz = 100.0\nlatency_frames = 2\n"
-                                           "position_noise_m = 0.001\nspeed_limit_mps = 0.5\n",
+  const Scenario s = parse_scenario(base +
+                                        "[uncertainty]\nseed = 5\nmocap_rate_hz = 100.0\nlatency_frames = 2\n"
+                                        "position_noise_m = 0.001\nspeed_limit_mps = 0.5\n",
                                     "u.toml");
   EXPECT_EQ(s.uncertainty.seed, 5u);
   EXPECT_EQ(s.uncertainty.frames_per_step(s.simulation.dt_s), 10);
@@ -242,8 +243,9 @@ TEST(UncertaintyLoader, ReadsTheTableAndNamesBadValues) {
   const std::string credit = message("sensing_credit = \"exact\"\n");
   EXPECT_NE(credit.find("uncertainty.sensing_credit"), std::string::npos) << credit;
   EXPECT_NE(credit.find("measured"), std::string::npos) << credit;  // names the choices
-  EXPECT_EQ(parse_scenario(base + "[uncertainty]\nsensing_credit = \"measured\"\n", "u.toml").uncertainty.sensing_credit,
-            SensingCredit::kMeasured);
+  EXPECT_EQ(
+      parse_scenario(base + "[uncertainty]\nsensing_credit = \"measured\"\n", "u.toml").uncertainty.sensing_credit,
+      SensingCredit::kMeasured);
   EXPECT_TRUE(margin.uncertainty.active(margin.simulation.dt_s));
   EXPECT_EQ(robots_domain(margin).c_star, 1.02 * margin.domain.c_star);
 }
@@ -373,7 +375,8 @@ TEST(RealtimeAllowance, KeepsALateCommandFromAStaleEstimateOutOfTheAvoidanceRegi
 position_m = [3.0, 2.0]
 avoidance_radius_m = 0.25
 detection_radius_m = 0.5
-)", "one_robot_and_an_obstacle.toml");
+)",
+                                     "one_robot_and_an_obstacle.toml");
   scenario.simulation.dt_s = 0.01;
   scenario.robots[0].speed_gain_mps = 0.7;  // Experiment 1's k: 7 mm a step
   const double r = scenario.obstacles[0].avoidance_radius_m;
@@ -412,7 +415,8 @@ TEST(SensingCredit, NeverExceedsWhatTheRobotTrulySensedWithinTheBound) {
   const CoverageArithmetic arithmetic(s.domain.c_star);
   auto increments = [&](const Vector2d& at, const SensorModel& sensor) {
     std::vector<double> v(static_cast<size_t>(grid.cells()), 0.0);
-    arithmetic.for_each_increment(grid, at, sensor, 0.01, [&](int cell, double x) { v[static_cast<size_t>(cell)] = x; });
+    arithmetic.for_each_increment(grid, at, sensor, 0.01,
+                                  [&](int cell, double x) { v[static_cast<size_t>(cell)] = x; });
     return v;
   };
   std::mt19937_64 rng(17);
@@ -439,10 +443,12 @@ TEST(SensingCredit, NeverExceedsWhatTheRobotTrulySensedWithinTheBound) {
 // model, the union of the robots' maps never exceeds the truth, the cells the robots call covered are truly
 // covered at any moment, and the run finishes.
 TEST(SensingCredit, CellsTheRobotsCallCoveredAreTrulyCovered) {
-  const std::vector<std::string> run = {
-      "uncertainty.profile=optitrack_lab", "uncertainty.seed=8226819957092644655",
-      "robot_defaults.indifference=[0.01, 0.01, 0.01, 0.9]", "robot_defaults.delta=1.0",
-      "controller.progress=reach", "simulation.t_max_s=500"};
+  const std::vector<std::string> run = {"uncertainty.profile=optitrack_lab",
+                                        "uncertainty.seed=8226819957092644655",
+                                        "robot_defaults.indifference=[0.01, 0.01, 0.01, 0.9]",
+                                        "robot_defaults.delta=1.0",
+                                        "controller.progress=reach",
+                                        "simulation.t_max_s=500"};
   const SimulationRecord bounded = simulate(load_scenario_file(kPaperScenario, run), 500.0);
   EXPECT_GT(bounded.coverage_time_s, 0.0);
   EXPECT_EQ(bounded.covered_fraction.back(), 1.0);

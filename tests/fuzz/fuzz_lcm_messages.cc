@@ -59,8 +59,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         const Frame f = to_frame(m, robots);
         for (std::size_t i = 0; i < f.poses.size(); ++i) {
           const Pose& p = f.poses[i];
-          if (f.tracked[i] && !(std::isfinite(p.position_m.x()) && std::isfinite(p.position_m.y()) &&
-                                std::isfinite(p.heading_rad))) {
+          if (f.tracked[i] &&
+              !(std::isfinite(p.position_m.x()) && std::isfinite(p.position_m.y()) && std::isfinite(p.heading_rad))) {
             finding("a non-finite tracked pose accepted");
           }
         }

@@ -26,9 +26,8 @@ AttributeVector to_attributes(const std::vector<double>& values) {
 
 UtilityCopula make_copula(const RobotConfig& robot) {
   if (robot.objectives.size() != robot.indifference.size()) {
-    throw InputError("robot '" + robot.name + "': " + std::to_string(robot.objectives.size()) +
-                     " objectives but " + std::to_string(robot.indifference.size()) +
-                     " indifference probabilities");
+    throw InputError("robot '" + robot.name + "': " + std::to_string(robot.objectives.size()) + " objectives but " +
+                     std::to_string(robot.indifference.size()) + " indifference probabilities");
   }
   if (robot.objectives.empty()) throw InputError("robot '" + robot.name + "': no objectives");
   const int n = static_cast<int>(robot.objectives.size());
@@ -45,7 +44,6 @@ double detection_query_radius(double R, const Matrix2d& P) {
   if (!(lambda_min > 0.0)) return std::numeric_limits<double>::infinity();
   return R / std::sqrt(lambda_min) * (1.0 + 1e-9);
 }
-
 
 // The progress extension's free space (docs/progress.md): a point is free when its P-distance to every obstacle k
 // is at least r_k + clearance.
@@ -167,8 +165,7 @@ Pose unicycle_step(const Pose& pose, double u1, double u2, double dt) {
   return next;
 }
 
-RobotController::RobotController(const RobotConfig& robot, const DomainConfig& domain,
-                                 const ControllerOptions& options)
+RobotController::RobotController(const RobotConfig& robot, const DomainConfig& domain, const ControllerOptions& options)
     : robot_(robot),
       domain_(domain),
       options_(options),
@@ -177,10 +174,10 @@ RobotController::RobotController(const RobotConfig& robot, const DomainConfig& d
       avoidance_query_m_(detection_query_radius(robot.detection_radius_m, robot.weight_matrix)) {}
 
 ControlOutput RobotController::compute(int self, const Pose& pose, const std::vector<Vector2d>& positions,
-                                       const std::vector<ObstacleConfig>& obstacles,
-                                       const CoverageMap& own_map) const {
+                                       const std::vector<ObstacleConfig>& obstacles, const CoverageMap& own_map) const {
   double bucket = std::max(1.0, 0.5 * robot_.communication_radius_m);
-  return compute(self, pose, TeamState(positions, options_.proximity_from_moments(static_cast<int>(positions.size())), bucket),
+  return compute(self, pose,
+                 TeamState(positions, options_.proximity_from_moments(static_cast<int>(positions.size())), bucket),
                  obstacles, own_map);
 }
 
@@ -218,8 +215,8 @@ RobotController::ProgressTarget RobotController::progress_target(const Vector2d&
     std::fill(seen.begin(), seen.end(), 0);
     generation = 1;
   }
-  const int max_depth = static_cast<int>(std::floor(options_.progress_reach_fraction * robot_.sensing_radius_m /
-                                                    grid.spacing));
+  const int max_depth =
+      static_cast<int>(std::floor(options_.progress_reach_fraction * robot_.sensing_radius_m / grid.spacing));
   const Eigen::Vector2i c0 = grid.nearest_cell(x);
   const int i0 = std::clamp(c0.x(), 0, grid.nx - 1);
   const int j0 = std::clamp(c0.y(), 0, grid.ny - 1);
@@ -318,13 +315,12 @@ ControlOutput RobotController::compute(int self, const Pose& pose, const TeamSta
           if (j == self) continue;
           const Vector2d& x_j = positions[static_cast<size_t>(j)];
           value += avoidance_value(x, x_j, robot_.avoidance_radius_m, robot_.detection_radius_m, robot_.weight_matrix);
-          gradient += avoidance_gradient(x, x_j, robot_.avoidance_radius_m, robot_.detection_radius_m,
-                                         robot_.weight_matrix);
+          gradient +=
+              avoidance_gradient(x, x_j, robot_.avoidance_radius_m, robot_.detection_radius_m, robot_.weight_matrix);
         }
         for (const ObstacleConfig& o : obstacles) {
           value += avoidance_value(x, o.position_m, o.avoidance_radius_m, o.detection_radius_m, o.weight_matrix);
-          gradient +=
-              avoidance_gradient(x, o.position_m, o.avoidance_radius_m, o.detection_radius_m, o.weight_matrix);
+          gradient += avoidance_gradient(x, o.position_m, o.avoidance_radius_m, o.detection_radius_m, o.weight_matrix);
         }
         break;
       case Objective::kProximity:  // (23)–(26), every other robot (SPEC [R4])
@@ -362,7 +358,8 @@ ControlOutput RobotController::compute(int self, const Pose& pose, const TeamSta
         break;
       }
       case Objective::kGlobalCoverage:  // Algorithm 1, (37)–(38)
-        out.nearest = find_nearest_uncovered(own_map, x, domain_.d_max_m, domain_.centroid_m, options_.nearest_uncovered);
+        out.nearest =
+            find_nearest_uncovered(own_map, x, domain_.d_max_m, domain_.centroid_m, options_.nearest_uncovered);
         value = global_coverage_value(x, out.nearest.point, robot_.sensing_radius_m, domain_.d_max_m);
         gradient = global_coverage_gradient(x, out.nearest.point, robot_.sensing_radius_m, domain_.d_max_m);
         if (reach) {
@@ -401,7 +398,8 @@ ControlOutput RobotController::compute(int self, const Pose& pose, const TeamSta
   // (46): ∂ρ/∂x_i = Σ_k c_k b_k.
   out.goal = copula_.goal_and_weights(v, &out.weights);
   Vector2d grad = Vector2d::Zero();
-  for (int k = 0; k < n; ++k) grad += out.weights[k] * b[static_cast<size_t>(robot_.objectives[static_cast<size_t>(k)])];
+  for (int k = 0; k < n; ++k)
+    grad += out.weights[k] * b[static_cast<size_t>(robot_.objectives[static_cast<size_t>(k)])];
 
   // (47): u1 = −k·sign(∇ρ·g), g = (cos θ, sin θ); (48)–(49): u2 = −k_θ·sign(E).
   const Vector2d g = heading_vector(pose.heading_rad);
@@ -414,8 +412,8 @@ ControlOutput RobotController::compute(int self, const Pose& pose, const TeamSta
     *u1 = -robot_.speed_gain_mps * sign(gradient.dot(g));
     *u2 = 0.0;
     if (gradient.x() != 0.0 || gradient.y() != 0.0) {
-      const double reference = descent_reference ? wrap_to_two_pi(std::atan2(-gradient.y(), -gradient.x()))
-                                                 : heading_reference(gradient);
+      const double reference =
+          descent_reference ? wrap_to_two_pi(std::atan2(-gradient.y(), -gradient.x())) : heading_reference(gradient);
       const double e = heading_error(pose.heading_rad, reference, options_.heading_error);
       *u2 = -robot_.turn_gain_radps * sign(e);
     }
@@ -467,11 +465,13 @@ ControlOutput RobotController::compute(int self, const Pose& pose, const TeamSta
     copula_.goal_and_weights(v_paper, &w_paper);
     b[static_cast<size_t>(Objective::kGlobalCoverage)] = paper_gradient;
     paper_grad = Vector2d::Zero();
-    for (int k = 0; k < n; ++k) paper_grad += w_paper[k] * b[static_cast<size_t>(robot_.objectives[static_cast<size_t>(k)])];
+    for (int k = 0; k < n; ++k)
+      paper_grad += w_paper[k] * b[static_cast<size_t>(robot_.objectives[static_cast<size_t>(k)])];
   } else {
     if (global_slot >= 0) b[static_cast<size_t>(Objective::kGlobalCoverage)] = paper_gradient;
     paper_grad = Vector2d::Zero();
-    for (int k = 0; k < n; ++k) paper_grad += out.weights[k] * b[static_cast<size_t>(robot_.objectives[static_cast<size_t>(k)])];
+    for (int k = 0; k < n; ++k)
+      paper_grad += out.weights[k] * b[static_cast<size_t>(robot_.objectives[static_cast<size_t>(k)])];
   }
   double paper_u1 = 0.0;
   double paper_u2 = 0.0;

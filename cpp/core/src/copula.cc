@@ -133,8 +133,7 @@ const std::vector<std::string>& generator_families() {
   return names;
 }
 
-std::shared_ptr<const ArchimedeanGenerator> make_generator(const std::string& family, double parameter,
-                                                           int dimension) {
+std::shared_ptr<const ArchimedeanGenerator> make_generator(const std::string& family, double parameter, int dimension) {
   if (family == "frank") {
     // The n-dimensional Frank copula is a copula only for δ > 0 when n ≥ 3.
     if (dimension >= 3 && !(parameter > 0.0)) {
@@ -149,8 +148,7 @@ std::shared_ptr<const ArchimedeanGenerator> make_generator(const std::string& fa
   throw InputError("copula family '" + family + "': unknown; choose one of frank, clayton, gumbel, amh");
 }
 
-UtilityCopula::UtilityCopula(const AttributeVector& indifference,
-                             std::shared_ptr<const ArchimedeanGenerator> generator)
+UtilityCopula::UtilityCopula(const AttributeVector& indifference, std::shared_ptr<const ArchimedeanGenerator> generator)
     : indifference_(indifference), generator_(std::move(generator)) {
   const int n = static_cast<int>(indifference_.size());
   if (n < 1 || n > kMaxAttributes) {
@@ -203,8 +201,7 @@ UtilityCopula::UtilityCopula(const AttributeVector& indifference,
       lo *= 0.5;
       if (++halvings > 60) {
         throw InputError("indifference probabilities: equation (16) has no solution for them with the " +
-                         generator_->family() + " copula (parameter " + format_number(generator_->parameter()) +
-                         ")");
+                         generator_->family() + " copula (parameter " + format_number(generator_->parameter()) + ")");
       }
     }
     for (int iter = 0; iter < 200; ++iter) {
@@ -335,8 +332,8 @@ AttributeVector UtilityCopula::objective_bounds(double c1) const {
 double UtilityCopula::epsilon(const AttributeVector& eps_per_objective) const {
   const int n = dimension();
   if (eps_per_objective.size() != n) {
-    throw InputError("epsilon: got " + std::to_string(eps_per_objective.size()) + " bounds for " +
-                     std::to_string(n) + " objectives");
+    throw InputError("epsilon: got " + std::to_string(eps_per_objective.size()) + " bounds for " + std::to_string(n) +
+                     " objectives");
   }
   double eps = std::numeric_limits<double>::infinity();
   for (int j = 0; j < n; ++j) {

@@ -113,9 +113,8 @@ inline void for_each_bit(std::uint32_t bits, F&& f) {
 }
 
 template <class Values>
-NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, double c_star,
-                                const Vector2d& position, double d_max, const Vector2d& centroid,
-                                const UncoveredBlocks* blocks) {
+NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, double c_star, const Vector2d& position,
+                                double d_max, const Vector2d& centroid, const UncoveredBlocks* blocks) {
   NearestUncovered result;
   result.point = centroid;
   const Eigen::Vector2i start = grid.nearest_cell(position);
@@ -320,9 +319,8 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
 // Exact Euclidean-nearest uncovered point: visit blocks in order of their least possible distance and
 // stop once no unvisited block can hold a nearer (or equally near, lower-index) point.
 template <class Values>
-NearestUncovered euclidean_search(const GridGeometry& grid, const Values& q, double c_star,
-                                  const Vector2d& position, double d_max, const Vector2d& centroid,
-                                  const UncoveredBlocks* blocks) {
+NearestUncovered euclidean_search(const GridGeometry& grid, const Values& q, double c_star, const Vector2d& position,
+                                  double d_max, const Vector2d& centroid, const UncoveredBlocks* blocks) {
   NearestUncovered result;
   result.point = centroid;
   const double limit_sq = d_max * d_max;
@@ -359,7 +357,8 @@ NearestUncovered euclidean_search(const GridGeometry& grid, const Values& q, dou
     for (int sy = 0; sy < blocks->supers_y(); ++sy) {
       for (int sx = 0; sx < blocks->supers_x(); ++sx) {
         if (blocks->super_count(sx, sy) == 0) continue;
-        const double lower_sq = gap_sq(sx * super_size, (sx + 1) * super_size - 1, sy * super_size, (sy + 1) * super_size - 1);
+        const double lower_sq =
+            gap_sq(sx * super_size, (sx + 1) * super_size - 1, sy * super_size, (sy + 1) * super_size - 1);
         if (lower_sq <= limit_sq) supers.emplace_back(lower_sq, sx + sy * blocks->supers_x());
       }
     }
@@ -442,8 +441,9 @@ NearestUncovered nearest(const GridGeometry& grid, const Values& q, double c_sta
 void add_sensing(const GridGeometry& grid, GridValues& values, const Vector2d& position, double peak,
                  double sensing_radius, double dt) {
   double* q = values.data();
-  grid.for_each_in_disk(position, sensing_radius,
-                        [&](int cell, double d2, double, double) { q[cell] += dt * sensing(d2, peak, sensing_radius); });
+  grid.for_each_in_disk(position, sensing_radius, [&](int cell, double d2, double, double) {
+    q[cell] += dt * sensing(d2, peak, sensing_radius);
+  });
 }
 
 double coverage_error(const GridGeometry& grid, const GridValues& values, double c_star) {
@@ -456,9 +456,8 @@ double initial_coverage_error(const GridGeometry& grid, double c_star) {
   return grid.cells() * coverage_penalty(c_star) * grid.cell_area();
 }
 
-Vector2d coverage_direction(const GridGeometry& grid, const GridValues& values, double c_star,
-                            const Vector2d& position, double peak, double sensing_radius,
-                            const UncoveredBlocks* blocks) {
+Vector2d coverage_direction(const GridGeometry& grid, const GridValues& values, double c_star, const Vector2d& position,
+                            double peak, double sensing_radius, const UncoveredBlocks* blocks) {
   return direction(grid, FlatValues{values.data(), grid.nx, c_star}, c_star, position, peak, sensing_radius, blocks);
 }
 

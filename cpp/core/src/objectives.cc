@@ -40,8 +40,7 @@ double global_coverage_value(const Vector2d& x_i, const Vector2d& target, double
   return m > 0.0 ? m * m / (d_max * d_max) : 0.0;
 }
 
-Vector2d global_coverage_gradient(const Vector2d& x_i, const Vector2d& target, double sensing_radius,
-                                  double d_max) {
+Vector2d global_coverage_gradient(const Vector2d& x_i, const Vector2d& target, double sensing_radius, double d_max) {
   const Vector2d d = x_i - target;
   const double m = d.squaredNorm() - sensing_radius * sensing_radius;
   return m > 0.0 ? Vector2d((4.0 / (d_max * d_max)) * m * d) : Vector2d::Zero();

@@ -10,7 +10,6 @@
 namespace copulacov {
 namespace {
 
-
 const RobotConfig& checked_robot(const Scenario& scenario, int self) {
   if (self < 0 || self >= static_cast<int>(scenario.robots.size())) {
     throw InputError("robot " + std::to_string(self) + ": the scenario has robots 0 to " +
@@ -55,7 +54,8 @@ void check_map_sync(const MapSync& message, int robots, const GridGeometry& grid
     reject("grid " + std::to_string(message.grid_nx) + " x " + std::to_string(message.grid_ny) +
            " differs from the scenario's");
   }
-  if (static_cast<int>(message.versions.size()) != n) reject("digest has " + std::to_string(message.versions.size()) + " versions");
+  if (static_cast<int>(message.versions.size()) != n)
+    reject("digest has " + std::to_string(message.versions.size()) + " versions");
   for (std::int64_t v : message.versions) {
     if (v < 0) reject("negative version");
   }
@@ -68,8 +68,10 @@ void check_map_sync(const MapSync& message, int robots, const GridGeometry& grid
     }
     if (layer.cells.size() != layer.values.size()) reject("cell and value counts differ");
     for (size_t i = 0; i < layer.cells.size(); ++i) {
-      if (layer.cells[i] < 0 || layer.cells[i] >= cells) reject("cell index " + std::to_string(layer.cells[i]) + " outside the grid");
-      if (!std::isfinite(layer.values[i]) || layer.values[i] < 0.0) reject("coverage value is not a finite number >= 0");
+      if (layer.cells[i] < 0 || layer.cells[i] >= cells)
+        reject("cell index " + std::to_string(layer.cells[i]) + " outside the grid");
+      if (!std::isfinite(layer.values[i]) || layer.values[i] < 0.0)
+        reject("coverage value is not a finite number >= 0");
     }
   }
 }
@@ -171,7 +173,8 @@ int RobotAgent::merge(const MapSync& message) {
     digest = message.versions;  // the sender's own layer went back: it restarted and lost its maps
   } else {
     for (int k = 0; k < n; ++k) {
-      digest[static_cast<size_t>(k)] = std::max(digest[static_cast<size_t>(k)], message.versions[static_cast<size_t>(k)]);
+      digest[static_cast<size_t>(k)] =
+          std::max(digest[static_cast<size_t>(k)], message.versions[static_cast<size_t>(k)]);
     }
   }
   int changed = 0;

@@ -71,7 +71,7 @@ SafeStep SafetyFilter::safe_step(int self, const Pose& pose, double u1, const st
     }
     const double A = delta.dot(Pdelta);
     const double D = B * B - A * C;
-    if (D <= 0.0) continue;  // the line misses the buffered ellipse
+    if (D <= 0.0) continue;                                             // the line misses the buffered ellipse
     limit(C / (-B + std::sqrt(D)), static_cast<int>(k), true, normal);  // the first root, in its stable form
   }
   return out;

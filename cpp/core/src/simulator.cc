@@ -12,7 +12,6 @@
 namespace copulacov {
 namespace {
 
-
 // Least value of ‖d0 + τ·delta‖_P over τ ∈ [0, 1]: the closest approach along one straight Euler segment.
 double closest_approach(const Vector2d& d0, const Vector2d& delta, const Matrix2d& P) {
   const double dd = weighted_norm_sq(delta, P);
@@ -50,7 +49,8 @@ void RunRecorder::reserve(std::int64_t samples) {
   const std::size_t pairs = scenario_.simulation.record_pair_distances && n >= 2 ? n * (n - 1) / 2 : 0;
   // Doubles (and bytes) per sample of every array sample() appends to.
   const bool belief = scenario_.uncertainty.active(scenario_.simulation.dt_s);
-  const std::size_t doubles = 1 + n * (3 + 2 + kNumObjectiveKinds + 1 + 2 + 1 + 1 + k) + 2 + pairs + (belief ? 3 * n : 0);
+  const std::size_t doubles =
+      1 + n * (3 + 2 + kNumObjectiveKinds + 1 + 2 + 1 + 1 + k) + 2 + pairs + (belief ? 3 * n : 0);
   const std::size_t bytes = 8 * doubles + 2 + n + (belief ? n : 0);
   constexpr std::size_t kLimit = std::size_t{64} << 20;
   const auto s =
@@ -286,8 +286,9 @@ SimulationRecord RunRecorder::finish(double coverage_time_s, std::int64_t steps,
   rec.coverage_time_s = coverage_time_s;
   rec.covered_fraction_final = rec.covered_fraction.empty() ? 0.0 : rec.covered_fraction.back();
   auto share = [](const std::vector<std::uint8_t>& flags) {
-    return flags.empty() ? 0.0
-                         : static_cast<double>(std::count(flags.begin(), flags.end(), 1)) / static_cast<double>(flags.size());
+    return flags.empty()
+               ? 0.0
+               : static_cast<double>(std::count(flags.begin(), flags.end(), 1)) / static_cast<double>(flags.size());
   };
   rec.proximity_fraction = share(rec.all_within_range);
   rec.connected_fraction = share(rec.connected);
@@ -297,10 +298,11 @@ SimulationRecord RunRecorder::finish(double coverage_time_s, std::int64_t steps,
   rec.safety_interventions = std::count(rec.safety_intervened.begin(),
                                         rec.safety_intervened.begin() + static_cast<std::ptrdiff_t>(applied), 1);
   if (!rec.acting.empty()) {
-    rec.stale_estimate_steps = std::count(rec.acting.begin(), rec.acting.begin() + static_cast<std::ptrdiff_t>(applied), 0);
+    rec.stale_estimate_steps =
+        std::count(rec.acting.begin(), rec.acting.begin() + static_cast<std::ptrdiff_t>(applied), 0);
   }
-  rec.progress_changes = std::count(rec.progress_changed.begin(),
-                                    rec.progress_changed.begin() + static_cast<std::ptrdiff_t>(applied), 1);
+  rec.progress_changes =
+      std::count(rec.progress_changed.begin(), rec.progress_changed.begin() + static_cast<std::ptrdiff_t>(applied), 1);
   rec.min_robot_distance_m = min_robot_distance_m_;
   rec.min_obstacle_distance_m = min_obstacle_distance_m_;
   rec.simulated_s = simulated_s;
@@ -431,8 +433,8 @@ SimulationRecord Simulator::run(double t_max_s) {
   const double dt = scenario_.simulation.dt_s;
   if (!(t_max_s >= 0.0) || t_max_s / dt > kMaxSimulationSteps) {
     throw InputError("t_max = " + std::to_string(t_max_s) + " s is more than " +
-                     std::to_string(static_cast<long long>(kMaxSimulationSteps)) + " steps of dt = " +
-                     std::to_string(dt) + " s");
+                     std::to_string(static_cast<long long>(kMaxSimulationSteps)) +
+                     " steps of dt = " + std::to_string(dt) + " s");
   }
   const auto max_steps = static_cast<std::int64_t>(std::floor(t_max_s / dt + 1e-9));
   recorder_.reserve(std::max<std::int64_t>(0, max_steps - steps_) + 1);
@@ -513,7 +515,8 @@ SimulationRecord evaluate_run(const Scenario& scenario, const RunSamples& sample
   std::vector<std::vector<int>> everybody(1);
   for (size_t i = 0; i < n; ++i) everybody[0].push_back(static_cast<int>(i));
   TeamMaps truth(scenario.domain.grid, scenario.domain.c_star, sensor_models(scenario));
-  TeamMaps sensed(scenario.domain.grid, robots_domain(scenario).c_star, credited_sensor_models(scenario));  // the union only
+  TeamMaps sensed(scenario.domain.grid, robots_domain(scenario).c_star,
+                  credited_sensor_models(scenario));  // the union only
   auto share = [](const TeamMaps& maps) {
     return 1.0 - static_cast<double>(maps.union_uncovered_cells()) / maps.grid().cells();
   };

@@ -58,7 +58,8 @@ void link_graph(const Scenario& scenario, const std::vector<Vector2d>& positions
     index.within(positions[static_cast<size_t>(i)], longest, near);
     for (int j : near) {  // ascending, so every list is sorted
       if (j == i) continue;
-      const double range = link_radius(scenario.robots[static_cast<size_t>(i)], scenario.robots[static_cast<size_t>(j)]);
+      const double range =
+          link_radius(scenario.robots[static_cast<size_t>(i)], scenario.robots[static_cast<size_t>(j)]);
       if ((positions[static_cast<size_t>(i)] - positions[static_cast<size_t>(j)]).squaredNorm() <= range * range) {
         neighbours[static_cast<size_t>(i)].push_back(j);
       }
@@ -182,7 +183,8 @@ TeamMaps::TeamMaps(const GridGeometry& grid, double c_star, std::vector<SensorMo
       union_uncovered_(grid.cells()) {
   const int n = robots();
   // Everybody starts with the same empty view; the first share() gives robots outside a common group copies.
-  const auto empty = std::make_shared<View>(View{CoverageMap(grid, c_star), std::vector<std::int64_t>(static_cast<size_t>(n), 0)});
+  const auto empty =
+      std::make_shared<View>(View{CoverageMap(grid, c_star), std::vector<std::int64_t>(static_cast<size_t>(n), 0)});
   views_.assign(static_cast<size_t>(n), empty);
   sensed_.resize(static_cast<size_t>(n));
 }
@@ -223,8 +225,8 @@ std::size_t TeamMaps::map_bytes() const {
   return tiles.size() * ChunkedValues::kChunkBytes;
 }
 
-void TeamMaps::sense(const std::vector<Vector2d>& positions, double dt_s,
-                     const std::vector<GridGeometry::Disk>* disks, const std::vector<std::uint8_t>* sensing) {
+void TeamMaps::sense(const std::vector<Vector2d>& positions, double dt_s, const std::vector<GridGeometry::Disk>* disks,
+                     const std::vector<std::uint8_t>* sensing) {
   if (!pending_.empty()) share({});
   pending_ = positions;
   pending_disks_ = disks != nullptr && disks->size() == positions.size() ? disks : nullptr;
@@ -235,7 +237,8 @@ void TeamMaps::sense(const std::vector<Vector2d>& positions, double dt_s,
     }
   }
   for (int k = 0; k < robots(); ++k) {
-    sensed_[static_cast<size_t>(k)].push_back({positions[static_cast<size_t>(k)], pending_dt_s_[static_cast<size_t>(k)]});
+    sensed_[static_cast<size_t>(k)].push_back(
+        {positions[static_cast<size_t>(k)], pending_dt_s_[static_cast<size_t>(k)]});
   }
   ++steps_;
 }
@@ -316,7 +319,8 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
     for (int i : groups[g]) group_of[static_cast<size_t>(i)] = static_cast<int>(g);
   }
   auto same_group = [&](int i, int j) {
-    return i == j || (group_of[static_cast<size_t>(i)] >= 0 && group_of[static_cast<size_t>(i)] == group_of[static_cast<size_t>(j)]);
+    return i == j || (group_of[static_cast<size_t>(i)] >= 0 &&
+                      group_of[static_cast<size_t>(i)] == group_of[static_cast<size_t>(j)]);
   };
   // 1. Split every shared view along the new groups, then add each robot's pending sensing to its view.
   //    Members of a view that stay in one group keep sharing it.
@@ -402,7 +406,8 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
     freshest.assign(static_cast<size_t>(n), 0);
     for (const auto& v : distinct) {
       for (int k = 0; k < n; ++k) {
-        freshest[static_cast<size_t>(k)] = std::max(freshest[static_cast<size_t>(k)], v->versions[static_cast<size_t>(k)]);
+        freshest[static_cast<size_t>(k)] =
+            std::max(freshest[static_cast<size_t>(k)], v->versions[static_cast<size_t>(k)]);
       }
     }
     std::shared_ptr<View> base;

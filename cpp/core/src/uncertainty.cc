@@ -34,15 +34,15 @@ const std::vector<UncertaintyProfile>& uncertainty_profiles() {
     // An OptiTrack system and small skid-steer robots on 802.11, as the paper's testbed (SPEC §8). Every
     // number and its source: docs/uncertainty.md.
     UncertaintyConfig lab;
-    lab.mocap_rate_hz = 100.0;        // the paper's broadcast rate
-    lab.position_noise_m = 0.001;     // dynamic tracking error of a rigid body, about 1 mm
-    lab.heading_noise_rad = 0.005;    // about 0.3°: 1 mm over markers some 20 cm apart
-    lab.dropout_probability = 0.01;   // occlusions: one frame in a hundred per robot
-    lab.estimate_timeout_s = 0.2;     // the robot nodes' stale-pose stop
-    lab.latency_frames = 3;           // 30 ms: camera-to-broadcast, 802.11 delivery and the robot's own loop
-    lab.speed_scale_noise = 0.05;     // wheel slip and motor response, relative, per frame
+    lab.mocap_rate_hz = 100.0;       // the paper's broadcast rate
+    lab.position_noise_m = 0.001;    // dynamic tracking error of a rigid body, about 1 mm
+    lab.heading_noise_rad = 0.005;   // about 0.3°: 1 mm over markers some 20 cm apart
+    lab.dropout_probability = 0.01;  // occlusions: one frame in a hundred per robot
+    lab.estimate_timeout_s = 0.2;    // the robot nodes' stale-pose stop
+    lab.latency_frames = 3;          // 30 ms: camera-to-broadcast, 802.11 delivery and the robot's own loop
+    lab.speed_scale_noise = 0.05;    // wheel slip and motor response, relative, per frame
     lab.speed_noise_mps = 0.01;
-    lab.turn_scale_noise = 0.1;       // skid-steer turning slips more than driving straight
+    lab.turn_scale_noise = 0.1;  // skid-steer turning slips more than driving straight
     lab.turn_noise_radps = 0.02;
     return std::vector<UncertaintyProfile>{
         {"optitrack_lab",
@@ -81,9 +81,9 @@ std::array<std::uint64_t, 4> philox4x64_10(std::array<std::uint64_t, 4> x, std::
 }
 
 std::array<std::uint64_t, 4> CounterRandom::block(std::int64_t frame, int robot, NoiseQuantity quantity) const {
-  return philox4x64_10({static_cast<std::uint64_t>(frame), static_cast<std::uint64_t>(robot),
-                        static_cast<std::uint64_t>(quantity), 0},
-                       {seed_, kStreamKey});
+  return philox4x64_10(
+      {static_cast<std::uint64_t>(frame), static_cast<std::uint64_t>(robot), static_cast<std::uint64_t>(quantity), 0},
+      {seed_, kStreamKey});
 }
 
 namespace {
@@ -117,8 +117,8 @@ MocapFrame measure_poses(const UncertaintyConfig& config, std::int64_t index, co
                                                          random.normal(index, robot, NoiseQuantity::kPositionY));
     }
     if (config.heading_noise_rad > 0.0) {
-      p.heading_rad =
-          wrap_to_two_pi(p.heading_rad + config.heading_noise_rad * random.normal(index, robot, NoiseQuantity::kHeading));
+      p.heading_rad = wrap_to_two_pi(p.heading_rad +
+                                     config.heading_noise_rad * random.normal(index, robot, NoiseQuantity::kHeading));
     }
     if (index > 0 && config.dropout_probability > 0.0 &&
         random.uniform(index, robot, NoiseQuantity::kDropout) <= config.dropout_probability) {
@@ -170,8 +170,9 @@ double uncertainty_allowance_m(const Scenario& scenario, int robot, std::int64_t
   const UncertaintyConfig& u = scenario.uncertainty;
   if (!u.active(dt)) return 0.0;
   // Since the estimate was measured and until the command reaches the wheels.
-  return allowance_for_m(scenario, robot,
-                         static_cast<double>(std::max<std::int64_t>(age_frames, 0) + u.latency_frames) * frame_period_s(scenario));
+  return allowance_for_m(
+      scenario, robot,
+      static_cast<double>(std::max<std::int64_t>(age_frames, 0) + u.latency_frames) * frame_period_s(scenario));
 }
 
 double realtime_allowance_m(const Scenario& scenario, int robot, double age_s, double hold_s) {
@@ -183,7 +184,8 @@ double realtime_allowance_m(const Scenario& scenario, int robot, double age_s, d
 }
 
 std::int64_t estimate_timeout_frames(const Scenario& scenario) {
-  return static_cast<std::int64_t>(std::floor(scenario.uncertainty.estimate_timeout_s / frame_period_s(scenario) + 1e-9));
+  return static_cast<std::int64_t>(
+      std::floor(scenario.uncertainty.estimate_timeout_s / frame_period_s(scenario) + 1e-9));
 }
 
 void PoseEstimates::update(const MocapFrame& frame) {

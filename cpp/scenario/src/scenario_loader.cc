@@ -16,8 +16,8 @@
 #include <sstream>
 #include <stdexcept>
 
-#include <Eigen/Eigenvalues>
 #include <toml++/toml.h>
+#include <Eigen/Eigenvalues>
 
 #include "copulacov/controller.hpp"
 #include "copulacov/errors.hpp"
@@ -90,15 +90,15 @@ const Bounds kAny{};
 const Bounds kPositive{0.0, std::numeric_limits<double>::infinity(), true, false};
 // Beyond these the arithmetic stops meaning anything (a step count past 2^53, lengths whose squares overflow):
 // a lab robot is far inside them.
-const Bounds kLength{0.0, 1e7, true, false};       // m: radii and gains of distance
-const Bounds kRate{0.0, 1e4, true, false};         // m/s and rad/s: the inputs' gains
-constexpr double kMaxCoordinate = 1e7;             // m: |x|, |y| of the domain's corners
-constexpr double kSymmetryTolerance = 1e-12;       // |P12 − P21| relative to P's largest entry
+const Bounds kLength{0.0, 1e7, true, false};  // m: radii and gains of distance
+const Bounds kRate{0.0, 1e4, true, false};    // m/s and rad/s: the inputs' gains
+constexpr double kMaxCoordinate = 1e7;        // m: |x|, |y| of the domain's corners
+constexpr double kSymmetryTolerance = 1e-12;  // |P12 − P21| relative to P's largest entry
 
 // The TOML parser recurses on dotted keys and nested arrays and tables: a header of 40,000 dotted parts
 // overflows the stack. No scenario comes near these limits.
-constexpr int kMaxNesting = 64;     // [ and { open at once, outside strings and comments
-constexpr int kMaxKeyParts = 64;    // dots in one key or table header
+constexpr int kMaxNesting = 64;   // [ and { open at once, outside strings and comments
+constexpr int kMaxKeyParts = 64;  // dots in one key or table header
 constexpr std::size_t kMaxScenarioBytes = 16u << 20;
 
 void check_shape(const std::string& text, const std::string& source_name) {
@@ -148,14 +148,17 @@ void check_shape(const std::string& text, const std::string& source_name) {
   }
 }
 
-
 /// Reads the keys of one table (optionally with a table of defaults behind it), checking type and range;
 /// `finish()` rejects keys that were never asked for, naming the keys the table takes.
 class TableReader {
  public:
-  TableReader(const Context& ctx, const toml::table* table, std::string path,
-              const toml::table* defaults = nullptr, std::string defaults_path = {})
-      : ctx_(ctx), table_(table), path_(std::move(path)), defaults_(defaults), defaults_path_(std::move(defaults_path)) {}
+  TableReader(const Context& ctx, const toml::table* table, std::string path, const toml::table* defaults = nullptr,
+              std::string defaults_path = {})
+      : ctx_(ctx),
+        table_(table),
+        path_(std::move(path)),
+        defaults_(defaults),
+        defaults_path_(std::move(defaults_path)) {}
 
   std::string key_path(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
 
@@ -227,8 +230,8 @@ class TableReader {
     auto [node, path] = find(key);
     if (!node) return std::nullopt;
     const toml::array* arr = node->as_array();
-    const std::string expected = "expected an array of " + std::to_string(count) + " integers >= " +
-                                 std::to_string(minimum);
+    const std::string expected =
+        "expected an array of " + std::to_string(count) + " integers >= " + std::to_string(minimum);
     if (!arr || arr->size() != count) ctx_.fail(path, node, expected);
     std::vector<long long> out;
     for (const toml::node& item : *arr) {
@@ -353,19 +356,20 @@ const toml::table* subtable(const Context& ctx, const toml::table& root, const s
 }
 
 const std::vector<std::pair<std::string, Objective>>& objective_names() {
-  static const std::vector<std::pair<std::string, Objective>> names{
-      {"avoidance", Objective::kAvoidance},
-      {"proximity", Objective::kProximity},
-      {"coverage", Objective::kCoverage},
-      {"global_coverage", Objective::kGlobalCoverage}};
+  static const std::vector<std::pair<std::string, Objective>> names{{"avoidance", Objective::kAvoidance},
+                                                                    {"proximity", Objective::kProximity},
+                                                                    {"coverage", Objective::kCoverage},
+                                                                    {"global_coverage", Objective::kGlobalCoverage}};
   return names;
 }
 
 // The names of every enumerated option, shared by the reader and scenario_to_toml.
 template <typename E>
 using Names = std::vector<std::pair<std::string, E>>;
-const Names<MapSharing> kMapSharingNames{{"component", MapSharing::kComponent}, {"global", MapSharing::kGlobal},
-                                         {"all", MapSharing::kAll},             {"none", MapSharing::kNone}};
+const Names<MapSharing> kMapSharingNames{{"component", MapSharing::kComponent},
+                                         {"global", MapSharing::kGlobal},
+                                         {"all", MapSharing::kAll},
+                                         {"none", MapSharing::kNone}};
 const Names<HeadingError> kHeadingErrorNames{
     {"wrap", HeadingError::kWrap}, {"half_turn", HeadingError::kHalfTurn}, {"literal", HeadingError::kLiteral}};
 const Names<CoverageScaling> kCoverageScalingNames{{"normalized", CoverageScaling::kNormalized},
@@ -428,7 +432,8 @@ DomainConfig read_domain(const Context& ctx, const toml::table& root) {
     }
     nx = std::llround(fx) + 1;
     ny = std::llround(fy) + 1;
-    if (nx < 2 || ny < 2) ctx.fail("domain.spacing_m", r.node_of("spacing_m"), "leaves fewer than 2 grid points per side");
+    if (nx < 2 || ny < 2)
+      ctx.fail("domain.spacing_m", r.node_of("spacing_m"), "leaves fewer than 2 grid points per side");
   }
   if (static_cast<double>(nx) * static_cast<double>(ny) > 2.0e9) {
     ctx.fail(points ? "domain.grid_points" : "domain.spacing_m", r.node_of(points ? "grid_points" : "spacing_m"),
@@ -529,10 +534,10 @@ RobotConfig read_robot(const Context& ctx, const toml::table* table, const std::
   r.finish();
   // The copula must exist for these indifference probabilities (16) and this parameter.
   try {
-    UtilityCopula(Eigen::Map<const Eigen::VectorXd>(robot.indifference.data(),
-                                                    static_cast<Eigen::Index>(robot.indifference.size())),
-                  make_generator(robot.copula_family, robot.copula_parameter,
-                                 static_cast<int>(robot.objectives.size())));
+    UtilityCopula(
+        Eigen::Map<const Eigen::VectorXd>(robot.indifference.data(),
+                                          static_cast<Eigen::Index>(robot.indifference.size())),
+        make_generator(robot.copula_family, robot.copula_parameter, static_cast<int>(robot.objectives.size())));
   } catch (const InputError& e) {
     const bool about_parameter = std::string(e.what()).find("parameter") != std::string::npos;
     const auto [node, p] = r.find(about_parameter ? "delta" : "indifference");
@@ -645,12 +650,13 @@ Scenario read_scenario(const Context& ctx, const toml::table& root) {
   if (s.name == "." || s.name == ".." || s.name.size() > 200 ||
       s.name.find_first_of(std::string("/\\\0", 3)) != std::string::npos) {
     ctx.fail("name", top.node_of("name"),
-             "'" + s.name + "' is not a plain name for an output folder (no '/', '\\', '.' or '..', at most 200 characters)");
+             "'" + s.name +
+                 "' is not a plain name for an output folder (no '/', '\\', '.' or '..', at most 200 characters)");
   }
   s.description = top.string("description", "");
   // Sub-tables are read by their own readers; the top-level reader only needs to know their names.
-  for (const char* table : {"domain", "simulation", "controller", "safety", "uncertainty", "robot_defaults",
-                            "robots", "obstacle_defaults", "obstacles"}) {
+  for (const char* table : {"domain", "simulation", "controller", "safety", "uncertainty", "robot_defaults", "robots",
+                            "obstacle_defaults", "obstacles"}) {
     top.find(table);
   }
   top.finish();
@@ -675,16 +681,14 @@ Scenario read_scenario(const Context& ctx, const toml::table& root) {
   {
     TableReader r(ctx, subtable(ctx, root, "controller"), "controller");
     s.controller.heading_error = r.choice<HeadingError>("heading_error", kHeadingErrorNames, HeadingError::kWrap);
-    s.controller.coverage_scaling = r.choice<CoverageScaling>("coverage_scaling", kCoverageScalingNames,
-                                                            CoverageScaling::kNormalized);
-    s.controller.nearest_uncovered = r.choice<NearestUncoveredMethod>("nearest_uncovered", kNearestUncoveredNames,
-                                                                    NearestUncoveredMethod::kDiamond);
+    s.controller.coverage_scaling =
+        r.choice<CoverageScaling>("coverage_scaling", kCoverageScalingNames, CoverageScaling::kNormalized);
+    s.controller.nearest_uncovered =
+        r.choice<NearestUncoveredMethod>("nearest_uncovered", kNearestUncoveredNames, NearestUncoveredMethod::kDiamond);
     s.controller.proximity_sum = r.choice<ProximitySum>("proximity_sum", kProximitySumNames, ProximitySum::kAuto);
     // The control law (docs/progress.md): the progress extension unless a scenario asks for the paper's.
-    s.controller.progress =
-        r.choice<Progress>("progress", kProgressNames, Progress::kReach);
-    s.controller.progress_reach_fraction =
-        r.number("progress_reach_fraction", Bounds{0.0, 1.0, false, true}, 0.5);
+    s.controller.progress = r.choice<Progress>("progress", kProgressNames, Progress::kReach);
+    s.controller.progress_reach_fraction = r.number("progress_reach_fraction", Bounds{0.0, 1.0, false, true}, 0.5);
     s.controller.progress_min_cosine = r.number("progress_min_cosine", Bounds{0.0, 1.0, true, false}, 0.5);
     s.controller.progress_clearance_m = r.number("progress_clearance_m", kPositive, 0.05);
     r.finish();
@@ -816,8 +820,8 @@ void apply_override(Context& ctx, toml::table& root, const std::string& assignme
       // An index too large for size_t is out of range like any other (std::stoul would throw out_of_range).
       const size_t index = segments[s + 1].size() > 18 ? arr->size() : std::stoul(segments[s + 1]);
       if (index >= arr->size()) {
-        throw InputError("--set " + assignment + ": " + path + " has " + std::to_string(arr->size()) +
-                         " entries in " + ctx.source);
+        throw InputError("--set " + assignment + ": " + path + " has " + std::to_string(arr->size()) + " entries in " +
+                         ctx.source);
       }
       table = arr->get(index)->as_table();
       if (!table) throw InputError("--set " + assignment + ": " + path + "[" + segments[s + 1] + "] is not a table");
@@ -959,8 +963,8 @@ Scenario parse_scenario(const std::string& text, const std::string& source_name,
   try {
     root = toml::parse(text, source_name);
   } catch (const toml::parse_error& e) {
-    throw InputError(source_name + ":" + std::to_string(e.source().begin.line) + ": not valid TOML: " +
-                     std::string(e.description()));
+    throw InputError(source_name + ":" + std::to_string(e.source().begin.line) +
+                     ": not valid TOML: " + std::string(e.description()));
   }
   return parse_with_overrides(std::move(root), ctx, overrides);
 }
@@ -968,7 +972,7 @@ Scenario parse_scenario(const std::string& text, const std::string& source_name,
 Scenario load_scenario_file(const std::string& path, const std::vector<std::string>& overrides) {
   // Only a regular file of bounded size: a directory, a FIFO (which blocks) or /dev/zero (which never ends) is
   // refused before anything is read.
-  struct stat info {};
+  struct stat info{};
   if (::stat(path.c_str(), &info) != 0) {
     throw InputError(path + ": cannot read the scenario file (" + std::strerror(errno) + ")");
   }

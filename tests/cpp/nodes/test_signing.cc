@@ -7,8 +7,8 @@
 #include <sys/stat.h>
 
 #include <algorithm>
-#include <cstdio>
 #include <chrono>
+#include <cstdio>
 #include <fstream>
 #include <string>
 #include <thread>
@@ -31,7 +31,8 @@ TestTeam make_team() {
   TestTeam t;
   std::vector<Sender> senders(5);
   senders[0] = {0, "mocap", Role::kMocap, -1, {}};
-  for (int k = 0; k < 3; ++k) senders[static_cast<size_t>(k + 1)] = {k + 1, "robot" + std::to_string(k), Role::kRobot, k, {}};
+  for (int k = 0; k < 3; ++k)
+    senders[static_cast<size_t>(k + 1)] = {k + 1, "robot" + std::to_string(k), Role::kRobot, k, {}};
   senders[4] = {4, "launcher", Role::kLauncher, -1, {}};
   for (Sender& s : senders) t.keys.push_back(generate_key(s));
   t.team.senders = senders;

@@ -42,10 +42,10 @@ struct ControlOutput {
   double u2_radps = 0.0;  ///< angular input (48)
   /// Objective values in the paper's order (avoidance, proximity, coverage, global); NaN if unused.
   std::array<double, kNumObjectiveKinds> values{};
-  double goal = 0.0;           ///< ρ_i (43)
-  Vector2d goal_gradient{0.0, 0.0};  ///< ∂ρ_i/∂x_i (46)
-  AttributeVector weights;     ///< c_k = ∂ρ/∂v_k, in the robot's objective order
-  NearestUncovered nearest;    ///< x̃*_i (Algorithm 1)
+  double goal = 0.0;                       ///< ρ_i (43)
+  Vector2d goal_gradient{0.0, 0.0};        ///< ∂ρ_i/∂x_i (46)
+  AttributeVector weights;                 ///< c_k = ∂ρ/∂v_k, in the robot's objective order
+  NearestUncovered nearest;                ///< x̃*_i (Algorithm 1)
   double coverage_error = 0.0;             ///< e_i(t) of (29), raw
   double coverage_error_normalized = 0.0;  ///< e_i(t)/e_i(0)
   /// The safety layer (safety.hpp) shortened u1 of (47) for this step and turned the robot along the
@@ -74,7 +74,7 @@ class RobotController {
 
   /// Where the progress extension steers robot i (docs/progress.md).
   struct ProgressTarget {
-    bool found = false;  ///< an uncovered grid point reachable in free space exists
+    bool found = false;           ///< an uncovered grid point reachable in free space exists
     Vector2d target{0.0, 0.0};    ///< that point: x̃*_i of Algorithm 1 when the straight way to it is free
     Vector2d waypoint{0.0, 0.0};  ///< the next point of the way there in straight line of sight
     double distance_m = 0.0;      ///< length of the way: ‖x_i − waypoint‖ plus the rest of the grid path
@@ -91,7 +91,7 @@ class RobotController {
   DomainConfig domain_;
   ControllerOptions options_;
   UtilityCopula copula_;
-  double initial_error_;  // e_i(0), the normalised scale of (29)
+  double initial_error_;      // e_i(0), the normalised scale of (29)
   double avoidance_query_m_;  // Euclidean radius beyond which a robot is outside our detection region
 };
 

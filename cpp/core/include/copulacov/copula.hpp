@@ -44,8 +44,7 @@ std::shared_ptr<const ArchimedeanGenerator> make_gumbel_generator(double theta);
 std::shared_ptr<const ArchimedeanGenerator> make_amh_generator(double theta);
 /// Generator by family name ("frank", "clayton", "gumbel", "amh"); throws InputError for an
 /// unknown family or a parameter outside the family's range for `dimension` attributes.
-std::shared_ptr<const ArchimedeanGenerator> make_generator(const std::string& family, double parameter,
-                                                           int dimension);
+std::shared_ptr<const ArchimedeanGenerator> make_generator(const std::string& family, double parameter, int dimension);
 /// The family names make_generator accepts.
 const std::vector<std::string>& generator_families();
 

@@ -42,8 +42,8 @@ struct GridGeometry {
   /// included (they go to std::lround). The library call was 1 % of the paper run's instructions.
   static long round_half_away(double x) {
     if (!(std::fabs(x) < 0x1p52)) return std::lround(x);  // NaN, ±∞, or already an integer
-    const long n = static_cast<long>(x);                   // x truncated: exact below 2⁵²
-    const double f = x - static_cast<double>(n);           // exact, in (−1, 1)
+    const long n = static_cast<long>(x);                  // x truncated: exact below 2⁵²
+    const double f = x - static_cast<double>(n);          // exact, in (−1, 1)
     return n + (f >= 0.5) - (f <= -0.5);
   }
 
@@ -51,11 +51,11 @@ struct GridGeometry {
   /// than the radius to `position`.
   struct DiskRow {
     int j;
-    int row;   ///< j·nx
+    int row;  ///< j·nx
     int i_lo;
-    int i_hi;  ///< ≥ i_lo
-    double dy;   ///< p̃_y − position_y
-    double dy2;  ///< dy²
+    int i_hi;              ///< ≥ i_lo
+    double dy;             ///< p̃_y − position_y
+    double dy2;            ///< dy²
     int column0;           ///< the first column of dx_of and dx2_of
     const double* dx_of;   ///< dx_of[i − column0]: p̃_x − position_x of point i (for i_lo ≤ i ≤ i_hi)
     const double* dx2_of;  ///< its square
@@ -325,9 +325,8 @@ double initial_coverage_error(const GridGeometry& grid, double c_star);
 /// Coverage direction a_i (35)–(36), SPEC [R6]: 2 Σ h′(C* − Q)·S′(p)·(x_i − p̃)·h² over the sensing disk.
 /// Points from the robot towards under-covered points.
 /// `blocks`, if given, must describe `values`; it lets a disk with no uncovered cell return zero at once.
-Vector2d coverage_direction(const GridGeometry& grid, const GridValues& values, double c_star,
-                            const Vector2d& position, double peak, double sensing_radius,
-                            const UncoveredBlocks* blocks = nullptr);
+Vector2d coverage_direction(const GridGeometry& grid, const GridValues& values, double c_star, const Vector2d& position,
+                            double peak, double sensing_radius, const UncoveredBlocks* blocks = nullptr);
 /// The same on a robot's map, with its uncovered-cell index. `disk`, if given and the enumeration of this sensing
 /// disk (GridGeometry::Disk::is), saves enumerating it again.
 Vector2d coverage_direction(const CoverageMap& map, const Vector2d& position, double peak, double sensing_radius,
@@ -374,8 +373,8 @@ class CoverageArithmetic {
   /// Calls f(cell, increment) with the quantized dt·S (27) of a robot at `position` for every cell of its
   /// sensing disk. Every map (a robot node's layers, the simulator's views and union) adds these same numbers.
   template <class F>
-  void for_each_increment(const GridGeometry& grid, const Vector2d& position, const SensorModel& sensor,
-                          double dt_s, F&& f) const {
+  void for_each_increment(const GridGeometry& grid, const Vector2d& position, const SensorModel& sensor, double dt_s,
+                          F&& f) const {
     for_each_increment_run(grid, position, sensor, dt_s, [&](int i0, int j, int count, const double* increments) {
       const int first = grid.index(i0, j);
       for (int c = 0; c < count; ++c) f(first + c, increments[c]);
@@ -636,8 +635,8 @@ class TiledValues {
       : nx_(nx),
         ny_(ny),
         tiles_x_((nx + ChunkedValues::kTile - 1) >> ChunkedValues::kTileShift),
-        values_(static_cast<std::size_t>(tiles_x_) * static_cast<std::size_t>((ny + ChunkedValues::kTile - 1) >>
-                                                                              ChunkedValues::kTileShift) *
+        values_(static_cast<std::size_t>(tiles_x_) *
+                    static_cast<std::size_t>((ny + ChunkedValues::kTile - 1) >> ChunkedValues::kTileShift) *
                     ChunkedValues::kTileCells,
                 fill) {}
   /// Calls f(i0, n, values) like ChunkedValues::for_each_run, with writable values.

@@ -39,8 +39,7 @@ inline double sensing_derivative(double distance_sq, double peak, double sensing
 /// Global coverage (37): v = max{0, ‖x_i − x̃*‖² − R̃²}² / d_max², x̃* the nearest uncovered point.
 double global_coverage_value(const Vector2d& x_i, const Vector2d& target, double sensing_radius, double d_max);
 /// Gradient (38): (4/d_max²)·max{0, ‖x_i − x̃*‖² − R̃²}·(x_i − x̃*).
-Vector2d global_coverage_gradient(const Vector2d& x_i, const Vector2d& target, double sensing_radius,
-                                  double d_max);
+Vector2d global_coverage_gradient(const Vector2d& x_i, const Vector2d& target, double sensing_radius, double d_max);
 
 /// Coverage error penalty h(z) = max{0, z}³ of (29) and its derivative h′(z) = 3 max{0, z}².
 inline double coverage_penalty(double z) { return z > 0.0 ? z * z * z : 0.0; }

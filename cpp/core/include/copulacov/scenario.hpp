@@ -46,10 +46,10 @@ enum class MapSharing {
 
 /// The coverage domain D and its grid (eqs. 27–29, Algorithm 1).
 struct DomainConfig {
-  Vector2d min_m{0.0, 0.0};   ///< lower-left corner (also grid point (0, 0))
-  Vector2d max_m{10.0, 10.0};  ///< upper-right corner
-  GridGeometry grid;           ///< grid points covering [min_m, max_m]
-  double c_star = 1.0;         ///< satisfactory coverage level C*
+  Vector2d min_m{0.0, 0.0};             ///< lower-left corner (also grid point (0, 0))
+  Vector2d max_m{10.0, 10.0};           ///< upper-right corner
+  GridGeometry grid;                    ///< grid points covering [min_m, max_m]
+  double c_star = 1.0;                  ///< satisfactory coverage level C*
   double d_max_m = 14.142135623730951;  ///< search radius of Algorithm 1 and scale of (37)
   Vector2d centroid_m{5.0, 5.0};        ///< fallback target of Algorithm 1
 };
@@ -67,14 +67,14 @@ struct RobotConfig {
                                     Objective::kGlobalCoverage};
   std::vector<double> indifference{0.3, 0.65, 0.01, 0.01};  ///< U_j of (16)
   std::string copula_family = "frank";
-  double copula_parameter = 1.0;     ///< Frank δ (15), or the other family's parameter
-  double speed_gain_mps = 1.0;       ///< k of (47)
-  double turn_gain_radps = 1.0;      ///< k_θ of (48)
-  double sensing_radius_m = 1.0;     ///< R̃_i of (27)
-  double sensing_peak = 1.0;         ///< M_i of (27)
-  double avoidance_radius_m = 0.1;   ///< r for robot–robot pairs (18)
-  double detection_radius_m = 0.6;   ///< R for robot–robot pairs (18)
-  double communication_radius_m = 8.0;  ///< R̂_i: proximity (23) and map-exchange range (§4)
+  double copula_parameter = 1.0;                  ///< Frank δ (15), or the other family's parameter
+  double speed_gain_mps = 1.0;                    ///< k of (47)
+  double turn_gain_radps = 1.0;                   ///< k_θ of (48)
+  double sensing_radius_m = 1.0;                  ///< R̃_i of (27)
+  double sensing_peak = 1.0;                      ///< M_i of (27)
+  double avoidance_radius_m = 0.1;                ///< r for robot–robot pairs (18)
+  double detection_radius_m = 0.6;                ///< R for robot–robot pairs (18)
+  double communication_radius_m = 8.0;            ///< R̂_i: proximity (23) and map-exchange range (§4)
   Matrix2d weight_matrix = Matrix2d::Identity();  ///< P for robot–robot pairs (SPEC [R2])
 };
 
@@ -119,8 +119,8 @@ struct ControllerOptions {
 
 /// The in-process simulation (SPEC §3 [R8], §5).
 struct SimulationConfig {
-  double dt_s = 0.1;               ///< Euler step and control period
-  double t_max_s = 500.0;          ///< time limit (the paper caps at 500 s)
+  double dt_s = 0.1;       ///< Euler step and control period
+  double t_max_s = 500.0;  ///< time limit (the paper caps at 500 s)
   bool stop_at_full_coverage = true;
   MapSharing map_sharing = MapSharing::kComponent;
   /// Keep every robot's final map Q_i in the record (robots × grid doubles: turn off for large teams).
@@ -132,7 +132,8 @@ struct SimulationConfig {
 
 /// The safety layer (docs/safety.md): inside detection regions it shortens the translational step of (47),
 /// and turns the robot along the boundary, so that no robot enters an avoidance region during any step of
-/// the unicycle (17), the path between the states included. Off reproduces the paper's raw discrete-time dynamics (SPEC §7).
+/// the unicycle (17), the path between the states included. Off reproduces the paper's raw discrete-time dynamics (SPEC
+/// §7).
 struct SafetyConfig {
   bool enabled = true;
   /// Extra clearance kept beyond every avoidance radius: P-weighted for obstacles; each robot of a pair
@@ -158,13 +159,13 @@ struct UncertaintyConfig {
   /// A robot acts on its last tracked pose for at most this long; then it stops (u = 0) until motion capture
   /// tracks it again. (Sensing is credited only in frames that track the robot.)
   double estimate_timeout_s = 0.2;
-  int latency_frames = 0;            ///< a command reaches the wheels this many frames after its pose
-  double speed_scale_noise = 0.0;    ///< relative standard deviation of u1 (slip), per frame
-  double speed_noise_mps = 0.0;      ///< additive standard deviation of u1, per frame
-  double turn_scale_noise = 0.0;     ///< relative standard deviation of u2, per frame
-  double turn_noise_radps = 0.0;     ///< additive standard deviation of u2, per frame
-  double speed_limit_mps = std::numeric_limits<double>::infinity();    ///< |u1| the drive can apply
-  double turn_limit_radps = std::numeric_limits<double>::infinity();   ///< |u2| the drive can apply
+  int latency_frames = 0;          ///< a command reaches the wheels this many frames after its pose
+  double speed_scale_noise = 0.0;  ///< relative standard deviation of u1 (slip), per frame
+  double speed_noise_mps = 0.0;    ///< additive standard deviation of u1, per frame
+  double turn_scale_noise = 0.0;   ///< relative standard deviation of u2, per frame
+  double turn_noise_radps = 0.0;   ///< additive standard deviation of u2, per frame
+  double speed_limit_mps = std::numeric_limits<double>::infinity();   ///< |u1| the drive can apply
+  double turn_limit_radps = std::numeric_limits<double>::infinity();  ///< |u2| the drive can apply
   /// Robots cover every cell to (1 + coverage_margin)·C* in their own maps: a safety factor on coverage for
   /// what the uncertainty model leaves out (sensing_credit bounds what it includes). The truth (covered_fraction,
   /// coverage_time_s) is always measured against C*. In [0, 1); not part of any profile, not scaled by
@@ -208,7 +209,6 @@ inline DomainConfig robots_domain(const Scenario& scenario) {
   domain.c_star *= 1.0 + scenario.uncertainty.coverage_margin;
   return domain;
 }
-
 
 /// Link radius of a robot pair: both must be in range of each other (SPEC §4).
 inline double link_radius(const RobotConfig& a, const RobotConfig& b) {

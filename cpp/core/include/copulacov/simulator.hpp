@@ -17,11 +17,11 @@ namespace copulacov {
 
 /// A robot came within an avoidance radius during a step (SPEC [R3], §5).
 struct AvoidanceEntry {
-  double time_s = 0.0;       ///< start of the step in which it happened
+  double time_s = 0.0;  ///< start of the step in which it happened
   int robot = 0;
-  int other = 0;             ///< robot index, or obstacle index when `is_obstacle`
+  int other = 0;  ///< robot index, or obstacle index when `is_obstacle`
   bool is_obstacle = false;
-  double distance_m = 0.0;   ///< closest distance along the step (P-weighted for obstacles)
+  double distance_m = 0.0;  ///< closest distance along the step (P-weighted for obstacles)
 };
 
 /// Everything recorded, one row per sample (sample k at t = k·dt; the last is the final state).
@@ -45,24 +45,24 @@ struct SimulationRecord {
   std::vector<double> measured_poses;
   /// (S, N): the robot's estimate was fresh, so it drove; empty without the uncertainty
   std::vector<std::uint8_t> acting;
-  std::vector<double> robot_distances;    ///< (S, N(N−1)/2), pairs (0,1), (0,2), …, (1,2), …; empty unless
-                                          ///< simulation.record_pair_distances
-  std::vector<double> nearest_robot_distance;  ///< (S, N): distance to the nearest other robot (+∞ alone)
-  std::vector<double> obstacle_distances; ///< (S, N, K), P-weighted
-  std::vector<std::uint8_t> connected;    ///< (S)
-  std::vector<std::uint8_t> all_within_range;  ///< (S): every pair within its R̂ (proximity share)
+  std::vector<double> robot_distances;          ///< (S, N(N−1)/2), pairs (0,1), (0,2), …, (1,2), …; empty unless
+                                                ///< simulation.record_pair_distances
+  std::vector<double> nearest_robot_distance;   ///< (S, N): distance to the nearest other robot (+∞ alone)
+  std::vector<double> obstacle_distances;       ///< (S, N, K), P-weighted
+  std::vector<std::uint8_t> connected;          ///< (S)
+  std::vector<std::uint8_t> all_within_range;   ///< (S): every pair within its R̂ (proximity share)
   std::vector<std::uint8_t> safety_intervened;  ///< (S, N): the safety layer shortened that command
   std::vector<std::uint8_t> progress_changed;   ///< (S, N): the progress extension changed the paper's command
   std::vector<AvoidanceEntry> entries;
-  std::vector<GridValues> final_maps;     ///< Q_i at the end
-  GridValues final_union;                 ///< union coverage at the end
+  std::vector<GridValues> final_maps;  ///< Q_i at the end
+  GridValues final_union;              ///< union coverage at the end
 
   // Metrics (SPEC §5).
   double coverage_time_s = -1.0;  ///< < 0 when full coverage was not reached
   double covered_fraction_final = 0.0;
   double proximity_fraction = 0.0;
   double connected_fraction = 0.0;
-  int collisions = 0;             ///< number of avoidance-region entries
+  int collisions = 0;  ///< number of avoidance-region entries
   /// Commands the safety layer shortened, over the commands applied (samples 0..S−2; docs/safety.md).
   std::int64_t safety_interventions = 0;
   /// Commands the progress extension changed from the paper's law, over the commands applied (docs/progress.md).
@@ -118,12 +118,12 @@ class RunRecorder {
 
   Scenario scenario_;
   SimulationRecord record_;
-  std::vector<std::uint8_t> inside_;  // per (robot, other): inside an avoidance region at the last check
+  std::vector<std::uint8_t> inside_;         // per (robot, other): inside an avoidance region at the last check
   std::vector<std::size_t> inside_slots_;    // the slots of inside_ that are set
   std::vector<std::size_t> inside_scratch_;  // check()'s next inside_slots_
   std::vector<double> obstacle_norm_bound_;  // per obstacle, √λ with ‖v‖_W ≥ √λ·‖v‖ (0: none known)
-  double longest_link_m_ = 0.0;       // the largest R̂
-  bool one_link_radius_ = false;      // every robot has that R̂ (common_link_radius)
+  double longest_link_m_ = 0.0;              // the largest R̂
+  bool one_link_radius_ = false;             // every robot has that R̂ (common_link_radius)
   double min_robot_distance_m_;
   double min_obstacle_distance_m_;
   bool started_ = false;
@@ -216,7 +216,8 @@ struct RunSamples {
 /// The record of a run under the testbed's uncertainty, rebuilt as the simulator builds it: the true coverage
 /// from the true poses at every frame; the sensed coverage from motion capture's frames of them (measure_poses
 /// with the scenario's seed, frame 0 the run's first), each tracked robot crediting itself at its measured
-/// position; collisions along every frame's segment. With the scenario's uncertainty inactive it is evaluate_run of the poses.
+/// position; collisions along every frame's segment. With the scenario's uncertainty inactive it is evaluate_run of the
+/// poses.
 SimulationRecord evaluate_run(const Scenario& scenario, const RunSamples& samples);
 
 }  // namespace copulacov

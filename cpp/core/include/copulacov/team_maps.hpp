@@ -185,7 +185,7 @@ class TeamMaps {
   std::vector<std::vector<Sensed>> sensed_;  // sensed_[k][s]: robot k's position and dt at its step s
   std::vector<Vector2d> pending_;            // positions of the sense() not yet applied
   const std::vector<GridGeometry::Disk>* pending_disks_ = nullptr;  // and their disks, if given
-  std::vector<double> pending_dt_s_;  // per robot
+  std::vector<double> pending_dt_s_;                                // per robot
   std::int64_t steps_ = 0;
   // share()'s scratch, reused from step to step (not copied).
   std::vector<int> group_of_;
