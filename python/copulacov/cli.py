@@ -65,7 +65,7 @@ def _format_summary(summary: dict) -> str:
         f"proximity (pairs)  {100 * summary['proximity_fraction']:.1f} % of samples",
         f"connected graph    {100 * summary['connected_fraction']:.1f} % of samples",
         f"collisions         {summary['collisions']} (avoidance-region entries)",
-        f"safety layer       "
+        "safety layer       "
         + (
             f"shortened {summary['safety_interventions']} commands"
             if summary.get("options", {}).get("safety", True)
@@ -191,9 +191,8 @@ def cmd_launch(args: argparse.Namespace) -> int:
         _warn(scenario)  # once: by the launcher that runs it, not also by the one that isolates it
     if args.isolated and not in_isolated_namespace():
         import os
-        import subprocess
-
         import signal
+        import subprocess
 
         from copulacov.nodes import die_with_parent
 

@@ -170,8 +170,9 @@ class CoverageView:
 
 
 def _statuses_from_log(log_path: Path, team: str | os.PathLike | None = None) -> Iterable:
-    from copulacov.replay import _opened_events, team_verifier
     from copulacov_msgs import robot_status_t
+
+    from copulacov.replay import _opened_events, team_verifier
 
     for event in _opened_events(log_path, None, team_verifier(log_path, team)):
         if event.channel.startswith("COPULACOV_STATUS_"):

@@ -8,15 +8,15 @@ import numpy as np
 import pytest
 
 import copulacov
-
 from netns_helpers import SCENARIOS, in_namespace, requires_namespaces
 
 pytestmark = requires_namespaces
 
 
 def read_statuses(log_path):
-    from copulacov.replay import log_events
     from copulacov_msgs import mocap_poses_t, robot_status_t
+
+    from copulacov.replay import log_events
 
     statuses, frames = [], []
     for event in log_events(log_path):  # a signed run's log, verified with the team.toml beside it
@@ -156,8 +156,9 @@ def test_robots_stop_while_motion_capture_is_paused(copulacov_cli, tmp_path):
         assert active[after].any()
     # run.npz records the pause as it happened: nobody tracked during it, and the true poses throughout, which
     # the simulator keeps publishing on COPULACOV_TRUTH while motion capture is silent.
-    from copulacov.replay import log_events
     from copulacov_msgs import mocap_poses_t
+
+    from copulacov.replay import log_events
 
     truth = [
         (e.timestamp, mocap_poses_t.decode(e.data))

@@ -53,8 +53,9 @@ done.set()
 
 
 def frames_of(log_path):
-    from copulacov.replay import log_events
     from copulacov_msgs import mocap_poses_t
+
+    from copulacov.replay import log_events
 
     out = []
     for event in log_events(log_path):

@@ -22,7 +22,6 @@ from statistics import median
 import pytest
 
 import copulacov
-
 from netns_helpers import SCENARIOS, in_namespace, requires_namespaces
 from ros_loop import BAD_INPUT_REPORTS, FORGED_SPEED_MPS
 

@@ -3,8 +3,9 @@ objective (robot-samples), the command line warns, and nothing becomes NaN."""
 
 import json
 
-import copulacov
 import numpy as np
+
+import copulacov
 from scenario_texts import SCENARIOS
 
 PAPER = SCENARIOS / "paper_simulation.toml"

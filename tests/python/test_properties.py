@@ -7,11 +7,12 @@ from __future__ import annotations
 import itertools
 import math
 
-import copulacov
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
+
+import copulacov
 
 SETTINGS = settings(
     max_examples=60,

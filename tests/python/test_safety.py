@@ -7,13 +7,14 @@ import json
 import math
 from pathlib import Path
 
-import copulacov
 import numpy as np
 import pytest
 from copulacov._core import parse_scenario
-from copulacov.sweep import SweepError, load_sweep
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
+
+import copulacov
+from copulacov.sweep import SweepError, load_sweep
 from scenario_texts import HEAD_ON_COVERAGE
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 import copulacov
-
 from scenario_texts import SCENARIOS, SMALL_SCENARIO
 
 

@@ -9,8 +9,9 @@ import random
 import subprocess
 import sys
 
-import copulacov
 import pytest
+
+import copulacov
 from copulacov import cli
 from scenario_texts import SCENARIOS
 

@@ -7,6 +7,7 @@ import os
 import stat
 
 import pytest
+
 from copulacov.signing import REPLAY_WINDOW, Refused, Signer, Verifier, load_key, load_team, make_team
 
 PAYLOAD = bytes(range(40))
@@ -116,8 +117,9 @@ def test_one_signature_covers_a_batch_and_the_envelope_is_its_lcm_type(team):
 
 
 def test_a_mocap_source_signs_frames_as_the_motion_capture_role(team):
-    from copulacov.signing import MocapSource
     from copulacov_msgs import mocap_poses_t
+
+    from copulacov.signing import MocapSource
 
     t, keys = team
     with pytest.raises(ValueError, match="role robot, not mocap"):

@@ -7,8 +7,9 @@ import json
 import threading
 from pathlib import Path
 
-import copulacov.sweep as sweep_module
 import pytest
+
+import copulacov.sweep as sweep_module
 from copulacov.sweep import SweepError, load_sweep, run_sweep
 from scenario_texts import SMALL_SCENARIO
 
@@ -326,7 +327,6 @@ def test_a_binary_sweep_file_or_paper_table_is_one_line(run_cli, sweep_path, tmp
 
 
 def test_sweep_files_follow_the_users_umask(run_cli, sweep_path, tmp_path):
-    import os
     import stat
     import subprocess
     import sys

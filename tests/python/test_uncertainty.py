@@ -5,10 +5,10 @@ import math
 
 import numpy as np
 import pytest
+from numpy.random import Philox
 
 import copulacov
 from copulacov import _core
-from numpy.random import Philox
 
 STREAM_KEY = 0x636F70756C61636F  # the key word that tells copulacov's streams apart
 
