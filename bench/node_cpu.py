@@ -94,9 +94,8 @@ def main() -> None:
             f"{name:9s} robot processes: median {100 * statistics.median(shares):.2f} % of a core, "
             f"max {100 * max(shares):.2f} % ({len(shares)} processes)"
         )
-    print(
-        f"signed / unsigned (medians): {statistics.median(results['signed']) / statistics.median(results['unsigned']):.2f}"
-    )
+    ratio = statistics.median(results["signed"]) / statistics.median(results["unsigned"])
+    print(f"signed / unsigned (medians): {ratio:.2f}")
 
 
 if __name__ == "__main__":

@@ -314,7 +314,7 @@ def replay(
     frame_poses = None
     if lockstep:
         by_step: dict[int, np.ndarray] = {}
-        for utime, step, poses in true_frames:
+        for _, step, poses in true_frames:
             by_step.setdefault(step, poses)
         last = max(by_step)
         status_at = [{st[1]: st[2] for st in statuses[i]} for i in range(n)]

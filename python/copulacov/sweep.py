@@ -623,9 +623,9 @@ def run_sweep(
     Each finished run is written atomically to ``out/runs/trial-XXX/run-YYY.json`` as soon as it finishes.
     Without ``resume``, an ``out`` that already holds runs is refused (nothing is overwritten); with it, runs
     whose file exists and ran the same resolved scenario are kept, and a folder holding any other run (another
-    sweep's, or this one's before its sweep file or base scenario changed) is refused. On ``KeyboardInterrupt`` (Ctrl-C, or
-    raised by ``on_run_done``, called after each written run) the runs still queued are cancelled, the ones
-    already finished are written, and ``KeyboardInterrupt`` is raised again with a message.
+    sweep's, or this one's before its sweep file or base scenario changed) is refused. On ``KeyboardInterrupt``
+    (Ctrl-C, or raised by ``on_run_done``, called after each written run) the runs still queued are cancelled,
+    the ones already finished are written, and ``KeyboardInterrupt`` is raised again with a message.
     ``executor`` is ``"local"`` (``workers`` threads) or ``"dask"`` (``scheduler``: an address or a Client).
     """
     out = Path(out)

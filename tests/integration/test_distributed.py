@@ -201,7 +201,8 @@ def spam():
         m.y_m = [0.0, 0.0]; m.theta_rad = [0.0, 0.0]; m.tracked = [1, 1]
         lc.publish("COPULACOV_MOCAP", m.encode())
         s = map_sync_t(); s.sender_id = 1; s.num_robots = 3; s.versions = [0, 10**9, 0]; s.num_layers = 1
-        s.layer_id = [5]; s.layer_version = [1]; s.layer_base_version = [0]; s.layer_cells = [1]; s.num_cells = 1; s.cell = [-4]; s.value = [1e300]
+        s.layer_id = [5]; s.layer_version = [1]; s.layer_base_version = [0]; s.layer_cells = [1]
+        s.num_cells = 1; s.cell = [-4]; s.value = [1e300]
         s.grid_nx = 160; s.grid_ny = 160
         lc.publish("COPULACOV_MAP", s.encode())
         c = velocity_command_t(); c.robot_id = 42; c.u1_mps = float("inf")

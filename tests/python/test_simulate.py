@@ -93,19 +93,19 @@ def test_metrics_agree_with_the_recorded_distances(small_result):
     assert r.summary["proximity_fraction"] == pytest.approx(np.mean(np.all(d <= r_hat, axis=1)))
     linked = d <= r_hat
     pairs = r.robot_pairs
+
+    def find(parent, a):  # union-find root
+        while parent[a] != a:
+            a = parent[a]
+        return a
+
     connected = []
     for row in linked:
         parent = list(range(3))
-
-        def find(a):
-            while parent[a] != a:
-                a = parent[a]
-            return a
-
         for (i, j), ok in zip(pairs, row):
             if ok:
-                parent[find(i)] = find(j)
-        connected.append(len({find(i) for i in range(3)}) == 1)
+                parent[find(parent, i)] = find(parent, j)
+        connected.append(len({find(parent, i) for i in range(3)}) == 1)
     np.testing.assert_array_equal(r.connected, connected)
     assert r.summary["connected_fraction"] == pytest.approx(np.mean(connected))
     # Minimum distances include the straight segments between samples, so they are at most the sampled ones.
