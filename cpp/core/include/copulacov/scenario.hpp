@@ -132,8 +132,8 @@ struct SimulationConfig {
 
 /// The safety layer (docs/safety.md): inside detection regions it shortens the translational step of (47),
 /// and turns the robot along the boundary, so that no robot enters an avoidance region during any step of
-/// the unicycle (17), the path between the states included. Off reproduces the paper's raw discrete-time dynamics (SPEC
-/// §7).
+/// the unicycle (17), the path between the states included. Off reproduces the paper's raw discrete-time
+/// dynamics (SPEC §7).
 struct SafetyConfig {
   bool enabled = true;
   /// Extra clearance kept beyond every avoidance radius: P-weighted for obstacles; each robot of a pair

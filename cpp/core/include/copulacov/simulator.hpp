@@ -216,8 +216,8 @@ struct RunSamples {
 /// The record of a run under the testbed's uncertainty, rebuilt as the simulator builds it: the true coverage
 /// from the true poses at every frame; the sensed coverage from motion capture's frames of them (measure_poses
 /// with the scenario's seed, frame 0 the run's first), each tracked robot crediting itself at its measured
-/// position; collisions along every frame's segment. With the scenario's uncertainty inactive it is evaluate_run of the
-/// poses.
+/// position; collisions along every frame's segment. With the scenario's uncertainty inactive it is
+/// evaluate_run of the poses.
 SimulationRecord evaluate_run(const Scenario& scenario, const RunSamples& samples);
 
 }  // namespace copulacov
