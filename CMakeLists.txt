@@ -13,6 +13,8 @@ set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+# compile_commands.json in every build directory, for clang-tidy (tools/lint.sh) and editors.
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 # Hidden symbols: the core is compiled position-independent for the Python extension, a shared library.
 # There every default-visibility function may be interposed, so the compiler and LTO may not inline it and
 # each call goes through the PLT (83 of the core's functions did, the hot kernels among them). Nothing in

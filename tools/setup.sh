@@ -2,7 +2,9 @@
 # Sets up copulacov from this checkout: Debian packages, a virtual environment in .venv and the package
 # (C++ core + pybind11 extension + the `copulacov` command) built and installed into it.
 #   tools/setup.sh          what running needs
-#   tools/setup.sh --dev    plus GoogleTest, Google Benchmark, pytest and hypothesis
+#   tools/setup.sh --dev    plus GoogleTest, Google Benchmark, pytest and hypothesis, and the linters of tools/lint.sh
+#                           (ruff, clang-format, clang-tidy from PyPI, pinned: Debian 12 and 13 ship different
+#                           clang-format versions, which format the same code differently)
 #   tools/setup.sh --ros    plus ROS 1 from Debian (roscpp, message headers, roslaunch, rospy) for the ROS bridge,
 #                           when this Debian release has them (docs/ros.md); otherwise the bridge is skipped
 # Idempotent: packages already present are not reinstalled; the C++ build is incremental (build/).
@@ -67,7 +69,7 @@ fi
 pip=(.venv/bin/python -m pip install --quiet --disable-pip-version-check)
 requirements=(scikit-build-core pybind11 numpy matplotlib lcm==1.5.3 tqdm pynacl)
 if [[ $dev == 1 ]]; then
-  requirements+=(pytest hypothesis "dask[distributed]")
+  requirements+=(pytest hypothesis "dask[distributed]" ruff==0.17.8 clang-format==23.1.5 clang-tidy==23.1.7)
 fi
 "${pip[@]}" "${requirements[@]}"
 echo "setup: building and installing copulacov into .venv"

@@ -1,0 +1,74 @@
+#!/usr/bin/env bash
+# Checks that the tree is clean, with the pinned tools tools/setup.sh --dev installs into .venv (the same versions
+# everywhere: Debian 12 and 13 ship different clang-format versions, which format the same code differently):
+#   ruff check, ruff format --check   the Python code ([tool.ruff] in pyproject.toml: lint rules, 120 columns)
+#   clang-format --dry-run -Werror    every tracked C/C++ file (.clang-format)
+#   clang-tidy                        the C++ sources under cpp/ (.clang-tidy: checks that find real bugs), with
+#                                     the compile commands of a build: build/tests (tools/test.sh), or
+#                                     COPULACOV_LINT_BUILD=DIR; a source without one there (the ROS bridge when
+#                                     ROS 1 is not installed) is skipped with a note
+# Runs every check and fails if any failed. tools/test.sh runs it after building, before the tests.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+bin=.venv/bin
+for tool in ruff clang-format clang-tidy; do
+  if [[ ! -x $bin/$tool ]]; then
+    echo "tools/lint.sh: $bin/$tool is missing (tools/setup.sh --dev installs it)" >&2
+    exit 2
+  fi
+done
+build=${COPULACOV_LINT_BUILD:-build/tests}
+if [[ ! -f $build/compile_commands.json ]]; then
+  echo "tools/lint.sh: no $build/compile_commands.json (build first: tools/test.sh, or set COPULACOV_LINT_BUILD)" >&2
+  exit 2
+fi
+
+failed=()
+step() {  # step NAME COMMAND...: runs the command, timing it, and records a failure instead of stopping
+  local name=$1 start=$SECONDS
+  shift
+  if "$@"; then
+    echo "lint: $name clean ($((SECONDS - start)) s)"
+  else
+    echo "lint: $name FAILED ($((SECONDS - start)) s)" >&2
+    failed+=("$name")
+  fi
+}
+
+step "ruff check" "$bin/ruff" check --quiet
+step "ruff format" "$bin/ruff" format --check --quiet
+
+mapfile -t cxx < <(git ls-files -- '*.cc' '*.hpp' '*.h')
+step "clang-format" "$bin/clang-format" --dry-run -Werror "${cxx[@]}"
+
+# The sources to tidy: those under cpp/ the build compiles (its generated LCM headers must exist: build it first).
+mapfile -t compiled < <("$bin/python" - "$build/compile_commands.json" <<'EOF'
+import json, os, sys
+for entry in json.load(open(sys.argv[1])):
+    print(os.path.realpath(os.path.join(entry["directory"], entry["file"])))
+EOF
+)
+tidy=()
+while IFS= read -r f; do
+  if printf '%s\n' "${compiled[@]}" | grep -qxF "$(realpath "$f")"; then
+    tidy+=("$f")
+  else
+    echo "lint: clang-tidy skips $f (not compiled in $build)"
+  fi
+done < <(git ls-files -- 'cpp/*.cc')
+if ((${#tidy[@]} == 0)); then
+  echo "tools/lint.sh: $build/compile_commands.json compiles none of cpp/ (not a build of this tree?)" >&2
+  exit 2
+fi
+tidy_files() {  # one clang-tidy per source, nproc at a time; only a failing source's output is printed
+  printf '%s\0' "${tidy[@]}" | xargs -0 -n 1 -P "$(nproc)" sh -c \
+    'out=$("$0" -p "$1" --quiet "$2" 2>&1) || { printf "%s\n" "$out"; exit 1; }' "$bin/clang-tidy" "$build"
+}
+step "clang-tidy (${#tidy[@]} sources)" tidy_files
+
+if ((${#failed[@]})); then
+  summary=$(printf '%s; ' "${failed[@]}")
+  echo "tools/lint.sh: not clean: ${summary%; } (ruff format, ruff check --fix and clang-format -i fix most of it)" >&2
+  exit 1
+fi
