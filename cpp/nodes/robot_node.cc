@@ -201,7 +201,7 @@ class RobotNode {
   }
 
   void publish_control(const Frame& frame, const ControlOutput& out, bool active) {
-    copulacov_msgs::velocity_command_t cmd;
+    copulacov_msgs::velocity_command_t cmd{};
     cmd.utime = frame.utime;
     cmd.step = frame.step;
     cmd.robot_id = self();

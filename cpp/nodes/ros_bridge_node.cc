@@ -201,7 +201,7 @@ class Bridge {
   }
 
   void on_command(const lcm::ReceiveBuffer* buffer, const std::string& channel) {
-    copulacov_msgs::velocity_command_t msg;
+    copulacov_msgs::velocity_command_t msg{};
     if (!decode(buffer, channel, msg, rejections_, security_)) return;
     try {
       check_command(msg, robots());

@@ -89,7 +89,7 @@ class TeamState {
 
   std::vector<Vector2d> positions_;
   NeighbourIndex index_;
-  bool use_moments_;
+  bool use_moments_ = false;
   ProximityMoments moments_;
   const std::vector<std::vector<int>>* links_ = nullptr;
   double links_radius_m_ = 0.0;
