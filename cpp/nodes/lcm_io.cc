@@ -279,6 +279,7 @@ void check_command(const copulacov_msgs::velocity_command_t& msg, int robots) {
 
 void handle_any(const std::vector<lcm::LCM*>& instances, int timeout_ms) {
   std::vector<pollfd> fds;
+  fds.reserve(instances.size());
   for (lcm::LCM* lc : instances) fds.push_back({lc->getFileno(), POLLIN, 0});
   if (poll(fds.data(), fds.size(), timeout_ms) <= 0) return;
   for (size_t i = 0; i < fds.size(); ++i) {

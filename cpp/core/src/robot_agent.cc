@@ -90,6 +90,7 @@ RobotAgent::RobotAgent(const Scenario& scenario, int self)
 
 std::vector<std::int64_t> RobotAgent::versions() const {
   std::vector<std::int64_t> v;
+  v.reserve(static_cast<size_t>(maps_.robots()));
   for (int k = 0; k < maps_.robots(); ++k) v.push_back(maps_.version(k));
   return v;
 }

@@ -522,6 +522,7 @@ SimulationRecord evaluate_run(const Scenario& scenario, const RunSamples& sample
   };
   auto positions_of = [](const std::vector<Pose>& poses) {
     std::vector<Vector2d> p;
+    p.reserve(poses.size());
     for (const Pose& pose : poses) p.push_back(pose.position_m);
     return p;
   };

@@ -13,6 +13,7 @@ namespace copulacov {
 
 std::vector<SensorModel> sensor_models(const Scenario& scenario) {
   std::vector<SensorModel> sensors;
+  sensors.reserve(scenario.robots.size());
   for (const RobotConfig& r : scenario.robots) sensors.push_back({r.sensing_peak, r.sensing_radius_m});
   return sensors;
 }
