@@ -87,15 +87,15 @@ Security Security::from_options(const std::string& node, const std::string& team
   return Security();
 }
 
-bool Security::open(const lcm::ReceiveBuffer* buffer, const std::string& channel, const std::uint8_t*& data,
-                    std::size_t& size, Rejections& rejections) {
+bool Security::open(const lcm::ReceiveBuffer* buffer, const std::string& channel, const std::uint8_t*& message,
+                    std::size_t& message_size, Rejections& rejections) {
   const auto* bytes = static_cast<const std::uint8_t*>(buffer->data);
   if (!verifier_) {
-    data = bytes;
-    size = buffer->data_size;
+    message = bytes;
+    message_size = buffer->data_size;
     return true;
   }
-  const std::optional<Refusal> refused = verifier_->open(channel, bytes, buffer->data_size, data, size);
+  const std::optional<Refusal> refused = verifier_->open(channel, bytes, buffer->data_size, message, message_size);
   if (refused) {
     rejections.reject(std::string(refusal_name(*refused)) + " on " + channel,
                       std::to_string(buffer->data_size) + " bytes");

@@ -100,11 +100,11 @@ class Security {
   /// it has no use for: skipped before anything is verified). Always false without a team.
   bool from_self(const lcm::ReceiveBuffer* buffer) const;
 
-  /// The bytes of the message in `buffer` as the node may decode them: the payload of a genuine, fresh envelope
-  /// (signed; inside `buffer`), or the datagram itself (unsigned). False, counted and reported once
-  /// per kind, when refused.
-  bool open(const lcm::ReceiveBuffer* buffer, const std::string& channel, const std::uint8_t*& data, std::size_t& size,
-            Rejections& rejections);
+  /// The bytes of the message in `buffer` as the node may decode them (`message`, `message_size`): the payload of
+  /// a genuine, fresh envelope (signed; inside `buffer`), or the datagram itself (unsigned). False, counted and
+  /// reported once per kind, when refused.
+  bool open(const lcm::ReceiveBuffer* buffer, const std::string& channel, const std::uint8_t*& message,
+            std::size_t& message_size, Rejections& rejections);
 
   /// Refusals by kind (Refusal), all zero without a team.
   std::array<std::int64_t, kNumRefusals> refused() const;

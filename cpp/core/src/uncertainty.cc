@@ -62,9 +62,10 @@ UncertaintyConfig scale_noise(UncertaintyConfig c, double factor) {
   return c;
 }
 
-std::array<std::uint64_t, 4> philox4x64_10(std::array<std::uint64_t, 4> x, std::array<std::uint64_t, 2> key) {
+std::array<std::uint64_t, 4> philox4x64_10(std::array<std::uint64_t, 4> counter, std::array<std::uint64_t, 2> key) {
   // Salmon, Moraes, Dror, Shaw, "Parallel random numbers: as easy as 1, 2, 3" (SC 2011), Philox4x64:
   // multipliers and Weyl constants of the paper and of Random123.
+  std::array<std::uint64_t, 4> x = counter;  // the state the rounds transform
   constexpr std::uint64_t kM0 = 0xD2E7470EE14C6C93ULL;
   constexpr std::uint64_t kM1 = 0xCA5A826395121157ULL;
   constexpr std::uint64_t kW0 = 0x9E3779B97F4A7C15ULL;  // golden ratio
