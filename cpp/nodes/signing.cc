@@ -338,7 +338,7 @@ std::vector<std::vector<std::uint8_t>> Signer::wrap(const std::vector<Outgoing>&
     put_be(p + 21, static_cast<std::uint64_t>(++sequence_), 8);
     std::size_t at = kHeader;
     put_be(p + at, channel_bytes, 4);
-    std::memcpy(p + at + 4, m.channel->data(), m.channel->size());  // and the NUL, already 0
+    std::memcpy(p + at + 4, m.channel->c_str(), channel_bytes);  // with its NUL
     at += 4 + channel_bytes;
     std::uint64_t type = 0;  // the payload's first 8 bytes, its type's fingerprint
     for (std::size_t k = 0; k < 8 && k < m.size; ++k) type = (type << 8) | m.payload[k];
