@@ -6,6 +6,7 @@
 #include "bindings.hpp"
 #include "copulacov/coverage_grid.hpp"
 #include "copulacov/errors.hpp"
+#include "copulacov/option_names.hpp"
 
 namespace py = pybind11;
 
@@ -19,9 +20,8 @@ struct CoverageGrid {
 };
 
 NearestUncoveredMethod parse_method(const std::string& method) {
-  if (method == "diamond") return NearestUncoveredMethod::kDiamond;
-  if (method == "euclidean") return NearestUncoveredMethod::kEuclidean;
-  throw InputError("nearest_uncovered method '" + method + "': choose diamond or euclidean");
+  if (const auto value = value_named<NearestUncoveredMethod>(method)) return *value;
+  throw InputError("nearest_uncovered method '" + method + "': choose " + name_list<NearestUncoveredMethod>());
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include <pybind11/stl.h>
 
 #include "bindings.hpp"
+#include "copulacov/option_names.hpp"
 #include "copulacov/scenario.hpp"
 #include "copulacov/scenario_loader.hpp"
 
@@ -11,18 +12,9 @@ namespace py = pybind11;
 namespace copulacov::python {
 namespace {
 
-std::string objective_name(Objective o) {
-  switch (o) {
-    case Objective::kAvoidance:
-      return "avoidance";
-    case Objective::kProximity:
-      return "proximity";
-    case Objective::kCoverage:
-      return "coverage";
-    case Objective::kGlobalCoverage:
-      return "global_coverage";
-  }
-  return "?";
+template <class E>
+std::string name(E value) {
+  return std::string(name_of(value));
 }
 
 }  // namespace
@@ -36,7 +28,7 @@ void bind_scenario(py::module_& m) {
       .def_property_readonly("objectives",
                              [](const RobotConfig& r) {
                                std::vector<std::string> names;
-                               for (Objective o : r.objectives) names.push_back(objective_name(o));
+                               for (Objective o : r.objectives) names.push_back(name(o));
                                return names;
                              })
       .def_readonly("indifference", &RobotConfig::indifference)
@@ -81,10 +73,7 @@ void bind_scenario(py::module_& m) {
       .def_readonly("turn_limit_radps", &UncertaintyConfig::turn_limit_radps)
       .def_readonly("coverage_margin", &UncertaintyConfig::coverage_margin)
       .def_property_readonly(
-          "sensing_credit",
-          [](const UncertaintyConfig& u) {
-            return std::string(u.sensing_credit == SensingCredit::kBounded ? "bounded" : "measured");
-          },
+          "sensing_credit", [](const UncertaintyConfig& u) { return name(u.sensing_credit); },
           "What a tracked robot credits itself with: 'bounded' (never more than it truly sensed) or 'measured'.")
       .def("frames_per_step", &UncertaintyConfig::frames_per_step, py::arg("dt_s"),
            "Motion-capture frames per control step.")
@@ -102,35 +91,18 @@ void bind_scenario(py::module_& m) {
       .def_property_readonly("t_max_s", [](const Scenario& s) { return s.simulation.t_max_s; })
       .def_property_readonly("stop_at_full_coverage",
                              [](const Scenario& s) { return s.simulation.stop_at_full_coverage; })
-      .def_property_readonly("map_sharing",
-                             [](const Scenario& s) {
-                               const char* names[] = {"component", "global", "all", "none"};
-                               return std::string(names[static_cast<int>(s.simulation.map_sharing)]);
-                             })
-      .def_property_readonly("heading_error",
-                             [](const Scenario& s) {
-                               const char* names[] = {"wrap", "half_turn", "literal"};
-                               return std::string(names[static_cast<int>(s.controller.heading_error)]);
-                             })
-      .def_property_readonly(
-          "progress",
-          [](const Scenario& s) { return std::string(s.controller.progress == Progress::kPaper ? "paper" : "reach"); })
+      .def_property_readonly("map_sharing", [](const Scenario& s) { return name(s.simulation.map_sharing); })
+      .def_property_readonly("heading_error", [](const Scenario& s) { return name(s.controller.heading_error); })
+      .def_property_readonly("progress", [](const Scenario& s) { return name(s.controller.progress); })
       .def_property_readonly("progress_reach_fraction",
                              [](const Scenario& s) { return s.controller.progress_reach_fraction; })
       .def_property_readonly("progress_min_cosine", [](const Scenario& s) { return s.controller.progress_min_cosine; })
       .def_property_readonly("progress_clearance_m",
                              [](const Scenario& s) { return s.controller.progress_clearance_m; })
-      .def_property_readonly(
-          "coverage_scaling",
-          [](const Scenario& s) {
-            return std::string(s.controller.coverage_scaling == CoverageScaling::kRaw ? "raw" : "normalized");
-          })
+      .def_property_readonly("coverage_scaling", [](const Scenario& s) { return name(s.controller.coverage_scaling); })
       .def_property_readonly("nearest_uncovered",
-                             [](const Scenario& s) {
-                               return std::string(s.controller.nearest_uncovered == NearestUncoveredMethod::kEuclidean
-                                                      ? "euclidean"
-                                                      : "diamond");
-                             })
+                             [](const Scenario& s) { return name(s.controller.nearest_uncovered); })
+      .def_property_readonly("proximity_sum", [](const Scenario& s) { return name(s.controller.proximity_sum); })
       .def_property_readonly(
           "safety", [](const Scenario& s) { return s.safety.enabled; },
           "The safety layer is on ([safety] enabled; docs/safety.md).")
@@ -139,6 +111,28 @@ void bind_scenario(py::module_& m) {
           "Clearance the safety layer keeps beyond the avoidance radii ([safety] margin_m).")
       .def("to_toml", &scenario_to_toml,
            "The resolved scenario as TOML with every key written out; parse_scenario reads it back equal.");
+  m.def(
+      "option_names",
+      [] {
+        py::dict out;
+        auto add = [&out](auto tag) {
+          using E = decltype(tag);
+          py::list names;
+          for (const auto& entry : OptionNames<E>::names) names.append(std::string(entry.first));
+          out[py::str(std::string(OptionNames<E>::key))] = names;
+        };
+        add(Objective{});
+        add(MapSharing{});
+        add(HeadingError{});
+        add(CoverageScaling{});
+        add(NearestUncoveredMethod{});
+        add(ProximitySum{});
+        add(Progress{});
+        add(SensingCredit{});
+        return out;
+      },
+      "Every enumerated scenario option (its key) and its names, as the loader reads them "
+      "(cpp/core/include/copulacov/option_names.hpp).");
   m.def("load_scenario_file", &load_scenario_file, py::arg("path"), py::arg("overrides") = std::vector<std::string>{},
         "Reads and validates a TOML scenario; overrides are 'key=value' strings. Raises ScenarioError.");
   m.def("parse_scenario", &parse_scenario, py::arg("text"), py::arg("source_name"),

@@ -7,6 +7,7 @@
 
 #include "bindings.hpp"
 #include "copulacov/errors.hpp"
+#include "copulacov/option_names.hpp"
 #include "copulacov/simulator.hpp"
 
 namespace py = pybind11;
@@ -114,9 +115,9 @@ py::dict record_metrics(const SimulationRecord& rec) {
   m["stale_estimate_steps"] = rec.stale_estimate_steps;
   m["progress_changes"] = rec.progress_changes;
   py::dict inactive;
-  const char* names[kNumObjectiveKinds] = {"avoidance", "proximity", "coverage", "global_coverage"};
   for (int k = 0; k < kNumObjectiveKinds; ++k) {
-    inactive[names[k]] = rec.inactive_objective_steps[static_cast<size_t>(k)];
+    inactive[py::str(std::string(name_of(static_cast<Objective>(k))))] =
+        rec.inactive_objective_steps[static_cast<size_t>(k)];
   }
   m["inactive_objective_steps"] = inactive;
   m["min_robot_distance"] = std::isfinite(rec.min_robot_distance_m) ? py::cast(rec.min_robot_distance_m) : py::none();

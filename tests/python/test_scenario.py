@@ -144,3 +144,23 @@ def test_bad_override_is_rejected(small_scenario_path):
 def test_scenario_files_are_commented():
     for path in Path(SCENARIOS).glob("*.toml"):
         assert path.read_text().count("#") > 10, path
+
+
+def test_every_option_name_loads_and_reads_back_as_itself():
+    """copulacov._core.option_names() is the loader's own table (option_names.hpp): each name of each enumerated
+    option, set in a scenario, is what the Scenario reports for it."""
+    from copulacov._core import option_names
+
+    names = option_names()
+    assert names["controller.heading_error"] == ["wrap", "half_turn", "literal"]
+    assert names["robots[].objectives"] == ["avoidance", "proximity", "coverage", "global_coverage"]
+    path = Path(__file__).resolve().parents[2] / "scenarios" / "paper_simulation.toml"
+    for key, values in names.items():
+        if key.startswith("robots[]"):
+            continue
+        for name in values:
+            scenario = copulacov.load_scenario(path, {key: name})
+            owner = scenario.uncertainty if key.startswith("uncertainty.") else scenario
+            assert getattr(owner, key.split(".")[1]) == name, (key, name)
+        with pytest.raises(ValueError, match="choose one of " + ", ".join(values)):
+            copulacov.load_scenario(path, {key: "no_such_name"})

@@ -22,6 +22,7 @@
 #include "copulacov/controller.hpp"
 #include "copulacov/errors.hpp"
 #include "copulacov/objectives.hpp"
+#include "copulacov/option_names.hpp"
 #include "copulacov/simulator.hpp"
 #include "copulacov/uncertainty.hpp"
 
@@ -216,6 +217,17 @@ class TableReader {
     ctx_.fail(path, node, "unknown; choose one of " + names);
   }
 
+  /// An enumerated option, by the names of option_names.hpp.
+  template <class E>
+  E choice(const std::string& key, E fallback) {
+    auto [node, path] = find(key);
+    if (!node) return fallback;
+    const std::string names = name_list<E>(", ");
+    if (!node->is_string()) ctx_.fail(path, node, "expected one of " + names);
+    if (const std::optional<E> value = value_named<E>(*node->value<std::string>())) return *value;
+    ctx_.fail(path, node, "unknown; choose one of " + names);
+  }
+
   Vector2d vector2(const std::string& key, std::optional<Vector2d> fallback, const Bounds& bounds = kAny) {
     auto [node, path] = find(key);
     if (!node) {
@@ -355,41 +367,6 @@ const toml::table* subtable(const Context& ctx, const toml::table& root, const s
   return node->as_table();
 }
 
-const std::vector<std::pair<std::string, Objective>>& objective_names() {
-  static const std::vector<std::pair<std::string, Objective>> names{{"avoidance", Objective::kAvoidance},
-                                                                    {"proximity", Objective::kProximity},
-                                                                    {"coverage", Objective::kCoverage},
-                                                                    {"global_coverage", Objective::kGlobalCoverage}};
-  return names;
-}
-
-// The names of every enumerated option, shared by the reader and scenario_to_toml.
-template <typename E>
-using Names = std::vector<std::pair<std::string, E>>;
-const Names<MapSharing> kMapSharingNames{{"component", MapSharing::kComponent},
-                                         {"global", MapSharing::kGlobal},
-                                         {"all", MapSharing::kAll},
-                                         {"none", MapSharing::kNone}};
-const Names<HeadingError> kHeadingErrorNames{
-    {"wrap", HeadingError::kWrap}, {"half_turn", HeadingError::kHalfTurn}, {"literal", HeadingError::kLiteral}};
-const Names<CoverageScaling> kCoverageScalingNames{{"normalized", CoverageScaling::kNormalized},
-                                                   {"raw", CoverageScaling::kRaw}};
-const Names<NearestUncoveredMethod> kNearestUncoveredNames{{"diamond", NearestUncoveredMethod::kDiamond},
-                                                           {"euclidean", NearestUncoveredMethod::kEuclidean}};
-const Names<ProximitySum> kProximitySumNames{
-    {"auto", ProximitySum::kAuto}, {"direct", ProximitySum::kDirect}, {"moments", ProximitySum::kMoments}};
-const Names<Progress> kProgressNames{{"paper", Progress::kPaper}, {"reach", Progress::kReach}};
-const Names<SensingCredit> kSensingCreditNames{{"bounded", SensingCredit::kBounded},
-                                               {"measured", SensingCredit::kMeasured}};
-
-template <typename E>
-std::string name_of(const Names<E>& names, E value) {
-  for (const auto& [name, v] : names) {
-    if (v == value) return name;
-  }
-  throw std::logic_error("an enumerated option without a name");
-}
-
 DomainConfig read_domain(const Context& ctx, const toml::table& root) {
   TableReader r(ctx, subtable(ctx, root, "domain"), "domain");
   DomainConfig d;
@@ -493,18 +470,16 @@ RobotConfig read_robot(const Context& ctx, const toml::table* table, const std::
     names = {"avoidance", "proximity", "coverage", "global_coverage"};
   }
   robot.objectives.clear();
-  std::string choices;
-  for (const auto& [name, value] : objective_names()) choices += (choices.empty() ? "" : ", ") + name;
   for (const std::string& name : names) {
-    auto it = std::find_if(objective_names().begin(), objective_names().end(),
-                           [&](const auto& p) { return p.first == name; });
-    if (it == objective_names().end()) {
-      ctx.fail(objectives_path, objectives_node, "unknown objective '" + name + "'; choose from " + choices);
+    const std::optional<Objective> objective = value_named<Objective>(name);
+    if (!objective) {
+      ctx.fail(objectives_path, objectives_node,
+               "unknown objective '" + name + "'; choose from " + name_list<Objective>(", "));
     }
-    if (std::find(robot.objectives.begin(), robot.objectives.end(), it->second) != robot.objectives.end()) {
+    if (std::find(robot.objectives.begin(), robot.objectives.end(), *objective) != robot.objectives.end()) {
       ctx.fail(objectives_path, objectives_node, "objective '" + name + "' is listed twice");
     }
-    robot.objectives.push_back(it->second);
+    robot.objectives.push_back(*objective);
   }
   if (robot.objectives.empty()) ctx.fail(objectives_path, objectives_node, "needs at least one objective");
   const auto [u_node, u_path] = r.find("indifference");
@@ -635,7 +610,7 @@ UncertaintyConfig read_uncertainty(const Context& ctx, const toml::table& root, 
   if (auto v = r.optional_number("speed_limit_mps", limit)) u.speed_limit_mps = *v;
   if (auto v = r.optional_number("turn_limit_radps", limit)) u.turn_limit_radps = *v;
   u.coverage_margin = r.number("coverage_margin", Bounds{0.0, 1.0, false, true}, u.coverage_margin);
-  u.sensing_credit = r.choice<SensingCredit>("sensing_credit", kSensingCreditNames, u.sensing_credit);
+  u.sensing_credit = r.choice<SensingCredit>("sensing_credit", u.sensing_credit);
   const double noise_scale = r.number("noise_scale", Bounds{0.0, 100.0, false, false}, 1.0);
   r.finish();
   return scale_noise(u, noise_scale);
@@ -673,21 +648,20 @@ Scenario read_scenario(const Context& ctx, const toml::table& root) {
                    render_number(s.simulation.dt_s) + " s; at most " + render_number(kMaxSimulationSteps) + " steps");
     }
     s.simulation.stop_at_full_coverage = r.boolean("stop_at_full_coverage", true);
-    s.simulation.map_sharing = r.choice<MapSharing>("map_sharing", kMapSharingNames, MapSharing::kComponent);
+    s.simulation.map_sharing = r.choice<MapSharing>("map_sharing", MapSharing::kComponent);
     s.simulation.record_robot_maps = r.boolean("record_robot_maps", true);
     s.simulation.record_pair_distances = r.boolean("record_pair_distances", true);
     r.finish();
   }
   {
     TableReader r(ctx, subtable(ctx, root, "controller"), "controller");
-    s.controller.heading_error = r.choice<HeadingError>("heading_error", kHeadingErrorNames, HeadingError::kWrap);
-    s.controller.coverage_scaling =
-        r.choice<CoverageScaling>("coverage_scaling", kCoverageScalingNames, CoverageScaling::kNormalized);
+    s.controller.heading_error = r.choice<HeadingError>("heading_error", HeadingError::kWrap);
+    s.controller.coverage_scaling = r.choice<CoverageScaling>("coverage_scaling", CoverageScaling::kNormalized);
     s.controller.nearest_uncovered =
-        r.choice<NearestUncoveredMethod>("nearest_uncovered", kNearestUncoveredNames, NearestUncoveredMethod::kDiamond);
-    s.controller.proximity_sum = r.choice<ProximitySum>("proximity_sum", kProximitySumNames, ProximitySum::kAuto);
+        r.choice<NearestUncoveredMethod>("nearest_uncovered", NearestUncoveredMethod::kDiamond);
+    s.controller.proximity_sum = r.choice<ProximitySum>("proximity_sum", ProximitySum::kAuto);
     // The control law (docs/progress.md): the progress extension unless a scenario asks for the paper's.
-    s.controller.progress = r.choice<Progress>("progress", kProgressNames, Progress::kReach);
+    s.controller.progress = r.choice<Progress>("progress", Progress::kReach);
     s.controller.progress_reach_fraction = r.number("progress_reach_fraction", Bounds{0.0, 1.0, false, true}, 0.5);
     s.controller.progress_min_cosine = r.number("progress_min_cosine", Bounds{0.0, 1.0, true, false}, 0.5);
     s.controller.progress_clearance_m = r.number("progress_clearance_m", kPositive, 0.05);
@@ -877,15 +851,15 @@ std::string scenario_to_toml(const Scenario& s) {
   root.insert("simulation", toml::table{{"dt_s", s.simulation.dt_s},
                                         {"t_max_s", s.simulation.t_max_s},
                                         {"stop_at_full_coverage", s.simulation.stop_at_full_coverage},
-                                        {"map_sharing", name_of(kMapSharingNames, s.simulation.map_sharing)},
+                                        {"map_sharing", std::string(name_of(s.simulation.map_sharing))},
                                         {"record_robot_maps", s.simulation.record_robot_maps},
                                         {"record_pair_distances", s.simulation.record_pair_distances}});
   const ControllerOptions& c = s.controller;
-  root.insert("controller", toml::table{{"heading_error", name_of(kHeadingErrorNames, c.heading_error)},
-                                        {"coverage_scaling", name_of(kCoverageScalingNames, c.coverage_scaling)},
-                                        {"nearest_uncovered", name_of(kNearestUncoveredNames, c.nearest_uncovered)},
-                                        {"proximity_sum", name_of(kProximitySumNames, c.proximity_sum)},
-                                        {"progress", name_of(kProgressNames, c.progress)},
+  root.insert("controller", toml::table{{"heading_error", std::string(name_of(c.heading_error))},
+                                        {"coverage_scaling", std::string(name_of(c.coverage_scaling))},
+                                        {"nearest_uncovered", std::string(name_of(c.nearest_uncovered))},
+                                        {"proximity_sum", std::string(name_of(c.proximity_sum))},
+                                        {"progress", std::string(name_of(c.progress))},
                                         {"progress_reach_fraction", c.progress_reach_fraction},
                                         {"progress_min_cosine", c.progress_min_cosine},
                                         {"progress_clearance_m", c.progress_clearance_m}});
@@ -903,7 +877,7 @@ std::string scenario_to_toml(const Scenario& s) {
                           {"turn_scale_noise", u.turn_scale_noise},
                           {"turn_noise_radps", u.turn_noise_radps},
                           {"coverage_margin", u.coverage_margin},
-                          {"sensing_credit", name_of(kSensingCreditNames, u.sensing_credit)}};
+                          {"sensing_credit", std::string(name_of(u.sensing_credit))}};
   // No limit is written as no key: the loader's default is +inf, which its bounds do not take as a value.
   if (std::isfinite(u.speed_limit_mps)) uncertainty.insert("speed_limit_mps", u.speed_limit_mps);
   if (std::isfinite(u.turn_limit_radps)) uncertainty.insert("turn_limit_radps", u.turn_limit_radps);
@@ -911,7 +885,7 @@ std::string scenario_to_toml(const Scenario& s) {
   toml::array robots;
   for (const RobotConfig& r : s.robots) {
     toml::array objectives;
-    for (const Objective o : r.objectives) objectives.push_back(name_of(objective_names(), o));
+    for (const Objective o : r.objectives) objectives.push_back(std::string(name_of(o)));
     robots.push_back(toml::table{{"name", r.name},
                                  {"ros_name", r.ros_name},
                                  {"position_m", toml_vector(r.position_m)},
