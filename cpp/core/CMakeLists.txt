@@ -16,3 +16,9 @@ target_include_directories(copulacov_core PUBLIC
 target_link_libraries(copulacov_core PUBLIC Eigen3::Eigen PRIVATE copulacov_warnings)
 target_compile_features(copulacov_core PUBLIC cxx_std_17)
 set_target_properties(copulacov_core PROPERTIES EXPORT_NAME core)
+# The same numbers on every compiler and processor: a·b + c is never fused into one multiply-add (GCC fuses
+# across statements in its GNU dialects, Clang within one, wherever the processor has FMA, as every aarch64 and
+# recent x86-64 one does) and no fast-math reorders a sum. PUBLIC, so the exported copulacov::core carries it to
+# every program built against it: the installed headers' inline kernels (the increments of (28)) then compute
+# what the library computes, and a robot node built on another host rebuilds a map to the bit.
+target_compile_options(copulacov_core PUBLIC -ffp-contract=off -fno-fast-math)

@@ -5,6 +5,7 @@ own, and Clang when it is installed):
 - every installed header, included alone in its own translation unit, compiles with -std=c++17 (no GNU
   extensions), -pedantic -Wall -Wextra -Werror: a header needs nothing it does not include itself and uses no
   extension a pedantic build refuses;
+- the exported targets carry -ffp-contract=off (cpp/core/CMakeLists.txt says why) to what is built with them;
 - with the build's compiler, a program linked to copulacov::scenario loads the paper's scenario and prints its
   robot count, which must be 3.
 
@@ -13,6 +14,7 @@ own, and Clang when it is installed):
 
 from __future__ import annotations
 
+import json
 import shutil
 import subprocess
 import sys
@@ -92,9 +94,14 @@ def main() -> None:
                     f"-DHEADER_DIR={prefix / 'include'}",
                     f"-DLINK_PROGRAM={'ON' if link else 'OFF'}",
                     "-DCMAKE_BUILD_TYPE=Release",
+                    "-DCMAKE_EXPORT_COMPILE_COMMANDS=ON",
                 ]
             )
             run(["cmake", "--build", str(out)])
+            commands = json.loads((out / "compile_commands.json").read_text())
+            missing = [c["file"] for c in commands if "-ffp-contract=off" not in c["command"]]
+            if missing:
+                sys.exit(f"{cxx}: copulacov::core did not pass -ffp-contract=off to {missing}")
             print(f"{cxx}: {len(headers)} installed headers compile alone, pedantically")
             if link:
                 proc = subprocess.run(
