@@ -3,17 +3,11 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import pytest
+
+from netns_helpers import run_copulacov
 
 
 @pytest.fixture
 def copulacov_cli():
-    def run(*args, timeout=600):
-        return subprocess.run(
-            [sys.executable, "-m", "copulacov", *map(str, args)], capture_output=True, text=True, timeout=timeout
-        )
-
-    return run
+    return run_copulacov

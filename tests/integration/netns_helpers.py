@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -24,6 +25,13 @@ def _namespaces_work() -> bool:
 requires_namespaces = pytest.mark.skipif(
     not _namespaces_work(), reason="private network namespaces (unshare -n / -rn) are not available here"
 )
+
+
+def run_copulacov(*args: object, timeout: float = 600) -> subprocess.CompletedProcess:
+    """``python -m copulacov ARGS`` with its output captured (``launch --isolated`` makes its own namespace)."""
+    return subprocess.run(
+        [sys.executable, "-m", "copulacov", *map(str, args)], capture_output=True, text=True, timeout=timeout
+    )
 
 
 def in_namespace(argv: list[str], timeout: float = 600) -> subprocess.CompletedProcess:

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from netns_helpers import in_namespace, requires_namespaces
+from netns_helpers import in_namespace, requires_namespaces, run_copulacov
 
 pytestmark = requires_namespaces
 
@@ -95,26 +95,18 @@ def clean_lockstep(tmp_path_factory):
     """One clean lockstep run of SMALL_TEAM, shared (read only) by the tests of damaged and forged logs. Unsigned:
     these tests are of the log reader's own checks, which a signed log's envelopes would shield."""
     out = tmp_path_factory.mktemp("lockstep") / "clean"
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "copulacov",
-            "launch",
-            str(SMALL_TEAM),
-            "--mode",
-            "lockstep",
-            "--isolated",
-            "--out",
-            str(out),
-            "--t-max",
-            "6",
-            "--no-plots",
-            "--insecure",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=600,
+    proc = run_copulacov(
+        "launch",
+        str(SMALL_TEAM),
+        "--mode",
+        "lockstep",
+        "--isolated",
+        "--out",
+        str(out),
+        "--t-max",
+        "6",
+        "--no-plots",
+        "--insecure",
     )
     assert proc.returncode == 0, proc.stderr
     return out
@@ -266,7 +258,7 @@ def test_a_launch_into_an_old_folder_leaves_only_its_own_results(copulacov_cli, 
     for name in ("trajectories.png", "goal.png", "coverage_map.png"):
         (out / name).write_bytes(b"an earlier run's figure")
     try:
-        proc = copulacov_cli(
+        proc = run_copulacov(
             "launch", SMALL_TEAM, "--mode", "lockstep", "--isolated", "--out", out, "--t-max", "2", "--no-plots"
         )
         assert proc.returncode == 0, proc.stderr

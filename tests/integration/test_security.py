@@ -5,13 +5,12 @@ Every run here is inside a private network namespace (netns_helpers), so nothing
 """
 
 import json
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from netns_helpers import in_namespace, requires_namespaces
+from netns_helpers import in_namespace, requires_namespaces, run_copulacov
 
 pytestmark = requires_namespaces
 
@@ -69,25 +68,17 @@ def test_forged_and_replayed_messages_change_nothing_and_are_counted(tmp_path):
     from copulacov.signing import make_team
 
     clean = tmp_path / "clean"
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "copulacov",
-            "launch",
-            str(SMALL_TEAM),
-            "--mode",
-            "lockstep",
-            "--isolated",
-            "--out",
-            str(clean),
-            "--t-max",
-            "8",
-            "--no-plots",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=600,
+    proc = run_copulacov(
+        "launch",
+        str(SMALL_TEAM),
+        "--mode",
+        "lockstep",
+        "--isolated",
+        "--out",
+        str(clean),
+        "--t-max",
+        "8",
+        "--no-plots",
     )
     assert proc.returncode == 0, proc.stderr
     clean_summary = json.loads((clean / "summary.json").read_text())
@@ -126,20 +117,12 @@ def test_forged_and_replayed_messages_change_nothing_and_are_counted(tmp_path):
     for kind in ("unsigned", "bad signature", "wrong role for the channel", "replay"):
         assert summary["log"]["refused_envelopes"].get(kind, 0) > 0, summary["log"]
     # A later replay verifies the log with the team file beside it and gives the same result.
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "copulacov",
-            "replay",
-            str(out / "run.lcmlog"),
-            "--out",
-            str(tmp_path / "again"),
-            "--no-plots",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=600,
+    proc = run_copulacov(
+        "replay",
+        str(out / "run.lcmlog"),
+        "--out",
+        str(tmp_path / "again"),
+        "--no-plots",
     )
     assert proc.returncode == 0, proc.stderr
     again = json.loads((tmp_path / "again" / "summary.json").read_text())
@@ -148,29 +131,21 @@ def test_forged_and_replayed_messages_change_nothing_and_are_counted(tmp_path):
 
 def test_a_restarted_robot_starts_a_new_epoch_and_is_accepted(tmp_path):
     out = tmp_path / "restart"
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "copulacov",
-            "launch",
-            str(SMALL_TEAM),
-            "--isolated",
-            "--out",
-            str(out),
-            "--t-max",
-            "8",
-            "--no-plots",
-            "--set",
-            "simulation.stop_at_full_coverage=false",
-            "--kill-robot",
-            "1@2",
-            "--restart-robot",
-            "1@3",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=600,
+    proc = run_copulacov(
+        "launch",
+        str(SMALL_TEAM),
+        "--isolated",
+        "--out",
+        str(out),
+        "--t-max",
+        "8",
+        "--no-plots",
+        "--set",
+        "simulation.stop_at_full_coverage=false",
+        "--kill-robot",
+        "1@2",
+        "--restart-robot",
+        "1@3",
     )
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((out / "summary.json").read_text())
