@@ -91,6 +91,9 @@ void bind_scenario(py::module_& m) {
       .def_property_readonly("t_max_s", [](const Scenario& s) { return s.simulation.t_max_s; })
       .def_property_readonly("stop_at_full_coverage",
                              [](const Scenario& s) { return s.simulation.stop_at_full_coverage; })
+      .def_property_readonly(
+          "memory_limit_gib", [](const Scenario& s) { return s.simulation.memory_limit_gib; },
+          "The limit on the coverage maps' memory the scenario states ([simulation] memory_limit_gib), or None.")
       .def_property_readonly("map_sharing", [](const Scenario& s) { return name(s.simulation.map_sharing); })
       .def_property_readonly("heading_error", [](const Scenario& s) { return name(s.controller.heading_error); })
       .def_property_readonly("progress", [](const Scenario& s) { return name(s.controller.progress); })
@@ -133,6 +136,8 @@ void bind_scenario(py::module_& m) {
       },
       "Every enumerated scenario option (its key) and its names, as the loader reads them "
       "(cpp/core/include/copulacov/option_names.hpp).");
+  m.def("coverage_memory_bytes", &coverage_memory_bytes, py::arg("robots"), py::arg("cells"),
+        "Bytes the in-process simulation may need for its coverage maps (every robot its own view, and the union).");
   m.def("load_scenario_file", &load_scenario_file, py::arg("path"), py::arg("overrides") = std::vector<std::string>{},
         "Reads and validates a TOML scenario; overrides are 'key=value' strings. Raises ScenarioError.");
   m.def("parse_scenario", &parse_scenario, py::arg("text"), py::arg("source_name"),

@@ -6,7 +6,7 @@ import os
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from copulacov._core import Scenario, ScenarioError, load_scenario_file
+from copulacov._core import Scenario, ScenarioError, coverage_memory_bytes, load_scenario_file
 
 __all__ = ["Scenario", "ScenarioError", "load_scenario", "format_override", "scenario_difference", "scenario_warnings"]
 
@@ -91,7 +91,8 @@ def scenario_difference(
 
 def scenario_warnings(scenario: Scenario) -> list[str]:
     """What is allowed but probably not meant, one line each: robots that start outside the domain (the loader
-    refuses them only beyond ten diagonals)."""
+    refuses them only beyond ten diagonals), and coverage maps that may need more than 80 % of this machine's
+    memory (the loader refuses only beyond the scenario's own simulation.memory_limit_gib)."""
     lo, hi = scenario.domain.min_m, scenario.domain.max_m
     out = []
     for i, robot in enumerate(scenario.robots):
@@ -101,7 +102,23 @@ def scenario_warnings(scenario: Scenario) -> list[str]:
                 f"{scenario.source}: robots[{i}].position_m = [{x:g}, {y:g}] is outside the domain "
                 f"[{lo[0]:g}, {hi[0]:g}] x [{lo[1]:g}, {hi[1]:g}]: its sensing counts only inside it"
             )
+    nx, ny = scenario.domain.grid_shape
+    need = coverage_memory_bytes(len(scenario.robots), nx * ny)
+    have = _physical_memory_bytes()
+    if have and need > 0.8 * have:
+        out.append(
+            f"{scenario.source}: the coverage maps of {len(scenario.robots)} robots on {nx} x {ny} points may need "
+            f"{need / 2**30:.3g} GiB, more than 80 % of this machine's {have / 2**30:.3g} GiB "
+            "(simulation.memory_limit_gib makes such a scenario a refusal on every machine)"
+        )
     return out
+
+
+def _physical_memory_bytes() -> int:
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError):
+        return 0
 
 
 # Keep the exception's home visible in tracebacks and docs.

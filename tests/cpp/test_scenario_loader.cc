@@ -285,6 +285,7 @@ void expect_same_scenario(const Scenario& a, const Scenario& b) {
   EXPECT_EQ(a.simulation.map_sharing, b.simulation.map_sharing);
   EXPECT_EQ(a.simulation.record_robot_maps, b.simulation.record_robot_maps);
   EXPECT_EQ(a.simulation.record_pair_distances, b.simulation.record_pair_distances);
+  EXPECT_EQ(a.simulation.memory_limit_gib, b.simulation.memory_limit_gib);
   EXPECT_EQ(a.controller.heading_error, b.controller.heading_error);
   EXPECT_EQ(a.controller.coverage_scaling, b.controller.coverage_scaling);
   EXPECT_EQ(a.controller.nearest_uncovered, b.controller.nearest_uncovered);
@@ -374,6 +375,7 @@ TEST(ScenarioToToml, EveryOptionAwayFromItsDefaultReadsBackEqual) {
       "simulation.map_sharing=global",
       "simulation.record_robot_maps=false",
       "simulation.record_pair_distances=false",
+      "simulation.memory_limit_gib=7.5",
       "controller.heading_error=literal",
       "controller.coverage_scaling=raw",
       "controller.nearest_uncovered=euclidean",
@@ -469,6 +471,44 @@ TEST(ScenarioLoader, BadOverridesThrow) {
   expect_error(kBase, {"simulation.bogus"}, {"simulation.bogus=1"});
   EXPECT_THROW(parse_scenario(kBase, kSource, {"no_equals_sign"}), InputError);
   EXPECT_THROW(load_scenario_file(scenario_path("does_not_exist.toml")), InputError);
+}
+
+}  // namespace
+}  // namespace copulacov
+
+namespace copulacov {
+namespace {
+
+// 1000 robots on 3001 x 3001 points: coverage maps of up to 1002 grids, about 67 GiB.
+std::string huge_team(const std::string& simulation_extra) {
+  std::string text = "[simulation]\n" + simulation_extra +
+                     "\n[domain]\nmin_m = [0.0, 0.0]\nmax_m = [300.0, 300.0]\nspacing_m = 0.1\n"
+                     "[robot_defaults]\nindifference = [0.01, 0.97, 0.001, 0.01]\ndelta = 1.0\nspeed_gain_mps = 0.5\n"
+                     "turn_gain_radps = 2.0\nsensing_radius_m = 0.6\nsensing_peak = 100.0\n"
+                     "avoidance_radius_m = 0.1\ndetection_radius_m = 0.2\ncommunication_radius_m = 1.5\n";
+  for (int k = 0; k < 1000; ++k) {
+    text += "[[robots]]\nposition_m = [" + std::to_string(1.0 + 0.29 * k) + ", 150.0]\nheading_rad = 0.0\n";
+  }
+  return text;
+}
+
+TEST(ScenarioLoader, WhetherAScenarioLoadsDoesNotDependOnTheMachinesMemory) {
+  // Its maps may need more than this machine has (24 GiB or less here): it loads all the same, since the loader
+  // allocates no grid; Python's scenario_warnings says so.
+  const Scenario s = parse_scenario(huge_team(""), "huge.toml");
+  EXPECT_GT(coverage_memory_bytes(static_cast<int>(s.robots.size()), s.domain.grid.cells()), 60.0 * (1 << 30));
+  EXPECT_FALSE(s.simulation.memory_limit_gib.has_value());
+  // A limit the scenario states is a refusal, naming the key, the limit and the need.
+  try {
+    parse_scenario(huge_team("memory_limit_gib = 8"), "huge.toml");
+    FAIL() << "a scenario over its memory limit loaded";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("simulation.memory_limit_gib"), std::string::npos) << what;
+    EXPECT_NE(what.find("is 8 GiB"), std::string::npos) << what;
+    EXPECT_NE(what.find("1000 robots on 3001 x 3001 points may need 67."), std::string::npos) << what;
+  }
+  EXPECT_EQ(parse_scenario(huge_team("memory_limit_gib = 100"), "huge.toml").simulation.memory_limit_gib, 100.0);
 }
 
 }  // namespace

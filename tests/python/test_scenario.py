@@ -92,7 +92,7 @@ BAD_CASES = [
     ),
     ("position_m = [3.0, 1.0]", "position_m = [1.05, 1.0]", "robots[1].position_m", "avoidance region"),
     ("position_m = [2.0, 3.0]", "position_m = [2.0, 2.05]", "robots[2].position_m", "obstacles[0]"),
-    ("grid_points = [41, 41]", "grid_points = [30001, 30001]", "domain.grid_points", "GiB"),
+    ("grid_points = [41, 41]", "grid_points = [50001, 50001]", "domain.grid_points", "at most 2e9"),
     ("grid_points = [41, 41]", "grid_points = [41, 30]", "domain.grid_points", "square cells"),
     ("[simulation]", '[controller]\nheading_error = "sideways"\n[simulation]', "controller.heading_error", "wrap"),
     ("[simulation]", '[controller]\nproximity_sum = "fast"\n[simulation]', "controller.proximity_sum", "moments"),
@@ -164,3 +164,33 @@ def test_every_option_name_loads_and_reads_back_as_itself():
             assert getattr(owner, key.split(".")[1]) == name, (key, name)
         with pytest.raises(ValueError, match="choose one of " + ", ".join(values)):
             copulacov.load_scenario(path, {key: "no_such_name"})
+
+
+def test_maps_beyond_this_machines_memory_are_a_warning_and_a_stated_limit_a_refusal(tmp_path):
+    """1000 robots on 3001 x 3001 points may need about 67 GiB of coverage maps: the scenario loads on any
+    machine, scenario_warnings says it exceeds this one, and simulation.memory_limit_gib refuses it everywhere."""
+    import os
+
+    from copulacov.scenario import scenario_warnings
+
+    robots = "".join(
+        f"[[robots]]\nposition_m = [{1.0 + 0.29 * k:.2f}, 150.0]\nheading_rad = 0.0\n" for k in range(1000)
+    )
+    path = tmp_path / "huge.toml"
+    path.write_text(
+        "[domain]\nmin_m = [0.0, 0.0]\nmax_m = [300.0, 300.0]\nspacing_m = 0.1\n"
+        "[robot_defaults]\nindifference = [0.01, 0.97, 0.001, 0.01]\ndelta = 1.0\nspeed_gain_mps = 0.5\n"
+        "turn_gain_radps = 2.0\nsensing_radius_m = 0.6\nsensing_peak = 100.0\navoidance_radius_m = 0.1\n"
+        "detection_radius_m = 0.2\ncommunication_radius_m = 1.5\n" + robots
+    )
+    scenario = copulacov.load_scenario(path)
+    assert scenario.memory_limit_gib is None
+    memory = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    warnings = [w for w in scenario_warnings(scenario) if "coverage maps" in w]
+    if 0.8 * memory < 67 * 2**30:  # every machine of this project's kinds (24 GiB)
+        assert len(warnings) == 1 and "1000 robots on 3001 x 3001 points may need 67" in warnings[0], warnings
+    with pytest.raises(ValueError, match=r"simulation\.memory_limit_gib.*is 8 GiB.*may need 67"):
+        copulacov.load_scenario(path, {"simulation.memory_limit_gib": 8})
+    assert copulacov.load_scenario(path, {"simulation.memory_limit_gib": 100}).memory_limit_gib == 100.0
+    small = copulacov.load_scenario(Path(__file__).resolve().parents[2] / "scenarios" / "paper_simulation.toml")
+    assert not [w for w in scenario_warnings(small) if "coverage maps" in w]

@@ -552,12 +552,6 @@ std::vector<const toml::table*> table_array(const Context& ctx, const toml::tabl
   return out;
 }
 
-double physical_memory_bytes() {
-  const long pages = sysconf(_SC_PHYS_PAGES);
-  const long page = sysconf(_SC_PAGESIZE);
-  return pages > 0 && page > 0 ? static_cast<double>(pages) * static_cast<double>(page) : 0.0;
-}
-
 // [uncertainty] (docs/uncertainty.md): everything off unless set.
 UncertaintyConfig read_uncertainty(const Context& ctx, const toml::table& root, double dt_s) {
   TableReader r(ctx, subtable(ctx, root, "uncertainty"), "uncertainty");
@@ -651,6 +645,7 @@ Scenario read_scenario(const Context& ctx, const toml::table& root) {
     s.simulation.map_sharing = r.choice<MapSharing>("map_sharing", MapSharing::kComponent);
     s.simulation.record_robot_maps = r.boolean("record_robot_maps", true);
     s.simulation.record_pair_distances = r.boolean("record_pair_distances", true);
+    s.simulation.memory_limit_gib = r.optional_number("memory_limit_gib", kPositive);
     r.finish();
   }
   {
@@ -730,17 +725,11 @@ Scenario read_scenario(const Context& ctx, const toml::table& root) {
     }
   }
   const double need = coverage_memory_bytes(static_cast<int>(s.robots.size()), s.domain.grid.cells());
-  const double have = physical_memory_bytes();
-  if (have > 0.0 && need > 0.8 * have) {
-    const toml::table* domain = root.get("domain")->as_table();
-    const std::string leaf = domain->get("grid_points") ? "grid_points" : "spacing_m";
-    const std::string key = "domain." + leaf;
-    const toml::node* node = domain->get(leaf);
-    ctx.fail(key, node,
-             "the coverage maps of " + std::to_string(s.robots.size()) + " robots on " +
-                 std::to_string(s.domain.grid.nx) + " x " + std::to_string(s.domain.grid.ny) + " points need " +
-                 render_number(need / (1 << 30)) + " GiB, more than 80% of this machine's " +
-                 render_number(have / (1 << 30)) + " GiB");
+  if (s.simulation.memory_limit_gib && need > *s.simulation.memory_limit_gib * (1 << 30)) {
+    ctx.fail("simulation.memory_limit_gib", root.get("simulation")->as_table()->get("memory_limit_gib"),
+             "is " + render_number(*s.simulation.memory_limit_gib) + " GiB, but the coverage maps of " +
+                 std::to_string(s.robots.size()) + " robots on " + std::to_string(s.domain.grid.nx) + " x " +
+                 std::to_string(s.domain.grid.ny) + " points may need " + render_number(need / (1 << 30)) + " GiB");
   }
   return s;
 }
@@ -854,6 +843,9 @@ std::string scenario_to_toml(const Scenario& s) {
                                         {"map_sharing", std::string(name_of(s.simulation.map_sharing))},
                                         {"record_robot_maps", s.simulation.record_robot_maps},
                                         {"record_pair_distances", s.simulation.record_pair_distances}});
+  if (s.simulation.memory_limit_gib) {
+    root["simulation"].as_table()->insert("memory_limit_gib", *s.simulation.memory_limit_gib);
+  }
   const ControllerOptions& c = s.controller;
   root.insert("controller", toml::table{{"heading_error", std::string(name_of(c.heading_error))},
                                         {"coverage_scaling", std::string(name_of(c.coverage_scaling))},

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -128,6 +129,10 @@ struct SimulationConfig {
   /// Keep the distance of every robot pair at every sample (robots²/2 doubles a sample: turn off for large
   /// teams; each robot's nearest-robot distance is recorded either way).
   bool record_pair_distances = true;
+  /// Refuse a scenario whose coverage maps may need more than this many GiB (coverage_memory_bytes, the worst
+  /// case of every robot holding its own view); none: no limit. A limit the scenario states, so whether it
+  /// loads is the same on every machine (Python's scenario_warnings compares with this machine's memory).
+  std::optional<double> memory_limit_gib;
 };
 
 /// The safety layer (docs/safety.md): inside detection regions it shortens the translational step of (47),
