@@ -118,20 +118,12 @@ void bind_scenario(py::module_& m) {
       "option_names",
       [] {
         py::dict out;
-        auto add = [&out](auto tag) {
+        for_each_option([&out](auto tag) {
           using E = decltype(tag);
           py::list names;
           for (const auto& entry : OptionNames<E>::names) names.append(std::string(entry.first));
           out[py::str(std::string(OptionNames<E>::key))] = names;
-        };
-        add(Objective{});
-        add(MapSharing{});
-        add(HeadingError{});
-        add(CoverageScaling{});
-        add(NearestUncoveredMethod{});
-        add(ProximitySum{});
-        add(Progress{});
-        add(SensingCredit{});
+        });
         return out;
       },
       "Every enumerated scenario option (its key) and its names, as the loader reads them "

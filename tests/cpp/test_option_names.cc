@@ -29,14 +29,12 @@ void check_table() {
 }
 
 TEST(OptionNames, EveryTableIsAOneToOneMapOfItsEnumerators) {
-  check_table<Objective>();
-  check_table<MapSharing>();
-  check_table<HeadingError>();
-  check_table<CoverageScaling>();
-  check_table<NearestUncoveredMethod>();
-  check_table<ProximitySum>();
-  check_table<Progress>();
-  check_table<SensingCredit>();
+  int tables = 0;
+  for_each_option([&tables](auto tag) {
+    check_table<decltype(tag)>();
+    ++tables;
+  });
+  EXPECT_EQ(tables, 8);
   EXPECT_EQ(name_list<Progress>(), "paper or reach");
   EXPECT_EQ(name_list<MapSharing>(", "), "component, global, all, none");
 }

@@ -2,9 +2,10 @@
 /// @file
 /// The names of every enumerated option, one table per enum: the scenario loader reads and writes scenarios
 /// with them (scenario_loader.cc), the Python bindings return and parse them, and Python lists them
-/// (copulacov._core.option_names, from which the docs' lists come). Nothing else spells an option's names,
-/// so reordering an enum or adding an enumerator cannot leave a second copy out of step: an enumerator
-/// without a name here makes name_of throw, which the registry's test catches for every value.
+/// (copulacov._core.option_names). Nothing else spells an option's names, so reordering an enum cannot leave
+/// a second copy out of step. An enumerator added without a name here makes name_of throw a logic_error
+/// naming the option (scenario_to_toml of a scenario using it fails); tests/cpp/test_option_names.cc checks
+/// that each table maps its enumerators 0, 1, … one to one.
 
 #include <array>
 #include <optional>
@@ -83,6 +84,20 @@ struct OptionNames<SensingCredit> {
   static constexpr NameTable<SensingCredit, 2> names{
       {{"bounded", SensingCredit::kBounded}, {"measured", SensingCredit::kMeasured}}};
 };
+
+/// Calls f(E{}) once for every enumerated option E that has a table above, in the order of the tables: the
+/// one list of them, for whoever needs all (the bindings' option_names, the tables' test).
+template <class F>
+void for_each_option(F&& f) {
+  f(Objective{});
+  f(MapSharing{});
+  f(HeadingError{});
+  f(CoverageScaling{});
+  f(NearestUncoveredMethod{});
+  f(ProximitySum{});
+  f(Progress{});
+  f(SensingCredit{});
+}
 
 /// The name of `value`; std::logic_error for an enumerator the table lacks (a programming error).
 template <class E>
