@@ -20,6 +20,7 @@ from __future__ import annotations
 import base64
 import functools
 import hashlib
+import math
 import os
 import stat
 import struct
@@ -258,9 +259,9 @@ class Verifier:
             raise self._refuse("unknown sender")
         if e.role != ROLES.index(sender.role) or e.channel != channel or not may_publish(sender, channel):
             raise self._refuse("wrong role for the channel")
+        if _digest(data[: e.digested]) != e.batch[32 * e.batch_index : 32 * e.batch_index + 32]:
+            raise self._refuse("bad signature")  # not one of the messages the signature covers
         try:
-            if _digest(data[: e.digested]) != e.batch[32 * e.batch_index : 32 * e.batch_index + 32]:
-                raise BadSignatureError
             VerifyKey(sender.public_key).verify(SIGNED_TAG + e.batch, e.signature)
         except BadSignatureError:
             raise self._refuse("bad signature") from None
@@ -376,8 +377,6 @@ class MocapSource:
         """One frame: ``poses`` maps a robot id (0 … robots − 1) to its (x [m], y [m], heading [rad]); a robot not
         in it is untracked in this frame (the robot stops once its estimate is stale). ``utime``: when the frame
         was taken, microseconds since 1970 (default: now)."""
-        import math
-
         from copulacov_msgs import mocap_poses_t
 
         for k, pose in poses.items():
