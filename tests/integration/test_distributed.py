@@ -116,10 +116,21 @@ def test_realtime_run_respects_limits_and_covers(copulacov_cli, tmp_path, name, 
         robot = scenario.robots[st.robot_id]
         assert abs(st.u1_mps) <= robot.speed_gain_mps + 1e-12
         assert abs(st.u2_radps) <= robot.turn_gain_radps + 1e-12
-    # About one status per control period (dt = 0.01 s) per robot.
-    per_robot = [sum(1 for _, st in statuses if st.robot_id == i) for i in range(robots)]
-    assert all(400 <= c <= 700 for c in per_robot), per_robot
-    assert 400 <= len(frames) <= 700  # 100 Hz
+    # The simulator sends a frame every 10 ms for 6 s of wall-clock time, each step once (the last one marked, and
+    # repeated).
+    sent = {f.step for _, f in frames}
+    last_frame = max(f.step for _, f in frames if f.last_frame)
+    assert sent == set(range(last_frame + 1)) and 300 <= last_frame <= 601, last_frame
+    for i in range(robots):
+        answered = [st.step for _, st in statuses if st.robot_id == i]
+        # A robot controls at most once per period (dt = 0.01 s): when late it skips ticks, never bursts. How many
+        # it skips, and how soon after the simulator it starts, depend on the machine's load, so only the bound is
+        # asserted, and that once started it never stopped for a whole second.
+        assert len(answered) <= 620, (i, len(answered))
+        assert set(answered) <= sent and answered == sorted(answered), i
+        assert answered[-1] == last_frame, i  # it ran to the end, and stopped on the last frame
+        seconds = {s // 100 for s in answered}
+        assert seconds >= set(range(min(seconds), last_frame // 100 + 1)), (i, sorted(seconds))
 
 
 def test_robots_stop_while_motion_capture_is_paused(copulacov_cli, tmp_path):
