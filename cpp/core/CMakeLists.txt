@@ -3,6 +3,7 @@ add_library(copulacov_core
   src/copula.cc
   src/objectives.cc
   src/coverage_grid.cc
+  src/reference.cc
   src/controller.cc
   src/neighbours.cc
   src/safety.cc

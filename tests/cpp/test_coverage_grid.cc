@@ -1,5 +1,6 @@
 // Coverage grid (SPEC §2, eqs. 27–36, Algorithm 1 [R9]): sensing, coverage error, coverage direction,
-// nearest-uncovered searches (against brute-force implementations written here) and CoverageMap.
+// nearest-uncovered searches (against the reference layer, copulacov/reference.hpp, and points the paper and the
+// SPEC print) and CoverageMap.
 
 #include <gtest/gtest.h>
 
@@ -14,13 +15,13 @@
 
 #include "copulacov/coverage_grid.hpp"
 #include "copulacov/objectives.hpp"
+#include "copulacov/reference.hpp"
 #include "search_references.hpp"
 #include "test_helpers.hpp"
 
 namespace copulacov {
 namespace {
 
-using testing::euclidean_reference;
 using testing::expect_same;
 using testing::uniform;
 using testing::uniform_int;
@@ -36,53 +37,7 @@ GridGeometry make_grid(Vector2d origin, double spacing, int nx, int ny) {
 
 GridGeometry paper_grid() { return make_grid({0.0, 0.0}, 0.1, 101, 101); }
 
-// S (27), written out.
-double sensing_reference(double p, double M, double radius) {
-  const double m = std::max(0.0, radius * radius - p);
-  return M / std::pow(radius, 4) * m * m;
-}
-
-// ---- Reference nearest-uncovered searches. ----
 using Offset = std::pair<int, int>;
-
-// Ring order of SPEC [R9] for L1 radius d.
-std::vector<Offset> ring_offsets(int d) {
-  std::vector<Offset> ring;
-  for (int idx = 0; idx <= d; ++idx) {
-    ring.emplace_back(-d + idx, -idx);
-    ring.emplace_back(d - idx, idx);
-  }
-  for (int idx = 1; idx <= d - 1; ++idx) {
-    ring.emplace_back(-idx, d - idx);
-    ring.emplace_back(d - idx, -idx);
-  }
-  return ring;
-}
-
-Eigen::Vector2i start_cell(const GridGeometry& g, const Vector2d& position) {
-  return {static_cast<int>(std::lround((position.x() - g.origin.x()) / g.spacing)),
-          static_cast<int>(std::lround((position.y() - g.origin.y()) / g.spacing))};
-}
-
-NearestUncovered diamond_reference(const GridGeometry& g, const GridValues& q, double c_star, const Vector2d& pos,
-                                   double d_max, const Vector2d& centroid) {
-  NearestUncovered out;
-  out.point = centroid;
-  const Eigen::Vector2i s = start_cell(g, pos);
-  const int rings = static_cast<int>(std::floor(d_max / g.spacing));
-  for (int d = 1; d <= rings; ++d) {
-    for (const auto& [dx, dy] : ring_offsets(d)) {
-      const int i = s.x() + dx;
-      const int j = s.y() + dy;
-      if (i < 0 || j < 0 || i >= g.nx || j >= g.ny || !(q(i, j) < c_star)) continue;
-      out.found = true;
-      out.cell = {i, j};
-      out.point = g.origin + g.spacing * Vector2d(i, j);
-      return out;
-    }
-  }
-  return out;
-}
 
 // A random map: each cell uncovered (Q < C*) with probability `density`; covered cells sit at or above
 // C*, uncovered ones at or just below it, so the strict Q < C* test is exercised.
@@ -282,13 +237,15 @@ TEST(CoverageGrid, AddSensingAddsDtTimesSWithinRadiusOnly) {
     for (int c = 0; c < g.cells(); ++c) q.data()[c] = uniform(rng, 0.0, 1.0);
     const GridValues before = q;
     add_sensing(g, q, pos, M, radius, dt);
+    GridValues want = before;
+    reference::add_sensing(g, want, pos, M, radius, dt);  // (28) over every grid point
     for (int j = 0; j < g.ny; ++j) {
       for (int i = 0; i < g.nx; ++i) {
         const double p = (g.point(i, j) - pos).squaredNorm();
         if (p >= radius * radius) {
           EXPECT_EQ(q(i, j), before(i, j)) << "outside the sensing radius, cell " << i << "," << j;
         } else {
-          EXPECT_NEAR(q(i, j) - before(i, j), dt * sensing_reference(p, M, radius), 1e-14);
+          EXPECT_NEAR(q(i, j), want(i, j), 1e-14);
         }
       }
     }
@@ -312,7 +269,7 @@ double error_decrease_rate(const GridGeometry& g, const GridValues& q, double c_
   for (int j = 0; j < g.ny; ++j) {
     for (int i = 0; i < g.nx; ++i) {
       const double z = std::max(0.0, c_star - q(i, j));
-      sum += 3.0 * z * z * sensing_reference((g.point(i, j) - x).squaredNorm(), M, radius) * g.cell_area();
+      sum += 3.0 * z * z * sensing((g.point(i, j) - x).squaredNorm(), M, radius) * g.cell_area();
     }
   }
   return sum;
@@ -384,6 +341,11 @@ TEST(CoverageGrid, DiamondRingOrderIsTheSpecs) {
   // SPEC [R9] prints rings 1 and 2 explicitly.
   const std::vector<Offset> ring1{{-1, 0}, {1, 0}, {0, -1}, {0, 1}};
   const std::vector<Offset> ring2{{-2, 0}, {2, 0}, {-1, -1}, {1, 1}, {0, -2}, {0, 2}, {-1, 1}, {1, -1}};
+  auto ring_offsets = [](int d) {  // the reference layer's ring, as pairs
+    std::vector<Offset> ring;
+    for (const Eigen::Vector2i& o : reference::ring_offsets(d)) ring.emplace_back(o.x(), o.y());
+    return ring;
+  };
   EXPECT_EQ(ring_offsets(1), ring1);
   EXPECT_EQ(ring_offsets(2), ring2);
   for (int d = 1; d <= 6; ++d) {  // each ring visits its 4d cells once
@@ -468,7 +430,7 @@ TEST(CoverageGrid, DiamondMatchesBruteForceRingScanOnRandomMaps) {
       const Vector2d pos = g.origin + Vector2d(uniform(rng, -margin, (g.nx - 1) * h + margin),
                                                uniform(rng, -margin, (g.ny - 1) * h + margin));
       SCOPED_TRACE(::testing::Message() << "trial " << trial << " pos " << pos.transpose());
-      const NearestUncovered want = diamond_reference(g, q, c_star, pos, d_max, centroid);
+      const NearestUncovered want = reference::nearest_uncovered_diamond(g, q, c_star, pos, d_max, centroid);
       expect_same(find_nearest_uncovered(g, q, c_star, pos, d_max, centroid, NearestUncoveredMethod::kDiamond), want,
                   "diamond");
       expect_same(find_nearest_uncovered(g, q, c_star, pos, d_max, centroid, NearestUncoveredMethod::kDiamond, &blocks),
@@ -501,7 +463,7 @@ TEST(CoverageGrid, EuclideanMatchesBruteForceNearestOnRandomMaps) {
         pos = g.origin + Vector2d(uniform(rng, -1.0, g.nx * h + 1.0), uniform(rng, -1.0, g.ny * h + 1.0));
       }
       SCOPED_TRACE(::testing::Message() << "trial " << trial << " pos " << pos.transpose());
-      const NearestUncovered want = euclidean_reference(g, q, c_star, pos, d_max, centroid);
+      const NearestUncovered want = reference::nearest_uncovered_euclidean(g, q, c_star, pos, d_max, centroid);
       expect_same(find_nearest_uncovered(g, q, c_star, pos, d_max, centroid, NearestUncoveredMethod::kEuclidean), want,
                   "euclidean");
       expect_same(
@@ -527,9 +489,9 @@ TEST(CoverageGrid, SearchesOnLargeSparseGridsMatchBruteForce) {
       const Vector2d pos = g.origin + Vector2d(uniform(rng, -1.0, g.nx * h + 1.0), uniform(rng, -1.0, g.ny * h + 1.0));
       SCOPED_TRACE(::testing::Message() << "trial " << trial << " pos " << pos.transpose());
       expect_same(find_nearest_uncovered(g, q, 1.0, pos, d_max, centroid, NearestUncoveredMethod::kDiamond, &blocks),
-                  diamond_reference(g, q, 1.0, pos, d_max, centroid), "diamond with blocks");
+                  reference::nearest_uncovered_diamond(g, q, 1.0, pos, d_max, centroid), "diamond with blocks");
       expect_same(find_nearest_uncovered(g, q, 1.0, pos, d_max, centroid, NearestUncoveredMethod::kEuclidean, &blocks),
-                  euclidean_reference(g, q, 1.0, pos, d_max, centroid), "euclidean with blocks");
+                  reference::nearest_uncovered_euclidean(g, q, 1.0, pos, d_max, centroid), "euclidean with blocks");
     }
   }
 }
@@ -554,7 +516,8 @@ TEST(CoverageGrid, DiamondFarRingsKeepTheScanOrderAndSkipTheOwnCell) {
     SCOPED_TRACE(::testing::Message() << "cells from " << first);
     ASSERT_TRUE(got.found);
     EXPECT_EQ(got.cell, Eigen::Vector2i(x + offsets[first].x(), y + offsets[first].y()));
-    expect_same(got, diamond_reference(g, q, 1.0, g.point(x, y), 40.0, {0.0, 0.0}), "against the ring scan");
+    expect_same(got, reference::nearest_uncovered_diamond(g, q, 1.0, g.point(x, y), 40.0, {0.0, 0.0}),
+                "against the ring scan");
   }
 }
 

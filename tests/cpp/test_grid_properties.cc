@@ -1,7 +1,7 @@
 // Property tests of the coverage grid (SPEC §2, Algorithm 1 [R9]) on random maps kept by CoverageMap, whose
-// uncovered-cell index (8×8 blocks, 64×64 super-blocks) is updated cell by cell: the diamond search against a
-// brute-force scan that ranks every cell by (L1 ring, position in the ring order), the Euclidean search
-// against a brute-force nearest cell, and coverage that never decreases under random sensing and sharing.
+// uncovered-cell index (8×8 blocks, 64×64 super-blocks) is updated cell by cell: both searches against the
+// reference layer (copulacov/reference.hpp: Algorithm 1's ring scan, the brute-force Euclidean-nearest cell),
+// and coverage that never decreases under random sensing and sharing.
 
 #include <gtest/gtest.h>
 
@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "copulacov/coverage_grid.hpp"
+#include "copulacov/reference.hpp"
 #include "copulacov/team_maps.hpp"
 #include "search_references.hpp"
 #include "test_helpers.hpp"
@@ -22,48 +23,11 @@
 namespace copulacov {
 namespace {
 
-using testing::euclidean_reference;
 using testing::expect_same;
 using testing::uniform;
 using testing::uniform_int;
 
 const std::vector<unsigned> kSeeds{11u, 22u, 33u, 44u};
-
-// Position of offset (dx, dy), |dx| + |dy| = d ≥ 1, in the ring order of SPEC [R9]: for idx = 0..d,
-// (−d+idx, −idx) then (d−idx, idx); then for idx = 1..d−1, (−idx, d−idx) then (d−idx, −idx).
-int ring_rank(int dx, int dy) {
-  const int d = std::abs(dx) + std::abs(dy);
-  if (dx <= 0 && dy <= 0) return 2 * (-dy);                  // (−d+idx, −idx), idx = −dy
-  if (dx >= 0 && dy >= 0) return 2 * dy + 1;                 // (d−idx, idx), idx = dy
-  if (dx < 0 && dy > 0) return 2 * (d + 1) + 2 * (-dx - 1);  // (−idx, d−idx), idx = −dx
-  return 2 * (d + 1) + 2 * (-dy - 1) + 1;                    // (d−idx, −idx), idx = −dy
-}
-
-// Brute force over every cell: the uncovered cell of least (L1 ring, rank) with 1 ≤ ring ≤ ⌊d_max/h⌋.
-NearestUncovered brute_force_diamond(const GridGeometry& g, const GridValues& q, double c_star, const Vector2d& pos,
-                                     double d_max, const Vector2d& centroid) {
-  NearestUncovered out;
-  out.point = centroid;
-  const int si = static_cast<int>(std::lround((pos.x() - g.origin.x()) / g.spacing));
-  const int sj = static_cast<int>(std::lround((pos.y() - g.origin.y()) / g.spacing));
-  const int rings = static_cast<int>(std::floor(d_max / g.spacing));
-  std::pair<int, int> best{std::numeric_limits<int>::max(), 0};
-  for (int j = 0; j < g.ny; ++j) {
-    for (int i = 0; i < g.nx; ++i) {
-      if (!(q(i, j) < c_star)) continue;
-      const int d = std::abs(i - si) + std::abs(j - sj);
-      if (d < 1 || d > rings) continue;
-      const std::pair<int, int> key{d, ring_rank(i - si, j - sj)};
-      if (key < best) {
-        best = key;
-        out.found = true;
-        out.cell = {i, j};
-        out.point = g.point(i, j);
-      }
-    }
-  }
-  return out;
-}
 
 // A random map built through CoverageMap::set in random order, with cells covered, uncovered again and
 // covered again, so the incremental block counts are exercised in both directions.
@@ -100,7 +64,7 @@ GridGeometry random_grid(std::mt19937& rng, int trial) {
 }
 
 // Random grids, maps and robot positions (also beyond the grid's edges); the search with the map's own
-// incremental index and without any index against the brute force of `method`.
+// incremental index and without any index against the reference layer's search of `method`.
 void check_search_against_brute_force(NearestUncoveredMethod method) {
   const bool diamond = method == NearestUncoveredMethod::kDiamond;
   for (unsigned seed : kSeeds) {
@@ -128,8 +92,9 @@ void check_search_against_brute_force(NearestUncoveredMethod method) {
                                                   uniform(rng, -margin, (g.ny - 1) * g.spacing + margin)));
         SCOPED_TRACE(::testing::Message() << "seed " << seed << " trial " << trial << " grid " << g.nx << "x" << g.ny
                                           << " pos " << pos.transpose() << " d_max " << d_max);
-        const NearestUncovered want = diamond ? brute_force_diamond(g, map.values(), c_star, pos, d_max, centroid)
-                                              : euclidean_reference(g, map.values(), c_star, pos, d_max, centroid);
+        const NearestUncovered want =
+            diamond ? reference::nearest_uncovered_diamond(g, map.values(), c_star, pos, d_max, centroid)
+                    : reference::nearest_uncovered_euclidean(g, map.values(), c_star, pos, d_max, centroid);
         expect_same(find_nearest_uncovered(g, map.values(), c_star, pos, d_max, centroid, method, &map.blocks()), want,
                     "incremental index");
         expect_same(find_nearest_uncovered(g, map.values(), c_star, pos, d_max, centroid, method), want, "no index");
