@@ -24,44 +24,51 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Ellipse, Rectangle
 
+from copulacov import run_record as rr
+
 __all__ = ["FIGURE_FILES", "REQUIRED_KEYS", "plot_run"]
 
 #: File names written by :func:`plot_run`, in the order of the returned paths (defined beside Result.save,
 #: which removes a previous run's figures that a new save does not write).
 from copulacov.simulation import FIGURE_FILES  # noqa: E402
 
-#: Keys of docs/run_format.md that the figures need. The ``entries_*`` arrays are optional (absent = E = 0).
-REQUIRED_KEYS: tuple[str, ...] = (
-    "t",
-    "poses",
-    "goal",
-    "coverage_error",
-    "covered_fraction",
-    "robot_pairs",
-    "robot_distances",
-    "obstacle_distances",
-    "union_map",
-    "grid_origin",
-    "grid_spacing",
-    "c_star",
-    "domain_min",
-    "domain_max",
-    "obstacles",
-    "obstacle_avoidance_radius",
-    "obstacle_detection_radius",
-    "avoidance_radius",
-    "detection_radius",
-    "communication_radius",
-    "robot_names",
-    "coverage_time_s",
+#: The fields of the run record (copulacov.run_record) the figures need. They draw the others when present:
+#: ``nearest_robot_distance``, ``obstacle_weight_matrix`` (identity when absent) and the ``entries_*`` (E = 0).
+REQUIRED_KEYS: tuple[str, ...] = tuple(
+    f.name
+    for f in (
+        rr.T,
+        rr.POSES,
+        rr.GOAL,
+        rr.COVERAGE_ERROR,
+        rr.COVERED_FRACTION,
+        rr.ROBOT_PAIRS,
+        rr.ROBOT_DISTANCES,
+        rr.OBSTACLE_DISTANCES,
+        rr.UNION_MAP,
+        rr.GRID_ORIGIN,
+        rr.GRID_SPACING,
+        rr.C_STAR,
+        rr.DOMAIN_MIN,
+        rr.DOMAIN_MAX,
+        rr.OBSTACLES,
+        rr.OBSTACLE_AVOIDANCE_RADIUS,
+        rr.OBSTACLE_DETECTION_RADIUS,
+        rr.AVOIDANCE_RADIUS,
+        rr.DETECTION_RADIUS,
+        rr.COMMUNICATION_RADIUS,
+        rr.ROBOT_NAMES,
+        rr.COVERAGE_TIME_S,
+    )
 )
 
-_ENTRY_KEYS: tuple[str, ...] = (
-    "entries_time",
-    "entries_robot",
-    "entries_other",
-    "entries_is_obstacle",
-    "entries_distance",
+# The avoidance-region entries: all of them or none.
+_ENTRY_FIELDS: tuple[rr.Field, ...] = (
+    rr.ENTRIES_TIME,
+    rr.ENTRIES_ROBOT,
+    rr.ENTRIES_OTHER,
+    rr.ENTRIES_IS_OBSTACLE,
+    rr.ENTRIES_DISTANCE,
 )
 
 _DPI = 150
@@ -75,7 +82,7 @@ _OBSTACLE_COLOUR = "0.15"
 
 @dataclass(frozen=True)
 class _Run:
-    """Validated, typed view of the run arrays."""
+    """The arrays the figures draw, checked against the run record's schema (each is the field of its name)."""
 
     t: np.ndarray  # (S,)
     poses: np.ndarray  # (S, N, 3)
@@ -123,9 +130,10 @@ class _Run:
 def plot_run(run: Mapping[str, np.ndarray], out_dir: str | os.PathLike, title: str | None = None) -> list[pathlib.Path]:
     """Write the five figures of one run into ``out_dir`` and return their paths (order of FIGURE_FILES).
 
-    ``run`` holds the arrays of docs/run_format.md, e.g. ``dict(np.load("run.npz"))``. ``title`` (e.g. the
-    scenario name) is prefixed to every figure title. Raises KeyError naming missing keys and ValueError for
-    arrays of inconsistent shape.
+    ``run`` holds the fields of the run record (docs/run_format.md), e.g. ``copulacov.run_record.read(path)``;
+    at least REQUIRED_KEYS. ``title`` (e.g. the scenario name) is prefixed to every figure title. Raises
+    ValueError naming a field that is missing, unknown or of a dtype or shape that does not match the schema
+    (copulacov.run_record.RunRecordError), and one whose values the figures cannot draw.
     """
     r = _parse(run)
     out = pathlib.Path(out_dir)
@@ -146,114 +154,54 @@ def plot_run(run: Mapping[str, np.ndarray], out_dir: str | os.PathLike, title: s
 
 
 def _parse(run: Mapping[str, np.ndarray]) -> _Run:
-    missing = [k for k in REQUIRED_KEYS if k not in run]
-    if missing:
-        raise KeyError(f"run is missing required key(s): {', '.join(repr(k) for k in missing)}")
-
-    def arr(key: str, ndim: int | None = None, dtype: type = float) -> np.ndarray:
-        a = np.asarray(run[key], dtype=dtype)
-        if ndim is not None and a.ndim != ndim:
-            raise ValueError(f"run[{key!r}] must have {ndim} dimension(s), got shape {a.shape}")
-        return a
-
-    def scalar(key: str) -> float:
-        a = np.asarray(run[key], dtype=float)
-        if a.size != 1:
-            raise ValueError(f"run[{key!r}] must be a scalar, got shape {a.shape}")
-        return float(a.reshape(()))
-
-    t = arr("t", 1)
-    poses = arr("poses", 3)
-    s = t.shape[0]
+    entries = any(f.name in run for f in _ENTRY_FIELDS)
+    a = rr.conform(run, required=REQUIRED_KEYS + tuple(f.name for f in _ENTRY_FIELDS if entries))
+    s, n = a[rr.POSES.name].shape[:2]
     if s < 1:
-        raise ValueError("run['t'] is empty")
-    if poses.shape[0] != s or poses.shape[2] != 3:
-        raise ValueError(f"run['poses'] must have shape (S={s}, N, 3), got {poses.shape}")
-    n = poses.shape[1]
+        raise ValueError(f"run[{rr.T.name!r}] is empty")
     if n < 1:
-        raise ValueError("run['poses'] has no robots")
-    obstacles = arr("obstacles").reshape(-1, 2) if np.size(run["obstacles"]) else np.zeros((0, 2))
-    k = obstacles.shape[0]
+        raise ValueError(f"run[{rr.POSES.name!r}] has no robots")
+    k = a[rr.OBSTACLES.name].shape[0]
+    robot_pairs = a[rr.ROBOT_PAIRS.name]
+    if robot_pairs.size and (robot_pairs.min() < 0 or robot_pairs.max() >= n):
+        raise ValueError(f"run[{rr.ROBOT_PAIRS.name!r}] holds indices outside 0..{n - 1}")
+    if a[rr.UNION_MAP.name].size == 0:
+        raise ValueError(f"run[{rr.UNION_MAP.name!r}] is empty")
 
-    robot_pairs = np.asarray(run["robot_pairs"], dtype=int).reshape(-1, 2)
-    p = robot_pairs.shape[0]
-    expected = {
-        "goal": (s, n),
-        "coverage_error": (s, n),
-        "covered_fraction": (s,),
-        "robot_distances": (s, p),
-        "obstacle_distances": (s, n, k),
-        "grid_origin": (2,),
-        "domain_min": (2,),
-        "domain_max": (2,),
-        "obstacle_avoidance_radius": (k,),
-        "obstacle_detection_radius": (k,),
-        "avoidance_radius": (n,),
-        "detection_radius": (n,),
-        "communication_radius": (n,),
-        "robot_names": (n,),
-    }
-    checked: dict[str, np.ndarray] = {}
-    for key, shape in expected.items():
-        a = np.asarray(run[key])
-        if a.size == 0 and math.prod(shape) == 0:
-            a = a.reshape(shape)
-        if a.shape != shape:
-            raise ValueError(f"run[{key!r}] must have shape {shape}, got {a.shape}")
-        checked[key] = a if key == "robot_names" else a.astype(float)
-    if p and (robot_pairs.min() < 0 or robot_pairs.max() >= n):
-        raise ValueError(f"run['robot_pairs'] holds indices outside 0..{n - 1}")
+    def optional(entry: rr.Field, default: np.ndarray) -> np.ndarray:
+        return a[entry.name] if entry.name in a else default
 
-    nearest = None
-    if "nearest_robot_distance" in run:
-        nearest = np.asarray(run["nearest_robot_distance"], dtype=float)
-        if nearest.shape != (s, n):
-            raise ValueError(f"run['nearest_robot_distance'] must have shape {(s, n)}, got {nearest.shape}")
-
-    union_map = arr("union_map", 2)
-    if union_map.size == 0:
-        raise ValueError("run['union_map'] is empty")
-
-    entries = {key: np.asarray(run[key]).reshape(-1) if key in run else np.zeros(0) for key in _ENTRY_KEYS}
-    e = entries["entries_time"].shape[0]
-    for key, a in entries.items():
-        if a.shape[0] != e:
-            raise ValueError(f"run[{key!r}] must have shape ({e},) like run['entries_time'], got {a.shape}")
-
+    no_entry = {f.name: np.zeros(0, dtype=f.dtype) for f in _ENTRY_FIELDS}
     return _Run(
-        t=t,
-        poses=poses,
-        goal=checked["goal"],
-        coverage_error=checked["coverage_error"],
-        covered_fraction=checked["covered_fraction"],
+        t=a[rr.T.name],
+        poses=a[rr.POSES.name],
+        goal=a[rr.GOAL.name],
+        coverage_error=a[rr.COVERAGE_ERROR.name],
+        covered_fraction=a[rr.COVERED_FRACTION.name],
         robot_pairs=robot_pairs,
-        robot_distances=checked["robot_distances"],
-        nearest_robot_distance=nearest,
-        obstacle_distances=checked["obstacle_distances"],
-        union_map=union_map,
-        grid_origin=checked["grid_origin"],
-        grid_spacing=scalar("grid_spacing"),
-        c_star=scalar("c_star"),
-        domain_min=checked["domain_min"],
-        domain_max=checked["domain_max"],
-        obstacles=obstacles,
-        obstacle_avoidance_radius=checked["obstacle_avoidance_radius"],
-        obstacle_detection_radius=checked["obstacle_detection_radius"],
-        obstacle_weight_matrix=(
-            np.asarray(run["obstacle_weight_matrix"], dtype=float).reshape(k, 2, 2)
-            if "obstacle_weight_matrix" in run
-            else np.broadcast_to(np.eye(2), (k, 2, 2))
-        ),
-        avoidance_radius=checked["avoidance_radius"],
-        detection_radius=checked["detection_radius"],
-        communication_radius=checked["communication_radius"],
-        robot_names=[str(x) for x in checked["robot_names"]],
-        coverage_time_s=scalar("coverage_time_s"),
-        entries_time=entries["entries_time"].astype(float),
-        entries_robot=entries["entries_robot"].astype(int),
-        entries_other=entries["entries_other"].astype(int),
-        entries_is_obstacle=entries["entries_is_obstacle"].astype(bool),
-        entries_distance=entries["entries_distance"].astype(float),
+        robot_distances=a[rr.ROBOT_DISTANCES.name],
+        nearest_robot_distance=a.get(rr.NEAREST_ROBOT_DISTANCE.name),
+        obstacle_distances=a[rr.OBSTACLE_DISTANCES.name],
+        union_map=a[rr.UNION_MAP.name],
+        grid_origin=a[rr.GRID_ORIGIN.name],
+        grid_spacing=float(a[rr.GRID_SPACING.name]),
+        c_star=float(a[rr.C_STAR.name]),
+        domain_min=a[rr.DOMAIN_MIN.name],
+        domain_max=a[rr.DOMAIN_MAX.name],
+        obstacles=a[rr.OBSTACLES.name],
+        obstacle_avoidance_radius=a[rr.OBSTACLE_AVOIDANCE_RADIUS.name],
+        obstacle_detection_radius=a[rr.OBSTACLE_DETECTION_RADIUS.name],
+        obstacle_weight_matrix=optional(rr.OBSTACLE_WEIGHT_MATRIX, np.broadcast_to(np.eye(2), (k, 2, 2))),
+        avoidance_radius=a[rr.AVOIDANCE_RADIUS.name],
+        detection_radius=a[rr.DETECTION_RADIUS.name],
+        communication_radius=a[rr.COMMUNICATION_RADIUS.name],
+        robot_names=[str(x) for x in a[rr.ROBOT_NAMES.name]],
+        coverage_time_s=float(a[rr.COVERAGE_TIME_S.name]),
+        entries_time=optional(rr.ENTRIES_TIME, no_entry[rr.ENTRIES_TIME.name]),
+        entries_robot=optional(rr.ENTRIES_ROBOT, no_entry[rr.ENTRIES_ROBOT.name]),
+        entries_other=optional(rr.ENTRIES_OTHER, no_entry[rr.ENTRIES_OTHER.name]),
+        entries_is_obstacle=optional(rr.ENTRIES_IS_OBSTACLE, no_entry[rr.ENTRIES_IS_OBSTACLE.name]),
+        entries_distance=optional(rr.ENTRIES_DISTANCE, no_entry[rr.ENTRIES_DISTANCE.name]),
     )
 
 

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from copulacov import run_record as rr
 from copulacov._core import ScenarioError, evaluate_record
 from copulacov.scenario import scenario_difference
 from copulacov.simulation import Result, copula_summary, scenario_arrays, uncertainty_summary
@@ -421,21 +422,21 @@ def replay(
     )
     arrays.update(scenario_arrays(scenario))
     # What was not measured or not reported is not recorded as if it were (docs/run_format.md).
-    arrays["tracked"] = sample_tracked
-    arrays["reporting"] = sample_reporting
+    arrays[rr.TRACKED.name] = sample_tracked
+    arrays[rr.REPORTING.name] = sample_reporting
     silent = ~sample_reporting
-    for key in ("controls", "values", "goal", "nearest_uncovered", "coverage_error"):
-        arrays[key] = np.asarray(arrays[key], dtype=float)
-        arrays[key][silent] = np.nan
+    for entry in (rr.CONTROLS, rr.VALUES, rr.GOAL, rr.NEAREST_UNCOVERED, rr.COVERAGE_ERROR):
+        arrays[entry.name] = np.asarray(arrays[entry.name], dtype=float)
+        arrays[entry.name][silent] = np.nan
     if not lockstep and np.all(np.isfinite(world_covered)):
         # Real time: the coverage is the simulator's truth at its frame rate, not a re-integration at dt.
-        arrays["covered_fraction"] = sample_world
+        arrays[rr.COVERED_FRACTION.name] = sample_world
         metrics["covered_fraction"] = float(world_covered[-1])
         # Full coverage: the world's truth only, never a robot's claim.
         reached = [f[0] for f, c in zip(frames, world_covered) if c >= 1.0]
         metrics["coverage_time_s"] = (min(reached) - frames[0][0]) / 1e6 if reached else None
     cov = metrics["coverage_time_s"]
-    arrays["coverage_time_s"] = np.asarray(np.nan if cov is None else cov)
+    arrays[rr.COVERAGE_TIME_S.name] = np.asarray(np.nan if cov is None else cov)
     # Signed runs (docs/security.md): the envelopes this replay refused (and, below, those each robot refused).
     refused_envelopes = {k: v for k, v in verifier.refused.items() if v} if verifier is not None else {}
     log_summary = _log_summary(
@@ -468,6 +469,7 @@ def replay(
         scenario,
         arrays,
         {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in summary.items()},
+        rr.REPLAY,
     )
 
 

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from copulacov import run_record as rr
 from copulacov._core import Scenario, UtilityCopula, simulate_record
 
 __all__ = ["Result", "simulate", "scenario_arrays", "copula_summary", "uncertainty_summary"]
@@ -23,22 +24,24 @@ def scenario_arrays(scenario: Scenario) -> dict[str, np.ndarray]:
     d = scenario.domain
     robots = scenario.robots
     obstacles = scenario.obstacles
-    return {
-        "grid_origin": np.asarray(d.grid_origin, dtype=float),
-        "grid_spacing": np.asarray(d.grid_spacing, dtype=float),
-        "c_star": np.asarray(d.c_star, dtype=float),
-        "domain_min": np.asarray(d.min_m, dtype=float),
-        "domain_max": np.asarray(d.max_m, dtype=float),
-        "obstacles": np.asarray([o.position_m for o in obstacles], dtype=float).reshape(-1, 2),
-        "obstacle_avoidance_radius": np.asarray([o.avoidance_radius_m for o in obstacles], dtype=float),
-        "obstacle_detection_radius": np.asarray([o.detection_radius_m for o in obstacles], dtype=float),
-        "obstacle_weight_matrix": np.asarray([o.weight_matrix for o in obstacles], dtype=float).reshape(-1, 2, 2),
-        "avoidance_radius": np.asarray([r.avoidance_radius_m for r in robots], dtype=float),
-        "detection_radius": np.asarray([r.detection_radius_m for r in robots], dtype=float),
-        "communication_radius": np.asarray([r.communication_radius_m for r in robots], dtype=float),
-        "sensing_radius": np.asarray([r.sensing_radius_m for r in robots], dtype=float),
-        "robot_names": np.asarray([r.name for r in robots]),
+    # Cast by the schema, which holds each field's dtype.
+    raw = {
+        rr.GRID_ORIGIN.name: d.grid_origin,
+        rr.GRID_SPACING.name: d.grid_spacing,
+        rr.C_STAR.name: d.c_star,
+        rr.DOMAIN_MIN.name: d.min_m,
+        rr.DOMAIN_MAX.name: d.max_m,
+        rr.OBSTACLES.name: np.asarray([o.position_m for o in obstacles], dtype=float).reshape(-1, 2),
+        rr.OBSTACLE_AVOIDANCE_RADIUS.name: [o.avoidance_radius_m for o in obstacles],
+        rr.OBSTACLE_DETECTION_RADIUS.name: [o.detection_radius_m for o in obstacles],
+        rr.OBSTACLE_WEIGHT_MATRIX.name: np.asarray([o.weight_matrix for o in obstacles], dtype=float).reshape(-1, 2, 2),
+        rr.AVOIDANCE_RADIUS.name: [r.avoidance_radius_m for r in robots],
+        rr.DETECTION_RADIUS.name: [r.detection_radius_m for r in robots],
+        rr.COMMUNICATION_RADIUS.name: [r.communication_radius_m for r in robots],
+        rr.SENSING_RADIUS.name: [r.sensing_radius_m for r in robots],
+        rr.ROBOT_NAMES.name: [r.name for r in robots],
     }
+    return rr.conform(raw, required=())
 
 
 def copula_summary(scenario: Scenario) -> list[dict[str, Any]]:
@@ -112,15 +115,19 @@ FIGURE_FILES: tuple[str, ...] = (
 
 
 class Result:
-    """One run: the recorded arrays (see docs/run_format.md), a summary and ``save``.
+    """One run: the recorded arrays (the fields of copulacov.run_record, docs/run_format.md), a summary and
+    ``save``.
 
     Every array is also an attribute: ``result.t``, ``result.poses``, ``result.goal``, ``result.values``,
-    ``result.covered_fraction``, ``result.maps``, …
+    ``result.covered_fraction``, ``result.maps``, … ``kind`` is the kind of run (``run_record.RUN`` in process,
+    ``run_record.REPLAY`` rebuilt from a log), which says what fields the record holds: ``arrays`` are checked
+    against the schema here and again when saved (RunRecordError names a field that does not match).
     """
 
-    def __init__(self, scenario: Scenario, arrays: dict[str, np.ndarray], summary: dict[str, Any]):
+    def __init__(self, scenario: Scenario, arrays: dict[str, np.ndarray], summary: dict[str, Any], kind: str = rr.RUN):
         self.scenario = scenario
-        self.arrays = arrays
+        self.kind = kind
+        self.arrays = rr.conform(arrays, kind)
         self.summary = summary
 
     def __getattr__(self, name: str) -> np.ndarray:
@@ -147,7 +154,7 @@ class Result:
         staging = Path(tempfile.mkdtemp(prefix=".partial-", dir=out))
         try:
             (staging / "summary.json").write_text(json.dumps(_json_ready(self.summary), indent=2) + "\n")
-            np.savez_compressed(staging / "run.npz", **self.arrays)
+            rr.write(staging / "run.npz", self.arrays, self.kind)
             if plots:
                 from copulacov.plots import plot_run
 
@@ -178,7 +185,7 @@ def simulate(scenario: Scenario, t_max: float | None = None) -> Result:
     wall = time.perf_counter() - start
     arrays.update(scenario_arrays(scenario))
     cov = metrics["coverage_time_s"]
-    arrays["coverage_time_s"] = np.asarray(np.nan if cov is None else cov)
+    arrays[rr.COVERAGE_TIME_S.name] = np.asarray(np.nan if cov is None else cov)
     summary: dict[str, Any] = {
         "scenario": scenario.name,
         "source": scenario.source,
@@ -199,4 +206,4 @@ def simulate(scenario: Scenario, t_max: float | None = None) -> Result:
         "uncertainty": uncertainty_summary(scenario),
         "robots": copula_summary(scenario),
     }
-    return Result(scenario, arrays, summary)
+    return Result(scenario, arrays, summary, rr.RUN)

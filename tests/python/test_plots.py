@@ -170,7 +170,7 @@ def test_plot_run_accepts_npz_roundtrip(tmp_path: pathlib.Path) -> None:
 def test_missing_key_is_named(tmp_path: pathlib.Path) -> None:
     run = make_run()
     del run["union_map"]
-    with pytest.raises(KeyError, match="union_map"):
+    with pytest.raises(ValueError, match="union_map"):
         plots.plot_run(run, tmp_path)
     assert not list(tmp_path.iterdir())
 
