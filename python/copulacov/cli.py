@@ -360,6 +360,17 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_plot(args: argparse.Namespace) -> int:
+    from copulacov.plots import plot_file
+
+    run = Path(args.run)
+    out = Path(args.out) if args.out else run if run.is_dir() else run.parent
+    _check_out(out)
+    written = plot_file(run, out, title=args.title)
+    print(f"wrote {len(written)} figures to {out}/: " + ", ".join(p.name for p in written))
+    return 0
+
+
 def cmd_keys(args: argparse.Namespace) -> int:
     from copulacov.signing import make_team
 
@@ -526,6 +537,16 @@ def build_parser() -> argparse.ArgumentParser:
         help="mission seconds between video frames (default 2)",
     )
     rp.set_defaults(handler=cmd_replay)
+
+    pl = sub.add_parser(
+        "plot",
+        help="draw a run's figures again from its run.npz",
+        description="Draw the five figures of a run from its run.npz (docs/run_format.md), checked field by field.",
+    )
+    pl.add_argument("run", help="run.npz, or the folder that holds it")
+    pl.add_argument("--out", metavar="DIR", help="folder for the figures (default: the one of run.npz)")
+    pl.add_argument("--title", help="prefix of every figure's title (default: the scenario of summary.json)")
+    pl.set_defaults(handler=cmd_plot)
 
     vw = sub.add_parser(
         "view",

@@ -7,6 +7,7 @@ Only :class:`matplotlib.figure.Figure` is used (no pyplot, no global state); PNG
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import pathlib
@@ -25,8 +26,9 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Ellipse, Rectangle
 
 from copulacov import run_record as rr
+from copulacov._core import ScenarioError
 
-__all__ = ["FIGURE_FILES", "REQUIRED_KEYS", "plot_run"]
+__all__ = ["FIGURE_FILES", "REQUIRED_KEYS", "plot_file", "plot_run"]
 
 #: File names written by :func:`plot_run`, in the order of the returned paths (defined beside Result.save,
 #: which removes a previous run's figures that a new save does not write).
@@ -135,8 +137,44 @@ def plot_run(run: Mapping[str, np.ndarray], out_dir: str | os.PathLike, title: s
     ValueError naming a field that is missing, unknown or of a dtype or shape that does not match the schema
     (copulacov.run_record.RunRecordError), and one whose values the figures cannot draw.
     """
-    r = _parse(run)
-    out = pathlib.Path(out_dir)
+    return _draw(_parse(run), pathlib.Path(out_dir), title)
+
+
+def plot_file(
+    path: str | os.PathLike, out_dir: str | os.PathLike | None = None, title: str | None = None
+) -> list[pathlib.Path]:
+    """Draws the figures of the ``run.npz`` at ``path`` (or in the folder ``path``) again, into the folder
+    ``out_dir`` (default: beside it; made if need be), titled ``title`` or by the scenario the ``summary.json``
+    beside it names.
+
+    The file is read through the run record's schema (copulacov.run_record.read): one that is not a run's
+    record, or whose arrays the figures cannot draw, raises ScenarioError naming the file and the field.
+    """
+    path = pathlib.Path(path)
+    if path.is_dir():
+        path = path / "run.npz"
+    arrays = rr.read(path, required=REQUIRED_KEYS, needed_by="the figures")
+    try:
+        run = _parse(arrays)
+    except ValueError as e:  # values the figures cannot draw, or the avoidance-region entries given in part
+        raise ScenarioError(f"{path}: {e}") from None
+    if title is None:
+        title = _scenario_name(path.parent / "summary.json")
+    out = pathlib.Path(out_dir) if out_dir is not None else path.parent
+    out.mkdir(parents=True, exist_ok=True)
+    return _draw(run, out, title)
+
+
+def _scenario_name(summary: pathlib.Path) -> str | None:
+    """The scenario a run's summary.json names, or None (the title is a convenience: a damaged one is skipped)."""
+    try:
+        name = json.loads(summary.read_text(encoding="utf-8")).get("scenario")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return name if isinstance(name, str) and name else None
+
+
+def _draw(r: _Run, out: pathlib.Path, title: str | None) -> list[pathlib.Path]:
     colours = _robot_colours(r.n_robots)
     drawers = (_fig_trajectories, _fig_distances, _fig_coverage_error, _fig_coverage_map, _fig_goal)
     paths: list[pathlib.Path] = []
@@ -155,7 +193,8 @@ def plot_run(run: Mapping[str, np.ndarray], out_dir: str | os.PathLike, title: s
 
 def _parse(run: Mapping[str, np.ndarray]) -> _Run:
     entries = any(f.name in run for f in _ENTRY_FIELDS)
-    a = rr.conform(run, required=REQUIRED_KEYS + tuple(f.name for f in _ENTRY_FIELDS if entries))
+    required = REQUIRED_KEYS + tuple(f.name for f in _ENTRY_FIELDS if entries)
+    a = rr.conform(run, required=required, needed_by="the figures")
     s, n = a[rr.POSES.name].shape[:2]
     if s < 1:
         raise ValueError(f"run[{rr.T.name!r}] is empty")

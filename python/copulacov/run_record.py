@@ -35,8 +35,8 @@ __all__ = [
     "Field",
     "RunRecordError",
     "conform",
-    "dimensions_text",
     "field",
+    "markdown_dimensions",
     "markdown_table",
     "read",
     "write",
@@ -169,7 +169,7 @@ COVERED_FRACTION = _field(
     ("S",),
     "float64",
     "–",
-    "share of grid points whose union coverage ≥ C*: the true coverage, of the sensing at the true poses",
+    "share of grid points whose union coverage ≥ C*: the true coverage (of the sensing at the true poses)",
 )
 SENSED_COVERED_FRACTION = _field(
     "sensed_covered_fraction",
@@ -193,7 +193,8 @@ ACTING = _field(
     ("S", "N"),
     "bool",
     "–",
-    "robot i's estimate was fresh, so it drove; where false it stood still and sensed nothing",
+    "robot i's estimate of its pose was fresh, so it drove; where false (the estimate older than "
+    "`uncertainty.estimate_timeout_s`) it withheld its command (u = 0) and sensed nothing",
     condition=_UNDER_UNCERTAINTY,
 )
 ROBOT_PAIRS = _field(
@@ -342,13 +343,17 @@ def _shape_text(shape: Iterable[object]) -> str:
 
 
 def conform(
-    arrays: Mapping[str, Any], kind: str | None = None, required: Iterable[str] | None = None
+    arrays: Mapping[str, Any],
+    kind: str | None = None,
+    required: Iterable[str] | None = None,
+    needed_by: str = "the caller",
 ) -> dict[str, np.ndarray]:
     """The record ``arrays`` checked against the schema: each field cast to its dtype, in the table's order.
 
     ``kind`` (RUN or REPLAY) is the run that wrote it; a field it does not write is refused, and every field it
     always writes is required. Without ``kind``, any field of the table is accepted and those of every kind are
-    required; ``required`` replaces the required fields (a partial record, e.g. what the figures need).
+    required; ``required`` replaces the required fields (a partial record, e.g. what the figures need, which
+    ``needed_by`` names in the message).
     Shapes are checked against the symbolic dimensions, which must agree across fields (the first field with a
     dimension sets it). Raises RunRecordError naming the field, what was expected and what it got.
     """
@@ -364,7 +369,11 @@ def conform(
     needed = _required(kind) if required is None else [field(name).name for name in required]
     for name in needed:
         if name not in arrays:
-            where = "needed here" if required is not None else f"in every record of {_KIND_WRITERS.get(kind, 'a run')}"
+            where = (
+                f"required by {needed_by}"
+                if required is not None
+                else f"in every record of {_KIND_WRITERS.get(kind, 'a run')}"
+            )
             raise RunRecordError(name, f"the field ({where})", "a record without it")
     sizes: dict[str, tuple[int, str]] = {}  # dimension -> (its size, the field that set it)
     out: dict[str, np.ndarray] = {}
@@ -417,7 +426,9 @@ def write(path: str | os.PathLike, arrays: Mapping[str, Any], kind: str) -> None
     np.savez_compressed(path, **conform(arrays, kind))
 
 
-def read(path: str | os.PathLike, required: Iterable[str] | None = None) -> dict[str, np.ndarray]:
+def read(
+    path: str | os.PathLike, required: Iterable[str] | None = None, needed_by: str = "the caller"
+) -> dict[str, np.ndarray]:
     """The record in the ``run.npz`` at ``path``, checked against the schema like :func:`conform` (the kind of
     run from its fields; ``required`` as there, e.g. the fields the figures need, so that an older run without
     a newer field still plots). A file that is not such a record (unreadable, not an .npz, or a field unknown,
@@ -430,8 +441,8 @@ def read(path: str | os.PathLike, required: Iterable[str] | None = None) -> dict
         data = np.load(path, allow_pickle=False)
     except OSError as e:
         raise ScenarioError(f"{path}: cannot read the run record ({e.strerror or e})") from None
-    except (ValueError, EOFError) as e:
-        raise ScenarioError(f"{path}: not a NumPy .npz archive ({e})") from None
+    except (ValueError, EOFError, zipfile.BadZipFile):  # NumPy's own words would suggest unpickling it
+        raise ScenarioError(f"{path}: not a NumPy .npz archive (the file a run writes as run.npz)") from None
     if not isinstance(data, np.lib.npyio.NpzFile):
         raise ScenarioError(f"{path}: a single NumPy array, not the .npz archive of a run record")
     with data:
@@ -442,7 +453,7 @@ def read(path: str | os.PathLike, required: Iterable[str] | None = None) -> dict
             except (ValueError, EOFError, OSError, zipfile.BadZipFile, zlib.error) as e:
                 raise ScenarioError(f"{path}: run record field {name!r} cannot be read ({e})") from None
     try:
-        return conform(arrays, _kind_of(arrays), required)
+        return conform(arrays, _kind_of(arrays), required, needed_by)
     except RunRecordError as e:
         raise ScenarioError(f"{path}: {e}") from None
 
@@ -465,6 +476,6 @@ def markdown_table() -> str:
     return "\n".join(rows) + "\n"
 
 
-def dimensions_text() -> str:
-    """The legend of the symbolic dimensions, one line."""
-    return ", ".join(f"{symbol} = {meaning}" for symbol, meaning in DIMENSIONS.items()) + "."
+def markdown_dimensions() -> str:
+    """The symbolic dimensions of the shapes, a Markdown list."""
+    return "".join(f"- {symbol}: {meaning}\n" for symbol, meaning in DIMENSIONS.items())
