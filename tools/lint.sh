@@ -7,6 +7,7 @@
 #                                     the compile commands of a build: build/tests (tools/test.sh), or
 #                                     COPULACOV_LINT_BUILD=DIR; a source without one there (the ROS bridge when
 #                                     ROS 1 is not installed) is skipped with a note
+#   tools/gen_docs.py --check         docs/run_format.md is what the run record's schema generates
 # Runs every check and fails if any failed. tools/test.sh runs it after building, before the tests.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -38,6 +39,7 @@ step() {  # step NAME COMMAND...: runs the command, timing it, and records a fai
 
 step "ruff check" "$bin/ruff" check --quiet
 step "ruff format" "$bin/ruff" format --check --quiet
+step "generated docs" "$bin/python" tools/gen_docs.py --check
 
 mapfile -t cxx < <(git ls-files -- '*.cc' '*.hpp' '*.h')
 step "clang-format" "$bin/clang-format" --dry-run -Werror "${cxx[@]}"
@@ -69,6 +71,7 @@ step "clang-tidy (${#tidy[@]} sources)" tidy_files
 
 if ((${#failed[@]})); then
   summary=$(printf '%s; ' "${failed[@]}")
-  echo "tools/lint.sh: not clean: ${summary%; } (ruff format, ruff check --fix and clang-format -i fix most of it)" >&2
+  echo "tools/lint.sh: not clean: ${summary%; } (ruff format, ruff check --fix, clang-format -i and" \
+    "tools/gen_docs.py fix most of it)" >&2
   exit 1
 fi

@@ -28,7 +28,9 @@ py::array_t<T> to_array(std::vector<T>&& data, std::vector<py::ssize_t> shape) {
   return py::array_t<T>(shape, owner->data(), release);
 }
 
-// The record's arrays; its vectors are moved into them (the record is left without them).
+// The record's arrays; its vectors are moved into them (the record is left without them). Their names, shapes
+// and dtypes are fields of the run record's schema (python/copulacov/run_record.py), which copulacov.Result
+// checks them against: a field renamed or reshaped here and not there fails every run.
 py::dict record_arrays(SimulationRecord& rec) {
   const py::ssize_t s = rec.samples;
   const py::ssize_t n = rec.robots;
