@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import copulacov
+from copulacov import run_record
 from scenario_texts import HEAD_ON_COVERAGE
 
 
@@ -188,8 +189,12 @@ def test_save_writes_summary_and_arrays(small_result, tmp_path):
     ):
         assert key in summary
     assert summary["robots"][0]["a"] == pytest.approx(copulacov.UtilityCopula([0.3, 0.65, 0.01, 0.01], 1.0).a)
-    data = np.load(out / "run.npz")
-    np.testing.assert_array_equal(data["poses"], small_result.poses)
+    # run.npz holds the record field by field, read back through the schema (copulacov.run_record).
+    data = run_record.read(out / "run.npz")
+    assert list(data) == list(small_result.arrays)
+    for name, a in small_result.arrays.items():
+        assert data[name].dtype == a.dtype, name
+        np.testing.assert_array_equal(data[name], a, err_msg=name)
     assert not [p for p in out.iterdir() if p.name.startswith(".partial")]
 
 
