@@ -61,8 +61,8 @@ DIMENSIONS: dict[str, str] = {
     "ny": "grid points along y",
 }
 
-# The NumPy kinds (dtype.kind) a field of each dtype is cast from; anything else is refused.
-_CAST_FROM = {"float64": "fiu", "int32": "iu", "bool": "b", "str": "U"}
+# The NumPy kinds (dtype.kind) a numeric field of each dtype is cast from; anything else is refused.
+_CAST_FROM = {"float64": "fiu", "int32": "iu", "bool": "b"}
 
 
 @dataclass(frozen=True)
@@ -84,10 +84,13 @@ class Field:
     def cast(self, value: Any) -> np.ndarray:
         """``value`` as an array of this field's dtype (no copy when it is one already)."""
         a = np.asarray(value)
-        if a.dtype.kind not in _CAST_FROM[self.dtype]:
-            raise RunRecordError(self.name, f"dtype {self.dtype}", f"dtype {a.dtype}")
         if self.dtype == "str":
+            if a.dtype.kind != "U":
+                raise RunRecordError(self.name, "dtype str (NumPy unicode)", f"dtype {a.dtype}")
             return a
+        # An empty array's dtype says nothing (np.zeros((0, 2)) for no robot pairs): any numeric one will do.
+        if a.dtype.kind not in _CAST_FROM[self.dtype] and not (a.size == 0 and a.dtype.kind in "biuf"):
+            raise RunRecordError(self.name, f"dtype {self.dtype}", f"dtype {a.dtype}")
         target = np.dtype(self.dtype)
         if target.kind == "i" and a.dtype != target and a.size:
             info = np.iinfo(target)
