@@ -207,10 +207,12 @@ def _parse(run: Mapping[str, np.ndarray]) -> _Run:
     if a[rr.UNION_MAP.name].size == 0:
         raise ValueError(f"run[{rr.UNION_MAP.name!r}] is empty")
 
-    def optional(entry: rr.Field, default: np.ndarray) -> np.ndarray:
-        return a[entry.name] if entry.name in a else default
+    def optional(entry: rr.Field, default: np.ndarray | None = None) -> np.ndarray:
+        """The field, or for a record without it ``default`` (none given: an empty array of its dtype)."""
+        if entry.name in a:
+            return a[entry.name]
+        return np.zeros(0, dtype=entry.dtype) if default is None else default
 
-    no_entry = {f.name: np.zeros(0, dtype=f.dtype) for f in _ENTRY_FIELDS}
     return _Run(
         t=a[rr.T.name],
         poses=a[rr.POSES.name],
@@ -236,11 +238,11 @@ def _parse(run: Mapping[str, np.ndarray]) -> _Run:
         communication_radius=a[rr.COMMUNICATION_RADIUS.name],
         robot_names=[str(x) for x in a[rr.ROBOT_NAMES.name]],
         coverage_time_s=float(a[rr.COVERAGE_TIME_S.name]),
-        entries_time=optional(rr.ENTRIES_TIME, no_entry[rr.ENTRIES_TIME.name]),
-        entries_robot=optional(rr.ENTRIES_ROBOT, no_entry[rr.ENTRIES_ROBOT.name]),
-        entries_other=optional(rr.ENTRIES_OTHER, no_entry[rr.ENTRIES_OTHER.name]),
-        entries_is_obstacle=optional(rr.ENTRIES_IS_OBSTACLE, no_entry[rr.ENTRIES_IS_OBSTACLE.name]),
-        entries_distance=optional(rr.ENTRIES_DISTANCE, no_entry[rr.ENTRIES_DISTANCE.name]),
+        entries_time=optional(rr.ENTRIES_TIME),
+        entries_robot=optional(rr.ENTRIES_ROBOT),
+        entries_other=optional(rr.ENTRIES_OTHER),
+        entries_is_obstacle=optional(rr.ENTRIES_IS_OBSTACLE),
+        entries_distance=optional(rr.ENTRIES_DISTANCE),
     )
 
 
