@@ -287,6 +287,8 @@ ControlOutput RobotController::compute(int self, const Pose& pose, const TeamSta
                                        const std::vector<ObstacleConfig>& obstacles, const CoverageMap& own_map,
                                        const GridGeometry::Disk* sensing_disk) const {
   const std::vector<Vector2d>& positions = team.positions();
+  COPULACOV_DEMAND(self >= 0 && static_cast<size_t>(self) < positions.size(),
+                   "robot " + std::to_string(self) + " of a team of " + std::to_string(positions.size()));
   thread_local std::vector<int> near;  // robots returned by a neighbour query, ascending (reused)
   ControlOutput out;
   out.values.fill(std::numeric_limits<double>::quiet_NaN());

@@ -436,10 +436,18 @@ NearestUncovered nearest(const GridGeometry& grid, const Values& q, double c_sta
   return diamond_search(grid, q, c_star, position, d_max, centroid, blocks);
 }
 
+// The values are the grid's: nx × ny.
+void demand_grid_values(const GridGeometry& grid, const GridValues& values) {
+  COPULACOV_DEMAND(values.rows() == grid.nx && values.cols() == grid.ny,
+                   "values of " + std::to_string(values.rows()) + " x " + std::to_string(values.cols()) +
+                       " points for a grid of " + std::to_string(grid.nx) + " x " + std::to_string(grid.ny));
+}
+
 }  // namespace
 
 void add_sensing(const GridGeometry& grid, GridValues& values, const Vector2d& position, double peak,
                  double sensing_radius, double dt) {
+  demand_grid_values(grid, values);
   double* q = values.data();
   grid.for_each_in_disk(position, sensing_radius, [&](int cell, double d2, double, double) {
     q[cell] += dt * sensing(d2, peak, sensing_radius);
@@ -447,6 +455,7 @@ void add_sensing(const GridGeometry& grid, GridValues& values, const Vector2d& p
 }
 
 double coverage_error(const GridGeometry& grid, const GridValues& values, double c_star) {
+  demand_grid_values(grid, values);
   double sum = 0.0;
   for (int cell = 0; cell < grid.cells(); ++cell) sum += coverage_penalty(c_star - values.data()[cell]);
   return sum * grid.cell_area();
@@ -458,6 +467,7 @@ double initial_coverage_error(const GridGeometry& grid, double c_star) {
 
 Vector2d coverage_direction(const GridGeometry& grid, const GridValues& values, double c_star, const Vector2d& position,
                             double peak, double sensing_radius, const UncoveredBlocks* blocks) {
+  demand_grid_values(grid, values);
   return direction(grid, FlatValues{values.data(), grid.nx, c_star}, c_star, position, peak, sensing_radius, blocks);
 }
 
@@ -469,6 +479,7 @@ Vector2d coverage_direction(const CoverageMap& map, const Vector2d& position, do
 NearestUncovered find_nearest_uncovered(const GridGeometry& grid, const GridValues& values, double c_star,
                                         const Vector2d& position, double d_max, const Vector2d& centroid,
                                         NearestUncoveredMethod method, const UncoveredBlocks* blocks) {
+  demand_grid_values(grid, values);
   return nearest(grid, FlatValues{values.data(), grid.nx, c_star}, c_star, position, d_max, centroid, method, blocks);
 }
 

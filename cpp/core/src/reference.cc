@@ -2,12 +2,22 @@
 
 #include <cmath>
 
+#include "copulacov/errors.hpp"
 #include "copulacov/objectives.hpp"
 
 namespace copulacov::reference {
 
+namespace {
+
+void demand_grid_values(const GridGeometry& grid, const GridValues& q) {
+  COPULACOV_DEMAND(q.rows() == grid.nx && q.cols() == grid.ny, "values of another shape than the grid's");
+}
+
+}  // namespace
+
 void add_sensing(const GridGeometry& grid, GridValues& q, const Vector2d& x, double peak, double sensing_radius,
                  double dt) {
+  demand_grid_values(grid, q);
   for (int j = 0; j < grid.ny; ++j) {
     for (int i = 0; i < grid.nx; ++i) {
       const double p = (grid.point(i, j) - x).squaredNorm();
@@ -17,6 +27,7 @@ void add_sensing(const GridGeometry& grid, GridValues& q, const Vector2d& x, dou
 }
 
 double coverage_error(const GridGeometry& grid, const GridValues& q, double c_star) {
+  demand_grid_values(grid, q);
   double e = 0.0;
   for (int j = 0; j < grid.ny; ++j) {
     for (int i = 0; i < grid.nx; ++i) e += coverage_penalty(c_star - q(i, j)) * grid.cell_area();
@@ -26,6 +37,7 @@ double coverage_error(const GridGeometry& grid, const GridValues& q, double c_st
 
 Vector2d coverage_direction(const GridGeometry& grid, const GridValues& q, double c_star, const Vector2d& x,
                             double peak, double sensing_radius) {
+  demand_grid_values(grid, q);
   Vector2d a = Vector2d::Zero();
   for (int j = 0; j < grid.ny; ++j) {
     for (int i = 0; i < grid.nx; ++i) {
@@ -71,6 +83,7 @@ NearestUncovered none(const Vector2d& centroid) {
 
 NearestUncovered nearest_uncovered_diamond(const GridGeometry& grid, const GridValues& q, double c_star,
                                            const Vector2d& x, double d_max, const Vector2d& centroid) {
+  demand_grid_values(grid, q);
   const long i0 = std::lround((x.x() - grid.origin.x()) / grid.spacing);
   const long j0 = std::lround((x.y() - grid.origin.y()) / grid.spacing);
   const auto rings = static_cast<int>(std::floor(d_max / grid.spacing));
@@ -87,6 +100,7 @@ NearestUncovered nearest_uncovered_diamond(const GridGeometry& grid, const GridV
 
 NearestUncovered nearest_uncovered_euclidean(const GridGeometry& grid, const GridValues& q, double c_star,
                                              const Vector2d& x, double d_max, const Vector2d& centroid) {
+  demand_grid_values(grid, q);
   NearestUncovered best = none(centroid);
   double best_distance_sq = 0.0;
   for (int j = 0; j < grid.ny; ++j) {

@@ -7,6 +7,7 @@
 #include <type_traits>
 #include <unordered_set>
 
+#include "copulacov/errors.hpp"
 #include "copulacov/neighbours.hpp"
 
 namespace copulacov {
@@ -228,6 +229,10 @@ std::size_t TeamMaps::map_bytes() const {
 
 void TeamMaps::sense(const std::vector<Vector2d>& positions, double dt_s, const std::vector<GridGeometry::Disk>* disks,
                      const std::vector<std::uint8_t>* sensing) {
+  COPULACOV_DEMAND(static_cast<int>(positions.size()) == robots(),
+                   std::to_string(positions.size()) + " positions for " + std::to_string(robots()) + " robots");
+  COPULACOV_DEMAND(sensing == nullptr || sensing->size() == positions.size(),
+                   std::to_string(sensing->size()) + " sensing flags for " + std::to_string(robots()) + " robots");
   if (!pending_.empty()) share({});
   pending_ = positions;
   pending_disks_ = disks != nullptr && disks->size() == positions.size() ? disks : nullptr;
@@ -317,7 +322,11 @@ void TeamMaps::share(const std::vector<std::vector<int>>& groups) {
   std::vector<int>& group_of = group_of_;  // storage reused from step to step
   group_of.assign(static_cast<size_t>(n), -1);
   for (size_t g = 0; g < groups.size(); ++g) {
-    for (int i : groups[g]) group_of[static_cast<size_t>(i)] = static_cast<int>(g);
+    for (int i : groups[g]) {
+      COPULACOV_DEMAND(i >= 0 && i < n,
+                       "group " + std::to_string(g) + " names robot " + std::to_string(i) + " of " + std::to_string(n));
+      group_of[static_cast<size_t>(i)] = static_cast<int>(g);
+    }
   }
   auto same_group = [&](int i, int j) {
     return i == j || (group_of[static_cast<size_t>(i)] >= 0 &&

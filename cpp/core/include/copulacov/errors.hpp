@@ -1,6 +1,7 @@
 #pragma once
 /// @file
-/// Errors raised for bad user input (as opposed to programming errors).
+/// The two kinds of error: bad user input (InputError), and a broken contract between parts of the program
+/// (ContractViolation, raised by COPULACOV_DEMAND), which is a programming error and never a user's mistake.
 
 #include <stdexcept>
 #include <string>
@@ -14,4 +15,29 @@ class InputError : public std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
+/// A caller broke a function's precondition (a vector of the wrong length, an index out of range): a bug in
+/// the caller, which COPULACOV_DEMAND reports with the condition and where it was checked. Python sees it as
+/// a RuntimeError.
+class ContractViolation : public std::logic_error {
+ public:
+  using std::logic_error::logic_error;
+};
+
+namespace detail {
+[[noreturn]] inline void contract_violated(const char* condition, const char* function, const char* file, int line,
+                                           const std::string& what) {
+  throw ContractViolation(std::string(function) + ": " + what + " (" + condition + " failed at " + file + ":" +
+                          std::to_string(line) + ")");
+}
+}  // namespace detail
+
 }  // namespace copulacov
+
+/// Checks a precondition at a module boundary (once per call, never in a per-cell loop) and throws
+/// copulacov::ContractViolation naming `what` (a string expression, evaluated only when the check fails), the
+/// condition and its place when it does not hold. Bad user input is not a contract violation: it gets an
+/// InputError with a message for the user.
+#define COPULACOV_DEMAND(condition, what)                                                                       \
+  do {                                                                                                          \
+    if (!(condition)) ::copulacov::detail::contract_violated(#condition, __func__, __FILE__, __LINE__, (what)); \
+  } while (false)
