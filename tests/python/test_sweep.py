@@ -9,8 +9,7 @@ from pathlib import Path
 
 import pytest
 
-import copulacov.sweep as sweep_module
-from copulacov.sweep import SweepError, load_sweep, run_sweep
+from copulacov.sweep import SweepError, execution, load_sweep, report, run_sweep
 from scenario_texts import SMALL_SCENARIO
 
 SWEEP = """
@@ -152,7 +151,7 @@ def test_interruption_keeps_finished_runs(sweep_path, tmp_path, monkeypatch):
     # finished and kept, the queued ones never start.
     stopping = threading.Event()
     started = []
-    real_run_one, real_stop = sweep_module.run_one, sweep_module._LocalExecutor.stop
+    real_run_one, real_stop = execution.run_one, execution._LocalExecutor.stop
 
     def gated_run_one(*args):
         started.append(args)
@@ -164,8 +163,8 @@ def test_interruption_keeps_finished_runs(sweep_path, tmp_path, monkeypatch):
         stopping.set()
         real_stop(self)
 
-    monkeypatch.setattr(sweep_module, "run_one", gated_run_one)
-    monkeypatch.setattr(sweep_module._LocalExecutor, "stop", stop)
+    monkeypatch.setattr(execution, "run_one", gated_run_one)
+    monkeypatch.setattr(execution._LocalExecutor, "stop", stop)
 
     def hook(spec, record):
         done.append((spec.trial.id, spec.run))
@@ -301,7 +300,7 @@ def test_common_draws_by_default_independent_trials_and_uncertainty_seeds(sweep_
     seeds = [by[(t, r)]["uncertainty.seed"] for t in (1, 2) for r in range(3)]
     assert len(set(seeds)) == 6 and all(0 <= s < 2**63 for s in seeds)
     assert load_sweep(sweep_path).runs[4].overrides == independent.runs[4].overrides  # reproducible
-    assert "drawn independently for every trial" in sweep_module._markdown(independent, [], [], {})
+    assert "drawn independently for every trial" in report._markdown(independent, [], [], {})
 
 
 def test_uncertainty_seeds_alone_make_an_ensemble(sweep_path):

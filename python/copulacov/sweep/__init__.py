@@ -1,0 +1,55 @@
+"""Parameter sweeps: many runs of one scenario, per trial and per seeded perturbation (SPEC §6–§7).
+
+A sweep file (TOML) names a base scenario and either a list of trials (tables of scenario overrides) or a
+grid (the cartesian product of lists of values). Each trial runs ``runs_per_trial`` times: run 0 with the
+nominal initial conditions, runs 1, 2, … with the initial headings and/or positions perturbed by Gaussian
+noise. The closed loop is chaotic (SPEC §7), so a trial is a distribution, not a number; the report compares
+distributions with the paper's single values (Table 4, SPEC §6).
+
+Perturbations depend only on ``(seed, run)``: run r of every trial gets the same noise draws (common random
+numbers, so trials differ by their parameters, not by luck), whatever the number of workers or the order in
+which runs finish. ``independent_trials = true`` draws from ``(seed, trial, run)`` instead, so trials are
+independent samples. ``vary_uncertainty_seed = true`` gives every run (run 0 too) its own seed of the testbed's
+uncertainty (docs/uncertainty.md), from the same draws.
+
+Layout of the output folder::
+
+    OUT/runs/trial-XXX/run-YYY.json   one finished run each, written atomically: its summary and the resolved
+                                      scenario it ran (TOML, every key written out) with its SHA-256
+    OUT/table.csv, OUT/table.md       one row per trial, with the paper's values beside ours
+    OUT/coverage_times.png            coverage-time distribution per trial
+
+See ``sweeps/paper_table3.toml`` for a commented example (the paper's Table 3).
+
+The package's modules: :mod:`~copulacov.sweep.sweep_file` (reading and validating the sweep file, its trials,
+grid and perturbations), :mod:`~copulacov.sweep.execution` (running: run files, resume, the local and Dask
+executors) and :mod:`~copulacov.sweep.report` (the table and the figure).
+"""
+
+from copulacov.sweep.execution import RUN_FORMAT, SweepOutcome, run_one, run_sweep
+from copulacov.sweep.report import trial_row, write_report
+from copulacov.sweep.sweep_file import (
+    RunSpec,
+    Sweep,
+    SweepError,
+    Trial,
+    load_sweep,
+    parse_assignments,
+    perturbation_overrides,
+)
+
+__all__ = [
+    "RUN_FORMAT",
+    "RunSpec",
+    "Sweep",
+    "SweepError",
+    "SweepOutcome",
+    "Trial",
+    "load_sweep",
+    "parse_assignments",
+    "perturbation_overrides",
+    "run_one",
+    "run_sweep",
+    "trial_row",
+    "write_report",
+]
