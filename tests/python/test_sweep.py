@@ -220,6 +220,14 @@ def test_cli_sweep(run_cli, sweep_path, tmp_path):
         (lambda s: s.replace('name = "tiny"', 'name = "../up"'), "not a plain name"),
         (lambda s: s.replace('name = "tiny"', 'name = "/tmp/escape"'), "not a plain name"),
         (lambda s: s + "\nx = " + "[" * 5000 + "]" * 5000 + "\n", "invalid TOML"),
+        # Each key's type and range, the message quoting the value as the file writes it.
+        (lambda s: s.replace("id = 2", 'id = "2"'), 'trials[1].id = "2": expected an integer in 0..999'),
+        (lambda s: s.replace("heading_std_rad = 0.05", "heading_std_rad = nan"), "heading_std_rad = nan: expected a"),
+        (
+            lambda s: s.replace("[overrides]\nsimulation.t_max_s = 10.0", "overrides = true"),
+            "overrides = true: expected a table",
+        ),
+        (lambda s: s.split("[[trials]]")[0] + "[grid]\nrobot_defaults.delta = []\n", "grid.robot_defaults.delta = []"),
     ],
 )
 def test_cli_rejects_bad_sweep_files(run_cli, sweep_path, tmp_path, edit, fragment):

@@ -19,7 +19,8 @@ Layout of the output folder::
     OUT/table.csv, OUT/table.md       one row per trial, with the paper's values beside ours
     OUT/coverage_times.png            coverage-time distribution per trial
 
-See ``sweeps/paper_table3.toml`` for a commented example (the paper's Table 3).
+See ``sweeps/paper_table3.toml`` for a commented example (the paper's Table 3); the keys a sweep file takes are
+the tables of :mod:`copulacov.sweep.sweep_file` (``SWEEP_KEYS``, ``PERTURBATION_KEYS``, ``TRIAL_KEYS``).
 
 The package's modules: :mod:`~copulacov.sweep.sweep_file` (reading and validating the sweep file, its trials,
 grid and perturbations), :mod:`~copulacov.sweep.execution` (running: run files, resume, the local and Dask

@@ -11,7 +11,7 @@ import itertools
 import json
 import math
 import os
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -29,23 +29,178 @@ __all__ = [
     "read_paper_table",
 ]
 
-KNOWN_KEYS = (
-    "name",
-    "description",
-    "scenario",
-    "paper_table",
-    "runs_per_trial",
-    "overrides",
-    "trials",
-    "grid",
-    "perturbation",
-)
-PERTURBATION_KEYS = ("heading_std_rad", "position_std_m", "seed", "independent_trials", "vary_uncertainty_seed")
-TRIAL_META_KEYS = ("id", "label")
+MAX_RUNS_PER_TRIAL = 1000
+MAX_TRIAL_ID = 999  # a trial's folder is trial-XXX
 
 
 class SweepError(ValueError):
     """A mistake in a sweep file or its use, reported as one line (the CLI exits with code 2)."""
+
+
+# ----------------------------------------------------------------------------------------------------------
+# The keys of a sweep file
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _is_plain_name(name: str) -> bool:
+    return name not in ("", ".", "..") and len(name) <= 200 and not any(c in name for c in "/\\\0")
+
+
+# Each kind of value: the test of its type, and the noun a message names it by.
+_KINDS: dict[str, tuple[Callable[[Any], bool], str]] = {
+    "string": (lambda v: isinstance(v, str), "a string"),
+    "integer": (lambda v: isinstance(v, int) and not isinstance(v, bool), "an integer"),
+    "number": (_is_number, "a finite number"),
+    "boolean": (lambda v: isinstance(v, bool), "true or false"),
+    "table": (lambda v: isinstance(v, dict), "a table"),
+    "tables": (lambda v: isinstance(v, list) and all(isinstance(t, dict) for t in v), "an array of tables"),
+    "list": (lambda v: isinstance(v, list), "a list"),
+}
+
+
+@dataclass(frozen=True)
+class Key:
+    """What one key of a sweep file's table takes: a kind of value (one of ``_KINDS``), inclusive bounds of a
+    number, whether a table or list may be empty, and the value when the key is absent. A ``required`` key must
+    be given (the phrase says what it names); ``expected`` replaces the phrase a message derives from the kind;
+    ``rule`` is a further test with the reason a message gives when a value fails it."""
+
+    kind: str
+    default: Any = None
+    lo: float | None = None
+    hi: float | None = None
+    non_empty: bool = False
+    required: str = ""
+    expected: str = ""
+    rule: tuple[Callable[[Any], bool], str] | None = None
+
+    def expectation(self) -> str:
+        """What the value must be, as a message says it: ``an integer in 1..1000``."""
+        if self.expected:
+            return self.expected
+        noun = _KINDS[self.kind][1]
+        if self.lo is not None and self.hi is not None:
+            return f"{noun} in {self.lo:g}..{self.hi:g}"
+        if self.lo is not None:
+            return f"{noun} >= {self.lo:g}"
+        if self.hi is not None:
+            return f"{noun} <= {self.hi:g}"
+        return "a non-empty " + noun.split(" ", 1)[1] if self.non_empty else noun  # noun: "a table", "an integer"
+
+    def fault(self, value: Any) -> str | None:
+        """Why this key does not take ``value``, or None if it does."""
+        accepted = _KINDS[self.kind][0](value)
+        if accepted and self.kind in ("integer", "number"):
+            accepted = (self.lo is None or value >= self.lo) and (self.hi is None or value <= self.hi)
+        if accepted and self.non_empty:
+            accepted = len(value) > 0
+        if not accepted:
+            return f"expected {self.expectation()}"
+        if self.rule is not None and not self.rule[0](value):
+            return self.rule[1]
+        return None
+
+
+# The top level of a sweep file. Exactly one of trials and grid is given; paths are relative to the sweep file.
+SWEEP_KEYS: dict[str, Key] = {
+    # The output folder's name (default: the sweep file's name without .toml).
+    "name": Key(
+        "string",
+        rule=(
+            _is_plain_name,
+            "not a plain name for an output folder (no '/', '\\', '.' or '..', at most 200 characters)",
+        ),
+    ),
+    "description": Key("string", default=""),
+    "scenario": Key("string", required="the base scenario, relative to the sweep file"),
+    # A CSV with a trial column: the paper's values, shown beside ours in the report.
+    "paper_table": Key("string"),
+    "runs_per_trial": Key("integer", default=1, lo=1, hi=MAX_RUNS_PER_TRIAL),
+    # Scenario overrides for every trial (dotted keys, as --set).
+    "overrides": Key("table", default={}, expected="a table of scenario keys to values"),
+    # [[trials]]: one table of scenario overrides per trial, besides the keys of TRIAL_KEYS.
+    "trials": Key("tables", non_empty=True, expected="a non-empty array of tables ([[trials]])"),
+    # [grid]: override keys to lists of values (each GRID_AXIS); one trial per combination.
+    "grid": Key("table", non_empty=True, expected="a table of override keys to lists of values"),
+    "perturbation": Key("table", default={}),
+}
+
+# [perturbation]: runs 1, 2, ... of each trial start from Gaussian draws around the nominal initial conditions.
+PERTURBATION_KEYS: dict[str, Key] = {
+    "heading_std_rad": Key("number", default=0.0, lo=0.0),
+    "position_std_m": Key("number", default=0.0, lo=0.0),
+    "seed": Key("integer", lo=0),  # required when the runs are perturbed
+    "independent_trials": Key("boolean", default=False),  # draw from (seed, trial, run), not (seed, run)
+    "vary_uncertainty_seed": Key("boolean", default=False),  # every run its own uncertainty.seed
+}
+
+# A trial's own keys; its other keys are scenario overrides.
+TRIAL_KEYS: dict[str, Key] = {
+    "id": Key("integer", lo=0, hi=MAX_TRIAL_ID),  # default: its place in the file, from 1
+    "label": Key("string"),  # default: its overrides
+}
+
+GRID_AXIS = Key("list", non_empty=True, expected="a non-empty list of values")
+
+
+def _render(value: Any, depth: int = 0) -> str:
+    """``value`` as TOML writes it, cut to one line of at most 80 characters (for a message)."""
+    if isinstance(value, bool):
+        text = "true" if value else "false"
+    elif isinstance(value, str):
+        text = json.dumps(value, ensure_ascii=False)
+    elif isinstance(value, float) and not math.isfinite(value):
+        text = "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    elif isinstance(value, (list, dict)) and depth > 3:
+        text = "..."
+    elif isinstance(value, list):
+        text = "[" + ", ".join(_render(v, depth + 1) for v in value[:10]) + (", ...]" if len(value) > 10 else "]")
+    elif isinstance(value, dict):
+        items = [f"{k} = {_render(v, depth + 1)}" for k, v in list(value.items())[:10]]
+        text = "{" + ", ".join(items) + (", ...}" if len(value) > 10 else "}")
+    elif hasattr(value, "isoformat"):  # a TOML date or time
+        text = value.isoformat()
+    else:
+        text = str(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _check(path: Path, where: str, value: Any, key: Key) -> Any:
+    """``value`` if ``key`` takes it, else one SweepError naming the file, the key, the value and why."""
+    fault = key.fault(value)
+    if fault is not None:
+        raise SweepError(f"{path}: {where} = {_render(value)}: {fault}")
+    return value
+
+
+def _read_table(
+    path: Path, table: Mapping[str, Any], keys: Mapping[str, Key], where: str = "", others: bool = False
+) -> dict[str, Any]:
+    """The value of each of ``keys`` in ``table`` (``where`` names it in messages), checked, or its default when
+    absent. Any other key is refused, naming those the table takes, unless ``others`` allows them."""
+    if not others:
+        unknown = next((k for k in table if k not in keys), None)
+        if unknown is not None:
+            raise SweepError(
+                f"{path}: {where + ': ' if where else ''}unknown key '{unknown}' (known: {', '.join(keys)})"
+            )
+    prefix = f"{where}." if where else ""
+    values = {}
+    for name, key in keys.items():
+        if name in table:
+            values[name] = _check(path, prefix + name, table[name], key)
+        elif key.required:
+            raise SweepError(f"{path}: missing key '{prefix}{name}' ({key.required})")
+        else:
+            values[name] = key.default
+    return values
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Trials and runs
 
 
 @dataclass(frozen=True)
@@ -106,6 +261,10 @@ class Sweep:
         }
 
 
+# ----------------------------------------------------------------------------------------------------------
+# Reading a sweep file
+
+
 def _flatten(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     """TOML dotted keys (``robot_defaults.delta = 2``) arrive as nested tables; turn them back into the
     dotted override keys that :func:`copulacov.load_scenario` takes."""
@@ -117,10 +276,6 @@ def _flatten(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
         else:
             out[full] = value
     return out
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
 def _tomllib(what: str) -> Any:
@@ -172,37 +327,27 @@ def _label(overrides: Mapping[str, Any]) -> str:
     return ", ".join(f"{k.rsplit('.', 1)[-1]}={json.dumps(v)}" for k, v in overrides.items())
 
 
-def _parse_trials(path: Path, value: Any) -> list[Trial]:
-    if not isinstance(value, list) or not value or not all(isinstance(t, dict) for t in value):
-        raise SweepError(f"{path}: trials: expected a non-empty array of tables ([[trials]])")
+def _parse_trials(path: Path, tables: list[dict[str, Any]]) -> list[Trial]:
     trials = []
-    for i, table in enumerate(value):
-        tid = table.get("id", i + 1)
-        if not isinstance(tid, int) or isinstance(tid, bool) or not 0 <= tid <= 999:
-            raise SweepError(f"{path}: trials[{i}].id = {tid!r}: expected an integer in 0..999")
-        label = table.get("label")
-        if label is not None and not isinstance(label, str):
-            raise SweepError(f"{path}: trials[{i}].label = {label!r}: expected a string")
-        overrides = _flatten({k: v for k, v in table.items() if k not in TRIAL_META_KEYS})
-        trials.append(Trial(tid, label if label is not None else _label(overrides), overrides))
+    for i, table in enumerate(tables):
+        own = _read_table(path, table, TRIAL_KEYS, f"trials[{i}]", others=True)
+        overrides = _flatten({k: v for k, v in table.items() if k not in TRIAL_KEYS})
+        trial_id = i + 1 if own["id"] is None else own["id"]
+        trials.append(Trial(trial_id, _label(overrides) if own["label"] is None else own["label"], overrides))
     return trials
 
 
-def _parse_grid(path: Path, value: Any) -> list[Trial]:
-    if not isinstance(value, dict) or not value:
-        raise SweepError(f"{path}: grid: expected a table of override keys to lists of values")
-    axes = _flatten(value)
-    for key, values in axes.items():
-        if not isinstance(values, list) or not values:
-            raise SweepError(f"{path}: grid.{key}: expected a non-empty list of values")
-    combos = list(itertools.product(*axes.values()))
-    if len(combos) > 1000:
-        raise SweepError(f"{path}: grid: {len(combos)} combinations; at most 1000 trials (ids 0..999)")
-    trials = []
-    for i, combo in enumerate(combos):
-        overrides = dict(zip(axes.keys(), combo))
-        trials.append(Trial(i + 1, _label(overrides), overrides))
-    return trials
+def _parse_grid(path: Path, grid: dict[str, Any]) -> list[Trial]:
+    axes = {key: _check(path, f"grid.{key}", values, GRID_AXIS) for key, values in _flatten(grid).items()}
+    combinations = math.prod(len(values) for values in axes.values())
+    if combinations > MAX_TRIAL_ID + 1:
+        raise SweepError(
+            f"{path}: grid: {combinations} combinations; at most {MAX_TRIAL_ID + 1} trials (ids 0..{MAX_TRIAL_ID})"
+        )
+    return [
+        Trial(i + 1, _label(overrides), overrides)
+        for i, overrides in enumerate(dict(zip(axes, combo)) for combo in itertools.product(*axes.values()))
+    ]
 
 
 def read_paper_table(path: Path) -> dict[int, dict[str, str]]:
@@ -282,80 +427,50 @@ def load_sweep(path: str | os.PathLike, overrides: Iterable[str] = (), runs_per_
     path = Path(path)
     command_line = parse_assignments(overrides)
     data = _read_toml(path)
-    unknown = [k for k in data if k not in KNOWN_KEYS]
-    if unknown:
-        raise SweepError(f"{path}: unknown key '{unknown[0]}' (known: {', '.join(KNOWN_KEYS)})")
-    for key in ("name", "description", "scenario", "paper_table"):
-        if key in data and not isinstance(data[key], str):
-            raise SweepError(f"{path}: {key} = {data[key]!r}: expected a string")
-    name = data.get("name", path.stem)
-    if name in ("", ".", "..") or len(name) > 200 or any(c in name for c in "/\\\0"):
-        raise SweepError(
-            f"{path}: name = {name!r}: not a plain name for an output folder "
-            "(no '/', '\\', '.' or '..', at most 200 characters)"
-        )
-    if "scenario" not in data:
-        raise SweepError(f"{path}: missing key 'scenario' (the base scenario, relative to the sweep file)")
-    scenario_path = Path(os.path.normpath(path.parent / data["scenario"]))
+    top = _read_table(path, data, SWEEP_KEYS)
+    name = top["name"]
+    if name is None:  # the output folder is named after the file
+        name = _check(path, "name (the sweep file's name)", path.stem, SWEEP_KEYS["name"])
+    scenario_path = Path(os.path.normpath(path.parent / top["scenario"]))
     if not scenario_path.is_file():
-        raise SweepError(f"{path}: scenario = {data['scenario']!r}: no such file {scenario_path}")
-    runs = data.get("runs_per_trial", 1)
-    if not isinstance(runs, int) or isinstance(runs, bool) or not 1 <= runs <= 1000:
-        raise SweepError(f"{path}: runs_per_trial = {runs!r}: expected an integer in 1..1000")
+        raise SweepError(f"{path}: scenario = {_render(top['scenario'])}: no such file {scenario_path}")
+    runs, runs_given = top["runs_per_trial"], f"runs_per_trial = {top['runs_per_trial']}"
     if runs_per_trial is not None:
-        if not 1 <= runs_per_trial <= 1000:
-            raise SweepError(f"--runs-per-trial {runs_per_trial}: expected an integer in 1..1000")
-        runs = runs_per_trial
-    common = data.get("overrides", {})
-    if not isinstance(common, dict):
-        raise SweepError(f"{path}: overrides: expected a table of scenario keys to values")
-    common = _flatten(common)
-    if ("trials" in data) == ("grid" in data):
+        runs, runs_given = runs_per_trial, f"--runs-per-trial {runs_per_trial}"
+        fault = SWEEP_KEYS["runs_per_trial"].fault(runs)
+        if fault is not None:
+            raise SweepError(f"{runs_given}: {fault}")
+    common = _flatten(top["overrides"])
+    if (top["trials"] is None) == (top["grid"] is None):
         raise SweepError(f"{path}: give exactly one of 'trials' ([[trials]] tables) or 'grid' ([grid] table)")
-    trials = _parse_trials(path, data["trials"]) if "trials" in data else _parse_grid(path, data["grid"])
+    trials = _parse_trials(path, top["trials"]) if top["trials"] is not None else _parse_grid(path, top["grid"])
     ids = [t.id for t in trials]
     dup = next((i for i in ids if ids.count(i) > 1), None)
     if dup is not None:
         raise SweepError(f"{path}: trial id {dup} appears more than once")
 
-    pert = data.get("perturbation", {})
-    if not isinstance(pert, dict):
-        raise SweepError(f"{path}: perturbation: expected a table")
-    unknown = [k for k in pert if k not in PERTURBATION_KEYS]
-    if unknown:
-        raise SweepError(f"{path}: perturbation: unknown key '{unknown[0]}' (known: {', '.join(PERTURBATION_KEYS)})")
-    stds = {}
-    for key in ("heading_std_rad", "position_std_m"):
-        value = pert.get(key, 0.0)
-        if not _is_number(value) or value < 0:
-            raise SweepError(f"{path}: perturbation.{key} = {value!r}: expected a finite number >= 0")
-        stds[key] = float(value)
-    seed = pert.get("seed")
-    if seed is not None and (not isinstance(seed, int) or isinstance(seed, bool) or seed < 0):
-        raise SweepError(f"{path}: perturbation.seed = {seed!r}: expected an integer >= 0")
-    flags = {}
-    for key in ("independent_trials", "vary_uncertainty_seed"):
-        value = pert.get(key, False)
-        if not isinstance(value, bool):
-            raise SweepError(f"{path}: perturbation.{key} = {value!r}: expected true or false")
-        flags[key] = value
-    if runs > 1 and seed is None and (any(stds.values()) or flags["vary_uncertainty_seed"]):
+    pert = _read_table(path, top["perturbation"], PERTURBATION_KEYS, "perturbation")
+    stds = {key: float(pert[key]) for key in ("heading_std_rad", "position_std_m")}
+    seed = pert["seed"]
+    flags = {key: pert[key] for key in ("independent_trials", "vary_uncertainty_seed")}
+    perturbed = any(stds.values()) or flags["vary_uncertainty_seed"]
+    if runs > 1 and seed is None and perturbed:
         raise SweepError(f"{path}: perturbation.seed is required so that the perturbations are reproducible")
-    if runs > 1 and not any(stds.values()) and not flags["vary_uncertainty_seed"]:
+    if runs > 1 and not perturbed:
         raise SweepError(
-            f"{path}: runs_per_trial = {runs} needs perturbation.heading_std_rad or position_std_m > 0, or "
+            f"{path}: {runs_given} needs perturbation.heading_std_rad or position_std_m > 0, or "
             "vary_uncertainty_seed = true (the runs would be identical)"
         )
 
     paper = None
-    if "paper_table" in data:
-        paper = path.parent / data["paper_table"]
+    if top["paper_table"] is not None:
+        paper = path.parent / top["paper_table"]
         read_paper_table(paper)
 
     sweep = Sweep(
         path=path,
-        name=data.get("name", path.stem),
-        description=data.get("description", ""),
+        name=name,
+        description=top["description"],
         scenario_path=scenario_path,
         trials=trials,
         runs_per_trial=runs,
