@@ -1,7 +1,9 @@
 """The ``copulacov`` command line.
 
 Every user mistake (a bad scenario, option or path) ends with one line on stderr and exit code 2; no
-traceback is shown for it.
+traceback is shown for it. The checks live in the modules that take the inputs (the scenario loader, the sweep
+file, the launcher, the output paths); this module parses the arguments, calls them, and turns their errors
+into that line.
 """
 
 from __future__ import annotations
@@ -17,6 +19,14 @@ EXIT_USAGE = 2
 
 class UserError(Exception):
     """A mistake in the command line or its inputs, reported as one line with exit code 2."""
+
+
+def _checked(check, *args, **kwargs) -> None:
+    """Calls one of the modules' input checks, which raise ValueError with one line, as the user's mistake."""
+    try:
+        check(*args, **kwargs)
+    except ValueError as e:
+        raise UserError(str(e)) from None
 
 
 def _positive_seconds(text: str) -> float:
@@ -89,17 +99,6 @@ def _format_summary(summary: dict) -> str:
     return "\n".join(lines)
 
 
-def _check_t_max(t_max: float | None, scenario) -> None:
-    # The core's kMaxSimulationSteps (simulator.hpp), the scenario loader's bound on simulation.t_max_s too.
-    from copulacov._core import MAX_SIMULATION_STEPS
-
-    if t_max is not None and t_max / scenario.dt_s > MAX_SIMULATION_STEPS:
-        raise UserError(
-            f"--t-max {t_max:g}: {t_max / scenario.dt_s:.3g} steps of dt = {scenario.dt_s:g} s; "
-            f"at most {MAX_SIMULATION_STEPS:.0e} steps"
-        )
-
-
 def _warn(scenario) -> None:
     from copulacov.scenario import scenario_warnings
 
@@ -113,52 +112,16 @@ def _in_isolated() -> bool:
     return in_isolated_namespace()
 
 
-def _shorten(text: str, limit: int = 80) -> str:
-    return text if len(text) <= limit else text[: limit - 30] + "..." + text[-27:]
-
-
-def _check_out(out: Path, option: str = "--out", file: bool = False) -> None:
-    """Refuses, before anything runs, an output folder (or with ``file``, an output file) that cannot be made or
-    written: a file in a folder's place (a folder in a file's), a name too long for the file system, or an
-    existing ancestor that is not a writable directory."""
-    import os
-
-    shown = _shorten(str(out))
-    # The nearest existing ancestor, walking down from the root (stat of a too-long name raises, not False).
-    ancestor = Path(out.absolute().anchor)
-    for part in out.absolute().parts[1:]:
-        try:
-            name_max = os.pathconf(ancestor, "PC_NAME_MAX") if ancestor.is_dir() else 255
-        except (OSError, ValueError):
-            name_max = 255
-        if len(os.fsencode(part)) > name_max:
-            raise UserError(
-                f"{option} {shown}: a name of {len(os.fsencode(part))} bytes; this file system takes at most {name_max}"
-            )
-        if not (ancestor / part).exists():
-            break
-        ancestor = ancestor / part
-    if file and out.is_dir():
-        raise UserError(f"{option} {shown}: is a directory")
-    if not file and out.exists() and not out.is_dir():
-        raise UserError(f"{option} {shown}: exists and is not a directory")
-    if file and ancestor == out.absolute():
-        ancestor = ancestor.parent
-    if not ancestor.is_dir():
-        raise UserError(f"{option} {shown}: {_shorten(str(ancestor))} is not a directory")
-    if not os.access(ancestor, os.W_OK | os.X_OK):
-        raise UserError(f"{option} {shown}: cannot write in {_shorten(str(ancestor))} (permission denied)")
-
-
 def cmd_run(args: argparse.Namespace) -> int:
-    from copulacov.scenario import load_scenario
+    from copulacov.paths import check_output_path
+    from copulacov.scenario import check_time_limit, load_scenario
     from copulacov.simulation import simulate
 
     scenario = load_scenario(args.scenario, args.set or [])
     out = Path(args.out) if args.out else Path("results") / (scenario.name or Path(args.scenario).stem)
-    _check_out(out)
+    _checked(check_output_path, out)
     _warn(scenario)
-    _check_t_max(args.t_max, scenario)
+    check_time_limit(scenario, args.t_max)
     result = simulate(scenario, t_max=args.t_max)
     result.summary["overrides"] = list(args.set or [])
     try:
@@ -180,13 +143,41 @@ def _print_result(label: str, result, out: Path, written) -> None:
     print(f"wrote {len(written)} files to {out}/: " + ", ".join(sorted(p.name for p in written)))
 
 
+def _mocap_sim_args(args: argparse.Namespace) -> list[str]:
+    """The motion-capture simulator's options (copulacov-mocap-sim) that the --mocap-* options give."""
+    sim_args: list[str] = []
+    for flag, value in (
+        ("--noise-m", args.mocap_noise_m),
+        ("--noise-rad", args.mocap_noise_rad),
+        ("--dropout", args.mocap_dropout),
+        ("--pause-at-s", args.mocap_pause_at),
+        ("--pause-for-s", args.mocap_pause_for),
+        ("--rate-hz", args.mocap_rate_hz),
+    ):
+        if value is not None:
+            sim_args += [flag, repr(value)]
+    return sim_args
+
+
 def cmd_launch(args: argparse.Namespace) -> int:
-    from copulacov.launch import LaunchError, launch
+    from copulacov.launch import LaunchError, check_launch_options, launch, parse_fault
     from copulacov.nodes import in_isolated_namespace, isolated_command
     from copulacov.scenario import load_scenario
 
     scenario = load_scenario(args.scenario, args.set or [])  # a bad scenario fails here, before anything starts
-    _check_t_max(args.t_max, scenario)
+    faults = [
+        parse_fault(action, spec)
+        for action, specs in (("kill", args.kill_robot or []), ("restart", args.restart_robot or []))
+        for spec in specs
+    ]
+    options = {
+        "mode": args.mode,
+        "t_max": args.t_max,
+        "sim_args": _mocap_sim_args(args),
+        "faults": faults,
+        "loss_percent": args.emulate_loss or 0.0,
+    }
+    check_launch_options(scenario, isolated=args.isolated, **options)  # before the namespace is made
     if not (args.isolated and not _in_isolated()):
         _warn(scenario)  # once: by the launcher that runs it, not also by the one that isolates it
     if args.isolated and not in_isolated_namespace():
@@ -233,61 +224,18 @@ def cmd_launch(args: argparse.Namespace) -> int:
         if args.out
         else Path("results") / ((scenario.name or Path(args.scenario).stem) + "-" + args.mode)
     )
-    _check_out(out)
-    import os
-
-    from copulacov.launch import DEFAULT_LCM_URL
-    from copulacov.nodes import check_lcm_url
-
     try:
-        check_lcm_url(args.lcm_url or os.environ.get("LCM_DEFAULT_URL") or DEFAULT_LCM_URL)
-    except ValueError as e:
-        raise UserError(str(e)) from None
-    sim_args: list[str] = []
-    for flag, value in (
-        ("--noise-m", args.mocap_noise_m),
-        ("--noise-rad", args.mocap_noise_rad),
-        ("--dropout", args.mocap_dropout),
-        ("--pause-at-s", args.mocap_pause_at),
-        ("--pause-for-s", args.mocap_pause_for),
-        ("--rate-hz", args.mocap_rate_hz),
-    ):
-        if value is not None:
-            sim_args += [flag, repr(value)]
-    if args.mode == "lockstep" and any(
-        v for v in (args.mocap_noise_m, args.mocap_noise_rad, args.mocap_dropout, args.mocap_pause_at)
-    ):
-        raise UserError("--mocap-noise-*, --mocap-dropout and --mocap-pause-at apply to --mode realtime only")
-    faults = []
-    for action, specs in (("kill", args.kill_robot or []), ("restart", args.restart_robot or [])):
-        for spec in specs:
-            robot, _, when = spec.partition("@")
-            try:
-                robot_id, when_s = int(robot), float(when)
-            except ValueError:
-                raise UserError(f"--{action}-robot {spec}: expected ROBOT@SECONDS, e.g. 1@20") from None
-            if not 0 <= robot_id < len(scenario.robots) or not when_s >= 0:
-                raise UserError(f"--{action}-robot {spec}: robot must be 0..{len(scenario.robots) - 1}, time >= 0")
-            faults.append((action, robot_id, when_s))
-    if args.emulate_loss and not args.isolated:
-        raise UserError("--emulate-loss needs --isolated (it sets a firewall rule in the private namespace)")
-    if args.mode == "lockstep" and (faults or args.emulate_loss):
-        raise UserError("--kill-robot, --restart-robot and --emulate-loss apply to --mode realtime only")
-    try:
+        # Checks the options again in the namespace, and the output folder and LCM URLs, before it starts anything.
         result = launch(
             args.scenario,
             out,
-            mode=args.mode,
-            t_max=args.t_max,
             overrides=args.set or [],
             lcm_url=args.lcm_url,
             plots=not args.no_plots,
-            sim_args=sim_args,
-            faults=faults,
-            loss_percent=args.emulate_loss or 0.0,
             viewer=args.viewer,
             signed=not args.insecure,
             keys_dir=args.keys,
+            **options,
         )
     except LaunchError as e:
         print(f"copulacov: launch failed: {e}", file=sys.stderr)
@@ -300,28 +248,26 @@ def cmd_launch(args: argparse.Namespace) -> int:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
+    import os
+
     from copulacov.launch import DEFAULT_LCM_URL
+    from copulacov.nodes import check_lcm_url
+    from copulacov.paths import check_output_path
     from copulacov.scenario import load_scenario
     from copulacov.viewer import live
 
     scenario = load_scenario(args.scenario, args.set or [])
-    import os
-
     url = args.lcm_url or os.environ.get("LCM_DEFAULT_URL") or DEFAULT_LCM_URL
     if args.frames:
-        _check_out(Path(args.frames), "--frames")
-    from copulacov.nodes import check_lcm_url
-
-    try:
-        check_lcm_url(url)
-    except ValueError as e:
-        raise UserError(str(e)) from None
+        _checked(check_output_path, args.frames, "--frames")
+    _checked(check_lcm_url, url)
     view = live(scenario, url, frames_dir=args.frames, every_s=args.every, duration_s=args.duration, team=args.team)
     print(f"view ended at t = {view.t_s:.1f} s, {100 * view.covered_fraction():.1f} % covered")
     return 0
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
+    from copulacov.paths import check_output_path
     from copulacov.replay import replay
     from copulacov.scenario import load_scenario
 
@@ -333,15 +279,12 @@ def cmd_replay(args: argparse.Namespace) -> int:
             "--set applies to --scenario (for a log without its own); a log's own scenario is replayed as it ran"
         )
     out = Path(args.out) if args.out else log.with_suffix("").parent / (log.stem + "-replay")
-    _check_out(out)
+    _checked(check_output_path, out)
     if args.video:
         from copulacov.viewer import check_video_path
 
-        _check_out(Path(args.video), "--video", file=True)
-        try:
-            check_video_path(args.video)
-        except ValueError as e:
-            raise UserError(str(e)) from None
+        _checked(check_output_path, args.video, "--video", file=True)
+        _checked(check_video_path, args.video)
     scenario = load_scenario(args.scenario, args.set or []) if args.scenario else None
     result = replay(log, scenario=scenario, team=args.team)
     try:
@@ -361,24 +304,27 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
+    from copulacov.paths import check_output_path
     from copulacov.plots import plot_file
 
     run = Path(args.run)
     out = Path(args.out) if args.out else run if run.is_dir() else run.parent
-    _check_out(out)
+    _checked(check_output_path, out)
     written = plot_file(run, out, title=args.title)
     print(f"wrote {len(written)} figures to {out}/: " + ", ".join(p.name for p in written))
     return 0
 
 
 def cmd_keys(args: argparse.Namespace) -> int:
+    from copulacov.paths import check_output_path
     from copulacov.signing import make_team
 
     out = Path(args.out)
-    _check_out(out)
-    if (out / "team.toml").exists() or (out / "keys").exists():
-        raise UserError(f"--out {out}: already holds a team (team.toml or keys/); choose another folder")
-    team, keys = make_team(args.robots, out, bridge=args.bridge)
+    _checked(check_output_path, out)
+    try:
+        team, keys = make_team(args.robots, out, bridge=args.bridge)
+    except FileExistsError as e:  # a team's folder: its private keys stay
+        raise UserError(f"--out {e}") from None
     print(
         f"wrote {team} (public: every host) and {len(keys)} private keys in {out / 'keys'}/ "
         "(each only to the host that runs that process; docs/security.md)"
@@ -400,16 +346,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     import os
     import time
 
-    from copulacov.sweep import SweepError, load_sweep, run_sweep
+    from copulacov.sweep import load_sweep, run_sweep
 
     start = time.perf_counter()
+    # Both refuse what cannot work before anything runs: load_sweep every trial's overrides, run_sweep its options.
+    sweep = load_sweep(args.sweep, args.set or [], runs_per_trial=args.runs_per_trial)
+    out = Path(args.out) if args.out else Path("results") / sweep.name
     try:
-        # Validates every trial's overrides before anything runs.
-        sweep = load_sweep(args.sweep, args.set or [], runs_per_trial=args.runs_per_trial)
-        if args.executor == "local" and args.scheduler:
-            raise SweepError("--scheduler applies to --executor dask only")
-        out = Path(args.out) if args.out else Path("results") / sweep.name
-        _check_out(out)
         outcome = run_sweep(
             sweep,
             out,
@@ -419,8 +362,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             scheduler=args.scheduler,
             progress=not args.no_progress,
         )
-    except SweepError as e:
-        raise UserError(str(e)) from None
     except OSError as e:
         raise UserError(f"{e.filename or args.out}: cannot write there ({e.strerror or e})") from None
     print(
@@ -621,10 +562,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)  # argparse reports its own usage errors with exit code 2
     from copulacov import ScenarioError
+    from copulacov.launch import LaunchOptionError
+    from copulacov.paths import shorten
+    from copulacov.sweep import SweepError
 
     try:
         return args.handler(args)
-    except (ScenarioError, UserError) as e:
+    except (ScenarioError, SweepError, LaunchOptionError, UserError) as e:
         print(f"copulacov: error: {e}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt as e:
@@ -632,7 +576,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except OSError as e:
         # A path the checks above did not foresee (a full disk, a folder removed meanwhile): still one line.
-        where = _shorten(str(e.filename)) + ": " if e.filename else ""
+        where = shorten(str(e.filename)) + ": " if e.filename else ""
         print(f"copulacov: error: {where}{e.strerror or e}", file=sys.stderr)
         return EXIT_USAGE
 

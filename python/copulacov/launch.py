@@ -13,15 +13,17 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from copulacov.nodes import check_lcm_url, die_with_parent, node_executable
+from copulacov.nodes import check_lcm_url, die_with_parent, in_isolated_namespace, node_executable
+from copulacov.paths import check_output_path
 from copulacov.replay import SCENARIO_CHANNEL, replay
-from copulacov.scenario import load_scenario
+from copulacov.scenario import Scenario, check_time_limit, load_scenario
 from copulacov.simulation import FIGURE_FILES, Result
 
-__all__ = ["DEFAULT_LCM_URL", "LaunchError", "launch"]
+__all__ = ["DEFAULT_LCM_URL", "LaunchError", "LaunchOptionError", "check_launch_options", "launch", "parse_fault"]
 
 DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
 # Map synchronisation travels on its own port, so its bulk never crowds out poses, commands and statuses.
@@ -30,6 +32,63 @@ DEFAULT_MAP_LCM_URL = "udpm://239.255.76.67:7668?ttl=0&recv_buf_size=4194304"
 
 class LaunchError(RuntimeError):
     """A process of the distributed run failed; the message says which and why."""
+
+
+class LaunchOptionError(ValueError):
+    """Options of a launch that cannot work (a fault for a robot the scenario does not have, a real-time option in
+    lockstep mode, an output folder or LCM URL that cannot be used), refused before anything starts; the message
+    names the option, the value and why."""
+
+
+MODES = ("realtime", "lockstep")
+FAULT_ACTIONS = ("kill", "restart")  # the CLI's --kill-robot and --restart-robot
+# The motion-capture simulator's options that only a real-time run takes (a lockstep frame is the truth, on time).
+REALTIME_ONLY_SIM_FLAGS = ("--noise-m", "--noise-rad", "--dropout", "--pause-at-s")
+
+
+def parse_fault(action: str, text: str) -> tuple[str, int, float]:
+    """``ROBOT@SECONDS`` (``--kill-robot 1@20``) as a fault of :func:`launch`: ``("kill", 1, 20.0)``."""
+    robot, _, when = text.partition("@")
+    try:
+        return action, int(robot), float(when)
+    except ValueError:
+        raise LaunchOptionError(f"--{action}-robot {text}: expected ROBOT@SECONDS, e.g. 1@20") from None
+
+
+def check_launch_options(
+    scenario: Scenario,
+    *,
+    isolated: bool,
+    mode: str = "realtime",
+    t_max: float | None = None,
+    sim_args: Sequence[str] = (),
+    faults: Sequence[tuple[str, int, float]] = (),
+    loss_percent: float = 0.0,
+) -> None:
+    """Raises :class:`LaunchOptionError` unless these options of :func:`launch` can work together with
+    ``scenario`` (and :class:`copulacov.ScenarioError` for a time limit beyond the core's step bound). ``isolated``
+    says whether the run is in a private network namespace (``--isolated``), which loss emulation needs: its
+    firewall rule must not drop the host's datagrams. :func:`launch` checks the same, ``isolated`` being whether it
+    runs in the namespace that ``copulacov launch --isolated`` makes (:func:`copulacov.nodes.in_isolated_namespace`).
+    """
+    if mode not in MODES:
+        raise LaunchOptionError(f"mode {mode!r}: choose realtime or lockstep")
+    check_time_limit(scenario, t_max)
+    sim_flags = _flag_values(list(sim_args))
+    if mode == "lockstep" and any(sim_flags.get(f.lstrip("-").replace("-", "_")) for f in REALTIME_ONLY_SIM_FLAGS):
+        raise LaunchOptionError("--mocap-noise-*, --mocap-dropout and --mocap-pause-at apply to --mode realtime only")
+    robots = len(scenario.robots)
+    for action, robot, when_s in faults:
+        if action not in FAULT_ACTIONS:
+            raise LaunchOptionError(f"fault {action!r}: choose {' or '.join(FAULT_ACTIONS)}")
+        if not 0 <= robot < robots or not when_s >= 0:
+            raise LaunchOptionError(f"--{action}-robot {robot}@{when_s:g}: robot must be 0..{robots - 1}, time >= 0")
+    if not 0 <= loss_percent <= 100:
+        raise LaunchOptionError(f"--emulate-loss {loss_percent:g}: a percentage must be in [0, 100]")
+    if loss_percent and not isolated:
+        raise LaunchOptionError("--emulate-loss needs --isolated (it sets a firewall rule in the private namespace)")
+    if mode == "lockstep" and (faults or loss_percent):
+        raise LaunchOptionError("--kill-robot, --restart-robot and --emulate-loss apply to --mode realtime only")
 
 
 @dataclass
@@ -151,8 +210,6 @@ def _interrupt(signum, frame) -> None:
 
 def _emulate_loss(percent: float) -> None:
     """Drops ``percent`` % of incoming UDP datagrams in this network namespace (whole datagrams)."""
-    from copulacov.nodes import in_isolated_namespace
-
     if not in_isolated_namespace():
         raise LaunchError("loss emulation changes the network namespace's firewall: use it with --isolated")
     nft = shutil.which("nft") or "/usr/sbin/nft"
@@ -210,25 +267,38 @@ def launch(
     replayed. ``keys_dir`` uses a lab's keys instead (``copulacov keys``: ``team.toml`` and ``keys/<name>.key``).
     ``signed=False`` runs unsigned (and lets the nodes use an LCM URL that leaves the machine).
 
-    Raises :class:`copulacov.ScenarioError` for a bad scenario (before anything starts) and
-    :class:`LaunchError` when a process fails (naming it, with its last words).
+    Raises :class:`copulacov.ScenarioError` for a bad scenario and :class:`LaunchOptionError` for options that
+    cannot work (:func:`check_launch_options`, an output folder that cannot be made, an LCM URL that LCM cannot
+    open), before anything starts, and :class:`LaunchError` when a process fails (naming it, with its last words).
     """
-    if mode not in ("realtime", "lockstep"):
-        raise ValueError(f"mode {mode!r}: choose realtime or lockstep")
-    faults = sorted(faults or [], key=lambda f: f[2])
-    if loss_percent:
-        _emulate_loss(loss_percent)
     overrides = list(overrides or [])
     scenario = load_scenario(scenario_path, overrides)  # reject a bad scenario before anything runs
-    text = Path(scenario_path).read_text()
+    faults = list(faults or [])
+    check_launch_options(
+        scenario,
+        isolated=in_isolated_namespace(),
+        mode=mode,
+        t_max=t_max,
+        sim_args=sim_args or [],
+        faults=faults,
+        loss_percent=loss_percent,
+    )
+    faults.sort(key=lambda f: f[2])
     env = dict(os.environ)
     # Map synchronisation sends bursts of large datagrams: give every socket a large receive buffer so that
     # poses, commands and statuses are not dropped beside them (the kernel caps it at net.core.rmem_max).
     lcm_url = lcm_url or env.get("LCM_DEFAULT_URL") or DEFAULT_LCM_URL
     env["LCM_DEFAULT_URL"] = lcm_url
     map_lcm_url = map_lcm_url or DEFAULT_MAP_LCM_URL
-    check_lcm_url(lcm_url, "--lcm-url")  # before anything is created or started
-    check_lcm_url(map_lcm_url, "--map-lcm-url")
+    try:  # before anything is created or started
+        check_output_path(out)
+        check_lcm_url(lcm_url, "--lcm-url")
+        check_lcm_url(map_lcm_url, "--map-lcm-url")
+    except ValueError as e:
+        raise LaunchOptionError(str(e)) from None
+    if loss_percent:
+        _emulate_loss(loss_percent)
+    text = Path(scenario_path).read_text()
     robot_exe, sim_exe = node_executable("copulacov-robot"), node_executable("copulacov-mocap-sim")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -6,9 +6,17 @@ import os
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from copulacov._core import Scenario, ScenarioError, coverage_memory_bytes, load_scenario_file
+from copulacov._core import MAX_SIMULATION_STEPS, Scenario, ScenarioError, coverage_memory_bytes, load_scenario_file
 
-__all__ = ["Scenario", "ScenarioError", "load_scenario", "format_override", "scenario_difference", "scenario_warnings"]
+__all__ = [
+    "Scenario",
+    "ScenarioError",
+    "check_time_limit",
+    "load_scenario",
+    "format_override",
+    "scenario_difference",
+    "scenario_warnings",
+]
 
 
 def _toml_value(value: object) -> str:
@@ -42,6 +50,17 @@ def load_scenario(path: str | os.PathLike, overrides: Mapping[str, object] | Seq
     else:
         items = [str(o) for o in overrides]
     return load_scenario_file(os.fspath(path), items)
+
+
+def check_time_limit(scenario: Scenario, t_max_s: float | None, option: str = "--t-max") -> None:
+    """Raises :class:`ScenarioError` (one line naming ``option``) if a time limit given for ``scenario`` in place
+    of its ``simulation.t_max_s`` is more steps of its ``dt_s`` than the core simulates (MAX_SIMULATION_STEPS,
+    the loader's bound on ``simulation.t_max_s`` too). None: the scenario's own limit, which the loader checked."""
+    if t_max_s is not None and t_max_s / scenario.dt_s > MAX_SIMULATION_STEPS:
+        raise ScenarioError(
+            f"{option} {t_max_s:g}: {t_max_s / scenario.dt_s:.3g} steps of dt = {scenario.dt_s:g} s; "
+            f"at most {MAX_SIMULATION_STEPS:.0e} steps"
+        )
 
 
 def toml_module() -> Any:

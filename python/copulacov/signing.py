@@ -143,11 +143,14 @@ def _write_private(path: Path, text: str) -> None:
 def make_team(robots: int, folder: str | os.PathLike, *, bridge: bool = False) -> tuple[Path, dict[str, Path]]:
     """Fresh keys for a team of ``robots`` robot controllers, a motion-capture source, a launcher (and a ROS
     bridge): ``folder/team.toml`` (public keys) and ``folder/keys/<name>.key`` (each 0600, in a 0700 folder).
-    Returns the team file and the key file of each sender by name (``robot0``, …, ``mocap``, ``launcher``)."""
+    Returns the team file and the key file of each sender by name (``robot0``, …, ``mocap``, ``launcher``).
+    Raises FileExistsError if ``folder`` already holds a team: its private keys are never replaced."""
     from nacl.signing import SigningKey
 
     folder = Path(folder)
     keys_dir = folder / "keys"
+    if (folder / "team.toml").exists() or keys_dir.exists():
+        raise FileExistsError(f"{folder}: already holds a team (team.toml or keys/); choose another folder")
     keys_dir.mkdir(parents=True, exist_ok=True)
     os.chmod(keys_dir, stat.S_IRWXU)
     names = [(f"robot{k}", "robot", k) for k in range(robots)] + [("mocap", "mocap", -1), ("launcher", "launcher", -1)]

@@ -19,6 +19,17 @@ def team(tmp_path):
     return load_team(team_file), keys
 
 
+def test_a_folder_holding_a_team_keeps_its_private_keys(run_cli, tmp_path):
+    team_file, keys = make_team(2, tmp_path / "lab")
+    before = {p: p.read_bytes() for p in [team_file, *keys.values()]}
+    with pytest.raises(FileExistsError, match="already holds a team"):
+        make_team(3, tmp_path / "lab")
+    proc = run_cli("keys", "--robots", "3", "--out", tmp_path / "lab")
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    assert f"--out {tmp_path / 'lab'}: already holds a team" in proc.stderr
+    assert {p: p.read_bytes() for p in before} == before
+
+
 def test_keys_are_private_and_a_key_readable_by_others_is_refused(tmp_path):
     team_file, keys = make_team(2, tmp_path / "lab", bridge=True)
     assert sorted(keys) == ["bridge", "launcher", "mocap", "robot0", "robot1"]

@@ -245,6 +245,25 @@ def test_cli_dask_needs_scheduler(run_cli, sweep_path, tmp_path):
     assert proc.returncode == 2 and "--scheduler" in proc.stderr and "Traceback" not in proc.stderr
 
 
+@pytest.mark.parametrize(
+    "options, fragment",
+    [
+        ({"scheduler": "tcp://127.0.0.1:1"}, "--scheduler applies to --executor dask only"),
+        ({"executor": "ray"}, "--executor ray: expected local or dask"),
+        ({"workers": 0}, "--workers 0"),
+        ({"out": "{file}"}, "exists and is not a directory"),
+        ({"out": "{file}/sub"}, "is not a directory"),
+    ],
+)
+def test_run_sweep_refuses_options_that_cannot_work_before_anything_runs(sweep_path, tmp_path, options, fragment):
+    (tmp_path / "file").write_text("keep me")
+    options = dict(options)
+    out = Path(options.pop("out", str(tmp_path / "o")).format(file=tmp_path / "file"))
+    with pytest.raises(SweepError, match=fragment):
+        run_sweep(load_sweep(sweep_path), out, progress=False, **options)
+    assert not (tmp_path / "o").exists() and (tmp_path / "file").read_text() == "keep me"
+
+
 def test_dask_missing_says_how_to_install(sweep_path, tmp_path, monkeypatch):
     import sys
 

@@ -13,11 +13,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from copulacov.paths import check_output_path
 from copulacov.sweep.sweep_file import RunSpec, Sweep, SweepError
 
 __all__ = ["RUN_FORMAT", "SweepOutcome", "read_valid_record", "run_one", "run_sweep", "write_atomic"]
 
 RUN_FORMAT = 2  # 2: each run records the resolved scenario it ran and its SHA-256
+EXECUTORS = ("local", "dask")
 
 
 @dataclass
@@ -220,12 +222,22 @@ def run_sweep(
     (Ctrl-C, or raised by ``on_run_done``, called after each written run) the runs still queued are cancelled,
     the ones already finished are written, and ``KeyboardInterrupt`` is raised again with a message.
     ``executor`` is ``"local"`` (``workers`` threads) or ``"dask"`` (``scheduler``: an address or a Client).
+    Options that cannot work (an executor without its scheduler, an ``out`` that cannot be made) raise
+    :class:`SweepError` before anything runs.
     """
     out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise SweepError(f"--out {out}: exists and is not a directory")
+    if executor not in EXECUTORS:
+        raise SweepError(f"--executor {executor}: expected {' or '.join(EXECUTORS)}")
+    if executor == "dask" and scheduler is None:
+        raise SweepError("--executor dask needs --scheduler ADDRESS, e.g. tcp://127.0.0.1:8786")
+    if executor == "local" and scheduler not in (None, ""):
+        raise SweepError("--scheduler applies to --executor dask only")
     if workers < 1:
         raise SweepError(f"--workers {workers}: must be at least 1")
+    try:
+        check_output_path(out)
+    except ValueError as e:
+        raise SweepError(str(e)) from None
     if resume:
         _check_resumable(out, sweep)
     pending: list[RunSpec] = []
@@ -242,14 +254,7 @@ def run_sweep(
             f"--out {out}: already holds {existing} finished run(s); pass --resume to keep them and run the "
             "rest, or choose another --out"
         )
-    if executor == "dask":
-        if scheduler is None:
-            raise SweepError("--executor dask needs --scheduler ADDRESS, e.g. tcp://127.0.0.1:8786")
-        pool: _LocalExecutor | _DaskExecutor = _DaskExecutor(scheduler)
-    elif executor == "local":
-        pool = _LocalExecutor(workers)
-    else:
-        raise SweepError(f"--executor {executor}: expected local or dask")
+    pool: _LocalExecutor | _DaskExecutor = _DaskExecutor(scheduler) if executor == "dask" else _LocalExecutor(workers)
 
     from tqdm import tqdm
 
