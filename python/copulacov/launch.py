@@ -55,6 +55,22 @@ def parse_fault(action: str, text: str) -> tuple[str, int, float]:
         raise LaunchOptionError(f"--{action}-robot {text}: expected ROBOT@SECONDS, e.g. 1@20") from None
 
 
+def _lab_keys(keys_dir: str | os.PathLike, robots: int) -> dict[str, Path]:
+    """The key file of every process of a run of ``robots`` robots in a lab's folder (``copulacov keys``), after
+    checking that its team file and every key can be read; ValueError naming the file and why otherwise."""
+    from copulacov.signing import load_key, load_team
+
+    lab = Path(keys_dir)
+    load_team(lab / "team.toml")
+    names = [f"robot{i}" for i in range(robots)] + ["mocap", "launcher"]
+    keys = {name: lab / "keys" / f"{name}.key" for name in names}
+    for path in keys.values():
+        if not path.is_file():
+            raise ValueError(f"keys {keys_dir}: no key file {path} (copulacov keys --robots {robots} --out DIR)")
+        load_key(path)
+    return keys
+
+
 def check_launch_options(
     scenario: Scenario,
     *,
@@ -294,6 +310,7 @@ def launch(
         check_output_path(out)
         check_lcm_url(lcm_url, "--lcm-url")
         check_lcm_url(map_lcm_url, "--map-lcm-url")
+        lab_keys = _lab_keys(keys_dir, len(scenario.robots)) if signed and keys_dir is not None else {}
     except ValueError as e:
         raise LaunchOptionError(str(e)) from None
     if loss_percent:
@@ -314,14 +331,8 @@ def launch(
         if keys_dir is None:
             team_file, keys = make_team(len(scenario.robots), staging)
         else:
-            lab = Path(keys_dir)
-            team_file = staging / "team.toml"
-            shutil.copyfile(lab / "team.toml", team_file)
-            names = [f"robot{i}" for i in range(len(scenario.robots))] + ["mocap", "launcher"]
-            keys = {name: lab / "keys" / f"{name}.key" for name in names}
-            missing = [str(p) for p in keys.values() if not p.is_file()]
-            if missing:
-                raise LaunchError(f"keys {keys_dir}: no key file {missing[0]} (copulacov keys --robots N --out DIR)")
+            team_file, keys = staging / "team.toml", lab_keys
+            shutil.copyfile(Path(keys_dir) / "team.toml", team_file)
         signer = Signer(load_team(team_file), load_key(keys["launcher"]))
 
     def identity(name: str) -> list[str]:

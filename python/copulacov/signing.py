@@ -123,14 +123,25 @@ def load_team(path: str | os.PathLike) -> Team:
 def load_key(path: str | os.PathLike) -> tuple[int, bytes]:
     """A private key file: (sender id, libsodium's 64-byte secret key). Refused when others may read it."""
     path = Path(path)
-    info = path.stat()
-    if info.st_mode & 0o077:
-        raise ValueError(f"{path}: a private key readable by others is refused (chmod 600 {path})")
-    data = toml_module().loads(path.read_text(encoding="utf-8"))
-    secret = base64.b64decode(data["secret_key"], validate=True)
-    if len(secret) != 64:
-        raise ValueError(f"{path}: secret_key: expected 64 bytes in base64")
-    return int(data["sender"]), secret
+    try:
+        info = path.stat()
+        if info.st_mode & 0o077:
+            raise ValueError(f"{path}: a private key readable by others is refused (chmod 600 {path})")
+        data = toml_module().loads(path.read_text(encoding="utf-8"))
+    except OSError as e:
+        raise ValueError(f"{path}: cannot read the key file ({e.strerror or e})") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not a key file (not text)") from None
+    except toml_module().TOMLDecodeError as e:
+        raise ValueError(f"{path}: not a key file ({e})") from None
+    try:
+        secret = base64.b64decode(data["secret_key"], validate=True)
+        sender = data["sender"]
+    except (KeyError, TypeError, ValueError):
+        raise ValueError(f"{path}: expected sender (an integer) and secret_key (base64)") from None
+    if len(secret) != 64 or not isinstance(sender, int) or isinstance(sender, bool):
+        raise ValueError(f"{path}: expected sender (an integer) and secret_key (64 bytes in base64)")
+    return sender, secret
 
 
 def _write_private(path: Path, text: str) -> None:

@@ -49,3 +49,24 @@ def test_cli_launch_refuses_options_in_one_line(run_cli, small_scenario_path, tm
     assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
     assert fragment in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
     assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "damage, fragment",
+    [
+        (lambda lab: (lab / "team.toml").write_text("[[senders]]\nid = 'x'\n"), "team.toml"),
+        (lambda lab: (lab / "keys" / "robot1.key").unlink(), "no key file"),
+        (lambda lab: (lab / "keys" / "mocap.key").write_text("sender = 3\n"), "mocap.key: expected sender"),
+        (lambda lab: (lab / "keys" / "launcher.key").write_bytes(b"\xff\xfe"), "launcher.key: not a key file"),
+    ],
+)
+def test_cli_launch_refuses_a_lab_folder_it_cannot_use(run_cli, small_scenario_path, tmp_path, damage, fragment):
+    lab = tmp_path / "lab"
+    proc = run_cli("keys", "--robots", "3", "--out", lab)
+    assert proc.returncode == 0, proc.stderr
+    damage(lab)
+    out = tmp_path / "out"
+    proc = run_cli("launch", small_scenario_path, "--out", out, "--keys", lab)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    assert fragment in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert not out.exists()  # nothing made: no staging folder, no copy of the team file
