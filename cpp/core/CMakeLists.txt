@@ -1,6 +1,7 @@
 # copulacov::core — the mathematics of the paper. Eigen only: no I/O, no transport.
 add_library(copulacov_core
   src/copula.cc
+  src/errors.cc
   src/objectives.cc
   src/coverage_grid.cc
   src/reference.cc

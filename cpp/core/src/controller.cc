@@ -135,34 +135,48 @@ double heading_error(double heading, double reference, HeadingError option) {
   }
 }
 
-Vector2d heading_vector(double heading_rad) {
-  struct Entry {
-    std::uint64_t bits;
-    Vector2d g;
-  };
+Vector2d heading_vector(double heading_rad) { return {std::cos(heading_rad), std::sin(heading_rad)}; }
+
+namespace {
+
+std::uint64_t bits_of(double x) {
+  std::uint64_t b;
+  std::memcpy(&b, &x, sizeof b);
+  return b;
+}
+
+}  // namespace
+
+HeadingVectors::HeadingVectors() {
   // Empty entries hold a NaN's bits, whose g is a NaN too, as cos and sin of that NaN would be.
-  auto bits_of = [](double x) {
-    std::uint64_t b;
-    std::memcpy(&b, &x, sizeof b);
-    return b;
-  };
   constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-  thread_local std::array<Entry, 64> memo = [&] {
-    std::array<Entry, 64> m{};
-    for (Entry& e : m) e = {bits_of(kNaN), Vector2d(kNaN, kNaN)};
-    return m;
-  }();
+  memo_.fill({bits_of(kNaN), Vector2d(kNaN, kNaN)});
+}
+
+Vector2d HeadingVectors::of(double heading_rad) {
   const std::uint64_t bits = bits_of(heading_rad);
-  Entry& e = memo[(bits * 0x9E3779B97F4A7C15ull) >> 58];
-  if (e.bits != bits) e = {bits, Vector2d(std::cos(heading_rad), std::sin(heading_rad))};
+  Entry& e = memo_[(bits * 0x9E3779B97F4A7C15ull) >> 58];
+  if (e.bits != bits) e = {bits, heading_vector(heading_rad)};
   return e.g;
 }
 
-Pose unicycle_step(const Pose& pose, double u1, double u2, double dt) {
+namespace {
+
+Pose step_along(const Pose& pose, double u1, double u2, double dt, const Vector2d& g) {
   Pose next;
-  next.position_m = pose.position_m + u1 * dt * heading_vector(pose.heading_rad);
+  next.position_m = pose.position_m + u1 * dt * g;
   next.heading_rad = wrap_to_two_pi(pose.heading_rad + u2 * dt);
   return next;
+}
+
+}  // namespace
+
+Pose unicycle_step(const Pose& pose, double u1, double u2, double dt) {
+  return step_along(pose, u1, u2, dt, heading_vector(pose.heading_rad));
+}
+
+Pose unicycle_step(const Pose& pose, double u1, double u2, double dt, HeadingVectors& headings) {
+  return step_along(pose, u1, u2, dt, headings.of(pose.heading_rad));
 }
 
 RobotController::RobotController(const RobotConfig& robot, const DomainConfig& domain, const ControllerOptions& options)
@@ -183,7 +197,8 @@ ControlOutput RobotController::compute(int self, const Pose& pose, const std::ve
 
 RobotController::ProgressTarget RobotController::progress_target(const Vector2d& x, const NearestUncovered& nearest,
                                                                  const std::vector<ObstacleConfig>& obstacles,
-                                                                 const CoverageMap& own_map) const {
+                                                                 const CoverageMap& own_map,
+                                                                 ControlWorkspace::GridSearch& search) const {
   ProgressTarget t;
   if (own_map.uncovered_cells() == 0) return t;
   const double clearance = options_.progress_clearance_m;
@@ -199,12 +214,11 @@ RobotController::ProgressTarget RobotController::progress_target(const Vector2d&
   // step into blocked points (which a robot senses from outside) for at most the reach radius, never out again.
   const GridGeometry& grid = own_map.grid();
   const int cells = grid.cells();
-  thread_local std::vector<std::uint32_t> seen;  // seen[c] == generation: visited in this search
-  thread_local std::vector<int> parent;
-  thread_local std::vector<std::int16_t> depth;  // −1: free; −2: blocked, on the way out from the start; k ≥ 1:
-                                                 // blocked, k steps into an obstacle from free space
-  thread_local std::vector<int> queue;
-  thread_local std::uint32_t generation = 0;
+  std::vector<std::uint32_t>& seen = search.seen;
+  std::vector<int>& parent = search.parent;
+  std::vector<std::int16_t>& depth = search.depth;
+  std::vector<int>& queue = search.queue;
+  std::uint32_t& generation = search.generation;
   if (static_cast<int>(seen.size()) != cells) {
     seen.assign(static_cast<size_t>(cells), 0);
     parent.assign(static_cast<size_t>(cells), -1);
@@ -264,7 +278,7 @@ RobotController::ProgressTarget RobotController::progress_target(const Vector2d&
   }
   if (found < 0) return t;
   // The path, target first; the waypoint is its farthest point (from the robot) in straight free line of sight.
-  thread_local std::vector<int> path;
+  std::vector<int>& path = search.path;
   path.clear();
   for (int c = found; c >= 0; c = parent[static_cast<size_t>(c)]) path.push_back(c);
   auto point_of = [&](int c) { return grid.point(c % grid.nx, c / grid.nx); };
@@ -285,11 +299,11 @@ RobotController::ProgressTarget RobotController::progress_target(const Vector2d&
 
 ControlOutput RobotController::compute(int self, const Pose& pose, const TeamState& team,
                                        const std::vector<ObstacleConfig>& obstacles, const CoverageMap& own_map,
-                                       const GridGeometry::Disk* sensing_disk) const {
+                                       const GridGeometry::Disk* sensing_disk, ControlWorkspace& workspace) const {
   const std::vector<Vector2d>& positions = team.positions();
   COPULACOV_DEMAND(self >= 0 && static_cast<size_t>(self) < positions.size(),
                    "robot " + std::to_string(self) + " of a team of " + std::to_string(positions.size()));
-  thread_local std::vector<int> near;  // robots returned by a neighbour query, ascending (reused)
+  std::vector<int>& near = workspace.near;
   ControlOutput out;
   out.values.fill(std::numeric_limits<double>::quiet_NaN());
   const Vector2d& x = pose.position_m;
@@ -312,7 +326,7 @@ ControlOutput RobotController::compute(int self, const Pose& pose, const TeamSta
     switch (objective) {
       case Objective::kAvoidance:  // (18)–(22), summed over robots and obstacles
         // Robots outside the detection region add exactly zero: skipping them changes no bit.
-        team.index().within(x, avoidance_query_m_, near);
+        team.index().within(x, avoidance_query_m_, near, workspace.seen);
         for (int j : near) {
           if (j == self) continue;
           const Vector2d& x_j = positions[static_cast<size_t>(j)];
@@ -329,7 +343,7 @@ ControlOutput RobotController::compute(int self, const Pose& pose, const TeamSta
         if (team.use_moments()) {
           // Σ over every robot from the moments, minus the robots within R̂ (whose terms are zero in (23)).
           const double R_hat = robot_.communication_radius_m;
-          team.within(self, x, R_hat, near);
+          team.within(self, x, R_hat, near, workspace.seen);
           if (static_cast<int>(near.size()) < team.size()) {
             value = team.moments().sum_over_all(x, R_hat, &gradient);
             for (int j : near) {
@@ -360,8 +374,8 @@ ControlOutput RobotController::compute(int self, const Pose& pose, const TeamSta
         break;
       }
       case Objective::kGlobalCoverage:  // Algorithm 1, (37)–(38)
-        out.nearest =
-            find_nearest_uncovered(own_map, x, domain_.d_max_m, domain_.centroid_m, options_.nearest_uncovered);
+        out.nearest = find_nearest_uncovered(own_map, x, domain_.d_max_m, domain_.centroid_m,
+                                             options_.nearest_uncovered, workspace.nearest);
         value = global_coverage_value(x, out.nearest.point, robot_.sensing_radius_m, domain_.d_max_m);
         gradient = global_coverage_gradient(x, out.nearest.point, robot_.sensing_radius_m, domain_.d_max_m);
         if (reach) {
@@ -369,7 +383,7 @@ ControlOutput RobotController::compute(int self, const Pose& pose, const TeamSta
           global_slot = k;
           paper_value = value;
           paper_gradient = gradient;
-          target = progress_target(x, out.nearest, obstacles, own_map);
+          target = progress_target(x, out.nearest, obstacles, own_map, workspace.grid_search);
           if (target.found) {
             // (37)–(38) with the way's length D in place of ‖x_i − x̃*_i‖ and the reach radius αR̃_i in place of
             // R̃_i: v = max{0, D² − (αR̃_i)²}²/d_max², gradient (4/d_max²)·max{…}·D·∂D/∂x_i, where
@@ -393,7 +407,8 @@ ControlOutput RobotController::compute(int self, const Pose& pose, const TeamSta
   if (std::find(robot_.objectives.begin(), robot_.objectives.end(), Objective::kGlobalCoverage) ==
       robot_.objectives.end()) {
     // Still report the robot's nearest uncovered point for viewers and logs.
-    out.nearest = find_nearest_uncovered(own_map, x, domain_.d_max_m, domain_.centroid_m, options_.nearest_uncovered);
+    out.nearest = find_nearest_uncovered(own_map, x, domain_.d_max_m, domain_.centroid_m, options_.nearest_uncovered,
+                                         workspace.nearest);
     // No (37) to extend: such a robot gets no target and no cone, only the heading reference below.
   }
 
@@ -404,7 +419,7 @@ ControlOutput RobotController::compute(int self, const Pose& pose, const TeamSta
     grad += out.weights[k] * b[static_cast<size_t>(robot_.objectives[static_cast<size_t>(k)])];
 
   // (47): u1 = −k·sign(∇ρ·g), g = (cos θ, sin θ); (48)–(49): u2 = −k_θ·sign(E).
-  const Vector2d g = heading_vector(pose.heading_rad);
+  const Vector2d g = workspace.headings.of(pose.heading_rad);
   // `descent_reference`: the extension's reference for (48), the angle of the descent direction −∂ρ/∂x_i itself.
   // (49) gives φ ∈ [0, π], the gradient line, which jumps between 0 and π as the line passes the horizontal; under
   // `wrap` the errors to 0 and to π then have opposite signs at θ = π/2, so a robot facing up while it should move

@@ -114,7 +114,8 @@ inline void for_each_bit(std::uint32_t bits, F&& f) {
 
 template <class Values>
 NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, double c_star, const Vector2d& position,
-                                double d_max, const Vector2d& centroid, const UncoveredBlocks* blocks) {
+                                double d_max, const Vector2d& centroid, const UncoveredBlocks* blocks,
+                                NearestSearch& search) {
   NearestUncovered result;
   result.point = centroid;
   const Eigen::Vector2i start = grid.nearest_cell(position);
@@ -207,15 +208,14 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
     return 2 * static_cast<std::int64_t>(d + 1) + 2 * static_cast<std::int64_t>(-dj - 1) + 1;
   };
   const int min_ring = direct + 1;  // no uncovered cell lies in rings 1..direct
-  // Any uncovered cell in a scanned ring bounds the answer's ring. The last answers (of any robot and map) are
-  // kept, and those still uncovered here usually bound it tightly, so fewer blocks are collected. They are
-  // checked here, so only the search's speed depends on them, never its answer.
-  constexpr int kRecent = 8;
-  thread_local std::array<std::pair<int, int>, kRecent> recent{
-      {{-1, -1}, {-1, -1}, {-1, -1}, {-1, -1}, {-1, -1}, {-1, -1}, {-1, -1}, {-1, -1}}};
-  thread_local int recent_next = 0;
+  // Any uncovered cell in a scanned ring bounds the answer's ring. The last answers of searches with this
+  // NearestSearch (of any robot and map) are kept, and those still uncovered here usually bound it tightly, so
+  // fewer blocks are collected. They are checked here, so only the search's speed depends on them, never its
+  // answer.
   int ring_bound = max_ring;
-  for (const auto& [i, j] : recent) {
+  for (const Eigen::Vector2i& cell : search.recent) {
+    const int i = cell.x();
+    const int j = cell.y();
     if (!grid.contains(i, j) || !(q(i, j) < c_star)) continue;
     const int d = std::abs(i - x) + std::abs(j - y);
     if (d >= min_ring) ring_bound = std::min(ring_bound, d);  // the own cell (ring 0) is never an answer
@@ -255,7 +255,7 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
   const int sx0 = std::clamp(x, 0, grid.nx - 1) / super_size;
   const int sy0 = std::clamp(y, 0, grid.ny - 1) / super_size;
   const int rings = std::max({sx0, blocks->supers_x() - 1 - sx0, sy0, blocks->supers_y() - 1 - sy0});
-  thread_local std::vector<std::pair<int, int>> candidates;  // (L1 bound, block index)
+  std::vector<std::pair<int, int>>& candidates = search.candidates;  // (L1 bound, block index)
   candidates.clear();
   auto visit = [&](int sx, int sy) {
     if (sx < 0 || sy < 0 || sx >= blocks->supers_x() || sy >= blocks->supers_y()) return;
@@ -310,8 +310,8 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
     result.point = grid.point(best_i, best_j);
     result.found = true;
     result.cell = {best_i, best_j};
-    recent[static_cast<size_t>(recent_next)] = {best_i, best_j};
-    recent_next = (recent_next + 1) % kRecent;
+    search.recent[static_cast<size_t>(search.recent_next)] = {best_i, best_j};
+    search.recent_next = (search.recent_next + 1) % NearestSearch::kRecent;
   }
   return result;
 }
@@ -320,7 +320,8 @@ NearestUncovered diamond_search(const GridGeometry& grid, const Values& q, doubl
 // stop once no unvisited block can hold a nearer (or equally near, lower-index) point.
 template <class Values>
 NearestUncovered euclidean_search(const GridGeometry& grid, const Values& q, double c_star, const Vector2d& position,
-                                  double d_max, const Vector2d& centroid, const UncoveredBlocks* blocks) {
+                                  double d_max, const Vector2d& centroid, const UncoveredBlocks* blocks,
+                                  NearestSearch& search) {
   NearestUncovered result;
   result.point = centroid;
   const double limit_sq = d_max * d_max;
@@ -351,8 +352,8 @@ NearestUncovered euclidean_search(const GridGeometry& grid, const Values& q, dou
     };
     // A slack of a few ulps keeps ties between a bound and a point's distance safe.
     auto beyond = [&](double lower_sq) { return lower_sq > best_sq * (1.0 + 1e-12); };
-    thread_local std::vector<std::pair<double, int>> supers;
-    thread_local std::vector<std::pair<double, int>> order;
+    std::vector<std::pair<double, int>>& supers = search.supers;
+    std::vector<std::pair<double, int>>& order = search.order;
     supers.clear();
     for (int sy = 0; sy < blocks->supers_y(); ++sy) {
       for (int sx = 0; sx < blocks->supers_x(); ++sx) {
@@ -429,11 +430,11 @@ Vector2d direction(const GridGeometry& grid, const Values& q, double c_star, con
 template <class Values>
 NearestUncovered nearest(const GridGeometry& grid, const Values& q, double c_star, const Vector2d& position,
                          double d_max, const Vector2d& centroid, NearestUncoveredMethod method,
-                         const UncoveredBlocks* blocks) {
+                         const UncoveredBlocks* blocks, NearestSearch& search) {
   if (method == NearestUncoveredMethod::kEuclidean) {
-    return euclidean_search(grid, q, c_star, position, d_max, centroid, blocks);
+    return euclidean_search(grid, q, c_star, position, d_max, centroid, blocks, search);
   }
-  return diamond_search(grid, q, c_star, position, d_max, centroid, blocks);
+  return diamond_search(grid, q, c_star, position, d_max, centroid, blocks, search);
 }
 
 // The values are the grid's: nx × ny.
@@ -480,12 +481,21 @@ NearestUncovered find_nearest_uncovered(const GridGeometry& grid, const GridValu
                                         const Vector2d& position, double d_max, const Vector2d& centroid,
                                         NearestUncoveredMethod method, const UncoveredBlocks* blocks) {
   demand_grid_values(grid, values);
-  return nearest(grid, FlatValues{values.data(), grid.nx, c_star}, c_star, position, d_max, centroid, method, blocks);
+  NearestSearch search;
+  return nearest(grid, FlatValues{values.data(), grid.nx, c_star}, c_star, position, d_max, centroid, method, blocks,
+                 search);
+}
+
+NearestUncovered find_nearest_uncovered(const CoverageMap& map, const Vector2d& position, double d_max,
+                                        const Vector2d& centroid, NearestUncoveredMethod method,
+                                        NearestSearch& search) {
+  return nearest(map.grid(), map.chunks(), map.c_star(), position, d_max, centroid, method, &map.blocks(), search);
 }
 
 NearestUncovered find_nearest_uncovered(const CoverageMap& map, const Vector2d& position, double d_max,
                                         const Vector2d& centroid, NearestUncoveredMethod method) {
-  return nearest(map.grid(), map.chunks(), map.c_star(), position, d_max, centroid, method, &map.blocks());
+  NearestSearch search;
+  return find_nearest_uncovered(map, position, d_max, centroid, method, search);
 }
 
 CoverageArithmetic::CoverageArithmetic(double c_star) : c_star_(c_star) {

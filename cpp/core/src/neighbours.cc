@@ -62,7 +62,8 @@ void NeighbourIndex::scan_all(const Vector2d& center, double r2, std::vector<int
   }
 }
 
-void NeighbourIndex::within(const Vector2d& center, double radius, std::vector<int>& out) const {
+void NeighbourIndex::within(const Vector2d& center, double radius, std::vector<int>& out,
+                            std::vector<std::uint64_t>& seen) const {
   out.clear();
   if (points_.empty() || !(radius >= 0.0)) return;
   const double r2 = radius * radius;
@@ -102,7 +103,6 @@ void NeighbourIndex::within(const Vector2d& center, double radius, std::vector<i
   }
   if (out.size() > 16) {
     // Many results: ascending order through a bitset of the team (O(results + team/64), no comparisons).
-    thread_local std::vector<std::uint64_t> seen;  // all zero between calls
     seen.resize((points_.size() + 63) / 64, 0);
     size_t first = seen.size();
     size_t last = 0;
@@ -170,10 +170,11 @@ void TeamState::rebuild(const std::vector<Vector2d>& positions, bool use_moments
   prepare(use_moments, query_m);
 }
 
-void TeamState::within(int self, const Vector2d& center, double radius, std::vector<int>& out) const {
+void TeamState::within(int self, const Vector2d& center, double radius, std::vector<int>& out,
+                       std::vector<std::uint64_t>& seen) const {
   if (links_ == nullptr || radius != links_radius_m_ || self < 0 || self >= size() ||
       center != positions_[static_cast<size_t>(self)]) {
-    return index_.within(center, radius, out);
+    return index_.within(center, radius, out, seen);
   }
   // The index's test, ‖x_j − center‖² ≤ radius², is the link test (the squared norm of a difference is
   // symmetric), so the answer is the robot's links with itself in its place.

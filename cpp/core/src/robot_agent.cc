@@ -95,14 +95,15 @@ std::vector<std::int64_t> RobotAgent::versions() const {
   return v;
 }
 
-ControlOutput RobotAgent::control(const std::vector<Pose>& poses, double allowance_m) const {
+ControlOutput RobotAgent::control(const std::vector<Pose>& poses, double allowance_m) {
   std::vector<Vector2d> positions;
   positions.reserve(poses.size());
   for (const Pose& p : poses) positions.push_back(p.position_m);
   const Pose& pose = poses[static_cast<size_t>(self_)];
   const TeamState team = make_team_state(scenario_, positions);
-  ControlOutput out = controller_.compute(self_, pose, team, scenario_.obstacles, maps_.map());
-  safety_.apply(self_, pose, positions, &out, &team.index(), allowance_m);  // the simulator's layer (docs/safety.md)
+  ControlOutput out = controller_.compute(self_, pose, team, scenario_.obstacles, maps_.map(), nullptr, workspace_);
+  // The simulator's layer (docs/safety.md).
+  safety_.apply(self_, pose, positions, &out, &team.index(), allowance_m, &workspace_);
   return out;
 }
 

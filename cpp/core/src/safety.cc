@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <vector>
 
 #include "copulacov/objectives.hpp"
 
@@ -17,12 +19,13 @@ SafetyFilter::SafetyFilter(const Scenario& scenario)
 }
 
 SafeStep SafetyFilter::safe_step(int self, const Pose& pose, double u1, const std::vector<Vector2d>& positions,
-                                 const NeighbourIndex* index, double allowance_m) const {
+                                 const NeighbourIndex* index, double allowance_m, ControlWorkspace* workspace) const {
   SafeStep out;
   if (u1 == 0.0) return out;  // turning in place cannot move the robot
   const Vector2d& x = pose.position_m;
   // The whole Euler step of (17): a straight segment x + τ·delta, τ ∈ [0, 1], exactly as unicycle_step moves.
-  const Vector2d delta = u1 * dt_s_ * heading_vector(pose.heading_rad);
+  const Vector2d delta =
+      u1 * dt_s_ * (workspace != nullptr ? workspace->headings.of(pose.heading_rad) : heading_vector(pose.heading_rad));
   const double margin = config_.margin_m + allowance_m;
   auto limit = [&](double scale, int limiting, bool obstacle, const Vector2d& normal) {
     if (scale < out.scale) out = {std::max(0.0, scale), limiting, obstacle, normal};
@@ -32,10 +35,13 @@ SafeStep SafetyFilter::safe_step(int self, const Pose& pose, double u1, const st
   // (a buffered half-plane; linear in τ, so checking the end of the segment checks all of it).
   const double r_self = robot_radius_m_[static_cast<size_t>(self)];
   // A pair limits the step only if 0.5·(d − r) − margin < |delta|, i.e. d < r + 2(|delta| + margin).
-  thread_local std::vector<int> near;
+  std::vector<int> own_near;
+  std::vector<std::uint64_t> own_seen;
+  std::vector<int>& near = workspace != nullptr ? workspace->near : own_near;
   near.clear();
   if (index != nullptr) {
-    index->within(x, (largest_radius_m_ + 2.0 * (delta.norm() + margin)) * (1.0 + 1e-9), near);
+    index->within(x, (largest_radius_m_ + 2.0 * (delta.norm() + margin)) * (1.0 + 1e-9), near,
+                  workspace != nullptr ? workspace->seen : own_seen);
   } else {
     for (int j = 0; j < static_cast<int>(positions.size()); ++j) near.push_back(j);
   }
@@ -78,9 +84,9 @@ SafeStep SafetyFilter::safe_step(int self, const Pose& pose, double u1, const st
 }
 
 void SafetyFilter::apply(int self, const Pose& pose, const std::vector<Vector2d>& positions, ControlOutput* out,
-                         const NeighbourIndex* index, double allowance_m) const {
+                         const NeighbourIndex* index, double allowance_m, ControlWorkspace* workspace) const {
   if (!config_.enabled || out->u1_mps == 0.0) return;
-  const SafeStep step = safe_step(self, pose, out->u1_mps, positions, index, allowance_m);
+  const SafeStep step = safe_step(self, pose, out->u1_mps, positions, index, allowance_m, workspace);
   if (step.scale >= 1.0) return;
   out->u1_mps = step.scale > 0.0 ? step.scale * out->u1_mps : 0.0;
   out->safety_intervened = true;

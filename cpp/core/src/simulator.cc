@@ -82,8 +82,8 @@ std::vector<std::vector<int>> RunRecorder::links(const std::vector<Vector2d>& po
   return link_graph(scenario_, positions);
 }
 
-void RunRecorder::links(const std::vector<Vector2d>& positions, std::vector<std::vector<int>>& out) const {
-  link_graph(scenario_, positions, out);
+void RunRecorder::links(const std::vector<Vector2d>& positions, std::vector<std::vector<int>>& out) {
+  link_graph(scenario_, positions, out, graph_);
 }
 
 void RunRecorder::check(double t, const std::vector<Pose>& before, const std::vector<Pose>& after) {
@@ -107,7 +107,7 @@ void RunRecorder::check(double t, const std::vector<Pose>& before, const std::ve
   };
   // Only pairs that start within (the larger of the least distance so far and every avoidance radius) plus
   // both moves can come closer than either during this step; every other pair is, and stays, outside.
-  thread_local std::vector<Vector2d> start;  // reused from step to step
+  std::vector<Vector2d>& start = points_;
   start.resize(n);
   double longest_move = 0.0;
   double largest_radius = 0.0;
@@ -119,16 +119,16 @@ void RunRecorder::check(double t, const std::vector<Pose>& before, const std::ve
   const double reach = std::max(min_robot_distance_m_, largest_radius) * (1.0 + 1e-9) + 2.0 * longest_move;
   // A small team looks at every pair: the others are outside and stay so, so marking them changes nothing.
   const bool all_pairs = n <= kAllPairsRobots;
-  thread_local NeighbourIndex index;
+  NeighbourIndex& index = graph_.index;
   if (!all_pairs) index.rebuild(start, std::isfinite(reach) ? std::max(reach, 1e-3) : 1.0);
-  thread_local std::vector<int> near;
+  std::vector<int>& near = graph_.near;
   for (size_t i = 0; i < n; ++i) {
     const Vector2d move_i = after[i].position_m - before[i].position_m;
     if (all_pairs) {
       near.resize(n);
       std::iota(near.begin(), near.end(), 0);
     } else {
-      index.within(start[i], reach, near);
+      index.within(start[i], reach, near, graph_.seen);
     }
     for (int j_index : near) {
       const auto j = static_cast<size_t>(j_index);
@@ -176,7 +176,7 @@ void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::ve
   }
   SimulationRecord& rec = record_;
   const size_t n = poses.size();
-  thread_local std::vector<Vector2d> positions;  // reused from sample to sample
+  std::vector<Vector2d>& positions = points_;
   positions.clear();
   for (const Pose& p : poses) positions.push_back(p.position_m);
   rec.t.push_back(t);
@@ -234,8 +234,8 @@ void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::ve
   const bool all_within_range = n < 2 || linked == n * (n - 1);
   bool connected = all_within_range;  // every robot linked to every other: one component
   if (!connected) {
-    thread_local std::vector<std::vector<int>> components;
-    connected_components(graph, components);
+    std::vector<std::vector<int>>& components = graph_.components;
+    connected_components(graph, components, graph_);
     connected = components.size() <= 1;
   }
   rec.connected.push_back(connected);
@@ -251,20 +251,20 @@ void RunRecorder::nearest_robot_distances(const std::vector<Vector2d>& positions
   // is nearer than any outside it), every robot for one with none there. The cost grows with nearby pairs,
   // not robots².
   const size_t n = positions.size();
-  thread_local std::vector<int> everybody;
+  std::vector<int>& everybody = everybody_;
   everybody.resize(n);
   std::iota(everybody.begin(), everybody.end(), 0);
   const bool small = n <= kAllPairsRobots;
   const bool from_index = !small && !one_link_radius_;
   const double close = 0.25 * longest_link_m_;
-  thread_local NeighbourIndex index;
+  NeighbourIndex& index = graph_.index;
   if (from_index) index.rebuild(positions, std::max(close, 1e-3));
-  thread_local std::vector<int> near;
+  std::vector<int>& near = graph_.near;
   for (size_t i = 0; i < n; ++i) {
     const std::vector<int>* candidates = &everybody;
     if (from_index) {
-      index.within(positions[i], close, near);
-      if (near.size() < 2) index.within(positions[i], longest_link_m_, near);
+      index.within(positions[i], close, near, graph_.seen);
+      if (near.size() < 2) index.within(positions[i], longest_link_m_, near, graph_.seen);
       if (near.size() >= 2) candidates = &near;
     } else if (!small && !links[i].empty()) {
       candidates = &links[i];
@@ -346,11 +346,11 @@ void Simulator::evaluate_controls(const std::vector<std::vector<int>>* links) {
   for (size_t i = 0; i < poses_.size(); ++i) {
     scenario_.domain.grid.make_disk(positions_[i], scenario_.robots[i].sensing_radius_m, disks_[i]);
     outputs_[i] = controllers_[i].compute(static_cast<int>(i), believed[i], team_, scenario_.obstacles,
-                                          maps_.robot_map(static_cast<int>(i)), &disks_[i]);
+                                          maps_.robot_map(static_cast<int>(i)), &disks_[i], workspace_);
     const double allowance = estimates_ ? uncertainty_allowance_m(scenario_, static_cast<int>(i),
                                                                   estimates_->age_frames(static_cast<int>(i)))
                                         : 0.0;
-    safety_.apply(static_cast<int>(i), believed[i], positions_, &outputs_[i], &team_.index(), allowance);
+    safety_.apply(static_cast<int>(i), believed[i], positions_, &outputs_[i], &team_.index(), allowance, &workspace_);
   }
   if (estimates_) {
     // A robot whose own estimate is stale stops (docs/uncertainty.md), as a robot node does.
@@ -391,7 +391,7 @@ void Simulator::step_testbed() {
   poses_ = testbed_->true_poses();
   for (size_t i = 0; i < poses_.size(); ++i) positions_[i] = estimates_->poses()[i].position_m;
   recorder_.links(positions_, links_);
-  sharing_groups(links_, scenario_.simulation.map_sharing, groups_);
+  sharing_groups(links_, scenario_.simulation.map_sharing, groups_, graph_);
   maps_.share(groups_);
   if (coverage_time_s_ < 0.0 && fully_covered()) coverage_time_s_ = time_s();
   evaluate_controls(&links_);
@@ -417,13 +417,13 @@ void Simulator::step() {
   maps_.sense(positions_, dt, &disks_);
   before_ = poses_;
   for (size_t i = 0; i < poses_.size(); ++i) {
-    poses_[i] = unicycle_step(poses_[i], outputs_[i].u1_mps, outputs_[i].u2_radps, dt);
+    poses_[i] = unicycle_step(poses_[i], outputs_[i].u1_mps, outputs_[i].u2_radps, dt, workspace_.headings);
     positions_[i] = poses_[i].position_m;
   }
   recorder_.step(time_s(), before_, poses_);
   ++steps_;
   recorder_.links(positions_, links_);
-  sharing_groups(links_, scenario_.simulation.map_sharing, groups_);
+  sharing_groups(links_, scenario_.simulation.map_sharing, groups_, graph_);
   maps_.share(groups_);  // applies the sensing
   if (coverage_time_s_ < 0.0 && fully_covered()) coverage_time_s_ = time_s();
   evaluate_controls(&links_);

@@ -42,22 +42,23 @@ std::vector<SensorModel> credited_sensor_models(const Scenario& scenario) {
 
 std::vector<std::vector<int>> link_graph(const Scenario& scenario, const std::vector<Vector2d>& positions) {
   std::vector<std::vector<int>> neighbours;
-  link_graph(scenario, positions, neighbours);
+  GraphWorkspace workspace;
+  link_graph(scenario, positions, neighbours, workspace);
   return neighbours;
 }
 
 void link_graph(const Scenario& scenario, const std::vector<Vector2d>& positions,
-                std::vector<std::vector<int>>& neighbours) {
+                std::vector<std::vector<int>>& neighbours, GraphWorkspace& workspace) {
   const int n = static_cast<int>(positions.size());
   neighbours.resize(static_cast<size_t>(n));
   for (auto& list : neighbours) list.clear();  // keeps each list's storage
   double longest = 0.0;
   for (const RobotConfig& r : scenario.robots) longest = std::max(longest, r.communication_radius_m);
-  thread_local NeighbourIndex index;  // storage reused from call to call
+  NeighbourIndex& index = workspace.index;
   index.rebuild(positions, 0.5 * longest);
-  thread_local std::vector<int> near;
+  std::vector<int>& near = workspace.near;
   for (int i = 0; i < n; ++i) {
-    index.within(positions[static_cast<size_t>(i)], longest, near);
+    index.within(positions[static_cast<size_t>(i)], longest, near, workspace.seen);
     for (int j : near) {  // ascending, so every list is sorted
       if (j == i) continue;
       const double range =
@@ -71,14 +72,16 @@ void link_graph(const Scenario& scenario, const std::vector<Vector2d>& positions
 
 std::vector<std::vector<int>> connected_components(const std::vector<std::vector<int>>& neighbours) {
   std::vector<std::vector<int>> components;
-  connected_components(neighbours, components);
+  GraphWorkspace workspace;
+  connected_components(neighbours, components, workspace);
   return components;
 }
 
-void connected_components(const std::vector<std::vector<int>>& neighbours, std::vector<std::vector<int>>& components) {
+void connected_components(const std::vector<std::vector<int>>& neighbours, std::vector<std::vector<int>>& components,
+                          GraphWorkspace& workspace) {
   const int n = static_cast<int>(neighbours.size());
-  thread_local std::vector<int> label;
-  thread_local std::vector<int> stack;
+  std::vector<int>& label = workspace.label;
+  std::vector<int>& stack = workspace.stack;
   label.assign(static_cast<size_t>(n), -1);
   size_t used = 0;  // components filled so far (the lists keep their storage)
   for (int start = 0; start < n; ++start) {
@@ -107,12 +110,13 @@ void connected_components(const std::vector<std::vector<int>>& neighbours, std::
 
 std::vector<std::vector<int>> sharing_groups(const std::vector<std::vector<int>>& neighbours, MapSharing option) {
   std::vector<std::vector<int>> groups;
-  sharing_groups(neighbours, option, groups);
+  GraphWorkspace workspace;
+  sharing_groups(neighbours, option, groups, workspace);
   return groups;
 }
 
 void sharing_groups(const std::vector<std::vector<int>>& neighbours, MapSharing option,
-                    std::vector<std::vector<int>>& groups) {
+                    std::vector<std::vector<int>>& groups, GraphWorkspace& workspace) {
   const int n = static_cast<int>(neighbours.size());
   size_t used = 0;  // groups filled so far (the lists keep their storage)
   auto add = [&](const std::vector<int>* members) {
@@ -125,7 +129,7 @@ void sharing_groups(const std::vector<std::vector<int>>& neighbours, MapSharing 
     group.resize(static_cast<size_t>(n));  // everybody
     for (int i = 0; i < n; ++i) group[static_cast<size_t>(i)] = i;
   };
-  thread_local std::vector<std::vector<int>> components;
+  std::vector<std::vector<int>>& components = workspace.components;
   // Every robot's list is every other robot, ascending (a small team in range): one component, everybody. The
   // check stops at the first list of another length, so it costs O(n) otherwise.
   auto everybody_linked = [&] {
@@ -152,7 +156,7 @@ void sharing_groups(const std::vector<std::vector<int>>& neighbours, MapSharing 
           add(nullptr);
           break;
         }
-        connected_components(neighbours, components);
+        connected_components(neighbours, components, workspace);
         if (components.size() == 1) add(nullptr);
       }
       break;
@@ -161,7 +165,7 @@ void sharing_groups(const std::vector<std::vector<int>>& neighbours, MapSharing 
         add(nullptr);
         break;
       }
-      connected_components(neighbours, components);
+      connected_components(neighbours, components, workspace);
       for (const auto& component : components) {
         if (component.size() >= 2) add(&component);
       }
@@ -249,7 +253,7 @@ void TeamMaps::sense(const std::vector<Vector2d>& positions, double dt_s, const 
   ++steps_;
 }
 
-void TeamMaps::replay(View& destination, int k, std::int64_t from, std::int64_t to) const {
+void TeamMaps::replay(View& destination, int k, std::int64_t from, std::int64_t to) {
   // Consecutive sensing disks overlap (a robot moves a fraction of R̃ a step), so the steps' increments are
   // first summed per cell in a window around a stretch of the path, and the view gains each cell once. The
   // same numbers as step by step: the increments are multiples of q, so the partial sums are exact, and for
@@ -259,10 +263,10 @@ void TeamMaps::replay(View& destination, int k, std::int64_t from, std::int64_t 
   const SensorModel& sensor = sensors_[static_cast<size_t>(k)];
   const double r2 = sensor.radius_m * sensor.radius_m;
   const double cap = arithmetic_.cap();
-  constexpr int kWindowCells = 1 << 15;   // 256 KB of sums: a stretch of path stays in the L2 cache
-  thread_local std::vector<double> sums;  // zero outside a stretch being summed
-  thread_local std::vector<int> row_lo;   // per window row, the columns written (lo > hi: none)
-  thread_local std::vector<int> row_hi;
+  constexpr int kWindowCells = 1 << 15;  // 256 KB of sums: a stretch of path stays in the L2 cache
+  std::vector<double>& sums = replay_sums_;
+  std::vector<int>& row_lo = replay_row_lo_;
+  std::vector<int>& row_hi = replay_row_hi_;
   const ChunkedValues& view = destination.map.chunks();
   std::int64_t s = from;
   while (s < to) {

@@ -283,7 +283,7 @@ void Testbed::advance() {
   truth_.share(everybody_);
   for (size_t k = 0; k < poses_.size(); ++k) {
     const AppliedInput u = applied(static_cast<int>(k));
-    poses_[k] = unicycle_step(poses_[k], u.u1_mps, u.u2_radps, frame_period_s_);
+    poses_[k] = unicycle_step(poses_[k], u.u1_mps, u.u2_radps, frame_period_s_, headings_);
     positions_[k] = poses_[k].position_m;
   }
   ++frame_;

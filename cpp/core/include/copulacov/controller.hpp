@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <vector>
 
 #include "copulacov/copula.hpp"
@@ -28,13 +29,29 @@ double heading_reference(const Vector2d& goal_gradient);
 /// Heading error E for (48) under the chosen option (SPEC §3).
 double heading_error(double heading_rad, double reference_rad, HeadingError option);
 
-/// g = (cos θ, sin θ), the heading's unit vector of (17) and (47). A robot's heading is needed three times a
-/// step (the controller, the safety layer and the Euler step), so the last values are remembered per thread
-/// (64 entries keyed by the heading's bits): the same numbers as std::cos and std::sin, computed once.
+/// g = (cos θ, sin θ), the heading's unit vector of (17) and (47).
 Vector2d heading_vector(double heading_rad);
+
+/// heading_vector of recent headings, remembered: a robot's heading is needed three times a step (the
+/// controller, the safety layer and the Euler step), so the values of the last ones (64 entries keyed by the
+/// heading's bits) are kept by the caller that passes this along. The same numbers as heading_vector.
+class HeadingVectors {
+ public:
+  HeadingVectors();
+  Vector2d of(double heading_rad);
+
+ private:
+  struct Entry {
+    std::uint64_t bits = 0;
+    Vector2d g;
+  };
+  std::array<Entry, 64> memo_;
+};
 
 /// Explicit Euler step of the unicycle (17); the heading stays in [0, 2π).
 Pose unicycle_step(const Pose& pose, double u1_mps, double u2_radps, double dt_s);
+/// The same, g from `headings`.
+Pose unicycle_step(const Pose& pose, double u1_mps, double u2_radps, double dt_s, HeadingVectors& headings);
 
 /// Everything the controller computed at one instant (recorded by the simulator, published by nodes).
 struct ControlOutput {
@@ -58,6 +75,27 @@ struct ControlOutput {
   double copula_value() const { return std::isfinite(goal) ? std::exp(-goal) : 0.0; }
 };
 
+/// The storage one robot's control step reuses from call to call: the nearest-uncovered search's, the progress
+/// extension's grid search's, neighbour queries' and the heading vectors. Its owner (a simulator, a robot agent)
+/// keeps one per thread that computes controls and passes it explicitly; a control's result never depends on it,
+/// only the cost of computing it.
+struct ControlWorkspace {
+  NearestSearch nearest;
+  std::vector<int> near;            ///< the robots a neighbour query returned, ascending
+  std::vector<std::uint64_t> seen;  ///< NeighbourIndex::within's ordering bitset
+  HeadingVectors headings;
+  /// The progress extension's breadth-first search over grid cells (RobotController::progress_target).
+  struct GridSearch {
+    std::vector<std::uint32_t> seen;  ///< seen[c] == generation: visited in this search
+    std::vector<int> parent;
+    std::vector<std::int16_t>
+        depth;  ///< −1: free; −2: blocked, leaving from the start; k ≥ 1: k steps into an obstacle
+    std::vector<int> queue;
+    std::vector<int> path;
+    std::uint32_t generation = 0;
+  } grid_search;
+};
+
 class RobotController {
  public:
   /// Throws InputError for an unsolvable copula (16) or an objective list that does not match U.
@@ -66,8 +104,16 @@ class RobotController {
   /// The controller of robot `self` at pose `pose`, given every robot's position (SPEC [R4]), the
   /// obstacles and the robot's own map Q_i. `sensing_disk`, if given, is the enumeration of the robot's
   /// sensing disk at this pose for the coverage direction (else it is computed; the same result).
+  /// `workspace` is the caller's storage (ControlWorkspace).
   ControlOutput compute(int self, const Pose& pose, const TeamState& team, const std::vector<ObstacleConfig>& obstacles,
-                        const CoverageMap& own_map, const GridGeometry::Disk* sensing_disk = nullptr) const;
+                        const CoverageMap& own_map, const GridGeometry::Disk* sensing_disk,
+                        ControlWorkspace& workspace) const;
+  /// The same with a workspace of its own.
+  ControlOutput compute(int self, const Pose& pose, const TeamState& team, const std::vector<ObstacleConfig>& obstacles,
+                        const CoverageMap& own_map, const GridGeometry::Disk* sensing_disk = nullptr) const {
+    ControlWorkspace workspace;
+    return compute(self, pose, team, obstacles, own_map, sensing_disk, workspace);
+  }
   /// The same from plain positions (builds the TeamState of make_team_state).
   ControlOutput compute(int self, const Pose& pose, const std::vector<Vector2d>& robot_positions,
                         const std::vector<ObstacleConfig>& obstacles, const CoverageMap& own_map) const;
@@ -81,7 +127,14 @@ class RobotController {
   };
   /// The progress extension's target from robot position `x` with its map and Algorithm 1's answer `nearest`.
   ProgressTarget progress_target(const Vector2d& x, const NearestUncovered& nearest,
-                                 const std::vector<ObstacleConfig>& obstacles, const CoverageMap& own_map) const;
+                                 const std::vector<ObstacleConfig>& obstacles, const CoverageMap& own_map,
+                                 ControlWorkspace::GridSearch& search) const;
+  /// The same with a search of its own.
+  ProgressTarget progress_target(const Vector2d& x, const NearestUncovered& nearest,
+                                 const std::vector<ObstacleConfig>& obstacles, const CoverageMap& own_map) const {
+    ControlWorkspace::GridSearch search;
+    return progress_target(x, nearest, obstacles, own_map, search);
+  }
 
   const UtilityCopula& copula() const { return copula_; }
   const RobotConfig& config() const { return robot_; }

@@ -4,10 +4,12 @@
 /// coverage direction and the nearest-uncovered search.
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -311,8 +313,25 @@ NearestUncovered find_nearest_uncovered(const GridGeometry& grid, const GridValu
 void add_sensing(const GridGeometry& grid, GridValues& values, const Vector2d& position, double peak,
                  double sensing_radius, double dt);
 
+/// What the nearest-uncovered searches reuse from one search to the next: storage, and the last answers found
+/// with it, which bound a later diamond search's rings once they are checked against that search's map (so they
+/// change how much a search scans, never what it returns). Its owner (a simulator, a robot agent) keeps one per
+/// thread that searches, and passes it explicitly: nothing of a search outlives it elsewhere.
+struct NearestSearch {
+  static constexpr int kRecent = 8;
+  std::array<Eigen::Vector2i, kRecent> recent{};  ///< the last answers, (−1, −1) where none
+  int recent_next = 0;                            ///< where the next answer goes
+  std::vector<std::pair<int, int>> candidates;    ///< diamond: (L1 bound, block index)
+  std::vector<std::pair<double, int>> supers;     ///< Euclidean: (squared bound, super-block index)
+  std::vector<std::pair<double, int>> order;      ///< Euclidean: (squared bound, block index)
+  NearestSearch() { recent.fill(Eigen::Vector2i(-1, -1)); }
+};
+
 class CoverageMap;
-/// The same on a robot's map, with its uncovered-cell index.
+/// The same on a robot's map, with its uncovered-cell index, reusing `search`.
+NearestUncovered find_nearest_uncovered(const CoverageMap& map, const Vector2d& position, double d_max,
+                                        const Vector2d& centroid, NearestUncoveredMethod method, NearestSearch& search);
+/// The same with a search of its own.
 NearestUncovered find_nearest_uncovered(const CoverageMap& map, const Vector2d& position, double d_max,
                                         const Vector2d& centroid, NearestUncoveredMethod method);
 

@@ -24,11 +24,10 @@ class ContractViolation : public std::logic_error {
 };
 
 namespace detail {
-[[noreturn]] inline void contract_violated(const char* condition, const char* function, const char* file, int line,
-                                           const std::string& what) {
-  throw ContractViolation(std::string(function) + ": " + what + " (" + condition + " failed at " + file + ":" +
-                          std::to_string(line) + ")");
-}
+/// Throws the ContractViolation of a failed COPULACOV_DEMAND (out of line and cold: a check costs its callers a
+/// comparison and a branch, not the building of a message).
+[[noreturn]] __attribute__((cold)) void contract_violated(const char* condition, const char* function, const char* file,
+                                                          int line, const std::string& what);
 }  // namespace detail
 
 }  // namespace copulacov

@@ -5,6 +5,7 @@
 /// the proximity sum (23) over far robots in O(1) (SPEC §2; the per-step cost grows with nearby pairs, not
 /// with robots²).
 
+#include <cstdint>
 #include <vector>
 
 #include "copulacov/types.hpp"
@@ -24,8 +25,15 @@ class NeighbourIndex {
   void rebuild(const std::vector<Vector2d>& points, double bucket_m);
 
   int size() const { return static_cast<int>(points_.size()); }
-  /// Indices j (ascending) with ‖p_j − center‖ ≤ radius, written to `out` (cleared first).
-  void within(const Vector2d& center, double radius, std::vector<int>& out) const;
+  /// Indices j (ascending) with ‖p_j − center‖ ≤ radius, written to `out` (cleared first). `seen` is the
+  /// caller's storage for ordering many answers (a bitset of the points, all zero between queries): one per
+  /// caller, so queries of one index from several threads share nothing.
+  void within(const Vector2d& center, double radius, std::vector<int>& out, std::vector<std::uint64_t>& seen) const;
+  /// The same with storage of its own.
+  void within(const Vector2d& center, double radius, std::vector<int>& out) const {
+    std::vector<std::uint64_t> seen;
+    within(center, radius, out, seen);
+  }
 
  private:
   void scan_all(const Vector2d& center, double r2, std::vector<int>& out) const;
@@ -80,9 +88,15 @@ class TeamState {
     links_ = links;
     links_radius_m_ = radius_m;
   }
-  /// index().within(center, radius, out), from the link lists when `center` is robot `self`'s position and
-  /// `radius` theirs.
-  void within(int self, const Vector2d& center, double radius, std::vector<int>& out) const;
+  /// index().within(center, radius, out, seen), from the link lists when `center` is robot `self`'s position
+  /// and `radius` theirs.
+  void within(int self, const Vector2d& center, double radius, std::vector<int>& out,
+              std::vector<std::uint64_t>& seen) const;
+  /// The same with storage of its own.
+  void within(int self, const Vector2d& center, double radius, std::vector<int>& out) const {
+    std::vector<std::uint64_t> seen;
+    within(self, center, radius, out, seen);
+  }
 
  private:
   void prepare(bool use_moments, double query_m);  // the index and moments of positions_

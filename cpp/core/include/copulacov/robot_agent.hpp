@@ -58,7 +58,7 @@ class RobotAgent {
   /// The controller's output from the current maps for these poses of every robot (SPEC [R4]), after the
   /// safety layer (docs/safety.md): the command to apply.
   /// `allowance_m` widens the safety layer's margin (uncertainty_allowance_m of this robot's estimate).
-  ControlOutput control(const std::vector<Pose>& poses, double allowance_m = 0.0) const;
+  ControlOutput control(const std::vector<Pose>& poses, double allowance_m = 0.0);
   /// Adds the robot's own sensing dt·S at `position` (28), with the credited model (credited_sensor_models),
   /// and bumps its own layer's version.
   void sense(const Vector2d& position, double dt_s);
@@ -84,6 +84,7 @@ class RobotAgent {
   int self_;
   RobotController controller_;
   SafetyFilter safety_;
+  ControlWorkspace workspace_;  // control()'s storage, reused from step to step
   RobotMaps maps_;
   std::vector<SensorModel> sensors_;
   std::vector<std::vector<std::int64_t>> cell_versions_;  // per layer and cell: the version that set the value

@@ -47,15 +47,18 @@ class SafetyFilter {
   /// `index`, if given, indexes `positions`: only robots near enough to limit the step are examined (the
   /// result is the same).
   /// `allowance_m` widens the margin for this robot: how far its true position may be from `pose` during the
-  /// step (the testbed's uncertainty, uncertainty_allowance_m; 0 without it).
+  /// step (the testbed's uncertainty, uncertainty_allowance_m; 0 without it). `workspace`, if given, is the
+  /// caller's storage for the neighbour query and the heading vector (the same result, computed with less work).
   SafeStep safe_step(int self, const Pose& pose, double u1_mps, const std::vector<Vector2d>& positions,
-                     const NeighbourIndex* index = nullptr, double allowance_m = 0.0) const;
+                     const NeighbourIndex* index = nullptr, double allowance_m = 0.0,
+                     ControlWorkspace* workspace = nullptr) const;
 
   /// Applies the layer to a controller output when enabled. When s < 1: u1 ← s·u1, u2 ← ±k_θ turning
   /// towards the nearer direction tangent to the limiting constraint (0 when already tangent), and
   /// `safety_intervened`. Otherwise leaves `out` exactly as it is, bit for bit.
   void apply(int self, const Pose& pose, const std::vector<Vector2d>& positions, ControlOutput* out,
-             const NeighbourIndex* index = nullptr, double allowance_m = 0.0) const;
+             const NeighbourIndex* index = nullptr, double allowance_m = 0.0,
+             ControlWorkspace* workspace = nullptr) const;
 
  private:
   SafetyConfig config_;

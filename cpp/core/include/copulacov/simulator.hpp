@@ -106,8 +106,8 @@ class RunRecorder {
                           std::vector<GridValues> final_maps, GridValues final_union);
   /// Link adjacency (‖x_i − x_j‖ ≤ R̂_ij) of these positions.
   std::vector<std::vector<int>> links(const std::vector<Vector2d>& positions) const;
-  /// The same into `out`, reusing its storage.
-  void links(const std::vector<Vector2d>& positions, std::vector<std::vector<int>>& out) const;
+  /// The same into `out`, reusing its storage and this recorder's.
+  void links(const std::vector<Vector2d>& positions, std::vector<std::vector<int>>& out);
 
  private:
   // Up to this many robots, pair searches compare every pair instead of building a neighbour index.
@@ -127,6 +127,10 @@ class RunRecorder {
   double min_robot_distance_m_;
   double min_obstacle_distance_m_;
   bool started_ = false;
+  // Storage reused from step to step and sample to sample.
+  GraphWorkspace graph_;          // links(), and the components of a sample's link graph
+  std::vector<Vector2d> points_;  // check(): positions at the start of the step; sample(): the positions
+  std::vector<int> everybody_;    // nearest_robot_distances(): 0 … n − 1
 };
 
 /// Runs a scenario. Build once, then `run()`; or `step()` for stepwise use.
@@ -178,6 +182,8 @@ class Simulator {
   std::vector<std::vector<int>> links_;  // link graph at the current positions
   double common_link_radius_m_ = 0.0;    // common_link_radius(scenario_)
   // Storage reused from step to step.
+  ControlWorkspace workspace_;  // every robot's control step, one after the other
+  GraphWorkspace graph_;        // the sharing groups
   TeamState team_;
   std::vector<Pose> before_;
   std::vector<std::vector<int>> groups_;

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "copulacov/coverage_grid.hpp"
+#include "copulacov/neighbours.hpp"
 #include "copulacov/scenario.hpp"
 
 namespace copulacov {
@@ -26,23 +27,35 @@ std::vector<SensorModel> credited_sensor_models(const Scenario& scenario);
 /// or uncertainty.sensing_credit is "measured".
 double sensing_credit_allowance_m(const Scenario& scenario);
 
+/// The storage the link graph's functions below reuse from call to call; its owner (a simulator) passes it
+/// explicitly. Results never depend on it.
+struct GraphWorkspace {
+  NeighbourIndex index;
+  std::vector<int> near;
+  std::vector<std::uint64_t> seen;  ///< NeighbourIndex::within's ordering bitset
+  std::vector<int> label;           ///< connected_components: each robot's component
+  std::vector<int> stack;
+  std::vector<std::vector<int>> components;  ///< sharing_groups: the components of the graph
+};
+
 /// The communication graph: robots i and j are linked when ‖x_i − x_j‖ ≤ R̂_ij (SPEC §4), as neighbour lists.
 std::vector<std::vector<int>> link_graph(const Scenario& scenario, const std::vector<Vector2d>& positions);
-/// The same into `neighbours`, reusing its storage (for a caller that rebuilds the graph every step).
+/// The same into `neighbours`, reusing its storage and `workspace` (for a caller that rebuilds the graph every step).
 void link_graph(const Scenario& scenario, const std::vector<Vector2d>& positions,
-                std::vector<std::vector<int>>& neighbours);
+                std::vector<std::vector<int>>& neighbours, GraphWorkspace& workspace);
 
 /// Groups of robots that merge maps this step, from the link adjacency and the `map_sharing` option.
 /// Only groups of two or more robots are returned.
 std::vector<std::vector<int>> sharing_groups(const std::vector<std::vector<int>>& neighbours, MapSharing option);
-/// The same into `groups`, reusing its storage.
+/// The same into `groups`, reusing its storage and `workspace`.
 void sharing_groups(const std::vector<std::vector<int>>& neighbours, MapSharing option,
-                    std::vector<std::vector<int>>& groups);
+                    std::vector<std::vector<int>>& groups, GraphWorkspace& workspace);
 
 /// Connected components of an undirected graph given as neighbour lists (every component, singletons too).
 std::vector<std::vector<int>> connected_components(const std::vector<std::vector<int>>& neighbours);
-/// The same into `components`, reusing its storage.
-void connected_components(const std::vector<std::vector<int>>& neighbours, std::vector<std::vector<int>>& components);
+/// The same into `components`, reusing its storage and `workspace`'s label and stack.
+void connected_components(const std::vector<std::vector<int>>& neighbours, std::vector<std::vector<int>>& components,
+                          GraphWorkspace& workspace);
 
 /// One robot's view of the team's coverage, as a robot node holds it: a copy L[k] of every robot k's own
 /// cumulative sensing and Q = min(Σ_k L[k], cap) in the exact arithmetic of CoverageArithmetic, so Q is the
@@ -170,7 +183,7 @@ class TeamMaps {
   };
   const View& view(int i) const { return *views_[static_cast<size_t>(i)]; }
   // Adds robot k's increments of its steps [from, to) to `destination`.
-  void replay(View& destination, int k, std::int64_t from, std::int64_t to) const;
+  void replay(View& destination, int k, std::int64_t from, std::int64_t to);
 
   GridGeometry grid_;
   CoverageArithmetic arithmetic_;
@@ -192,6 +205,11 @@ class TeamMaps {
   std::vector<std::shared_ptr<View>> next_;
   std::vector<std::shared_ptr<View>> distinct_;
   std::vector<std::int64_t> freshest_;
+  // replay()'s: a window of per-cell sums (zero outside a stretch being summed), and per window row the columns
+  // written (lo > hi: none).
+  std::vector<double> replay_sums_;
+  std::vector<int> replay_row_lo_;
+  std::vector<int> replay_row_hi_;
 };
 
 }  // namespace copulacov

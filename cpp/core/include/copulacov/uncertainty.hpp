@@ -172,6 +172,7 @@ class Testbed {
   std::int64_t frame_ = 0;
   std::vector<Pose> poses_;
   std::vector<Vector2d> positions_;
+  HeadingVectors headings_;  // the Euler steps' heading vectors
   // Per robot: commands not yet reaching the wheels, with the frame from which they apply; and the current one.
   struct Queued {
     std::int64_t from_frame;
