@@ -5,6 +5,8 @@
 
 #include <cmath>
 #include <initializer_list>
+#include <set>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -341,6 +343,73 @@ void expect_same_scenario(const Scenario& a, const Scenario& b) {
     EXPECT_EQ(a.obstacles[k].detection_radius_m, b.obstacles[k].detection_radius_m);
     EXPECT_EQ(a.obstacles[k].weight_matrix, b.obstacles[k].weight_matrix);
   }
+}
+
+// The loader's defaults are the config structs' own (scenario.hpp), the one place they are written: a scenario of
+// the required keys only, given the structs' values where the structs have one, loads as default-constructed
+// structs, apart from the grid, the start position and the names that follow from the robot's index.
+TEST(ScenarioLoader, KeysLeftOutTakeTheConfigStructsDefaults) {
+  const RobotConfig robot_default;
+  const ObstacleConfig obstacle_default;
+  const DomainConfig domain_default;
+  std::ostringstream text;
+  text.precision(17);
+  const auto vector = [](const Vector2d& v) {
+    std::ostringstream os;
+    os.precision(17);
+    os << "[" << v.x() << ", " << v.y() << "]";
+    return os.str();
+  };
+  text << "[domain]\nmin_m = " << vector(domain_default.min_m) << "\nmax_m = " << vector(domain_default.max_m)
+       << "\ngrid_points = [11, 11]\n[[robots]]\nposition_m = [1.0, 2.0]\nheading_rad = " << robot_default.heading_rad
+       << "\nindifference = [";
+  for (size_t j = 0; j < robot_default.indifference.size(); ++j)
+    text << (j ? ", " : "") << robot_default.indifference[j];
+  text << "]\navoidance_radius_m = " << robot_default.avoidance_radius_m
+       << "\ndetection_radius_m = " << robot_default.detection_radius_m
+       << "\ncommunication_radius_m = " << robot_default.communication_radius_m
+       << "\n[[obstacles]]\nposition_m = [3.0, 4.0]\navoidance_radius_m = " << obstacle_default.avoidance_radius_m
+       << "\ndetection_radius_m = " << obstacle_default.detection_radius_m << "\n";
+  const Scenario dut = parse_scenario(text.str(), kSource);
+
+  Scenario expected;
+  expected.domain.grid.origin = domain_default.min_m;
+  expected.domain.grid.spacing = 1.0;
+  expected.domain.grid.nx = expected.domain.grid.ny = 11;
+  RobotConfig robot;
+  robot.name = "robot1";
+  robot.ros_name = "robot0";
+  robot.position_m = Vector2d(1.0, 2.0);
+  expected.robots = {robot};
+  ObstacleConfig obstacle;
+  obstacle.position_m = Vector2d(3.0, 4.0);
+  expected.obstacles = {obstacle};
+  // d_max_m and centroid_m default to the domain's diagonal and centre: the struct's values are those of its
+  // default corners, which this scenario gives.
+  expect_same_scenario(dut, expected);
+}
+
+// scenario_schema() is what the loader reads: each key once, and each default it lists, given explicitly, loads the
+// same scenario as leaving the key out (tests/python/test_scenario_schema.py walks ranges and kinds too).
+TEST(ScenarioSchema, EachDefaultListedIsWhatLeavingTheKeyOutLoads) {
+  const std::vector<ScenarioKey> schema = scenario_schema();
+  std::set<std::string> paths;
+  int defaults = 0;
+  const std::string plain = scenario_to_toml(parse_scenario(kBase, kSource));
+  for (const ScenarioKey& key : schema) {
+    SCOPED_TRACE(key.path);
+    EXPECT_TRUE(paths.insert(key.path).second) << "listed twice";
+    EXPECT_FALSE(key.description.empty());
+    if (key.default_value.empty()) continue;
+    std::string path = key.path;
+    if (const size_t at = path.find("[]"); at != std::string::npos) path.replace(at, 2, "[0]");
+    // kBase gives some keys itself, in its robots, obstacles or tables of defaults: those keep its value.
+    const std::string name = path.substr(path.rfind('.') + 1);
+    if (kBase.find("\n" + name + " = ") != std::string::npos) continue;
+    EXPECT_EQ(scenario_to_toml(parse_scenario(kBase, kSource, {path + "=" + key.default_value})), plain);
+    ++defaults;
+  }
+  EXPECT_GT(defaults, 30);
 }
 
 // scenario_to_toml is the record of what a run ran (summaries, sweeps, logs): read back, it is the same

@@ -7,14 +7,18 @@
 #include <cstring>
 
 #include <algorithm>
+#include <array>
 #include <cctype>
+#include <charconv>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <optional>
 #include <set>
 #include <sstream>
 #include <stdexcept>
+#include <type_traits>
 
 #include <toml++/toml.h>
 #include <Eigen/Eigenvalues>
@@ -45,10 +49,91 @@ std::string render_number(double x) {
   return os.str();
 }
 
-/// Where a value came from, for messages.
+/// The shortest text that reads back as `x` ("0.1", "500", "1e-6"), for the schema.
+std::string shortest(double x) {
+  if (std::isnan(x)) return "nan";
+  if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
+  std::array<char, 32> buffer{};
+  char* end = std::to_chars(buffer.data(), buffer.data() + buffer.size(), x).ptr;
+  std::string s(buffer.data(), end);
+  const std::size_t e = s.find('e');
+  if (e == std::string::npos) return s;
+  // to_chars writes the exponent as e-06 or e+07; e-6 and e7 read the same and better.
+  std::string exponent = s.substr(e + 1);
+  const bool negative = exponent.front() == '-';
+  if (exponent.front() == '-' || exponent.front() == '+') exponent.erase(0, 1);
+  exponent.erase(0, std::min(exponent.find_first_not_of('0'), exponent.size() - 1));
+  return s.substr(0, e) + "e" + (negative ? "-" : "") + exponent;
+}
+
+// A default as a TOML value, for the schema.
+std::string toml_text(double x) {
+  std::string s = shortest(x);
+  if (s.find_first_of(".en") == std::string::npos) s += ".0";  // 500.0, not the integer 500
+  return s;
+}
+std::string toml_text(std::int64_t x) { return std::to_string(x); }
+std::string toml_text(bool x) { return x ? "true" : "false"; }
+std::string toml_text(const std::string& x) {
+  std::string out = "\"";
+  for (const char c : x) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out + "\"";
+}
+template <class E, std::enable_if_t<std::is_enum_v<E>, int> = 0>
+std::string toml_text(E x) {
+  return toml_text(std::string(name_of(x)));
+}
+std::string toml_text(const Vector2d& x) { return "[" + toml_text(x.x()) + ", " + toml_text(x.y()) + "]"; }
+std::string toml_text(const Matrix2d& x) {
+  return "[[" + toml_text(x(0, 0)) + ", " + toml_text(x(0, 1)) + "], [" + toml_text(x(1, 0)) + ", " +
+         toml_text(x(1, 1)) + "]]";
+}
+template <class T>
+std::string toml_text(const std::vector<T>& x) {
+  std::string out;
+  for (const T& v : x) out += (out.empty() ? "" : ", ") + toml_text(v);
+  return "[" + out + "]";
+}
+
+/// A key's default as a read applies it: a value (normally the config struct's own), or that value with a note
+/// saying what it stands for when it follows from other keys (the note is what the schema shows), or none: the
+/// key is required (kRequired; Required{"..."} says what is missing, for the message).
+struct Required {
+  const char* what = nullptr;
+};
+constexpr Required kRequired{};
+
+template <class T>
+struct Default {
+  // Implicit: the call sites pass the struct's value, or kRequired, as they would pass a plain fallback.
+  Default(T v) : value(std::move(v)) {}  // NOLINT(misc-explicit-constructor)
+  Default(T v, const char* means) : value(std::move(v)), note(means) {}
+  Default(Required r) : note(r.what) {}  // NOLINT(misc-explicit-constructor)
+  std::optional<T> value;
+  const char* note = nullptr;
+};
+
+/// Collects the keys the readers are asked for (scenario_schema); each path once, in the order first read.
+class SchemaRecorder {
+ public:
+  void add(ScenarioKey key) {
+    if (paths_.insert(key.path).second) keys_.push_back(std::move(key));
+  }
+  std::vector<ScenarioKey> keys() const { return keys_; }
+
+ private:
+  std::set<std::string> paths_;
+  std::vector<ScenarioKey> keys_;
+};
+
+/// Where a value came from, for messages; and, for scenario_schema(), where the reads are recorded.
 struct Context {
   std::string source;
   std::set<std::string> overridden;  // paths set with --set
+  SchemaRecorder* schema = nullptr;  // none: a plain load
 
   [[noreturn]] void fail(const std::string& path, const toml::node* node, const std::string& why) const {
     std::string where = source;
@@ -86,6 +171,17 @@ struct Bounds {
     if (has_hi) return std::string("must be ") + (hi_open ? "< " : "<= ") + render_number(hi);
     return "must be a finite number";
   }
+  /// The range as the schema writes it: "[0, 1)", "> 0"; empty when unbounded.
+  std::string interval() const {
+    const bool has_lo = std::isfinite(lo);
+    const bool has_hi = std::isfinite(hi);
+    if (has_lo && has_hi) {
+      return (lo_open ? "(" : "[") + shortest(lo) + ", " + shortest(hi) + (hi_open ? ")" : "]");
+    }
+    if (has_lo) return (lo_open ? "> " : ">= ") + shortest(lo);
+    if (has_hi) return (hi_open ? "< " : "<= ") + shortest(hi);
+    return "";
+  }
 };
 const Bounds kAny{};
 const Bounds kPositive{0.0, std::numeric_limits<double>::infinity(), true, false};
@@ -93,7 +189,7 @@ const Bounds kPositive{0.0, std::numeric_limits<double>::infinity(), true, false
 // a lab robot is far inside them.
 const Bounds kLength{0.0, 1e7, true, false};  // m: radii and gains of distance
 const Bounds kRate{0.0, 1e4, true, false};    // m/s and rad/s: the inputs' gains
-constexpr double kMaxCoordinate = 1e7;        // m: |x|, |y| of the domain's corners
+const Bounds kCoordinate{-1e7, 1e7};          // m: x, y of the domain's corners
 constexpr double kSymmetryTolerance = 1e-12;  // |P12 − P21| relative to P's largest entry
 
 // The TOML parser recurses on dotted keys and nested arrays and tables: a header of 40,000 dotted parts
@@ -150,7 +246,9 @@ void check_shape(const std::string& text, const std::string& source_name) {
 }
 
 /// Reads the keys of one table (optionally with a table of defaults behind it), checking type and range;
-/// `finish()` rejects keys that were never asked for, naming the keys the table takes.
+/// `finish()` rejects keys that were never asked for, naming the keys the table takes. Each read states the
+/// key's kind, range, default and description, which it records when the context records (scenario_schema);
+/// a plain load only tests that pointer.
 class TableReader {
  public:
   TableReader(const Context& ctx, const toml::table* table, std::string path, const toml::table* defaults = nullptr,
@@ -163,9 +261,15 @@ class TableReader {
 
   std::string key_path(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
 
-  /// The node for `key` and the path to name it by (the defaults table's path if it came from there).
+  /// The node for `key` and the path to name it by (the defaults table's path if it came from there); `key` is
+  /// one this table takes.
   std::pair<const toml::node*, std::string> find(const std::string& key) {
     known_.push_back(key);
+    return locate(key);
+  }
+
+  /// The same for a key already read, to name it in a message.
+  std::pair<const toml::node*, std::string> locate(const std::string& key) const {
     if (table_) {
       if (const toml::node* n = table_->get(key)) return {n, key_path(key)};
     }
@@ -177,49 +281,87 @@ class TableReader {
     return {nullptr, key_path(key)};
   }
 
-  double number(const std::string& key, const Bounds& bounds, std::optional<double> fallback) {
+  /// A table (or an array of tables) that a reader of its own reads: only its name is known here.
+  void table(const std::string& key, bool array_of_tables, bool required, const char* description) {
+    if (ctx_.schema) {
+      ScenarioKey k = entry(key, array_of_tables ? "array of tables" : "table", description, kAny);
+      k.required = required;
+      ctx_.schema->add(std::move(k));
+    }
+    find(key);
+  }
+
+  double number(const std::string& key, const Bounds& bounds, Default<double> fallback, const char* description) {
+    if (ctx_.schema) record(key, "number", description, fallback, bounds);
     auto [node, path] = find(key);
-    if (!node) return required(path, fallback);
+    if (!node) return required(path, fallback, "a number");
     return to_number(*node, path, bounds);
   }
 
-  std::optional<double> optional_number(const std::string& key, const Bounds& bounds) {
+  /// A number the scenario may leave out; `absent` says what that means.
+  std::optional<double> optional_number(const std::string& key, const Bounds& bounds, const char* absent,
+                                        const char* description) {
+    if (ctx_.schema) record_optional(key, "number", description, bounds, absent);
     auto [node, path] = find(key);
     if (!node) return std::nullopt;
     return to_number(*node, path, bounds);
   }
 
-  bool boolean(const std::string& key, bool fallback) {
+  /// An integer in [minimum, maximum]; `unit` names what it counts, for the message ("frames").
+  std::int64_t integer(const std::string& key, std::int64_t minimum, std::int64_t maximum,
+                       Default<std::int64_t> fallback, const char* unit, const char* description) {
+    const bool unbounded_above = maximum == std::numeric_limits<std::int64_t>::max();
+    const Bounds bounds{static_cast<double>(minimum),
+                        unbounded_above ? std::numeric_limits<double>::infinity() : static_cast<double>(maximum)};
+    if (ctx_.schema) record(key, "integer", description, fallback, bounds);
+    auto [node, path] = find(key);
+    if (!node) return required(path, fallback, "an integer");
+    if (!node->is_integer() || *node->value<std::int64_t>() < minimum || *node->value<std::int64_t>() > maximum) {
+      const std::string range = unbounded_above
+                                    ? ">= " + std::to_string(minimum)
+                                    : "in [" + std::to_string(minimum) + ", " + std::to_string(maximum) + "]";
+      ctx_.fail(
+          path, node,
+          std::string("expected ") + (unit ? std::string("a whole number of ") + unit : "an integer") + " " + range);
+    }
+    return *node->value<std::int64_t>();
+  }
+
+  bool boolean(const std::string& key, bool fallback, const char* description) {
+    if (ctx_.schema) record(key, "boolean", description, Default<bool>(fallback), kAny);
     auto [node, path] = find(key);
     if (!node) return fallback;
     if (!node->is_boolean()) ctx_.fail(path, node, "expected true or false");
     return *node->value<bool>();
   }
 
-  std::string string(const std::string& key, const std::string& fallback) {
+  std::string string(const std::string& key, Default<std::string> fallback, const char* description) {
+    if (ctx_.schema) record(key, "string", description, fallback, kAny);
     auto [node, path] = find(key);
-    if (!node) return fallback;
+    if (!node) return required(path, fallback, "a string");
     if (!node->is_string()) ctx_.fail(path, node, "expected a string");
     return *node->value<std::string>();
   }
 
-  template <class E>
-  E choice(const std::string& key, const std::vector<std::pair<std::string, E>>& options, E fallback) {
+  /// One of `names`.
+  std::string choice(const std::string& key, const std::vector<std::string>& names, Default<std::string> fallback,
+                     const char* description) {
+    if (ctx_.schema) record(key, "choice", description, fallback, kAny, names);
     auto [node, path] = find(key);
-    if (!node) return fallback;
-    std::string names;
-    for (const auto& [name, value] : options) names += (names.empty() ? "" : ", ") + name;
-    if (!node->is_string()) ctx_.fail(path, node, "expected one of " + names);
+    if (!node) return required(path, fallback, "a name");
+    std::string list;
+    for (const std::string& name : names) list += (list.empty() ? "" : ", ") + name;
+    if (!node->is_string()) ctx_.fail(path, node, "expected one of " + list);
     const std::string s = *node->value<std::string>();
-    for (const auto& [name, value] : options) {
-      if (name == s) return value;
-    }
-    ctx_.fail(path, node, "unknown; choose one of " + names);
+    if (std::find(names.begin(), names.end(), s) == names.end())
+      ctx_.fail(path, node, "unknown; choose one of " + list);
+    return s;
   }
 
   /// An enumerated option, by the names of option_names.hpp.
   template <class E>
-  E choice(const std::string& key, E fallback) {
+  E choice(const std::string& key, E fallback, const char* description) {
+    if (ctx_.schema) record(key, "choice", description, Default<E>(fallback), kAny, names_of<E>());
     auto [node, path] = find(key);
     if (!node) return fallback;
     const std::string names = name_list<E>(", ");
@@ -228,17 +370,48 @@ class TableReader {
     ctx_.fail(path, node, "unknown; choose one of " + names);
   }
 
-  Vector2d vector2(const std::string& key, std::optional<Vector2d> fallback, const Bounds& bounds = kAny) {
+  /// A list of distinct enumerated options (at least one), by the names of option_names.hpp; `noun` names one
+  /// of them in messages ("objective").
+  template <class E>
+  std::vector<E> choice_list(const std::string& key, const char* noun, Default<std::vector<E>> fallback,
+                             const char* description) {
+    if (ctx_.schema) record(key, "list of choices", description, fallback, kAny, names_of<E>());
     auto [node, path] = find(key);
-    if (!node) {
-      if (!fallback) ctx_.fail(path, nullptr, "missing (an array of 2 numbers)");
-      return *fallback;
+    if (!node) return required(path, fallback, "an array of names");
+    const toml::array* arr = node->as_array();
+    if (!arr) ctx_.fail(path, node, "expected an array of strings");
+    std::vector<E> out;
+    for (const toml::node& item : *arr) {
+      if (!item.is_string()) ctx_.fail(path, node, "expected an array of strings");
+      const std::string name = *item.value<std::string>();
+      const std::optional<E> value = value_named<E>(name);
+      if (!value) {
+        ctx_.fail(path, node, "unknown " + std::string(noun) + " '" + name + "'; choose from " + name_list<E>(", "));
+      }
+      if (std::find(out.begin(), out.end(), *value) != out.end()) {
+        ctx_.fail(path, node, std::string(noun) + " '" + name + "' is listed twice");
+      }
+      out.push_back(*value);
     }
+    if (out.empty()) ctx_.fail(path, node, "needs at least one " + std::string(noun));
+    return out;
+  }
+
+  Vector2d vector2(const std::string& key, const Bounds& bounds, Default<Vector2d> fallback, const char* description) {
+    if (ctx_.schema) record(key, "2 numbers", description, fallback, bounds);
+    auto [node, path] = find(key);
+    if (!node) return required(path, fallback, "an array of 2 numbers");
     const std::vector<double> v = numbers(*node, path, bounds, 2);
     return {v[0], v[1]};
   }
 
-  std::optional<std::vector<long long>> optional_integers(const std::string& key, size_t count, long long minimum) {
+  /// `count` integers >= `minimum`, which the scenario may leave out; `absent` says what that means.
+  std::optional<std::vector<long long>> optional_integers(const std::string& key, size_t count, long long minimum,
+                                                          const char* absent, const char* description) {
+    if (ctx_.schema) {
+      record_optional(key, std::to_string(count) + " integers", description, Bounds{static_cast<double>(minimum)},
+                      absent);
+    }
     auto [node, path] = find(key);
     if (!node) return std::nullopt;
     const toml::array* arr = node->as_array();
@@ -254,9 +427,10 @@ class TableReader {
   }
 
   /// A symmetric positive-definite 2×2 matrix [[a, b], [b, c]].
-  Matrix2d weight_matrix(const std::string& key, const Matrix2d& fallback) {
+  Matrix2d weight_matrix(const std::string& key, Default<Matrix2d> fallback, const char* description) {
+    if (ctx_.schema) record(key, "2x2 matrix", description, fallback, kAny);
     auto [node, path] = find(key);
-    if (!node) return fallback;
+    if (!node) return required(path, fallback, "a 2x2 matrix");
     const char* expected = "expected a symmetric positive-definite 2x2 matrix [[a, b], [b, c]]";
     const toml::array* rows = node->as_array();
     if (!rows || rows->size() != 2) ctx_.fail(path, node, expected);
@@ -281,22 +455,11 @@ class TableReader {
     return P;
   }
 
-  std::vector<std::string> strings(const std::string& key, const std::vector<std::string>& fallback) {
+  std::vector<double> number_list(const std::string& key, const Bounds& bounds, Default<std::vector<double>> fallback,
+                                  const char* description) {
+    if (ctx_.schema) record(key, "list of numbers", description, fallback, bounds);
     auto [node, path] = find(key);
-    if (!node) return fallback;
-    const toml::array* arr = node->as_array();
-    if (!arr) ctx_.fail(path, node, "expected an array of strings");
-    std::vector<std::string> out;
-    for (const toml::node& item : *arr) {
-      if (!item.is_string()) ctx_.fail(path, node, "expected an array of strings");
-      out.push_back(*item.value<std::string>());
-    }
-    return out;
-  }
-
-  std::vector<double> number_list(const std::string& key, const std::vector<double>& fallback, const Bounds& bounds) {
-    auto [node, path] = find(key);
-    if (!node) return fallback;
+    if (!node) return required(path, fallback, "an array of numbers");
     return numbers(*node, path, bounds, 0);
   }
 
@@ -312,9 +475,68 @@ class TableReader {
   }
 
  private:
-  double required(const std::string& path, std::optional<double> fallback) const {
-    if (!fallback) ctx_.fail(path, nullptr, "missing (a number)");
-    return *fallback;
+  template <class E>
+  static std::vector<std::string> names_of() {
+    std::vector<std::string> out;
+    for (const auto& entry : OptionNames<E>::names) out.emplace_back(entry.first);
+    return out;
+  }
+
+  /// The entry of scenario_schema() for a read of `key`, without its default.
+  ScenarioKey entry(const std::string& key, std::string kind, const char* description, const Bounds& bounds) const {
+    ScenarioKey k;
+    // "robots[3]" is one entry of [[robots]]: the schema names the key of every entry, robots[].
+    std::string table;
+    bool in_index = false;
+    for (const char c : path_) {
+      if (c == '[') table += "[]";
+      if (c == '[' || c == ']') {
+        in_index = c == '[';
+      } else if (!in_index) {
+        table += c;
+      }
+    }
+    k.path = table.empty() ? key : table + "." + key;
+    if (!defaults_path_.empty()) k.defaults_path = defaults_path_ + "." + key;
+    k.kind = std::move(kind);
+    k.minimum = bounds.lo;
+    k.maximum = bounds.hi;
+    k.minimum_open = bounds.lo_open;
+    k.maximum_open = bounds.hi_open;
+    k.range = bounds.interval();
+    k.description = description;
+    return k;
+  }
+
+  template <class T>
+  void record(const std::string& key, std::string kind, const char* description, const Default<T>& fallback,
+              const Bounds& bounds, std::vector<std::string> choices = {}) const {
+    ScenarioKey k = entry(key, std::move(kind), description, bounds);
+    k.choices = std::move(choices);
+    k.required = !fallback.value;
+    if (fallback.value && fallback.note) {
+      k.default_note = fallback.note;
+    } else if (fallback.value) {
+      k.default_value = toml_text(*fallback.value);
+    }
+    ctx_.schema->add(std::move(k));
+  }
+
+  /// The entry of a key that the scenario may leave out, with no default; `absent` says what that means.
+  void record_optional(const std::string& key, std::string kind, const char* description, const Bounds& bounds,
+                       const char* absent) const {
+    ScenarioKey k = entry(key, std::move(kind), description, bounds);
+    k.default_note = absent;
+    ctx_.schema->add(std::move(k));
+  }
+
+  /// The default of a key the scenario leaves out (moved out of `fallback`), or the message that it is missing.
+  template <class T>
+  T required(const std::string& path, Default<T>& fallback, const char* what) const {
+    if (!fallback.value) {
+      ctx_.fail(path, nullptr, std::string("missing (") + (fallback.note ? fallback.note : what) + ")");
+    }
+    return std::move(*fallback.value);
   }
 
   double to_number(const toml::node& node, const std::string& path, const Bounds& bounds) const {
@@ -370,20 +592,16 @@ const toml::table* subtable(const Context& ctx, const toml::table& root, const s
 DomainConfig read_domain(const Context& ctx, const toml::table& root) {
   TableReader r(ctx, subtable(ctx, root, "domain"), "domain");
   DomainConfig d;
-  d.min_m = r.vector2("min_m", std::nullopt);
-  d.max_m = r.vector2("max_m", std::nullopt);
-  for (const auto& [key, corner] : {std::pair{"min_m", d.min_m}, std::pair{"max_m", d.max_m}}) {
-    if (corner.cwiseAbs().maxCoeff() > kMaxCoordinate) {
-      ctx.fail(std::string("domain.") + key, r.node_of(key),
-               "coordinates beyond " + render_number(kMaxCoordinate) + " m are not a domain this model can grid");
-    }
-  }
+  d.min_m = r.vector2("min_m", kCoordinate, kRequired, "lower-left corner, also grid point (0, 0)");
+  d.max_m = r.vector2("max_m", kCoordinate, kRequired, "upper-right corner, above and right of min_m");
   if (!(d.max_m.x() > d.min_m.x() && d.max_m.y() > d.min_m.y())) {
     ctx.fail("domain.max_m", r.node_of("max_m"), "must be above and right of domain.min_m");
   }
   const Vector2d size = d.max_m - d.min_m;
-  const auto points = r.optional_integers("grid_points", 2, 2);
-  const auto spacing = r.optional_number("spacing_m", kPositive);
+  const auto points = r.optional_integers("grid_points", 2, 2, "give spacing_m",
+                                          "grid points per side [nx, ny], giving square cells; or spacing_m");
+  const auto spacing = r.optional_number("spacing_m", kPositive, "give grid_points",
+                                         "grid spacing h, which divides the domain's size; or grid_points");
   if (points.has_value() == spacing.has_value()) {
     ctx.fail("domain", nullptr, "give exactly one of grid_points = [nx, ny] and spacing_m");
   }
@@ -421,9 +639,11 @@ DomainConfig read_domain(const Context& ctx, const toml::table& root) {
   d.grid.spacing = h;
   d.grid.nx = static_cast<int>(nx);
   d.grid.ny = static_cast<int>(ny);
-  d.c_star = r.number("c_star", kPositive, 1.0);
-  d.d_max_m = r.number("d_max_m", kPositive, size.norm());
-  d.centroid_m = r.vector2("centroid_m", Vector2d(0.5 * (d.min_m + d.max_m)));
+  d.c_star = r.number("c_star", kPositive, d.c_star, "satisfactory coverage level C* (29)");
+  d.d_max_m = r.number("d_max_m", kPositive, {size.norm(), "the domain's diagonal"},
+                       "search radius of Algorithm 1 and scale of (37)");
+  d.centroid_m = r.vector2("centroid_m", kAny, {Vector2d(0.5 * (d.min_m + d.max_m)), "the domain's centre"},
+                           "target of Algorithm 1 when no uncovered point lies within d_max_m");
   r.finish();
   return d;
 }
@@ -452,60 +672,51 @@ RobotConfig read_robot(const Context& ctx, const toml::table* table, const std::
                        const toml::table* defaults, size_t index) {
   TableReader r(ctx, table, path, defaults, "robot_defaults");
   RobotConfig robot;
-  robot.name = r.string("name", "robot" + std::to_string(index + 1));
-  robot.ros_name = r.string("ros_name", "robot" + std::to_string(index));
+  robot.name = r.string("name", {"robot" + std::to_string(index + 1), "robot1, robot2, ... in the order of [[robots]]"},
+                        "the robot's name in records and plots; unique");
+  robot.ros_name =
+      r.string("ros_name", {"robot" + std::to_string(index), "robot0, robot1, ... (the LCM channels' robot id)"},
+               "ROS 1 graph name: the robot's topics are /<ros_name>/pose and /<ros_name>/cmd_vel; unique");
   if (!is_ros_graph_name(robot.ros_name)) {
-    const auto [node, p] = r.find("ros_name");
+    const auto [node, p] = r.locate("ros_name");
     ctx.fail(p, node,
              "not a ROS graph name: letters, digits and '_', starting with a letter, optionally in namespaces "
              "separated by '/' (e.g. \"tb3_0\" or \"lab/tb3_0\")");
   }
-  robot.position_m = r.vector2("position_m", std::nullopt);
-  robot.heading_rad = r.number("heading_rad", kAny, std::nullopt);
-  const auto [objectives_node, objectives_path] = r.find("objectives");
-  std::vector<std::string> names;
-  if (objectives_node) {
-    names = r.strings("objectives", {});
-  } else {
-    names = {"avoidance", "proximity", "coverage", "global_coverage"};
-  }
-  robot.objectives.clear();
-  for (const std::string& name : names) {
-    const std::optional<Objective> objective = value_named<Objective>(name);
-    if (!objective) {
-      ctx.fail(objectives_path, objectives_node,
-               "unknown objective '" + name + "'; choose from " + name_list<Objective>(", "));
-    }
-    if (std::find(robot.objectives.begin(), robot.objectives.end(), *objective) != robot.objectives.end()) {
-      ctx.fail(objectives_path, objectives_node, "objective '" + name + "' is listed twice");
-    }
-    robot.objectives.push_back(*objective);
-  }
-  if (robot.objectives.empty()) ctx.fail(objectives_path, objectives_node, "needs at least one objective");
-  const auto [u_node, u_path] = r.find("indifference");
-  robot.indifference = r.number_list("indifference", {}, Bounds{0.0, 1.0, false, true});
-  if (!u_node) ctx.fail(u_path, nullptr, "missing (one indifference probability per objective)");
+  robot.position_m = r.vector2("position_m", kAny, kRequired,
+                               "start position; not inside another robot's or an obstacle's avoidance region");
+  robot.heading_rad = r.number("heading_rad", kAny, kRequired, "start heading θ");
+  robot.objectives = r.choice_list<Objective>("objectives", "objective", robot.objectives,
+                                              "the objectives used, each once, in the order of indifference");
+  robot.indifference = r.number_list(
+      "indifference", Bounds{0.0, 1.0, false, true}, Required{"one indifference probability per objective"},
+      "indifference probabilities U_j of (16), one per objective; the copula must exist for them");
   if (robot.indifference.size() != robot.objectives.size()) {
+    const auto [u_node, u_path] = r.locate("indifference");
     ctx.fail(u_path, u_node,
              "has " + std::to_string(robot.indifference.size()) + " entries for " +
                  std::to_string(robot.objectives.size()) + " objectives");
   }
-  std::vector<std::pair<std::string, std::string>> families;
-  for (const std::string& f : generator_families()) families.emplace_back(f, f);
-  robot.copula_family = r.choice<std::string>("copula", families, "frank");
-  robot.copula_parameter = r.number("delta", kAny, 1.0);
-  robot.speed_gain_mps = r.number("speed_gain_mps", kRate, 1.0);
-  robot.turn_gain_radps = r.number("turn_gain_radps", kRate, 1.0);
-  robot.sensing_radius_m = r.number("sensing_radius_m", kLength, 1.0);
-  robot.sensing_peak = r.number("sensing_peak", kPositive, 1.0);
-  robot.avoidance_radius_m = r.number("avoidance_radius_m", kLength, std::nullopt);
-  robot.detection_radius_m = r.number("detection_radius_m", kLength, std::nullopt);
+  robot.copula_family = r.choice("copula", generator_families(), robot.copula_family, "the copula's family (15)");
+  robot.copula_parameter =
+      r.number("delta", kAny, robot.copula_parameter, "the copula's parameter: Frank's δ of (15), or the family's");
+  robot.speed_gain_mps = r.number("speed_gain_mps", kRate, robot.speed_gain_mps, "gain k of (47)");
+  robot.turn_gain_radps = r.number("turn_gain_radps", kRate, robot.turn_gain_radps, "gain k_θ of (48)");
+  robot.sensing_radius_m = r.number("sensing_radius_m", kLength, robot.sensing_radius_m, "sensing radius R̃_i of (27)");
+  robot.sensing_peak = r.number("sensing_peak", kPositive, robot.sensing_peak, "sensing peak M_i of (27)");
+  robot.avoidance_radius_m =
+      r.number("avoidance_radius_m", kLength, kRequired, "avoidance radius r of (18) for robot-robot pairs");
+  robot.detection_radius_m = r.number("detection_radius_m", kLength, kRequired,
+                                      "detection radius R of (18) for robot-robot pairs; above avoidance_radius_m");
   if (!(robot.detection_radius_m > robot.avoidance_radius_m)) {
-    const auto [node, p] = r.find("detection_radius_m");
+    const auto [node, p] = r.locate("detection_radius_m");
     ctx.fail(p, node, "must be greater than avoidance_radius_m = " + render_number(robot.avoidance_radius_m));
   }
-  robot.communication_radius_m = r.number("communication_radius_m", kLength, std::nullopt);
-  robot.weight_matrix = r.weight_matrix("weight_matrix", Matrix2d::Identity());
+  robot.communication_radius_m =
+      r.number("communication_radius_m", kLength, kRequired,
+               "R̂_i: range of proximity (23) and of map exchange; a pair links within the smaller of its two");
+  robot.weight_matrix = r.weight_matrix("weight_matrix", robot.weight_matrix,
+                                        "P of the P-weighted norm for robot-robot pairs, [[a, b], [b, c]]");
   r.finish();
   // The copula must exist for these indifference probabilities (16) and this parameter.
   try {
@@ -515,7 +726,7 @@ RobotConfig read_robot(const Context& ctx, const toml::table* table, const std::
         make_generator(robot.copula_family, robot.copula_parameter, static_cast<int>(robot.objectives.size())));
   } catch (const InputError& e) {
     const bool about_parameter = std::string(e.what()).find("parameter") != std::string::npos;
-    const auto [node, p] = r.find(about_parameter ? "delta" : "indifference");
+    const auto [node, p] = r.locate(about_parameter ? "delta" : "indifference");
     ctx.fail(p, node, e.what());
   }
   return robot;
@@ -525,14 +736,17 @@ ObstacleConfig read_obstacle(const Context& ctx, const toml::table* table, const
                              const toml::table* defaults) {
   TableReader r(ctx, table, path, defaults, "obstacle_defaults");
   ObstacleConfig o;
-  o.position_m = r.vector2("position_m", std::nullopt);
-  o.avoidance_radius_m = r.number("avoidance_radius_m", kLength, std::nullopt);
-  o.detection_radius_m = r.number("detection_radius_m", kLength, std::nullopt);
+  o.position_m = r.vector2("position_m", kAny, kRequired, "the obstacle's position x_k");
+  o.avoidance_radius_m = r.number("avoidance_radius_m", kLength, kRequired,
+                                  "avoidance radius r of (18), P-weighted; no robot starts within it");
+  o.detection_radius_m = r.number("detection_radius_m", kLength, kRequired,
+                                  "detection radius R of (18), P-weighted; above avoidance_radius_m");
   if (!(o.detection_radius_m > o.avoidance_radius_m)) {
-    const auto [node, p] = r.find("detection_radius_m");
+    const auto [node, p] = r.locate("detection_radius_m");
     ctx.fail(p, node, "must be greater than avoidance_radius_m = " + render_number(o.avoidance_radius_m));
   }
-  o.weight_matrix = r.weight_matrix("weight_matrix", Matrix2d::Identity());
+  o.weight_matrix =
+      r.weight_matrix("weight_matrix", o.weight_matrix, "P of the obstacle's P-weighted norm, [[a, b], [b, c]]");
   r.finish();
   return o;
 }
@@ -557,25 +771,22 @@ UncertaintyConfig read_uncertainty(const Context& ctx, const toml::table& root, 
   TableReader r(ctx, subtable(ctx, root, "uncertainty"), "uncertainty");
   UncertaintyConfig u;
   // A profile fills every key first; the keys given override it, then noise_scale scales its spreads.
-  std::vector<std::pair<std::string, std::string>> names;
-  for (const UncertaintyProfile& p : uncertainty_profiles()) names.emplace_back(p.name, p.name);
-  const std::string profile = r.choice<std::string>("profile", names, "");
+  std::vector<std::string> names;
+  for (const UncertaintyProfile& p : uncertainty_profiles()) names.push_back(p.name);
+  const std::string profile = r.choice("profile", names, {"", "none: every key starts from its default here"},
+                                       "a testbed's values, which every key starts from; the keys given override it");
   for (const UncertaintyProfile& p : uncertainty_profiles()) {
     if (p.name == profile) u = p.config;
   }
-  {
-    const auto [node, path] = r.find("seed");
-    if (node) {
-      if (!node->is_integer() || *node->value<std::int64_t>() < 0) {
-        ctx.fail(path, node, "expected an integer >= 0");
-      }
-      u.seed = static_cast<std::uint64_t>(*node->value<std::int64_t>());
-    }
-  }
+  u.seed = static_cast<std::uint64_t>(
+      r.integer("seed", 0, std::numeric_limits<std::int64_t>::max(), static_cast<std::int64_t>(u.seed), nullptr,
+                "seed of every random draw (counter-based: a run depends on it alone)"));
   // Beyond these a model stops meaning anything (a 10 m noise on a lab, a drive limit of 1e300).
   const Bounds spread{0.0, 10.0, false, false};
   const Bounds limit{0.0, 1e6, true, false};
-  u.mocap_rate_hz = r.number("mocap_rate_hz", Bounds{0.0, 1e6, false, false}, u.mocap_rate_hz);
+  u.mocap_rate_hz = r.number("mocap_rate_hz", Bounds{0.0, 1e6, false, false}, u.mocap_rate_hz,
+                             "motion-capture frames per second; 0: one per control step. dt_s must be a whole "
+                             "number of frame periods");
   if (u.mocap_rate_hz > 0.0) {
     const double ratio = dt_s * u.mocap_rate_hz;
     if (std::round(ratio) < 1.0 || std::abs(ratio - std::round(ratio)) > 1e-9 * std::round(ratio)) {
@@ -584,28 +795,40 @@ UncertaintyConfig read_uncertainty(const Context& ctx, const toml::table& root, 
                    render_number(ratio) + " frames per step); 0 means one frame per control step");
     }
   }
-  u.position_noise_m = r.number("position_noise_m", spread, u.position_noise_m);
-  u.heading_noise_rad = r.number("heading_noise_rad", spread, u.heading_noise_rad);
-  u.dropout_probability = r.number("dropout_probability", Bounds{0.0, 1.0, false, true}, u.dropout_probability);
-  u.estimate_timeout_s = r.number("estimate_timeout_s", Bounds{0.0, 1e6, false, false}, u.estimate_timeout_s);
-  {
-    const auto [node, path] = r.find("latency_frames");
-    if (node) {
-      if (!node->is_integer() || *node->value<std::int64_t>() < 0 || *node->value<std::int64_t>() > 100000) {
-        ctx.fail(path, node, "expected a whole number of frames in [0, 100000]");
-      }
-      u.latency_frames = static_cast<int>(*node->value<std::int64_t>());
-    }
+  u.position_noise_m =
+      r.number("position_noise_m", spread, u.position_noise_m, "standard deviation of each measured coordinate");
+  u.heading_noise_rad =
+      r.number("heading_noise_rad", spread, u.heading_noise_rad, "standard deviation of the measured heading");
+  u.dropout_probability = r.number("dropout_probability", Bounds{0.0, 1.0, false, true}, u.dropout_probability,
+                                   "per robot and frame (from frame 1 on): the robot is not tracked");
+  u.estimate_timeout_s = r.number("estimate_timeout_s", Bounds{0.0, 1e6, false, false}, u.estimate_timeout_s,
+                                  "a robot acts on its last tracked pose this long at most, then stops until tracked");
+  u.latency_frames = static_cast<int>(r.integer("latency_frames", 0, 100000, u.latency_frames, "frames",
+                                                "a command reaches the wheels this many frames after its pose"));
+  u.speed_scale_noise =
+      r.number("speed_scale_noise", spread, u.speed_scale_noise, "relative standard deviation of u1 (slip), per frame");
+  u.speed_noise_mps =
+      r.number("speed_noise_mps", spread, u.speed_noise_mps, "additive standard deviation of u1, per frame");
+  u.turn_scale_noise =
+      r.number("turn_scale_noise", spread, u.turn_scale_noise, "relative standard deviation of u2, per frame");
+  u.turn_noise_radps =
+      r.number("turn_noise_radps", spread, u.turn_noise_radps, "additive standard deviation of u2, per frame");
+  if (auto v = r.optional_number("speed_limit_mps", limit, "no limit", "the largest |u1| the drive applies")) {
+    u.speed_limit_mps = *v;
   }
-  u.speed_scale_noise = r.number("speed_scale_noise", spread, u.speed_scale_noise);
-  u.speed_noise_mps = r.number("speed_noise_mps", spread, u.speed_noise_mps);
-  u.turn_scale_noise = r.number("turn_scale_noise", spread, u.turn_scale_noise);
-  u.turn_noise_radps = r.number("turn_noise_radps", spread, u.turn_noise_radps);
-  if (auto v = r.optional_number("speed_limit_mps", limit)) u.speed_limit_mps = *v;
-  if (auto v = r.optional_number("turn_limit_radps", limit)) u.turn_limit_radps = *v;
-  u.coverage_margin = r.number("coverage_margin", Bounds{0.0, 1.0, false, true}, u.coverage_margin);
-  u.sensing_credit = r.choice<SensingCredit>("sensing_credit", u.sensing_credit);
-  const double noise_scale = r.number("noise_scale", Bounds{0.0, 100.0, false, false}, 1.0);
+  if (auto v = r.optional_number("turn_limit_radps", limit, "no limit", "the largest |u2| the drive applies")) {
+    u.turn_limit_radps = *v;
+  }
+  u.coverage_margin = r.number("coverage_margin", Bounds{0.0, 1.0, false, true}, u.coverage_margin,
+                               "robots cover to (1 + coverage_margin)·C* in their own maps; in no profile, not "
+                               "scaled by noise_scale");
+  u.sensing_credit = r.choice<SensingCredit>(
+      "sensing_credit", u.sensing_credit,
+      "what a tracked robot credits itself with: bounded, (27) shrunk by the measurement's 3σ radius (never more "
+      "than it sensed); measured, (27) at the measured position");
+  const double noise_scale = r.number("noise_scale", Bounds{0.0, 100.0, false, false}, 1.0,
+                                      "multiplies every standard deviation and the dropout probability, after "
+                                      "the profile and the keys given");
   r.finish();
   return scale_noise(u, noise_scale);
 }
@@ -614,7 +837,9 @@ Scenario read_scenario(const Context& ctx, const toml::table& root) {
   Scenario s;
   s.source = ctx.source;
   TableReader top(ctx, &root, "");
-  s.name = top.string("name", "");
+  s.name =
+      top.string("name", s.name,
+                 "names the output folder results/<name>: no '/' or '\\', not '.' or '..', at most 200 characters");
   // The name names the output folder (results/<name>): one plain path component, never a path.
   if (s.name == "." || s.name == ".." || s.name.size() > 200 ||
       s.name.find_first_of(std::string("/\\\0", 3)) != std::string::npos) {
@@ -622,52 +847,89 @@ Scenario read_scenario(const Context& ctx, const toml::table& root) {
              "'" + s.name +
                  "' is not a plain name for an output folder (no '/', '\\', '.' or '..', at most 200 characters)");
   }
-  s.description = top.string("description", "");
+  s.description = top.string("description", s.description, "what the scenario is, in words");
   // Sub-tables are read by their own readers; the top-level reader only needs to know their names.
-  for (const char* table : {"domain", "simulation", "controller", "safety", "uncertainty", "robot_defaults", "robots",
-                            "obstacle_defaults", "obstacles"}) {
-    top.find(table);
-  }
+  top.table("domain", false, true, "the coverage domain D and its grid: (27)–(29), Algorithm 1");
+  top.table("simulation", false, false, "the in-process simulation (copulacov run)");
+  top.table("controller", false, false, "options of every robot's controller");
+  top.table("safety", false, false,
+            "the safety layer (docs/safety.md): no robot enters an avoidance region during a step");
+  top.table("uncertainty", false, false,
+            "the testbed's uncertainty (docs/uncertainty.md): motion capture and actuation; all off by default");
+  top.table("robot_defaults", false, false, "any key of [[robots]], for every robot that does not give it");
+  top.table("robots", true, true, "one entry per robot, at least one");
+  top.table("obstacle_defaults", false, false, "any key of [[obstacles]], for every obstacle that does not give it");
+  top.table("obstacles", true, false, "one entry per point obstacle");
   top.finish();
 
   s.domain = read_domain(ctx, root);
 
   {
     TableReader r(ctx, subtable(ctx, root, "simulation"), "simulation");
-    s.simulation.dt_s = r.number("dt_s", Bounds{1e-6, 10.0, false, false}, 0.1);
-    s.simulation.t_max_s = r.number("t_max_s", kPositive, 500.0);
+    s.simulation.dt_s =
+        r.number("dt_s", Bounds{1e-6, 10.0, false, false}, s.simulation.dt_s, "Euler step and control period");
+    s.simulation.t_max_s = r.number("t_max_s", kPositive, s.simulation.t_max_s, "time limit (the paper's: 500 s)");
     if (s.simulation.t_max_s / s.simulation.dt_s > kMaxSimulationSteps) {
       ctx.fail("simulation.t_max_s", r.node_of("t_max_s"),
                "is " + render_number(s.simulation.t_max_s / s.simulation.dt_s) + " steps of dt_s = " +
                    render_number(s.simulation.dt_s) + " s; at most " + render_number(kMaxSimulationSteps) + " steps");
     }
-    s.simulation.stop_at_full_coverage = r.boolean("stop_at_full_coverage", true);
-    s.simulation.map_sharing = r.choice<MapSharing>("map_sharing", MapSharing::kComponent);
-    s.simulation.record_robot_maps = r.boolean("record_robot_maps", true);
-    s.simulation.record_pair_distances = r.boolean("record_pair_distances", true);
-    s.simulation.memory_limit_gib = r.optional_number("memory_limit_gib", kPositive);
+    s.simulation.stop_at_full_coverage = r.boolean("stop_at_full_coverage", s.simulation.stop_at_full_coverage,
+                                                   "end the run once every grid point is covered to C*");
+    s.simulation.map_sharing = r.choice<MapSharing>(
+        "map_sharing", s.simulation.map_sharing,
+        "which robots merge maps: component, each connected component of the link graph; global, everybody while "
+        "the whole graph is connected; all, everybody always; none, nobody");
+    s.simulation.record_robot_maps =
+        r.boolean("record_robot_maps", s.simulation.record_robot_maps,
+                  "keep every robot's final map Q_i in run.npz (robots × grid doubles: off for large teams)");
+    s.simulation.record_pair_distances =
+        r.boolean("record_pair_distances", s.simulation.record_pair_distances,
+                  "keep every robot pair's distance at every sample (robots²/2 doubles a sample: off for large teams)");
+    s.simulation.memory_limit_gib =
+        r.optional_number("memory_limit_gib", kPositive, "no limit",
+                          "refuse the scenario if its coverage maps may need more GiB (every robot its own view)");
     r.finish();
   }
   {
     TableReader r(ctx, subtable(ctx, root, "controller"), "controller");
-    s.controller.heading_error = r.choice<HeadingError>("heading_error", HeadingError::kWrap);
-    s.controller.coverage_scaling = r.choice<CoverageScaling>("coverage_scaling", CoverageScaling::kNormalized);
-    s.controller.nearest_uncovered =
-        r.choice<NearestUncoveredMethod>("nearest_uncovered", NearestUncoveredMethod::kDiamond);
-    s.controller.proximity_sum = r.choice<ProximitySum>("proximity_sum", ProximitySum::kAuto);
+    ControllerOptions& c = s.controller;
+    c.heading_error = r.choice<HeadingError>(
+        "heading_error", c.heading_error,
+        "heading error E of (48): wrap, θ − φ wrapped to (−π, π]; half_turn, turning to the nearer of φ and φ + π; "
+        "literal, θ − φ unwrapped");
+    c.coverage_scaling = r.choice<CoverageScaling>(
+        "coverage_scaling", c.coverage_scaling, "the coverage objective v_i3: normalized, e_i(t)/e_i(0); raw, e_i(t)");
+    c.nearest_uncovered = r.choice<NearestUncoveredMethod>(
+        "nearest_uncovered", c.nearest_uncovered,
+        "the nearest uncovered point: diamond, by Algorithm 1's L1 rings; euclidean, the exact Euclidean nearest "
+        "within d_max_m");
+    c.proximity_sum = r.choice<ProximitySum>(
+        "proximity_sum", c.proximity_sum,
+        "the sum (23) over the other robots: direct, as printed; moments, team moments minus the robots within R̂ "
+        "(equal up to rounding); auto, moments for large teams");
     // The control law (docs/progress.md): the progress extension unless a scenario asks for the paper's.
-    s.controller.progress = r.choice<Progress>("progress", Progress::kReach);
-    s.controller.progress_reach_fraction = r.number("progress_reach_fraction", Bounds{0.0, 1.0, false, true}, 0.5);
-    s.controller.progress_min_cosine = r.number("progress_min_cosine", Bounds{0.0, 1.0, true, false}, 0.5);
-    s.controller.progress_clearance_m = r.number("progress_clearance_m", kPositive, 0.05);
+    c.progress = r.choice<Progress>("progress", c.progress,
+                                    "the control law: paper, (45)–(49) as printed; reach, the progress extension that "
+                                    "keeps coverage progressing (docs/progress.md)");
+    c.progress_reach_fraction =
+        r.number("progress_reach_fraction", Bounds{0.0, 1.0, false, true}, c.progress_reach_fraction,
+                 "reach: (37) pulls until the target lies within this fraction of R̃_i (the paper: 1)");
+    c.progress_min_cosine = r.number("progress_min_cosine", Bounds{0.0, 1.0, true, false}, c.progress_min_cosine,
+                                     "reach: the least cosine of the descent direction with the way to the next "
+                                     "waypoint while the target is out of reach");
+    c.progress_clearance_m = r.number("progress_clearance_m", kPositive, c.progress_clearance_m,
+                                      "reach: clearance beyond the obstacles' avoidance radii (P-weighted) that the "
+                                      "path to the target keeps");
     r.finish();
   }
 
   {
     // The safety layer (docs/safety.md); off reproduces the paper's raw discrete-time dynamics.
     TableReader r(ctx, subtable(ctx, root, "safety"), "safety");
-    s.safety.enabled = r.boolean("enabled", true);
-    s.safety.margin_m = r.number("margin_m", kPositive, 1e-3);
+    s.safety.enabled = r.boolean("enabled", s.safety.enabled, "on; false: the paper's raw discrete-time dynamics");
+    s.safety.margin_m = r.number("margin_m", kPositive, s.safety.margin_m,
+                                 "clearance kept beyond every avoidance radius (a robot pair keeps 2·margin_m)");
     r.finish();
   }
 
@@ -954,6 +1216,34 @@ Scenario load_scenario_file(const std::string& path, const std::vector<std::stri
   in.read(text.data(), static_cast<std::streamsize>(text.size()));
   text.resize(static_cast<std::size_t>(in.gcount()));
   return parse_scenario(text, path, overrides);
+}
+
+std::vector<ScenarioKey> scenario_schema() {
+  // Only the keys without a default, and one entry of each array of tables: the readers record every key they
+  // are asked for, and no read depends on what the file holds.
+  static const std::string kMinimal = R"(
+[domain]
+min_m = [0.0, 0.0]
+max_m = [1.0, 1.0]
+grid_points = [2, 2]
+[[robots]]
+position_m = [0.0, 0.0]
+heading_rad = 0.0
+indifference = [0.3, 0.65, 0.01, 0.01]
+avoidance_radius_m = 0.1
+detection_radius_m = 0.6
+communication_radius_m = 1.0
+[[obstacles]]
+position_m = [1.0, 1.0]
+avoidance_radius_m = 0.1
+detection_radius_m = 0.6
+)";
+  SchemaRecorder recorder;
+  Context ctx;
+  ctx.source = "scenario_schema";
+  ctx.schema = &recorder;
+  read_scenario(ctx, toml::parse(kMinimal, std::string("scenario_schema")));
+  return recorder.keys();
 }
 
 }  // namespace copulacov
