@@ -128,6 +128,31 @@ void bind_scenario(py::module_& m) {
       },
       "Every enumerated scenario option (its key) and its names, as the loader reads them "
       "(cpp/core/include/copulacov/option_names.hpp).");
+  py::class_<ScenarioKey>(m, "ScenarioKey",
+                          "One key of the scenario format as the loader reads it (read-only; scenario_schema).")
+      .def_readonly("path", &ScenarioKey::path,
+                    "'simulation.dt_s'; 'robots[].position_m' for every entry of [[robots]]; a table's own name.")
+      .def_readonly("defaults_path", &ScenarioKey::defaults_path,
+                    "The table of defaults that may give the key for every entry ('robot_defaults.position_m'), or ''.")
+      .def_readonly("kind", &ScenarioKey::kind,
+                    "table, array of tables, number, integer, boolean, string, choice, 2 numbers, 2 integers, "
+                    "2x2 matrix, list of numbers or list of choices.")
+      .def_readonly("choices", &ScenarioKey::choices, "The names a choice (each entry of a list of choices) takes.")
+      .def_readonly("minimum", &ScenarioKey::minimum, "Lower end of the range the loader checks (-inf: none).")
+      .def_readonly("maximum", &ScenarioKey::maximum, "Upper end of the range the loader checks (inf: none).")
+      .def_readonly("minimum_open", &ScenarioKey::minimum_open, "The lower end itself is outside the range.")
+      .def_readonly("maximum_open", &ScenarioKey::maximum_open, "The upper end itself is outside the range.")
+      .def_readonly("range", &ScenarioKey::range, "The range as text, '[0, 1)' or '> 0'; '' when unbounded.")
+      .def_readonly("required", &ScenarioKey::required, "Every scenario must give the key.")
+      .def_readonly("default_value", &ScenarioKey::default_value,
+                    "The default as a TOML value ('0.1', '\"frank\"'); '' when none or when default_note says it.")
+      .def_readonly("default_note", &ScenarioKey::default_note,
+                    "A default that follows from other keys, or what leaving the key out means; else ''.")
+      .def_readonly("description", &ScenarioKey::description)
+      .def("__repr__", [](const ScenarioKey& k) { return "<ScenarioKey " + k.path + ": " + k.kind + ">"; });
+  m.def("scenario_schema", &scenario_schema,
+        "Every key the scenario loader reads, in its order, with kind, range, default and description "
+        "(recorded by the loader itself; docs/scenario_format.md is generated from it).");
   m.def("coverage_memory_bytes", &coverage_memory_bytes, py::arg("robots"), py::arg("cells"),
         "Bytes the in-process simulation may need for its coverage maps (every robot its own view, and the union).");
   m.def("load_scenario_file", &load_scenario_file, py::arg("path"), py::arg("overrides") = std::vector<std::string>{},
