@@ -2,6 +2,8 @@
 # Checks that the tree is clean, with the pinned tools tools/setup.sh --dev installs into .venv (the same versions
 # everywhere: Debian 12 and 13 ship different clang-format versions, which format the same code differently):
 #   ruff check, ruff format --check   the Python code ([tool.ruff] in pyproject.toml: lint rules, 120 columns)
+#   docs/scenario_format.md           is what the installed scenario loader documents (python -m
+#                                     copulacov.scenario_format --check; tools/setup.sh installs this checkout)
 #   clang-format --dry-run -Werror    every tracked C/C++ file (.clang-format)
 #   clang-tidy                        the C++ sources under cpp/ (.clang-tidy: checks that find real bugs), with
 #                                     the compile commands of a build: build/tests (tools/test.sh), or
@@ -40,6 +42,9 @@ step() {  # step NAME COMMAND...: runs the command, timing it, and records a fai
 step "ruff check" "$bin/ruff" check --quiet
 step "ruff format" "$bin/ruff" format --check --quiet
 step "generated docs" "$bin/python" tools/gen_docs.py --check
+
+# The reference of every scenario key is generated from the loader: the checked-in one must be what it writes.
+step "docs/scenario_format.md" "$bin/python" -m copulacov.scenario_format --check docs/scenario_format.md
 
 mapfile -t cxx < <(git ls-files -- '*.cc' '*.hpp' '*.h')
 step "clang-format" "$bin/clang-format" --dry-run -Werror "${cxx[@]}"
