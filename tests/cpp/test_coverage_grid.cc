@@ -262,37 +262,6 @@ TEST(CoverageGrid, AddSensingAddsDtTimesSWithinRadiusOnly) {
   EXPECT_EQ(q(50, 61), 0.0);
 }
 
-// F(x) = Σ h′(C* − Q(p̃))·S(‖x − p̃‖²)·h²: minus the coverage error rate de/dt for a robot at x (SPEC [R6]).
-double error_decrease_rate(const GridGeometry& g, const GridValues& q, double c_star, const Vector2d& x, double M,
-                           double radius) {
-  double sum = 0.0;
-  for (int j = 0; j < g.ny; ++j) {
-    for (int i = 0; i < g.nx; ++i) {
-      const double z = std::max(0.0, c_star - q(i, j));
-      sum += 3.0 * z * z * sensing((g.point(i, j) - x).squaredNorm(), M, radius) * g.cell_area();
-    }
-  }
-  return sum;
-}
-
-TEST(CoverageGrid, CoverageDirectionIsGradientOfErrorDecreaseRate) {
-  std::mt19937 rng(10);
-  for (int trial = 0; trial < 30; ++trial) {
-    const GridGeometry g = make_grid({0.0, 0.0}, uniform(rng, 0.05, 0.15), 40, 40);
-    const double c_star = uniform(rng, 0.5, 2.0);
-    const double M = uniform(rng, 0.5, 2.0);
-    const double radius = uniform(rng, 0.4, 1.2);
-    GridValues q(g.nx, g.ny);
-    for (int c = 0; c < g.cells(); ++c) q.data()[c] = uniform(rng, 0.0, 1.5 * c_star);
-    const Vector2d x(uniform(rng, 0.5, 39 * g.spacing - 0.5), uniform(rng, 0.5, 39 * g.spacing - 0.5));
-    const Vector2d a = coverage_direction(g, q, c_star, x, M, radius);
-    // −∂(de/dt)/∂x by central differences of the brute-force rate.
-    const Vector2d fd = testing::central_gradient(
-        [&](const Vector2d& p) { return error_decrease_rate(g, q, c_star, p, M, radius); }, x, 1e-6);
-    EXPECT_NEAR((a - fd).norm(), 0.0, 1e-6 * (1.0 + fd.norm())) << "trial " << trial;
-  }
-}
-
 TEST(CoverageGrid, CoverageDirectionPointsTowardsUncoveredRegion) {
   const GridGeometry g = paper_grid();
   // Left half (x < 5) covered, right half empty; robot on the boundary.

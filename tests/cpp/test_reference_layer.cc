@@ -58,9 +58,21 @@ TEST(ReferenceLayer, SensingAndErrorAtPointsThePaperGives) {
   EXPECT_LT(std::abs(a.y()), 1e-9 * a.x());
 }
 
+// Σ_p̃ |2 h′(C* − Q)·S′(p)|·‖x − p̃‖·h²: the size of (35)'s terms, against which the rounding of their sum is stated.
+double direction_magnitude(const GridGeometry& g, const GridValues& q, double c_star, const Vector2d& x, double M,
+                           double radius) {
+  double sum = 0.0;
+  for (int j = 0; j < g.ny; ++j)
+    for (int i = 0; i < g.nx; ++i)
+      sum += std::abs(2.0 * coverage_penalty_derivative(c_star - q(i, j)) *
+                      sensing_derivative((x - g.point(i, j)).squaredNorm(), M, radius)) *
+             (x - g.point(i, j)).norm() * g.cell_area();
+  return sum;
+}
+
 TEST(ReferenceLayer, CoverageDirectionIsTheGradientOfTheErrorDecreaseRate) {
   // d/dt e = −Σ h′(C* − Q)·S(‖x − p̃‖²)·h² for a robot at x, so a_i = −∇_x of it (SPEC [R6]): checked by central
-  // differences, independently of how (35) is written.
+  // differences, independently of how (35) is written; and the fast kernel on plain values against it.
   std::mt19937 rng(3);
   for (int trial = 0; trial < 20; ++trial) {
     const GridGeometry g = make_grid({0.0, 0.0}, uniform(rng, 0.05, 0.15), 30, 30);
@@ -81,19 +93,11 @@ TEST(ReferenceLayer, CoverageDirectionIsTheGradientOfTheErrorDecreaseRate) {
     const Vector2d fd = testing::central_gradient(decrease_rate, x, 1e-6);
     const Vector2d a = reference::coverage_direction(g, q, c_star, x, M, radius);
     EXPECT_NEAR((a - fd).norm(), 0.0, 1e-6 * (1.0 + fd.norm())) << "trial " << trial;
+    // The fast kernel on plain values (the disk's uncovered cells only) sums the same terms in its own way.
+    EXPECT_NEAR((coverage_direction(g, q, c_star, x, M, radius) - a).norm(), 0.0,
+                1e-13 * direction_magnitude(g, q, c_star, x, M, radius))
+        << "trial " << trial;
   }
-}
-
-// Σ_p̃ |2 h′(C* − Q)·S′(p)|·‖x − p̃‖·h²: the size of (35)'s terms, against which the rounding of their sum is stated.
-double direction_magnitude(const GridGeometry& g, const GridValues& q, double c_star, const Vector2d& x, double M,
-                           double radius) {
-  double sum = 0.0;
-  for (int j = 0; j < g.ny; ++j)
-    for (int i = 0; i < g.nx; ++i)
-      sum += std::abs(2.0 * coverage_penalty_derivative(c_star - q(i, j)) *
-                      sensing_derivative((x - g.point(i, j)).squaredNorm(), M, radius)) *
-             (x - g.point(i, j)).norm() * g.cell_area();
-  return sum;
 }
 
 struct Team {
