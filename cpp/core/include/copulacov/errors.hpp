@@ -24,8 +24,7 @@ class ContractViolation : public std::logic_error {
 };
 
 namespace detail {
-/// Throws the ContractViolation of a failed COPULACOV_DEMAND (out of line and cold: a check costs its callers a
-/// comparison and a branch, not the building of a message).
+/// Throws the ContractViolation of a failed COPULACOV_DEMAND (out of line and cold).
 [[noreturn]] __attribute__((cold)) void contract_violated(const char* condition, const char* function, const char* file,
                                                           int line, const std::string& what);
 }  // namespace detail
@@ -35,8 +34,15 @@ namespace detail {
 /// Checks a precondition at a module boundary (once per call, never in a per-cell loop) and throws
 /// copulacov::ContractViolation naming `what` (a string expression, evaluated only when the check fails), the
 /// condition and its place when it does not hold. Bad user input is not a contract violation: it gets an
-/// InputError with a message for the user.
-#define COPULACOV_DEMAND(condition, what)                                                                       \
-  do {                                                                                                          \
-    if (!(condition)) ::copulacov::detail::contract_violated(#condition, __func__, __FILE__, __LINE__, (what)); \
+/// InputError with a message for the user. The failing branch is a lambda of its own, not inlined and cold, so
+/// the message's code stays out of the checked function: a check costs it a comparison and a branch (in place,
+/// the message's code would make the twenty-robot bench execute 1.5 % more instructions).
+#define COPULACOV_DEMAND(condition, what)                                                                             \
+  do {                                                                                                                \
+    if (!(condition)) {                                                                                               \
+      const char* const copulacov_demanding_function = __func__;                                                      \
+      [&]() __attribute__((noinline, cold)) {                                                                         \
+        ::copulacov::detail::contract_violated(#condition, copulacov_demanding_function, __FILE__, __LINE__, (what)); \
+      }();                                                                                                            \
+    }                                                                                                                 \
   } while (false)
