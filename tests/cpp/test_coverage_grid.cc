@@ -23,17 +23,9 @@ namespace copulacov {
 namespace {
 
 using testing::expect_same;
+using testing::make_grid;
 using testing::uniform;
 using testing::uniform_int;
-
-GridGeometry make_grid(Vector2d origin, double spacing, int nx, int ny) {
-  GridGeometry g;
-  g.origin = origin;
-  g.spacing = spacing;
-  g.nx = nx;
-  g.ny = ny;
-  return g;
-}
 
 GridGeometry paper_grid() { return make_grid({0.0, 0.0}, 0.1, 101, 101); }
 

@@ -26,17 +26,9 @@ namespace copulacov {
 namespace {
 
 using testing::expect_same;
+using testing::make_grid;
 using testing::uniform;
 using testing::uniform_int;
-
-GridGeometry make_grid(const Vector2d& origin, double spacing, int nx, int ny) {
-  GridGeometry g;
-  g.origin = origin;
-  g.spacing = spacing;
-  g.nx = nx;
-  g.ny = ny;
-  return g;
-}
 
 TEST(ReferenceLayer, SensingAndErrorAtPointsThePaperGives) {
   // The paper's grid (101 × 101 points, h = 0.1): e(0) = 102.01 for C* = 1 (SPEC §2).
