@@ -226,8 +226,8 @@ void RunRecorder::sample(double t, const std::vector<Pose>& poses, const std::ve
     }
   }
   // Every pair within its R̂_ij (the proximity share) means every robot links to every other.
-  const std::vector<std::vector<int>> own_links = links_now ? std::vector<std::vector<int>>{} : links(positions);
-  const std::vector<std::vector<int>>& graph = links_now ? *links_now : own_links;
+  if (!links_now) links(positions, own_links_);
+  const std::vector<std::vector<int>>& graph = links_now ? *links_now : own_links_;
   nearest_robot_distances(positions, graph);
   size_t linked = 0;
   for (const auto& neighbours : graph) linked += neighbours.size();

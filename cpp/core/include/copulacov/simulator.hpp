@@ -128,9 +128,10 @@ class RunRecorder {
   double min_obstacle_distance_m_;
   bool started_ = false;
   // Storage reused from step to step and sample to sample.
-  GraphWorkspace graph_;          // links(), and the components of a sample's link graph
-  std::vector<Vector2d> points_;  // check(): positions at the start of the step; sample(): the positions
-  std::vector<int> everybody_;    // nearest_robot_distances(): 0 … n − 1
+  GraphWorkspace graph_;                     // links(), and the components of a sample's link graph
+  std::vector<Vector2d> points_;             // check(): positions at the start of the step; sample(): the positions
+  std::vector<int> everybody_;               // nearest_robot_distances(): 0 … n − 1
+  std::vector<std::vector<int>> own_links_;  // sample(): the link graph when the caller gives none
 };
 
 /// Runs a scenario. Build once, then `run()`; or `step()` for stepwise use.
