@@ -8,10 +8,11 @@
 
 #include "copulacov/controller.hpp"
 #include "copulacov/copula.hpp"
-#include "copulacov/coverage_grid.hpp"
+#include "copulacov/grid.hpp"
+#include "copulacov/kernels/coverage_map.hpp"
+#include "copulacov/kernels/team_maps.hpp"
 #include "copulacov/neighbours.hpp"
 #include "copulacov/objectives.hpp"
-#include "copulacov/team_maps.hpp"
 
 namespace copulacov {
 namespace {

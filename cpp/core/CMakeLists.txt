@@ -14,7 +14,8 @@ add_library(copulacov_core
   src/uncertainty.cc)
 add_library(copulacov::core ALIAS copulacov_core)
 target_include_directories(copulacov_core PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/internal)
 target_link_libraries(copulacov_core PUBLIC Eigen3::Eigen PRIVATE copulacov_warnings)
 target_compile_features(copulacov_core PUBLIC cxx_std_17)
 set_target_properties(copulacov_core PROPERTIES EXPORT_NAME core)
@@ -24,3 +25,12 @@ set_target_properties(copulacov_core PROPERTIES EXPORT_NAME core)
 # every program built against it: the installed headers' inline kernels (the increments of (28)) then compute
 # what the library computes, and a robot node built on another host rebuilds a map to the bit.
 target_compile_options(copulacov_core PUBLIC -ffp-contract=off -fno-fast-math)
+
+# copulacov::kernels — the core with its internal headers (internal/copulacov/kernels/: tiles, uncovered bits and
+# blocks, fixed-point row kernels, RobotMaps and TeamMaps). For this tree's own programs (the nodes, the Python
+# extension, the tests and benchmarks), which work on the maps directly; neither installed nor exported, so a
+# program built against an installed copulacov sees only the public headers of include/.
+add_library(copulacov_kernels INTERFACE)
+add_library(copulacov::kernels ALIAS copulacov_kernels)
+target_include_directories(copulacov_kernels INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/internal)
+target_link_libraries(copulacov_kernels INTERFACE copulacov_core)

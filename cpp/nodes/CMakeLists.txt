@@ -8,7 +8,7 @@ target_link_libraries(copulacov_signing PUBLIC copulacov::core copulacov_msgs Pk
                       PRIVATE tomlplusplus::tomlplusplus copulacov_warnings)
 
 add_library(copulacov_node_common STATIC lcm_io.cc)
-target_link_libraries(copulacov_node_common PUBLIC copulacov::core copulacov::scenario copulacov_msgs lcm-static
+target_link_libraries(copulacov_node_common PUBLIC copulacov::kernels copulacov::scenario copulacov_msgs lcm-static
                       copulacov_signing CLI11::CLI11 PRIVATE copulacov_warnings)
 
 foreach(node robot mocap_sim)

@@ -33,6 +33,7 @@
 #include <CLI/CLI.hpp>
 
 #include "copulacov/errors.hpp"
+#include "copulacov/kernels/team_maps.hpp"
 #include "copulacov/robot_agent.hpp"
 #include "copulacov/scenario_loader.hpp"
 #include "copulacov/uncertainty.hpp"

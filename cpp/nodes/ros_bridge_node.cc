@@ -37,6 +37,7 @@
 #include <optional>
 
 #include "copulacov/errors.hpp"
+#include "copulacov/kernels/team_maps.hpp"
 #include "copulacov/robot_agent.hpp"
 #include "lcm_io.hpp"
 #include "ros_io.hpp"

@@ -11,7 +11,8 @@
 #include <string>
 #include <vector>
 
-#include "copulacov/coverage_grid.hpp"
+#include "copulacov/grid.hpp"
+#include "copulacov/kernels/coverage_map.hpp"
 #include "copulacov/scenario.hpp"
 
 namespace copulacov::nodes {

@@ -4,8 +4,9 @@
 #include <pybind11/stl.h>
 
 #include "bindings.hpp"
-#include "copulacov/coverage_grid.hpp"
 #include "copulacov/errors.hpp"
+#include "copulacov/grid.hpp"
+#include "copulacov/kernels/coverage_map.hpp"
 #include "copulacov/option_names.hpp"
 
 namespace py = pybind11;

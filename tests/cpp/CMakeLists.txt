@@ -2,7 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 file(GLOB COPULACOV_CPP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cc)
 add_executable(copulacov_tests ${COPULACOV_CPP_TESTS})
-target_link_libraries(copulacov_tests PRIVATE copulacov::core copulacov::scenario GTest::gtest_main copulacov_warnings)
+target_link_libraries(copulacov_tests PRIVATE copulacov::kernels copulacov::scenario GTest::gtest_main copulacov_warnings)
 target_compile_definitions(copulacov_tests PRIVATE COPULACOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(copulacov_tests DISCOVERY_TIMEOUT 60)
 

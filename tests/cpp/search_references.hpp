@@ -5,7 +5,8 @@
 
 #include <gtest/gtest.h>
 
-#include "copulacov/coverage_grid.hpp"
+#include "copulacov/grid.hpp"
+#include "copulacov/kernels/coverage_map.hpp"
 
 namespace copulacov::testing {
 

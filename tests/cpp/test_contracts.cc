@@ -7,11 +7,12 @@
 #include <vector>
 
 #include "copulacov/controller.hpp"
-#include "copulacov/coverage_grid.hpp"
 #include "copulacov/errors.hpp"
+#include "copulacov/grid.hpp"
+#include "copulacov/kernels/coverage_map.hpp"
+#include "copulacov/kernels/team_maps.hpp"
 #include "copulacov/reference.hpp"
 #include "copulacov/scenario_loader.hpp"
-#include "copulacov/team_maps.hpp"
 
 namespace copulacov {
 namespace {

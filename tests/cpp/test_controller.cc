@@ -16,6 +16,7 @@
 
 #include "copulacov/controller.hpp"
 #include "copulacov/errors.hpp"
+#include "copulacov/kernels/coverage_map.hpp"
 #include "copulacov/objectives.hpp"
 #include "test_helpers.hpp"
 

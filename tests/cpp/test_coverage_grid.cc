@@ -13,7 +13,9 @@
 #include <utility>
 #include <vector>
 
-#include "copulacov/coverage_grid.hpp"
+#include "copulacov/grid.hpp"
+#include "copulacov/kernels/coverage_arithmetic.hpp"
+#include "copulacov/kernels/coverage_map.hpp"
 #include "copulacov/objectives.hpp"
 #include "copulacov/reference.hpp"
 #include "search_references.hpp"

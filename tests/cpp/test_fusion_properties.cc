@@ -13,7 +13,9 @@
 #include <utility>
 #include <vector>
 
-#include "copulacov/coverage_grid.hpp"
+#include "copulacov/grid.hpp"
+#include "copulacov/kernels/coverage_map.hpp"
+#include "copulacov/kernels/team_maps.hpp"
 #include "copulacov/robot_agent.hpp"
 #include "copulacov/scenario_loader.hpp"
 #include "test_helpers.hpp"

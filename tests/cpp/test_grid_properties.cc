@@ -14,9 +14,10 @@
 #include <tuple>
 #include <vector>
 
-#include "copulacov/coverage_grid.hpp"
+#include "copulacov/grid.hpp"
+#include "copulacov/kernels/coverage_map.hpp"
+#include "copulacov/kernels/team_maps.hpp"
 #include "copulacov/reference.hpp"
-#include "copulacov/team_maps.hpp"
 #include "search_references.hpp"
 #include "test_helpers.hpp"
 

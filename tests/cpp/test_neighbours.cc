@@ -12,12 +12,12 @@
 #include <vector>
 
 #include "copulacov/controller.hpp"
+#include "copulacov/kernels/team_maps.hpp"
 #include "copulacov/neighbours.hpp"
 #include "copulacov/objectives.hpp"
 #include "copulacov/safety.hpp"
 #include "copulacov/scenario_loader.hpp"
 #include "copulacov/simulator.hpp"
-#include "copulacov/team_maps.hpp"
 #include "test_helpers.hpp"
 
 namespace copulacov {

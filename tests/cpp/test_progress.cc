@@ -10,6 +10,7 @@
 
 #include "copulacov/controller.hpp"
 #include "copulacov/errors.hpp"
+#include "copulacov/kernels/coverage_map.hpp"
 #include "copulacov/objectives.hpp"
 #include "copulacov/scenario_loader.hpp"
 

@@ -13,6 +13,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "copulacov/errors.hpp"
+#include "copulacov/objectives.hpp"
 #include "copulacov/safety.hpp"
 #include "copulacov/scenario_loader.hpp"
 #include "copulacov/simulator.hpp"

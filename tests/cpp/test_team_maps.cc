@@ -12,8 +12,9 @@
 #include <unordered_set>
 #include <vector>
 
-#include "copulacov/coverage_grid.hpp"
-#include "copulacov/team_maps.hpp"
+#include "copulacov/grid.hpp"
+#include "copulacov/kernels/coverage_map.hpp"
+#include "copulacov/kernels/team_maps.hpp"
 #include "test_helpers.hpp"
 
 namespace copulacov {

@@ -13,10 +13,10 @@
 #include <vector>
 
 #include "copulacov/errors.hpp"
+#include "copulacov/kernels/team_maps.hpp"
 #include "copulacov/safety.hpp"
 #include "copulacov/scenario_loader.hpp"
 #include "copulacov/simulator.hpp"
-#include "copulacov/team_maps.hpp"
 #include "copulacov/uncertainty.hpp"
 
 namespace copulacov {

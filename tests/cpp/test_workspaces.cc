@@ -8,10 +8,11 @@
 #include <vector>
 
 #include "copulacov/controller.hpp"
-#include "copulacov/coverage_grid.hpp"
+#include "copulacov/grid.hpp"
+#include "copulacov/kernels/coverage_map.hpp"
+#include "copulacov/kernels/team_maps.hpp"
 #include "copulacov/scenario_loader.hpp"
 #include "copulacov/simulator.hpp"
-#include "copulacov/team_maps.hpp"
 #include "search_references.hpp"
 #include "test_helpers.hpp"
 

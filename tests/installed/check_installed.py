@@ -5,9 +5,13 @@ own, and Clang when it is installed):
 - every installed header, included alone in its own translation unit, compiles with -std=c++17 (no GNU
   extensions), -pedantic -Wall -Wextra -Werror: a header needs nothing it does not include itself and uses no
   extension a pedantic build refuses;
+- no installed header uses the extensions of the fast kernels that -pedantic lets through (vector types,
+  __int128, builtins), and the internal kernel headers (cpp/core/internal/) are not installed;
 - the exported targets carry -ffp-contract=off (cpp/core/CMakeLists.txt says why) to what is built with them;
-- with the build's compiler, a program linked to copulacov::scenario loads the paper's scenario and prints its
-  robot count, which must be 3.
+- with the build's compiler, a program linked to copulacov::scenario loads the paper's scenario, runs its first
+  second through the installed simulator and prints the robot count, the grid's cell count (through the
+  forwarding header coverage_grid.hpp), the link count of the start (team_maps.hpp) and the steps run, which
+  must be 3, 10201, 6 and 10.
 
     python tests/installed/check_installed.py BUILD_DIR CXX_COMPILER SOURCE_DIR
 """
@@ -44,16 +48,31 @@ endif()
 """
 
 PROGRAM = """#include <cstdio>
+#include <vector>
 
+#include <copulacov/coverage_grid.hpp>
 #include <copulacov/scenario_loader.hpp>
+#include <copulacov/simulator.hpp>
+#include <copulacov/team_maps.hpp>
 
 int main(int argc, char** argv) {
   if (argc != 2) return 2;
   const copulacov::Scenario s = copulacov::load_scenario_file(argv[1]);
-  std::printf("%zu\\n", s.robots.size());
+  const copulacov::GridGeometry& grid = s.domain.grid;
+  std::vector<copulacov::Vector2d> positions;
+  for (const copulacov::RobotConfig& robot : s.robots) positions.push_back(robot.position_m);
+  std::size_t links = 0;
+  for (const std::vector<int>& near : copulacov::link_graph(s, positions)) links += near.size();
+  copulacov::Simulator simulator(s);
+  while (simulator.time_s() < 1.0 - 1e-9) simulator.step();
+  std::printf("%zu %d %zu %.0f\\n", s.robots.size(), grid.cells(), links, simulator.time_s() / s.simulation.dt_s);
   return 0;
 }
 """
+
+# Extensions -pedantic lets through (behind __extension__, or attributes), which the fast kernels use and an
+# installed header must not. (GCC's and Clang's common function attributes, such as errors.hpp's cold, are fine.)
+EXTENSIONS = ("__int128", "__builtin_", "__extension__", "vector_size")
 
 
 def run(argv: list[str]) -> None:
@@ -73,6 +92,15 @@ def main() -> None:
         headers = sorted((prefix / "include" / "copulacov").glob("*.hpp"))
         if len(headers) < 10:
             sys.exit(f"only {len(headers)} headers installed under {prefix / 'include'}")
+        internal = sorted((source / "cpp" / "core" / "internal").rglob("*.hpp"))
+        installed = {h.relative_to(prefix / "include") for h in (prefix / "include").rglob("*.hpp")}
+        leaked = [str(h) for h in internal if h.relative_to(source / "cpp" / "core" / "internal") in installed]
+        if not internal or leaked:
+            sys.exit(f"internal headers: {len(internal)} found, installed: {leaked}")
+        for header in headers:
+            used = [word for word in EXTENSIONS if word in header.read_text()]
+            if used:
+                sys.exit(f"installed header {header.name} uses compiler extensions: {', '.join(used)}")
         project = Path(tmp) / "consumer"
         project.mkdir()
         (project / "CMakeLists.txt").write_text(CONSUMER)
@@ -109,9 +137,9 @@ def main() -> None:
                     capture_output=True,
                     text=True,
                 )
-                if proc.returncode != 0 or proc.stdout.strip() != "3":
+                if proc.returncode != 0 or proc.stdout.strip() != "3 10201 6 10":
                     sys.exit(f"load_paper: exit {proc.returncode}, printed {proc.stdout!r} {proc.stderr!r}")
-                print(f"{cxx}: a program linked to copulacov::scenario loads the paper's scenario (3 robots)")
+                print(f"{cxx}: a program linked to copulacov::scenario loads and runs the paper's scenario")
 
 
 if __name__ == "__main__":

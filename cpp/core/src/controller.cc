@@ -8,6 +8,7 @@
 #include <limits>
 
 #include "copulacov/errors.hpp"
+#include "copulacov/kernels/coverage_map.hpp"
 #include "copulacov/objectives.hpp"
 
 namespace copulacov {

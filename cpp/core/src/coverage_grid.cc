@@ -1,4 +1,4 @@
-#include "copulacov/coverage_grid.hpp"
+#include "copulacov/grid.hpp"
 
 #include <algorithm>
 #include <array>
@@ -8,6 +8,10 @@
 #include <limits>
 
 #include "copulacov/errors.hpp"
+#include "copulacov/kernels/coverage_arithmetic.hpp"
+#include "copulacov/kernels/coverage_map.hpp"
+#include "copulacov/kernels/uncovered_blocks.hpp"
+#include "copulacov/objectives.hpp"
 
 namespace copulacov {
 namespace {

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "copulacov/errors.hpp"
+#include "copulacov/kernels/team_maps.hpp"
 
 namespace copulacov {
 namespace {
@@ -81,17 +82,24 @@ RobotAgent::RobotAgent(const Scenario& scenario, int self)
       self_(self),
       controller_(checked_robot(scenario, self), robots_domain(scenario), scenario.controller),
       safety_(scenario),
-      maps_(scenario.domain.grid, robots_domain(scenario).c_star, static_cast<int>(scenario.robots.size())),
+      maps_(Indirect<RobotMaps>::make(scenario.domain.grid, robots_domain(scenario).c_star,
+                                      static_cast<int>(scenario.robots.size()))),
       sensors_(credited_sensor_models(scenario)) {
   const size_t n = scenario.robots.size();
   cell_versions_.assign(n, std::vector<std::int64_t>(static_cast<size_t>(scenario.domain.grid.cells()), 0));
   peer_versions_.assign(n, std::vector<std::int64_t>(n, 0));
 }
 
+RobotAgent::RobotAgent(const RobotAgent&) = default;
+RobotAgent& RobotAgent::operator=(const RobotAgent&) = default;
+RobotAgent::RobotAgent(RobotAgent&&) noexcept = default;
+RobotAgent& RobotAgent::operator=(RobotAgent&&) noexcept = default;
+RobotAgent::~RobotAgent() = default;
+
 std::vector<std::int64_t> RobotAgent::versions() const {
   std::vector<std::int64_t> v;
-  v.reserve(static_cast<size_t>(maps_.robots()));
-  for (int k = 0; k < maps_.robots(); ++k) v.push_back(maps_.version(k));
+  v.reserve(static_cast<size_t>(maps_->robots()));
+  for (int k = 0; k < maps_->robots(); ++k) v.push_back(maps_->version(k));
   return v;
 }
 
@@ -101,17 +109,17 @@ ControlOutput RobotAgent::control(const std::vector<Pose>& poses, double allowan
   for (const Pose& p : poses) positions.push_back(p.position_m);
   const Pose& pose = poses[static_cast<size_t>(self_)];
   const TeamState team = make_team_state(scenario_, positions);
-  ControlOutput out = controller_.compute(self_, pose, team, scenario_.obstacles, maps_.map(), nullptr, workspace_);
+  ControlOutput out = controller_.compute(self_, pose, team, scenario_.obstacles, maps_->map(), nullptr, workspace_);
   // The simulator's layer (docs/safety.md).
   safety_.apply(self_, pose, positions, &out, &team.index(), allowance_m, &workspace_);
   return out;
 }
 
 void RobotAgent::sense(const Vector2d& position, double dt_s) {
-  const std::int64_t version = maps_.version(self_) + 1;
+  const std::int64_t version = maps_->version(self_) + 1;
   std::vector<std::int64_t>& stamp = cell_versions_[static_cast<size_t>(self_)];
-  maps_.add_sensing(self_, position, sensors_[static_cast<size_t>(self_)], dt_s,
-                    [&](int cell) { stamp[static_cast<size_t>(cell)] = version; });
+  maps_->add_sensing(self_, position, sensors_[static_cast<size_t>(self_)], dt_s,
+                     [&](int cell) { stamp[static_cast<size_t>(cell)] = version; });
 }
 
 SharingView RobotAgent::sharing(const std::vector<Vector2d>& positions) const {
@@ -143,19 +151,19 @@ MapSync RobotAgent::make_sync(const std::vector<int>& neighbours, std::int64_t s
   message.grid_nx = scenario_.domain.grid.nx;
   message.grid_ny = scenario_.domain.grid.ny;
   message.versions = versions();
-  const int n = maps_.robots();
+  const int n = maps_->robots();
   for (int k = 0; k < n; ++k) {
     if (neighbours.empty()) break;
     // The oldest copy of layer k among the neighbours (their digests are lower bounds of what they hold).
-    std::int64_t need = maps_.version(k);
+    std::int64_t need = maps_->version(k);
     for (int m : neighbours) need = std::min(need, peer_versions_[static_cast<size_t>(m)][static_cast<size_t>(k)]);
-    if (need >= maps_.version(k)) continue;
+    if (need >= maps_->version(k)) continue;
     MapSync::Layer layer;
     layer.id = k;
-    layer.version = maps_.version(k);
+    layer.version = maps_->version(k);
     layer.base_version = need;
     const std::vector<std::int64_t>& stamp = cell_versions_[static_cast<size_t>(k)];
-    const double* values = maps_.layer(k).data();
+    const double* values = maps_->layer(k).data();
     for (size_t cell = 0; cell < stamp.size(); ++cell) {
       if (stamp[cell] > need) {
         layer.cells.push_back(static_cast<int>(cell));
@@ -168,7 +176,7 @@ MapSync RobotAgent::make_sync(const std::vector<int>& neighbours, std::int64_t s
 }
 
 int RobotAgent::merge(const MapSync& message) {
-  const int n = maps_.robots();
+  const int n = maps_->robots();
   check_map_sync(message, n, scenario_.domain.grid);  // validate everything before touching the maps
   std::vector<std::int64_t>& digest = peer_versions_[static_cast<size_t>(message.sender)];
   if (message.versions[static_cast<size_t>(message.sender)] < digest[static_cast<size_t>(message.sender)]) {
@@ -182,12 +190,12 @@ int RobotAgent::merge(const MapSync& message) {
   int changed = 0;
   for (const MapSync::Layer& layer : message.layers) {
     std::vector<std::int64_t>& stamp = cell_versions_[static_cast<size_t>(layer.id)];
-    changed += maps_.merge_layer_cells(layer.id, layer.cells, layer.values,
-                                       [&](int cell) { stamp[static_cast<size_t>(cell)] = layer.version; });
+    changed += maps_->merge_layer_cells(layer.id, layer.cells, layer.values,
+                                        [&](int cell) { stamp[static_cast<size_t>(cell)] = layer.version; });
     // Only a complete update raises the version: cells sent for a neighbour that held more than we do leave
     // a gap, which our digest keeps asking for.
-    if (layer.version > maps_.version(layer.id) && maps_.version(layer.id) >= layer.base_version) {
-      maps_.set_version(layer.id, layer.version);
+    if (layer.version > maps_->version(layer.id) && maps_->version(layer.id) >= layer.base_version) {
+      maps_->set_version(layer.id, layer.version);
     }
   }
   return changed;
@@ -197,8 +205,19 @@ UnionObserver::UnionObserver(const Scenario& scenario)
     : grid_(scenario.domain.grid),
       sensors_(credited_sensor_models(scenario)),  // what the robots credit themselves with
       // The robots' maps, so their C* (robots_domain): the observer's sums are theirs to the bit.
-      maps_(scenario.domain.grid, robots_domain(scenario).c_star, static_cast<int>(scenario.robots.size())),
+      maps_(Indirect<RobotMaps>::make(scenario.domain.grid, robots_domain(scenario).c_star,
+                                      static_cast<int>(scenario.robots.size()))),
       exact_(scenario.robots.size(), true) {}
+
+UnionObserver::UnionObserver(const UnionObserver&) = default;
+UnionObserver& UnionObserver::operator=(const UnionObserver&) = default;
+UnionObserver::UnionObserver(UnionObserver&&) noexcept = default;
+UnionObserver& UnionObserver::operator=(UnionObserver&&) noexcept = default;
+UnionObserver::~UnionObserver() = default;
+
+int UnionObserver::robots() const { return maps_->robots(); }
+
+const CoverageMap& UnionObserver::map() const { return maps_->map(); }
 
 UnionObserver::Step UnionObserver::observe_sensing(int k, std::int64_t steps_before, const Vector2d& position,
                                                    double dt_s) {
@@ -210,13 +229,13 @@ UnionObserver::Step UnionObserver::observe_sensing(int k, std::int64_t steps_bef
                      " s is not a finite number >= 0");
   }
   if (!exact(k)) return Step::kInexact;
-  const std::int64_t have = maps_.version(k);
+  const std::int64_t have = maps_->version(k);
   if (steps_before < have) return Step::kRepeated;
   if (steps_before > have) {
     exact_[static_cast<size_t>(k)] = false;  // increments on a layer with a gap would be wrong: follow map syncs
     return Step::kMissed;
   }
-  maps_.add_sensing(k, position, sensors_[static_cast<size_t>(k)], dt_s);
+  maps_->add_sensing(k, position, sensors_[static_cast<size_t>(k)], dt_s);
   return Step::kApplied;
 }
 
@@ -225,7 +244,7 @@ int UnionObserver::observe_sync(const MapSync& message) {
   int changed = 0;
   for (const MapSync::Layer& layer : message.layers) {
     if (exact(layer.id)) continue;  // an exact layer already holds every step reported so far
-    changed += maps_.merge_layer_cells(layer.id, layer.cells, layer.values, [](int) {});
+    changed += maps_->merge_layer_cells(layer.id, layer.cells, layer.values, [](int) {});
   }
   return changed;
 }

@@ -6,6 +6,7 @@
 #include <numeric>
 
 #include "copulacov/errors.hpp"
+#include "copulacov/kernels/team_maps.hpp"
 #include "copulacov/neighbours.hpp"
 #include "copulacov/objectives.hpp"
 
@@ -314,7 +315,8 @@ SimulationRecord RunRecorder::finish(double coverage_time_s, std::int64_t steps,
 Simulator::Simulator(const Scenario& scenario)
     : scenario_(scenario),
       safety_(scenario),
-      maps_(scenario.domain.grid, robots_domain(scenario).c_star, credited_sensor_models(scenario)),
+      maps_(Indirect<TeamMaps>::make(scenario.domain.grid, robots_domain(scenario).c_star,
+                                     credited_sensor_models(scenario))),
       recorder_(scenario) {
   const size_t n = scenario_.robots.size();
   controllers_.reserve(n);
@@ -336,6 +338,22 @@ Simulator::Simulator(const Scenario& scenario)
   evaluate_controls(nullptr);
 }
 
+Simulator::Simulator(Simulator&&) noexcept = default;
+Simulator& Simulator::operator=(Simulator&&) noexcept = default;
+Simulator::~Simulator() = default;
+
+bool Simulator::fully_covered() const {
+  return testbed_ ? testbed_->fully_covered() : maps_->union_uncovered_cells() == 0;
+}
+
+double Simulator::covered_fraction() const {
+  return testbed_ ? testbed_->covered_fraction() : sensed_covered_fraction();
+}
+
+double Simulator::sensed_covered_fraction() const {
+  return 1.0 - static_cast<double>(maps_->union_uncovered_cells()) / maps_->grid().cells();
+}
+
 void Simulator::evaluate_controls(const std::vector<std::vector<int>>* links) {
   outputs_.resize(poses_.size());
   disks_.resize(poses_.size());
@@ -346,7 +364,7 @@ void Simulator::evaluate_controls(const std::vector<std::vector<int>>* links) {
   for (size_t i = 0; i < poses_.size(); ++i) {
     scenario_.domain.grid.make_disk(positions_[i], scenario_.robots[i].sensing_radius_m, disks_[i]);
     outputs_[i] = controllers_[i].compute(static_cast<int>(i), believed[i], team_, scenario_.obstacles,
-                                          maps_.robot_map(static_cast<int>(i)), &disks_[i], workspace_);
+                                          maps_->robot_map(static_cast<int>(i)), &disks_[i], workspace_);
     const double allowance = estimates_ ? uncertainty_allowance_m(scenario_, static_cast<int>(i),
                                                                   estimates_->age_frames(static_cast<int>(i)))
                                         : 0.0;
@@ -381,7 +399,7 @@ void Simulator::step_testbed() {
       tracked_[i] = estimates_->age_frames(static_cast<int>(i)) == 0 ? 1 : 0;
       positions_[i] = estimates_->poses()[i].position_m;
     }
-    maps_.sense(positions_, h, nullptr, &tracked_);  // applied by the next sense() or share()
+    maps_->sense(positions_, h, nullptr, &tracked_);  // applied by the next sense() or share()
     before_ = testbed_->true_poses();
     testbed_->advance();
     recorder_.step(time_s() + f * h, before_, testbed_->true_poses());
@@ -392,7 +410,7 @@ void Simulator::step_testbed() {
   for (size_t i = 0; i < poses_.size(); ++i) positions_[i] = estimates_->poses()[i].position_m;
   recorder_.links(positions_, links_);
   sharing_groups(links_, scenario_.simulation.map_sharing, groups_, graph_);
-  maps_.share(groups_);
+  maps_->share(groups_);
   if (coverage_time_s_ < 0.0 && fully_covered()) coverage_time_s_ = time_s();
   evaluate_controls(&links_);
 }
@@ -414,7 +432,7 @@ void Simulator::step() {
   }
   const double dt = scenario_.simulation.dt_s;
   // [R8]: controls (already evaluated at t), coverage with positions at t, motion, sharing at t + dt.
-  maps_.sense(positions_, dt, &disks_);
+  maps_->sense(positions_, dt, &disks_);
   before_ = poses_;
   for (size_t i = 0; i < poses_.size(); ++i) {
     poses_[i] = unicycle_step(poses_[i], outputs_[i].u1_mps, outputs_[i].u2_radps, dt, workspace_.headings);
@@ -424,7 +442,7 @@ void Simulator::step() {
   ++steps_;
   recorder_.links(positions_, links_);
   sharing_groups(links_, scenario_.simulation.map_sharing, groups_, graph_);
-  maps_.share(groups_);  // applies the sensing
+  maps_->share(groups_);  // applies the sensing
   if (coverage_time_s_ < 0.0 && fully_covered()) coverage_time_s_ = time_s();
   evaluate_controls(&links_);
 }
@@ -446,10 +464,10 @@ SimulationRecord Simulator::run(double t_max_s) {
   }
   std::vector<GridValues> final_maps;
   if (scenario_.simulation.record_robot_maps) {
-    for (size_t i = 0; i < poses_.size(); ++i) final_maps.push_back(maps_.robot_map(static_cast<int>(i)).values());
+    for (size_t i = 0; i < poses_.size(); ++i) final_maps.push_back(maps_->robot_map(static_cast<int>(i)).values());
   }
   return recorder_.finish(coverage_time_s_, steps_, time_s(), std::move(final_maps),
-                          testbed_ ? testbed_->truth().union_values() : maps_.union_values());
+                          testbed_ ? testbed_->truth().union_values() : maps_->union_values());
 }
 
 SimulationRecord simulate(const Scenario& scenario, double t_max_s) { return Simulator(scenario).run(t_max_s); }

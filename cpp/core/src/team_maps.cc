@@ -1,4 +1,4 @@
-#include "copulacov/team_maps.hpp"
+#include "copulacov/kernels/team_maps.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "copulacov/errors.hpp"
+#include "copulacov/kernels/team_maps.hpp"
 
 namespace copulacov {
 namespace {
@@ -222,6 +223,17 @@ int checked_frames_per_step(const Scenario& scenario) {
 }  // namespace
 
 Testbed::Testbed(const Scenario& scenario) : Testbed(scenario, checked_frames_per_step(scenario)) {}
+Testbed::Testbed(const Testbed&) = default;
+Testbed& Testbed::operator=(const Testbed&) = default;
+Testbed::Testbed(Testbed&&) noexcept = default;
+Testbed& Testbed::operator=(Testbed&&) noexcept = default;
+Testbed::~Testbed() = default;
+
+bool Testbed::fully_covered() const { return truth_->union_uncovered_cells() == 0; }
+
+double Testbed::covered_fraction() const {
+  return 1.0 - static_cast<double>(truth_->union_uncovered_cells()) / truth_->grid().cells();
+}
 
 Testbed::Testbed(const Scenario& scenario, int frames_per_step)
     : Testbed(scenario, scenario.simulation.dt_s / frames_per_step) {
@@ -235,7 +247,7 @@ Testbed::Testbed(const Scenario& scenario, double frame_period_s)
       frames_per_step_(1),
       queued_(scenario.robots.size()),
       current_(scenario.robots.size()),
-      truth_(scenario.domain.grid, scenario.domain.c_star, sensor_models(scenario)),
+      truth_(Indirect<TeamMaps>::make(scenario.domain.grid, scenario.domain.c_star, sensor_models(scenario))),
       everybody_(1) {
   for (size_t k = 0; k < scenario.robots.size(); ++k) {
     const RobotConfig& r = scenario.robots[k];
@@ -279,8 +291,8 @@ AppliedInput Testbed::applied(int robot) const {
 }
 
 void Testbed::advance() {
-  truth_.sense(positions_, frame_period_s_);
-  truth_.share(everybody_);
+  truth_->sense(positions_, frame_period_s_);
+  truth_->share(everybody_);
   for (size_t k = 0; k < poses_.size(); ++k) {
     const AppliedInput u = applied(static_cast<int>(k));
     poses_[k] = unicycle_step(poses_[k], u.u1_mps, u.u2_radps, frame_period_s_, headings_);

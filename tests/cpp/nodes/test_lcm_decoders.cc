@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "copulacov/errors.hpp"
+#include "copulacov/kernels/team_maps.hpp"
 #include "copulacov/robot_agent.hpp"
 #include "copulacov/scenario_loader.hpp"
 #include "lcm_io.hpp"

@@ -8,11 +8,13 @@
 #include <vector>
 
 #include "copulacov/copula.hpp"
-#include "copulacov/coverage_grid.hpp"
+#include "copulacov/grid.hpp"
 #include "copulacov/neighbours.hpp"
 #include "copulacov/scenario.hpp"
 
 namespace copulacov {
+
+class CoverageMap;  // one robot's map (internal to the library)
 
 /// A unicycle pose (17): position in metres, heading in [0, 2π).
 struct Pose {

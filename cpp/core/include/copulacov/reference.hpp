@@ -3,9 +3,9 @@
 /// The reference layer: the paper's coverage mathematics (SPEC §2, eqs. 27–36 and Algorithm 1) stated equation
 /// by equation as plain loops over every grid point, in doubles, for a reader to check against the paper and for
 /// the tests to check the fast kernels against. Nothing in the simulator or the robot nodes calls it: they run
-/// the fast kernels of coverage_grid.hpp and team_maps.hpp (disk enumeration, tiles, uncovered-cell bits, the
-/// block index, fixed-point increments), which the property tests in tests/cpp/test_reference_layer.cc,
-/// test_coverage_grid.cc and test_grid_properties.cc hold to these definitions.
+/// the fast kernels (the disk enumeration of grid.hpp; the tiles, uncovered-cell bits, block index and fixed-point
+/// increments internal to the library, cpp/core/internal/copulacov/kernels/), which the property tests in
+/// tests/cpp/test_reference_layer.cc, test_coverage_grid.cc and test_grid_properties.cc hold to these definitions.
 ///
 /// The pointwise formulas (27) S, dS/dp and the penalty h of (29) are the one-line functions of objectives.hpp,
 /// as are the global-coverage objective (37)–(38), which have no fast variant.
@@ -17,7 +17,7 @@
 
 #include <Eigen/Core>
 
-#include "copulacov/coverage_grid.hpp"
+#include "copulacov/grid.hpp"
 #include "copulacov/types.hpp"
 
 namespace copulacov::reference {

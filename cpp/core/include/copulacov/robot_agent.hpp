@@ -4,14 +4,20 @@
 /// synchronisation protocol (SPEC §4). The LCM node turns messages into these structs and back.
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
+#include "copulacov/communication.hpp"
 #include "copulacov/controller.hpp"
+#include "copulacov/grid.hpp"
+#include "copulacov/indirect.hpp"
 #include "copulacov/safety.hpp"
 #include "copulacov/scenario.hpp"
-#include "copulacov/team_maps.hpp"
 
 namespace copulacov {
+
+class CoverageMap;
+class RobotMaps;
 
 /// A map synchronisation message: the sender's digest (its version of every layer) and cells of some
 /// layers. Receivers max-merge the cells (idempotent, commutative: safe over lossy, duplicating and
@@ -52,6 +58,11 @@ class RobotAgent {
  public:
   /// Throws InputError for an invalid robot index or an unsolvable copula.
   RobotAgent(const Scenario& scenario, int self);
+  RobotAgent(const RobotAgent& other);
+  RobotAgent& operator=(const RobotAgent& other);
+  RobotAgent(RobotAgent&&) noexcept;
+  RobotAgent& operator=(RobotAgent&&) noexcept;
+  ~RobotAgent();
 
   int self() const { return self_; }
   const Scenario& scenario() const { return scenario_; }
@@ -72,7 +83,8 @@ class RobotAgent {
   /// number of cells that changed. Throws InputError for a malformed message, leaving the maps untouched.
   int merge(const MapSync& message);
 
-  const RobotMaps& maps() const { return maps_; }
+  /// The robot's layers and fused map Q (RobotMaps is internal to the library, not installed).
+  const RobotMaps& maps() const { return *maps_; }
   const RobotController& controller() const { return controller_; }
   /// Our version of every layer.
   std::vector<std::int64_t> versions() const;
@@ -85,7 +97,7 @@ class RobotAgent {
   RobotController controller_;
   SafetyFilter safety_;
   ControlWorkspace workspace_;  // control()'s storage, reused from step to step
-  RobotMaps maps_;
+  Indirect<RobotMaps> maps_;    // null only in a moved-from agent
   std::vector<SensorModel> sensors_;
   std::vector<std::vector<std::int64_t>> cell_versions_;  // per layer and cell: the version that set the value
   std::vector<std::vector<std::int64_t>> peer_versions_;  // last digest of every robot
@@ -101,6 +113,11 @@ class RobotAgent {
 class UnionObserver {
  public:
   explicit UnionObserver(const Scenario& scenario);
+  UnionObserver(const UnionObserver& other);
+  UnionObserver& operator=(const UnionObserver& other);
+  UnionObserver(UnionObserver&&) noexcept;
+  UnionObserver& operator=(UnionObserver&&) noexcept;
+  ~UnionObserver();
 
   enum class Step {
     kApplied,   ///< the next step of an exact layer: added
@@ -114,17 +131,17 @@ class UnionObserver {
   /// Throws InputError for a malformed message, leaving the map untouched.
   int observe_sync(const MapSync& message);
 
-  int robots() const { return maps_.robots(); }
+  int robots() const;
   bool exact(int k) const { return exact_[static_cast<size_t>(k)]; }
-  /// Q = Σ_k L[k] with its coverage error and uncovered index.
-  const CoverageMap& map() const { return maps_.map(); }
+  /// Q = Σ_k L[k] with its coverage error and uncovered index (CoverageMap is internal to the library).
+  const CoverageMap& map() const;
   /// Share of grid points with Q >= C* (as robot_status_t's covered_fraction).
   double covered_fraction() const;
 
  private:
   GridGeometry grid_;
   std::vector<SensorModel> sensors_;
-  RobotMaps maps_;
+  Indirect<RobotMaps> maps_;  // null only in a moved-from observer
   std::vector<bool> exact_;
 };
 

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "copulacov/coverage_grid.hpp"
+#include "copulacov/grid.hpp"
 #include "copulacov/types.hpp"
 
 namespace copulacov {

@@ -7,13 +7,17 @@
 #include <memory>
 #include <vector>
 
+#include "copulacov/communication.hpp"
 #include "copulacov/controller.hpp"
+#include "copulacov/grid.hpp"
+#include "copulacov/indirect.hpp"
 #include "copulacov/safety.hpp"
 #include "copulacov/scenario.hpp"
-#include "copulacov/team_maps.hpp"
 #include "copulacov/uncertainty.hpp"
 
 namespace copulacov {
+
+class TeamMaps;
 
 /// A robot came within an avoidance radius during a step (SPEC [R3], §5).
 struct AvoidanceEntry {
@@ -139,6 +143,9 @@ class Simulator {
  public:
   /// Throws InputError for an invalid scenario (e.g. an unsolvable copula).
   explicit Simulator(const Scenario& scenario);
+  Simulator(Simulator&&) noexcept;
+  Simulator& operator=(Simulator&&) noexcept;
+  ~Simulator();
 
   /// Runs until full coverage (if the scenario stops there) or t_max; returns the record.
   SimulationRecord run(double t_max_s);
@@ -150,17 +157,15 @@ class Simulator {
   const std::vector<Pose>& poses() const { return poses_; }
   /// The poses the robots act on: the true ones, or under the testbed's uncertainty their estimates.
   const std::vector<Pose>& believed_poses() const { return estimates_ ? estimates_->poses() : poses_; }
-  /// The robots' maps (each Q_i as the robot sensed it).
-  const TeamMaps& maps() const { return maps_; }
+  /// The robots' maps (each Q_i as the robot sensed it). TeamMaps is internal to the library (not installed).
+  const TeamMaps& maps() const { return *maps_; }
   const RobotController& controller(int i) const { return controllers_[static_cast<size_t>(i)]; }
   const std::vector<ControlOutput>& outputs() const { return outputs_; }
   /// The true coverage (SPEC §5): without the testbed's uncertainty the union of the robots' own sensing.
-  bool fully_covered() const { return testbed_ ? testbed_->fully_covered() : maps_.union_uncovered_cells() == 0; }
-  double covered_fraction() const { return testbed_ ? testbed_->covered_fraction() : sensed_covered_fraction(); }
+  bool fully_covered() const;
+  double covered_fraction() const;
   /// The union of what the robots sensed, where they believed they were.
-  double sensed_covered_fraction() const {
-    return 1.0 - static_cast<double>(maps_.union_uncovered_cells()) / maps_.grid().cells();
-  }
+  double sensed_covered_fraction() const;
 
  private:
   // Every robot's controls at the current poses; `links`, if given, is the link graph of these positions.
@@ -171,8 +176,8 @@ class Simulator {
 
   Scenario scenario_;
   std::vector<RobotController> controllers_;
-  SafetyFilter safety_;  // between the control law and the unicycle step (docs/safety.md)
-  TeamMaps maps_;
+  SafetyFilter safety_;      // between the control law and the unicycle step (docs/safety.md)
+  Indirect<TeamMaps> maps_;  // null only in a moved-from simulator
   RunRecorder recorder_;
   std::vector<Pose> poses_;
   std::vector<Vector2d> positions_;

@@ -3,7 +3,7 @@
 /// The testbed's uncertainty (docs/uncertainty.md): what a real team meets and the paper's equations leave out.
 /// Motion capture measures the true poses with noise, drops robots from frames and may run faster than the
 /// controllers; each robot acts on its own estimate of the poses, credits its sensing (28) in every frame that
-/// tracks it at the pose measured there (bounded so it never runs ahead of the truth, team_maps.hpp), and its
+/// tracks it at the pose measured there (bounded so it never runs ahead of the truth, communication.hpp), and its
 /// command reaches the wheels late, with noise and within the drive's limits. The true poses move by the
 /// unicycle (17) integrated once per frame, and the true coverage — the one a run ends on — is sensed there.
 ///
@@ -15,14 +15,18 @@
 #include <array>
 #include <cstdint>
 #include <deque>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "copulacov/communication.hpp"
 #include "copulacov/controller.hpp"
+#include "copulacov/indirect.hpp"
 #include "copulacov/scenario.hpp"
-#include "copulacov/team_maps.hpp"
 
 namespace copulacov {
+
+class TeamMaps;
 
 /// A named set of [uncertainty] values (docs/uncertainty.md gives the sources of each number).
 struct UncertaintyProfile {
@@ -141,6 +145,11 @@ class Testbed {
   /// A world whose frames follow a clock of their own (copulacov-mocap-sim in real time): frames of
   /// `frame_period_s`, whatever the controllers' period.
   Testbed(const Scenario& scenario, double frame_period_s);
+  Testbed(const Testbed& other);
+  Testbed& operator=(const Testbed& other);
+  Testbed(Testbed&&) noexcept;
+  Testbed& operator=(Testbed&&) noexcept;
+  ~Testbed();
 
   double frame_period_s() const { return frame_period_s_; }
   int frames_per_step() const { return frames_per_step_; }
@@ -158,11 +167,10 @@ class Testbed {
   /// every robot moves by its applied input for h.
   void advance();
 
-  const TeamMaps& truth() const { return truth_; }
-  bool fully_covered() const { return truth_.union_uncovered_cells() == 0; }
-  double covered_fraction() const {
-    return 1.0 - static_cast<double>(truth_.union_uncovered_cells()) / truth_.grid().cells();
-  }
+  /// The true coverage (TeamMaps is internal to the library, not installed).
+  const TeamMaps& truth() const { return *truth_; }
+  bool fully_covered() const;
+  double covered_fraction() const;
 
  private:
   UncertaintyConfig config_;
@@ -184,7 +192,7 @@ class Testbed {
   void take_due(size_t robot);
   Testbed(const Scenario& scenario, int frames_per_step);  // dt must be that many frames (checked by the caller)
   std::vector<AppliedInput> current_;
-  TeamMaps truth_;
+  Indirect<TeamMaps> truth_;                 // null only in a moved-from testbed
   std::vector<std::vector<int>> everybody_;  // one group: the truth is the union of everybody's sensing
 };
 
