@@ -1,6 +1,7 @@
 // Bindings of scenarios: the TOML loader and read-only views of the config structs.
 #include <pybind11/eigen.h>
 #include <pybind11/stl.h>
+#include <pybind11/typing.h>
 
 #include "bindings.hpp"
 #include "copulacov/option_names.hpp"
@@ -117,10 +118,10 @@ void bind_scenario(py::module_& m) {
   m.def(
       "option_names",
       [] {
-        py::dict out;
+        py::typing::Dict<py::str, py::typing::List<py::str>> out;
         for_each_option([&out](auto tag) {
           using E = decltype(tag);
-          py::list names;
+          py::typing::List<py::str> names;
           for (const auto& entry : OptionNames<E>::names) names.append(std::string(entry.first));
           out[py::str(std::string(OptionNames<E>::key))] = names;
         });

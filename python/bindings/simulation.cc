@@ -2,6 +2,7 @@
 #include <pybind11/eigen.h>
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
+#include <pybind11/typing.h>
 
 #include <optional>
 
@@ -18,6 +19,11 @@ namespace {
 using Array2 = py::array_t<double, py::array::c_style | py::array::forcecast>;
 using Array3 = Array2;
 using BoolArray = py::array_t<bool, py::array::c_style | py::array::forcecast>;
+// What simulate_record and evaluate_record return, (arrays, metrics): plain dict and tuple at run time, typed
+// for their signatures (and so for the stubs, python/copulacov/_core.pyi).
+using RecordArrays = py::typing::Dict<py::str, py::array>;
+using RecordMetrics = py::typing::Dict<py::str, py::object>;
+using RecordTuple = py::typing::Tuple<RecordArrays, RecordMetrics>;
 
 // Hands `data` to NumPy without copying it: the array owns the vector (a capsule deletes it with the array).
 template <class T>
@@ -31,13 +37,13 @@ py::array_t<T> to_array(std::vector<T>&& data, std::vector<py::ssize_t> shape) {
 // The record's arrays; its vectors are moved into them (the record is left without them). Their names, shapes
 // and dtypes are fields of the run record's schema (python/copulacov/run_record.py), which copulacov.Result
 // checks them against: a field renamed or reshaped here and not there fails every run.
-py::dict record_arrays(SimulationRecord& rec) {
+RecordArrays record_arrays(SimulationRecord& rec) {
   const py::ssize_t s = rec.samples;
   const py::ssize_t n = rec.robots;
   const py::ssize_t k = rec.obstacles;
   // Pair distances are recorded unless simulation.record_pair_distances is off (then P = 0).
   const py::ssize_t pairs = rec.robot_distances.empty() ? 0 : n * (n - 1) / 2;
-  py::dict d;
+  RecordArrays d;
   d["t"] = to_array(std::move(rec.t), {s});
   d["poses"] = to_array(std::move(rec.poses), {s, n, 3});
   d["controls"] = to_array(std::move(rec.controls), {s, n, 2});
@@ -106,8 +112,8 @@ py::dict record_arrays(SimulationRecord& rec) {
   return d;
 }
 
-py::dict record_metrics(const SimulationRecord& rec) {
-  py::dict m;
+RecordMetrics record_metrics(const SimulationRecord& rec) {
+  RecordMetrics m;
   m["coverage_time_s"] = rec.coverage_time_s >= 0.0 ? py::cast(rec.coverage_time_s) : py::none();
   m["covered_fraction"] = rec.covered_fraction_final;
   m["proximity_fraction"] = rec.proximity_fraction;
@@ -131,9 +137,9 @@ py::dict record_metrics(const SimulationRecord& rec) {
 }
 
 // (arrays, metrics) of a record, which is left without its arrays.
-py::tuple record_tuple(SimulationRecord& rec) {
-  py::dict metrics = record_metrics(rec);  // first: record_arrays moves the arrays out
-  return py::make_tuple(record_arrays(rec), metrics);
+RecordTuple record_tuple(SimulationRecord& rec) {
+  RecordMetrics metrics = record_metrics(rec);  // first: record_arrays moves the arrays out
+  return RecordTuple(py::make_tuple(record_arrays(rec), metrics));
 }
 
 }  // namespace
