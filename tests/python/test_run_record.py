@@ -9,10 +9,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from copulacov._core import simulate_record
 
 import copulacov
 from copulacov import run_record as rr
+from copulacov._core import simulate_record
 from copulacov.replay import replay
 from copulacov.simulation import FIGURE_FILES, scenario_arrays
 from scenario_texts import ROOT
@@ -272,5 +272,5 @@ def test_run_format_md_is_the_generated_one_and_an_edit_is_caught(tmp_path, monk
     assert gen_docs.check(edited) is not None
     # The check of tools/lint.sh fails on it and says how to regenerate.
     monkeypatch.setattr(gen_docs, "RUN_FORMAT", edited)
-    assert gen_docs.main(["--check"]) == 1
+    assert gen_docs.main(["--check", "docs/run_format.md"]) == 1
     assert "run tools/gen_docs.py" in capsys.readouterr().err

@@ -9,11 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from copulacov._core import parse_scenario
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import copulacov
+from copulacov._core import parse_scenario
 from copulacov.sweep import SweepError, load_sweep
 from scenario_texts import HEAD_ON_COVERAGE
 

@@ -12,8 +12,8 @@ import sys
 from typing import Any
 
 import pytest
-from copulacov._core import ScenarioError, parse_scenario, scenario_schema
 
+from copulacov._core import ScenarioError, parse_scenario, scenario_schema
 from copulacov.scenario import format_override, toml_module
 from copulacov.scenario_format import markdown
 from scenario_texts import ROOT
