@@ -55,7 +55,7 @@ def parse_fault(action: str, text: str) -> tuple[str, int, float]:
         raise LaunchOptionError(f"--{action}-robot {text}: expected ROBOT@SECONDS, e.g. 1@20") from None
 
 
-def _lab_keys(keys_dir: str | os.PathLike, robots: int) -> dict[str, Path]:
+def _lab_keys(keys_dir: str | os.PathLike[str], robots: int) -> dict[str, Path]:
     """The key file of every process of a run of ``robots`` robots in a lab's folder (``copulacov keys``), after
     checking that its team file and every key can be read; ValueError naming the file and why otherwise."""
     from copulacov.signing import load_key, load_team
@@ -252,8 +252,8 @@ def _publish_scenario(
 
 
 def launch(
-    scenario_path: str | os.PathLike,
-    out: str | os.PathLike,
+    scenario_path: str | os.PathLike[str],
+    out: str | os.PathLike[str],
     *,
     mode: str = "realtime",
     t_max: float | None = None,
@@ -267,7 +267,7 @@ def launch(
     loss_percent: float = 0.0,
     viewer: bool = False,
     signed: bool = True,
-    keys_dir: str | os.PathLike | None = None,
+    keys_dir: str | os.PathLike[str] | None = None,
 ) -> Result:
     """Starts the logger, the robots and the motion-capture simulator; waits for full coverage or the time
     limit; stops everything; writes ``summary.json``, ``run.npz``, the figures and ``run.lcmlog`` into ``out``.

@@ -13,7 +13,7 @@ def shorten(text: str, limit: int = 80) -> str:
     return text if len(text) <= limit else text[: limit - 30] + "..." + text[-27:]
 
 
-def check_output_path(path: str | os.PathLike, option: str = "--out", file: bool = False) -> None:
+def check_output_path(path: str | os.PathLike[str], option: str = "--out", file: bool = False) -> None:
     """Raises ValueError (one line naming ``option`` and the path, shortened) unless an output folder (or with
     ``file``, an output file) can be made or written at ``path``: a file in a folder's place (a folder in a
     file's), a name too long for the file system, or an existing ancestor that is not a writable directory is

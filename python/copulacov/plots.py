@@ -129,7 +129,9 @@ class _Run:
         return self.entries_time.shape[0]
 
 
-def plot_run(run: Mapping[str, np.ndarray], out_dir: str | os.PathLike, title: str | None = None) -> list[pathlib.Path]:
+def plot_run(
+    run: Mapping[str, np.ndarray], out_dir: str | os.PathLike[str], title: str | None = None
+) -> list[pathlib.Path]:
     """Write the five figures of one run into ``out_dir`` and return their paths (order of FIGURE_FILES).
 
     ``run`` holds the fields of the run record (docs/run_format.md), e.g. ``copulacov.run_record.read(path)``;
@@ -141,7 +143,7 @@ def plot_run(run: Mapping[str, np.ndarray], out_dir: str | os.PathLike, title: s
 
 
 def plot_file(
-    path: str | os.PathLike, out_dir: str | os.PathLike | None = None, title: str | None = None
+    path: str | os.PathLike[str], out_dir: str | os.PathLike[str] | None = None, title: str | None = None
 ) -> list[pathlib.Path]:
     """Draws the figures of the ``run.npz`` at ``path`` (or in the folder ``path``) again, into the folder
     ``out_dir`` (default: beside it; made if need be), titled ``title`` or by the scenario the ``summary.json``

@@ -114,7 +114,7 @@ def _opened_events(path: Path, reading: LogReading | None = None, verifier=None)
         yield Event(event.timestamp, event.channel, payload)
 
 
-def log_events(log_path: str | os.PathLike, team: str | os.PathLike | None = None):
+def log_events(log_path: str | os.PathLike[str], team: str | os.PathLike[str] | None = None):
     """The events of a launch's log with each message's bytes as the nodes take them: in a signed log (one with
     team.toml beside it, or ``team``) only the payloads of the team's genuine, fresh envelopes. Decode them with
     the types of ``copulacov_msgs``, e.g. ``robot_status_t.decode(event.data)``."""
@@ -122,7 +122,7 @@ def log_events(log_path: str | os.PathLike, team: str | os.PathLike | None = Non
     yield from _opened_events(path, None, team_verifier(path, team))
 
 
-def team_verifier(log_path: str | os.PathLike, team: str | os.PathLike | None = None):
+def team_verifier(log_path: str | os.PathLike[str], team: str | os.PathLike[str] | None = None):
     """A Verifier for a log: of ``team`` (a team file), else of the team.toml beside the log, else None."""
     from copulacov.signing import Verifier, load_team
 
@@ -171,7 +171,7 @@ def _check_status(st, channel: str, n: int) -> str | None:
     return None
 
 
-def scenario_from_log(path: str | os.PathLike, verifier=None):
+def scenario_from_log(path: str | os.PathLike[str], verifier=None):
     """The scenario a log ran (the launcher publishes it on COPULACOV_SCENARIO: text, source, overrides) and
     that message's fields, or (None, {}) for a log without one. In a signed log only the launcher's counts."""
     from copulacov._core import parse_scenario
@@ -225,12 +225,12 @@ def _matching_scenario(path: Path, given, check: bool = True, verifier=None):
 
 
 def replay(
-    log_path: str | os.PathLike,
+    log_path: str | os.PathLike[str],
     scenario=None,
     wall_s: float | None = None,
     mode: str | None = None,
     check_scenario: bool = True,
-    team: str | os.PathLike | None = None,
+    team: str | os.PathLike[str] | None = None,
 ) -> Result:
     """Reads a log written by ``copulacov launch`` and returns the same kind of Result as ``simulate``.
 

@@ -423,14 +423,14 @@ def _kind_of(names: Iterable[str]) -> str | None:
     return None
 
 
-def write(path: str | os.PathLike, arrays: Mapping[str, Any], kind: str) -> None:
+def write(path: str | os.PathLike[str], arrays: Mapping[str, Any], kind: str) -> None:
     """Writes the record ``arrays`` of a run of ``kind`` to ``path`` (NumPy ``savez_compressed``), after
     :func:`conform`: a file written here always matches the schema."""
     np.savez_compressed(path, **conform(arrays, kind))
 
 
 def read(
-    path: str | os.PathLike, required: Iterable[str] | None = None, needed_by: str = "the caller"
+    path: str | os.PathLike[str], required: Iterable[str] | None = None, needed_by: str = "the caller"
 ) -> dict[str, np.ndarray]:
     """The record in the ``run.npz`` at ``path``, checked against the schema like :func:`conform` (the kind of
     run from its fields; ``required`` as there, e.g. the fields the figures need, so that an older run without

@@ -36,7 +36,9 @@ def format_override(key: str, value: object) -> str:
     return f"{key}={_toml_value(value)}"
 
 
-def load_scenario(path: str | os.PathLike, overrides: Mapping[str, object] | Sequence[str] | None = None) -> Scenario:
+def load_scenario(
+    path: str | os.PathLike[str], overrides: Mapping[str, object] | Sequence[str] | None = None
+) -> Scenario:
     """Reads and validates a scenario.
 
     ``overrides`` is either a list of ``"key=value"`` strings (as ``copulacov run --set``) or a mapping of

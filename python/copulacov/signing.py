@@ -95,7 +95,7 @@ class Team:
         return "\n".join(lines)
 
 
-def load_team(path: str | os.PathLike) -> Team:
+def load_team(path: str | os.PathLike[str]) -> Team:
     """Reads a team file; raises ValueError (one line naming the file and key) when it is malformed."""
     path = Path(path)
     try:
@@ -120,7 +120,7 @@ def load_team(path: str | os.PathLike) -> Team:
     return team
 
 
-def load_key(path: str | os.PathLike) -> tuple[int, bytes]:
+def load_key(path: str | os.PathLike[str]) -> tuple[int, bytes]:
     """A private key file: (sender id, libsodium's 64-byte secret key). Refused when others may read it."""
     path = Path(path)
     try:
@@ -151,7 +151,7 @@ def _write_private(path: Path, text: str) -> None:
         f.write(text)
 
 
-def make_team(robots: int, folder: str | os.PathLike, *, bridge: bool = False) -> tuple[Path, dict[str, Path]]:
+def make_team(robots: int, folder: str | os.PathLike[str], *, bridge: bool = False) -> tuple[Path, dict[str, Path]]:
     """Fresh keys for a team of ``robots`` robot controllers, a motion-capture source, a launcher (and a ROS
     bridge): ``folder/team.toml`` (public keys) and ``folder/keys/<name>.key`` (each 0600, in a 0700 folder).
     Returns the team file and the key file of each sender by name (``robot0``, …, ``mocap``, ``launcher``).
@@ -366,8 +366,8 @@ class MocapSource:
 
     def __init__(
         self,
-        team: Team | str | os.PathLike,
-        key: tuple[int, bytes] | str | os.PathLike,
+        team: Team | str | os.PathLike[str],
+        key: tuple[int, bytes] | str | os.PathLike[str],
         robots: int,
         lcm_url: str | None = None,
     ):

@@ -143,7 +143,7 @@ class Result:
             f"covered_fraction={s.get('covered_fraction'):.4f}, steps={s.get('steps')})"
         )
 
-    def save(self, directory: str | os.PathLike, plots: bool = False, title: str | None = None) -> list[Path]:
+    def save(self, directory: str | os.PathLike[str], plots: bool = False, title: str | None = None) -> list[Path]:
         """Writes ``summary.json``, ``run.npz`` (and the figures when ``plots``) into ``directory``.
 
         Files are written into a temporary folder first and moved into place only once all are complete, so

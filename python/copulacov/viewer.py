@@ -162,14 +162,14 @@ class CoverageView:
         ax.legend(loc="upper right", fontsize=8, framealpha=0.8)
         return fig
 
-    def save_png(self, path: str | os.PathLike) -> None:
+    def save_png(self, path: str | os.PathLike[str]) -> None:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
 
         FigureCanvasAgg(self.render())
         self.figure.savefig(path)
 
 
-def _statuses_from_log(log_path: Path, team: str | os.PathLike | None = None) -> Iterable:
+def _statuses_from_log(log_path: Path, team: str | os.PathLike[str] | None = None) -> Iterable:
     from copulacov_msgs import robot_status_t
 
     from copulacov.replay import _opened_events, team_verifier
@@ -182,7 +182,7 @@ def _statuses_from_log(log_path: Path, team: str | os.PathLike | None = None) ->
                 continue
 
 
-def check_video_path(video_path: str | os.PathLike) -> None:
+def check_video_path(video_path: str | os.PathLike[str]) -> None:
     """Raises ValueError (one line) unless ``video_path`` names a video this machine can write: a ``.gif``, or a
     ``.mp4`` with ffmpeg installed. Called before anything else is written."""
     video_path = Path(video_path)
@@ -196,12 +196,12 @@ def check_video_path(video_path: str | os.PathLike) -> None:
 
 
 def export_video(
-    log_path: str | os.PathLike,
+    log_path: str | os.PathLike[str],
     scenario,
-    video_path: str | os.PathLike,
+    video_path: str | os.PathLike[str],
     every_s: float = 2.0,
     fps: int = 10,
-    team: str | os.PathLike | None = None,
+    team: str | os.PathLike[str] | None = None,
 ) -> Path:
     """Renders a run's log as a GIF (``.gif``, Pillow) or MP4 (``.mp4``, needs ffmpeg), one frame every
     ``every_s`` seconds of mission time. Returns the written path."""
@@ -233,10 +233,10 @@ def export_video(
 def live(
     scenario,
     lcm_url: str | None = None,
-    frames_dir: str | os.PathLike | None = None,
+    frames_dir: str | os.PathLike[str] | None = None,
     every_s: float = 1.0,
     duration_s: float | None = None,
-    team: str | os.PathLike | None = None,
+    team: str | os.PathLike[str] | None = None,
 ) -> CoverageView:
     """Shows the running system: an interactive window when a display is available, else (or with
     ``frames_dir``) PNG frames every ``every_s`` seconds of wall time. Stops on Ctrl-C or after

@@ -204,7 +204,7 @@ class _DaskExecutor:
 
 def run_sweep(
     sweep: Sweep,
-    out: str | os.PathLike,
+    out: str | os.PathLike[str],
     *,
     workers: int = 1,
     resume: bool = False,

@@ -247,7 +247,7 @@ def _figure(
     return buf.getvalue()
 
 
-def write_report(sweep: Sweep, out: str | os.PathLike) -> list[Path]:
+def write_report(sweep: Sweep, out: str | os.PathLike[str]) -> list[Path]:
     """Writes ``table.csv``, ``table.md`` and ``coverage_times.png`` from the run files in ``out``
     (SPEC §6–§7). Every run of the sweep must be finished."""
     out = Path(out)

@@ -415,7 +415,7 @@ def parse_assignments(assignments: Iterable[str]) -> dict[str, Any]:
     return out
 
 
-def load_sweep(path: str | os.PathLike, overrides: Iterable[str] = (), runs_per_trial: int | None = None) -> Sweep:
+def load_sweep(path: str | os.PathLike[str], overrides: Iterable[str] = (), runs_per_trial: int | None = None) -> Sweep:
     """Reads and validates a sweep file; every trial's (and run's) overrides are validated by loading the
     scenario, so a mistake is reported before anything runs. ``overrides`` are ``KEY=VALUE`` strings (the
     CLI's ``--set``) applied to every run on top of the file's ``[overrides]`` and trials, e.g.
