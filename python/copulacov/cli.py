@@ -11,8 +11,14 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from types import FrameType
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # for annotations only: each command imports what it runs
+    from copulacov.scenario import Scenario
+    from copulacov.simulation import Result
 
 EXIT_USAGE = 2
 
@@ -21,7 +27,7 @@ class UserError(Exception):
     """A mistake in the command line or its inputs, reported as one line with exit code 2."""
 
 
-def _checked(check, *args, **kwargs) -> None:
+def _checked(check: Callable[..., object], *args: object, **kwargs: object) -> None:
     """Calls one of the modules' input checks, which raise ValueError with one line, as the user's mistake."""
     try:
         check(*args, **kwargs)
@@ -63,8 +69,8 @@ def _probability_percent(text: str) -> float:
     return value
 
 
-def _format_summary(summary: dict) -> str:
-    def fmt(value, unit="", digits=3):
+def _format_summary(summary: dict[str, Any]) -> str:
+    def fmt(value: object, unit: str = "", digits: int = 3) -> str:
         if value is None:
             return "not reached" if unit == " s" else "-"
         return f"{value:.{digits}g}{unit}" if isinstance(value, float) else f"{value}{unit}"
@@ -99,7 +105,7 @@ def _format_summary(summary: dict) -> str:
     return "\n".join(lines)
 
 
-def _warn(scenario) -> None:
+def _warn(scenario: Scenario) -> None:
     from copulacov.scenario import scenario_warnings
 
     for line in scenario_warnings(scenario):
@@ -134,7 +140,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _print_result(label: str, result, out: Path, written) -> None:
+def _print_result(label: str, result: Result, out: Path, written: Sequence[Path]) -> None:
     print(label)
     print(_format_summary(result.summary))
     extra = result.summary.get("map_sync_bytes_per_s_per_robot")
@@ -199,7 +205,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
         except FileNotFoundError as e:
             raise UserError(f"--isolated: {e}") from None
 
-        def pass_on(signum, frame) -> None:
+        def pass_on(signum: int, frame: FrameType | None) -> None:
             # To the launcher inside (unshare's child, which unshare waits for), else to unshare.
             try:
                 children = Path(f"/proc/{inner.pid}/task/{inner.pid}/children").read_text().split()
@@ -567,7 +573,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     from copulacov.sweep import SweepError
 
     try:
-        return args.handler(args)
+        code: int = args.handler(args)
+        return code
     except (ScenarioError, SweepError, LaunchOptionError, UserError) as e:
         print(f"copulacov: error: {e}", file=sys.stderr)
         return EXIT_USAGE

@@ -16,12 +16,17 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import FrameType
+from typing import TYPE_CHECKING
 
 from copulacov.nodes import check_lcm_url, die_with_parent, in_isolated_namespace, node_executable
 from copulacov.paths import check_output_path
 from copulacov.replay import SCENARIO_CHANNEL, replay
 from copulacov.scenario import Scenario, check_time_limit, load_scenario
 from copulacov.simulation import FIGURE_FILES, Result
+
+if TYPE_CHECKING:  # for annotations only: a signed run imports copulacov.signing where it needs it
+    from copulacov.signing import Signer
 
 __all__ = ["DEFAULT_LCM_URL", "LaunchError", "LaunchOptionError", "check_launch_options", "launch", "parse_fault"]
 
@@ -112,7 +117,7 @@ class _Process:
     name: str
     argv: list[str]
     stderr_path: Path
-    popen: subprocess.Popen | None = field(default=None, repr=False)
+    popen: subprocess.Popen[bytes] | None = field(default=None, repr=False)
 
     def start(self, env: dict[str, str]) -> None:
         self._stderr = open(self.stderr_path, "w")
@@ -202,7 +207,7 @@ def _flag_values(args: list[str]) -> dict[str, object]:
 
 
 def _fault_record(
-    happened: list[dict],
+    happened: list[dict[str, object]],
     planned: list[tuple[str, int, float]],
     loss_percent: float,
     sim_args: list[str],
@@ -220,7 +225,7 @@ def _fault_record(
     }
 
 
-def _interrupt(signum, frame) -> None:
+def _interrupt(signum: int, frame: FrameType | None) -> None:
     raise KeyboardInterrupt(signal.Signals(signum).name)
 
 
@@ -242,7 +247,7 @@ def _emulate_loss(percent: float) -> None:
 
 
 def _publish_scenario(
-    lcm_url: str | None, text: str, source: str, overrides: list[str], mode: str, signer=None
+    lcm_url: str | None, text: str, source: str, overrides: list[str], mode: str, signer: Signer | None = None
 ) -> None:
     import lcm
 
@@ -324,7 +329,9 @@ def launch(
     # Held until this process ends (however it ends): a later launch into `out` removes only folders whose
     # lock nobody holds.
     staging_lock = _hold_lock(staging)
-    team_file, keys, signer = None, {}, None
+    team_file: Path | None = None
+    keys: dict[str, Path] = {}
+    signer: Signer | None = None
     if signed:
         from copulacov.signing import Signer, load_key, load_team, make_team
 
@@ -413,7 +420,7 @@ def launch(
         started = time.monotonic()
         killed: set[int] = set()
         pending = list(faults)
-        happened: list[dict] = []
+        happened: list[dict[str, object]] = []
         while True:
             while pending and time.monotonic() - started >= pending[0][2]:
                 action, robot, planned = pending.pop(0)

@@ -15,9 +15,11 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import matplotlib
+import matplotlib.path
 import matplotlib.ticker
 import numpy as np
 from matplotlib import patheffects
+from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import Colormap, TwoSlopeNorm
@@ -118,15 +120,15 @@ class _Run:
 
     @property
     def n_robots(self) -> int:
-        return self.poses.shape[1]
+        return int(self.poses.shape[1])
 
     @property
     def n_obstacles(self) -> int:
-        return self.obstacles.shape[0]
+        return int(self.obstacles.shape[0])
 
     @property
     def n_entries(self) -> int:
-        return self.entries_time.shape[0]
+        return int(self.entries_time.shape[0])
 
 
 def plot_run(
@@ -251,7 +253,10 @@ def _parse(run: Mapping[str, np.ndarray]) -> _Run:
 # ----------------------------------------------------------------------------------------------- helpers
 
 
-def _robot_colours(n: int) -> list[tuple[float, float, float, float]]:
+Colour = tuple[float, float, float, float]  # RGBA, as a colormap gives it
+
+
+def _robot_colours(n: int) -> list[Colour]:
     """tab10 for up to 10 robots, tab20 beyond (the same colour for a robot in every figure)."""
     cmap = matplotlib.colormaps["tab10" if n <= 10 else "tab20"]
     return [cmap(i % cmap.N) for i in range(n)]
@@ -284,7 +289,7 @@ def _legend_outside(ax: Axes, n_entries: int, **kwargs: object) -> None:
     )
 
 
-def _figure_legend(fig: Figure, ax: Axes, handles: list, side: str, **kwargs: object) -> None:
+def _figure_legend(fig: Figure, ax: Axes, handles: Sequence[Artist], side: str, **kwargs: object) -> None:
     """Figure legend right of / below the axes, laid out by constrained layout (matplotlib >= 3.7)."""
     if len(handles) > _MAX_LEGEND_ENTRIES:
         return
@@ -309,11 +314,12 @@ def _finite_range(a: np.ndarray) -> tuple[int, int] | None:
     return int(ok[0]), int(ok[-1])
 
 
-def _heading_marker(theta: float) -> list[tuple[float, float]]:
-    """Vertices of an isosceles triangle pointing along heading ``theta`` (rad)."""
+def _heading_marker(theta: float) -> matplotlib.path.Path:
+    """An isosceles triangle pointing along heading ``theta`` (rad), as the path matplotlib makes of a marker's
+    vertices."""
     c, s = math.cos(theta), math.sin(theta)
     base = ((1.0, 0.0), (-0.7, 0.55), (-0.4, 0.0), (-0.7, -0.55), (1.0, 0.0))
-    return [(c * x - s * y, s * x + c * y) for x, y in base]
+    return matplotlib.path.Path([(c * x - s * y, s * x + c * y) for x, y in base])
 
 
 def _common_value(values: np.ndarray) -> tuple[float, bool]:
@@ -469,7 +475,7 @@ def _positions_at(r: _Run, robot: int, times: np.ndarray) -> np.ndarray:
 # ----------------------------------------------------------------------------------------------- figures
 
 
-def _fig_trajectories(r: _Run, colours: Sequence[tuple], title: str | None) -> Figure:
+def _fig_trajectories(r: _Run, colours: Sequence[Colour], title: str | None) -> Figure:
     """Fig. 2: paths with start/end markers, domain, obstacles and avoidance-region entries."""
     n_legend = r.n_robots + 4 + (3 if r.n_obstacles else 0) + (1 if r.n_entries else 0)
     legend_cols = 1 if n_legend <= 16 else 2
@@ -560,10 +566,16 @@ def _finite_min(a: np.ndarray) -> float:
 
 
 def _distance_curves(
-    ax: Axes, t: np.ndarray, d: np.ndarray, labels: list[str], colours: list, styles: list[str], envelope: str
+    ax: Axes,
+    t: np.ndarray,
+    d: np.ndarray,
+    labels: list[str],
+    colours: Sequence[Colour | str],
+    styles: list[str],
+    envelope: str,
 ) -> int:
     """Distance curves: labelled when few, else thin with a labelled minimum envelope. Returns #labels."""
-    m = d.shape[1]
+    m = int(d.shape[1])
     if m <= _MAX_LABELLED_LINES:
         for c in range(m):
             ax.plot(t, d[:, c], color=colours[c], ls=styles[c], lw=1.3, label=labels[c])
@@ -575,7 +587,7 @@ def _distance_curves(
     return 1
 
 
-def _fig_distances(r: _Run, colours: Sequence[tuple], title: str | None) -> Figure:
+def _fig_distances(r: _Run, colours: Sequence[Colour], title: str | None) -> Figure:
     """Figs. 3–4: robot-pair distances and robot–obstacle P-distances with the relevant radii."""
     has_pairs = r.n_robots >= 2 and r.robot_pairs.shape[0] > 0
     # Without pair distances (simulation.record_pair_distances = false) the robot panel shows each robot's
@@ -609,8 +621,9 @@ def _fig_distances(r: _Run, colours: Sequence[tuple], title: str | None) -> Figu
         panel += 1
         p = r.robot_pairs.shape[0]
         overlay: dict[Line2D, Line2D] = {}
-        distances = r.nearest_robot_distance if nearest_only else r.robot_distances
-        if nearest_only:
+        distances = r.robot_distances
+        if nearest_only and r.nearest_robot_distance is not None:
+            distances = r.nearest_robot_distance
             curves = distances.shape[1]
             labels = [f"{name} to nearest" for name in r.robot_names]
             palette = [colours[i] for i in range(curves)] if curves <= _MAX_LABELLED_LINES else ["0.55"] * curves
@@ -669,7 +682,7 @@ def _fig_distances(r: _Run, colours: Sequence[tuple], title: str | None) -> Figu
     return fig
 
 
-def _fig_coverage_error(r: _Run, colours: Sequence[tuple], title: str | None) -> Figure:
+def _fig_coverage_error(r: _Run, colours: Sequence[Colour], title: str | None) -> Figure:
     """Fig. 5: normalised coverage error e_i(t)/e_i(0) of each robot's own map; union covered fraction."""
     fig = _new_figure(10.0, 7.0)
     ax, ax2 = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": (3, 2)})
@@ -701,7 +714,7 @@ def _coverage_cmap() -> Colormap:
     return matplotlib.colormaps["RdYlGn"].with_extremes(bad="0.6")
 
 
-def _fig_coverage_map(r: _Run, colours: Sequence[tuple], title: str | None) -> Figure:
+def _fig_coverage_map(r: _Run, colours: Sequence[Colour], title: str | None) -> Figure:
     """Fig. 6: final union coverage Q over the domain with the C* contour, final robot poses and obstacles."""
     legend_cols = 4 if r.n_robots <= 7 else 5
     legend_rows = math.ceil((r.n_robots + 5) / legend_cols)
@@ -731,7 +744,7 @@ def _fig_coverage_map(r: _Run, colours: Sequence[tuple], title: str | None) -> F
     cbar.set_ticks([0.0, 0.5 * level, level] + [t for t in upper if level * 1.2 < t <= vmax])
     cbar.ax.axhline(level, color="k", lw=1.2)
     qmin = _finite_min(q)
-    handles: list = []
+    handles: list[Artist] = []
     if nx >= 2 and ny >= 2 and math.isfinite(qmin) and qmin < level < qmax:
         xs = x0 + h * np.arange(nx)
         ys = y0 + h * np.arange(ny)
@@ -792,7 +805,7 @@ def _fig_coverage_map(r: _Run, colours: Sequence[tuple], title: str | None) -> F
     return fig
 
 
-def _fig_goal(r: _Run, colours: Sequence[tuple], title: str | None) -> Figure:
+def _fig_goal(r: _Run, colours: Sequence[Colour], title: str | None) -> Figure:
     """Fig. 7: goal function ρ_i of each robot vs time (log y when positive and spanning > 3 decades)."""
     fig = _new_figure(10.0, 5.0)
     ax = fig.add_subplot()

@@ -8,16 +8,22 @@ import os
 import struct
 import sys
 from collections import Counter
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from copulacov import run_record as rr
-from copulacov._core import ScenarioError, evaluate_record
+from copulacov._core import Scenario, ScenarioError, evaluate_record
 from copulacov.scenario import scenario_difference
 from copulacov.simulation import Result, copula_summary, scenario_arrays, uncertainty_summary
+
+if TYPE_CHECKING:  # for annotations only: imported where a replay needs them
+    from copulacov_msgs import mocap_poses_t, robot_status_t
+
+    from copulacov.signing import Verifier
 
 __all__ = ["SCENARIO_CHANNEL", "TRUTH_CHANNEL", "log_events", "replay", "scenario_from_log"]
 
@@ -51,7 +57,7 @@ class LogReading:
     size: int = 0
 
 
-def _read_events(path: Path, reading: LogReading | None = None):
+def _read_events(path: Path, reading: LogReading | None = None) -> Iterator[Event]:
     """The events of an LCM log. LCM's own reader stops at the first damaged header; this one skips to the next
     sync word whose header is plausible (a channel of 1 to 256 printable characters, data within the file), so a
     damaged stretch costs only the events in it. LCM logs carry no checksums: a damaged payload inside a sound
@@ -90,7 +96,7 @@ def _read_events(path: Path, reading: LogReading | None = None):
         reading.skipped_stretches += 1
 
 
-def _opened_events(path: Path, reading: LogReading | None = None, verifier=None):
+def _opened_events(path: Path, reading: LogReading | None = None, verifier: Verifier | None = None) -> Iterator[Event]:
     """The events of a log with their messages as the nodes take them: with a team's ``verifier`` (a signed run,
     docs/security.md) only the payloads of genuine, fresh envelopes, refusals counted in ``verifier.refused``;
     without one, the bare messages (a log of signed envelopes then needs the team file)."""
@@ -114,7 +120,7 @@ def _opened_events(path: Path, reading: LogReading | None = None, verifier=None)
         yield Event(event.timestamp, event.channel, payload)
 
 
-def log_events(log_path: str | os.PathLike[str], team: str | os.PathLike[str] | None = None):
+def log_events(log_path: str | os.PathLike[str], team: str | os.PathLike[str] | None = None) -> Iterator[Event]:
     """The events of a launch's log with each message's bytes as the nodes take them: in a signed log (one with
     team.toml beside it, or ``team``) only the payloads of the team's genuine, fresh envelopes. Decode them with
     the types of ``copulacov_msgs``, e.g. ``robot_status_t.decode(event.data)``."""
@@ -122,7 +128,7 @@ def log_events(log_path: str | os.PathLike[str], team: str | os.PathLike[str] | 
     yield from _opened_events(path, None, team_verifier(path, team))
 
 
-def team_verifier(log_path: str | os.PathLike[str], team: str | os.PathLike[str] | None = None):
+def team_verifier(log_path: str | os.PathLike[str], team: str | os.PathLike[str] | None = None) -> Verifier | None:
     """A Verifier for a log: of ``team`` (a team file), else of the team.toml beside the log, else None."""
     from copulacov.signing import Verifier, load_team
 
@@ -139,7 +145,7 @@ def _finite(*values: float) -> bool:
     return all(math.isfinite(v) for v in values)
 
 
-def _check_frame(m, n: int) -> str | None:
+def _check_frame(m: mocap_poses_t, n: int) -> str | None:
     """Why a decoded mocap_poses_t is not a frame of this team (the robots' own checks), or None."""
     ids = list(m.robot_id)
     if m.num_robots != n or sorted(ids) != list(range(n)):
@@ -154,7 +160,7 @@ def _check_frame(m, n: int) -> str | None:
     return None
 
 
-def _check_status(st, channel: str, n: int) -> str | None:
+def _check_status(st: robot_status_t, channel: str, n: int) -> str | None:
     """Why a decoded robot_status_t cannot be a robot's status, or None."""
     if not (0 <= st.robot_id < n) or channel != f"COPULACOV_STATUS_{st.robot_id}":
         return f"robot id {st.robot_id} on {channel}"
@@ -171,7 +177,9 @@ def _check_status(st, channel: str, n: int) -> str | None:
     return None
 
 
-def scenario_from_log(path: str | os.PathLike[str], verifier=None):
+def scenario_from_log(
+    path: str | os.PathLike[str], verifier: Verifier | None = None
+) -> tuple[Scenario | None, dict[str, Any]]:
     """The scenario a log ran (the launcher publishes it on COPULACOV_SCENARIO: text, source, overrides) and
     that message's fields, or (None, {}) for a log without one. In a signed log only the launcher's counts."""
     from copulacov._core import parse_scenario
@@ -197,7 +205,9 @@ def scenario_from_log(path: str | os.PathLike[str], verifier=None):
     return None, {}
 
 
-def _matching_scenario(path: Path, given, check: bool = True, verifier=None):
+def _matching_scenario(
+    path: Path, given: Scenario | None, check: bool = True, verifier: Verifier | None = None
+) -> tuple[Scenario, dict[str, Any]]:
     """The scenario to replay ``path`` with: the log's own, or ``given``, which must be the same scenario unless
     ``check`` is false (the launcher, which ran ``given`` itself: a message on the log's scenario channel is
     not authenticated, so a forged one must not stop it from evaluating its own run)."""
@@ -226,7 +236,7 @@ def _matching_scenario(path: Path, given, check: bool = True, verifier=None):
 
 def replay(
     log_path: str | os.PathLike[str],
-    scenario=None,
+    scenario: Scenario | None = None,
     wall_s: float | None = None,
     mode: str | None = None,
     check_scenario: bool = True,
@@ -473,7 +483,7 @@ def replay(
     )
 
 
-def _refused_by_robot(last_status) -> list[dict[str, int]]:
+def _refused_by_robot(last_status: Sequence[robot_status_t]) -> list[dict[str, int]]:
     from copulacov.signing import REFUSALS
 
     return [{k: int(n) for k, n in zip(REFUSALS, st.envelope_refused) if n} for st in last_status]
@@ -490,7 +500,16 @@ CLAIM_TOLERANCE = 0.01
 
 
 def _log_summary(
-    path, reading, rejected, first_reason, refused_envelopes, statuses, frames, world_covered, samples, dt
+    path: Path,
+    reading: LogReading,
+    rejected: Counter[str],
+    first_reason: dict[str, str],
+    refused_envelopes: dict[str, int],
+    statuses: list[list[tuple[int, int, Any]]],
+    frames: list[tuple[int, int, np.ndarray]],
+    world_covered: list[float],
+    samples: int,
+    dt: float,
 ) -> dict[str, Any]:
     """What of the log the replay used, and what it refused (summary["log"]); says so on stderr when the log
     was damaged or held messages that failed validation."""

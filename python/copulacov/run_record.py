@@ -375,7 +375,7 @@ def conform(
             where = (
                 f"required by {needed_by}"
                 if required is not None
-                else f"in every record of {_KIND_WRITERS.get(kind, 'a run')}"
+                else f"in every record of {'a run' if kind is None else _KIND_WRITERS.get(kind, 'a run')}"
             )
             raise RunRecordError(name, f"the field ({where})", "a record without it")
     sizes: dict[str, tuple[int, str]] = {}  # dimension -> (its size, the field that set it)
@@ -426,7 +426,8 @@ def _kind_of(names: Iterable[str]) -> str | None:
 def write(path: str | os.PathLike[str], arrays: Mapping[str, Any], kind: str) -> None:
     """Writes the record ``arrays`` of a run of ``kind`` to ``path`` (NumPy ``savez_compressed``), after
     :func:`conform`: a file written here always matches the schema."""
-    np.savez_compressed(path, **conform(arrays, kind))
+    # mypy matches the ** to savez_compressed's allow_pickle: bool too; the schema has no field of that name.
+    np.savez_compressed(path, **conform(arrays, kind))  # type: ignore[arg-type]
 
 
 def read(

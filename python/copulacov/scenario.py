@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import os
+import sys
 from collections.abc import Mapping, Sequence
+from types import ModuleType
 from typing import Any
 
 from copulacov._core import MAX_SIMULATION_STEPS, Scenario, ScenarioError, coverage_memory_bytes, load_scenario_file
@@ -65,12 +67,12 @@ def check_time_limit(scenario: Scenario, t_max_s: float | None, option: str = "-
         )
 
 
-def toml_module() -> Any:
+def toml_module() -> ModuleType:
     """The standard library's TOML reader (Python >= 3.11), else tomli (a dependency on older Pythons)."""
-    try:
+    if sys.version_info >= (3, 11):
         import tomllib
-    except ModuleNotFoundError:  # Python < 3.11
-        import tomli as tomllib  # type: ignore[no-redef]
+    else:
+        import tomli as tomllib
     return tomllib
 
 

@@ -58,7 +58,8 @@ SIGNED_TAG = b"copulacov-envelope-v2"  # what a signature covers starts with thi
 def _envelope_hash() -> bytes:
     from copulacov_msgs import signed_envelope_t
 
-    return signed_envelope_t._get_packed_fingerprint()
+    fingerprint: bytes = signed_envelope_t._get_packed_fingerprint()  # lcm-gen's classes are untyped
+    return fingerprint
 
 
 class Refused(ValueError):

@@ -131,7 +131,7 @@ class Result:
         self.summary = summary
 
     def __getattr__(self, name: str) -> np.ndarray:
-        arrays = self.__dict__.get("arrays", {})
+        arrays: dict[str, np.ndarray] = self.__dict__.get("arrays", {})
         if name in arrays:
             return arrays[name]
         raise AttributeError(f"Result has no attribute or array {name!r}")

@@ -9,8 +9,9 @@ from __future__ import annotations
 import math
 import os
 import shutil
-from collections.abc import Iterable
+from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.collections import PatchCollection
@@ -18,7 +19,10 @@ from matplotlib.colors import TwoSlopeNorm
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Ellipse, Rectangle
 
-from copulacov._core import CoverageGrid
+from copulacov._core import CoverageGrid, Scenario
+
+if TYPE_CHECKING:  # for annotations only: imported where the view reads messages
+    from copulacov_msgs import mocap_poses_t, robot_status_t
 
 __all__ = ["CoverageView", "export_video", "live"]
 
@@ -43,7 +47,7 @@ class CoverageView:
     what the team's merged maps converge to.
     """
 
-    def __init__(self, scenario, figsize=(7.5, 7.0), dpi=100):
+    def __init__(self, scenario: Scenario, figsize: tuple[float, float] = (7.5, 7.0), dpi: float = 100) -> None:
         self.scenario = scenario
         d = scenario.domain
         self.grid = CoverageGrid(d.grid_origin, d.grid_spacing, d.grid_shape)
@@ -57,7 +61,7 @@ class CoverageView:
         self.figure = Figure(figsize=figsize, dpi=dpi)
         self._artists = None
 
-    def add_status(self, status) -> None:
+    def add_status(self, status: robot_status_t) -> None:
         i = status.robot_id
         if not 0 <= i < len(self.scenario.robots):
             return
@@ -74,7 +78,7 @@ class CoverageView:
             self.t0_utime = status.utime
         self.t_s = max(self.t_s, (status.utime - self.t0_utime) / 1e6)
 
-    def add_poses(self, frame) -> None:
+    def add_poses(self, frame: mocap_poses_t) -> None:
         for k, rid in enumerate(frame.robot_id):
             if 0 <= rid < len(self.scenario.robots) and frame.tracked[k]:
                 self.poses[rid] = (frame.x_m[k], frame.y_m[k], frame.theta_rad[k])
@@ -111,7 +115,7 @@ class CoverageView:
             for radius, style, colour in ((o.avoidance_radius_m, "-", "k"), (o.detection_radius_m, "--", "k")):
                 ax.add_patch(
                     Ellipse(
-                        o.position_m,
+                        tuple(o.position_m),
                         2 * radius / math.sqrt(w[0]),
                         2 * radius / math.sqrt(w[1]),
                         angle=angle,
@@ -147,7 +151,9 @@ class CoverageView:
             if np.isfinite(nxp):
                 ax.plot(nxp, nyp, "x", color=colour, mew=2.0, ms=8)
                 ax.plot([x, nxp], [y, nyp], ":", color=colour, lw=0.8)
-        ax.add_patch(Rectangle(d.min_m, d.max_m[0] - d.min_m[0], d.max_m[1] - d.min_m[1], fill=False, ec="k", lw=1.5))
+        ax.add_patch(
+            Rectangle(tuple(d.min_m), d.max_m[0] - d.min_m[0], d.max_m[1] - d.min_m[1], fill=False, ec="k", lw=1.5)
+        )
         margin = 0.05 * max(d.max_m[0] - d.min_m[0], d.max_m[1] - d.min_m[1])
         ax.set_xlim(d.min_m[0] - margin, d.max_m[0] + margin)
         ax.set_ylim(d.min_m[1] - margin, d.max_m[1] + margin)
@@ -169,7 +175,7 @@ class CoverageView:
         self.figure.savefig(path)
 
 
-def _statuses_from_log(log_path: Path, team: str | os.PathLike[str] | None = None) -> Iterable:
+def _statuses_from_log(log_path: Path, team: str | os.PathLike[str] | None = None) -> Iterator[robot_status_t]:
     from copulacov_msgs import robot_status_t
 
     from copulacov.replay import _opened_events, team_verifier
@@ -197,7 +203,7 @@ def check_video_path(video_path: str | os.PathLike[str]) -> None:
 
 def export_video(
     log_path: str | os.PathLike[str],
-    scenario,
+    scenario: Scenario,
     video_path: str | os.PathLike[str],
     every_s: float = 2.0,
     fps: int = 10,
@@ -231,7 +237,7 @@ def export_video(
 
 
 def live(
-    scenario,
+    scenario: Scenario,
     lcm_url: str | None = None,
     frames_dir: str | os.PathLike[str] | None = None,
     every_s: float = 1.0,
@@ -254,7 +260,7 @@ def live(
 
         verifier = Verifier(load_team(team))
 
-    def opened(channel, data):
+    def opened(channel: str, data: bytes) -> bytes | None:
         if verifier is None:
             return data
         try:
@@ -262,13 +268,13 @@ def live(
         except Refused:
             return None
 
-    def on_status(channel, data):
+    def on_status(channel: str, data: bytes) -> None:
         try:
             view.add_status(robot_status_t.decode(opened(channel, data)))
         except Exception:
             pass
 
-    def on_poses(channel, data):
+    def on_poses(channel: str, data: bytes) -> None:
         try:
             view.add_poses(mocap_poses_t.decode(opened(channel, data)))
         except Exception:
@@ -276,16 +282,15 @@ def live(
 
     lc.subscribe("COPULACOV_STATUS_.*", on_status)
     lc.subscribe("COPULACOV_MOCAP", on_poses)
-    window = None
+    frames: Path | None = None  # where the PNG frames go, when there is no window
     if frames_dir is None and os.environ.get("DISPLAY"):
         import matplotlib.pyplot as plt
 
         plt.ion()
-        window = plt.figure(figsize=(7.5, 7.0))
-        view.figure = window
+        view.figure = plt.figure(figsize=(7.5, 7.0))
     else:
-        frames_dir = Path(frames_dir or "view-frames")
-        frames_dir.mkdir(parents=True, exist_ok=True)
+        frames = Path(frames_dir or "view-frames")
+        frames.mkdir(parents=True, exist_ok=True)
     start = time.monotonic()
     next_draw = start
     count = 0
@@ -294,13 +299,13 @@ def live(
             lc.handle_timeout(50)
             if time.monotonic() >= next_draw:
                 next_draw += every_s
-                if window is not None:
+                if frames is None:
                     import matplotlib.pyplot as plt
 
                     view.render()
                     plt.pause(0.001)
                 else:
-                    view.save_png(Path(frames_dir) / f"frame{count:05d}.png")
+                    view.save_png(frames / f"frame{count:05d}.png")
                 count += 1
     except KeyboardInterrupt:
         pass

@@ -39,7 +39,8 @@ def run_one(scenario_toml: str, source: str = "sweep") -> dict[str, Any]:
     from copulacov._core import parse_scenario
     from copulacov.simulation import _json_ready, simulate
 
-    return _json_ready(simulate(parse_scenario(scenario_toml, source)).summary)
+    summary: dict[str, Any] = _json_ready(simulate(parse_scenario(scenario_toml, source)).summary)
+    return summary
 
 
 def _umask() -> int:
@@ -192,7 +193,8 @@ class _DaskExecutor:
         return self.client.submit(fn, *args, pure=False)
 
     def as_completed(self, futures: Iterable[Any]) -> Iterator[Any]:
-        return iter(self.distributed.as_completed(list(futures)))
+        completed: Iterator[Any] = iter(self.distributed.as_completed(list(futures)))  # distributed: untyped
+        return completed
 
     def stop(self) -> None:
         pass  # the caller cancels the futures still pending

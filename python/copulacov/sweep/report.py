@@ -101,7 +101,7 @@ def _fmt_time(t: float, cap: float) -> str:
     return f"≥{cap:g}" if t >= cap else f"{t:.1f}"
 
 
-def _markdown(sweep: Sweep, rows: list[dict[str, Any]], paper_cols: list[str], paper: dict[int, dict]) -> str:
+def _markdown(sweep: Sweep, rows: list[dict[str, Any]], paper_cols: list[str], paper: dict[int, dict[str, str]]) -> str:
     ensemble = sweep.runs_per_trial > 1
     lines = [f"# Sweep {sweep.name}", ""]
     if sweep.description:
@@ -183,8 +183,8 @@ def _markdown(sweep: Sweep, rows: list[dict[str, Any]], paper_cols: list[str], p
 def _figure(
     sweep: Sweep,
     trials: list[Trial],
-    by_trial: dict[int, list[dict]],
-    paper: dict[int, dict],
+    by_trial: dict[int, list[dict[str, Any]]],
+    paper: dict[int, dict[str, str]],
     paper_cols: list[str],
 ) -> bytes:
     """Coverage-time distribution per trial: box + strip, not-reached runs at the cap (red ×), paper (◇)."""

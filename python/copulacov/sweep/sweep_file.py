@@ -316,11 +316,12 @@ def _read_toml(path: Path) -> dict[str, Any]:
     tomllib = _tomllib(str(path))
     text = _read_text(path, "sweep file")
     try:
-        return tomllib.loads(text)
+        data: dict[str, Any] = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise SweepError(f"{path}: invalid TOML: {e}") from None
     except RecursionError:
         raise SweepError(f"{path}: invalid TOML: nested too deeply") from None
+    return data
 
 
 def _label(overrides: Mapping[str, Any]) -> str:
@@ -476,8 +477,10 @@ def load_sweep(path: str | os.PathLike[str], overrides: Iterable[str] = (), runs
         runs_per_trial=runs,
         seed=seed,
         paper_table=paper,
-        **stds,
-        **flags,
+        heading_std_rad=stds["heading_std_rad"],
+        position_std_m=stds["position_std_m"],
+        independent_trials=flags["independent_trials"],
+        vary_uncertainty_seed=flags["vary_uncertainty_seed"],
     )
     for trial in trials:
         merged = {**common, **trial.overrides, **command_line}
