@@ -2,6 +2,11 @@
 # Checks that the tree is clean, with the pinned tools tools/setup.sh --dev installs into .venv (the same versions
 # everywhere: Debian 12 and 13 ship different clang-format versions, which format the same code differently):
 #   ruff check, ruff format --check   the Python code ([tool.ruff] in pyproject.toml: lint rules, 120 columns)
+#   mypy --strict                     the package python/copulacov ([tool.mypy] in pyproject.toml), the compiled
+#                                     extension through its checked-in stub python/copulacov/_core.pyi
+#   generated stubs                   python/copulacov/_core.pyi is what the installed extension generates
+#                                     (tools/gen_docs.py --check with pybind11-stubgen; tools/setup.sh installs
+#                                     this checkout)
 #   docs/scenario_format.md           is what the installed scenario loader documents (python -m
 #                                     copulacov.scenario_format --check; tools/setup.sh installs this checkout)
 #   clang-format --dry-run -Werror    every tracked C/C++ file (.clang-format)
@@ -9,13 +14,14 @@
 #                                     the compile commands of a build: build/tests (tools/test.sh), or
 #                                     COPULACOV_LINT_BUILD=DIR; a source without one there (the ROS bridge when
 #                                     ROS 1 is not installed) is skipped with a note
-#   tools/gen_docs.py --check         docs/run_format.md is what the run record's schema generates
+#   generated docs                    docs/run_format.md is what the run record's schema generates
+#                                     (tools/gen_docs.py --check)
 # Runs every check and fails if any failed. tools/test.sh runs it after building, before the tests.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 bin=.venv/bin
-for tool in ruff clang-format clang-tidy; do
+for tool in ruff mypy pybind11-stubgen clang-format clang-tidy; do
   if [[ ! -x $bin/$tool ]]; then
     echo "tools/lint.sh: $bin/$tool is missing (tools/setup.sh --dev installs it)" >&2
     exit 2
@@ -41,7 +47,9 @@ step() {  # step NAME COMMAND...: runs the command, timing it, and records a fai
 
 step "ruff check" "$bin/ruff" check --quiet
 step "ruff format" "$bin/ruff" format --check --quiet
-step "generated docs" "$bin/python" tools/gen_docs.py --check
+step "mypy --strict" "$bin/mypy" --strict
+step "generated docs" "$bin/python" tools/gen_docs.py --check docs/run_format.md
+step "generated stubs" "$bin/python" tools/gen_docs.py --check python/copulacov/_core.pyi
 
 # The reference of every scenario key is generated from the loader: the checked-in one must be what it writes.
 step "docs/scenario_format.md" "$bin/python" -m copulacov.scenario_format --check docs/scenario_format.md

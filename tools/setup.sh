@@ -3,8 +3,9 @@
 # (C++ core + pybind11 extension + the `copulacov` command) built and installed into it.
 #   tools/setup.sh          what running needs
 #   tools/setup.sh --dev    plus GoogleTest, Google Benchmark, pytest and hypothesis, and the linters of tools/lint.sh
-#                           (ruff, clang-format, clang-tidy from PyPI, pinned: Debian 12 and 13 ship different
-#                           clang-format versions, which format the same code differently)
+#                           (ruff, mypy, pybind11-stubgen, clang-format, clang-tidy from PyPI, pinned: Debian 12
+#                           and 13 ship different clang-format versions, which format the same code differently,
+#                           and another ruff or pybind11-stubgen writes other stubs)
 #   tools/setup.sh --ros    plus ROS 1 from Debian (roscpp, message headers, roslaunch, rospy) for the ROS bridge,
 #                           when this Debian release has them (docs/ros.md); otherwise the bridge is skipped
 # Idempotent: packages already present are not reinstalled; the C++ build is incremental (build/).
@@ -67,9 +68,11 @@ if [[ ! -x .venv/bin/python ]]; then
   "$python" -m venv .venv
 fi
 pip=(.venv/bin/python -m pip install --quiet --disable-pip-version-check)
-requirements=(scikit-build-core pybind11 numpy matplotlib lcm==1.5.3 tqdm pynacl)
+# pybind11 pinned: the signatures it writes into the extension are what python/copulacov/_core.pyi is generated from.
+requirements=(scikit-build-core pybind11==3.1.0 numpy matplotlib lcm==1.5.3 tqdm pynacl)
 if [[ $dev == 1 ]]; then
-  requirements+=(pytest hypothesis "dask[distributed]" ruff==0.17.8 clang-format==23.1.5 clang-tidy==23.1.7)
+  requirements+=(pytest hypothesis "dask[distributed]" ruff==0.17.8 mypy==2.5.0 types-tqdm==4.70.0.20261217
+                 pybind11-stubgen==3.0.0 clang-format==23.1.5 clang-tidy==23.1.7)
 fi
 "${pip[@]}" "${requirements[@]}"
 echo "setup: building and installing copulacov into .venv"
