@@ -131,7 +131,7 @@ class Result:
         self.summary = summary
 
     def __getattr__(self, name: str) -> np.ndarray:
-        arrays = self.__dict__.get("arrays", {})
+        arrays: dict[str, np.ndarray] = self.__dict__.get("arrays", {})
         if name in arrays:
             return arrays[name]
         raise AttributeError(f"Result has no attribute or array {name!r}")
@@ -143,7 +143,7 @@ class Result:
             f"covered_fraction={s.get('covered_fraction'):.4f}, steps={s.get('steps')})"
         )
 
-    def save(self, directory: str | os.PathLike, plots: bool = False, title: str | None = None) -> list[Path]:
+    def save(self, directory: str | os.PathLike[str], plots: bool = False, title: str | None = None) -> list[Path]:
         """Writes ``summary.json``, ``run.npz`` (and the figures when ``plots``) into ``directory``.
 
         Files are written into a temporary folder first and moved into place only once all are complete, so
