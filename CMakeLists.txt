@@ -41,13 +41,6 @@ if(COPULACOV_LTO AND CMAKE_BUILD_TYPE STREQUAL "Release")
   endif()
 endif()
 
-# Thread-local scratch through TLS descriptors (GCC on x86-64): in the Python extension, a shared library, an
-# access is then a few instructions instead of a call to __tls_get_addr (1.4–1.7 % of a run through Python;
-# executables relax either form to the same direct access).
-if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
-  add_compile_options(-mtls-dialect=gnu2)
-endif()
-
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
 add_library(copulacov_warnings INTERFACE)
