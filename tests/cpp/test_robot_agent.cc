@@ -191,6 +191,25 @@ TEST(RobotAgent, RestartedRobotRecoversItsLayerFromPeers) {
   EXPECT_EQ(restarted.maps().layer(0), original.maps().layer(0));
 }
 
+// Agents are values: a copy (a checkpoint, a branch of a what-if run) owns its maps, so sensing in one leaves
+// the other's maps as they were, and assigning a copy back restores them.
+TEST(RobotAgent, ACopyHasMapsOfItsOwn) {
+  const Scenario scenario = load("paper_simulation.toml");
+  RobotAgent agent(scenario, 0);
+  agent.sense({5.0, 5.0}, 0.1);
+  const RobotAgent checkpoint = agent;
+  const GridValues before = checkpoint.maps().layer(0);
+  agent.sense({5.2, 5.0}, 0.1);
+  EXPECT_EQ(checkpoint.maps().layer(0), before);
+  EXPECT_NE(agent.maps().layer(0), before);
+  EXPECT_EQ(checkpoint.maps().version(0), 1);
+  EXPECT_EQ(agent.maps().version(0), 2);
+  agent = checkpoint;
+  EXPECT_EQ(agent.maps().layer(0), before);
+  RobotAgent moved = std::move(agent);
+  EXPECT_EQ(moved.maps().layer(0), before);
+}
+
 // The ROS bridge's fused map: an observer fed every robot's sensing reports in order holds the robots' fused
 // map to the last bit; after a lost report it follows map-sync cells and still ends exact.
 TEST(UnionObserver, InOrderReportsRebuildTheFusedMapExactly) {
