@@ -22,8 +22,9 @@ from typing import TYPE_CHECKING
 from copulacov.nodes import check_lcm_url, die_with_parent, in_isolated_namespace, node_executable
 from copulacov.paths import check_output_path
 from copulacov.replay import SCENARIO_CHANNEL, replay
+from copulacov.run_record import FIGURE_FILES
 from copulacov.scenario import Scenario, check_time_limit, load_scenario
-from copulacov.simulation import FIGURE_FILES, Result
+from copulacov.simulation import Result
 
 if TYPE_CHECKING:  # for annotations only: a signed run imports copulacov.signing where it needs it
     from copulacov.signing import Signer

@@ -32,9 +32,8 @@ from copulacov._core import ScenarioError
 
 __all__ = ["FIGURE_FILES", "REQUIRED_KEYS", "plot_file", "plot_run"]
 
-#: File names written by :func:`plot_run`, in the order of the returned paths (defined beside Result.save,
-#: which removes a previous run's figures that a new save does not write).
-from copulacov.simulation import FIGURE_FILES  # noqa: E402
+#: File names written by :func:`plot_run`, in the order of the returned paths (copulacov.run_record).
+FIGURE_FILES = rr.FIGURE_FILES
 
 #: The fields of the run record (copulacov.run_record) the figures need. They draw the others when present:
 #: ``nearest_robot_distance``, ``obstacle_weight_matrix`` (identity when absent) and the ``entries_*`` (E = 0).

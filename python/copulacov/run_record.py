@@ -29,6 +29,7 @@ import numpy as np
 __all__ = [
     "DIMENSIONS",
     "FIELDS",
+    "FIGURE_FILES",
     "KINDS",
     "REPLAY",
     "RUN",
@@ -41,6 +42,16 @@ __all__ = [
     "read",
     "write",
 ]
+
+#: The figures beside a run's record in its output folder (copulacov.plots.plot_run writes them, in this order;
+#: Result.save removes an earlier run's figures that a new save does not write).
+FIGURE_FILES: tuple[str, ...] = (
+    "trajectories.png",
+    "distances.png",
+    "coverage_error.png",
+    "coverage_map.png",
+    "goal.png",
+)
 
 #: The kinds of run that write a record: in process (``copulacov run``, :func:`copulacov.simulate`, a sweep's
 #: runs), and rebuilt from an LCM log of the distributed system (``copulacov launch``, ``copulacov replay``).

@@ -104,16 +104,6 @@ def _json_ready(value: Any) -> Any:
     return value
 
 
-#: The figures of a run (copulacov.plots.plot_run writes them), in the order plot_run returns them.
-FIGURE_FILES: tuple[str, ...] = (
-    "trajectories.png",
-    "distances.png",
-    "coverage_error.png",
-    "coverage_map.png",
-    "goal.png",
-)
-
-
 class Result:
     """One run: the recorded arrays (the fields of copulacov.run_record, docs/run_format.md), a summary and
     ``save``.
@@ -164,7 +154,7 @@ class Result:
                 os.replace(f, out / f.name)
                 written.append(out / f.name)
             # A previous run's figures that this save did not write would sit beside results they do not show.
-            for name in FIGURE_FILES:
+            for name in rr.FIGURE_FILES:
                 if out / name not in written:
                     (out / name).unlink(missing_ok=True)
             return written

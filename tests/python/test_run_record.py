@@ -14,7 +14,8 @@ import copulacov
 from copulacov import run_record as rr
 from copulacov._core import simulate_record
 from copulacov.replay import replay
-from copulacov.simulation import FIGURE_FILES, scenario_arrays
+from copulacov.run_record import FIGURE_FILES
+from copulacov.simulation import scenario_arrays
 from scenario_texts import ROOT
 
 

@@ -7,18 +7,18 @@ from __future__ import annotations
 import json
 import os
 import sys
-import tempfile
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from copulacov.paths import check_output_path
+from copulacov.sweep.report import write_report
+from copulacov.sweep.run_files import RUN_FORMAT, make_record, read_record, read_valid_record, write_atomic
 from copulacov.sweep.sweep_file import RunSpec, Sweep, SweepError
 
-__all__ = ["RUN_FORMAT", "SweepOutcome", "read_valid_record", "run_one", "run_sweep", "write_atomic"]
+__all__ = ["RUN_FORMAT", "SweepOutcome", "run_one", "run_sweep"]
 
-RUN_FORMAT = 2  # 2: each run records the resolved scenario it ran and its SHA-256
 EXECUTORS = ("local", "dask")
 
 
@@ -41,69 +41,6 @@ def run_one(scenario_toml: str, source: str = "sweep") -> dict[str, Any]:
 
     summary: dict[str, Any] = _json_ready(simulate(parse_scenario(scenario_toml, source)).summary)
     return summary
-
-
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
-def write_atomic(path: Path, data: str | bytes) -> None:
-    """Writes ``data`` into a temporary file beside ``path`` and moves it into place (never half-written)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp's 0600 would hide the results from the user's group
-        with os.fdopen(fd, "wb") as f:
-            f.write(data.encode("utf-8") if isinstance(data, str) else data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def _record(sweep: Sweep, spec: RunSpec, summary: dict[str, Any]) -> dict[str, Any]:
-    return {
-        "format": RUN_FORMAT,
-        "sweep": sweep.name,
-        "trial": spec.trial.id,
-        "label": spec.trial.label,
-        "run": spec.run,
-        "overrides": spec.overrides,
-        "perturbation": sweep.perturbation,
-        "scenario_sha256": spec.fingerprint,
-        "scenario": spec.scenario_toml,
-        "summary": summary,
-    }
-
-
-def _read_record(path: Path) -> dict[str, Any] | None:
-    """A run file's record, or None if it cannot be read as one (never half-written: see write_atomic)."""
-    try:
-        record = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    if not isinstance(record, dict) or not isinstance(record.get("summary"), dict):
-        return None
-    return record
-
-
-def read_valid_record(out: Path, spec: RunSpec) -> dict[str, Any] | None:
-    """The stored record of ``spec`` if its file exists, parses and ran the same resolved scenario."""
-    record = _read_record(out / spec.relpath)
-    if (
-        record is None
-        or record.get("format") != RUN_FORMAT
-        or record.get("trial") != spec.trial.id
-        or record.get("run") != spec.run
-        or record.get("scenario_sha256") != spec.fingerprint
-        or "covered_fraction" not in record["summary"]
-    ):
-        return None
-    return record
 
 
 def _describe_mismatch(record: dict[str, Any], spec: RunSpec, sweep: Sweep) -> str:
@@ -134,7 +71,7 @@ def _check_resumable(out: Path, sweep: Sweep) -> None:
     files = sorted(runs.glob("trial-*/run-*.json")) if runs.is_dir() else []
     for path in files:
         rel = path.relative_to(out)
-        record = _read_record(path)
+        record = read_record(path)
         if record is None:
             continue  # unreadable: it is run again and replaced
         spec = specs.get(rel)
@@ -275,7 +212,7 @@ def run_sweep(
 
     def finish(fut: Any) -> None:
         spec = futures.pop(fut)
-        record = _record(sweep, spec, fut.result())
+        record = make_record(sweep, spec, fut.result())
         write_atomic(out / spec.relpath, json.dumps(record, indent=1) + "\n")
         ran.append((spec.trial.id, spec.run))
         bar.update(1)
@@ -308,6 +245,5 @@ def run_sweep(
         pool.close()
     # The report reads the run files this module writes: imported here so that neither module needs the other
     # to be loaded first.
-    from copulacov.sweep.report import write_report
 
     return SweepOutcome(ran=ran, skipped=skipped, report=write_report(sweep, out))

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from copulacov.sweep.execution import read_valid_record, write_atomic
+from copulacov.sweep.run_files import read_valid_record, write_atomic
 from copulacov.sweep.sweep_file import Sweep, SweepError, Trial, read_paper_table
 
 __all__ = ["trial_row", "write_report"]
