@@ -1,9 +1,23 @@
-"""Scenario paths and TOML texts shared by the tests."""
+"""Scenario paths and TOML texts shared by the tests, and the project's tools loaded as modules."""
 
+import importlib.util
+import sys
 from pathlib import Path
+from types import ModuleType
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = ROOT / "scenarios"
+
+
+def load_gen_docs() -> ModuleType:
+    """tools/gen_docs.py as a module (it is a script, not part of the package)."""
+    spec = importlib.util.spec_from_file_location("gen_docs_under_test", ROOT / "tools" / "gen_docs.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
 
 SMALL_SCENARIO = """
 name = "small"

@@ -3,8 +3,6 @@ not a record is refused naming the file and the field, and docs/run_format.md is
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -16,16 +14,7 @@ from copulacov._core import simulate_record
 from copulacov.replay import replay
 from copulacov.run_record import FIGURE_FILES
 from copulacov.simulation import scenario_arrays
-from scenario_texts import ROOT
-
-
-def _load_gen_docs():
-    spec = importlib.util.spec_from_file_location("gen_docs_under_test", ROOT / "tools" / "gen_docs.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
+from scenario_texts import load_gen_docs
 
 
 def _expected_shape(entry: rr.Field, sizes: dict[str, int]) -> tuple[int, ...]:
@@ -258,7 +247,7 @@ def test_a_record_that_does_not_match_is_a_programming_error(small_scenario_path
 
 
 def test_run_format_md_is_the_generated_one_and_an_edit_is_caught(tmp_path, monkeypatch, capsys):
-    gen_docs = _load_gen_docs()
+    gen_docs = load_gen_docs()
     assert gen_docs.check() is None, "docs/run_format.md is stale: run tools/gen_docs.py"
     edited = tmp_path / "run_format.md"
     text = gen_docs.RUN_FORMAT.read_text(encoding="utf-8")

@@ -3,28 +3,15 @@ and type checkers, is what that extension generates (tools/gen_docs.py), so it d
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from types import ModuleType
-
 import pytest
 
 import copulacov
-from scenario_texts import ROOT
-
-
-def _load_gen_docs() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("gen_docs_under_test", ROOT / "tools" / "gen_docs.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
+from scenario_texts import load_gen_docs
 
 
 def test_core_stub_is_the_generated_one_and_an_edit_is_caught(tmp_path, monkeypatch, capsys):
     pytest.importorskip("pybind11_stubgen", reason="a developer tool (tools/setup.sh --dev)")
-    gen_docs = _load_gen_docs()
+    gen_docs = load_gen_docs()
     dut = gen_docs.core_stub()
     assert gen_docs.check_stub(stub=dut) is None, (
         "python/copulacov/_core.pyi is not the installed extension's: install this checkout, run tools/gen_docs.py"
