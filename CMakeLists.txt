@@ -25,8 +25,8 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
-# Link-time optimization in release builds (the simulator's kernels call across files; about 4 % faster,
-# docs/performance.md). Objects stay "fat" (GCC), so the installed static libraries also link without LTO.
+# Link-time optimization in release builds: the simulator's kernels call across files, which LTO inlines. Objects
+# stay "fat" (GCC), so the installed static libraries also link without LTO.
 option(COPULACOV_LTO "Link-time optimization in Release builds, where the toolchain supports it" ON)
 if(COPULACOV_LTO AND CMAKE_BUILD_TYPE STREQUAL "Release")
   include(CheckIPOSupported)

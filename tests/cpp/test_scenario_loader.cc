@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <fstream>
 #include <initializer_list>
 #include <set>
 #include <sstream>
@@ -540,6 +542,38 @@ TEST(ScenarioLoader, BadOverridesThrow) {
   expect_error(kBase, {"simulation.bogus"}, {"simulation.bogus=1"});
   EXPECT_THROW(parse_scenario(kBase, kSource, {"no_equals_sign"}), InputError);
   EXPECT_THROW(load_scenario_file(scenario_path("does_not_exist.toml")), InputError);
+}
+
+// A file is read whole however long (here longer than one read's chunk), and one past the size limit (16 MiB)
+// is refused with its path and size, not parsed.
+TEST(ScenarioLoader, ReadsALongFileWholeAndRefusesOnePastTheLimit) {
+  const std::string source = scenario_path("paper_simulation.toml");
+  std::ifstream in(source);
+  const std::string paper((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string padded = ::testing::TempDir() + "copulacov_padded.toml";
+  {
+    std::ofstream out(padded);
+    out << std::string(300000, '#') << "\n" << paper;  // a comment longer than several chunks, then the scenario
+  }
+  const Scenario expected = load_scenario_file(source);
+  const Scenario loaded = load_scenario_file(padded);
+  EXPECT_EQ(scenario_to_toml(loaded), scenario_to_toml(expected));
+
+  const std::string big = ::testing::TempDir() + "copulacov_too_big.toml";
+  {
+    std::ofstream out(big);
+    out << paper << std::string((16u << 20) + 1 - paper.size(), '\n');
+  }
+  try {
+    load_scenario_file(big);
+    ADD_FAILURE() << "a file of 16 MiB + 1 byte loaded";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(big + ": 16777217 bytes is not a scenario (at most 16 MiB)"),
+              std::string::npos)
+        << e.what();
+  }
+  std::remove(padded.c_str());
+  std::remove(big.c_str());
 }
 
 }  // namespace

@@ -666,9 +666,17 @@ Scenario load_scenario_file(const std::string& path, const std::vector<std::stri
   }
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot read the scenario file (" + std::strerror(errno) + ")");
-  std::string text(kMaxScenarioBytes + 1, '\0');
-  in.read(text.data(), static_cast<std::streamsize>(text.size()));
-  text.resize(static_cast<std::size_t>(in.gcount()));
+  // Read in chunks up to one byte past the limit, so a file that grew since stat is still refused (by
+  // parse_scenario) without reading all of it, and without allocating the limit for a small file.
+  std::string text;
+  text.reserve(static_cast<std::size_t>(info.st_size) + 1);
+  std::array<char, 1 << 16> chunk{};
+  while (text.size() <= kMaxScenarioBytes) {
+    const std::size_t room = std::min(chunk.size(), kMaxScenarioBytes + 1 - text.size());
+    in.read(chunk.data(), static_cast<std::streamsize>(room));
+    if (in.gcount() <= 0) break;
+    text.append(chunk.data(), static_cast<std::size_t>(in.gcount()));
+  }
   return parse_scenario(text, path, overrides);
 }
 
