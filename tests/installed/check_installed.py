@@ -10,8 +10,8 @@ own, and Clang when it is installed):
 - the exported targets carry -ffp-contract=off (cpp/core/CMakeLists.txt says why) to what is built with them;
 - with the build's compiler, a program linked to copulacov::scenario loads the paper's scenario, runs its first
   second through the installed simulator and prints the robot count, the grid's cell count (through the
-  forwarding header coverage_grid.hpp), the link count of the start (team_maps.hpp) and the steps run, which
-  must be 3, 10201, 6 and 10.
+  forwarding header coverage_grid.hpp), the link count of the start (team_maps.hpp), the steps run and whether
+  robot 0's map and the union hold coverage, which must be 3, 10201, 6, 10 and 1.
 
     python tests/installed/check_installed.py BUILD_DIR CXX_COMPILER SOURCE_DIR
 """
@@ -65,7 +65,9 @@ int main(int argc, char** argv) {
   for (const std::vector<int>& near : copulacov::link_graph(s, positions)) links += near.size();
   copulacov::Simulator simulator(s);
   while (simulator.time_s() < 1.0 - 1e-9) simulator.step();
-  std::printf("%zu %d %zu %.0f\\n", s.robots.size(), grid.cells(), links, simulator.time_s() / s.simulation.dt_s);
+  const bool sensed = simulator.map_values(0).maxCoeff() > 0.0 && simulator.union_values().sum() > 0.0;
+  std::printf("%zu %d %zu %.0f %d\\n", s.robots.size(), grid.cells(), links, simulator.time_s() / s.simulation.dt_s,
+              sensed ? 1 : 0);
   return 0;
 }
 """
@@ -137,7 +139,7 @@ def main() -> None:
                     capture_output=True,
                     text=True,
                 )
-                if proc.returncode != 0 or proc.stdout.strip() != "3 10201 6 10":
+                if proc.returncode != 0 or proc.stdout.strip() != "3 10201 6 10 1":
                     sys.exit(f"load_paper: exit {proc.returncode}, printed {proc.stdout!r} {proc.stderr!r}")
                 print(f"{cxx}: a program linked to copulacov::scenario loads and runs the paper's scenario")
 

@@ -96,6 +96,8 @@ RobotAgent::RobotAgent(RobotAgent&&) noexcept = default;
 RobotAgent& RobotAgent::operator=(RobotAgent&&) noexcept = default;
 RobotAgent::~RobotAgent() = default;
 
+GridValues RobotAgent::map_values() const { return maps_->map().values(); }
+
 std::vector<std::int64_t> RobotAgent::versions() const {
   std::vector<std::int64_t> v;
   v.reserve(static_cast<size_t>(maps_->robots()));
@@ -218,6 +220,8 @@ UnionObserver::~UnionObserver() = default;
 int UnionObserver::robots() const { return maps_->robots(); }
 
 const CoverageMap& UnionObserver::map() const { return maps_->map(); }
+
+GridValues UnionObserver::values() const { return maps_->map().values(); }
 
 UnionObserver::Step UnionObserver::observe_sensing(int k, std::int64_t steps_before, const Vector2d& position,
                                                    double dt_s) {

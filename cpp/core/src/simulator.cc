@@ -342,6 +342,10 @@ Simulator::Simulator(Simulator&&) noexcept = default;
 Simulator& Simulator::operator=(Simulator&&) noexcept = default;
 Simulator::~Simulator() = default;
 
+GridValues Simulator::map_values(int i) const { return maps_->robot_map(i).values(); }
+
+GridValues Simulator::union_values() const { return maps_->union_values(); }
+
 bool Simulator::fully_covered() const {
   return testbed_ ? testbed_->fully_covered() : maps_->union_uncovered_cells() == 0;
 }

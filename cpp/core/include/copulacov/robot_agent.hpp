@@ -85,6 +85,8 @@ class RobotAgent {
 
   /// The robot's layers and fused map Q (RobotMaps is internal to the library, not installed).
   const RobotMaps& maps() const { return *maps_; }
+  /// The robot's fused map Q as a grid (a copy).
+  GridValues map_values() const;
   const RobotController& controller() const { return controller_; }
   /// Our version of every layer.
   std::vector<std::int64_t> versions() const;
@@ -135,6 +137,8 @@ class UnionObserver {
   bool exact(int k) const { return exact_[static_cast<size_t>(k)]; }
   /// Q = Σ_k L[k] with its coverage error and uncovered index (CoverageMap is internal to the library).
   const CoverageMap& map() const;
+  /// Q as a grid (a copy).
+  GridValues values() const;
   /// Share of grid points with Q >= C* (as robot_status_t's covered_fraction).
   double covered_fraction() const;
 

@@ -159,6 +159,10 @@ class Simulator {
   const std::vector<Pose>& believed_poses() const { return estimates_ ? estimates_->poses() : poses_; }
   /// The robots' maps (each Q_i as the robot sensed it). TeamMaps is internal to the library (not installed).
   const TeamMaps& maps() const { return *maps_; }
+  /// Robot i's map Q_i as a grid (a copy).
+  GridValues map_values(int i) const;
+  /// The union Σ_k own_k of what the robots sensed, unsaturated, as a grid (a copy).
+  GridValues union_values() const;
   const RobotController& controller(int i) const { return controllers_[static_cast<size_t>(i)]; }
   const std::vector<ControlOutput>& outputs() const { return outputs_; }
   /// The true coverage (SPEC §5): without the testbed's uncertainty the union of the robots' own sensing.
