@@ -29,7 +29,10 @@ team = load_team(lab + "/team.toml")
 robot0 = Signer(team, load_key(lab + "/keys/robot0.key"))  # a team member, forging for others
 strangers, stranger_keys = make_team(3, {tmp!r} + "/strangers")
 stranger = Signer(load_team(strangers), load_key(stranger_keys["mocap"]))  # the right ids, the wrong keys
-captured = []
+# The team's own messages, the newest of each channel, to replay. The forger hears its own publications too (one
+# bus): those are skipped, so every replay is of a genuine message, whatever the machine's load.
+genuine = {{}}
+published = set()
 
 def frame():
     m = mocap_poses_t(); m.num_robots = 3; m.robot_id = [0, 1, 2]; m.x_m = [0.1, 0.2, 0.3]; m.y_m = [0.1, 0.2, 0.3]
@@ -40,20 +43,29 @@ def command(robot):
     c = velocity_command_t(); c.robot_id = robot; c.u1_mps = 0.5; c.u2_radps = 1.0; c.step = 1
     return c
 
+def heard(channel, data):
+    if data not in published:
+        genuine[channel] = data
+
 def forge():
     lc = lcm.LCM()
-    lc.subscribe("COPULACOV_(MOCAP|MAP|CMD_.*)", lambda ch, data: captured.append((ch, data)))
+    lc.subscribe("COPULACOV_(MOCAP|MAP|CMD_.*)", heard)
+    def publish(channel, data):
+        published.add(data)
+        lc.publish(channel, data)
     end = time.time() + 60.0
     while time.time() < end and not done.is_set():
         lc.handle_timeout(5)
-        lc.publish("COPULACOV_MOCAP", frame().encode())                                    # unsigned
-        lc.publish("COPULACOV_CMD_1", command(1).encode())
-        lc.publish("COPULACOV_MOCAP", stranger.wrap("COPULACOV_MOCAP", frame().encode()))  # bad signature
-        lc.publish("COPULACOV_MOCAP", robot0.wrap("COPULACOV_MOCAP", frame().encode()))    # wrong role
-        lc.publish("COPULACOV_CMD_1", robot0.wrap("COPULACOV_CMD_1", command(1).encode()))
+        while lc.handle_timeout(0) > 0:  # everything heard so far: the backlog never grows
+            pass
+        publish("COPULACOV_MOCAP", frame().encode())                                    # unsigned
+        publish("COPULACOV_CMD_1", command(1).encode())
+        publish("COPULACOV_MOCAP", stranger.wrap("COPULACOV_MOCAP", frame().encode()))  # bad signature
+        publish("COPULACOV_MOCAP", robot0.wrap("COPULACOV_MOCAP", frame().encode()))    # wrong role
+        publish("COPULACOV_CMD_1", robot0.wrap("COPULACOV_CMD_1", command(1).encode()))
         s = robot_status_t(); s.robot_id = 2; s.num_robots = 3; s.layer_versions = [0, 0, 0]; s.covered_fraction = 1.0
-        lc.publish("COPULACOV_STATUS_2", robot0.wrap("COPULACOV_STATUS_2", s.encode()))
-        for channel, data in captured[-6:]:                                                # replays
+        publish("COPULACOV_STATUS_2", robot0.wrap("COPULACOV_STATUS_2", s.encode()))
+        for channel, data in list(genuine.items()):  # replays: every robot hears the frames (MOCAP) replayed
             lc.publish(channel, data)
 
 done = threading.Event()
