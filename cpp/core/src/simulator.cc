@@ -354,9 +354,7 @@ double Simulator::covered_fraction() const {
   return testbed_ ? testbed_->covered_fraction() : sensed_covered_fraction();
 }
 
-double Simulator::sensed_covered_fraction() const {
-  return 1.0 - static_cast<double>(maps_->union_uncovered_cells()) / maps_->grid().cells();
-}
+double Simulator::sensed_covered_fraction() const { return maps_->union_covered_fraction(); }
 
 void Simulator::evaluate_controls(const std::vector<std::vector<int>>* links) {
   outputs_.resize(poses_.size());
@@ -468,10 +466,10 @@ SimulationRecord Simulator::run(double t_max_s) {
   }
   std::vector<GridValues> final_maps;
   if (scenario_.simulation.record_robot_maps) {
-    for (size_t i = 0; i < poses_.size(); ++i) final_maps.push_back(maps_->robot_map(static_cast<int>(i)).values());
+    for (size_t i = 0; i < poses_.size(); ++i) final_maps.push_back(map_values(static_cast<int>(i)));
   }
   return recorder_.finish(coverage_time_s_, steps_, time_s(), std::move(final_maps),
-                          testbed_ ? testbed_->truth().union_values() : maps_->union_values());
+                          testbed_ ? testbed_->truth().union_values() : union_values());
 }
 
 SimulationRecord simulate(const Scenario& scenario, double t_max_s) { return Simulator(scenario).run(t_max_s); }
@@ -493,11 +491,10 @@ SimulationRecord evaluate_run(const Scenario& scenario, const std::vector<std::v
   std::vector<std::vector<int>> everybody(1);
   for (size_t i = 0; i < n; ++i) everybody[0].push_back(static_cast<int>(i));
   double coverage_time = -1.0;
-  auto covered = [&] { return 1.0 - static_cast<double>(world.union_uncovered_cells()) / world.grid().cells(); };
   const auto steps = static_cast<std::int64_t>(poses.size()) - 1;
   for (std::int64_t s = 0; s <= steps; ++s) {
     const double t = static_cast<double>(s) * dt;
-    recorder.sample(t, poses[static_cast<size_t>(s)], outputs[static_cast<size_t>(s)], covered());
+    recorder.sample(t, poses[static_cast<size_t>(s)], outputs[static_cast<size_t>(s)], world.union_covered_fraction());
     if (s == steps) break;
     std::vector<Vector2d> positions;
     for (const Pose& p : poses[static_cast<size_t>(s)]) positions.push_back(p.position_m);
@@ -539,9 +536,6 @@ SimulationRecord evaluate_run(const Scenario& scenario, const RunSamples& sample
   TeamMaps truth(scenario.domain.grid, scenario.domain.c_star, sensor_models(scenario));
   TeamMaps sensed(scenario.domain.grid, robots_domain(scenario).c_star,
                   credited_sensor_models(scenario));  // the union only
-  auto share = [](const TeamMaps& maps) {
-    return 1.0 - static_cast<double>(maps.union_uncovered_cells()) / maps.grid().cells();
-  };
   auto positions_of = [](const std::vector<Pose>& poses) {
     std::vector<Vector2d> p;
     p.reserve(poses.size());
@@ -553,9 +547,9 @@ SimulationRecord evaluate_run(const Scenario& scenario, const RunSamples& sample
   for (std::int64_t s = 0; s <= steps; ++s) {
     const auto k = static_cast<size_t>(s);
     const double t = static_cast<double>(s) * dt;
-    const RunRecorder::Belief belief{&samples.measured_poses[k], &samples.acting[k], share(sensed)};
-    recorder.sample(t, samples.true_poses[k * static_cast<size_t>(m)], samples.outputs[k], share(truth), nullptr,
-                    &belief);
+    const RunRecorder::Belief belief{&samples.measured_poses[k], &samples.acting[k], sensed.union_covered_fraction()};
+    recorder.sample(t, samples.true_poses[k * static_cast<size_t>(m)], samples.outputs[k],
+                    truth.union_covered_fraction(), nullptr, &belief);
     if (s == steps) break;
     for (int f = 0; f < m; ++f) {
       const size_t frame = k * static_cast<size_t>(m) + static_cast<size_t>(f);

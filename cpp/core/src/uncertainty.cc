@@ -231,9 +231,7 @@ Testbed::~Testbed() = default;
 
 bool Testbed::fully_covered() const { return truth_->union_uncovered_cells() == 0; }
 
-double Testbed::covered_fraction() const {
-  return 1.0 - static_cast<double>(truth_->union_uncovered_cells()) / truth_->grid().cells();
-}
+double Testbed::covered_fraction() const { return truth_->union_covered_fraction(); }
 
 Testbed::Testbed(const Scenario& scenario, int frames_per_step)
     : Testbed(scenario, scenario.simulation.dt_s / frames_per_step) {

@@ -4,7 +4,6 @@
 /// synchronisation protocol (SPEC §4). The LCM node turns messages into these structs and back.
 
 #include <cstdint>
-#include <memory>
 #include <vector>
 
 #include "copulacov/communication.hpp"

@@ -131,6 +131,10 @@ class TeamMaps {
   /// The true union coverage Σ_k own_k (SPEC §5), unsaturated, accumulated step by step in robot order.
   GridValues union_values() const;
   int union_uncovered_cells() const { return union_uncovered_; }
+  /// The share of grid points the union covers (Σ_k own_k ≥ C*), as the record's covered_fraction (SPEC §5).
+  double union_covered_fraction() const {
+    return 1.0 - static_cast<double>(union_uncovered_) / static_cast<double>(grid().cells());
+  }
   /// Robot k's sensing steps included in L[i,k].
   std::int64_t version(int i, int k) const { return view(i).versions[static_cast<size_t>(k)]; }
   std::int64_t steps() const { return steps_; }
