@@ -352,7 +352,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     import os
     import time
 
-    from copulacov.sweep import load_sweep, run_sweep
+    from copulacov.sweeps import load_sweep, run_sweep
 
     start = time.perf_counter()
     # Both refuse what cannot work before anything runs: load_sweep every trial's overrides, run_sweep its options.
@@ -570,7 +570,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from copulacov import ScenarioError
     from copulacov.launch import LaunchOptionError
     from copulacov.paths import shorten
-    from copulacov.sweep import SweepError
+    from copulacov.sweeps import SweepError
 
     try:
         code: int = args.handler(args)

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 import copulacov
 from copulacov._core import parse_scenario
-from copulacov.sweep import SweepError, load_sweep
+from copulacov.sweeps import SweepError, load_sweep
 from scenario_texts import HEAD_ON_COVERAGE
 
 ROOT = Path(__file__).resolve().parents[2]

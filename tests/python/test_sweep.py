@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from copulacov.sweep import SweepError, execution, load_sweep, report, run_sweep
+from copulacov.sweeps import SweepError, execution, load_sweep, report, run_sweep
 from scenario_texts import SMALL_SCENARIO
 
 SWEEP = """

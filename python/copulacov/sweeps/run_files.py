@@ -10,7 +10,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from copulacov.sweep.sweep_file import RunSpec, Sweep
+from copulacov.sweeps.sweep_file import RunSpec, Sweep
 
 __all__ = ["RUN_FORMAT", "make_record", "read_record", "read_valid_record", "write_atomic"]
 

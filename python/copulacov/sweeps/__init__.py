@@ -20,16 +20,16 @@ Layout of the output folder::
     OUT/coverage_times.png            coverage-time distribution per trial
 
 See ``sweeps/paper_table3.toml`` for a commented example (the paper's Table 3); the keys a sweep file takes are
-the tables of :mod:`copulacov.sweep.sweep_file` (``SWEEP_KEYS``, ``PERTURBATION_KEYS``, ``TRIAL_KEYS``).
+the tables of :mod:`copulacov.sweeps.sweep_file` (``SWEEP_KEYS``, ``PERTURBATION_KEYS``, ``TRIAL_KEYS``).
 
-The package's modules: :mod:`~copulacov.sweep.sweep_file` (reading and validating the sweep file, its trials,
-grid and perturbations), :mod:`~copulacov.sweep.execution` (running: run files, resume, the local and Dask
-executors) and :mod:`~copulacov.sweep.report` (the table and the figure).
+The package's modules: :mod:`~copulacov.sweeps.sweep_file` (reading and validating the sweep file, its trials,
+grid and perturbations), :mod:`~copulacov.sweeps.execution` (running: run files, resume, the local and Dask
+executors) and :mod:`~copulacov.sweeps.report` (the table and the figure).
 """
 
-from copulacov.sweep.execution import RUN_FORMAT, SweepOutcome, run_one, run_sweep
-from copulacov.sweep.report import trial_row, write_report
-from copulacov.sweep.sweep_file import (
+from copulacov.sweeps.execution import RUN_FORMAT, SweepOutcome, run_one, run_sweep
+from copulacov.sweeps.report import trial_row, write_report
+from copulacov.sweeps.sweep_file import (
     RunSpec,
     Sweep,
     SweepError,

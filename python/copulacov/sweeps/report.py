@@ -13,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from copulacov.sweep.run_files import read_valid_record, write_atomic
-from copulacov.sweep.sweep_file import Sweep, SweepError, Trial, read_paper_table
+from copulacov.sweeps.run_files import read_valid_record, write_atomic
+from copulacov.sweeps.sweep_file import Sweep, SweepError, Trial, read_paper_table
 
 __all__ = ["trial_row", "write_report"]
 

@@ -13,9 +13,9 @@ from pathlib import Path
 from typing import Any
 
 from copulacov.paths import check_output_path
-from copulacov.sweep.report import write_report
-from copulacov.sweep.run_files import RUN_FORMAT, make_record, read_record, read_valid_record, write_atomic
-from copulacov.sweep.sweep_file import RunSpec, Sweep, SweepError
+from copulacov.sweeps.report import write_report
+from copulacov.sweeps.run_files import RUN_FORMAT, make_record, read_record, read_valid_record, write_atomic
+from copulacov.sweeps.sweep_file import RunSpec, Sweep, SweepError
 
 __all__ = ["RUN_FORMAT", "SweepOutcome", "run_one", "run_sweep"]
 
