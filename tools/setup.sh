@@ -2,7 +2,8 @@
 # Sets up copulacov from this checkout: Debian packages, a virtual environment in .venv and the package
 # (C++ core + pybind11 extension + the `copulacov` command) built and installed into it.
 #   tools/setup.sh          what running needs
-#   tools/setup.sh --dev    plus GoogleTest, Google Benchmark, pytest and hypothesis, and the linters of tools/lint.sh
+#   tools/setup.sh --dev    plus GoogleTest, Google Benchmark, pytest and hypothesis, pandas and xarray (the
+#                           `analysis` extra, so that its tests run), and the linters of tools/lint.sh
 #                           (ruff, mypy, pybind11-stubgen, clang-format, clang-tidy from PyPI, pinned: Debian 12
 #                           and 13 ship different clang-format versions, which format the same code differently,
 #                           and another ruff or pybind11-stubgen writes other stubs)
@@ -71,7 +72,7 @@ pip=(.venv/bin/python -m pip install --quiet --disable-pip-version-check)
 # pybind11 pinned: the signatures it writes into the extension are what python/copulacov/_core.pyi is generated from.
 requirements=(scikit-build-core pybind11==3.1.0 numpy matplotlib lcm==1.5.3 tqdm pynacl)
 if [[ $dev == 1 ]]; then
-  requirements+=(pytest hypothesis "dask[distributed]" ruff==0.17.8 mypy==2.5.0 types-tqdm==4.70.0.20261217
+  requirements+=(pytest hypothesis "dask[distributed]" pandas==3.1.2 xarray==2026.9.0 ruff==0.17.8 mypy==2.5.0 types-tqdm==4.70.0.20261217
                  pybind11-stubgen==3.0.0 clang-format==23.1.5 clang-tidy==23.1.7)
 fi
 "${pip[@]}" "${requirements[@]}"

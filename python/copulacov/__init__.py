@@ -18,6 +18,7 @@ from copulacov._core import (
 )
 from copulacov.scenario import Scenario, load_scenario
 from copulacov.simulation import Result, simulate
+from copulacov.sweeps import sweep
 
 __version__ = "0.1.0"
 
@@ -36,4 +37,5 @@ __all__ = [
     "proximity_value",
     "sensing",
     "simulate",
+    "sweep",
 ]

@@ -68,6 +68,16 @@ def test_sweep_writes_runs_and_report(sweep_path, tmp_path):
         rows = list(csv.DictReader(f))
     assert [r["trial"] for r in rows] == ["1", "2"]
     assert rows[0]["runs"] == "3" and rows[0]["paper_time_s"] == "8.5" and rows[1]["paper_covered_pct"] == "97.5"
+    # A column per swept parameter, after the label: empty where a trial does not set it.
+    assert list(rows[0])[:4] == ["trial", "label", "robot_defaults.delta", "robot_defaults.indifference"]
+    assert rows[0]["robot_defaults.delta"] == "1.0" and rows[0]["robot_defaults.indifference"] == ""
+    assert (
+        rows[1]["robot_defaults.delta"] == "2.0" and rows[1]["robot_defaults.indifference"] == "[0.01, 0.9, 0.01, 0.01]"
+    )
+    with (out / "runs.csv").open() as f:
+        runs = list(csv.DictReader(f))
+    assert [(r["trial"], r["run"]) for r in runs] == [(str(t), str(r)) for t in (1, 2) for r in range(3)]
+    assert [r["robot_defaults.delta"] for r in runs] == ["1.0"] * 3 + ["2.0"] * 3
     md = (out / "table.md").read_text()
     assert md.count("\n| 1 | delta 1 |") == 1 and md.count("\n| 2 |") == 1 and "paper: time_s" in md
     assert (out / "coverage_times.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -16,7 +16,9 @@ Layout of the output folder::
 
     OUT/runs/trial-XXX/run-YYY.json   one finished run each, written atomically: its summary and the resolved
                                       scenario it ran (TOML, every key written out) with its SHA-256
-    OUT/table.csv, OUT/table.md       one row per trial, with the paper's values beside ours
+    OUT/table.csv, OUT/table.md       one row per trial (a column per swept parameter), with the paper's
+                                      values beside ours
+    OUT/runs.csv                      one row per run: its parameters and metrics (read back by read_table)
     OUT/coverage_times.png            coverage-time distribution per trial
 
 See ``sweeps/paper_table3.toml`` for a commented example (the paper's Table 3); the keys a sweep file takes are
@@ -24,16 +26,19 @@ the tables of :mod:`copulacov.sweeps.sweep_file` (``SWEEP_KEYS``, ``PERTURBATION
 
 The package's modules: :mod:`~copulacov.sweeps.sweep_file` (reading and validating the sweep file, its trials,
 grid and perturbations), :mod:`~copulacov.sweeps.execution` (running: run files, resume, the local and Dask
-executors) and :mod:`~copulacov.sweeps.report` (the table and the figure).
+executors), :mod:`~copulacov.sweeps.report` (the tables and the figure) and :mod:`~copulacov.sweeps.api`
+(:func:`copulacov.sweep`: the same sweep from Python arguments, returning its run table).
 """
 
+from copulacov.sweeps.api import sweep
 from copulacov.sweeps.execution import RUN_FORMAT, SweepOutcome, run_one, run_sweep
-from copulacov.sweeps.report import trial_row, write_report
+from copulacov.sweeps.report import read_table, run_row, trial_row, write_report
 from copulacov.sweeps.sweep_file import (
     RunSpec,
     Sweep,
     SweepError,
     Trial,
+    build_sweep,
     load_sweep,
     parse_assignments,
     perturbation_overrides,
@@ -46,11 +51,15 @@ __all__ = [
     "SweepError",
     "SweepOutcome",
     "Trial",
+    "build_sweep",
     "load_sweep",
     "parse_assignments",
     "perturbation_overrides",
+    "read_table",
     "run_one",
+    "run_row",
     "run_sweep",
+    "sweep",
     "trial_row",
     "write_report",
 ]

@@ -17,9 +17,33 @@ from copulacov.sweeps.report import write_report
 from copulacov.sweeps.run_files import RUN_FORMAT, make_record, read_record, read_valid_record, write_atomic
 from copulacov.sweeps.sweep_file import RunSpec, Sweep, SweepError
 
-__all__ = ["RUN_FORMAT", "SweepOutcome", "run_one", "run_sweep"]
+__all__ = ["CLI_SPELLING", "PYTHON_SPELLING", "RUN_FORMAT", "OptionSpelling", "SweepOutcome", "run_one", "run_sweep"]
 
 EXECUTORS = ("local", "dask")
+
+
+@dataclass(frozen=True)
+class OptionSpelling:
+    """How a message names an option of :func:`run_sweep`: as the command line's ``--out DIR`` or as the
+    Python argument ``out='DIR'`` of :func:`copulacov.sweep`, so each caller's user reads their own words."""
+
+    python: bool = False
+
+    def name(self, option: str) -> str:
+        """The option alone: ``--out`` or ``out``."""
+        return option if self.python else "--" + option.replace("_", "-")
+
+    def value(self, option: str, value: Any) -> str:
+        """The option with a value: ``--workers 0`` or ``workers=0``."""
+        return f"{option}={value!r}" if self.python else f"{self.name(option)} {value}"
+
+    def flag(self, option: str) -> str:
+        """A switch turned on: ``--resume`` or ``resume=True``."""
+        return f"{option}=True" if self.python else self.name(option)
+
+
+CLI_SPELLING = OptionSpelling()
+PYTHON_SPELLING = OptionSpelling(python=True)
 
 
 @dataclass
@@ -63,7 +87,7 @@ def _describe_mismatch(record: dict[str, Any], spec: RunSpec, sweep: Sweep) -> s
     return f"ran {key} = {old!r}, this sweep has {new!r} (the sweep file, its base scenario or --set changed)"
 
 
-def _check_resumable(out: Path, sweep: Sweep) -> None:
+def _check_resumable(out: Path, sweep: Sweep, spelling: OptionSpelling) -> None:
     """Refuses, in one line, a folder holding a run file that is not one of this sweep's runs as resolved now:
     --resume must never mix two sweeps' results or relabel old ones with a new base."""
     specs = {spec.relpath: spec for spec in sweep.runs}
@@ -77,11 +101,14 @@ def _check_resumable(out: Path, sweep: Sweep) -> None:
         spec = specs.get(rel)
         if spec is None:
             raise SweepError(
-                f"--resume: {path} is not a run of this sweep ({len(sweep.trials)} trials x "
-                f"{sweep.runs_per_trial} runs); choose another --out"
+                f"{spelling.flag('resume')}: {path} is not a run of this sweep ({len(sweep.trials)} trials x "
+                f"{sweep.runs_per_trial} runs); choose another {spelling.name('out')}"
             )
         if record.get("scenario_sha256") != spec.fingerprint or record.get("sweep") != sweep.name:
-            raise SweepError(f"--resume: {path} {_describe_mismatch(record, spec, sweep)}; choose another --out")
+            raise SweepError(
+                f"{spelling.flag('resume')}: {path} {_describe_mismatch(record, spec, sweep)}; "
+                f"choose another {spelling.name('out')}"
+            )
 
 
 class _LocalExecutor:
@@ -112,11 +139,13 @@ class _DaskExecutor:
     """A Dask distributed cluster (``copulacov[dask]``): the same :func:`run_one` on remote workers; results
     come back to this process, which writes them (no shared file system needed)."""
 
-    def __init__(self, scheduler: Any):
+    def __init__(self, scheduler: Any, spelling: OptionSpelling):
         try:
             import distributed
         except ModuleNotFoundError:
-            raise SweepError("--executor dask needs Dask distributed: pip install copulacov[dask]") from None
+            raise SweepError(
+                f"{spelling.value('executor', 'dask')} needs Dask distributed: pip install copulacov[dask]"
+            ) from None
         self.distributed = distributed
         if isinstance(scheduler, distributed.Client):
             self.client, self.own = scheduler, False
@@ -124,7 +153,7 @@ class _DaskExecutor:
             try:
                 self.client, self.own = distributed.Client(scheduler, timeout=10), True
             except (OSError, TimeoutError, ValueError) as e:
-                raise SweepError(f"--scheduler {scheduler}: cannot connect ({e})") from None
+                raise SweepError(f"{spelling.value('scheduler', scheduler)}: cannot connect ({e})") from None
 
     def submit(self, fn: Callable[..., Any], *args: Any) -> Any:
         return self.client.submit(fn, *args, pure=False)
@@ -151,6 +180,7 @@ def run_sweep(
     scheduler: Any = None,
     progress: bool = True,
     on_run_done: Callable[[RunSpec, dict[str, Any]], None] | None = None,
+    spelling: OptionSpelling = CLI_SPELLING,
 ) -> SweepOutcome:
     """Runs every run of ``sweep`` not yet finished in ``out`` and writes the report (SPEC §6–§7).
 
@@ -162,23 +192,28 @@ def run_sweep(
     the ones already finished are written, and ``KeyboardInterrupt`` is raised again with a message.
     ``executor`` is ``"local"`` (``workers`` threads) or ``"dask"`` (``scheduler``: an address or a Client).
     Options that cannot work (an executor without its scheduler, an ``out`` that cannot be made) raise
-    :class:`SweepError` before anything runs.
+    :class:`SweepError` before anything runs; its message names them as ``spelling`` says (the command line's
+    options, or :func:`copulacov.sweep`'s arguments).
     """
     out = Path(out)
+    sp = spelling
     if executor not in EXECUTORS:
-        raise SweepError(f"--executor {executor}: expected {' or '.join(EXECUTORS)}")
+        raise SweepError(f"{sp.value('executor', executor)}: expected {' or '.join(EXECUTORS)}")
     if executor == "dask" and scheduler is None:
-        raise SweepError("--executor dask needs --scheduler ADDRESS, e.g. tcp://127.0.0.1:8786")
+        address = "a scheduler address or a distributed.Client" if sp.python else "ADDRESS"
+        raise SweepError(
+            f"{sp.value('executor', 'dask')} needs {sp.name('scheduler')} {address}, e.g. tcp://127.0.0.1:8786"
+        )
     if executor == "local" and scheduler not in (None, ""):
-        raise SweepError("--scheduler applies to --executor dask only")
-    if workers < 1:
-        raise SweepError(f"--workers {workers}: must be at least 1")
+        raise SweepError(f"{sp.name('scheduler')} applies to {sp.value('executor', 'dask')} only")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise SweepError(f"{sp.value('workers', workers)}: must be at least 1")
     try:
         check_output_path(out)
     except ValueError as e:
         raise SweepError(str(e)) from None
     if resume:
-        _check_resumable(out, sweep)
+        _check_resumable(out, sweep, sp)
     pending: list[RunSpec] = []
     skipped: list[tuple[int, int]] = []
     existing = 0
@@ -190,10 +225,12 @@ def run_sweep(
             pending.append(spec)
     if existing and not resume:
         raise SweepError(
-            f"--out {out}: already holds {existing} finished run(s); pass --resume to keep them and run the "
-            "rest, or choose another --out"
+            f"{sp.value('out', os.fspath(out))}: already holds {existing} finished run(s); pass {sp.flag('resume')} "
+            f"to keep them and run the rest, or choose another {sp.name('out')}"
         )
-    pool: _LocalExecutor | _DaskExecutor = _DaskExecutor(scheduler) if executor == "dask" else _LocalExecutor(workers)
+    pool: _LocalExecutor | _DaskExecutor = (
+        _DaskExecutor(scheduler, sp) if executor == "dask" else _LocalExecutor(workers)
+    )
 
     from tqdm import tqdm
 
@@ -238,7 +275,7 @@ def run_sweep(
         done = len(skipped) + len(ran)
         raise KeyboardInterrupt(
             f"interrupted: {done} of {len(sweep.runs)} runs finished and kept in {out / 'runs'}; "
-            "run again with --resume to continue"
+            f"run again with {sp.flag('resume')} to continue"
         ) from None
     finally:
         bar.close()

@@ -1,10 +1,12 @@
 """The report of a finished sweep: one row per trial (``table.csv``, ``table.md``) with the paper's values beside
-ours, and the coverage-time distribution per trial (``coverage_times.png``) (SPEC §6–§7)."""
+ours, one row per run (``runs.csv``, read back by :func:`read_table`), and the coverage-time distribution per trial
+(``coverage_times.png``) (SPEC §6–§7)."""
 
 from __future__ import annotations
 
 import csv
 import io
+import json
 import os
 import statistics
 from collections.abc import Iterable, Mapping
@@ -13,10 +15,40 @@ from typing import Any
 
 import numpy as np
 
-from copulacov.sweeps.run_files import read_valid_record, write_atomic
+from copulacov.sweeps.run_files import read_record, read_valid_record, write_atomic
 from copulacov.sweeps.sweep_file import Sweep, SweepError, Trial, read_paper_table
 
-__all__ = ["trial_row", "write_report"]
+__all__ = ["RUN_ID_COLUMNS", "RUN_METRIC_COLUMNS", "read_table", "run_row", "trial_row", "write_report"]
+
+#: The columns of ``runs.csv`` before the swept parameters: the trial's id and label, the run's number, the
+#: perturbation seed of the sweep and the run's ``uncertainty.seed``.
+RUN_ID_COLUMNS: tuple[str, ...] = ("trial", "label", "run", "seed", "uncertainty_seed")
+
+#: The columns of ``runs.csv`` after the swept parameters: each run's summary (docs/run_format.md). Distances
+#: are None (empty in the CSV) where they do not apply (one robot, no obstacle), ``coverage_time_s`` where full
+#: coverage was not reached; ``t_max_s`` is the run's time limit.
+RUN_METRIC_COLUMNS: tuple[str, ...] = (
+    "coverage_time_s",
+    "reached",
+    "covered_fraction",
+    "proximity_fraction",
+    "connected_fraction",
+    "collisions",
+    "min_robot_distance_m",
+    "min_obstacle_distance_m",
+    "safety_interventions",
+    "stale_estimate_steps",
+    "progress_changes",
+    "steps",
+    "simulated_s",
+    "t_max_s",
+    "wall_s",
+)
+
+RUNS_FILE = "runs.csv"
+
+# The metrics that are None where they do not apply: float columns (NaN there) in a DataFrame.
+_OPTIONAL_NUMBERS = ("coverage_time_s", "min_robot_distance_m", "min_obstacle_distance_m")
 
 
 def _pct(x: float | None) -> float | None:
@@ -78,6 +110,111 @@ def trial_row(trial: Trial, summaries: list[dict[str, Any]]) -> dict[str, Any]:
         cap_s=cap,
     )
     return row
+
+
+def run_row(record: Mapping[str, Any], parameters: Iterable[str]) -> dict[str, Any]:
+    """One row of the run table from a run's record (:func:`copulacov.sweeps.run_files.make_record`): its ids,
+    the value each of ``parameters`` (dotted scenario keys) had in that run, as typed in the overrides it ran,
+    and its metrics (:data:`RUN_ID_COLUMNS`, the parameters, :data:`RUN_METRIC_COLUMNS`)."""
+    summary = record["summary"]
+    overrides = record.get("overrides", {})
+    coverage_time = summary.get("coverage_time_s")
+    row: dict[str, Any] = {
+        "trial": record["trial"],
+        "label": record.get("label"),
+        "run": record["run"],
+        "seed": record.get("perturbation", {}).get("seed"),
+        "uncertainty_seed": summary.get("uncertainty", {}).get("seed"),
+    }
+    row.update({key: overrides.get(key) for key in parameters})
+    row.update(
+        coverage_time_s=coverage_time,
+        reached=coverage_time is not None,
+        covered_fraction=summary["covered_fraction"],
+        proximity_fraction=summary.get("proximity_fraction"),
+        connected_fraction=summary.get("connected_fraction"),
+        collisions=summary.get("collisions"),
+        min_robot_distance_m=summary.get("min_robot_distance"),
+        min_obstacle_distance_m=summary.get("min_obstacle_distance"),
+        safety_interventions=summary.get("safety_interventions", 0),
+        stale_estimate_steps=summary.get("stale_estimate_steps", 0),
+        progress_changes=summary.get("progress_changes"),
+        steps=summary.get("steps"),
+        simulated_s=summary.get("simulated_s"),
+        t_max_s=_time_and_cap(summary)[2],
+        wall_s=summary.get("wall_s"),
+    )
+    return row
+
+
+def _cell(value: Any) -> Any:
+    """A value as a CSV cell: TOML's true/false, lists and tables as JSON, None empty."""
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, dict)):
+        return json.dumps(value)
+    return value
+
+
+def _csv(columns: list[str], rows: Iterable[Mapping[str, Any]]) -> str:
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({c: _cell(row.get(c)) for c in columns})
+    return buf.getvalue()
+
+
+def _as_table(rows: list[dict[str, Any]], columns: list[str]) -> Any:
+    """A pandas DataFrame of ``rows`` when pandas is installed (``copulacov[analysis]``), else the rows. In the
+    DataFrame a metric that does not apply is NaN, not None, so that its column is numeric."""
+    try:
+        import pandas as pd
+    except ImportError:
+        return rows
+    frame = pd.DataFrame(rows, columns=columns)
+    for column in _OPTIONAL_NUMBERS:  # None where a metric does not apply: NaN in a numeric column
+        frame[column] = frame[column].astype("float64")
+    return frame
+
+
+def read_table(out: str | os.PathLike[str]) -> Any:
+    """The run table of the sweep folder ``out`` (written by :func:`copulacov.sweep` or ``copulacov sweep``):
+    one row per run of ``out/runs.csv``, with the columns :data:`RUN_ID_COLUMNS`, one per swept parameter
+    (named by its dotted key) and :data:`RUN_METRIC_COLUMNS`. Values are typed as the run records hold them (the
+    CSV is for people and spreadsheets): a parameter's value as the sweep gave it, ``reached`` a bool, None where
+    a metric does not apply (NaN in a DataFrame). A pandas DataFrame when pandas is installed, else a list of
+    dicts. Raises
+    :class:`SweepError` for a folder without a finished sweep's table."""
+    out = Path(out)
+    path = out / RUNS_FILE
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise SweepError(f"{path}: no run table (not a finished sweep's folder)") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise SweepError(f"{path}: cannot read the run table ({e})") from None
+    reader = csv.DictReader(io.StringIO(text, newline=""))
+    columns = list(reader.fieldnames or [])
+    if columns[: len(RUN_ID_COLUMNS)] != list(RUN_ID_COLUMNS) or columns[-len(RUN_METRIC_COLUMNS) :] != list(
+        RUN_METRIC_COLUMNS
+    ):
+        raise SweepError(f"{path}: not a run table (expected the columns {', '.join(RUN_ID_COLUMNS)}, ...)")
+    parameters = columns[len(RUN_ID_COLUMNS) : -len(RUN_METRIC_COLUMNS)]
+    rows = []
+    for line in reader:
+        try:
+            trial, run = int(line["trial"]), int(line["run"])
+        except (TypeError, ValueError):
+            raise SweepError(f"{path}: line {reader.line_num}: trial and run must be integers") from None
+        record_path = out / "runs" / f"trial-{trial:03d}" / f"run-{run:03d}.json"
+        record = read_record(record_path)
+        if record is None:
+            raise SweepError(f"{record_path}: missing or unreadable; run the sweep again with resume")
+        rows.append(run_row(record, parameters))
+    return _as_table(rows, columns)
 
 
 def _paper_columns(paper: dict[int, dict[str, str]]) -> list[str]:
@@ -248,10 +385,12 @@ def _figure(
 
 
 def write_report(sweep: Sweep, out: str | os.PathLike[str]) -> list[Path]:
-    """Writes ``table.csv``, ``table.md`` and ``coverage_times.png`` from the run files in ``out``
-    (SPEC §6–§7). Every run of the sweep must be finished."""
+    """Writes ``table.csv`` (one row per trial, a column per swept parameter), ``runs.csv`` (one row per run, see
+    :func:`read_table`), ``table.md`` and ``coverage_times.png`` from the run files in ``out`` (SPEC §6–§7). Every
+    run of the sweep must be finished."""
     out = Path(out)
     by_trial: dict[int, list[dict[str, Any]]] = {t.id: [] for t in sweep.trials}
+    records: dict[int, list[dict[str, Any]]] = {t.id: [] for t in sweep.trials}
     missing = 0
     for spec in sweep.runs:
         record = read_valid_record(out, spec)
@@ -259,20 +398,30 @@ def write_report(sweep: Sweep, out: str | os.PathLike[str]) -> list[Path]:
             missing += 1
         else:
             by_trial[spec.trial.id].append(record["summary"])
+            records[spec.trial.id].append(record)
     if missing:
         raise SweepError(f"{out}: {missing} run(s) missing or invalid; run the sweep again with --resume")
     paper = read_paper_table(sweep.paper_table) if sweep.paper_table else {}
     paper_cols = _paper_columns(paper) if paper else []
     rows = [trial_row(t, by_trial[t.id]) for t in sweep.trials]
+    parameters = sweep.swept_keys
+    # Each trial's parameters as its runs ran them (a trial's value, unless --set replaced it for every run).
+    trial_parameters = {
+        row["trial"]: {key: records[row["trial"]][0].get("overrides", {}).get(key) for key in parameters}
+        for row in rows
+    }
 
-    buf = io.StringIO()
-    columns = [k for k in rows[0] if k != "cap_s"] + ["cap_s"] + paper_cols
-    writer = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
-    writer.writeheader()
-    for row in rows:
-        writer.writerow({**row, **{c: paper.get(row["trial"], {}).get(c, "") for c in paper_cols}})
-    written = [out / "table.csv", out / "table.md", out / "coverage_times.png"]
-    write_atomic(written[0], buf.getvalue())
-    write_atomic(written[1], _markdown(sweep, rows, paper_cols, paper))
-    write_atomic(written[2], _figure(sweep, sweep.trials, by_trial, paper, paper_cols))
+    columns = ["trial", "label", *parameters] + [k for k in rows[0] if k not in ("trial", "label", "cap_s")]
+    columns += ["cap_s"] + paper_cols
+    table = [
+        {**row, **trial_parameters[row["trial"]], **{c: paper.get(row["trial"], {}).get(c, "") for c in paper_cols}}
+        for row in rows
+    ]
+    run_columns = [*RUN_ID_COLUMNS, *parameters, *RUN_METRIC_COLUMNS]
+    run_rows = [run_row(record, parameters) for t in sweep.trials for record in records[t.id]]
+    written = [out / "table.csv", out / RUNS_FILE, out / "table.md", out / "coverage_times.png"]
+    write_atomic(written[0], _csv(columns, table))
+    write_atomic(written[1], _csv(run_columns, run_rows))
+    write_atomic(written[2], _markdown(sweep, rows, paper_cols, paper))
+    write_atomic(written[3], _figure(sweep, sweep.trials, by_trial, paper, paper_cols))
     return written

@@ -23,6 +23,7 @@ __all__ = [
     "Sweep",
     "SweepError",
     "Trial",
+    "build_sweep",
     "load_sweep",
     "parse_assignments",
     "perturbation_overrides",
@@ -168,7 +169,7 @@ def _render(value: Any, depth: int = 0) -> str:
     return text if len(text) <= 80 else text[:77] + "..."
 
 
-def _check(path: Path, where: str, value: Any, key: Key) -> Any:
+def _check(path: Path | str, where: str, value: Any, key: Key) -> Any:
     """``value`` if ``key`` takes it, else one SweepError naming the file, the key, the value and why."""
     fault = key.fault(value)
     if fault is not None:
@@ -177,7 +178,7 @@ def _check(path: Path, where: str, value: Any, key: Key) -> Any:
 
 
 def _read_table(
-    path: Path, table: Mapping[str, Any], keys: Mapping[str, Key], where: str = "", others: bool = False
+    path: Path | str, table: Mapping[str, Any], keys: Mapping[str, Key], where: str = "", others: bool = False
 ) -> dict[str, Any]:
     """The value of each of ``keys`` in ``table`` (``where`` names it in messages), checked, or its default when
     absent. Any other key is refused, naming those the table takes, unless ``others`` allows them."""
@@ -234,9 +235,11 @@ class RunSpec:
 
 @dataclass
 class Sweep:
-    """A validated sweep file (see :func:`load_sweep`)."""
+    """A validated sweep: read from a sweep file (:func:`load_sweep`, ``path`` is the file) or built from Python
+    arguments (:func:`build_sweep`, ``path`` is None). ``scenario_path`` names the base scenario: its file, or
+    the source of a scenario given as TOML text."""
 
-    path: Path
+    path: Path | None
     name: str
     description: str
     scenario_path: Path
@@ -249,6 +252,14 @@ class Sweep:
     vary_uncertainty_seed: bool = False
     paper_table: Path | None = None
     runs: list[RunSpec] = field(default_factory=list)
+
+    @property
+    def swept_keys(self) -> list[str]:
+        """The scenario keys the trials set, in the order they first appear: the parameters of the run table."""
+        keys: dict[str, None] = {}
+        for trial in self.trials:
+            keys.update(dict.fromkeys(trial.overrides))
+        return list(keys)
 
     @property
     def perturbation(self) -> dict[str, Any]:
@@ -328,7 +339,7 @@ def _label(overrides: Mapping[str, Any]) -> str:
     return ", ".join(f"{k.rsplit('.', 1)[-1]}={json.dumps(v)}" for k, v in overrides.items())
 
 
-def _parse_trials(path: Path, tables: list[dict[str, Any]]) -> list[Trial]:
+def _parse_trials(path: Path | str, tables: list[dict[str, Any]]) -> list[Trial]:
     trials = []
     for i, table in enumerate(tables):
         own = _read_table(path, table, TRIAL_KEYS, f"trials[{i}]", others=True)
@@ -338,7 +349,7 @@ def _parse_trials(path: Path, tables: list[dict[str, Any]]) -> list[Trial]:
     return trials
 
 
-def _parse_grid(path: Path, grid: dict[str, Any]) -> list[Trial]:
+def _parse_grid(path: Path | str, grid: dict[str, Any]) -> list[Trial]:
     axes = {key: _check(path, f"grid.{key}", values, GRID_AXIS) for key, values in _flatten(grid).items()}
     combinations = math.prod(len(values) for values in axes.values())
     if combinations > MAX_TRIAL_ID + 1:
@@ -416,63 +427,93 @@ def parse_assignments(assignments: Iterable[str]) -> dict[str, Any]:
     return out
 
 
-def load_sweep(path: str | os.PathLike[str], overrides: Iterable[str] = (), runs_per_trial: int | None = None) -> Sweep:
-    """Reads and validates a sweep file; every trial's (and run's) overrides are validated by loading the
-    scenario, so a mistake is reported before anything runs. ``overrides`` are ``KEY=VALUE`` strings (the
-    CLI's ``--set``) applied to every run on top of the file's ``[overrides]`` and trials, e.g.
-    ``safety.enabled=false``. ``runs_per_trial``, if given, replaces the file's (the CLI's
-    ``--runs-per-trial``): run r keeps its draws, so a larger ensemble extends a smaller one. Raises
-    :class:`SweepError` (one line)."""
-    from copulacov.scenario import ScenarioError, load_scenario
+# ----------------------------------------------------------------------------------------------------------
+# Resolving a sweep: the same checks and runs whether it comes from a file or from Python arguments
 
-    path = Path(path)
-    command_line = parse_assignments(overrides)
-    data = _read_toml(path)
-    top = _read_table(path, data, SWEEP_KEYS)
-    name = top["name"]
-    if name is None:  # the output folder is named after the file
-        name = _check(path, "name (the sweep file's name)", path.stem, SWEEP_KEYS["name"])
-    scenario_path = Path(os.path.normpath(path.parent / top["scenario"]))
-    if not scenario_path.is_file():
-        raise SweepError(f"{path}: scenario = {_render(top['scenario'])}: no such file {scenario_path}")
+#: The origin a sweep built from Python arguments names in its messages, in place of a sweep file's path.
+PYTHON_ORIGIN = "sweep()"
+
+
+@dataclass(frozen=True)
+class ScenarioBase:
+    """The base scenario of a sweep: a scenario file (``path``) or TOML text (``text``, a compiled scenario's or a
+    spec's ``to_toml()``), which :meth:`load` resolves with overrides; ``source`` names it in messages."""
+
+    source: str
+    path: Path | None = None
+    text: str | None = None
+    # True for the text of a compiled scenario, which writes every robot's and obstacle's keys out, so that a
+    # [robot_defaults] or [obstacle_defaults] override would change nothing.
+    resolved: bool = False
+
+    def load(self, overrides: Mapping[str, Any]) -> Any:
+        """The scenario with ``overrides`` (dotted keys to values) applied; raises ScenarioError."""
+        from copulacov.scenario import format_override, load_scenario
+
+        if self.path is not None:
+            return load_scenario(self.path, overrides)
+        from copulacov._core import parse_scenario
+
+        return parse_scenario(self.text or "", self.source, [format_override(k, v) for k, v in overrides.items()])
+
+
+def _resolve(
+    origin: Path | str,
+    top: Mapping[str, Any],
+    *,
+    name: str,
+    base: ScenarioBase,
+    command_line: Mapping[str, Any],
+    runs_per_trial: int | None,
+    runs_option: str,
+    sweep_path: Path | None,
+    paper: Path | None = None,
+) -> Sweep:
+    """A :class:`Sweep` from the checked top-level values ``top`` (those of SWEEP_KEYS): its trials, the seeded
+    perturbations of every run and every run's resolved scenario. ``origin`` (a sweep file's path, or
+    PYTHON_ORIGIN) starts every message; ``runs_option`` names a ``runs_per_trial`` given apart from ``top``."""
     runs, runs_given = top["runs_per_trial"], f"runs_per_trial = {top['runs_per_trial']}"
     if runs_per_trial is not None:
-        runs, runs_given = runs_per_trial, f"--runs-per-trial {runs_per_trial}"
+        runs, runs_given = runs_per_trial, f"{runs_option} {runs_per_trial}"
         fault = SWEEP_KEYS["runs_per_trial"].fault(runs)
         if fault is not None:
             raise SweepError(f"{runs_given}: {fault}")
     common = _flatten(top["overrides"])
     if (top["trials"] is None) == (top["grid"] is None):
-        raise SweepError(f"{path}: give exactly one of 'trials' ([[trials]] tables) or 'grid' ([grid] table)")
-    trials = _parse_trials(path, top["trials"]) if top["trials"] is not None else _parse_grid(path, top["grid"])
+        raise SweepError(f"{origin}: give exactly one of 'trials' ([[trials]] tables) or 'grid' ([grid] table)")
+    trials = _parse_trials(origin, top["trials"]) if top["trials"] is not None else _parse_grid(origin, top["grid"])
     ids = [t.id for t in trials]
     dup = next((i for i in ids if ids.count(i) > 1), None)
     if dup is not None:
-        raise SweepError(f"{path}: trial id {dup} appears more than once")
+        raise SweepError(f"{origin}: trial id {dup} appears more than once")
+    if base.resolved:
+        for where, keys in (("overrides", common), *((f"trial {t.id}", t.overrides) for t in trials)):
+            key = next((k for k in keys if k.split(".", 1)[0].endswith("_defaults")), None)
+            if key is not None:
+                raise SweepError(
+                    f"{origin}: {where}: {key}: a compiled Scenario writes every robot's and obstacle's keys out, "
+                    f"so a {key.split('.', 1)[0]} override changes nothing; set robots[i].* / obstacles[k].* or "
+                    "pass the scenario file or a ScenarioSpec as base"
+                )
 
-    pert = _read_table(path, top["perturbation"], PERTURBATION_KEYS, "perturbation")
+    pert = _read_table(origin, top["perturbation"], PERTURBATION_KEYS, "perturbation")
     stds = {key: float(pert[key]) for key in ("heading_std_rad", "position_std_m")}
     seed = pert["seed"]
     flags = {key: pert[key] for key in ("independent_trials", "vary_uncertainty_seed")}
     perturbed = any(stds.values()) or flags["vary_uncertainty_seed"]
     if runs > 1 and seed is None and perturbed:
-        raise SweepError(f"{path}: perturbation.seed is required so that the perturbations are reproducible")
+        raise SweepError(f"{origin}: perturbation.seed is required so that the perturbations are reproducible")
     if runs > 1 and not perturbed:
         raise SweepError(
-            f"{path}: {runs_given} needs perturbation.heading_std_rad or position_std_m > 0, or "
+            f"{origin}: {runs_given} needs perturbation.heading_std_rad or position_std_m > 0, or "
             "vary_uncertainty_seed = true (the runs would be identical)"
         )
 
-    paper = None
-    if top["paper_table"] is not None:
-        paper = path.parent / top["paper_table"]
-        read_paper_table(paper)
-
     sweep = Sweep(
-        path=path,
+        path=sweep_path,
         name=name,
         description=top["description"],
-        scenario_path=scenario_path,
+        scenario_path=base.path if base.path is not None else Path(base.source),
         trials=trials,
         runs_per_trial=runs,
         seed=seed,
@@ -482,14 +523,16 @@ def load_sweep(path: str | os.PathLike[str], overrides: Iterable[str] = (), runs
         independent_trials=flags["independent_trials"],
         vary_uncertainty_seed=flags["vary_uncertainty_seed"],
     )
+    from copulacov.scenario import ScenarioError
+
     for trial in trials:
         merged = {**common, **trial.overrides, **command_line}
         try:
-            base = load_scenario(scenario_path, merged)
+            nominal = base.load(merged)
         except ScenarioError as e:
-            raise SweepError(f"{path}: trial {trial.id}: {e}") from None
-        headings = [float(r.heading_rad) for r in base.robots]
-        positions = [[float(x) for x in r.position_m] for r in base.robots]
+            raise SweepError(f"{origin}: trial {trial.id}: {e}") from None
+        headings = [float(r.heading_rad) for r in nominal.robots]
+        positions = [[float(x) for x in r.position_m] for r in nominal.robots]
         for run in range(runs):
             extra = perturbation_overrides(
                 headings,
@@ -500,11 +543,141 @@ def load_sweep(path: str | os.PathLike[str], overrides: Iterable[str] = (), runs
                 trial=trial.id if flags["independent_trials"] else None,
                 vary_uncertainty_seed=flags["vary_uncertainty_seed"],
             )
-            resolved = base
+            resolved = nominal
             if extra:
                 try:
-                    resolved = load_scenario(scenario_path, {**merged, **extra})
+                    resolved = base.load({**merged, **extra})
                 except ScenarioError as e:
-                    raise SweepError(f"{path}: trial {trial.id}, run {run} (perturbed): {e}") from None
+                    raise SweepError(f"{origin}: trial {trial.id}, run {run} (perturbed): {e}") from None
             sweep.runs.append(RunSpec(trial, run, {**merged, **extra}, resolved.to_toml()))
     return sweep
+
+
+def load_sweep(path: str | os.PathLike[str], overrides: Iterable[str] = (), runs_per_trial: int | None = None) -> Sweep:
+    """Reads and validates a sweep file; every trial's (and run's) overrides are validated by loading the
+    scenario, so a mistake is reported before anything runs. ``overrides`` are ``KEY=VALUE`` strings (the
+    CLI's ``--set``) applied to every run on top of the file's ``[overrides]`` and trials, e.g.
+    ``safety.enabled=false``. ``runs_per_trial``, if given, replaces the file's (the CLI's
+    ``--runs-per-trial``): run r keeps its draws, so a larger ensemble extends a smaller one. Raises
+    :class:`SweepError` (one line)."""
+    path = Path(path)
+    command_line = parse_assignments(overrides)
+    data = _read_toml(path)
+    top = _read_table(path, data, SWEEP_KEYS)
+    name = top["name"]
+    if name is None:  # the output folder is named after the file
+        name = _check(path, "name (the sweep file's name)", path.stem, SWEEP_KEYS["name"])
+    scenario_path = Path(os.path.normpath(path.parent / top["scenario"]))
+    if not scenario_path.is_file():
+        raise SweepError(f"{path}: scenario = {_render(top['scenario'])}: no such file {scenario_path}")
+    paper = None
+    if top["paper_table"] is not None:
+        paper = path.parent / top["paper_table"]
+        read_paper_table(paper)
+    return _resolve(
+        path,
+        top,
+        name=name,
+        base=ScenarioBase(str(scenario_path), path=scenario_path),
+        command_line=command_line,
+        runs_per_trial=runs_per_trial,
+        runs_option="--runs-per-trial",
+        sweep_path=path,
+        paper=paper,
+    )
+
+
+def _plain(value: Any) -> Any:
+    """A Python argument's value as the sweep file would hold it: NumPy scalars and arrays, tuples and ranges as
+    plain numbers and lists (mappings recursively), so that checks and overrides see TOML's kinds of value."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (tuple, range)):
+        return [_plain(v) for v in value]
+    if isinstance(value, list):
+        return [_plain(v) for v in value]
+    if isinstance(value, Mapping):
+        return {k: _plain(v) for k, v in value.items()}
+    return value
+
+
+def _scenario_base(base: Any) -> tuple[ScenarioBase, str]:
+    """The base scenario of :func:`build_sweep`, and the default name of its sweep."""
+    from copulacov._core import Scenario
+
+    if isinstance(base, (str, os.PathLike)):
+        path = Path(os.path.normpath(os.fspath(base)))
+        if not path.is_file():
+            raise SweepError(f"{PYTHON_ORIGIN}: base = {_render(os.fspath(base))}: no such file {path}")
+        return ScenarioBase(str(path), path=path), path.stem
+    to_toml = getattr(base, "to_toml", None)
+    if not callable(to_toml):
+        raise SweepError(
+            f"{PYTHON_ORIGIN}: base = {_render(base)}: expected a scenario path, a copulacov.Scenario or an "
+            "object with to_toml() (a ScenarioSpec)"
+        )
+    text = to_toml()
+    if not isinstance(text, str):
+        raise SweepError(f"{PYTHON_ORIGIN}: base.to_toml() returned {type(text).__name__}, not TOML text")
+    scenario_name = getattr(base, "name", None)
+    scenario_name = scenario_name if isinstance(scenario_name, str) else ""
+    source = getattr(base, "source", None)
+    if not (isinstance(source, str) and source):
+        source = f"<{type(base).__name__} {scenario_name}>" if scenario_name else f"<{type(base).__name__}>"
+    return ScenarioBase(source, text=text, resolved=isinstance(base, Scenario)), scenario_name
+
+
+def build_sweep(
+    base: Any,
+    *,
+    trials: Iterable[Mapping[str, Any]] | None = None,
+    grid: Mapping[str, Any] | None = None,
+    runs_per_trial: int = 1,
+    perturbation: Mapping[str, Any] | None = None,
+    overrides: Mapping[str, Any] | None = None,
+    name: str | None = None,
+    description: str = "",
+    t_max_s: float | None = None,
+) -> Sweep:
+    """The :class:`Sweep` of :func:`copulacov.sweep`'s arguments, checked as a sweep file is (:func:`load_sweep`):
+    ``trials``, ``grid``, ``runs_per_trial``, ``perturbation`` and ``overrides`` take what the file's keys of the
+    same names take (dotted scenario keys to values), and a mistake raises the same one-line :class:`SweepError`,
+    starting ``sweep():`` and naming the argument. ``base`` is a scenario path, a compiled
+    :class:`copulacov.Scenario` or any object with ``to_toml()`` (a ``ScenarioSpec``). ``t_max_s`` sets
+    ``simulation.t_max_s`` of every run. ``name`` (default: the base scenario's name) names the sweep's records."""
+    scenario_base, default_name = _scenario_base(base)
+    data: dict[str, Any] = {
+        "runs_per_trial": _plain(runs_per_trial),
+        "overrides": _plain(overrides) if overrides is not None else {},
+        "perturbation": _plain(perturbation) if perturbation is not None else {},
+        "description": description,
+    }
+    if trials is not None:
+        data["trials"] = [_plain(t) for t in trials] if isinstance(trials, (list, tuple)) else _plain(trials)
+    if grid is not None:
+        data["grid"] = _plain(grid)
+    if name is not None:
+        data["name"] = name
+    keys = {k: v for k, v in SWEEP_KEYS.items() if k not in ("scenario", "paper_table")}
+    top = {**_read_table(PYTHON_ORIGIN, data, keys), "paper_table": None}
+    sweep_name: str = top["name"] if top["name"] is not None else default_name
+    if not _is_plain_name(sweep_name):  # a scenario's name may not name a folder
+        sweep_name = "sweep"
+    command_line: dict[str, Any] = {}
+    if t_max_s is not None:
+        _check(PYTHON_ORIGIN, "t_max_s", _plain(t_max_s), Key("number", lo=0.0, expected="a positive number"))
+        if not t_max_s > 0:
+            raise SweepError(f"{PYTHON_ORIGIN}: t_max_s = {_render(t_max_s)}: expected a positive number")
+        command_line["simulation.t_max_s"] = float(t_max_s)
+    return _resolve(
+        PYTHON_ORIGIN,
+        top,
+        name=sweep_name,
+        base=scenario_base,
+        command_line=command_line,
+        runs_per_trial=None,
+        runs_option="runs_per_trial",
+        sweep_path=None,
+    )
