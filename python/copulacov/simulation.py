@@ -133,6 +133,23 @@ class Result:
             f"covered_fraction={s.get('covered_fraction'):.4f}, steps={s.get('steps')})"
         )
 
+    def to_dataframe(self) -> Any:
+        """The run's per-step record as a tidy pandas DataFrame: columns ``time_s``, ``robot`` (-1 for a
+        team-wide quantity), ``quantity`` (``x_m``, ``y_m``, ``heading_rad``, ``control_v``, ``goal``,
+        ``value[coverage]``, ``covered_fraction``, …: :mod:`copulacov.run_tables` lists them) and ``value``.
+        Needs pandas (``pip install copulacov[analysis]``)."""
+        from copulacov.run_tables import to_dataframe
+
+        return to_dataframe(self.arrays)
+
+    def to_xarray(self) -> Any:
+        """The run's per-step record as an ``xarray.Dataset``: one variable per quantity of
+        :meth:`to_dataframe`, over the dimensions ``time`` and ``robot`` (team-wide ones over ``time`` only).
+        Needs xarray (``pip install copulacov[analysis]``)."""
+        from copulacov.run_tables import to_xarray
+
+        return to_xarray(self.arrays, {"scenario": str(self.summary.get("scenario", "")), "kind": self.kind})
+
     def save(self, directory: str | os.PathLike[str], plots: bool = False, title: str | None = None) -> list[Path]:
         """Writes ``summary.json``, ``run.npz`` (and the figures when ``plots``) into ``directory``.
 
