@@ -55,6 +55,27 @@ def _non_negative(text: str) -> float:
     return value
 
 
+def _positive_hz(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a rate in Hz") from None
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"{text!r}: must be a positive rate in Hz")
+    return value
+
+
+def _write_mcap(log: Path, args: argparse.Namespace, scenario: Scenario | None) -> None:
+    """``--mcap``: the log as an MCAP file (docs/mcap.md), and a line saying what it holds."""
+    from copulacov.mcap_export import write_mcap
+
+    try:
+        counts = write_mcap(log, args.mcap, team=args.team, scenario=scenario, grid_rate_hz=args.mcap_grid_hz)
+    except OSError as e:
+        raise UserError(f"--mcap {args.mcap}: cannot write there ({e.strerror or e})") from None
+    print(f"wrote {args.mcap}: {sum(counts.values())} messages on {len(counts)} topics")
+
+
 def _probability(text: str) -> float:
     value = _non_negative(text)
     if value > 1:
@@ -171,6 +192,10 @@ def cmd_launch(args: argparse.Namespace) -> int:
     from copulacov.scenario import load_scenario
 
     scenario = load_scenario(args.scenario, args.set or [])  # a bad scenario fails here, before anything starts
+    if args.mcap:
+        from copulacov.paths import check_output_path
+
+        _checked(check_output_path, args.mcap, "--mcap", file=True)
     faults = [
         parse_fault(action, spec)
         for action, specs in (("kill", args.kill_robot or []), ("restart", args.restart_robot or []))
@@ -250,6 +275,8 @@ def cmd_launch(args: argparse.Namespace) -> int:
         raise UserError(str(e)) from None
     written = [p for p in out.iterdir() if p.is_file()]
     _print_result(f"{scenario.name} ({args.mode}): {scenario.source}", result, out, written)
+    if args.mcap:
+        _write_mcap(out / "run.lcmlog", args, result.scenario)
     return 0
 
 
@@ -291,6 +318,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
         _checked(check_output_path, args.video, "--video", file=True)
         _checked(check_video_path, args.video)
+    if args.mcap:
+        _checked(check_output_path, args.mcap, "--mcap", file=True)
     scenario = load_scenario(args.scenario, args.set or []) if args.scenario else None
     result = replay(log, scenario=scenario, team=args.team)
     try:
@@ -306,6 +335,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
         except (FileNotFoundError, ValueError) as e:
             raise UserError(str(e)) from None
         print(f"wrote video {video}")
+    if args.mcap:
+        _write_mcap(log, args, result.scenario)
     return 0
 
 
@@ -377,6 +408,20 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     )
     print(f"wrote {out}/runs/ and " + ", ".join(str(p) for p in outcome.report))
     return 0
+
+
+def _add_mcap_options(command: argparse.ArgumentParser) -> None:
+    from copulacov.mcap_export import DEFAULT_GRID_RATE_HZ
+
+    group = command.add_argument_group("MCAP export (Foxglove, Lichtblick; docs/mcap.md)")
+    group.add_argument("--mcap", metavar="FILE", help="also write the run's log as FILE.mcap")
+    group.add_argument(
+        "--mcap-grid-hz",
+        type=_positive_hz,
+        default=DEFAULT_GRID_RATE_HZ,
+        metavar="HZ",
+        help=f"fused-coverage grids per second of mission time in the MCAP file (default {DEFAULT_GRID_RATE_HZ:g})",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -462,7 +507,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     faults.add_argument("--kill-robot", action="append", metavar="ID@S", help="kill robot ID's process at S seconds")
     faults.add_argument("--restart-robot", action="append", metavar="ID@S", help="start robot ID again at S seconds")
-    la.set_defaults(handler=cmd_launch, argv=None)
+    _add_mcap_options(la)
+    la.set_defaults(handler=cmd_launch, argv=None, team=None)
 
     rp = sub.add_parser(
         "replay",
@@ -483,6 +529,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="S",
         help="mission seconds between video frames (default 2)",
     )
+    _add_mcap_options(rp)
     rp.set_defaults(handler=cmd_replay)
 
     pl = sub.add_parser(
