@@ -45,6 +45,22 @@ def lockstep_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
+@pytest.fixture(scope="session")
+def uncertain_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A short lockstep launch under the testbed's uncertainty: measured poses with dropouts, and the truth."""
+    root = tmp_path_factory.mktemp("mcap_uncertain")
+    scenario = root / "small.toml"
+    scenario.write_text(SMALL_SCENARIO)
+    out = root / "launch"
+    proc = run_copulacov(
+        "launch", scenario, "--mode", "lockstep", "--isolated", "--t-max", 3, "--out", out, "--no-plots",
+        "--set", "uncertainty.profile=optitrack_lab", "--set", "uncertainty.seed=5",
+        "--set", "uncertainty.dropout_probability=0.3",
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
 def read_mcap(path: Path) -> tuple[dict[str, str], dict[str, list[tuple[int, int, Any]]], list[int]]:
     """Schema name per topic; per topic (log time, publish time, decoded JSON) in file order; every log time."""
     schemas: dict[str, str] = {}
@@ -89,6 +105,10 @@ def expected_counts(events: list[tuple[int, str, bytes]]) -> dict[str, int]:
             for rid in tracked:
                 counts[f"/robot_{rid}/pose"] += 1
             counts["/tf"] += bool(tracked)
+        elif channel == "COPULACOV_TRUTH":
+            frame = mocap_poses_t.decode(data)
+            for k, rid in enumerate(frame.robot_id):
+                counts[f"/robot_{rid}/true_pose"] += bool(frame.tracked[k])
         elif channel.startswith("COPULACOV_STATUS_"):
             robot = channel.rsplit("_", 1)[1]
             counts[f"/robot_{robot}/status"] += 1
@@ -215,6 +235,23 @@ def test_write_mcap_returns_what_it_wrote(lockstep_run, tmp_path):
     assert counts == {topic: len(m) for topic, m in messages.items()}
     assert counts == expected_counts(log_messages(lockstep_run / "run.lcmlog"))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["again.mcap"]  # no temporary file left
+
+
+def test_measured_and_true_poses_under_uncertainty(uncertain_run, tmp_path):
+    from copulacov.mcap_export import write_mcap
+
+    events = log_messages(uncertain_run / "run.lcmlog")
+    counts = write_mcap(uncertain_run / "run.lcmlog", tmp_path / "run.mcap")
+    schemas, messages, log_times = read_mcap(tmp_path / "run.mcap")
+    assert counts == {topic: len(m) for topic, m in messages.items()} == expected_counts(events)
+    assert log_times == sorted(log_times)
+    truth_frames = sum(channel == "COPULACOV_TRUTH" for _, channel, _ in events)
+    for i in range(3):
+        assert schemas[f"/robot_{i}/true_pose"] == "foxglove.PoseInFrame"
+        assert counts[f"/robot_{i}/true_pose"] == truth_frames
+        assert counts[f"/robot_{i}/pose"] < counts["/tf"]  # frames that lost robot i have no pose of it
+    for _, _, message in messages["/tf"]:
+        assert message["transforms"]  # a frame that tracked no robot has no message
 
 
 def write_log(path: Path, events: list[tuple[int, str, bytes]]) -> None:
