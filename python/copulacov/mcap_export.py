@@ -6,21 +6,20 @@ Foxglove's well-known schemas (``foxglove.FrameTransforms``, ``foxglove.PoseInFr
 and commands. JSON keeps the file readable by any MCAP reader with a JSON parser; the Foxglove schemas are
 written here from their published definitions, restricted to the fields this export fills.
 
-Topics (``i`` is a robot's scenario index; frames are ``world`` and ``robot_<i>``):
+Topics, with ``i`` a robot's scenario index and the frames ``world`` and ``robot_<i>``:
 
-``/tf``                       foxglove.FrameTransforms: per motion-capture frame, ``world`` to ``robot_<i>``
-                              for every robot the frame tracked
-``/robot_<i>/pose``           foxglove.PoseInFrame: robot i's measured pose, per frame that tracked it
-``/robot_<i>/true_pose``      foxglove.PoseInFrame: its true pose (runs with ``[uncertainty]`` only)
-``/robot_<i>/status``         copulacov_msgs.robot_status_t as JSON, every status
-``/robot_<i>/command``        copulacov_msgs.velocity_command_t as JSON, every command
-``/robot_<i>/nearest_uncovered``  foxglove.SceneUpdate: per status, the nearest uncovered point of Algorithm 1
-                              and a line to it (deleted once the robot reports none)
-``/scene``                    foxglove.SceneUpdate, once: the domain, the obstacles' regions and each robot's
-                              avoidance, detection, communication and sensing circles, locked to ``robot_<i>``
-``/coverage``                 foxglove.Grid: the team's fused coverage, ``grid_rate_hz`` times per second of
-                              mission time and once after the last message
-``/scenario``                 the launcher's scenario message (text, source, overrides) as JSON
+- ``/tf`` (foxglove.FrameTransforms): per motion-capture frame, ``world`` to ``robot_<i>`` for every robot the
+  frame tracked;
+- ``/robot_<i>/pose`` (foxglove.PoseInFrame): robot i's measured pose, per frame that tracked it;
+- ``/robot_<i>/true_pose`` (foxglove.PoseInFrame): its true pose (runs with ``[uncertainty]`` only);
+- ``/robot_<i>/status`` and ``/robot_<i>/command``: every robot_status_t and velocity_command_t as JSON;
+- ``/robot_<i>/nearest_uncovered`` (foxglove.SceneUpdate): per status, the nearest uncovered point of
+  Algorithm 1 and a line to it (deleted once the robot reports none);
+- ``/scene`` (foxglove.SceneUpdate), once: the domain, the obstacles' regions and each robot's avoidance,
+  detection, communication and sensing circles, locked to its frame ``robot_<i>``;
+- ``/coverage`` (foxglove.Grid): the team's fused coverage, ``grid_rate_hz`` times per second of mission time
+  and once after the last message;
+- ``/scenario``: the launcher's scenario message (text, source, overrides) as JSON.
 
 Log and publish times are the LCM log's event timestamps (nanoseconds since 1970), never decreasing; the
 messages' own ``timestamp`` fields carry the same instant, and mission time is in the statuses' ``utime``.
