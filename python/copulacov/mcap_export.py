@@ -367,32 +367,47 @@ def _static_scene(scenario: Scenario, ns: int) -> dict[str, Any]:
 
 class _FusedCoverage:
     """The union Σ_k Σ_j h_kj·S_k(p_kj) of every robot's own sensing credits, which robot_status_t lists in
-    order with the layer version of the first (what the team's merged maps converge to). A credit already taken
-    (a repeated status) is not added twice; one after a gap (a lost status) is added, and the gap counted."""
+    order with the layer version of the first (what the team's merged maps converge to).
+
+    A status seen before (the same step and first version) is not added twice. A robot whose process restarted
+    reports versions from 0 again, then jumps to the version of its layer that its peers kept: both lives'
+    credits are added, and the jump is not a gap. Any other jump ahead is a lost status: the credits after it
+    are added and the gap counted."""
 
     def __init__(self, scenario: Scenario) -> None:
         d = scenario.domain
         self.scenario = scenario
         self.grid = CoverageGrid(d.grid_origin, d.grid_spacing, d.grid_shape)
-        self.versions = [0] * len(scenario.robots)
+        n = len(scenario.robots)
+        self.versions = [0] * n  # per robot: the version its next credit raises its layer from
+        self.seen: list[set[tuple[int, int]]] = [set() for _ in range(n)]  # (step, first version) of its statuses
+        self.recovering = [False] * n  # restarted, its layer not yet recovered from its peers
         self.gaps = 0
         self.changed = True
 
     def add_status(self, status: Any) -> None:
+        if status.num_sensed == 0:
+            return  # its sensed_from_version is that of an earlier status
         i = status.robot_id
+        first = status.sensed_from_version
+        key = (status.step, first)
+        if key in self.seen[i]:
+            return
+        self.seen[i].add(key)
+        if first < self.versions[i]:
+            self.recovering[i] = True  # a new process, with empty maps
+        elif first > self.versions[i]:
+            if not self.recovering[i]:
+                self.gaps += 1
+            self.recovering[i] = False
         robot = self.scenario.robots[i]
         for j in range(status.num_sensed):
-            version = status.sensed_from_version + j
-            if version < self.versions[i]:
-                continue
-            if version > self.versions[i]:
-                self.gaps += 1
             h = status.sensed_dt_s[j]
             position = np.array([status.sensed_x_m[j], status.sensed_y_m[j]])
             if math.isfinite(h) and h > 0 and np.all(np.isfinite(position)):
                 self.grid.add_sensing(position, robot.sensing_peak, robot.sensing_radius_m, h)
                 self.changed = True
-            self.versions[i] = version + 1
+        self.versions[i] = first + status.num_sensed
 
     def message(self, ns: int) -> dict[str, Any]:
         """A foxglove.Grid of the fused coverage Q (field ``coverage``) and whether it reaches C* (``covered``,

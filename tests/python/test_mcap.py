@@ -309,6 +309,57 @@ def test_malformed_messages_in_an_unsigned_log_are_skipped(lockstep_run, tmp_pat
     assert "2 robot_status_t" in warning[0] and "1 mocap_poses_t" in warning[0], warning
 
 
+def final_grid(path: Path) -> np.ndarray:
+    _, messages, _ = read_mcap(path)
+    return grid_values(messages["/coverage"][-1][2])[0]
+
+
+def test_fused_coverage_takes_each_credit_once_across_repeats_and_restarts(lockstep_run, tmp_path, capsys):
+    from copulacov_msgs import robot_status_t
+
+    from copulacov.mcap_export import write_mcap
+    from copulacov.replay import replay
+
+    union = replay(lockstep_run / "run.lcmlog").arrays["union_map"]
+    capsys.readouterr()
+    events = log_messages(lockstep_run / "run.lcmlog")  # unsigned, so that statuses can be rewritten
+    statuses_1 = [k for k, e in enumerate(events) if e[1] == "COPULACOV_STATUS_1"]
+    # Robot 1's process restarts a third of the way in: its layer versions start from 0 again for five statuses,
+    # then jump to its old layer's (recovered from its peers); the credits themselves are the run's.
+    restarted = statuses_1[len(statuses_1) // 3 :][:5]
+    for new_first, k in enumerate(restarted):
+        st = robot_status_t.decode(events[k][2])
+        assert st.num_sensed == 1
+        st.sensed_from_version = new_first
+        events[k] = (events[k][0], events[k][1], st.encode())
+    # A status of robot 0 logged twice.
+    repeated = next(k for k, e in enumerate(events) if e[1] == "COPULACOV_STATUS_0" and k > len(events) // 2)
+    events.insert(repeated + 1, events[repeated])
+    log = tmp_path / "run.lcmlog"
+    write_log(log, events)
+    write_mcap(log, tmp_path / "run.mcap")
+    assert capsys.readouterr().err == ""  # nothing skipped, no gap
+    np.testing.assert_allclose(final_grid(tmp_path / "run.mcap"), union, rtol=1e-9, atol=1e-9 * union.max())
+
+
+def test_a_lost_status_is_a_gap_in_the_fused_coverage(lockstep_run, tmp_path, capsys):
+    from copulacov.mcap_export import write_mcap
+    from copulacov.replay import replay
+
+    union = replay(lockstep_run / "run.lcmlog").arrays["union_map"]
+    capsys.readouterr()
+    events = log_messages(lockstep_run / "run.lcmlog")
+    lost = [k for k, e in enumerate(events) if e[1] == "COPULACOV_STATUS_2"][len(events) // 40]
+    del events[lost]
+    log = tmp_path / "run.lcmlog"
+    write_log(log, events)
+    write_mcap(log, tmp_path / "run.mcap")
+    warning = capsys.readouterr().err.strip().splitlines()
+    assert len(warning) == 1 and "1 gap" in warning[0], warning
+    grid = final_grid(tmp_path / "run.mcap")
+    assert np.all(grid <= union + 1e-9 * union.max()) and np.any(grid < union - 1e-6 * union.max())
+
+
 @pytest.mark.parametrize("where", ["dir", "under_file"])
 def test_cli_refuses_an_mcap_path_it_cannot_write(lockstep_run, run_cli, tmp_path, where):
     (tmp_path / "file").write_text("keep me")
