@@ -380,3 +380,13 @@ def test_cli_replay_writes_the_mcap(lockstep_run, run_cli, tmp_path):
     assert {topic: len(m) for topic, m in messages.items()} == expected_counts(
         log_messages(lockstep_run / "run.lcmlog")
     )
+
+
+def test_cli_launch_refuses_an_mcap_path_before_it_starts(run_cli, small_scenario_path, tmp_path):
+    out = tmp_path / "out"
+    proc = run_cli("launch", small_scenario_path, "--isolated", "--out", out, "--mcap", tmp_path)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("copulacov: error: --mcap "), proc.stderr
+    assert lines[0].endswith(": is a directory"), proc.stderr
+    assert not out.exists()
