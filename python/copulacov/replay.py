@@ -25,7 +25,7 @@ if TYPE_CHECKING:  # for annotations only: imported where a replay needs them
 
     from copulacov.signing import Verifier
 
-__all__ = ["SCENARIO_CHANNEL", "TRUTH_CHANNEL", "log_events", "replay", "scenario_from_log"]
+__all__ = ["SCENARIO_CHANNEL", "TRUTH_CHANNEL", "carries_control_output", "log_events", "replay", "scenario_from_log"]
 
 # The launcher publishes the scenario (text, source and overrides, JSON) so that a log is self-contained.
 SCENARIO_CHANNEL = "COPULACOV_SCENARIO"
@@ -160,6 +160,17 @@ def _check_frame(m: mocap_poses_t, n: int) -> str | None:
     return None
 
 
+def carries_control_output(status: robot_status_t) -> bool:
+    """Whether a robot status holds the output of a control step. A robot that ends (its last frame, SIGTERM)
+    publishes a stop message: active 0, a zero command, and the zeros of an empty output as values, goal, nearest
+    uncovered point (0, 0) and coverage error; as does one whose pose went stale before its first control step.
+    Those zeros are no controller's values and are not drawn or recorded as such."""
+    if status.active:
+        return True
+    outputs = (status.goal, status.coverage_error, status.nearest_x_m, status.nearest_y_m, *status.values)
+    return any(v != 0.0 for v in outputs)
+
+
 def _check_status(st: robot_status_t, channel: str, n: int) -> str | None:
     """Why a decoded robot_status_t cannot be a robot's status, or None."""
     if not (0 <= st.robot_id < n) or channel != f"COPULACOV_STATUS_{st.robot_id}":
@@ -263,6 +274,7 @@ def replay(
     truth_covered: list[float] = []  # the same, per true frame (these go on while motion capture pauses)
     frame_tracked: list[np.ndarray] = []  # per frame: which robots motion capture measured
     statuses: list[list[tuple[int, int, Any]]] = [[] for _ in range(n)]  # per robot: (utime, step, status)
+    final_status: list[Any] = [None] * n  # per robot: the last status it sent (its counters' final values)
     for event in _opened_events(path, reading, verifier):
         if event.channel == SCENARIO_CHANNEL and not info:
             try:
@@ -304,7 +316,11 @@ def replay(
                 rejected["robot_status_t"] += 1
                 first_reason.setdefault("robot_status_t", why)
                 continue
-            statuses[st.robot_id].append((st.utime, st.step, st))
+            final_status[st.robot_id] = st
+            seq = statuses[st.robot_id]
+            if not carries_control_output(st) and seq and seq[-1][1] == st.step:
+                continue  # the robot's stop message for a frame it already answered: that answer is its sample
+            seq.append((st.utime, st.step, st))
     if not frames:
         if rejected["mocap_poses_t"]:
             raise ScenarioError(
@@ -435,9 +451,14 @@ def replay(
     arrays[rr.TRACKED.name] = sample_tracked
     arrays[rr.REPORTING.name] = sample_reporting
     silent = ~sample_reporting
+    # A stop message without a control step's output (a robot stopped before its first one) holds a command but
+    # no values, goal, nearest uncovered point or coverage error.
+    no_output = np.array([[not carries_control_output(st) for st in row] for row in sample_status], dtype=bool)
     for entry in (rr.CONTROLS, rr.VALUES, rr.GOAL, rr.NEAREST_UNCOVERED, rr.COVERAGE_ERROR):
         arrays[entry.name] = np.asarray(arrays[entry.name], dtype=float)
         arrays[entry.name][silent] = np.nan
+        if entry is not rr.CONTROLS:
+            arrays[entry.name][no_output] = np.nan
     if not lockstep and np.all(np.isfinite(world_covered)):
         # Real time: the coverage is the simulator's truth at its frame rate, not a re-integration at dt.
         arrays[rr.COVERED_FRACTION.name] = sample_world
@@ -454,7 +475,7 @@ def replay(
     )
     log_summary["signed"] = verifier is not None
     # Map traffic as each robot counted it (its last status), per second of the run's own time.
-    last_status = [statuses[i][-1][2] for i in range(n)]
+    last_status = final_status
     map_bytes = [int(st.map_bytes_sent) for st in last_status]
     span_s = (frames[-1][0] - frames[0][0]) / 1e6
     summary: dict[str, Any] = {
