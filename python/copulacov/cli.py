@@ -45,6 +45,16 @@ def _positive_seconds(text: str) -> float:
     return value
 
 
+def _positive_rate(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"{text!r}: must be a positive number per second")
+    return value
+
+
 def _non_negative(text: str) -> float:
     try:
         value = float(text)
@@ -302,7 +312,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
         from copulacov.viewer import export_video
 
         try:
-            video = export_video(log, result.scenario, args.video, every_s=args.video_every, team=args.team)
+            video = export_video(
+                log, result.scenario, args.video, every_s=args.video_every, fps=args.fps, team=args.team
+            )
         except (FileNotFoundError, ValueError) as e:
             raise UserError(str(e)) from None
         print(f"wrote video {video}")
@@ -479,9 +491,15 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument(
         "--video-every",
         type=_positive_seconds,
-        default=2.0,
+        default=0.25,
         metavar="S",
-        help="mission seconds between video frames (default 2)",
+        help="mission seconds between video frames (default 0.25)",
+    )
+    rp.add_argument(
+        "--fps",
+        type=_positive_rate,
+        metavar="N",
+        help="video playback frames per second (default 1 / --video-every: the run's own pace)",
     )
     rp.set_defaults(handler=cmd_replay)
 

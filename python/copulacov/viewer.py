@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.collections import PatchCollection
-from matplotlib.colors import TwoSlopeNorm
+from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Ellipse, Rectangle
 
@@ -41,13 +41,16 @@ COLOURS = [
 
 
 class CoverageView:
-    """Accumulates what the robots report and draws it.
+    """Accumulates what the robots and motion capture report and draws it.
 
-    The fused coverage is the union Σ_k dt·S_k at the poses each robot sensed from (its statuses), which is
-    what the team's merged maps converge to.
+    The heat map is the robots' fused coverage: the union of every robot's own sensing, h·S (27) at each
+    motion-capture frame that tracked it, as its statuses report it (``sensed_*``), which is what the team's
+    merged maps converge to. The covered share is the world's truth that motion capture carries in each frame
+    (``covered_fraction``), the number a launch's ``summary.json`` reports; without frames, the heat map's own.
+    Colours are fixed for the whole view: 0 to C*, every covered point the same green, so that frames compare.
     """
 
-    def __init__(self, scenario: Scenario, figsize: tuple[float, float] = (7.5, 7.0), dpi: float = 100) -> None:
+    def __init__(self, scenario: Scenario, figsize: tuple[float, float] = (7.5, 7.5), dpi: float = 100) -> None:
         self.scenario = scenario
         d = scenario.domain
         self.grid = CoverageGrid(d.grid_origin, d.grid_spacing, d.grid_shape)
@@ -56,12 +59,22 @@ class CoverageView:
         self.poses = np.full((n, 3), np.nan)
         self.nearest = np.full((n, 2), np.nan)
         self.active = np.zeros(n, dtype=bool)
+        self.trails: list[list[tuple[float, float]]] = [[] for _ in range(n)]
+        self.world_covered_fraction: float | None = None  # the truth of the latest motion-capture frame
         self.t0_utime: int | None = None
         self.t_s = 0.0
+        self.messages = 0  # statuses and frames taken
         self.figure = Figure(figsize=figsize, dpi=dpi)
-        self._artists = None
+
+    def _clock(self, utime: int) -> float:
+        if self.t0_utime is None:
+            self.t0_utime = utime
+        return (utime - self.t0_utime) / 1e6
 
     def add_status(self, status: robot_status_t) -> None:
+        """Takes a robot's status: its pose, trail, nearest uncovered point and the sensing it reports."""
+        from copulacov.replay import carries_control_output
+
         i = status.robot_id
         if not 0 <= i < len(self.scenario.robots):
             return
@@ -69,45 +82,61 @@ class CoverageView:
         pose = np.array([status.x_m, status.y_m, status.theta_rad])
         if not np.all(np.isfinite(pose)):
             return
-        if status.active:
-            self.grid.add_sensing(pose[:2], robot.sensing_peak, robot.sensing_radius_m, self.scenario.dt_s)
+        for x, y, h in zip(status.sensed_x_m, status.sensed_y_m, status.sensed_dt_s):
+            if math.isfinite(x) and math.isfinite(y) and math.isfinite(h) and h > 0:
+                self.grid.add_sensing(np.array([x, y]), robot.sensing_peak, robot.sensing_radius_m, h)
         self.poses[i] = pose
-        self.nearest[i] = (status.nearest_x_m, status.nearest_y_m)
+        self.trails[i].append((float(pose[0]), float(pose[1])))
+        if carries_control_output(status):  # a stop message's (0, 0) is no point of the map
+            self.nearest[i] = (status.nearest_x_m, status.nearest_y_m)
         self.active[i] = bool(status.active)
-        if self.t0_utime is None:
-            self.t0_utime = status.utime
-        self.t_s = max(self.t_s, (status.utime - self.t0_utime) / 1e6)
+        self.t_s = max(self.t_s, self._clock(status.utime))
+        self.messages += 1
 
     def add_poses(self, frame: mocap_poses_t) -> None:
+        """Takes a motion-capture frame: the robots it tracked and the world's covered share."""
         for k, rid in enumerate(frame.robot_id):
             if 0 <= rid < len(self.scenario.robots) and frame.tracked[k]:
                 self.poses[rid] = (frame.x_m[k], frame.y_m[k], frame.theta_rad[k])
+        if math.isfinite(frame.covered_fraction):
+            self.world_covered_fraction = float(frame.covered_fraction)
+        self.t_s = max(self.t_s, self._clock(frame.utime))
+        self.messages += 1
 
     def covered_fraction(self) -> float:
+        """The covered share: the world's, from the latest motion-capture frame, else the heat map's."""
+        if self.world_covered_fraction is not None:
+            return self.world_covered_fraction
+        return self.map_covered_fraction()
+
+    def map_covered_fraction(self) -> float:
+        """The share of grid points at which the fused map reaches C*."""
         return float(np.mean(self.grid.values >= self.c_star))
 
-    def render(self) -> Figure:
-        """Draws the current state into ``self.figure`` and returns it."""
+    def render(self, t_s: float | None = None) -> Figure:
+        """Draws the current state into ``self.figure`` and returns it; the title gives mission time ``t_s``
+        (default: the latest message's)."""
         fig = self.figure
         fig.clear()
-        ax = fig.add_subplot()
+        # Fixed places for the map, its colour bar and the legend below: frames of a video line up.
+        ax = fig.add_axes((0.1, 0.2, 0.7, 0.68))
+        cax = fig.add_axes((0.84, 0.2, 0.03, 0.68))
         d = self.scenario.domain
         q = self.grid.values
         h = d.grid_spacing
         x0, y0 = d.grid_origin
         nx, ny = q.shape
         extent = (x0 - h / 2, x0 + (nx - 0.5) * h, y0 - h / 2, y0 + (ny - 0.5) * h)
-        qmax = max(float(q.max()), self.c_star * 1.001)
         im = ax.imshow(
             q.T,
             origin="lower",
             extent=extent,
             cmap="RdYlGn",
             interpolation="nearest",
-            norm=TwoSlopeNorm(vmin=0.0, vcenter=self.c_star, vmax=qmax),
+            norm=Normalize(vmin=0.0, vmax=self.c_star, clip=True),
         )
-        cbar = fig.colorbar(im, ax=ax, shrink=0.8, pad=0.02)
-        cbar.set_label("fused coverage Q (C* at the centre of the scale)")
+        cbar = fig.colorbar(im, cax=cax)
+        cbar.set_label("fused coverage Q (C* and above: covered)")
         for o in self.scenario.obstacles:
             P = np.asarray(o.weight_matrix)
             w, v = np.linalg.eigh(P)
@@ -131,6 +160,9 @@ class CoverageView:
             if not np.isfinite(x):
                 continue
             colour = COLOURS[i % len(COLOURS)]
+            if len(self.trails[i]) > 1:
+                trail = np.asarray(self.trails[i])
+                ax.plot(trail[:, 0], trail[:, 1], "-", color=colour, lw=1.2, alpha=0.9)
             circles = [
                 Circle((x, y), robot.avoidance_radius_m, fill=True, alpha=0.35, color=colour),
                 Circle((x, y), robot.detection_radius_m, fill=False, ls="--", ec=colour, lw=1.0),
@@ -160,12 +192,15 @@ class CoverageView:
         ax.set_aspect("equal")
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
+        shown_t_s = self.t_s if t_s is None else t_s
         ax.set_title(
-            f"{self.scenario.name}: t = {self.t_s:6.1f} s, covered {100 * self.covered_fraction():5.1f} %"
-            "\n(x: nearest uncovered point; circles: r filled, R dashed, R̂ dotted)",
+            f"{self.scenario.name}: t = {shown_t_s:6.2f} s, covered {100 * self.covered_fraction():5.1f} %"
+            "\n(x: nearest uncovered point; lines: paths; circles: r filled, R dashed, R̂ dotted)",
             fontsize=10,
         )
-        ax.legend(loc="upper right", fontsize=8, framealpha=0.8)
+        handles, labels = ax.get_legend_handles_labels()
+        if handles:  # below the map, outside the domain
+            fig.legend(handles, labels, loc="lower center", ncol=min(len(handles), 5), fontsize=8, frameon=False)
         return fig
 
     def save_png(self, path: str | os.PathLike[str]) -> None:
@@ -175,17 +210,24 @@ class CoverageView:
         self.figure.savefig(path)
 
 
-def _statuses_from_log(log_path: Path, team: str | os.PathLike[str] | None = None) -> Iterator[robot_status_t]:
-    from copulacov_msgs import robot_status_t
+def _messages_from_log(
+    log_path: Path, team: str | os.PathLike[str] | None = None
+) -> Iterator[tuple[int, robot_status_t | mocap_poses_t]]:
+    """A log's robot statuses and motion-capture frames, in the log's order, each with its utime."""
+    from copulacov_msgs import mocap_poses_t, robot_status_t
 
     from copulacov.replay import _opened_events, team_verifier
 
     for event in _opened_events(log_path, None, team_verifier(log_path, team)):
-        if event.channel.startswith("COPULACOV_STATUS_"):
-            try:
-                yield robot_status_t.decode(event.data)
-            except Exception:
-                continue
+        try:
+            if event.channel.startswith("COPULACOV_STATUS_"):
+                status = robot_status_t.decode(event.data)
+                yield status.utime, status
+            elif event.channel == "COPULACOV_MOCAP":
+                frame = mocap_poses_t.decode(event.data)
+                yield frame.utime, frame
+        except Exception:
+            continue
 
 
 def check_video_path(video_path: str | os.PathLike[str]) -> None:
@@ -201,37 +243,63 @@ def check_video_path(video_path: str | os.PathLike[str]) -> None:
         raise ValueError(f"--video {video_path}: is a directory")
 
 
+DEFAULT_VIDEO_EVERY_S = 0.25
+
+
 def export_video(
     log_path: str | os.PathLike[str],
     scenario: Scenario,
     video_path: str | os.PathLike[str],
-    every_s: float = 2.0,
-    fps: int = 10,
+    every_s: float = DEFAULT_VIDEO_EVERY_S,
+    fps: float | None = None,
     team: str | os.PathLike[str] | None = None,
 ) -> Path:
-    """Renders a run's log as a GIF (``.gif``, Pillow) or MP4 (``.mp4``, needs ffmpeg), one frame every
-    ``every_s`` seconds of mission time. Returns the written path."""
+    """Renders a run's log as a GIF (``.gif``, Pillow) or MP4 (``.mp4``, needs ffmpeg): a frame at every
+    multiple of ``every_s`` seconds of mission time up to the log's last message, each showing what the log held
+    by then, with the robots' paths so far. ``fps`` is the playback rate; by default ``1 / every_s``, so that the
+    video plays at the run's own pace. Written to a temporary file beside ``video_path`` and moved there when
+    complete. Returns the written path."""
+    from copulacov_msgs import robot_status_t
     from matplotlib.animation import FFMpegWriter, PillowWriter
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
+    if not (every_s > 0 and math.isfinite(every_s)):
+        raise ValueError(f"--video-every {every_s!r}: must be a positive number of seconds")
+    playback_fps = 1.0 / every_s if fps is None else fps
+    if not (playback_fps > 0 and math.isfinite(playback_fps)):
+        raise ValueError(f"--fps {fps!r}: must be a positive number of frames per second")
     video_path = Path(video_path)
     check_video_path(video_path)
     suffix = video_path.suffix.lower()
     video_path.parent.mkdir(parents=True, exist_ok=True)
-    writer = FFMpegWriter(fps=fps) if suffix == ".mp4" else PillowWriter(fps=fps)
+    # Both writers take a fractional rate (Pillow: a frame lasts 1000 / fps ms); matplotlib's stubs say int.
+    writer_class = FFMpegWriter if suffix == ".mp4" else PillowWriter
+    writer = writer_class(fps=playback_fps)  # type: ignore[arg-type]
     view = CoverageView(scenario)
     FigureCanvasAgg(view.figure)
     partial = video_path.with_name("." + video_path.name + ".partial" + suffix)
-    next_frame = 0.0
-    with writer.saving(view.figure, str(partial), dpi=view.figure.dpi):
-        for status in _statuses_from_log(Path(log_path), team):
-            view.add_status(status)
-            if view.t_s >= next_frame:
-                view.render()
-                writer.grab_frame()
-                next_frame += every_s
-        view.render()
-        writer.grab_frame()
+    frame_index = 0  # the next video frame shows mission time frame_index * every_s
+
+    def grab_until(t_s: float) -> None:
+        nonlocal frame_index
+        while frame_index * every_s < t_s - 1e-9:
+            view.render(frame_index * every_s)
+            writer.grab_frame()
+            frame_index += 1
+
+    try:
+        with writer.saving(view.figure, str(partial), dpi=view.figure.dpi):
+            for utime, message in _messages_from_log(Path(log_path), team):
+                if view.t0_utime is not None:
+                    grab_until((utime - view.t0_utime) / 1e6)  # the frames before this message's time
+                if isinstance(message, robot_status_t):
+                    view.add_status(message)
+                else:
+                    view.add_poses(message)
+            grab_until(view.t_s + 1e-6)  # up to and including the last multiple of every_s
+    except BaseException:
+        partial.unlink(missing_ok=True)
+        raise
     os.replace(partial, video_path)
     return video_path
 

@@ -3,6 +3,7 @@ video, the live view's word when it hears nothing and the launcher's progress li
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 import threading
@@ -11,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from copulacov.viewer import CoverageView
 from netns_helpers import SCENARIOS, requires_namespaces
 
 pytestmark = requires_namespaces
@@ -90,3 +92,83 @@ def test_final_samples_are_the_robots_last_control_step(realtime_run: LaunchRun)
         assert last.goal > 0 and np.hypot(last.nearest_x_m, last.nearest_y_m) > 0  # a real output, not zeros
     for name in ("goal", "values", "controls", "nearest_uncovered", "coverage_error"):
         assert np.all(np.isfinite(data[name][-1])), name
+
+
+@pytest.fixture(scope="module")
+def lockstep_run(tmp_path_factory: pytest.TempPathFactory) -> LaunchRun:
+    run = run_launch(tmp_path_factory.mktemp("live") / "lockstep", "--mode", "lockstep", "--no-plots")
+    assert run.returncode == 0, run.raw_stderr.decode(errors="replace")
+    return run
+
+
+def view_of_log(log_path: Path) -> CoverageView:
+    from copulacov_msgs import mocap_poses_t, robot_status_t
+
+    from copulacov.replay import log_events, scenario_from_log, team_verifier
+
+    scenario, _ = scenario_from_log(log_path, team_verifier(log_path))
+    assert scenario is not None
+    view = CoverageView(scenario)
+    for event in log_events(log_path):
+        if event.channel.startswith("COPULACOV_STATUS_"):
+            view.add_status(robot_status_t.decode(event.data))
+        elif event.channel == "COPULACOV_MOCAP":
+            view.add_poses(mocap_poses_t.decode(event.data))
+    return view
+
+
+@pytest.mark.parametrize("which", ["realtime_run", "lockstep_run"])
+def test_viewer_covered_share_is_the_summarys(request: pytest.FixtureRequest, which: str) -> None:
+    run: LaunchRun = request.getfixturevalue(which)
+    summary = json.loads((run.out / "summary.json").read_text())
+    view = view_of_log(run.out / "run.lcmlog")
+    assert view.covered_fraction() == pytest.approx(summary["covered_fraction"], abs=1e-12)
+    assert 0 < summary["covered_fraction"] < 1
+    # The heat map is the robots' fused sensing: close to the world's truth (a robot may miss a frame).
+    assert view.map_covered_fraction() == pytest.approx(summary["covered_fraction"], abs=0.02)
+
+
+def test_viewer_draws_paths_and_no_line_to_the_origin(realtime_run: LaunchRun) -> None:
+    view = view_of_log(realtime_run.out / "run.lcmlog")
+    by_robot = statuses_by_robot(realtime_run.out / "run.lcmlog")
+    ax = view.render().axes[0]
+    lines = [np.asarray(line.get_xydata()) for line in ax.lines]
+    for i, seq in by_robot.items():
+        path = np.array([(st.x_m, st.y_m) for st in seq])
+        assert any(line.shape == path.shape and np.allclose(line, path) for line in lines), f"robot {i}'s trail"
+        assert np.all(np.hypot(*view.nearest[i]) > 0), "nearest uncovered point at the origin"
+    for line in lines:
+        assert not np.any(np.all(line == 0.0, axis=1)), "a line drawn to (0, 0)"
+
+
+def gif_frames(path: Path) -> list[np.ndarray]:
+    from PIL import Image, ImageSequence
+
+    with Image.open(path) as im:
+        return [np.asarray(frame.convert("RGB"), dtype=int) for frame in ImageSequence.Iterator(im)]
+
+
+def test_replay_video_has_a_frame_per_interval_and_a_fixed_colour_scale(realtime_run: LaunchRun, tmp_path) -> None:
+    from PIL import Image
+
+    log = realtime_run.out / "run.lcmlog"
+    video = tmp_path / "run.gif"
+    proc = subprocess.run(
+        [sys.executable, "-m", "copulacov", "replay", str(log), "--out", str(tmp_path / "replay"), "--no-plots"]
+        + ["--video", str(video), "--video-every", "0.5"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr
+    frames = gif_frames(video)
+    # A frame at 0, 0.5, ..., 6 s of mission time (the log's last message may fall a frame either side).
+    assert abs(len(frames) - (T_MAX_S / 0.5 + 1)) <= 1, len(frames)
+    with Image.open(video) as im:
+        assert im.info["duration"] == 500  # plays at the run's pace: 0.5 s of mission per 0.5 s
+    # The colour bar (right of the map) and its labels are the same in every frame.
+    height, width, _ = frames[0].shape
+    bar = (slice(int(0.1 * height), int(0.82 * height)), slice(int(0.82 * width), width))
+    first, last = frames[0][bar], frames[-1][bar]
+    assert np.mean(np.abs(first - last)) < 2.0
+    assert not np.array_equal(frames[0], frames[-1])  # the map itself changed
