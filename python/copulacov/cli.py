@@ -144,9 +144,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         written = result.save(out, plots=not args.no_plots)
     except OSError as e:
         raise UserError(f"--out {out}: cannot write there ({e.strerror or e})") from None
-    print(f"{scenario.name or args.scenario}: {scenario.source}")
-    print(_format_summary(result.summary))
-    print(f"wrote {len(written)} files to {out}/: " + ", ".join(p.name for p in written))
+    if not args.quiet:
+        print(f"{scenario.name or args.scenario}: {scenario.source}")
+        print(_format_summary(result.summary))
+        print(f"wrote {len(written)} files to {out}/: " + ", ".join(p.name for p in written))
     return 0
 
 
@@ -251,6 +252,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
             viewer=args.viewer,
             signed=not args.insecure,
             keys_dir=args.keys,
+            progress=not args.quiet,
             **options,
         )
     except LaunchError as e:
@@ -259,7 +261,8 @@ def cmd_launch(args: argparse.Namespace) -> int:
     except FileNotFoundError as e:
         raise UserError(str(e)) from None
     written = [p for p in out.iterdir() if p.is_file()]
-    _print_result(f"{scenario.name} ({args.mode}): {scenario.source}", result, out, written)
+    if not args.quiet:
+        _print_result(f"{scenario.name} ({args.mode}): {scenario.source}", result, out, written)
     return 0
 
 
@@ -307,7 +310,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
         written = result.save(out, plots=not args.no_plots)
     except OSError as e:
         raise UserError(f"--out {out}: cannot write there ({e.strerror or e})") from None
-    _print_result(f"replay of {log}", result, out, written)
+    if not args.quiet:
+        _print_result(f"replay of {log}", result, out, written)
     if args.video:
         from copulacov.viewer import export_video
 
@@ -317,7 +321,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
             )
         except (FileNotFoundError, ValueError) as e:
             raise UserError(str(e)) from None
-        print(f"wrote video {video}")
+        if not args.quiet:
+            print(f"wrote video {video}")
     return 0
 
 
@@ -378,10 +383,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             resume=args.resume,
             executor=args.executor,
             scheduler=args.scheduler,
-            progress=not args.no_progress,
+            progress=not (args.no_progress or args.quiet),
         )
     except OSError as e:
         raise UserError(f"{e.filename or args.out}: cannot write there ({e.strerror or e})") from None
+    if args.quiet:
+        return 0
     print(
         f"{sweep.name}: {len(sweep.trials)} trials x {sweep.runs_per_trial} runs: "
         f"{len(outcome.ran)} run now, {len(outcome.skipped)} kept from before, "
@@ -414,6 +421,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--t-max", type=_positive_seconds, metavar="S", help="time limit in seconds")
     run.add_argument("--out", metavar="DIR", help="output folder (default: results/<scenario name>)")
     run.add_argument("--no-plots", action="store_true", help="skip the figures")
+    run.add_argument("--quiet", action="store_true", help="print only warnings and errors")
     run.set_defaults(handler=cmd_run)
 
     la = sub.add_parser(
@@ -445,6 +453,7 @@ def build_parser() -> argparse.ArgumentParser:
     la.add_argument("--out", metavar="DIR", help="output folder (default: results/<scenario>-<mode>)")
     la.add_argument("--lcm-url", metavar="URL", help="LCM provider URL, e.g. udpm://239.255.76.67:7667?ttl=1")
     la.add_argument("--no-plots", action="store_true", help="skip the figures")
+    la.add_argument("--quiet", action="store_true", help="no header, status line or summary: only warnings and errors")
     la.add_argument(
         "--insecure",
         action="store_true",
@@ -486,6 +495,7 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario value (repeatable)")
     rp.add_argument("--out", metavar="DIR", help="output folder (default: <log name>-replay next to the log)")
     rp.add_argument("--no-plots", action="store_true", help="skip the figures")
+    rp.add_argument("--quiet", action="store_true", help="print only warnings and errors")
     rp.add_argument("--team", metavar="FILE", help="a signed run's team file (default: team.toml beside the log)")
     rp.add_argument("--video", metavar="FILE", help="also render the run as FILE.gif (or FILE.mp4 with ffmpeg)")
     rp.add_argument(
@@ -578,6 +588,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sw.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786")
     sw.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    sw.add_argument("--quiet", action="store_true", help="no progress bar or report lines: only warnings and errors")
     sw.set_defaults(handler=cmd_sweep)
     return parser
 

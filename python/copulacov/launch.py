@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import fcntl
 import json
+import math
 import os
 import shutil
 import signal
@@ -19,6 +20,7 @@ from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING
 
+from copulacov.console import StatusLine
 from copulacov.nodes import check_lcm_url, die_with_parent, in_isolated_namespace, node_executable
 from copulacov.paths import check_output_path
 from copulacov.replay import SCENARIO_CHANNEL, replay
@@ -247,6 +249,105 @@ def _emulate_loss(percent: float) -> None:
         raise LaunchError(f"could not set up loss emulation with nftables: {detail.strip()}") from None
 
 
+# A robot counts as alive in the status line while its latest status is at most this old (wall seconds).
+ROBOT_ALIVE_S = 2.0
+# The status line in a log file or pipe: a plain line this often (seconds).
+STATUS_INTERVAL_S = 2.0
+
+
+class _LaunchMonitor:
+    """What the launcher hears of its run, for its status line: the latest motion-capture frame's mission time
+    and true covered share, and when each robot's status was last heard. A thread of its own listens; in a
+    signed run only the team's genuine envelopes count. At most one message per channel each
+    ``sample_every_s`` is opened, so that watching costs the run little (lockstep sends thousands a second)."""
+
+    def __init__(self, lcm_url: str, robots: int, team_file: Path | None, sample_every_s: float = 0.2) -> None:
+        import lcm
+
+        self.robots = robots
+        self.sample_every_s = sample_every_s
+        self.first_utime: int | None = None
+        self.mission_s: float | None = None
+        self.covered_fraction: float | None = None
+        self.heard_at = [-math.inf] * robots  # time.monotonic() of each robot's latest status
+        self._opened_at: dict[str, float] = {}
+        self._verifier = None
+        if team_file is not None:
+            from copulacov.signing import Verifier, load_team
+
+            self._verifier = Verifier(load_team(team_file))
+        self._lcm = lcm.LCM(lcm_url)
+        self._lcm.subscribe("COPULACOV_STATUS_.*", self._on_status)
+        self._lcm.subscribe("COPULACOV_MOCAP", self._on_frame)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._listen, name="launch-monitor", daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+
+    def _listen(self) -> None:
+        while not self._stop.is_set():
+            self._lcm.handle_timeout(100)
+
+    def _payload(self, channel: str, data: bytes) -> bytes | None:
+        now = time.monotonic()
+        if now - self._opened_at.get(channel, -math.inf) < self.sample_every_s:
+            return None
+        if self._verifier is not None:
+            from copulacov.signing import Refused
+
+            try:
+                data = self._verifier.open(channel, data)[0]
+            except Refused:
+                return None
+        self._opened_at[channel] = now
+        return data
+
+    def _on_status(self, channel: str, data: bytes) -> None:
+        from copulacov_msgs import robot_status_t
+
+        payload = self._payload(channel, data)
+        if payload is None:
+            return
+        try:
+            status = robot_status_t.decode(payload)
+        except Exception:
+            return
+        if 0 <= status.robot_id < self.robots and channel == f"COPULACOV_STATUS_{status.robot_id}":
+            self.heard_at[status.robot_id] = time.monotonic()
+
+    def _on_frame(self, channel: str, data: bytes) -> None:
+        from copulacov_msgs import mocap_poses_t
+
+        payload = self._payload(channel, data)
+        if payload is None:
+            return
+        try:
+            frame = mocap_poses_t.decode(payload)
+        except Exception:
+            return
+        if self.first_utime is None:
+            self.first_utime = frame.utime
+        self.mission_s = (frame.utime - self.first_utime) / 1e6
+        if math.isfinite(frame.covered_fraction):
+            self.covered_fraction = frame.covered_fraction
+
+    def describe(self, t_max_s: float, alive_within_s: float = ROBOT_ALIVE_S) -> str:
+        """One line: mission time of the time limit, covered share, robots heard from lately."""
+        now = time.monotonic()
+        alive = sum(now - t <= alive_within_s for t in self.heard_at)
+        if self.mission_s is None:
+            head = "waiting for motion capture"
+        else:
+            head = f"t = {self.mission_s:6.1f} s of {t_max_s:g} s"
+        covered = "-" if self.covered_fraction is None else f"{100 * self.covered_fraction:5.1f} %"
+        return f"{head}, covered {covered}, robots {alive}/{self.robots} alive"
+
+
 def _publish_scenario(
     lcm_url: str | None, text: str, source: str, overrides: list[str], mode: str, signer: Signer | None = None
 ) -> None:
@@ -274,6 +375,7 @@ def launch(
     viewer: bool = False,
     signed: bool = True,
     keys_dir: str | os.PathLike[str] | None = None,
+    progress: bool = True,
 ) -> Result:
     """Starts the logger, the robots and the motion-capture simulator; waits for full coverage or the time
     limit; stops everything; writes ``summary.json``, ``run.npz``, the figures and ``run.lcmlog`` into ``out``.
@@ -288,6 +390,10 @@ def launch(
     envelopes its team signed (docs/security.md); ``OUT/team.toml`` keeps the public keys, with which the log is
     replayed. ``keys_dir`` uses a lab's keys instead (``copulacov keys``: ``team.toml`` and ``keys/<name>.key``).
     ``signed=False`` runs unsigned (and lets the nodes use an LCM URL that leaves the machine).
+
+    ``progress`` prints a header (scenario, mode, robots, output folder, LCM URL) on stderr as the run starts,
+    then a status line (mission time, true covered share, robots heard from in the last 2 s): redrawn in place
+    on a terminal, a plain line every 2 s in a log file or pipe.
 
     Raises :class:`copulacov.ScenarioError` for a bad scenario and :class:`LaunchOptionError` for options that
     cannot work (:func:`check_launch_options`, an output folder that cannot be made, an LCM URL that LCM cannot
@@ -396,6 +502,13 @@ def launch(
             view_argv += ["--frames", str(out / "view")]
         view = _Process("viewer (copulacov view)", view_argv, staging / "viewer.stderr")
         everything.append(view)
+    status = StatusLine(enabled=progress, plain_interval_s=STATUS_INTERVAL_S)
+    t_max_s = float(t_max) if t_max is not None else scenario.t_max_s
+    status.print(
+        f"copulacov launch: {scenario.name or scenario_path} ({scenario_path}), {mode}, "
+        f"{len(scenario.robots)} robots, {'signed' if signed else 'unsigned'}, out {out}, LCM {lcm_url}"
+    )
+    monitor = _LaunchMonitor(lcm_url, len(scenario.robots), team_file) if progress else None
     start = time.perf_counter()
     failure: str | None = None
     # SIGTERM and SIGHUP end the run as Ctrl-C does: every process stopped, the log so far kept (only the main
@@ -411,6 +524,8 @@ def launch(
         while not log_path.exists() and time.monotonic() < deadline and logger.exit_code() is None:
             time.sleep(0.02)
         time.sleep(0.2)
+        if monitor is not None:
+            monitor.start()
         _publish_scenario(lcm_url, text, str(scenario_path), overrides, mode, signer)
         for r in robots:
             r.start(env)
@@ -450,7 +565,12 @@ def launch(
             if dead or logger.exit_code() is not None:
                 failure = "; ".join(p.describe_exit() for p in (dead or [logger]))
                 break
+            if monitor is not None:
+                status.update(monitor.describe(t_max_s))
             time.sleep(0.05)
+        if monitor is not None:
+            status.update(monitor.describe(t_max_s), force=True)
+        status.close()
         wall = time.perf_counter() - start
         # Robots stop by themselves after the last frame; give them a moment, then ask.
         settle = time.monotonic() + 3.0
@@ -478,6 +598,9 @@ def launch(
         os.close(staging_lock)
         raise KeyboardInterrupt(f"interrupted; the log so far is in {kept}") from None
     finally:
+        status.close()
+        if monitor is not None:
+            monitor.stop()
         for r in robots:
             r.stop()
         sim.stop()

@@ -172,3 +172,25 @@ def test_replay_video_has_a_frame_per_interval_and_a_fixed_colour_scale(realtime
     first, last = frames[0][bar], frames[-1][bar]
     assert np.mean(np.abs(first - last)) < 2.0
     assert not np.array_equal(frames[0], frames[-1])  # the map itself changed
+
+
+def test_launch_prints_its_header_at_once_and_plain_status_lines(realtime_run: LaunchRun) -> None:
+    """With stderr to a pipe: the header and status lines arrive while the run goes on, each a whole line."""
+    assert b"\r" not in realtime_run.raw_stderr
+    header = [(line, done) for line, done in realtime_run.lines if line.startswith("copulacov launch: ")]
+    assert len(header) == 1, realtime_run.lines
+    text, results_existed = header[0]
+    assert not results_existed
+    for part in ("experiment1", "realtime", "3 robots", str(realtime_run.out), "udpm://"):
+        assert part in text
+    during = [line for line, done in realtime_run.lines if "robots 3/3 alive" in line and not done]
+    assert during, realtime_run.lines
+    assert all(line.startswith("t = ") and "covered" in line for line in during)
+
+
+def test_launch_quiet_prints_no_progress(tmp_path: Path) -> None:
+    run = run_launch(tmp_path / "run", "--quiet", "--no-plots", t_max_s=3.0)
+    assert run.returncode == 0, run.raw_stderr.decode(errors="replace")
+    assert not any(line.startswith(("copulacov launch: ", "t = ")) for line, _ in run.lines), run.lines
+    assert "alive" not in run.raw_stderr.decode() and run.stdout == ""
+    assert (run.out / "summary.json").is_file()

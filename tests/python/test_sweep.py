@@ -197,8 +197,11 @@ def test_cli_sweep(run_cli, sweep_path, tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert len(_run_files(out)) == 6 and (out / "table.md").exists()
     assert "6 run now" in proc.stdout and "run/s" in proc.stderr  # tqdm's progress bar
+    assert "\r" not in proc.stderr  # stderr is a pipe: plain lines
     proc = run_cli("sweep", sweep_path, "--out", out, "--resume", "--no-progress")
     assert proc.returncode == 0 and "0 run now, 6 kept" in proc.stdout
+    proc = run_cli("sweep", sweep_path, "--out", out, "--resume", "--quiet")
+    assert proc.returncode == 0 and proc.stdout == "" and proc.stderr == ""
 
 
 @pytest.mark.parametrize(

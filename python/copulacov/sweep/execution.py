@@ -195,10 +195,10 @@ def run_sweep(
         )
     pool: _LocalExecutor | _DaskExecutor = _DaskExecutor(scheduler) if executor == "dask" else _LocalExecutor(workers)
 
-    from tqdm import tqdm
+    from copulacov.console import progress_bar
 
     ran: list[tuple[int, int]] = []
-    bar = tqdm(
+    bar = progress_bar(  # a live bar on a terminal, plain lines in a log file or pipe
         total=len(sweep.runs),
         initial=len(skipped),
         unit="run",
