@@ -24,7 +24,7 @@ from copulacov._core import CoverageGrid, Scenario
 if TYPE_CHECKING:  # for annotations only: imported where the view reads messages
     from copulacov_msgs import mocap_poses_t, robot_status_t
 
-__all__ = ["CoverageView", "export_video", "live"]
+__all__ = ["CoverageView", "export_video", "live", "silence_warning"]
 
 COLOURS = [
     "#1f77b4",
@@ -304,6 +304,21 @@ def export_video(
     return video_path
 
 
+# The live view says once that it hears nothing after this many seconds.
+SILENCE_WARNING_S = 2.0
+
+
+def silence_warning(lcm_url: str | None, waited_s: float) -> str:
+    """The live view's one line when nothing arrives: what it listens to and why it may hear nothing."""
+    url = lcm_url or "the default LCM URL"
+    return (
+        f"copulacov view: nothing heard on {url} in {waited_s:g} s; still waiting. Is a run going? "
+        "A `copulacov launch --isolated` run is in its own network namespace and invisible outside it: use "
+        "the launcher's --viewer, or run `copulacov view` inside that namespace with nsenter. "
+        "Otherwise the run may use another --lcm-url."
+    )
+
+
 def live(
     scenario: Scenario,
     lcm_url: str | None = None,
@@ -314,7 +329,11 @@ def live(
 ) -> CoverageView:
     """Shows the running system: an interactive window when a display is available, else (or with
     ``frames_dir``) PNG frames every ``every_s`` seconds of wall time. Stops on Ctrl-C or after
-    ``duration_s``. With ``team`` (a signed run's team file) it shows only what the team signed."""
+    ``duration_s``. With ``team`` (a signed run's team file) it shows only what the team signed.
+
+    Having heard nothing for :data:`SILENCE_WARNING_S` seconds it says so once on stderr, with the likely
+    reasons, and keeps waiting."""
+    import sys
     import time
 
     import lcm
@@ -328,7 +347,10 @@ def live(
 
         verifier = Verifier(load_team(team))
 
+    arrivals = [0]  # messages heard on the view's channels, genuine or not
+
     def opened(channel: str, data: bytes) -> bytes | None:
+        arrivals[0] += 1
         if verifier is None:
             return data
         try:
@@ -362,9 +384,13 @@ def live(
     start = time.monotonic()
     next_draw = start
     count = 0
+    warned = False
     try:
         while duration_s is None or time.monotonic() - start < duration_s:
             lc.handle_timeout(50)
+            if not warned and not arrivals[0] and time.monotonic() - start >= SILENCE_WARNING_S:
+                warned = True
+                print(silence_warning(lcm_url, SILENCE_WARNING_S), file=sys.stderr, flush=True)
             if time.monotonic() >= next_draw:
                 next_draw += every_s
                 if frames is None:

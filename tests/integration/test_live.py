@@ -194,3 +194,17 @@ def test_launch_quiet_prints_no_progress(tmp_path: Path) -> None:
     assert not any(line.startswith(("copulacov launch: ", "t = ")) for line, _ in run.lines), run.lines
     assert "alive" not in run.raw_stderr.decode() and run.stdout == ""
     assert (run.out / "summary.json").is_file()
+
+
+def test_view_hearing_nothing_says_so_once_and_keeps_waiting(tmp_path: Path) -> None:
+    from netns_helpers import in_namespace
+
+    frames = tmp_path / "frames"
+    argv = [sys.executable, "-m", "copulacov", "view", "--scenario", str(SCENARIOS / "experiment1.toml")]
+    proc = in_namespace([*argv, "--frames", str(frames), "--every", "1", "--duration", "5"])
+    assert proc.returncode == 0, proc.stderr
+    said = [line for line in proc.stderr.splitlines() if "nothing heard" in line]
+    assert len(said) == 1, proc.stderr
+    for reason in ("--isolated", "nsenter", "--viewer", "--lcm-url", "still waiting"):
+        assert reason in said[0]
+    assert len(list(frames.glob("*.png"))) >= 3  # it went on drawing after the warning
