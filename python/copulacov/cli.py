@@ -317,7 +317,13 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
         try:
             video = export_video(
-                log, result.scenario, args.video, every_s=args.video_every, fps=args.fps, team=args.team
+                log,
+                result.scenario,
+                args.video,
+                every_s=args.video_every,
+                fps=args.fps,
+                team=args.team,
+                progress=not args.quiet,
             )
         except (FileNotFoundError, ValueError) as e:
             raise UserError(str(e)) from None

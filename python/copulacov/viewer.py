@@ -253,15 +253,19 @@ def export_video(
     every_s: float = DEFAULT_VIDEO_EVERY_S,
     fps: float | None = None,
     team: str | os.PathLike[str] | None = None,
+    progress: bool = True,
 ) -> Path:
     """Renders a run's log as a GIF (``.gif``, Pillow) or MP4 (``.mp4``, needs ffmpeg): a frame at every
     multiple of ``every_s`` seconds of mission time up to the log's last message, each showing what the log held
     by then, with the robots' paths so far. ``fps`` is the playback rate; by default ``1 / every_s``, so that the
     video plays at the run's own pace. Written to a temporary file beside ``video_path`` and moved there when
-    complete. Returns the written path."""
+    complete. With ``progress``, counts the frames on stderr (:func:`copulacov.console.progress_bar`). Returns the
+    written path."""
     from copulacov_msgs import robot_status_t
     from matplotlib.animation import FFMpegWriter, PillowWriter
     from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from copulacov.console import progress_bar
 
     if not (every_s > 0 and math.isfinite(every_s)):
         raise ValueError(f"--video-every {every_s!r}: must be a positive number of seconds")
@@ -279,6 +283,7 @@ def export_video(
     FigureCanvasAgg(view.figure)
     partial = video_path.with_name("." + video_path.name + ".partial" + suffix)
     frame_index = 0  # the next video frame shows mission time frame_index * every_s
+    bar = progress_bar(desc=f"video {video_path.name}", unit="frame", disable=not progress)
 
     def grab_until(t_s: float) -> None:
         nonlocal frame_index
@@ -286,6 +291,7 @@ def export_video(
             view.render(frame_index * every_s)
             writer.grab_frame()
             frame_index += 1
+            bar.update(1)
 
     try:
         with writer.saving(view.figure, str(partial), dpi=view.figure.dpi):
@@ -300,6 +306,8 @@ def export_video(
     except BaseException:
         partial.unlink(missing_ok=True)
         raise
+    finally:
+        bar.close()
     os.replace(partial, video_path)
     return video_path
 
@@ -326,18 +334,22 @@ def live(
     every_s: float = 1.0,
     duration_s: float | None = None,
     team: str | os.PathLike[str] | None = None,
+    progress: bool = True,
 ) -> CoverageView:
     """Shows the running system: an interactive window when a display is available, else (or with
     ``frames_dir``) PNG frames every ``every_s`` seconds of wall time. Stops on Ctrl-C or after
     ``duration_s``. With ``team`` (a signed run's team file) it shows only what the team signed.
 
     Having heard nothing for :data:`SILENCE_WARNING_S` seconds it says so once on stderr, with the likely
-    reasons, and keeps waiting."""
+    reasons, and keeps waiting. With ``progress`` a status line on stderr (mission time, covered share, robots
+    heard from in the last 2 s) is redrawn on a terminal, or printed as a plain line every 5 s elsewhere."""
     import sys
     import time
 
     import lcm
     from copulacov_msgs import mocap_poses_t, robot_status_t
+
+    from copulacov.console import StatusLine
 
     view = CoverageView(scenario)
     lc = lcm.LCM(lcm_url) if lcm_url else lcm.LCM()
@@ -358,11 +370,16 @@ def live(
         except Refused:
             return None
 
+    heard_at = [-math.inf] * len(scenario.robots)  # time.monotonic() of each robot's latest status
+
     def on_status(channel: str, data: bytes) -> None:
         try:
-            view.add_status(robot_status_t.decode(opened(channel, data)))
+            status = robot_status_t.decode(opened(channel, data))
         except Exception:
-            pass
+            return
+        view.add_status(status)
+        if 0 <= status.robot_id < len(heard_at):
+            heard_at[status.robot_id] = time.monotonic()
 
     def on_poses(channel: str, data: bytes) -> None:
         try:
@@ -385,12 +402,23 @@ def live(
     next_draw = start
     count = 0
     warned = False
+    status_line = StatusLine(enabled=progress)
     try:
         while duration_s is None or time.monotonic() - start < duration_s:
             lc.handle_timeout(50)
-            if not warned and not arrivals[0] and time.monotonic() - start >= SILENCE_WARNING_S:
+            now = time.monotonic()
+            if not warned and not arrivals[0] and now - start >= SILENCE_WARNING_S:
                 warned = True
-                print(silence_warning(lcm_url, SILENCE_WARNING_S), file=sys.stderr, flush=True)
+                if progress:
+                    status_line.print(silence_warning(lcm_url, SILENCE_WARNING_S))  # above the status line
+                else:
+                    print(silence_warning(lcm_url, SILENCE_WARNING_S), file=sys.stderr, flush=True)
+            if view.messages:
+                alive = sum(now - t <= 2.0 for t in heard_at)
+                status_line.update(
+                    f"view: t = {view.t_s:6.1f} s, covered {100 * view.covered_fraction():5.1f} %, "
+                    f"robots {alive}/{len(heard_at)} heard"
+                )
             if time.monotonic() >= next_draw:
                 next_draw += every_s
                 if frames is None:
@@ -403,4 +431,6 @@ def live(
                 count += 1
     except KeyboardInterrupt:
         pass
+    finally:
+        status_line.close()
     return view

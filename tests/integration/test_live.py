@@ -161,6 +161,7 @@ def test_replay_video_has_a_frame_per_interval_and_a_fixed_colour_scale(realtime
         timeout=600,
     )
     assert proc.returncode == 0, proc.stderr
+    assert "\r" not in proc.stderr and "frame" in proc.stderr  # the frame count, as plain lines in a pipe
     frames = gif_frames(video)
     # A frame at 0, 0.5, ..., 6 s of mission time (the log's last message may fall a frame either side).
     assert abs(len(frames) - (T_MAX_S / 0.5 + 1)) <= 1, len(frames)
