@@ -265,7 +265,8 @@ REPORTING = _field(
     "–",
     "robot i's latest status at that sample is at most 5 control steps (and 0.25 s) old; where false (a killed or "
     "stalled robot process) its `controls`, `values`, `goal`, `nearest_uncovered` and `coverage_error` are NaN and "
-    "`safety_intervened` is false, never its last report carried on",
+    "`safety_intervened` is false, never its last report carried on; a robot that stopped before its first control "
+    "step reports its zero command but no `values`, `goal`, `nearest_uncovered` or `coverage_error` (NaN)",
     kinds=(REPLAY,),
 )
 MAPS = _field(

@@ -322,7 +322,8 @@ def silence_warning(lcm_url: str | None, waited_s: float) -> str:
     return (
         f"copulacov view: nothing heard on {url} in {waited_s:g} s; still waiting. Is a run going? "
         "A `copulacov launch --isolated` run is in its own network namespace and invisible outside it: use "
-        "the launcher's --viewer, or run `copulacov view` inside that namespace with nsenter. "
+        "the launcher's --viewer, or run `copulacov view` inside that namespace (nsenter --target PID --net, "
+        "with --user unless root, PID one of the run's processes). "
         "Otherwise the run may use another --lcm-url."
     )
 
