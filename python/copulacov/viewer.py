@@ -119,8 +119,8 @@ class CoverageView:
         fig = self.figure
         fig.clear()
         # Fixed places for the map, its colour bar and the legend below: frames of a video line up.
-        ax = fig.add_axes((0.1, 0.2, 0.7, 0.68))
-        cax = fig.add_axes((0.84, 0.2, 0.03, 0.68))
+        ax = fig.add_axes((0.1, 0.12, 0.7, 0.76))
+        cax = fig.add_axes((0.84, 0.16, 0.03, 0.68))
         d = self.scenario.domain
         q = self.grid.values
         h = d.grid_spacing
