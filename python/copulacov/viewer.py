@@ -408,12 +408,24 @@ def live(
         while duration_s is None or time.monotonic() - start < duration_s:
             lc.handle_timeout(50)
             now = time.monotonic()
-            if not warned and not arrivals[0] and now - start >= SILENCE_WARNING_S:
+            if not warned and not view.messages and now - start >= SILENCE_WARNING_S:
                 warned = True
-                if progress:
-                    status_line.print(silence_warning(lcm_url, SILENCE_WARNING_S))  # above the status line
+                if arrivals[0]:
+                    why = (
+                        f"that {team} signed (is it this run's team.toml?)"
+                        if team is not None
+                        else "that decodes as a robot status or a motion-capture frame"
+                    )
+                    said = (
+                        f"copulacov view: heard {arrivals[0]} messages in {SILENCE_WARNING_S:g} s but none {why}; "
+                        "still waiting"
+                    )
                 else:
-                    print(silence_warning(lcm_url, SILENCE_WARNING_S), file=sys.stderr, flush=True)
+                    said = silence_warning(lcm_url, SILENCE_WARNING_S)
+                if progress:
+                    status_line.print(said)  # above the status line
+                else:
+                    print(said, file=sys.stderr, flush=True)
             if view.messages:
                 alive = sum(now - t <= 2.0 for t in heard_at)
                 status_line.update(

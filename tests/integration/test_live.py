@@ -209,3 +209,35 @@ def test_view_hearing_nothing_says_so_once_and_keeps_waiting(tmp_path: Path) -> 
     for reason in ("--isolated", "nsenter", "--viewer", "--lcm-url", "still waiting"):
         assert reason in said[0]
     assert len(list(frames.glob("*.png"))) >= 3  # it went on drawing after the warning
+
+
+PUBLISH_UNSIGNED_STATUSES = """
+import time, lcm
+from copulacov_msgs import robot_status_t
+lc = lcm.LCM()
+st = robot_status_t()
+st.robot_id, st.num_robots, st.layer_versions, st.active = 0, 1, [0], 1
+end = time.monotonic() + 8
+while time.monotonic() < end:
+    lc.publish("COPULACOV_STATUS_0", st.encode())
+    time.sleep(0.05)
+"""
+
+
+def test_view_hearing_only_messages_its_team_did_not_sign_says_so(tmp_path: Path) -> None:
+    from netns_helpers import in_namespace
+
+    keys = subprocess.run(
+        [sys.executable, "-m", "copulacov", "keys", "--robots", "3", "--out", str(tmp_path / "lab")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert keys.returncode == 0, keys.stderr
+    view = [sys.executable, "-m", "copulacov", "view", "--scenario", str(SCENARIOS / "experiment1.toml")]
+    view += ["--team", str(tmp_path / "lab" / "team.toml"), "--frames", str(tmp_path / "frames"), "--duration", "5"]
+    script = f"{sys.executable} -c '{PUBLISH_UNSIGNED_STATUSES}' & sleep 0.5; exec \"$@\""
+    proc = in_namespace(["sh", "-c", script, "sh", *view])
+    assert proc.returncode == 0, proc.stderr
+    said = [line for line in proc.stderr.splitlines() if "copulacov view:" in line]
+    assert len(said) == 1 and "none that" in said[0] and "team.toml" in said[0], proc.stderr

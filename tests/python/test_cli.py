@@ -34,6 +34,13 @@ def test_no_plots(run_cli, small_scenario_path, tmp_path):
     assert {p.name for p in out.iterdir()} == {"summary.json", "run.npz"}
 
 
+def test_quiet_run_prints_nothing_and_still_writes(run_cli, small_scenario_path, tmp_path):
+    out = tmp_path / "out"
+    proc = run_cli("run", small_scenario_path, "--out", out, "--t-max", "2", "--no-plots", "--quiet")
+    assert proc.returncode == 0 and proc.stdout == "" and proc.stderr == "", proc.stderr
+    assert {p.name for p in out.iterdir()} == {"summary.json", "run.npz"}
+
+
 def test_no_plots_into_a_folder_of_an_earlier_run_leaves_no_stale_figure(run_cli, small_scenario_path, tmp_path):
     out = tmp_path / "out"
     proc = run_cli("run", small_scenario_path, "--out", out, "--t-max", "2")
