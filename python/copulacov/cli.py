@@ -45,6 +45,16 @@ def _positive_seconds(text: str) -> float:
     return value
 
 
+def _positive_rate(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"{text!r}: must be a positive number per second")
+    return value
+
+
 def _non_negative(text: str) -> float:
     try:
         value = float(text)
@@ -73,7 +83,8 @@ def _write_mcap(log: Path, args: argparse.Namespace, scenario: Scenario | None) 
         counts = write_mcap(log, args.mcap, team=args.team, scenario=scenario, grid_rate_hz=args.mcap_grid_hz)
     except OSError as e:
         raise UserError(f"--mcap {args.mcap}: cannot write there ({e.strerror or e})") from None
-    print(f"wrote {args.mcap}: {sum(counts.values())} messages on {len(counts)} topics")
+    if not args.quiet:
+        print(f"wrote {args.mcap}: {sum(counts.values())} messages on {len(counts)} topics")
 
 
 def _probability(text: str) -> float:
@@ -155,9 +166,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         written = result.save(out, plots=not args.no_plots)
     except OSError as e:
         raise UserError(f"--out {out}: cannot write there ({e.strerror or e})") from None
-    print(f"{scenario.name or args.scenario}: {scenario.source}")
-    print(_format_summary(result.summary))
-    print(f"wrote {len(written)} files to {out}/: " + ", ".join(p.name for p in written))
+    if not args.quiet:
+        print(f"{scenario.name or args.scenario}: {scenario.source}")
+        print(_format_summary(result.summary))
+        print(f"wrote {len(written)} files to {out}/: " + ", ".join(p.name for p in written))
     return 0
 
 
@@ -266,6 +278,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
             viewer=args.viewer,
             signed=not args.insecure,
             keys_dir=args.keys,
+            progress=not args.quiet,
             **options,
         )
     except LaunchError as e:
@@ -274,7 +287,8 @@ def cmd_launch(args: argparse.Namespace) -> int:
     except FileNotFoundError as e:
         raise UserError(str(e)) from None
     written = [p for p in out.iterdir() if p.is_file()]
-    _print_result(f"{scenario.name} ({args.mode}): {scenario.source}", result, out, written)
+    if not args.quiet:
+        _print_result(f"{scenario.name} ({args.mode}): {scenario.source}", result, out, written)
     if args.mcap:
         _write_mcap(out / "run.lcmlog", args, result.scenario)
     return 0
@@ -326,15 +340,25 @@ def cmd_replay(args: argparse.Namespace) -> int:
         written = result.save(out, plots=not args.no_plots)
     except OSError as e:
         raise UserError(f"--out {out}: cannot write there ({e.strerror or e})") from None
-    _print_result(f"replay of {log}", result, out, written)
+    if not args.quiet:
+        _print_result(f"replay of {log}", result, out, written)
     if args.video:
         from copulacov.viewer import export_video
 
         try:
-            video = export_video(log, result.scenario, args.video, every_s=args.video_every, team=args.team)
+            video = export_video(
+                log,
+                result.scenario,
+                args.video,
+                every_s=args.video_every,
+                fps=args.fps,
+                team=args.team,
+                progress=not args.quiet,
+            )
         except (FileNotFoundError, ValueError) as e:
             raise UserError(str(e)) from None
-        print(f"wrote video {video}")
+        if not args.quiet:
+            print(f"wrote video {video}")
     if args.mcap:
         _write_mcap(log, args, result.scenario)
     return 0
@@ -397,10 +421,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             resume=args.resume,
             executor=args.executor,
             scheduler=args.scheduler,
-            progress=not args.no_progress,
+            progress=not (args.no_progress or args.quiet),
         )
     except OSError as e:
         raise UserError(f"{e.filename or args.out}: cannot write there ({e.strerror or e})") from None
+    if args.quiet:
+        return 0
     print(
         f"{sweep.name}: {len(sweep.trials)} trials x {sweep.runs_per_trial} runs: "
         f"{len(outcome.ran)} run now, {len(outcome.skipped)} kept from before, "
@@ -447,6 +473,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--t-max", type=_positive_seconds, metavar="S", help="time limit in seconds")
     run.add_argument("--out", metavar="DIR", help="output folder (default: results/<scenario name>)")
     run.add_argument("--no-plots", action="store_true", help="skip the figures")
+    run.add_argument("--quiet", action="store_true", help="print only warnings and errors")
     run.set_defaults(handler=cmd_run)
 
     la = sub.add_parser(
@@ -478,6 +505,7 @@ def build_parser() -> argparse.ArgumentParser:
     la.add_argument("--out", metavar="DIR", help="output folder (default: results/<scenario>-<mode>)")
     la.add_argument("--lcm-url", metavar="URL", help="LCM provider URL, e.g. udpm://239.255.76.67:7667?ttl=1")
     la.add_argument("--no-plots", action="store_true", help="skip the figures")
+    la.add_argument("--quiet", action="store_true", help="no header, status line or summary: only warnings and errors")
     la.add_argument(
         "--insecure",
         action="store_true",
@@ -520,14 +548,21 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario value (repeatable)")
     rp.add_argument("--out", metavar="DIR", help="output folder (default: <log name>-replay next to the log)")
     rp.add_argument("--no-plots", action="store_true", help="skip the figures")
+    rp.add_argument("--quiet", action="store_true", help="print only warnings and errors")
     rp.add_argument("--team", metavar="FILE", help="a signed run's team file (default: team.toml beside the log)")
     rp.add_argument("--video", metavar="FILE", help="also render the run as FILE.gif (or FILE.mp4 with ffmpeg)")
     rp.add_argument(
         "--video-every",
         type=_positive_seconds,
-        default=2.0,
+        default=0.25,
         metavar="S",
-        help="mission seconds between video frames (default 2)",
+        help="mission seconds between video frames (default 0.25)",
+    )
+    rp.add_argument(
+        "--fps",
+        type=_positive_rate,
+        metavar="N",
+        help="video playback frames per second (default 1 / --video-every: the run's own pace)",
     )
     _add_mcap_options(rp)
     rp.set_defaults(handler=cmd_replay)
@@ -607,6 +642,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sw.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786")
     sw.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    sw.add_argument("--quiet", action="store_true", help="no progress bar or report lines: only warnings and errors")
     sw.set_defaults(handler=cmd_sweep)
     return parser
 
