@@ -71,7 +71,8 @@ fi
 pip=(.venv/bin/python -m pip install --quiet --disable-pip-version-check)
 # pybind11 pinned: the signatures it writes into the extension are what python/copulacov/_core.pyi is generated from.
 # mcap pinned: copulacov replay/launch --mcap writes files with it (docs/mcap.md).
-requirements=(scikit-build-core pybind11==3.1.0 numpy matplotlib lcm==1.5.3 tqdm pynacl mcap==1.6.0)
+# tomli-w pinned: copulacov.ScenarioSpec.to_toml's text is its output.
+requirements=(scikit-build-core pybind11==3.1.0 numpy matplotlib lcm==1.5.3 tqdm pynacl mcap==1.6.0 tomli-w==1.2.0)
 if [[ $dev == 1 ]]; then
   requirements+=(pytest hypothesis "dask[distributed]" pandas==3.1.2 xarray==2026.9.0 ruff==0.17.8 mypy==2.5.0 types-tqdm==4.70.0.20261217
                  pybind11-stubgen==3.0.0 clang-format==23.1.5 clang-tidy==23.1.7)

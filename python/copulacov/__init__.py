@@ -17,6 +17,7 @@ from copulacov._core import (
     sensing,
 )
 from copulacov.scenario import Scenario, load_scenario
+from copulacov.scenario_spec import Obstacle, Robot, ScenarioSpec
 from copulacov.simulation import Result, simulate
 from copulacov.sweeps import sweep
 
@@ -24,9 +25,12 @@ __version__ = "0.1.0"
 
 __all__ = [
     "CoverageGrid",
+    "Obstacle",
     "Result",
+    "Robot",
     "Scenario",
     "ScenarioError",
+    "ScenarioSpec",
     "UtilityCopula",
     "avoidance_gradient",
     "avoidance_value",

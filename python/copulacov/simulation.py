@@ -15,6 +15,7 @@ import numpy as np
 
 from copulacov import run_record as rr
 from copulacov._core import Scenario, UtilityCopula, simulate_record
+from copulacov.scenario_spec import ScenarioSpec
 
 __all__ = ["Result", "simulate", "scenario_arrays", "copula_summary", "uncertainty_summary"]
 
@@ -179,9 +180,12 @@ class Result:
             shutil.rmtree(staging, ignore_errors=True)
 
 
-def simulate(scenario: Scenario, t_max: float | None = None) -> Result:
-    """Runs ``scenario`` in process until full coverage (if it stops there) or ``t_max`` seconds
-    (default: the scenario's ``simulation.t_max_s``). The closed loop runs entirely in C++."""
+def simulate(scenario: Scenario | ScenarioSpec, t_max: float | None = None) -> Result:
+    """Runs ``scenario`` (a compiled :class:`copulacov.Scenario`, or a :class:`copulacov.ScenarioSpec`, which is
+    built first) in process until full coverage (if it stops there) or ``t_max`` seconds (default: the
+    scenario's ``simulation.t_max_s``). The closed loop runs entirely in C++."""
+    if isinstance(scenario, ScenarioSpec):
+        scenario = scenario.build()
     horizon = scenario.t_max_s if t_max is None else float(t_max)
     if not (horizon > 0 and math.isfinite(horizon)):
         from copulacov._core import ScenarioError
