@@ -53,6 +53,12 @@ when it holds.
 """
 
 SUMMARY_SECTIONS = """
+## `summary.json`: the scenario that ran
+
+Every result (`copulacov run`, `launch`, `replay`, `copulacov.simulate(...).save()`) records the resolved scenario
+it ran: `scenario_toml`, the compiled scenario's `to_toml()` text with every key written out (the same text as the
+field `scenario_toml` of `run.npz`), and `scenario_sha256`, the SHA-256 of that text (a sweep's run files
+fingerprint their scenario the same way).
 ## `summary.json`: commands the progress extension changed
 
 `progress_changes` counts the applied commands (samples 0…S−2, every robot) for which the law of

@@ -306,6 +306,14 @@ DETECTION_RADIUS = _field("detection_radius", ("N",), "float64", "m", "R of each
 COMMUNICATION_RADIUS = _field("communication_radius", ("N",), "float64", "m", "R̂ of each robot")
 SENSING_RADIUS = _field("sensing_radius", ("N",), "float64", "m", "R̃ of each robot")
 ROBOT_NAMES = _field("robot_names", ("N",), "str", "–", "robot names")
+SCENARIO_TOML = _field(
+    "scenario_toml",
+    (),
+    "str",
+    "–",
+    "the resolved scenario the run ran, every key written out (`Scenario.to_toml()`; `summary.json` holds it too, "
+    "with its SHA-256 `scenario_sha256`): `copulacov run` of the run's folder runs it again; optional for plots",
+)
 COVERAGE_TIME_S = _field("coverage_time_s", (), "float64", "s", "first time of full coverage, NaN when not reached")
 ENTRIES_TIME = _field(
     "entries_time",

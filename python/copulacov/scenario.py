@@ -2,13 +2,20 @@
 
 from __future__ import annotations
 
+import hashlib
 import os
 import sys
 from collections.abc import Mapping, Sequence
 from types import ModuleType
 from typing import Any
 
-from copulacov._core import MAX_SIMULATION_STEPS, Scenario, ScenarioError, coverage_memory_bytes, load_scenario_file
+from copulacov._core import (
+    MAX_SIMULATION_STEPS,
+    Scenario,
+    ScenarioError,
+    coverage_memory_bytes,
+    load_scenario_file,
+)
 
 __all__ = [
     "Scenario",
@@ -16,6 +23,8 @@ __all__ = [
     "check_time_limit",
     "load_scenario",
     "format_override",
+    "scenario_record",
+    "scenario_sha256",
     "scenario_difference",
     "scenario_warnings",
 ]
@@ -54,6 +63,19 @@ def load_scenario(
     else:
         items = [str(o) for o in overrides]
     return load_scenario_file(os.fspath(path), items)
+
+
+def scenario_sha256(scenario_toml: str) -> str:
+    """The fingerprint of a resolved scenario: the SHA-256 (hex) of its :meth:`Scenario.to_toml` text, which a
+    result records as ``scenario_sha256`` and a sweep's run files as theirs."""
+    return hashlib.sha256(scenario_toml.encode("utf-8")).hexdigest()
+
+
+def scenario_record(scenario: Scenario) -> dict[str, str]:
+    """What every result records of the scenario it ran (``summary.json``): ``scenario_toml``, the resolved
+    scenario with every key written out, and ``scenario_sha256``, its fingerprint (:func:`scenario_sha256`)."""
+    text = scenario.to_toml()
+    return {"scenario_toml": text, "scenario_sha256": scenario_sha256(text)}
 
 
 def check_time_limit(scenario: Scenario, t_max_s: float | None, option: str = "--t-max") -> None:

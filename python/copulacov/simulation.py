@@ -15,6 +15,7 @@ import numpy as np
 
 from copulacov import run_record as rr
 from copulacov._core import Scenario, UtilityCopula, simulate_record
+from copulacov.scenario import scenario_record
 from copulacov.scenario_spec import ScenarioSpec
 
 __all__ = ["Result", "simulate", "scenario_arrays", "copula_summary", "uncertainty_summary"]
@@ -107,7 +108,8 @@ def _json_ready(value: Any) -> Any:
 
 class Result:
     """One run: the recorded arrays (the fields of copulacov.run_record, docs/run_format.md), a summary and
-    ``save``.
+    ``save``. Both record the resolved scenario that ran: the array ``scenario_toml``, and the summary's
+    ``scenario_toml`` and ``scenario_sha256`` (:func:`copulacov.scenario.scenario_record`).
 
     Every array is also an attribute: ``result.t``, ``result.poses``, ``result.goal``, ``result.values``,
     ``result.covered_fraction``, ``result.maps``, … ``kind`` is the kind of run (``run_record.RUN`` in process,
@@ -118,8 +120,10 @@ class Result:
     def __init__(self, scenario: Scenario, arrays: dict[str, np.ndarray], summary: dict[str, Any], kind: str = rr.RUN):
         self.scenario = scenario
         self.kind = kind
-        self.arrays = rr.conform(arrays, kind)
-        self.summary = summary
+        # Every result records the resolved scenario it ran, and its fingerprint, whoever made it.
+        record = scenario_record(scenario)
+        self.arrays = rr.conform({**arrays, rr.SCENARIO_TOML.name: np.asarray(record["scenario_toml"])}, kind)
+        self.summary = {**summary, **record}
 
     def __getattr__(self, name: str) -> np.ndarray:
         arrays: dict[str, np.ndarray] = self.__dict__.get("arrays", {})

@@ -3,6 +3,8 @@ not a record is refused naming the file and the field, and docs/run_format.md is
 
 from __future__ import annotations
 
+import hashlib
+import json
 from pathlib import Path
 
 import numpy as np
@@ -119,6 +121,33 @@ def test_every_field_a_replay_records_is_in_the_schema(small_scenario_path, tmp_
         np.testing.assert_array_equal(result.arrays[name], run.arrays[name], err_msg=name)
     result.save(tmp_path / "replay")
     assert set(rr.read(tmp_path / "replay" / "run.npz")) == expected
+    # The replay records the scenario it was rebuilt for, as a run does.
+    summary = json.loads((tmp_path / "replay" / "summary.json").read_text())
+    assert summary["scenario_toml"] == scenario.to_toml() == str(result.arrays[rr.SCENARIO_TOML.name])
+    assert summary["scenario_sha256"] == hashlib.sha256(scenario.to_toml().encode("utf-8")).hexdigest()
+
+
+def test_a_saved_run_records_its_resolved_scenario(small_scenario_path, tmp_path):
+    scenario = copulacov.load_scenario(small_scenario_path, ["controller.heading_error=half_turn"])
+    copulacov.simulate(scenario, t_max=1.0).save(tmp_path)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    text = summary["scenario_toml"]
+    assert text == scenario.to_toml() and 'heading_error = "half_turn"' in text
+    assert summary["scenario_sha256"] == hashlib.sha256(text.encode("utf-8")).hexdigest()
+    record = rr.read(tmp_path / "run.npz")
+    assert record[rr.SCENARIO_TOML.name].shape == () and str(record[rr.SCENARIO_TOML.name]) == text
+    # The recorded text is a scenario the loader reads back as the same one.
+    assert copulacov.scenario.scenario_difference(text, scenario) is None
+
+
+def test_an_older_run_npz_without_its_scenario_still_plots(saved_run, tmp_path):
+    from copulacov.plots import plot_file
+
+    older = {k: v for k, v in saved_run.items() if k != rr.SCENARIO_TOML.name}
+    assert len(older) == len(saved_run) - 1
+    np.savez_compressed(tmp_path / "run.npz", **older)
+    written = plot_file(tmp_path / "run.npz", tmp_path / "figures")
+    assert sorted(p.name for p in written) == sorted(FIGURE_FILES)
 
 
 @pytest.fixture(scope="module")

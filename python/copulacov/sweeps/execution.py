@@ -64,6 +64,9 @@ def run_one(scenario_toml: str, source: str = "sweep") -> dict[str, Any]:
     from copulacov.simulation import _json_ready, simulate
 
     summary: dict[str, Any] = _json_ready(simulate(parse_scenario(scenario_toml, source)).summary)
+    # The run's record holds the scenario once, as its "scenario" and "scenario_sha256" (make_record).
+    for key in ("scenario_toml", "scenario_sha256"):
+        summary.pop(key, None)
     return summary
 
 

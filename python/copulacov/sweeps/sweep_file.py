@@ -5,7 +5,6 @@ before anything runs."""
 from __future__ import annotations
 
 import csv
-import hashlib
 import io
 import itertools
 import json
@@ -226,7 +225,9 @@ class RunSpec:
 
     @property
     def fingerprint(self) -> str:
-        return hashlib.sha256(self.scenario_toml.encode("utf-8")).hexdigest()
+        from copulacov.scenario import scenario_sha256
+
+        return scenario_sha256(self.scenario_toml)
 
     @property
     def relpath(self) -> Path:
