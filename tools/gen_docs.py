@@ -58,7 +58,10 @@ SUMMARY_SECTIONS = """
 Every result (`copulacov run`, `launch`, `replay`, `copulacov.simulate(...).save()`) records the resolved scenario
 it ran: `scenario_toml`, the compiled scenario's `to_toml()` text with every key written out (the same text as the
 field `scenario_toml` of `run.npz`), and `scenario_sha256`, the SHA-256 of that text (a sweep's run files
-fingerprint their scenario the same way).
+fingerprint their scenario the same way). `options.t_max_s` is the time limit the run had. `copulacov run
+results/x` (the run's folder), `copulacov run results/x/summary.json` and `copulacov run --from results/x` run
+that scenario again with that time limit, into `results/x-rerun` unless `--out` says otherwise; a summary without
+`scenario_toml`, or whose text does not match its `scenario_sha256`, is refused.
 ## `summary.json`: commands the progress extension changed
 
 `progress_changes` counts the applied commands (samples 0…S−2, every robot) for which the law of

@@ -139,18 +139,44 @@ def _in_isolated() -> bool:
     return in_isolated_namespace()
 
 
+def _recorded_run_path(args: argparse.Namespace) -> Path | None:
+    """The run to run again (``--from``, or a run's folder or summary.json in place of a scenario), else None."""
+    if args.from_run is not None and args.scenario is not None:
+        raise UserError(f"--from {args.from_run}: give either a scenario ({args.scenario}) or --from, not both")
+    if args.from_run is not None:
+        return Path(args.from_run)
+    if args.scenario is None:
+        raise UserError("give a scenario file, a run's folder or its summary.json, or --from RUN")
+    given = Path(args.scenario)
+    if given.suffix == ".toml":  # a scenario file, even if it is a folder (which the loader reports as such)
+        return None
+    return given if given.is_dir() or given.suffix == ".json" else None
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from copulacov.paths import check_output_path
-    from copulacov.scenario import check_time_limit, load_scenario
+    from copulacov.scenario import check_time_limit, load_recorded_run, load_scenario
     from copulacov.simulation import simulate
 
-    scenario = load_scenario(args.scenario, args.set or [])
-    out = Path(args.out) if args.out else Path("results") / (scenario.name or Path(args.scenario).stem)
+    recorded_path = _recorded_run_path(args)
+    t_max = args.t_max
+    if recorded_path is not None:
+        recorded = load_recorded_run(recorded_path, args.set or [])
+        scenario = recorded.scenario
+        t_max = recorded.t_max_s if t_max is None else t_max
+        run_dir = recorded.run_dir if recorded.run_dir.name else recorded.run_dir.resolve()
+        default_out = run_dir.with_name(run_dir.name + "-rerun")
+    else:
+        scenario = load_scenario(args.scenario, args.set or [])
+        default_out = Path("results") / (scenario.name or Path(args.scenario).stem)
+    out = Path(args.out) if args.out else default_out
     _checked(check_output_path, out)
     _warn(scenario)
-    check_time_limit(scenario, args.t_max)
-    result = simulate(scenario, t_max=args.t_max)
+    check_time_limit(scenario, t_max)
+    result = simulate(scenario, t_max=t_max)
     result.summary["overrides"] = list(args.set or [])
+    if recorded_path is not None:
+        result.summary["rerun_of"] = str(recorded.summary_path)
     try:
         written = result.save(out, plots=not args.no_plots)
     except OSError as e:
@@ -436,7 +462,19 @@ def build_parser() -> argparse.ArgumentParser:
         description="Simulate a scenario in process (the closed loop runs in C++) and write summary.json, "
         "run.npz and the paper's figures into the output folder.",
     )
-    run.add_argument("scenario", help="scenario TOML file, e.g. scenarios/paper_simulation.toml")
+    run.add_argument(
+        "scenario",
+        nargs="?",
+        help="scenario TOML file, e.g. scenarios/paper_simulation.toml; or a finished run's folder or its "
+        "summary.json, to run its recorded scenario again (as --from)",
+    )
+    run.add_argument(
+        "--from",
+        dest="from_run",
+        metavar="RUN",
+        help="run again the scenario a finished run recorded (its folder or summary.json), with its time limit; "
+        "output to RUN-rerun unless --out",
+    )
     run.add_argument(
         "--set",
         action="append",
@@ -445,7 +483,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--set simulation.map_sharing=all (repeatable)",
     )
     run.add_argument("--t-max", type=_positive_seconds, metavar="S", help="time limit in seconds")
-    run.add_argument("--out", metavar="DIR", help="output folder (default: results/<scenario name>)")
+    run.add_argument(
+        "--out", metavar="DIR", help="output folder (default: results/<scenario name>, or <run folder>-rerun)"
+    )
     run.add_argument("--no-plots", action="store_true", help="skip the figures")
     run.set_defaults(handler=cmd_run)
 

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import sys
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
 from types import ModuleType
 from typing import Any
 
@@ -15,12 +18,15 @@ from copulacov._core import (
     ScenarioError,
     coverage_memory_bytes,
     load_scenario_file,
+    parse_scenario,
 )
 
 __all__ = [
     "Scenario",
     "ScenarioError",
+    "RecordedRun",
     "check_time_limit",
+    "load_recorded_run",
     "load_scenario",
     "format_override",
     "scenario_record",
@@ -76,6 +82,61 @@ def scenario_record(scenario: Scenario) -> dict[str, str]:
     scenario with every key written out, and ``scenario_sha256``, its fingerprint (:func:`scenario_sha256`)."""
     text = scenario.to_toml()
     return {"scenario_toml": text, "scenario_sha256": scenario_sha256(text)}
+
+
+@dataclass(frozen=True)
+class RecordedRun:
+    """The scenario a finished run recorded (:func:`load_recorded_run`), ready to run again."""
+
+    scenario: Scenario  #: the recorded resolved scenario, compiled (with any overrides applied)
+    t_max_s: float | None  #: the time limit the run had (``options.t_max_s``), None if it did not record one
+    summary_path: Path  #: the ``summary.json`` it came from
+    run_dir: Path  #: the run's folder (the one holding ``summary.json``)
+
+
+def load_recorded_run(
+    path: str | os.PathLike[str], overrides: Mapping[str, object] | Sequence[str] | None = None
+) -> RecordedRun:
+    """The scenario a result recorded, from its ``summary.json`` or the folder holding it (``results/x``).
+
+    The summary's ``scenario_toml`` must match its ``scenario_sha256`` (:func:`scenario_record`): a summary
+    without them, or whose text was edited, raises :class:`ScenarioError`, as does one that cannot be read.
+    ``overrides`` apply to the recorded scenario as :func:`load_scenario` applies them to a file.
+    """
+    given = Path(path)
+    summary_path = given / "summary.json" if given.is_dir() else given
+    try:
+        summary = json.loads(summary_path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        where = f"{given}: a folder without summary.json" if given.is_dir() else f"{given}: no such file"
+        raise ScenarioError(f"{where} (a run's summary.json, or the folder holding it)") from None
+    except OSError as e:
+        raise ScenarioError(f"{summary_path}: cannot read it ({e.strerror or e})") from None
+    except (ValueError, UnicodeDecodeError) as e:
+        raise ScenarioError(f"{summary_path}: not a run's summary.json (not JSON: {e})") from None
+    if not isinstance(summary, dict):
+        raise ScenarioError(f"{summary_path}: not a run's summary.json (a JSON {type(summary).__name__})")
+    text = summary.get("scenario_toml")
+    if not isinstance(text, str):
+        raise ScenarioError(
+            f"{summary_path}: records no scenario_toml (the resolved scenario it ran), so it cannot be run again"
+        )
+    recorded_sha256 = summary.get("scenario_sha256")
+    if recorded_sha256 != scenario_sha256(text):
+        raise ScenarioError(
+            f"{summary_path}: scenario_toml does not match its scenario_sha256 (edited after the run?), so it is not "
+            "the scenario that ran"
+        )
+    if isinstance(overrides, Mapping):
+        items = [format_override(k, v) for k, v in overrides.items()]
+    else:
+        items = [str(o) for o in overrides or ()]
+    scenario = parse_scenario(text, f"{summary_path} (scenario_toml)", items)
+    options = summary.get("options")
+    t_max_s = options.get("t_max_s") if isinstance(options, dict) else None
+    if t_max_s is not None and not (isinstance(t_max_s, (int, float)) and not isinstance(t_max_s, bool)):
+        raise ScenarioError(f"{summary_path}: options.t_max_s = {t_max_s!r}: expected a number of seconds")
+    return RecordedRun(scenario, None if t_max_s is None else float(t_max_s), summary_path, summary_path.parent)
 
 
 def check_time_limit(scenario: Scenario, t_max_s: float | None, option: str = "--t-max") -> None:
