@@ -4,6 +4,7 @@ Reference implementation of Valicka, Rekoske, Stipanović and Abbas (2014). The 
 core (``copulacov._core``); this package adds scenarios, runs, plots and the command line.
 """
 
+from copulacov import placement
 from copulacov._core import (
     CoverageGrid,
     ScenarioError,
@@ -37,6 +38,7 @@ __all__ = [
     "global_coverage_gradient",
     "global_coverage_value",
     "load_scenario",
+    "placement",
     "proximity_gradient",
     "proximity_value",
     "sensing",

@@ -239,3 +239,97 @@ def test_repr_and_docs_name_the_keys():
     assert repr(spec.robots[0]) == "Robot(name='robot1', position_m=[8.0, 10.0], heading_rad=2.356194490192345)"
     assert "``heading_rad``" in (Robot.__doc__ or "") and "``dt_s``" in (type(spec.simulation).__doc__ or "")
     assert "dt_s" in dir(spec.simulation) and "robots" in dir(spec)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# copulacov.placement
+
+
+def _positions(entries) -> list[list[float]]:
+    return [list(e.position_m) for e in entries]
+
+
+def test_placement_is_seeded():
+    def placed(seed: int):
+        spec = ScenarioSpec.from_toml(PAPER)
+        robots = copulacov.placement.random_robots(spec, 6, seed=seed)
+        obstacles = copulacov.placement.random_obstacles(spec, 3, seed=seed + 1)
+        return spec, robots, obstacles
+
+    spec, robots, obstacles = placed(11)
+    again_spec, again_robots, again_obstacles = placed(11)
+    assert _positions(robots) == _positions(again_robots) and _positions(obstacles) == _positions(again_obstacles)
+    assert [r.heading_rad for r in robots] == [r.heading_rad for r in again_robots]
+    assert spec.to_toml() == again_spec.to_toml()
+    assert _positions(placed(12)[1]) != _positions(robots)
+    # Appended after the file's own entries, which stay as they were.
+    assert spec.robots[3:] == robots and spec.obstacles[2:] == obstacles and len(spec.robots) == 9
+    assert spec.robots[:3] == ScenarioSpec.from_toml(PAPER).robots
+
+
+def _weighted(d: np.ndarray, weight: np.ndarray) -> float:
+    return float(np.sqrt(d @ weight @ d))
+
+
+@given(st.integers(0, 2**32), st.integers(1, 25), st.integers(0, 6), st.floats(0.0, 0.5))
+@SETTINGS
+def test_placed_robots_and_obstacles_keep_their_clearances(seed, robots, obstacles, clearance_m):
+    spec = ScenarioSpec.from_toml(PAPER)
+    copulacov.placement.random_obstacles(spec, obstacles, seed=seed, clearance_m=clearance_m)
+    copulacov.placement.random_robots(spec, robots, seed=seed, clearance_m=clearance_m, heading=0.5)
+    built = spec.build()  # the loader accepts every start
+    lo, hi = np.asarray(built.domain.min_m), np.asarray(built.domain.max_m)
+    placed = built.robots[3:]
+    assert len(placed) == robots and all(r.heading_rad == 0.5 for r in placed)
+    for i, a in enumerate(built.robots):
+        x = np.asarray(a.position_m)
+        if i >= 3:
+            assert np.all(x >= lo + a.avoidance_radius_m) and np.all(x <= hi - a.avoidance_radius_m)
+        for b in built.robots[i + 1 :]:
+            if i >= 3 or b in placed:
+                limit = max(a.avoidance_radius_m, b.avoidance_radius_m) + clearance_m
+                assert np.linalg.norm(x - np.asarray(b.position_m)) > limit
+        for k, o in enumerate(built.obstacles):
+            if i >= 3 or k >= 2:
+                d = x - np.asarray(o.position_m)
+                assert _weighted(d, np.asarray(o.weight_matrix)) > o.avoidance_radius_m + clearance_m
+    for k, o in enumerate(built.obstacles[2:], start=2):
+        assert np.all(np.asarray(o.position_m) >= lo) and np.all(np.asarray(o.position_m) <= hi)
+        for other in built.obstacles[:k]:
+            # P = diag(1, 0.5): a region's largest extent is r / sqrt(0.5).
+            extents = (o.avoidance_radius_m + other.avoidance_radius_m) / np.sqrt(0.5)
+            assert np.linalg.norm(np.asarray(o.position_m) - np.asarray(other.position_m)) > extents + clearance_m
+
+
+def test_placement_that_cannot_fit_is_refused_and_changes_nothing():
+    spec = ScenarioSpec.from_toml(PAPER)
+    spec.domain.min_m, spec.domain.max_m, spec.domain.grid_points = [0.0, 0.0], [1.0, 1.0], [11, 11]
+    spec.domain.d_max_m, spec.domain.centroid_m = 1.0, [0.5, 0.5]
+    spec.robots, spec.obstacles = [], []
+    before = spec.to_toml()
+    with pytest.raises(ScenarioError) as error:
+        copulacov.placement.random_robots(spec, 40, seed=1, clearance_m=0.05, max_tries=200)
+    message = str(error.value)
+    assert "\n" not in message and "random_robots" in message and "no free position after 200 draws" in message
+    assert spec.to_toml() == before
+    with pytest.raises(ScenarioError, match="random_obstacles: obstacle 2 of 2 finds no free position"):
+        copulacov.placement.random_obstacles(spec, 2, seed=1, clearance_m=1.0, max_tries=50)
+    assert spec.to_toml() == before
+
+
+def test_placement_reads_the_radii_of_the_spec():
+    spec = ScenarioSpec.from_toml(PAPER)
+    del spec.robot_defaults.avoidance_radius_m
+    with pytest.raises(ScenarioError, match=r"robots\[0\]\.avoidance_radius_m is set neither by the entry nor in "):
+        copulacov.placement.random_robots(spec, 1, seed=0)
+    for existing in spec.robots:
+        existing.avoidance_radius_m = 0.1
+    with pytest.raises(ScenarioError, match=r"robots\[3\]\.avoidance_radius_m .*; set random_robots\(\.\.\., avoid"):
+        copulacov.placement.random_robots(spec, 1, seed=0)
+    # Given for the new robots only, as a key of each.
+    (robot,) = copulacov.placement.random_robots(spec, 1, seed=0, avoidance_radius_m=0.5, name="big")
+    assert robot.avoidance_radius_m == 0.5 and robot.name == "big"
+    for other in spec.robots[:3]:
+        assert np.linalg.norm(np.subtract(robot.position_m, other.position_m)) > 0.5
+    with pytest.raises(ScenarioError, match=r"n = -1: must be a whole number"):
+        copulacov.placement.random_obstacles(spec, -1, seed=0)
