@@ -219,6 +219,7 @@ def _make_table(name: str) -> type[Table]:
 
 
 _TABLE_CLASSES: dict[str, type[Table]] = {name: _make_table(name) for name in _TABLES}
+globals().update({table_class.__name__: table_class for table_class in _TABLE_CLASSES.values()})  # pickle finds them
 
 
 class Robot(Table):
@@ -260,6 +261,9 @@ class EntryList(list[T]):
             f"{self.entry_class._table.replace('[]', '')}: {item!r} is not a {self.entry_class.__name__} "
             "or a mapping of its keys"
         )
+
+    def __reduce__(self) -> tuple[Any, ...]:  # pickle and copy: the entry class first, then the entries
+        return (EntryList, (self.entry_class, list(self)))
 
     def append(self, item: T | Mapping[str, Any]) -> None:
         super().append(self._entry(item))

@@ -66,9 +66,21 @@ def test_an_attribute_edit_builds_into_the_same_edit_as_an_override(key, value):
     assert spec.build().to_toml() == load_scenario(PAPER, {key: value}).to_toml()
 
 
-def test_an_edit_of_a_copy_leaves_the_original():
+@pytest.mark.parametrize("how", ["copy", "deepcopy", "pickle"])
+def test_an_edit_of_a_copy_leaves_the_original(how):
+    import copy as copy_module
+    import pickle
+
     spec = ScenarioSpec.from_toml(PAPER)
-    copy = spec.copy()
+    copy = {
+        "copy": spec.copy,
+        "deepcopy": lambda: copy_module.deepcopy(spec),
+        "pickle": lambda: pickle.loads(pickle.dumps(spec)),
+    }[how]()
+    assert copy == spec and copy.source == spec.source
+    copy.robots.append({"position_m": [1.0, 1.0], "heading_rad": 0.0})
+    assert isinstance(copy.robots[-1], Robot)
+    del copy.robots[-1]
     copy.controller.heading_error = "literal"
     copy.robots[0].heading_rad = 0.0
     del copy.robots[2]
