@@ -72,6 +72,9 @@ def test_lockstep_reproduces_copulacov_run(copulacov_cli, tmp_path, scenario, t_
     assert summary["coverage_time_s"] == expected.summary["coverage_time_s"]
     assert summary["collisions"] == expected.summary["collisions"]
     assert summary["safety_interventions"] == expected.summary["safety_interventions"]
+    # The launch records the scenario it ran, as `copulacov run` does.
+    assert summary["scenario_sha256"] == expected.summary["scenario_sha256"]
+    assert summary["scenario_toml"] == str(got["scenario_toml"]) == expected.scenario.to_toml()
     assert (summary["safety_interventions"] > 0) == any("safety" in o for o in overrides)
     np.testing.assert_array_equal(got["safety_intervened"], expected.safety_intervened)
     assert (tmp_path / "launch" / "run.lcmlog").stat().st_size > 0

@@ -345,3 +345,21 @@ def test_placement_reads_the_radii_of_the_spec():
         assert np.linalg.norm(np.subtract(robot.position_m, other.position_m)) > 0.5
     with pytest.raises(ScenarioError, match=r"n = -1: must be a whole number"):
         copulacov.placement.random_obstacles(spec, -1, seed=0)
+
+
+def test_a_scenario_built_from_nothing():
+    spec = ScenarioSpec(source="team.py")
+    spec.name = "random_team"
+    spec.domain = {"min_m": [0.0, 0.0], "max_m": [6.0, 4.0], "grid_points": [61, 41]}
+    spec.robot_defaults.update(
+        {"indifference": [0.3, 0.65, 0.01, 0.01], "detection_radius_m": 0.6, "communication_radius_m": 3.0}
+    )
+    copulacov.placement.random_obstacles(spec, 2, seed=5, avoidance_radius_m=0.2, detection_radius_m=0.5)
+    copulacov.placement.random_robots(spec, 4, seed=5, avoidance_radius_m=0.1)
+    with pytest.raises(ScenarioError, match=r"^team\.py: "):
+        ScenarioSpec(source="team.py").validate()  # no [domain], no robots: the loader's refusal, naming the spec
+    built = spec.build()
+    assert (built.name, len(built.robots), len(built.obstacles)) == ("random_team", 4, 2)
+    assert built.to_toml() == parse_scenario(spec.to_toml(), "team.py").to_toml()
+    result = copulacov.simulate(spec, t_max=2.0)
+    assert result.poses.shape[1:] == (4, 3)
