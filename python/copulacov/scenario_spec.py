@@ -125,11 +125,11 @@ def _rst(text: str) -> str:
     return re.sub(r"([\\*`|_])", r"\\\1", text)
 
 
-def _key_docs(keys: Mapping[str, ScenarioKey], indent: str = "") -> str:
+def _key_docs(keys: Mapping[str, ScenarioKey], indent: str = "", defaults_table: bool = False) -> str:
     lines = []
     for name, key in keys.items():
         facts = [key.kind]
-        if key.required:
+        if key.required and not defaults_table:  # an entry needs it from itself or from the table of defaults
             facts.append("required")
         if key.default_value:
             facts.append(f"default {key.default_value}")
@@ -207,11 +207,15 @@ class Table:
 T = TypeVar("T", bound=Table)
 
 
+def _is_defaults_table(name: str) -> bool:
+    return any(key.defaults_path.startswith(name + ".") for key in _GROUPS[name].values())
+
+
 def _make_table(name: str) -> type[Table]:
     class_name = "".join(part.capitalize() for part in name.split("_"))
     doc = (
         f"The ``[{name}]`` table: {_rst(_TOP_KEYS[name].description)}. Its keys (as attributes, None while "
-        f"unset; see :class:`Table`):\n\n{_key_docs(_GROUPS[name])}\n"
+        f"unset; see :class:`Table`):\n\n{_key_docs(_GROUPS[name], defaults_table=_is_defaults_table(name))}\n"
     )
     namespace = {"__doc__": doc, "__module__": __name__, "_table": name, "_keys": _GROUPS[name]}
     table_class: type[Table] = type(class_name, (Table,), namespace)
