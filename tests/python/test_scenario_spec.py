@@ -4,6 +4,7 @@ same edit written as an override or as TOML text, and a bad value is refused wit
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -363,3 +364,13 @@ def test_a_scenario_built_from_nothing():
     assert built.to_toml() == parse_scenario(spec.to_toml(), "team.py").to_toml()
     result = copulacov.simulate(spec, t_max=2.0)
     assert result.poses.shape[1:] == (4, 3)
+
+
+def test_a_sweep_takes_a_spec(tmp_path):
+    spec = ScenarioSpec.from_toml(PAPER)
+    spec.robots[0].heading_rad = 2.0
+    copulacov.sweep(spec, trials=[{}], t_max_s=2.0, workers=1, progress=False, out=tmp_path / "sweep")
+    (run_file,) = sorted((tmp_path / "sweep" / "runs").glob("trial-*/run-*.json"))
+    record = json.loads(run_file.read_text())
+    expected = load_scenario(PAPER, {"robots[0].heading_rad": 2.0, "simulation.t_max_s": 2.0}).to_toml()
+    assert record["scenario"] == expected
