@@ -4,6 +4,7 @@ Reference implementation of Valicka, Rekoske, Stipanović and Abbas (2014). The 
 core (``copulacov._core``); this package adds scenarios, runs, plots and the command line.
 """
 
+from copulacov import placement
 from copulacov._core import (
     CoverageGrid,
     ScenarioError,
@@ -17,6 +18,7 @@ from copulacov._core import (
     sensing,
 )
 from copulacov.scenario import Scenario, load_scenario
+from copulacov.scenario_spec import Obstacle, Robot, ScenarioSpec
 from copulacov.simulation import Result, simulate
 from copulacov.sweeps import sweep
 
@@ -24,15 +26,19 @@ __version__ = "0.1.0"
 
 __all__ = [
     "CoverageGrid",
+    "Obstacle",
     "Result",
+    "Robot",
     "Scenario",
     "ScenarioError",
+    "ScenarioSpec",
     "UtilityCopula",
     "avoidance_gradient",
     "avoidance_value",
     "global_coverage_gradient",
     "global_coverage_value",
     "load_scenario",
+    "placement",
     "proximity_gradient",
     "proximity_value",
     "sensing",

@@ -15,6 +15,8 @@ import numpy as np
 
 from copulacov import run_record as rr
 from copulacov._core import Scenario, UtilityCopula, simulate_record
+from copulacov.scenario import scenario_record
+from copulacov.scenario_spec import ScenarioSpec
 
 __all__ = ["Result", "simulate", "scenario_arrays", "copula_summary", "uncertainty_summary"]
 
@@ -106,7 +108,8 @@ def _json_ready(value: Any) -> Any:
 
 class Result:
     """One run: the recorded arrays (the fields of copulacov.run_record, docs/run_format.md), a summary and
-    ``save``.
+    ``save``. Both record the resolved scenario that ran: the array ``scenario_toml``, and the summary's
+    ``scenario_toml`` and ``scenario_sha256`` (:func:`copulacov.scenario.scenario_record`).
 
     Every array is also an attribute: ``result.t``, ``result.poses``, ``result.goal``, ``result.values``,
     ``result.covered_fraction``, ``result.maps``, … ``kind`` is the kind of run (``run_record.RUN`` in process,
@@ -117,8 +120,10 @@ class Result:
     def __init__(self, scenario: Scenario, arrays: dict[str, np.ndarray], summary: dict[str, Any], kind: str = rr.RUN):
         self.scenario = scenario
         self.kind = kind
-        self.arrays = rr.conform(arrays, kind)
-        self.summary = summary
+        # Every result records the resolved scenario it ran, and its fingerprint, whoever made it.
+        record = scenario_record(scenario)
+        self.arrays = rr.conform({**arrays, rr.SCENARIO_TOML.name: np.asarray(record["scenario_toml"])}, kind)
+        self.summary = {**summary, **record}
 
     def __getattr__(self, name: str) -> np.ndarray:
         arrays: dict[str, np.ndarray] = self.__dict__.get("arrays", {})
@@ -179,9 +184,12 @@ class Result:
             shutil.rmtree(staging, ignore_errors=True)
 
 
-def simulate(scenario: Scenario, t_max: float | None = None) -> Result:
-    """Runs ``scenario`` in process until full coverage (if it stops there) or ``t_max`` seconds
-    (default: the scenario's ``simulation.t_max_s``). The closed loop runs entirely in C++."""
+def simulate(scenario: Scenario | ScenarioSpec, t_max: float | None = None) -> Result:
+    """Runs ``scenario`` (a compiled :class:`copulacov.Scenario`, or a :class:`copulacov.ScenarioSpec`, which is
+    built first) in process until full coverage (if it stops there) or ``t_max`` seconds (default: the
+    scenario's ``simulation.t_max_s``). The closed loop runs entirely in C++."""
+    if isinstance(scenario, ScenarioSpec):
+        scenario = scenario.build()
     horizon = scenario.t_max_s if t_max is None else float(t_max)
     if not (horizon > 0 and math.isfinite(horizon)):
         from copulacov._core import ScenarioError
