@@ -16,6 +16,8 @@ from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING, Any
 
+from copulacov import __version__
+
 if TYPE_CHECKING:  # for annotations only: each command imports what it runs
     from copulacov.scenario import Scenario
     from copulacov.simulation import Result
@@ -429,6 +431,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="copulacov",
         description="Multi-objective multi-robot coverage control with multiattribute utility copulas.",
     )
+    parser.add_argument("--version", action="version", version=f"copulacov {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     run = sub.add_parser(
         "run",
