@@ -142,13 +142,14 @@ def _in_isolated() -> bool:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from copulacov.paths import check_output_path
+    from copulacov.paths import check_output_path, check_result_folder
     from copulacov.scenario import check_time_limit, load_scenario
     from copulacov.simulation import simulate
 
     scenario = load_scenario(args.scenario, args.set or [])
     out = Path(args.out) if args.out else Path("results") / (scenario.name or Path(args.scenario).stem)
     _checked(check_output_path, out)
+    _checked(check_result_folder, out)
     _warn(scenario)
     check_time_limit(scenario, args.t_max)
     result = simulate(scenario, t_max=args.t_max)
@@ -302,7 +303,7 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from copulacov.paths import check_output_path
+    from copulacov.paths import LAUNCH_NAMES, check_output_path, check_result_folder
     from copulacov.replay import replay
     from copulacov.scenario import load_scenario
 
@@ -315,6 +316,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
         )
     out = Path(args.out) if args.out else log.with_suffix("").parent / (log.stem + "-replay")
     _checked(check_output_path, out)
+    # Replayed into the folder of the launch that wrote the log, the launch's other files belong to the same run.
+    own_launch = log.resolve() == (out / "run.lcmlog").resolve()
+    _checked(check_result_folder, out, also=LAUNCH_NAMES if own_launch else (), writer="copulacov replay")
     if args.video:
         from copulacov.viewer import check_video_path
 

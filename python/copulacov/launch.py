@@ -20,9 +20,8 @@ from types import FrameType
 from typing import TYPE_CHECKING
 
 from copulacov.nodes import check_lcm_url, die_with_parent, in_isolated_namespace, node_executable
-from copulacov.paths import check_output_path
+from copulacov.paths import LAUNCH_NAMES, STAGING_PREFIX, check_output_path, check_result_folder, figure_names
 from copulacov.replay import SCENARIO_CHANNEL, replay
-from copulacov.run_record import FIGURE_FILES
 from copulacov.scenario import Scenario, check_time_limit, load_scenario
 from copulacov.simulation import Result
 
@@ -151,7 +150,6 @@ class _Process:
             self._stderr.close()
 
 
-STAGING_PREFIX = ".partial-"
 LOCK_NAME = ".lock"
 # A staging folder without a lock file is younger than this only while its launcher is creating the lock.
 UNLOCKED_GRACE_S = 60.0
@@ -314,6 +312,7 @@ def launch(
     map_lcm_url = map_lcm_url or DEFAULT_MAP_LCM_URL
     try:  # before anything is created or started
         check_output_path(out)
+        check_result_folder(out, also=LAUNCH_NAMES, writer="copulacov launch")
         check_lcm_url(lcm_url, "--lcm-url")
         check_lcm_url(map_lcm_url, "--map-lcm-url")
         lab_keys = _lab_keys(keys_dir, len(scenario.robots)) if signed and keys_dir is not None else {}
@@ -504,7 +503,7 @@ def launch(
         written = result.save(staging / "results", plots=plots)
         for f in sorted((staging / "results").iterdir()):
             os.replace(f, out / f.name)
-        for name in FIGURE_FILES:  # an earlier run's figures this run did not draw (--no-plots)
+        for name in figure_names():  # an earlier run's figures this run did not draw (--no-plots)
             if not any(w.name == name for w in written):
                 (out / name).unlink(missing_ok=True)
         if team_file is not None:

@@ -15,6 +15,7 @@ import numpy as np
 
 from copulacov import run_record as rr
 from copulacov._core import Scenario, UtilityCopula, simulate_record
+from copulacov.paths import STAGING_PREFIX, figure_names
 
 __all__ = ["Result", "simulate", "scenario_arrays", "copula_summary", "uncertainty_summary"]
 
@@ -158,7 +159,7 @@ class Result:
         """
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
-        staging = Path(tempfile.mkdtemp(prefix=".partial-", dir=out))
+        staging = Path(tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=out))
         try:
             (staging / "summary.json").write_text(json.dumps(_json_ready(self.summary), indent=2) + "\n")
             rr.write(staging / "run.npz", self.arrays, self.kind)
@@ -171,7 +172,7 @@ class Result:
                 os.replace(f, out / f.name)
                 written.append(out / f.name)
             # A previous run's figures that this save did not write would sit beside results they do not show.
-            for name in rr.FIGURE_FILES:
+            for name in figure_names():
                 if out / name not in written:
                     (out / name).unlink(missing_ok=True)
             return written

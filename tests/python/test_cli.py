@@ -38,10 +38,9 @@ def test_no_plots_into_a_folder_of_an_earlier_run_leaves_no_stale_figure(run_cli
     out = tmp_path / "out"
     proc = run_cli("run", small_scenario_path, "--out", out, "--t-max", "2")
     assert proc.returncode == 0 and (out / "trajectories.png").exists(), proc.stderr
-    (out / "notes.txt").write_text("mine")  # the user's own files stay
     proc = run_cli("run", small_scenario_path, "--out", out, "--t-max", "3", "--no-plots")
     assert proc.returncode == 0, proc.stderr
-    assert {p.name for p in out.iterdir()} == {"summary.json", "run.npz", "notes.txt"}
+    assert {p.name for p in out.iterdir()} == {"summary.json", "run.npz"}
 
 
 @pytest.mark.parametrize(
