@@ -16,12 +16,14 @@
 #                                     ROS 1 is not installed) is skipped with a note
 #   generated docs                    docs/run_format.md is what the run record's schema generates
 #                                     (tools/gen_docs.py --check)
+#   API reference                     the docstrings build into docs/api with Sphinx without a warning
+#                                     (tools/build_api_docs.sh, into build/api-docs)
 # Runs every check and fails if any failed. tools/test.sh runs it after building, before the tests.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 bin=.venv/bin
-for tool in ruff mypy pybind11-stubgen clang-format clang-tidy; do
+for tool in ruff mypy pybind11-stubgen clang-format clang-tidy sphinx-build; do
   if [[ ! -x $bin/$tool ]]; then
     echo "tools/lint.sh: $bin/$tool is missing (tools/setup.sh --dev installs it)" >&2
     exit 2
@@ -53,6 +55,7 @@ step "generated stubs" "$bin/python" tools/gen_docs.py --check python/copulacov/
 
 # The reference of every scenario key is generated from the loader: the checked-in one must be what it writes.
 step "docs/scenario_format.md" "$bin/python" -m copulacov.scenario_format --check docs/scenario_format.md
+step "API reference" ./tools/build_api_docs.sh
 
 mapfile -t cxx < <(git ls-files -- '*.cc' '*.hpp' '*.h')
 step "clang-format" "$bin/clang-format" --dry-run -Werror "${cxx[@]}"

@@ -6,7 +6,8 @@
 #                           `analysis` extra, so that its tests run), and the linters of tools/lint.sh
 #                           (ruff, mypy, pybind11-stubgen, clang-format, clang-tidy from PyPI, pinned: Debian 12
 #                           and 13 ship different clang-format versions, which format the same code differently,
-#                           and another ruff or pybind11-stubgen writes other stubs)
+#                           and another ruff or pybind11-stubgen writes other stubs), and Sphinx for the API
+#                           reference (tools/build_api_docs.sh)
 #   tools/setup.sh --ros    plus ROS 1 from Debian (roscpp, message headers, roslaunch, rospy) for the ROS bridge,
 #                           when this Debian release has them (docs/ros.md); otherwise the bridge is skipped
 # Idempotent: packages already present are not reinstalled; the C++ build is incremental (build/).
@@ -71,10 +72,10 @@ fi
 pip=(.venv/bin/python -m pip install --quiet --disable-pip-version-check)
 # pybind11 pinned: the signatures it writes into the extension are what python/copulacov/_core.pyi is generated from.
 # mcap pinned: copulacov replay/launch --mcap writes files with it (docs/mcap.md).
-requirements=(scikit-build-core pybind11==3.1.0 numpy matplotlib lcm==1.5.3 tqdm pynacl mcap==1.6.0)
+requirements=("scikit-build-core>=0.11" pybind11==3.1.0 numpy matplotlib lcm==1.5.3 tqdm pynacl mcap==1.6.0)
 if [[ $dev == 1 ]]; then
   requirements+=(pytest hypothesis "dask[distributed]" pandas==3.1.2 xarray==2026.9.0 ruff==0.17.8 mypy==2.5.0 types-tqdm==4.70.0.20261217
-                 pybind11-stubgen==3.0.0 clang-format==23.1.5 clang-tidy==23.1.7)
+                 pybind11-stubgen==3.0.0 clang-format==23.1.5 clang-tidy==23.1.7 sphinx==9.0.4)
 fi
 "${pip[@]}" "${requirements[@]}"
 echo "setup: building and installing copulacov into .venv"

@@ -1,4 +1,4 @@
-"""docs/scenario_format.md, written from the keys the scenario loader reads (``copulacov._core.scenario_schema``).
+"""docs/scenario_format.md, written from the keys the scenario loader reads (``copulacov._core.scenario_schema``)::
 
     python -m copulacov.scenario_format                 print the document
     python -m copulacov.scenario_format --output FILE   write it to FILE
