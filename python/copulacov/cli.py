@@ -16,6 +16,8 @@ from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING, Any
 
+from copulacov import __version__
+
 if TYPE_CHECKING:  # for annotations only: each command imports what it runs
     from copulacov.scenario import Scenario
     from copulacov.simulation import Result
@@ -165,7 +167,7 @@ def _recorded_run_path(args: argparse.Namespace) -> Path | None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from copulacov.paths import check_output_path
+    from copulacov.paths import check_output_path, check_result_folder
     from copulacov.scenario import check_time_limit, load_recorded_run, load_scenario
     from copulacov.simulation import simulate
 
@@ -182,6 +184,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         default_out = Path("results") / (scenario.name or Path(args.scenario).stem)
     out = Path(args.out) if args.out else default_out
     _checked(check_output_path, out)
+    _checked(check_result_folder, out)
     _warn(scenario)
     check_time_limit(scenario, t_max)
     result = simulate(scenario, t_max=t_max)
@@ -340,7 +343,7 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from copulacov.paths import check_output_path
+    from copulacov.paths import LAUNCH_NAMES, check_output_path, check_result_folder
     from copulacov.replay import replay
     from copulacov.scenario import load_scenario
 
@@ -353,6 +356,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
         )
     out = Path(args.out) if args.out else log.with_suffix("").parent / (log.stem + "-replay")
     _checked(check_output_path, out)
+    # Replayed into the folder of the launch that wrote the log, the launch's other files belong to the same run.
+    own_launch = log.resolve() == (out / "run.lcmlog").resolve()
+    _checked(check_result_folder, out, also=LAUNCH_NAMES if own_launch else (), writer="copulacov replay")
     if args.video:
         from copulacov.viewer import check_video_path
 
@@ -481,6 +487,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="copulacov",
         description="Multi-objective multi-robot coverage control with multiattribute utility copulas.",
     )
+    parser.add_argument("--version", action="version", version=f"copulacov {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     run = sub.add_parser(
         "run",
