@@ -69,6 +69,25 @@ def _probability_percent(text: str) -> float:
     return value
 
 
+def _add_figure_format(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--format",
+        action="append",
+        metavar="FMT",
+        help="figure file format: png (default), pdf or svg; repeatable or a comma list, e.g. --format png,pdf",
+    )
+
+
+def _figure_formats(args: argparse.Namespace) -> tuple[str, ...]:
+    """The figure formats of --format (png when not given), checked before anything runs."""
+    from copulacov.run_record import figure_formats
+
+    try:
+        return figure_formats(args.format or ["png"])
+    except ValueError as e:
+        raise UserError(f"--format: {e}") from None
+
+
 def _format_summary(summary: dict[str, Any]) -> str:
     def fmt(value: object, unit: str = "", digits: int = 3) -> str:
         if value is None:
@@ -123,6 +142,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from copulacov.scenario import check_time_limit, load_scenario
     from copulacov.simulation import simulate
 
+    formats = _figure_formats(args)
     scenario = load_scenario(args.scenario, args.set or [])
     out = Path(args.out) if args.out else Path("results") / (scenario.name or Path(args.scenario).stem)
     _checked(check_output_path, out)
@@ -131,7 +151,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     result = simulate(scenario, t_max=args.t_max)
     result.summary["overrides"] = list(args.set or [])
     try:
-        written = result.save(out, plots=not args.no_plots)
+        written = result.save(out, plots=not args.no_plots, formats=formats)
     except OSError as e:
         raise UserError(f"--out {out}: cannot write there ({e.strerror or e})") from None
     print(f"{scenario.name or args.scenario}: {scenario.source}")
@@ -170,6 +190,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
     from copulacov.nodes import in_isolated_namespace, isolated_command
     from copulacov.scenario import load_scenario
 
+    formats = _figure_formats(args)
     scenario = load_scenario(args.scenario, args.set or [])  # a bad scenario fails here, before anything starts
     faults = [
         parse_fault(action, spec)
@@ -238,6 +259,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
             overrides=args.set or [],
             lcm_url=args.lcm_url,
             plots=not args.no_plots,
+            formats=formats,
             viewer=args.viewer,
             signed=not args.insecure,
             keys_dir=args.keys,
@@ -277,6 +299,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from copulacov.replay import replay
     from copulacov.scenario import load_scenario
 
+    formats = _figure_formats(args)
     log = Path(args.log)
     if not log.is_file():
         raise UserError(f"{log}: no such log file")
@@ -294,7 +317,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, args.set or []) if args.scenario else None
     result = replay(log, scenario=scenario, team=args.team)
     try:
-        written = result.save(out, plots=not args.no_plots)
+        written = result.save(out, plots=not args.no_plots, formats=formats)
     except OSError as e:
         raise UserError(f"--out {out}: cannot write there ({e.strerror or e})") from None
     _print_result(f"replay of {log}", result, out, written)
@@ -313,10 +336,11 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from copulacov.paths import check_output_path
     from copulacov.plots import plot_file
 
+    formats = _figure_formats(args)
     run = Path(args.run)
     out = Path(args.out) if args.out else run if run.is_dir() else run.parent
     _checked(check_output_path, out)
-    written = plot_file(run, out, title=args.title)
+    written = plot_file(run, out, title=args.title, formats=formats)
     print(f"wrote {len(written)} figures to {out}/: " + ", ".join(p.name for p in written))
     return 0
 
@@ -402,6 +426,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--t-max", type=_positive_seconds, metavar="S", help="time limit in seconds")
     run.add_argument("--out", metavar="DIR", help="output folder (default: results/<scenario name>)")
     run.add_argument("--no-plots", action="store_true", help="skip the figures")
+    _add_figure_format(run)
     run.set_defaults(handler=cmd_run)
 
     la = sub.add_parser(
@@ -433,6 +458,7 @@ def build_parser() -> argparse.ArgumentParser:
     la.add_argument("--out", metavar="DIR", help="output folder (default: results/<scenario>-<mode>)")
     la.add_argument("--lcm-url", metavar="URL", help="LCM provider URL, e.g. udpm://239.255.76.67:7667?ttl=1")
     la.add_argument("--no-plots", action="store_true", help="skip the figures")
+    _add_figure_format(la)
     la.add_argument(
         "--insecure",
         action="store_true",
@@ -474,6 +500,7 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario value (repeatable)")
     rp.add_argument("--out", metavar="DIR", help="output folder (default: <log name>-replay next to the log)")
     rp.add_argument("--no-plots", action="store_true", help="skip the figures")
+    _add_figure_format(rp)
     rp.add_argument("--team", metavar="FILE", help="a signed run's team file (default: team.toml beside the log)")
     rp.add_argument("--video", metavar="FILE", help="also render the run as FILE.gif (or FILE.mp4 with ffmpeg)")
     rp.add_argument(
@@ -493,6 +520,7 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("run", help="run.npz, or the folder that holds it")
     pl.add_argument("--out", metavar="DIR", help="folder for the figures (default: the one of run.npz)")
     pl.add_argument("--title", help="prefix of every figure's title (default: the scenario of summary.json)")
+    _add_figure_format(pl)
     pl.set_defaults(handler=cmd_plot)
 
     vw = sub.add_parser(

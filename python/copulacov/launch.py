@@ -267,6 +267,7 @@ def launch(
     lcm_url: str | None = None,
     map_lcm_url: str | None = None,
     plots: bool = True,
+    formats: Sequence[str] = ("png",),
     sim_args: list[str] | None = None,
     robot_args: list[str] | None = None,
     faults: list[tuple[str, int, float]] | None = None,
@@ -276,7 +277,8 @@ def launch(
     keys_dir: str | os.PathLike[str] | None = None,
 ) -> Result:
     """Starts the logger, the robots and the motion-capture simulator; waits for full coverage or the time
-    limit; stops everything; writes ``summary.json``, ``run.npz``, the figures and ``run.lcmlog`` into ``out``.
+    limit; stops everything; writes ``summary.json``, ``run.npz``, the figures (in each of ``formats``) and
+    ``run.lcmlog`` into ``out``.
 
     ``viewer`` also starts ``copulacov view`` (a window when a display is available, else PNG frames in
     ``out/view``). ``faults`` injects failures for robustness studies: ``("kill", robot, t)`` kills robot ``robot``'s
@@ -501,7 +503,7 @@ def launch(
         result.summary["mode"] = mode
         result.summary["overrides"] = overrides
         result.summary["faults"] = _fault_record(happened, faults, loss_percent, sim_args or [], robot_args or [])
-        written = result.save(staging / "results", plots=plots)
+        written = result.save(staging / "results", plots=plots, formats=formats)
         for f in sorted((staging / "results").iterdir()):
             os.replace(f, out / f.name)
         for name in FIGURE_FILES:  # an earlier run's figures this run did not draw (--no-plots)

@@ -19,7 +19,7 @@ from __future__ import annotations
 import os
 import zipfile
 import zlib
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,6 +30,8 @@ __all__ = [
     "DIMENSIONS",
     "FIELDS",
     "FIGURE_FILES",
+    "FIGURE_FORMATS",
+    "FIGURE_NAMES",
     "KINDS",
     "REPLAY",
     "RUN",
@@ -37,21 +39,50 @@ __all__ = [
     "RunRecordError",
     "conform",
     "field",
+    "figure_files",
+    "figure_formats",
     "markdown_dimensions",
     "markdown_table",
     "read",
     "write",
 ]
 
-#: The figures beside a run's record in its output folder (copulacov.plots.plot_run writes them, in this order;
-#: Result.save removes an earlier run's figures that a new save does not write).
-FIGURE_FILES: tuple[str, ...] = (
-    "trajectories.png",
-    "distances.png",
-    "coverage_error.png",
-    "coverage_map.png",
-    "goal.png",
-)
+#: The figures of a run, in the order :func:`copulacov.plots.plot_run` draws them (each a public function of
+#: copulacov.plots of the same name).
+FIGURE_NAMES: tuple[str, ...] = ("trajectories", "distances", "coverage_error", "coverage_map", "goal")
+
+#: The file formats the figures are written in (``copulacov run --format``); png is the default.
+FIGURE_FORMATS: tuple[str, ...] = ("png", "pdf", "svg")
+
+
+def figure_files(formats: Sequence[str] = ("png",)) -> tuple[str, ...]:
+    """The file names of the figures in ``formats``, figure by figure (``trajectories.png``,
+    ``trajectories.pdf``, ``distances.png``, …): the order in which :func:`copulacov.plots.plot_run` returns
+    them."""
+    return tuple(f"{name}.{fmt}" for name in FIGURE_NAMES for fmt in formats)
+
+
+def figure_formats(values: Iterable[str]) -> tuple[str, ...]:
+    """The figure formats that ``values`` name, each a format or a comma-separated list of them (``"png,pdf"``),
+    without repeats, in the order given. Raises ValueError naming a value that is not one of FIGURE_FORMATS, and
+    for no format at all."""
+    chosen: list[str] = []
+    for value in values:
+        for part in str(value).split(","):
+            fmt = part.strip().lower().removeprefix(".")
+            if fmt not in FIGURE_FORMATS:
+                where = f" (in {str(value)!r})" if part.strip() != str(value).strip() else ""
+                raise ValueError(f"figure format {part.strip()!r}{where}: not one of {', '.join(FIGURE_FORMATS)}")
+            if fmt not in chosen:
+                chosen.append(fmt)
+    if not chosen:
+        raise ValueError(f"no figure format given: name one or more of {', '.join(FIGURE_FORMATS)}")
+    return tuple(chosen)
+
+
+#: Every figure file a run's output folder may hold, in every format: Result.save and ``copulacov launch`` remove
+#: those of an earlier run that a new save does not write.
+FIGURE_FILES: tuple[str, ...] = figure_files(FIGURE_FORMATS)
 
 #: The kinds of run that write a record: in process (``copulacov run``, :func:`copulacov.simulate`, a sweep's
 #: runs), and rebuilt from an LCM log of the distributed system (``copulacov launch``, ``copulacov replay``).

@@ -8,6 +8,7 @@ import os
 import shutil
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -133,8 +134,15 @@ class Result:
             f"covered_fraction={s.get('covered_fraction'):.4f}, steps={s.get('steps')})"
         )
 
-    def save(self, directory: str | os.PathLike[str], plots: bool = False, title: str | None = None) -> list[Path]:
-        """Writes ``summary.json``, ``run.npz`` (and the figures when ``plots``) into ``directory``.
+    def save(
+        self,
+        directory: str | os.PathLike[str],
+        plots: bool = False,
+        title: str | None = None,
+        formats: Sequence[str] = ("png",),
+    ) -> list[Path]:
+        """Writes ``summary.json``, ``run.npz`` (and the figures when ``plots``, in each of ``formats``: ``"png"``,
+        ``"pdf"``, ``"svg"``) into ``directory``.
 
         Files are written into a temporary folder first and moved into place only once all are complete, so
         an interrupted save never leaves a half-written output.
@@ -148,7 +156,7 @@ class Result:
             if plots:
                 from copulacov.plots import plot_run
 
-                plot_run(self.arrays, staging, title=title or self.summary.get("scenario"))
+                plot_run(self.arrays, staging, formats=formats, title=title or self.summary.get("scenario"))
             written = []
             for f in sorted(staging.iterdir()):
                 os.replace(f, out / f.name)

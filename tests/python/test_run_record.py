@@ -12,7 +12,7 @@ import copulacov
 from copulacov import run_record as rr
 from copulacov._core import simulate_record
 from copulacov.replay import replay
-from copulacov.run_record import FIGURE_FILES
+from copulacov.run_record import figure_files
 from copulacov.simulation import scenario_arrays
 from scenario_texts import load_gen_docs
 
@@ -214,7 +214,7 @@ def test_copulacov_plot_redraws_a_run_and_refuses_a_wrong_one_in_one_line(run_cl
     np.savez_compressed(good / "run.npz", **saved_run)
     proc = run_cli("plot", good, "--out", tmp_path / "figures")
     assert proc.returncode == 0, proc.stderr
-    assert sorted(p.name for p in (tmp_path / "figures").iterdir()) == sorted(FIGURE_FILES)
+    assert sorted(p.name for p in (tmp_path / "figures").iterdir()) == sorted(figure_files(("png",)))
     # An older run without nearest_robot_distance still plots: the figures draw it only when present.
     older = {k: v for k, v in saved_run.items() if k != "nearest_robot_distance"}
     np.savez_compressed(tmp_path / "older.npz", **older)
