@@ -1404,8 +1404,8 @@ def coverage_times(
     n = len(trials)
     longest = max(len(t.label) for t in trials)
     size = (min(6.0 + 0.075 * longest, 16.0), 1.6 + 0.38 * n)
-    fig, (axes,), _ = _target(ax, ("coverage_times",), "coverage_times", size)
-    _draw_coverage_times(axes, trials, title)
+    fig, (axes,), owned = _target(ax, ("coverage_times",), "coverage_times", size)
+    _draw_coverage_times(axes, trials, title, owned)
     return fig
 
 
@@ -1560,7 +1560,7 @@ def _sweep_trials(rows: list[dict[str, Any]], cap_s: float | None) -> list[_Swee
     return result
 
 
-def _draw_coverage_times(ax: Axes, trials: Sequence[_SweepTrial], title: str | None) -> None:
+def _draw_coverage_times(ax: Axes, trials: Sequence[_SweepTrial], title: str | None, owned: bool) -> None:
     n = len(trials)
     positions = list(range(n, 0, -1))  # the first trial on top
     cap = max(t.cap_s for t in trials)
@@ -1571,9 +1571,12 @@ def _draw_coverage_times(ax: Axes, trials: Sequence[_SweepTrial], title: str | N
         else:
             lo, q1, med, q3, hi = (float(v) for v in np.percentile(t.times_s, [0, 25, 50, 75, 100]))
         stats.append({"whislo": lo, "q1": q1, "med": med, "q3": q3, "whishi": hi, "fliers": []})
-    if any(t.runs > 1 for t in trials):
+    # A box over a trial's runs, unless none reached full coverage (its crosses at the cap say it all).
+    boxed = [k for k, t in enumerate(trials) if t.runs > 1 and (t.covered_runs > 0 or t.stats is not None)]
+    stats = [stats[k] for k in boxed]
+    if boxed:
         box: dict[str, Any] = {
-            "positions": positions,
+            "positions": [positions[k] for k in boxed],
             "widths": 0.6,
             "medianprops": {"color": "tab:blue", "lw": 2.0},
             "boxprops": {"color": "0.45"},
@@ -1635,4 +1638,12 @@ def _draw_coverage_times(ax: Axes, trials: Sequence[_SweepTrial], title: str | N
     ax.set_xlabel("coverage time [s] (runs that do not reach full coverage at the cap)")
     ax.set_title(title if title else "coverage time per trial")
     ax.grid(axis="x", alpha=0.3)
-    ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.06), ncol=4, fontsize="small", frameon=False)
+    handles, labels = ax.get_legend_handles_labels()
+    fig = ax.figure
+    if owned and isinstance(fig, Figure):
+        try:  # below the axes, laid out by constrained layout (matplotlib >= 3.7)
+            fig.legend(handles, labels, loc="outside lower center", ncol=len(handles), fontsize="small", frameon=False)
+            return
+        except ValueError:
+            pass
+    ax.legend(handles, labels, loc="best", fontsize="small")

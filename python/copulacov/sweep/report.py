@@ -11,8 +11,6 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from copulacov.sweep.run_files import read_valid_record, write_atomic
 from copulacov.sweep.sweep_file import Sweep, SweepError, Trial, read_paper_table
 
@@ -187,61 +185,29 @@ def _figure(
     paper: dict[int, dict[str, str]],
     paper_cols: list[str],
 ) -> bytes:
-    """Coverage-time distribution per trial: box + strip, not-reached runs at the cap (red ×), paper (◇)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    """coverage_times.png: copulacov.plots.coverage_times of one row per run (its trial's overrides as the
+    parameter columns, the paper's time when the paper table has one)."""
+    from copulacov.plots import coverage_times
 
-    n = len(trials)
-    fig = Figure(figsize=(max(6.0, 0.32 * n + 2.0), 4.5))
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot()
-    data, cap = [], 0.0
-    for trial in trials:
-        times = [_time_and_cap(s) for s in by_trial[trial.id]]
-        data.append([t for t, _, _ in times])
-        cap = max([cap] + [c for _, _, c in times])
-    positions = list(range(1, n + 1))
-    if sweep.runs_per_trial > 1:
-        ax.boxplot(
-            data,
-            positions=positions,
-            widths=0.6,
-            showfliers=False,
-            whis=(0, 100),
-            medianprops={"color": "tab:blue"},
-            boxprops={"color": "0.5"},
-            whiskerprops={"color": "0.5"},
-            capprops={"color": "0.5"},
-        )
-    rng = np.random.default_rng(0)  # fixed jitter: the figure is reproducible
-    reached_label = not_label = True
-    for x, trial in zip(positions, trials):
-        for t, reached, _ in (_time_and_cap(s) for s in by_trial[trial.id]):
-            jx = x + (rng.uniform(-0.18, 0.18) if sweep.runs_per_trial > 1 else 0.0)
-            if reached:
-                ax.plot(jx, t, "o", ms=3.5, color="tab:blue", alpha=0.7, label="run" if reached_label else None)
-                reached_label = False
-            else:
-                ax.plot(jx, t, "x", ms=5, color="tab:red", label="not covered (at cap)" if not_label else None)
-                not_label = False
     time_col = next((c for c in paper_cols if "time" in c), None)
-    if time_col:
-        first = True
-        for x, trial in zip(positions, trials):
-            try:
-                value = float(paper.get(trial.id, {}).get(time_col, ""))
-            except ValueError:
-                continue
-            ax.plot(x, value, "D", ms=6, mfc="none", mec="black", mew=1.3, label="paper" if first else None)
-            first = False
-    ax.axhline(cap, color="tab:red", lw=0.8, ls="--")
-    ax.set_xticks(positions, [str(t.id) for t in trials], fontsize=8 if n > 20 else 10)
-    ax.set_xlim(0.3, n + 0.7)
-    ax.set_xlabel("trial")
-    ax.set_ylabel("coverage time (s)")
-    ax.set_title(f"{sweep.name}: coverage time per trial ({sweep.runs_per_trial} run(s) each; cap {cap:g} s)")
-    ax.legend(loc="lower right", fontsize=8)
-    ax.grid(axis="y", alpha=0.3)
+    rows = []
+    for trial in trials:
+        for run, summary in enumerate(by_trial[trial.id]):
+            t, reached, cap = _time_and_cap(summary)
+            row: dict[str, Any] = {
+                "trial": trial.id,
+                "label": trial.label,
+                **trial.overrides,
+                "run": run,
+                "coverage_time_s": t if reached else None,
+                "reached": reached,
+                "cap_s": cap,
+            }
+            if time_col:
+                row[f"paper_{time_col.removeprefix('paper_')}"] = paper.get(trial.id, {}).get(time_col)
+            rows.append(row)
+    title = f"{sweep.name}: coverage time per trial ({sweep.runs_per_trial} run(s) each)"
+    fig = coverage_times(rows, title=title)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=120, bbox_inches="tight")
     return buf.getvalue()
