@@ -299,8 +299,8 @@ def plot_run(
     formats: Sequence[str] = ("png",),
     title: str | None = None,
 ) -> list[pathlib.Path]:
-    """Write the five figures of one run into ``out_dir`` in each of ``formats`` and return their paths, figure
-    by figure (the order of ``copulacov.run_record.figure_files(formats)``).
+    """Write the five figures of one run into the folder ``out_dir`` (made if need be) in each of ``formats`` and
+    return their paths, figure by figure (the order of ``copulacov.run_record.figure_files(formats)``).
 
     ``run`` is a :class:`copulacov.Result`, a ``run.npz`` path or a mapping of the fields of the run record
     (docs/run_format.md), e.g. ``copulacov.run_record.read(path)``; at least REQUIRED_KEYS. ``formats`` are
@@ -312,7 +312,9 @@ def plot_run(
     """
     chosen = rr.figure_formats(formats)
     r, name = _load(run)
-    return _draw(r, pathlib.Path(out_dir), chosen, _pick_title(title, name))
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    return _draw(r, out, chosen, _pick_title(title, name))
 
 
 def plot_file(
@@ -794,10 +796,11 @@ def _finite_min(a: np.ndarray) -> float:
 # Two robots' samples agree when equal to this relative tolerance, or within this share of the curves' range (far
 # below a pixel), or both NaN. Their curves are drawn as one when they agree at this share of the samples at least
 # (robots sharing one map differ only while an update is on its way); the samples where one differs are drawn
-# apart, in its colour, over the group's curve.
+# apart, in its colour, over the group's curve. Groups are drawn thick, before the single robots' curves, which
+# get thinner robot by robot, so that curves that meet show inside one another.
 _IDENTICAL_RTOL = 1e-6
 _IDENTICAL_RANGE_SHARE = 1e-4
-_IDENTICAL_SHARE = 0.5
+_IDENTICAL_SHARE = 0.9
 
 
 def _agree(a: np.ndarray, b: np.ndarray, span: float) -> np.ndarray:
@@ -1044,7 +1047,8 @@ def _draw_distances(
         else:
             _obstacle_distance_panel(ax, r, colours, title, raw, letter)
     axes[-1].set_xlabel("time [s]")
-    _set_time_limits(axes[-1], r.t)
+    for ax in axes:  # also axes the caller gave, which need not share x
+        _set_time_limits(ax, r.t)
 
 
 def _no_distances(ax: Axes, r: _Run, text: str, title: str | None) -> None:
@@ -1150,18 +1154,21 @@ def _per_robot_curves(ax: Axes, r: _Run, series: np.ndarray, colours: Sequence[C
     """One curve per group of robots whose curves coincide, named by the group, and the samples where a member
     differs from the group's curve in that member's colour. Returns the number of legend entries and whether a
     chattering curve was drawn as its mean and min–max."""
-    groups = _identical_groups(series)
+    groups = sorted(_identical_groups(series), key=len, reverse=True)  # stable: robot order within a size
     window = _window(r.t.size)
     scale = _scale(series)
     enveloped = False
     entries = 0
     differing: list[tuple[int, np.ndarray]] = []
+    # Each curve drawn thinner than the ones before it, so that where curves meet every one shows (nested).
+    singles = sum(len(g) == 1 for g in groups)
+    widths = iter(np.linspace(2.4, 1.1, singles) if singles > 1 else [1.4])
     for g in groups:
         first = series[:, g[0]]
         agree = [_agree(series[:, j], first, scale) for j in g[1:]]
         share = float(np.mean(np.all(agree, axis=0))) if agree else 1.0
         label = _group_label(r.robot_names, g, share)
-        lw = 1.4 if len(g) == 1 else 2.2
+        lw = float(next(widths)) if len(g) == 1 else 3.0
         enveloped |= _series(ax, r.t, first, raw, window, colours[g[0]], label, lw=lw)[2]
         entries += 1
         for j, same in zip(g[1:], agree):
@@ -1173,7 +1180,8 @@ def _per_robot_curves(ax: Axes, r: _Run, series: np.ndarray, colours: Sequence[C
         shown[1:] |= apart[:-1]
         shown[:-1] |= apart[1:]
         label = f"{r.robot_names[j]} where it differs"
-        ax.plot(r.t, np.where(shown, series[:, j], np.nan), color=colours[j], lw=1.2, zorder=2.5, label=label)
+        y = np.where(shown, series[:, j], np.nan)
+        enveloped |= _series(ax, r.t, y, raw, window, colours[j], label, lw=1.2)[2]
         entries += 1
     return entries, enveloped
 
@@ -1204,7 +1212,8 @@ def _draw_coverage_error(
             ax.grid(True, alpha=0.3)
             _legend_outside(ax, 2)
     axes[-1].set_xlabel("time [s]")
-    _set_time_limits(axes[-1], r.t, r.coverage_time_s)
+    for ax in axes:  # also axes the caller gave, which need not share x
+        _set_time_limits(ax, r.t, r.coverage_time_s)
 
 
 def _radius_line(
