@@ -3,17 +3,24 @@
 from __future__ import annotations
 
 import importlib.util
+import io
 import pathlib
 import sys
 import warnings
 from types import ModuleType
+from xml.etree import ElementTree
 
 import numpy as np
 import pytest
+from matplotlib.axes import Axes
+from matplotlib.collections import Collection
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
 _PLOTS_PY = pathlib.Path(__file__).resolve().parents[2] / "python" / "copulacov" / "plots.py"
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-_EXPECTED = ["trajectories.png", "distances.png", "coverage_error.png", "coverage_map.png", "goal.png"]
+_EXPECTED_NAMES = ["trajectories", "distances", "coverage_error", "coverage_map", "goal"]
+_EXPECTED = [f"{name}.png" for name in _EXPECTED_NAMES]
 
 
 def _load_plots() -> ModuleType:
@@ -180,3 +187,366 @@ def test_bad_shape_is_named(tmp_path: pathlib.Path) -> None:
     run["goal"] = run["goal"][:, :2]
     with pytest.raises(ValueError, match="goal"):
         plots.plot_run(run, tmp_path)
+
+
+# ------------------------------------------------------------------------------------ figures as objects
+
+
+def _legend_texts(fig: Figure) -> list[str]:
+    """Every legend entry of the figure (its axes' legends and the figure's own)."""
+    legends = [ax.get_legend() for ax in fig.axes] + list(fig.legends)
+    return [t.get_text() for leg in legends if leg is not None for t in leg.get_texts()]
+
+
+def _bands(ax: Axes) -> list[Collection]:
+    """The shaded min–max bands of the axes (not the legend key that explains them)."""
+    return [c for c in ax.collections if not c.get_label().startswith("chattering")]
+
+
+def _curves(ax: Axes) -> list[Line2D]:
+    """The data lines of a time-series axes (more than two samples: not the axis-spanning markers)."""
+    return [line for line in ax.get_lines() if np.size(line.get_xdata()) > 2]
+
+
+@pytest.mark.parametrize(
+    ("name", "n_axes"),
+    [("trajectories", 1), ("distances", 2), ("coverage_error", 2), ("coverage_map", 2), ("goal", 1)],
+)
+def test_each_figure_function_returns_a_figure_of_its_panels(name: str, n_axes: int) -> None:
+    run = make_run(n=3, k=2)
+    fig = getattr(plots, name)(run)
+    assert isinstance(fig, Figure)
+    assert len(fig.axes) == n_axes  # coverage_map: the map and its colour bar
+    assert name in plots.__all__
+    texts = _legend_texts(fig)
+    if name != "distances":  # the robots' names key their colours (distances names pairs: robot 1–robot 2)
+        assert {"robot 1", "robot 2", "robot 3"} <= {t.replace(" (final)", "") for t in texts}, texts
+    fig.savefig(io.BytesIO(), format="png")  # a new figure has a canvas of its own: it saves (and shows) as is
+
+
+def test_goal_draws_one_curve_per_robot_and_its_title_names_the_scenario() -> None:
+    run = make_run(n=3, k=2)
+    fig = plots.goal(run, title="my scenario")
+    (ax,) = fig.axes
+    assert len(_curves(ax)) == 3
+    assert ax.get_title().startswith("my scenario — ")
+    assert not plots.goal(run).axes[0].get_title().startswith("my scenario")
+
+
+def test_ax_draws_into_the_given_axes_and_returns_their_figure() -> None:
+    run = make_run(n=3, k=2)
+    fig = Figure()
+    left, right = fig.subplots(1, 2)
+    assert plots.goal(run, ax=left) is fig
+    assert plots.trajectories(run, ax=right) is fig
+    assert len(_curves(left)) == 3 and len(right.get_lines()) > 3
+    assert len(fig.axes) == 2 and not fig.legends  # legends stay with the axes they name
+    # Two panels: one Axes each, or the panels chosen.
+    fig2 = Figure()
+    top, bottom = fig2.subplots(2, 1)
+    assert plots.distances(run, ax=[top, bottom]) is fig2
+    assert "pairs" in top.get_title() and "obstacle" in bottom.get_title()
+    with pytest.raises(ValueError, match=r"2 panel\(s\).*not 1"):
+        plots.coverage_error(run, ax=Figure().add_subplot())
+    only = Figure().add_subplot()
+    plots.coverage_error(run, ax=only, panels=["covered"])
+    assert "share of grid points" in only.get_title()
+    with pytest.raises(ValueError, match="'speed'"):
+        plots.distances(run, panels=["speed"])
+    # An Axes of a subfigure: the figure that holds it.
+    root = Figure()
+    sub = root.subfigures(1, 2)[1]
+    assert plots.coverage_map(run, ax=sub.add_subplot()) is root
+
+
+def test_figures_draw_in_threads_at_once() -> None:
+    run = make_run(n=3, k=2)
+    from concurrent.futures import ThreadPoolExecutor
+
+    names = list(plots.FIGURE_NAMES) * 2
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        figures = list(pool.map(lambda name: getattr(plots, name)(run), names))
+    for fig in figures:
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png")
+        assert buf.getvalue()[:8] == _PNG_SIGNATURE
+
+
+def test_coinciding_robot_curves_are_drawn_once_and_named() -> None:
+    run = make_run(n=4, k=1, s=201)
+    err = run["coverage_error"]
+    err[:, 1] = err[:, 0]
+    err[:, 2] = err[:, 0]  # robots 1–3 share a map; robot 4 does not
+    fig = plots.coverage_error(run, panels=["error"])
+    texts = _legend_texts(fig)
+    assert "robots 1–3 (identical)" in texts and "robot 4" in texts
+    assert not {"robot 1", "robot 2", "robot 3"} & set(texts)
+    assert len(_curves(fig.axes[0])) == 2
+    # Robot 2 differs at 5 of the 201 samples: one curve still, and robot 2's differing samples drawn apart.
+    err[100:105, 1] += 0.05
+    fig = plots.coverage_error(run, panels=["error"])
+    texts = _legend_texts(fig)
+    assert "robots 1–3 (identical at 97.5 % of samples)" in texts, texts
+    (apart,) = [line for line in fig.axes[0].get_lines() if line.get_label() == "robot 2 where it differs"]
+    y = np.asarray(apart.get_ydata(), dtype=float)
+    shown = np.flatnonzero(np.isfinite(y))
+    assert shown.min() == 99 and shown.max() == 105  # the differing samples and one on each side
+    np.testing.assert_array_equal(y[100:105], err[100:105, 1])
+
+
+def test_names_without_numbers_are_listed() -> None:
+    run = make_run(n=2, k=1)
+    run["robot_names"] = np.array(["alpha", "beta"])
+    run["goal"][:, 1] = run["goal"][:, 0]
+    assert "alpha, beta (identical)" in _legend_texts(plots.goal(run))
+
+
+def test_the_coverage_time_is_a_line_above_the_curves_with_its_time() -> None:
+    run = make_run(n=3, k=1)  # full coverage at 60 s of 100 s
+    for fig in (plots.goal(run), plots.coverage_error(run)):
+        ax = fig.axes[0]
+        (marker,) = [line for line in ax.get_lines() if list(line.get_xdata()) == [60.0, 60.0]]
+        assert marker.get_zorder() > max(line.get_zorder() for line in _curves(ax))
+        assert marker.get_linewidth() >= 1.5 and marker.get_path_effects()  # the halo keeps it visible
+        assert "full coverage at t = 60 s" in _legend_texts(fig)
+        assert any(t.get_text() == "full coverage\nt = 60 s" for t in ax.texts)
+    run["coverage_time_s"] = np.array(np.nan)
+    assert "full coverage not reached within 100 s" in _legend_texts(plots.goal(run))
+
+
+def test_a_run_that_stops_at_full_coverage_shows_the_marker_inside_the_axes() -> None:
+    run = make_run(n=3, k=1)
+    run["coverage_time_s"] = np.array(float(run["t"][-1]))
+    ax = plots.goal(run).axes[0]
+    assert ax.get_xlim()[1] > run["t"][-1]
+
+
+def _chattering_run() -> dict[str, np.ndarray]:
+    run = make_run(n=2, k=1, s=401)
+    k = np.arange(401)
+    run["goal"][:, 0] = 1.0 + 0.3 * (-1.0) ** k  # alternates every step between 0.7 and 1.3
+    run["goal"][:, 1] = np.linspace(2.0, 1.0, 401)  # smooth
+    return run
+
+
+def test_chattering_series_are_a_mean_with_a_min_max_band_unless_raw() -> None:
+    run = _chattering_run()
+    ax = plots.goal(run).axes[0]
+    chattering, smooth = _curves(ax)
+    mean = np.asarray(chattering.get_ydata(), dtype=float)
+    assert np.nanmax(mean[10:-10]) - np.nanmin(mean[10:-10]) < 0.05  # the band's middle, not a filled band
+    np.testing.assert_allclose(mean[10:-10], 1.0, atol=0.02)
+    np.testing.assert_array_equal(smooth.get_ydata(), run["goal"][:, 1])  # a smooth series is drawn as it is
+    (band,) = _bands(ax)
+    lows = band.get_paths()[0].vertices[:, 1]
+    assert lows.min() == pytest.approx(0.7) and lows.max() == pytest.approx(1.3)  # reaches the extremes
+    assert any(t.startswith("chattering: mean, min–max over") for t in _legend_texts(ax.figure))
+    raw = plots.goal(run, raw=True).axes[0]
+    np.testing.assert_array_equal(_curves(raw)[0].get_ydata(), run["goal"][:, 0])
+    assert not _bands(raw)
+
+
+def test_chattering_distances_keep_their_minimum_in_the_band() -> None:
+    run = make_run(n=2, k=1, s=401)
+    k = np.arange(401)
+    run["robot_distances"][:, 0] = 2.0 + 0.5 * (-1.0) ** k
+    run["robot_distances"][200, 0] = 0.05  # one close approach
+    ax = plots.distances(run, panels=["robots"]).axes[0]
+    (band,) = _bands(ax)
+    assert band.get_paths()[0].vertices[:, 1].min() == pytest.approx(0.05)
+    raw = plots.distances(run, panels=["robots"], raw=True).axes[0]
+    assert not _bands(raw)
+
+
+# ------------------------------------------------------------------------------------ files and formats
+
+
+def test_plot_run_writes_every_format_and_vector_files_are_valid(tmp_path: pathlib.Path) -> None:
+    paths = plots.plot_run(make_run(), tmp_path, formats=("png", "pdf", "svg"))
+    names = [f"{n}.{f}" for n in _EXPECTED_NAMES for f in ("png", "pdf", "svg")]
+    assert [p.name for p in paths] == names
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(names)  # no partial files left
+    for p in paths:
+        data = p.read_bytes()
+        if p.suffix == ".pdf":
+            assert data.startswith(b"%PDF-") and b"%%EOF" in data[-64:]
+        elif p.suffix == ".svg":
+            root = ElementTree.fromstring(data)
+            assert root.tag == "{http://www.w3.org/2000/svg}svg"
+        else:
+            assert data[:8] == _PNG_SIGNATURE
+    assert set(names) <= set(plots.FIGURE_FILES)  # the names Result.save clears when it does not write them
+
+
+def test_vector_files_are_the_same_bytes_for_the_same_run(tmp_path: pathlib.Path) -> None:
+    run = make_run(n=2, k=1, s=41, entries=0)
+    first = plots.plot_run(run, tmp_path / "a", formats=["pdf"])
+    second = plots.plot_run(run, tmp_path / "b", formats=["pdf"])
+    assert [p.read_bytes() for p in first] == [p.read_bytes() for p in second]
+
+
+@pytest.mark.parametrize("formats", [("jpg",), ("png", "gif"), ()])
+def test_an_unknown_format_is_refused_before_anything_is_written(
+    tmp_path: pathlib.Path, formats: tuple[str, ...]
+) -> None:
+    with pytest.raises(ValueError, match="jpg|gif|no figure format") as e:
+        plots.plot_run(make_run(), tmp_path, formats=formats)
+    assert "png, pdf, svg" in str(e.value)
+    assert not list(tmp_path.iterdir())
+
+
+def test_figures_of_a_run_npz_path_are_titled_by_its_summary(tmp_path: pathlib.Path) -> None:
+    np.savez_compressed(tmp_path / "run.npz", **make_run())
+    (tmp_path / "summary.json").write_text('{"scenario": "saved scenario"}')
+    for where in (tmp_path, tmp_path / "run.npz", str(tmp_path / "run.npz")):
+        fig = plots.goal(where)
+        assert fig.axes[0].get_title().startswith("saved scenario — ")
+    assert not plots.goal(tmp_path, title="").axes[0].get_title().startswith("saved")
+
+
+def test_figures_of_a_result_are_titled_by_its_scenario(small_scenario_path: pathlib.Path, tmp_path) -> None:
+    import copulacov
+
+    result = copulacov.simulate(copulacov.load_scenario(small_scenario_path), t_max=2.0)
+    for name in plots.FIGURE_NAMES:
+        fig = getattr(plots, name)(result)
+        assert isinstance(fig, Figure)
+        assert any(ax.get_title().startswith("small — ") for ax in fig.axes), name
+    written = result.save(tmp_path, plots=True, formats=("svg",))
+    assert sorted(p.name for p in written if p.suffix == ".svg") == sorted(f"{n}.svg" for n in _EXPECTED_NAMES)
+    # Saved again as PNG only: the SVGs of the first save would show another run; they go.
+    result.save(tmp_path, plots=True)
+    assert not list(tmp_path.glob("*.svg")) and len(list(tmp_path.glob("*.png"))) == 5
+
+
+def test_a_bad_run_argument_is_named() -> None:
+    with pytest.raises(TypeError, match="run: a copulacov.Result"):
+        plots.goal(42)  # type: ignore[arg-type]
+
+
+# ------------------------------------------------------------------------------------ command line
+
+
+def test_cli_format_writes_the_figures_in_each_format(run_cli, tmp_path: pathlib.Path) -> None:
+    np.savez_compressed(tmp_path / "run.npz", **make_run())
+    proc = run_cli("plot", tmp_path, "--out", tmp_path / "figs", "--format", "pdf", "--format", "svg,pdf")
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in (tmp_path / "figs").iterdir()) == sorted(
+        f"{n}.{f}" for n in _EXPECTED_NAMES for f in ("pdf", "svg")
+    )
+
+
+def test_cli_run_format_pdf(run_cli, small_scenario_path: pathlib.Path, tmp_path: pathlib.Path) -> None:
+    out = tmp_path / "out"
+    proc = run_cli("run", small_scenario_path, "--t-max", "1", "--out", out, "--format", "pdf")
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in out.glob("*.pdf")) == sorted(f"{n}.pdf" for n in _EXPECTED_NAMES)
+    assert not list(out.glob("*.png"))
+    assert all(p.read_bytes().startswith(b"%PDF-") for p in out.glob("*.pdf"))
+
+
+@pytest.mark.parametrize("command", ["run", "plot", "replay", "launch"])
+def test_cli_bad_format_is_one_line_and_exit_2(run_cli, small_scenario_path, tmp_path, command: str) -> None:
+    target = {"run": small_scenario_path, "launch": small_scenario_path, "plot": tmp_path, "replay": tmp_path / "x"}
+    out = tmp_path / "out"
+    proc = run_cli(command, target[command], "--out", out, "--format", "png,jpeg")
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("copulacov: error: --format"), proc.stderr
+    assert "'jpeg'" in lines[0] and "png, pdf, svg" in lines[0]
+    assert not out.exists()
+
+
+# ------------------------------------------------------------------------------------ sweeps
+
+
+def _run_rows(cap_s: float = 20.0, reached: bool = True) -> list[dict[str, object]]:
+    """One row per run as a sweep's table holds them: two swept parameters, two runs each, one capped."""
+    rows: list[dict[str, object]] = []
+    for trial, (delta, mode) in enumerate([(1.0, "wrap"), (3.0, "half_turn")], start=1):
+        for run in range(2):
+            ok = reached and run == 0
+            rows.append(
+                {
+                    "trial": trial,
+                    "run": run,
+                    "seed": 7,
+                    "robot_defaults.delta": delta,
+                    "controller.heading_error": mode,
+                    "coverage_time_s": 5.0 * trial if ok else None,
+                    "reached": ok,
+                    "cap_s": cap_s,
+                }
+            )
+    return rows
+
+
+def test_coverage_times_labels_trials_by_their_parameters_and_marks_capped_runs() -> None:
+    fig = plots.coverage_times(_run_rows())
+    (ax,) = fig.axes
+    labels = [t.get_text() for t in ax.get_yticklabels()]
+    assert labels == ['delta=1, heading_error="wrap"', 'delta=3, heading_error="half_turn"']
+    capped = [line for line in ax.get_lines() if line.get_marker() == "x"]
+    assert len(capped) == 2 and all(list(line.get_xdata()) == [20.0] for line in capped)
+    reached = [line for line in ax.get_lines() if line.get_marker() == "o" and np.size(line.get_xdata())]
+    assert sorted(float(line.get_xdata()[0]) for line in reached) == [5.0, 10.0]
+    texts = _legend_texts(fig)
+    assert "not reached within 20 s (at the cap)" in texts and "time cap 20 s" in texts
+    assert [t.get_text() for t in ax.texts] == ["1/2 covered", "1/2 covered"]
+
+
+def test_coverage_times_says_when_no_run_reached_full_coverage() -> None:
+    ax = plots.coverage_times(_run_rows(reached=False)).axes[0]
+    assert any("no run reached full coverage\nwithin the cap of 20 s" == t.get_text() for t in ax.texts)
+    assert ax.get_xlim()[1] >= 20.0
+
+
+def test_coverage_times_takes_a_dataframe_and_axes() -> None:
+    pandas = pytest.importorskip("pandas")
+    fig = Figure()
+    ax = fig.add_subplot()
+    assert plots.coverage_times(pandas.DataFrame(_run_rows()), ax=ax) is fig
+    assert len(ax.get_yticklabels()) == 2
+
+
+def test_coverage_times_takes_the_per_trial_table_csv() -> None:
+    rows = [
+        {
+            "trial": "1",
+            "label": "delta 1",
+            "runs": "3",
+            "covered_runs": "2",
+            "time_median_s": "8.0",
+            "time_q1_s": "6.0",
+            "time_q3_s": "9.0",
+            "time_min_s": "5.0",
+            "time_max_s": "10.0",
+            "cap_s": "10.0",
+            "paper_time_s": "8.5",
+        },
+        {
+            "trial": "2",
+            "label": "delta 2",
+            "runs": "3",
+            "covered_runs": "0",
+            "time_median_s": "10.0",
+            "time_q1_s": "10.0",
+            "time_q3_s": "10.0",
+            "time_min_s": "10.0",
+            "time_max_s": "10.0",
+            "cap_s": "10.0",
+            "paper_time_s": "",
+        },
+    ]
+    ax = plots.coverage_times(rows).axes[0]
+    assert [t.get_text() for t in ax.get_yticklabels()] == ["delta 1", "delta 2"]
+    assert [t.get_text() for t in ax.texts] == ["2/3 covered", "0/3 covered"]
+    (paper,) = [line for line in ax.get_lines() if line.get_marker() == "D"]
+    assert list(paper.get_xdata()) == [8.5]
+
+
+def test_coverage_times_names_the_columns_it_needs() -> None:
+    with pytest.raises(ValueError, match="'trial'.*it has run, seconds"):
+        plots.coverage_times([{"run": 0, "seconds": 3.0}])
+    with pytest.raises(ValueError, match="no rows"):
+        plots.coverage_times([])
