@@ -1412,7 +1412,7 @@ def coverage_times(
     trials = _sweep_trials(_table_rows(table), cap_s)
     n = len(trials)
     longest = max(len(t.label) for t in trials)
-    size = (min(6.0 + 0.075 * longest, 16.0), 1.6 + 0.38 * n)
+    size = (min(6.0 + 0.075 * longest, 16.0), max(3.2, 1.6 + 0.38 * n))
     fig, (axes,), owned = _target(ax, ("coverage_times",), "coverage_times", size)
     _draw_coverage_times(axes, trials, title, owned)
     return fig
@@ -1569,6 +1569,10 @@ def _sweep_trials(rows: list[dict[str, Any]], cap_s: float | None) -> list[_Swee
     return result
 
 
+# The legend of coverage_times in this order, by each entry's first word.
+_KEY_ORDER = ("run", "not", "paper", "time")
+
+
 def _draw_coverage_times(ax: Axes, trials: Sequence[_SweepTrial], title: str | None, owned: bool) -> None:
     n = len(trials)
     positions = list(range(n, 0, -1))  # the first trial on top
@@ -1599,13 +1603,22 @@ def _draw_coverage_times(ax: Axes, trials: Sequence[_SweepTrial], title: str | N
             ax.bxp(stats, vert=False, **box)
     rng = np.random.default_rng(0)  # fixed jitter: the same table draws the same figure
     first_reached = first_capped = first_paper = True
+    many = max(len(t.times_s) for t in trials) > 20  # smaller, lighter dots, so that the box shows through
     for y, t in zip(positions, trials):
         jitter = 0.18 if len(t.times_s) > 1 else 0.0
         for x, reached in zip(t.times_s, t.reached):
             jy = y + (rng.uniform(-jitter, jitter) if jitter else 0.0)
             if reached:
+                label = "run" if first_reached else None
                 ax.plot(
-                    x, jy, "o", ms=4, color="tab:blue", alpha=0.75, zorder=4, label="run" if first_reached else None
+                    x,
+                    jy,
+                    "o",
+                    ms=3 if many else 4,
+                    color="tab:blue",
+                    alpha=0.45 if many else 0.75,
+                    zorder=4,
+                    label=label,
                 )
                 first_reached = False
             else:
@@ -1648,6 +1661,8 @@ def _draw_coverage_times(ax: Axes, trials: Sequence[_SweepTrial], title: str | N
     ax.set_title(title if title else "coverage time per trial")
     ax.grid(axis="x", alpha=0.3)
     handles, labels = ax.get_legend_handles_labels()
+    order = sorted(range(len(labels)), key=lambda k: _KEY_ORDER.index(labels[k].split(" ", 1)[0]))
+    handles, labels = [handles[k] for k in order], [labels[k] for k in order]
     fig = ax.figure
     if owned and isinstance(fig, Figure):
         try:  # below the axes, laid out by constrained layout (matplotlib >= 3.7)
