@@ -1400,7 +1400,7 @@ def coverage_times(
 
     :param table: the sweep's table as a list of dicts or a pandas DataFrame: one row per run (columns ``trial``,
         ``coverage_time_s``, ``reached`` and one per swept parameter, named by its dotted key, as
-        :func:`copulacov.sweep` returns), or one row per trial as ``table.csv`` holds (``time_s`` or
+        ``copulacov.sweep()`` returns), or one row per trial as ``table.csv`` holds (``time_s`` or
         ``time_median_s``, ``time_q1_s`` … and ``cap_s``).
     :param ax: the Axes to draw into (its figure is returned); by default a new figure sized to the trials.
     :param cap_s: the time cap of the runs, for rows that do not carry it (``cap_s``, ``t_max_s`` or
