@@ -4,6 +4,9 @@ Reference implementation of Valicka, Rekoske, Stipanović and Abbas (2014). The 
 core (``copulacov._core``); this package adds scenarios, runs, plots and the command line.
 """
 
+import importlib
+from types import ModuleType
+
 from copulacov import placement
 from copulacov._core import (
     CoverageGrid,
@@ -45,3 +48,10 @@ __all__ = [
     "simulate",
     "sweep",
 ]
+
+
+def __getattr__(name: str) -> ModuleType:
+    """``copulacov.plots`` is imported on first use, so that only the programs that draw import matplotlib."""
+    if name == "plots":
+        return importlib.import_module("copulacov.plots")
+    raise AttributeError(f"module 'copulacov' has no attribute {name!r}")

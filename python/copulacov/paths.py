@@ -9,7 +9,6 @@ from collections.abc import Collection
 from pathlib import Path
 
 __all__ = [
-    "FIGURE_SUFFIXES",
     "LAUNCH_NAMES",
     "RESULT_NAMES",
     "STAGING_PREFIX",
@@ -22,9 +21,6 @@ __all__ = [
 #: The files every command that writes a run's results (``copulacov run``, ``launch``, ``replay``) writes into its
 #: output folder besides the figures: the summary and the record (docs/run_format.md).
 RESULT_NAMES: tuple[str, ...] = ("summary.json", "run.npz")
-
-#: The file types a run's figures are written in (``<figure>.<suffix>`` for each name of run_record.FIGURE_FILES).
-FIGURE_SUFFIXES: tuple[str, ...] = (".png", ".svg", ".pdf")
 
 #: What ``copulacov launch`` writes into its output folder besides RESULT_NAMES and the figures: the LCM log, the
 #: team's public keys, the log as MCAP when ``--mcap`` names it run.mcap there (docs/mcap.md), the live view's
@@ -91,11 +87,11 @@ def _is_copulacov_summary(path: Path) -> bool:
 
 
 def figure_names() -> tuple[str, ...]:
-    """The file names a run's figures may have in its output folder: each of ``run_record.FIGURE_FILES`` in each
-    of FIGURE_SUFFIXES (a save removes those of an earlier run that it does not write)."""
+    """The file names a run's figures may have in its output folder: ``run_record.FIGURE_FILES``, each figure in
+    each format (a save removes those of an earlier run that it does not write)."""
     from copulacov.run_record import FIGURE_FILES
 
-    return tuple(str(Path(name).with_suffix(suffix)) for name in FIGURE_FILES for suffix in FIGURE_SUFFIXES)
+    return FIGURE_FILES
 
 
 def check_result_folder(
@@ -105,7 +101,7 @@ def check_result_folder(
     run's results: a folder that does not exist yet, is empty, or holds only what copulacov wrote there before.
 
     That is ``summary.json`` (a copulacov run's, as its keys show), ``run.npz``, the figures (the names of
-    ``run_record.FIGURE_FILES`` in any of FIGURE_SUFFIXES), staging folders left by a killed process (STAGING_PREFIX),
+    ``run_record.FIGURE_FILES``, each figure in any format), staging folders left by a killed process (STAGING_PREFIX),
     and the names in ``also`` (LAUNCH_NAMES for ``copulacov launch``, whose results also hold the log of the run).
     Those are replaced by the new results; anything else is someone's, and the folder is refused rather than
     mixed with it. ``writer`` names the command in the message. A ``path`` that exists but is no folder is left
