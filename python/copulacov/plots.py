@@ -16,6 +16,7 @@ samples as they are.
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
@@ -378,6 +379,17 @@ def _scenario_name(summary: pathlib.Path) -> str | None:
     return name if isinstance(name, str) and name else None
 
 
+class _ShownFigure(Figure):
+    """A Figure that Jupyter shows inline without pyplot: IPython's rich display calls ``_repr_png_`` when no
+    inline backend has registered a display for figures (one that has takes precedence, so it is never shown
+    twice)."""
+
+    def _repr_png_(self) -> bytes:
+        buffer = io.BytesIO()
+        self.savefig(buffer, format="png")
+        return buffer.getvalue()
+
+
 def _check_panels(panels: Sequence[str], known: tuple[str, ...], figure: str) -> tuple[str, ...]:
     chosen = (panels,) if isinstance(panels, str) else tuple(panels)
     for p in chosen:
@@ -398,7 +410,7 @@ def _target(
     """The figure and one Axes per panel: a new figure (True: the figure is ours, its legends may sit outside
     the axes), or the given Axes, which must be one per panel (False)."""
     if ax is None:
-        fig = Figure(figsize=size, layout="constrained")
+        fig = _ShownFigure(figsize=size, layout="constrained")
         FigureCanvasAgg(fig)  # savefig and Jupyter's display need a canvas; Agg draws without a display
         ratios = {"height_ratios": list(height_ratios)} if height_ratios is not None else None
         grid = fig.subplots(len(panels), 1, sharex=True, squeeze=False, gridspec_kw=ratios)

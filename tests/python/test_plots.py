@@ -224,6 +224,14 @@ def test_each_figure_function_returns_a_figure_of_its_panels(name: str, n_axes: 
     fig.savefig(io.BytesIO(), format="png")  # a new figure has a canvas of its own: it saves (and shows) as is
 
 
+def test_a_new_figure_shows_as_png_in_ipython_without_pyplot() -> None:
+    formatters = pytest.importorskip("IPython.core.formatters")
+    png = formatters.PNGFormatter()  # what Jupyter's display asks a result for, with no backend registered
+    data = png(plots.goal(make_run(n=2, k=1)))
+    assert data is not None and data.startswith(b"\x89PNG")
+    assert png(Figure()) is None  # a bare matplotlib Figure has no such display: the reason for the check
+
+
 def test_goal_draws_one_curve_per_robot_and_its_title_names_the_scenario() -> None:
     run = make_run(n=3, k=2)
     fig = plots.goal(run, title="my scenario")
