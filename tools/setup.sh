@@ -77,7 +77,8 @@ requirements=("scikit-build-core>=0.11" pybind11==3.1.0 numpy matplotlib lcm==1.
               tomli-w==1.2.0)
 if [[ $dev == 1 ]]; then
   requirements+=(pytest hypothesis "dask[distributed]" pandas==3.1.2 xarray==2026.9.0 ruff==0.17.8 mypy==2.5.0 types-tqdm==4.70.0.20261217
-                 pybind11-stubgen==3.0.0 clang-format==23.1.5 clang-tidy==23.1.7 sphinx==9.0.4)
+                 pybind11-stubgen==3.0.0 clang-format==23.1.5 clang-tidy==23.1.7 sphinx==9.0.4
+                 nbformat==5.11.1 nbclient==0.11.0 ipykernel==7.4.0)  # the examples' notebook, executed by a test
 fi
 "${pip[@]}" "${requirements[@]}"
 echo "setup: building and installing copulacov into .venv"
