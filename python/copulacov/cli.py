@@ -37,24 +37,22 @@ def _checked(check: Callable[..., object], *args: object, **kwargs: object) -> N
         raise UserError(str(e)) from None
 
 
-def _positive_seconds(text: str) -> float:
+def _positive_number(text: str, what: str, unit: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+        raise argparse.ArgumentTypeError(f"{text!r} is not {what}") from None
     if not (value > 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"{text!r}: must be a positive number of seconds")
+        raise argparse.ArgumentTypeError(f"{text!r}: must be a positive number{unit}")
     return value
+
+
+def _positive_seconds(text: str) -> float:
+    return _positive_number(text, "a number of seconds", " of seconds")
 
 
 def _positive_rate(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (value > 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"{text!r}: must be a positive number per second")
-    return value
+    return _positive_number(text, "a number", " per second")
 
 
 def _non_negative(text: str) -> float:

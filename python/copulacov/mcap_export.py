@@ -683,20 +683,10 @@ def _report_skipped(
     gaps: int,
 ) -> None:
     """One line on stderr when the export skipped anything (as replay reports it), else nothing."""
-    problems = []
-    if reading.skipped_bytes:
-        problems.append(f"skipped {reading.skipped_bytes} damaged bytes in {reading.skipped_stretches} stretch(es)")
-    if rejected:
-        problems.append(
-            "skipped "
-            + ", ".join(
-                f"{count} {kind}" + (f" (first: {first_reason[kind]})" if kind in first_reason else "")
-                for kind, count in sorted(rejected.items())
-            )
-        )
-    refused = {k: v for k, v in verifier.refused.items() if v} if verifier is not None else {}
-    if refused:
-        problems.append("refused envelopes: " + ", ".join(f"{v} {k}" for k, v in refused.items()))
+    from copulacov.replay import skipped_problems
+
+    refused = dict(verifier.refused) if verifier is not None else {}
+    problems = skipped_problems(reading, rejected, first_reason, refused)
     if gaps:
         problems.append(f"{gaps} gap(s) in the robots' sensing credits (the fused coverage lacks them)")
     if problems:

@@ -520,6 +520,28 @@ STATUS_STALE_S = 0.25
 CLAIM_TOLERANCE = 0.01
 
 
+def skipped_problems(
+    reading: LogReading, rejected: Counter[str], first_reason: dict[str, str], refused_envelopes: dict[str, int]
+) -> list[str]:
+    """What reading a log skipped, one phrase each, for the line a replay (or an export) prints: damaged stretches,
+    messages refused by the checks (by type, with the first reason), and refused envelopes of a signed log."""
+    problems = []
+    if reading.skipped_bytes:
+        problems.append(f"skipped {reading.skipped_bytes} damaged bytes in {reading.skipped_stretches} stretch(es)")
+    if rejected:
+        problems.append(
+            "refused "
+            + ", ".join(
+                f"{v} {k}" + (f" (first: {first_reason[k]})" if k in first_reason else "")
+                for k, v in sorted(rejected.items())
+            )
+        )
+    refused = {k: n for k, n in refused_envelopes.items() if n}
+    if refused:
+        problems.append("refused envelopes: " + ", ".join(f"{n} {k}" for k, n in refused.items()))
+    return problems
+
+
 def _log_summary(
     path: Path,
     reading: LogReading,
@@ -561,19 +583,7 @@ def _log_summary(
         "used_s": used_span,
         "partial": partial,
     }
-    problems = []
-    if reading.skipped_bytes:
-        problems.append(f"skipped {reading.skipped_bytes} damaged bytes in {reading.skipped_stretches} stretch(es)")
-    if rejected:
-        problems.append(
-            "refused "
-            + ", ".join(
-                f"{v} {k}" + (f" (first: {first_reason[k]})" if k in first_reason else "")
-                for k, v in sorted(rejected.items())
-            )
-        )
-    if refused_envelopes:
-        problems.append("refused envelopes: " + ", ".join(f"{n} {k}" for k, n in refused_envelopes.items()))
+    problems = skipped_problems(reading, rejected, first_reason, refused_envelopes)
     if implausible:
         problems.append(f"{implausible} robot status(es) claimed more coverage than the truth")
     if problems:
