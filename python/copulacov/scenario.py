@@ -12,6 +12,8 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
+import numpy as np
+
 from copulacov._core import (
     MAX_SIMULATION_STEPS,
     Scenario,
@@ -37,6 +39,14 @@ __all__ = [
 
 
 def _toml_value(value: object) -> str:
+    """``value`` in TOML's inline syntax: NumPy scalars and arrays as the numbers and lists they hold, a mapping as
+    an inline table (so ``{"robots": [{"position_m": [1, 2], "heading_rad": 0.0}, ...]}`` gives a whole list)."""
+    if isinstance(value, np.ndarray):
+        return _toml_value(value.tolist())
+    if isinstance(value, np.generic):
+        return _toml_value(value.item())
+    if isinstance(value, Mapping):
+        return "{" + ", ".join(f"{_toml_key(str(k))} = {_toml_value(v)}" for k, v in value.items()) + "}"
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, str):
@@ -46,6 +56,10 @@ def _toml_value(value: object) -> str:
     if isinstance(value, float):
         return repr(value)
     return str(value)
+
+
+def _toml_key(key: str) -> str:
+    return key if key and all(c.isalnum() or c in "_-" for c in key) else _toml_value(key)
 
 
 def format_override(key: str, value: object) -> str:

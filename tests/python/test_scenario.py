@@ -133,12 +133,36 @@ def test_empty_robot_list_missing_file_and_invalid_toml(tmp_path):
 
 
 def test_bad_override_is_rejected(small_scenario_path):
-    with pytest.raises(copulacov.ScenarioError, match="robots has 3 entries"):
+    # An override edits an entry that exists; the message says how to change the number of entries.
+    with pytest.raises(copulacov.ScenarioError, match=r"robots has 3 entries \(indices 0 to 2\).*set the whole list"):
         copulacov.load_scenario(small_scenario_path, ["robots[7].heading_rad=1"])
     with pytest.raises(copulacov.ScenarioError, match="--set simulation.dt_s"):
         copulacov.load_scenario(small_scenario_path, ["simulation.dt_s=0"])
     with pytest.raises(copulacov.ScenarioError, match="key=value"):
         copulacov.load_scenario(small_scenario_path, ["simulation.dt_s"])
+
+
+def test_overrides_take_numpy_values(small_scenario_path):
+    s = copulacov.load_scenario(
+        small_scenario_path,
+        {
+            "robots[0].heading_rad": np.float64(2.3),
+            "robots[1].position_m": np.array([2.5, 1.5]),
+            "simulation.t_max_s": np.int64(40),
+            "robot_defaults.indifference": np.array([0.2, 0.6, 0.01, 0.01], dtype=np.float32),
+        },
+    )
+    assert s.robots[0].heading_rad == 2.3 and list(s.robots[1].position_m) == [2.5, 1.5] and s.t_max_s == 40.0
+    assert s.robots[2].indifference == pytest.approx([0.2, 0.6, 0.01, 0.01], rel=1e-7)  # float32's own values
+
+
+def test_an_override_with_a_list_of_dicts_sets_the_whole_list(small_scenario_path):
+    robots = [{"position_m": [1.0, 1.0], "heading_rad": 0.0}, {"position_m": np.array([3.0, 1.0]), "heading_rad": 1.5}]
+    s = copulacov.load_scenario(small_scenario_path, {"robots": robots})
+    assert [list(r.position_m) for r in s.robots] == [[1.0, 1.0], [3.0, 1.0]]
+    assert s.robots[1].heading_rad == 1.5
+    base = copulacov.load_scenario(small_scenario_path)
+    assert s.robots[1].delta == base.robots[0].delta  # the other keys still come from [robot_defaults]
 
 
 def test_scenario_files_are_commented():

@@ -499,8 +499,11 @@ void apply_override(Context& ctx, toml::table& root, const std::string& assignme
       // An index too large for size_t is out of range like any other (std::stoul would throw out_of_range).
       const size_t index = segments[s + 1].size() > 18 ? arr->size() : std::stoul(segments[s + 1]);
       if (index >= arr->size()) {
-        throw InputError("--set " + assignment + ": " + path + " has " + std::to_string(arr->size()) + " entries in " +
-                         ctx.source);
+        // An override edits an entry that exists; the number of entries changes only with the whole list.
+        const std::string range = arr->empty() ? "none" : "indices 0 to " + std::to_string(arr->size() - 1);
+        throw InputError("--set " + assignment + ": " + path + " has " + std::to_string(arr->size()) + " entries (" +
+                         range + ") in " + ctx.source + "; to add or remove entries, set the whole list: " + path +
+                         "=[{...}, ...]");
       }
       table = arr->get(index)->as_table();
       if (!table) throw InputError("--set " + assignment + ": " + path + "[" + segments[s + 1] + "] is not a table");
