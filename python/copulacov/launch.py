@@ -14,7 +14,7 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
@@ -375,6 +375,7 @@ def launch(
     signed: bool = True,
     keys_dir: str | os.PathLike[str] | None = None,
     progress: bool = True,
+    command_prefixes: Mapping[str, Sequence[str]] | None = None,
 ) -> Result:
     """Starts the logger, the robots and the motion-capture simulator; waits for full coverage or the time
     limit; stops everything; writes ``summary.json``, ``run.npz``, the figures (in each of ``formats``) and
@@ -395,6 +396,12 @@ def launch(
     then a status line (mission time, true covered share, robots heard from in the last 2 s): redrawn in place
     on a terminal, a plain line every 2 s in a log file or pipe.
 
+    ``command_prefixes`` puts words before the command line of a process, by its role (``"logger"``,
+    ``"mocap"``, ``"robot0"``, ``"robot1"``, ..., ``"viewer"``): ``["nsenter", "--net=/proc/PID/ns/net"]`` runs
+    it in another network namespace, a host of its own on a virtual network. The launcher itself publishes the
+    scenario and (with ``progress``) listens from its own namespace, so that namespace must reach the others
+    over ``lcm_url``; the processes share this machine's files (keys, log).
+
     Raises :class:`copulacov.ScenarioError` for a bad scenario and :class:`LaunchOptionError` for options that
     cannot work (:func:`check_launch_options`, an output folder that cannot be made, an LCM URL that LCM cannot
     open), before anything starts, and :class:`LaunchError` when a process fails (naming it, with its last words).
@@ -411,6 +418,13 @@ def launch(
         faults=faults,
         loss_percent=loss_percent,
     )
+    roles = {"logger", "mocap", "viewer", *(f"robot{i}" for i in range(len(scenario.robots)))}
+    unknown = sorted(set(command_prefixes or {}) - roles)
+    if unknown:
+        raise LaunchOptionError(
+            f"command prefix for {', '.join(unknown)}: no such process (roles: logger, mocap, viewer,"
+            f" robot0..robot{len(scenario.robots) - 1})"
+        )
     faults.sort(key=lambda f: f[2])
     env = dict(os.environ)
     # Map synchronisation sends bursts of large datagrams: give every socket a large receive buffer so that
@@ -453,28 +467,34 @@ def launch(
     def identity(name: str) -> list[str]:
         return ["--team", str(team_file), "--key", str(keys[name])] if signed else ["--insecure"]
 
+    def placed(role: str, argv: list[str]) -> list[str]:
+        return [*(command_prefixes or {}).get(role, ()), *argv]
+
     common = ["--scenario", str(scenario_path), "--mode", mode]
     for o in overrides:
         common += ["--set", o]
     log_path = staging / "run.lcmlog"
     logger = _Process(
         "LCM logger (python -m copulacov.logger)",
-        [sys.executable, "-m", "copulacov.logger", str(log_path)],
+        placed("logger", [sys.executable, "-m", "copulacov.logger", str(log_path)]),
         staging / "logger.stderr",
     )
     robots = [
         _Process(
             f"robot {i} (copulacov-robot --robot {i})",
-            [
-                robot_exe,
-                *common,
-                *identity(f"robot{i}"),
-                "--robot",
-                str(i),
-                "--map-lcm-url",
-                map_lcm_url,
-                *(robot_args or []),
-            ],
+            placed(
+                f"robot{i}",
+                [
+                    robot_exe,
+                    *common,
+                    *identity(f"robot{i}"),
+                    "--robot",
+                    str(i),
+                    "--map-lcm-url",
+                    map_lcm_url,
+                    *(robot_args or []),
+                ],
+            ),
             staging / f"robot{i}.stderr",
         )
         for i in range(len(scenario.robots))
@@ -482,7 +502,9 @@ def launch(
     sim_argv = [sim_exe, *common, *identity("mocap"), *(sim_args or [])]
     if t_max is not None:
         sim_argv += ["--t-max", repr(float(t_max))]
-    sim = _Process("motion-capture simulator (copulacov-mocap-sim)", sim_argv, staging / "mocap-sim.stderr")
+    sim = _Process(
+        "motion-capture simulator (copulacov-mocap-sim)", placed("mocap", sim_argv), staging / "mocap-sim.stderr"
+    )
     everything = [logger, *robots, sim]
     view = None
     if viewer:
@@ -501,7 +523,7 @@ def launch(
             view_argv += ["--set", o]
         if not os.environ.get("DISPLAY"):
             view_argv += ["--frames", str(out / "view")]
-        view = _Process("viewer (copulacov view)", view_argv, staging / "viewer.stderr")
+        view = _Process("viewer (copulacov view)", placed("viewer", view_argv), staging / "viewer.stderr")
         everything.append(view)
     status = StatusLine(enabled=progress, plain_interval_s=STATUS_INTERVAL_S)
     t_max_s = float(t_max) if t_max is not None else scenario.t_max_s

@@ -16,6 +16,8 @@ from copulacov.launch import LaunchOptionError, launch
         ({"loss_percent": 10.0}, "--emulate-loss needs --isolated"),
         ({"mode": "fast"}, "choose realtime or lockstep"),
         ({"lcm_url": "garbage://x"}, "not an LCM provider URL"),
+        # small_scenario_path has 3 robots: a fourth one's place would be silently unused.
+        ({"command_prefixes": {"robot3": ["nsenter"]}}, r"command prefix for robot3: no such process"),
     ],
 )
 def test_launch_refuses_options_that_cannot_work(small_scenario_path, tmp_path, monkeypatch, options, fragment):
