@@ -8,23 +8,17 @@ import numpy as np
 import pytest
 
 import copulacov
-from netns_helpers import SCENARIOS, in_namespace, requires_namespaces
+from netns_helpers import (
+    MOCAP_RATE_HZ,
+    SCENARIOS,
+    assert_connected_maps_agree,
+    assert_launch_equals_run,
+    in_namespace,
+    read_statuses,
+    requires_namespaces,
+)
 
 pytestmark = requires_namespaces
-
-
-def read_statuses(log_path):
-    from copulacov_msgs import mocap_poses_t, robot_status_t
-
-    from copulacov.replay import log_events
-
-    statuses, frames = [], []
-    for event in log_events(log_path):  # a signed run's log, verified with the team.toml beside it
-        if event.channel.startswith("COPULACOV_STATUS_"):
-            statuses.append((event.timestamp, robot_status_t.decode(event.data)))
-        elif event.channel == "COPULACOV_MOCAP":
-            frames.append((event.timestamp, mocap_poses_t.decode(event.data)))
-    return statuses, frames
 
 
 @pytest.mark.parametrize(
@@ -57,27 +51,11 @@ def test_lockstep_reproduces_copulacov_run(copulacov_cli, tmp_path, scenario, t_
         args += ["--t-max", t_max]
     proc = copulacov_cli(*args)
     assert proc.returncode == 0, proc.stderr
-    expected = copulacov.simulate(copulacov.load_scenario(path, overrides), t_max=t_max)
-    got = np.load(tmp_path / "launch" / "run.npz")
-    assert got["poses"].shape == expected.poses.shape
-    # To the bit: the same floating-point operations in the same order, in one process or in many.
-    for name in ("poses", "goal", "controls", "values", "covered_fraction", "sensed_covered_fraction"):
-        np.testing.assert_array_equal(got[name], expected.arrays[name], err_msg=name)
+    expected, summary = assert_launch_equals_run(tmp_path / "launch", path, overrides, t_max)
     if expected.scenario.uncertainty.active(expected.scenario.dt_s):
-        np.testing.assert_array_equal(got["measured_poses"], expected.measured_poses)
-        np.testing.assert_array_equal(got["acting"], expected.acting)
         assert not expected.acting.all()  # the dropouts made some robot stop
         assert not np.array_equal(expected.measured_poses, expected.poses)
-    summary = json.loads((tmp_path / "launch" / "summary.json").read_text())
-    assert summary["coverage_time_s"] == expected.summary["coverage_time_s"]
-    assert summary["collisions"] == expected.summary["collisions"]
-    assert summary["safety_interventions"] == expected.summary["safety_interventions"]
-    # The launch records the scenario it ran, as `copulacov run` does.
-    assert summary["scenario_sha256"] == expected.summary["scenario_sha256"]
-    assert summary["scenario_toml"] == str(got["scenario_toml"]) == expected.scenario.to_toml()
     assert (summary["safety_interventions"] > 0) == any("safety" in o for o in overrides)
-    np.testing.assert_array_equal(got["safety_intervened"], expected.safety_intervened)
-    assert (tmp_path / "launch" / "run.lcmlog").stat().st_size > 0
 
 
 def test_replay_rebuilds_the_same_outputs(copulacov_cli, tmp_path):
@@ -267,25 +245,6 @@ def test_garbage_on_every_channel_is_survived(tmp_path):
 
 
 SMALL_TEAM = Path(__file__).parent / "scenarios" / "small_team.toml"
-MOCAP_RATE_HZ = 100.0  # copulacov-mocap-sim's real-time frame rate for a scenario without [uncertainty]
-
-
-def status_table(statuses, n, step_s=0.1):
-    """Each robot's latest status on a regular time grid: (times, [per grid time: list of status or None])."""
-    t0 = min(t for t, _ in statuses)
-    t1 = max(t for t, _ in statuses)
-    grid = np.arange(t0, t1, step_s * 1e6)
-    by_robot = [sorted((t, st) for t, st in statuses if st.robot_id == i) for i in range(n)]
-    rows, pointers = [], [0] * n
-    for g in grid:
-        row = []
-        for i in range(n):
-            seq = by_robot[i]
-            while pointers[i] + 1 < len(seq) and seq[pointers[i] + 1][0] <= g:
-                pointers[i] += 1
-            row.append(seq[pointers[i]] if seq and seq[pointers[i]][0] <= g else None)
-        rows.append(row)
-    return (grid - t0) / 1e6, rows
 
 
 def test_lossy_links_still_cover_and_connected_maps_agree(copulacov_cli, tmp_path):
@@ -297,35 +256,7 @@ def test_lossy_links_still_cover_and_connected_maps_agree(copulacov_cli, tmp_pat
     summary = json.loads((out / "summary.json").read_text())
     assert summary["coverage_time_s"] is not None, summary
     statuses, _ = read_statuses(out / "run.lcmlog")
-    times, rows = status_table(statuses, 3)
-    scenario = copulacov.load_scenario(SMALL_TEAM)
-    r_hat = scenario.robots[0].communication_radius_m
-    steps_per_sync = round(0.1 / scenario.dt_s)
-    # A layer's version counts its owner's sensing credits, one per motion-capture frame that tracked it (the
-    # simulator's default 100 Hz): a lag of versions over MOCAP_RATE_HZ / (1 / dt) is a lag of control steps.
-    frames_per_step = MOCAP_RATE_HZ * scenario.dt_s
-    lags = []
-    connected_for = {}
-    for row in rows:
-        for i in range(3):
-            for j in range(i + 1, 3):
-                a, b = row[i], row[j]
-                if a is None or b is None:
-                    continue
-                close = np.hypot(a[1].x_m - b[1].x_m, a[1].y_m - b[1].y_m) <= r_hat
-                connected_for[(i, j)] = connected_for.get((i, j), 0) + 1 if close else 0
-                if connected_for[(i, j)] >= 5:  # linked for half a second: several sync periods
-                    lag = max(abs(x - y) for x, y in zip(a[1].layer_versions, b[1].layer_versions))
-                    lags.append(lag / frames_per_step)
-    assert len(lags) > 20
-    # One sync period plus one control tick of status skew on each side for the typical sample despite 20 %
-    # loss; a longer lag only where consecutive updates were lost. The lag of a sample is the worst of several
-    # layers in both directions, and a map update of several datagrams is lost with any of them, so such
-    # samples are not rare: 0–8 % of them in eight runs, whose 95th percentiles (4 to 8) crossed the
-    # 2·sync + 2 that this test used to require of it in two, and in a ninth; hence a bound of 20 %.
-    lags = np.asarray(lags)
-    assert np.median(lags) <= steps_per_sync + 2, np.percentile(lags, [50, 90, 99])
-    assert np.mean(lags > 2 * steps_per_sync + 2) <= 0.2, np.percentile(lags, [50, 90, 95, 99])
+    assert_connected_maps_agree(statuses, copulacov.load_scenario(SMALL_TEAM))
 
 
 def test_killed_robot_restarts_and_recovers_the_team_map(copulacov_cli, tmp_path):
