@@ -12,6 +12,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import copulacov
@@ -104,7 +105,7 @@ def several_hosts():
         proc.wait()
 
 
-def test_lockstep_across_hosts_equals_copulacov_run(several_hosts, tmp_path):
+def test_lockstep_across_hosts_equals_copulacov_run(several_hosts, copulacov_cli, tmp_path):
     out = tmp_path / "lockstep"
     report = several_hosts(SMALL_TEAM, out, "--mode", "lockstep", "--t-max", 8)
     hosts = report["hosts"]
@@ -119,7 +120,11 @@ def test_lockstep_across_hosts_equals_copulacov_run(several_hosts, tmp_path):
     assert summary["mode"] == "lockstep" and summary["signed"] is True
     # Every process took every envelope it heard from the other hosts as genuine.
     assert summary["refused_envelopes"] == [{}, {}, {}], summary["refused_envelopes"]
-    assert (out / "team.toml").is_file()
+    # The log, written on the first host, holds the scenario the launcher published from the switch's side, and
+    # replays with the team's public keys alone.
+    proc = copulacov_cli("replay", out / "run.lcmlog", "--out", tmp_path / "replay", "--no-plots")
+    assert proc.returncode == 0, proc.stderr
+    np.testing.assert_array_equal(np.load(tmp_path / "replay" / "run.npz")["poses"], np.load(out / "run.npz")["poses"])
 
 
 def test_realtime_across_hosts_with_a_lossy_link_keeps_maps_converged(several_hosts, tmp_path):
