@@ -64,6 +64,22 @@ if ((${#missing[@]})); then
   apt-get update -qq
   apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 fi
+if [[ $dev == 1 ]]; then
+  # The sanitizers' and libFuzzer's runtime libraries (tools/fuzz.sh, tools/test_sanitizers.sh with clang) come in
+  # a package of their own beside clang, named after its version (libclang-rt-14-dev on Debian 12), which
+  # clang does not depend on.
+  clang_major=$(clang --version | sed -n 's/.*clang version \([0-9][0-9]*\).*/\1/p' | head -n 1)
+  runtime="libclang-rt-${clang_major}-dev"
+  if [[ -n $clang_major ]] && ! installed "$runtime"; then
+    apt-cache show "$runtime" >/dev/null 2>&1 || apt-get update -qq
+    if apt-cache show "$runtime" >/dev/null 2>&1; then
+      echo "setup: installing Debian package: $runtime"
+      DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "$runtime" >/dev/null
+    else  # older releases ship the runtime inside libclang-common-N-dev, which clang depends on
+      echo "setup: no $runtime in this Debian release: clang's own packages carry its runtime"
+    fi
+  fi
+fi
 
 if [[ ! -x .venv/bin/python ]]; then
   echo "setup: creating .venv with $($python --version)"
