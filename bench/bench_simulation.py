@@ -7,7 +7,7 @@ Each case reports its best run: by default at least 3 runs and as many more as f
 50), so a short case (Section 4 takes about 25 ms) is measured as often as it takes to find a moment when
 the machine's other jobs leave its core alone; --repeat N runs every case exactly N times.
 
-Cases (issue 4): the paper's Section 4 (500 simulated s, no stop at full coverage); 20 robots on 50 m x 50 m;
+Cases: the paper's Section 4 (500 simulated s, no stop at full coverage); 20 robots on 50 m x 50 m;
 100 robots on 100 m x 100 m (1001 x 1001 points, sensing radius 1 m, communication radius 8 m, 20 obstacles);
 500 robots on 300 m x 300 m (1501 x 1501 points). The big scenarios come from bench/make_scenarios.py.
 --set KEY=VALUE overrides a scenario value in every case (as `copulacov run --set`); --compare KEY=V1,V2 runs
