@@ -37,22 +37,27 @@ def _checked(check: Callable[..., object], *args: object, **kwargs: object) -> N
         raise UserError(str(e)) from None
 
 
-def _positive_number(text: str, what: str, unit: str) -> float:
+def _positive_number(text: str, kind: str, positive: str) -> float:
+    """An option's value: a finite number > 0, else one line naming the value and what it should be."""
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not {what}") from None
+        raise argparse.ArgumentTypeError(f"{text!r} is not {kind}") from None
     if not (value > 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"{text!r}: must be a positive number{unit}")
+        raise argparse.ArgumentTypeError(f"{text!r}: must be {positive}")
     return value
 
 
 def _positive_seconds(text: str) -> float:
-    return _positive_number(text, "a number of seconds", " of seconds")
+    return _positive_number(text, "a number of seconds", "a positive number of seconds")
 
 
 def _positive_rate(text: str) -> float:
-    return _positive_number(text, "a number", " per second")
+    return _positive_number(text, "a number", "a positive number per second")
+
+
+def _positive_hz(text: str) -> float:
+    return _positive_number(text, "a rate in Hz", "a positive rate in Hz")
 
 
 def _non_negative(text: str) -> float:
@@ -62,16 +67,6 @@ def _non_negative(text: str) -> float:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
     if not (value >= 0 and math.isfinite(value)):
         raise argparse.ArgumentTypeError(f"{text!r}: must be a finite number >= 0")
-    return value
-
-
-def _positive_hz(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a rate in Hz") from None
-    if not (value > 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"{text!r}: must be a positive rate in Hz")
     return value
 
 
@@ -585,7 +580,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     la.add_argument("--keys", metavar="DIR", help="a lab's keys (copulacov keys) instead of fresh ones for the run")
     mocap = la.add_argument_group("motion-capture simulator (real time)")
-    mocap.add_argument("--mocap-rate-hz", type=_positive_seconds, metavar="HZ", help="frame rate (default 100)")
+    mocap.add_argument("--mocap-rate-hz", type=_positive_hz, metavar="HZ", help="frame rate (default 100)")
     mocap.add_argument(
         "--mocap-noise-m", type=_non_negative, metavar="M", help="Gaussian position noise, standard deviation"
     )
