@@ -39,7 +39,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from copulacov._core import CoverageGrid, Scenario
+from copulacov._core import Scenario
+from copulacov.replay import SensedCoverage, skipped_problems
 
 if TYPE_CHECKING:
     from mcap.writer import Writer
@@ -365,75 +366,31 @@ def _static_scene(scenario: Scenario, ns: int) -> dict[str, Any]:
 # --- The fused coverage -------------------------------------------------------------------------------------
 
 
-class _FusedCoverage:
-    """The union Σ_k Σ_j h_kj·S_k(p_kj) of every robot's own sensing credits, which robot_status_t lists in
-    order with the layer version of the first (what the team's merged maps converge to).
-
-    A status seen before (the same step and first version) is not added twice. A robot whose process restarted
-    reports versions from 0 again, then jumps to the version of its layer that its peers kept: both lives'
-    credits are added, and the jump is not a gap. Any other jump ahead is a lost status: the credits after it
-    are added and the gap counted."""
-
-    def __init__(self, scenario: Scenario) -> None:
-        d = scenario.domain
-        self.scenario = scenario
-        self.grid = CoverageGrid(d.grid_origin, d.grid_spacing, d.grid_shape)
-        n = len(scenario.robots)
-        self.versions = [0] * n  # per robot: the version its next credit raises its layer from
-        self.seen: list[set[tuple[int, int]]] = [set() for _ in range(n)]  # (step, first version) of its statuses
-        self.recovering = [False] * n  # restarted, its layer not yet recovered from its peers
-        self.gaps = 0
-        self.changed = True
-
-    def add_status(self, status: Any) -> None:
-        if status.num_sensed == 0:
-            return  # its sensed_from_version is that of an earlier status
-        i = status.robot_id
-        first = status.sensed_from_version
-        key = (status.step, first)
-        if key in self.seen[i]:
-            return
-        self.seen[i].add(key)
-        if first < self.versions[i]:
-            self.recovering[i] = True  # a new process, with empty maps
-        elif first > self.versions[i]:
-            if not self.recovering[i]:
-                self.gaps += 1
-            self.recovering[i] = False
-        robot = self.scenario.robots[i]
-        for j in range(status.num_sensed):
-            h = status.sensed_dt_s[j]
-            position = np.array([status.sensed_x_m[j], status.sensed_y_m[j]])
-            if math.isfinite(h) and h > 0 and np.all(np.isfinite(position)):
-                self.grid.add_sensing(position, robot.sensing_peak, robot.sensing_radius_m, h)
-                self.changed = True
-        self.versions[i] = first + status.num_sensed
-
-    def message(self, ns: int) -> dict[str, Any]:
-        """A foxglove.Grid of the fused coverage Q (field ``coverage``) and whether it reaches C* (``covered``,
-        0 or 1); cell (i, j) is centred on grid point (i, j), rows along y."""
-        d = self.scenario.domain
-        h = d.grid_spacing
-        q = self.grid.values  # [i along x, j along y]
-        nx = q.shape[0]
-        cells = np.zeros(q.shape[::-1], dtype=[("coverage", "<f8"), ("covered", "u1")])
-        cells["coverage"] = q.T
-        cells["covered"] = q.T >= d.c_star
-        self.changed = False
-        return {
-            "timestamp": _time(ns),
-            "frame_id": WORLD_FRAME,
-            "pose": _pose(float(d.grid_origin[0]) - h / 2, float(d.grid_origin[1]) - h / 2),
-            "column_count": nx,
-            "cell_size": {"x": h, "y": h},
-            "row_stride": nx * cells.itemsize,
-            "cell_stride": cells.itemsize,
-            "fields": [
-                {"name": "coverage", "offset": 0, "type": _FLOAT64},
-                {"name": "covered", "offset": 8, "type": _UINT8},
-            ],
-            "data": base64.b64encode(cells.tobytes()).decode("ascii"),
-        }
+def _grid_message(fused: SensedCoverage, ns: int) -> dict[str, Any]:
+    """A foxglove.Grid of the fused coverage Q (field ``coverage``) and whether it reaches C* (``covered``,
+    0 or 1); cell (i, j) is centred on grid point (i, j), rows along y."""
+    d = fused.scenario.domain
+    h = d.grid_spacing
+    q = fused.grid.values  # [i along x, j along y]
+    nx = q.shape[0]
+    cells = np.zeros(q.shape[::-1], dtype=[("coverage", "<f8"), ("covered", "u1")])
+    cells["coverage"] = q.T
+    cells["covered"] = q.T >= d.c_star
+    fused.changed = False
+    return {
+        "timestamp": _time(ns),
+        "frame_id": WORLD_FRAME,
+        "pose": _pose(float(d.grid_origin[0]) - h / 2, float(d.grid_origin[1]) - h / 2),
+        "column_count": nx,
+        "cell_size": {"x": h, "y": h},
+        "row_stride": nx * cells.itemsize,
+        "cell_stride": cells.itemsize,
+        "fields": [
+            {"name": "coverage", "offset": 0, "type": _FLOAT64},
+            {"name": "covered", "offset": 8, "type": _UINT8},
+        ],
+        "data": base64.b64encode(cells.tobytes()).decode("ascii"),
+    }
 
 
 # --- The writer ---------------------------------------------------------------------------------------------
@@ -533,7 +490,7 @@ def write_mcap(
     reading = LogReading()
     rejected: Counter[str] = Counter()
     first_reason: dict[str, str] = {}
-    fused = _FusedCoverage(scenario)
+    fused = SensedCoverage(scenario)
     grid_period_us = 1e6 / grid_rate_hz
 
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -591,7 +548,7 @@ def write_mcap(
                     if t0_us is None:
                         t0_us = frame.utime
                     if frame.utime - t0_us >= next_grid_us:
-                        topics.write("/coverage", _FOXGLOVE_SCHEMAS["foxglove.Grid"], fused.message(ns), ns)
+                        topics.write("/coverage", _FOXGLOVE_SCHEMAS["foxglove.Grid"], _grid_message(fused, ns), ns)
                         while next_grid_us <= frame.utime - t0_us:
                             next_grid_us += grid_period_us
                     transforms = []
@@ -639,7 +596,10 @@ def write_mcap(
                     topics.write(f"/robot_{command.robot_id}/command", command_schema, _lcm_json(command), ns)
             if fused.changed and topics.counts:
                 topics.write(
-                    "/coverage", _FOXGLOVE_SCHEMAS["foxglove.Grid"], fused.message(topics.last_ns), topics.last_ns
+                    "/coverage",
+                    _FOXGLOVE_SCHEMAS["foxglove.Grid"],
+                    _grid_message(fused, topics.last_ns),
+                    topics.last_ns,
                 )
             writer.finish()  # type: ignore[no-untyped-call]
         os.replace(partial, out)
@@ -683,8 +643,6 @@ def _report_skipped(
     gaps: int,
 ) -> None:
     """One line on stderr when the export skipped anything (as replay reports it), else nothing."""
-    from copulacov.replay import skipped_problems
-
     refused = dict(verifier.refused) if verifier is not None else {}
     problems = skipped_problems(reading, rejected, first_reason, refused)
     if gaps:

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from copulacov import run_record as rr
-from copulacov._core import Scenario, ScenarioError, evaluate_record
+from copulacov._core import CoverageGrid, Scenario, ScenarioError, evaluate_record
 from copulacov.scenario import scenario_difference
 from copulacov.simulation import Result, copula_summary, scenario_arrays, uncertainty_summary
 
@@ -25,7 +25,16 @@ if TYPE_CHECKING:  # for annotations only: imported where a replay needs them
 
     from copulacov.signing import Verifier
 
-__all__ = ["SCENARIO_CHANNEL", "TRUTH_CHANNEL", "carries_control_output", "log_events", "replay", "scenario_from_log"]
+__all__ = [
+    "SCENARIO_CHANNEL",
+    "TRUTH_CHANNEL",
+    "SensedCoverage",
+    "carries_control_output",
+    "log_events",
+    "replay",
+    "scenario_from_log",
+    "skipped_problems",
+]
 
 # The launcher publishes the scenario (text, source and overrides, JSON) so that a log is self-contained.
 SCENARIO_CHANNEL = "COPULACOV_SCENARIO"
@@ -518,6 +527,53 @@ STATUS_STALE_S = 0.25
 # A robot's own map may trail the truth (it has not heard every copy yet) and, with the nominal sensing credit,
 # run a little ahead of it; a claim beyond this share of the grid's points above the truth is implausible.
 CLAIM_TOLERANCE = 0.01
+
+
+class SensedCoverage:
+    """The union Σ_k Σ_j h_kj·S_k(p_kj) of every robot's own sensing credits, which robot_status_t lists in
+    order with the layer version of the first (what the team's merged maps converge to), rebuilt from the
+    statuses an observer hears: the MCAP export's fused grid and the live view's heat map. ``grid`` holds it;
+    ``changed`` says whether a credit was added since the caller last cleared it; ``gaps`` counts lost statuses.
+
+    A status seen before (the same step and first version) is not added twice. A robot whose process restarted
+    reports versions from 0 again, then jumps to the version of its layer that its peers kept: both lives'
+    credits are added, and the jump is not a gap. Any other jump ahead is a lost status: the credits after it
+    are added and the gap counted."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        d = scenario.domain
+        self.scenario = scenario
+        self.grid = CoverageGrid(d.grid_origin, d.grid_spacing, d.grid_shape)
+        n = len(scenario.robots)
+        self.versions = [0] * n  # per robot: the version its next credit raises its layer from
+        self.seen: list[set[tuple[int, int]]] = [set() for _ in range(n)]  # (step, first version) of its statuses
+        self.recovering = [False] * n  # restarted, its layer not yet recovered from its peers
+        self.gaps = 0
+        self.changed = True
+
+    def add_status(self, status: Any) -> None:
+        if status.num_sensed == 0:
+            return  # its sensed_from_version is that of an earlier status
+        i = status.robot_id
+        first = status.sensed_from_version
+        key = (status.step, first)
+        if key in self.seen[i]:
+            return
+        self.seen[i].add(key)
+        if first < self.versions[i]:
+            self.recovering[i] = True  # a new process, with empty maps
+        elif first > self.versions[i]:
+            if not self.recovering[i]:
+                self.gaps += 1
+            self.recovering[i] = False
+        robot = self.scenario.robots[i]
+        for j in range(status.num_sensed):
+            h = status.sensed_dt_s[j]
+            position = np.array([status.sensed_x_m[j], status.sensed_y_m[j]])
+            if math.isfinite(h) and h > 0 and np.all(np.isfinite(position)):
+                self.grid.add_sensing(position, robot.sensing_peak, robot.sensing_radius_m, h)
+                self.changed = True
+        self.versions[i] = first + status.num_sensed
 
 
 def skipped_problems(

@@ -19,7 +19,8 @@ from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Ellipse, Rectangle
 
-from copulacov._core import CoverageGrid, Scenario
+from copulacov._core import Scenario
+from copulacov.replay import SensedCoverage, carries_control_output
 
 if TYPE_CHECKING:  # for annotations only: imported where the view reads messages
     from copulacov_msgs import mocap_poses_t, robot_status_t
@@ -53,7 +54,7 @@ class CoverageView:
     def __init__(self, scenario: Scenario, figsize: tuple[float, float] = (7.5, 7.5), dpi: float = 100) -> None:
         self.scenario = scenario
         d = scenario.domain
-        self.grid = CoverageGrid(d.grid_origin, d.grid_spacing, d.grid_shape)
+        self.sensed = SensedCoverage(scenario)  # the heat map: the robots' reported sensing, each status once
         self.c_star = d.c_star
         n = len(scenario.robots)
         self.poses = np.full((n, 3), np.nan)
@@ -73,18 +74,13 @@ class CoverageView:
 
     def add_status(self, status: robot_status_t) -> None:
         """Takes a robot's status: its pose, trail, nearest uncovered point and the sensing it reports."""
-        from copulacov.replay import carries_control_output
-
         i = status.robot_id
         if not 0 <= i < len(self.scenario.robots):
             return
-        robot = self.scenario.robots[i]
         pose = np.array([status.x_m, status.y_m, status.theta_rad])
         if not np.all(np.isfinite(pose)):
             return
-        for x, y, h in zip(status.sensed_x_m, status.sensed_y_m, status.sensed_dt_s):
-            if math.isfinite(x) and math.isfinite(y) and math.isfinite(h) and h > 0:
-                self.grid.add_sensing(np.array([x, y]), robot.sensing_peak, robot.sensing_radius_m, h)
+        self.sensed.add_status(status)
         self.poses[i] = pose
         self.trails[i].append((float(pose[0]), float(pose[1])))
         if carries_control_output(status):  # a stop message's (0, 0) is no point of the map
@@ -111,7 +107,7 @@ class CoverageView:
 
     def map_covered_fraction(self) -> float:
         """The share of grid points at which the fused map reaches C*."""
-        return float(np.mean(self.grid.values >= self.c_star))
+        return float(np.mean(self.sensed.grid.values >= self.c_star))
 
     def render(self, t_s: float | None = None) -> Figure:
         """Draws the current state into ``self.figure`` and returns it; the title gives mission time ``t_s``
@@ -122,7 +118,7 @@ class CoverageView:
         ax = fig.add_axes((0.1, 0.12, 0.7, 0.76))
         cax = fig.add_axes((0.84, 0.16, 0.03, 0.68))
         d = self.scenario.domain
-        q = self.grid.values
+        q = self.sensed.grid.values
         h = d.grid_spacing
         x0, y0 = d.grid_origin
         nx, ny = q.shape

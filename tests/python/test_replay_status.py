@@ -28,3 +28,32 @@ def test_a_driving_robots_status_carries_its_output() -> None:
 
 def test_a_robot_stopped_by_stale_poses_keeps_its_last_output() -> None:
     assert carries_control_output(status(0, goal=0.58, nearest=(1.5, 3.7)))
+
+
+def sensing_status(robot_id: int, step: int, first_version: int, xs: list[float]) -> robot_status_t:
+    st = status(1)
+    st.robot_id, st.step, st.x_m, st.y_m = robot_id, step, xs[-1], 1.0
+    st.sensed_from_version = first_version
+    st.num_sensed = len(xs)
+    st.sensed_x_m, st.sensed_y_m, st.sensed_dt_s = list(xs), [1.0] * len(xs), [0.1] * len(xs)
+    return st
+
+
+def test_the_viewer_and_the_export_count_each_reported_credit_once(small_scenario_path) -> None:
+    import numpy as np
+
+    import copulacov
+    from copulacov._core import CoverageGrid
+    from copulacov.viewer import CoverageView
+
+    scenario = copulacov.load_scenario(small_scenario_path)
+    view = CoverageView(scenario)
+    first, later = sensing_status(0, 1, 0, [1.0, 1.1]), sensing_status(0, 2, 2, [1.2])
+    for st in (first, first, later):  # a status heard twice (a repeat, an overheard copy) adds nothing more
+        view.add_status(st)
+    d, robot = scenario.domain, scenario.robots[0]
+    want = CoverageGrid(d.grid_origin, d.grid_spacing, d.grid_shape)
+    for x in (1.0, 1.1, 1.2):
+        want.add_sensing(np.array([x, 1.0]), robot.sensing_peak, robot.sensing_radius_m, 0.1)
+    assert np.array_equal(view.sensed.grid.values, want.values)
+    assert view.sensed.gaps == 0
